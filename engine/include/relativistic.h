@@ -1,0 +1,203 @@
+/* Relativistic: a special-relativistic renderer.
+ *
+ * One public header. Units: c = 1. Lengths are scene units; times are in the same units (the
+ * time light needs to cross one scene unit). Velocities are fractions of c along the lab (world)
+ * axes. The lab frame is the world; each motion group (all meshes sharing one velocity) has a rest
+ * frame obtained from the lab by a pure boost. A mesh as given is its proper (rest-frame) shape,
+ * posed at lab time `reference_time`.
+ *
+ * Ownership: every *_create has a matching *_destroy; destroy(NULL) is a no-op. Data passed by
+ * pointer is copied before the call returns unless a comment says otherwise. Every call that can
+ * fail returns a rel_result and also reports a message naming the object to the context's error
+ * callback. The library never aborts and keeps no global mutable state. */
+#ifndef RELATIVISTIC_H
+#define RELATIVISTIC_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(REL_BUILDING_LIBRARY) && defined(__GNUC__)
+#define REL_API __attribute__((visibility("default")))
+#else
+#define REL_API
+#endif
+
+#define REL_VERSION_MAJOR 0
+#define REL_VERSION_MINOR 1
+
+/* Result codes. */
+typedef enum rel_result {
+    REL_OK = 0,
+    REL_ERROR_INVALID_ARGUMENT = 1, /* a NULL pointer, a zero size, an unknown enum value */
+    REL_ERROR_OUT_OF_MEMORY = 2,
+    REL_ERROR_SUPERLUMINAL = 3,     /* a velocity with |v| >= c */
+    REL_ERROR_NOT_FINITE = 4,       /* NaN or infinity in the input */
+    REL_ERROR_BAD_INDEX = 5,        /* a vertex or material index out of range */
+    REL_ERROR_EMPTY_MESH = 6,       /* a mesh without vertices or triangles */
+    REL_ERROR_BACKEND = 7,          /* the ray-tracing backend failed */
+    REL_ERROR_IO = 8,               /* a file could not be written or read */
+    REL_ERROR_CANCELLED = 9,        /* the render was cancelled; the film holds a partial image */
+    REL_ERROR_UNSUPPORTED = 10      /* a valid request this version does not implement */
+} rel_result;
+
+/* Returns static text describing a result code. */
+REL_API const char *rel_result_string(rel_result code);
+
+/* Receives every error with a message naming the object and the problem. May be called from the
+ * thread that made the failing call only. */
+typedef void (*rel_error_fn)(void *user, rel_result code, const char *message);
+
+typedef struct rel_context_s *rel_context_t;
+typedef struct rel_scene_s *rel_scene_t;
+
+/* Creates a context. error_fn may be NULL (errors are then only returned). */
+REL_API rel_result rel_context_create(rel_error_fn error_fn, void *user, rel_context_t *out);
+/* Destroys a context; every scene created from it must have been destroyed first. */
+REL_API void rel_context_destroy(rel_context_t ctx);
+
+/* Creates an empty scene. */
+REL_API rel_result rel_scene_create(rel_context_t ctx, rel_scene_t *out);
+/* Destroys a scene and everything it owns. */
+REL_API void rel_scene_destroy(rel_scene_t scene);
+
+/* A material. Textures and BSDFs come later; today a material is its base colour. */
+typedef struct rel_material_desc {
+    const char *name;     /* used in messages; copied */
+    float base_color[3];  /* scene-linear Rec.709 reflectance, each in [0, 1] */
+} rel_material_desc;
+
+/* Adds a material; *out_index receives its index for rel_mesh_desc.material_indices. */
+REL_API rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *desc,
+                                          uint32_t *out_index);
+
+/* A triangle mesh in its proper shape, in world coordinates as posed at lab time reference_time.
+ * Its worldline: at lab time t the mesh is its pose moved by velocity * (t - reference_time), and
+ * Lorentz-contracted along the velocity about `anchor` (the object's origin). */
+typedef struct rel_mesh_desc {
+    const char *name;                /* used in messages; copied */
+    const float *positions;          /* vertex_count * 3 */
+    size_t vertex_count;
+    const uint32_t *indices;         /* triangle_count * 3 vertex indices */
+    size_t triangle_count;
+    const float *corner_normals;     /* optional: triangle_count * 3 * 3, one per corner */
+    const float *corner_uvs;         /* optional: triangle_count * 3 * 2, one per corner */
+    const uint32_t *material_indices;/* optional: triangle_count scene material indices */
+    uint32_t material_index;         /* used when material_indices is NULL */
+    double velocity[3];              /* fraction of c, |velocity| < 1 */
+    double anchor[3];                /* world position about which the proper shape is posed */
+    double reference_time;           /* lab time of the pose */
+} rel_mesh_desc;
+
+/* Adds a mesh (copied). Meshes with bit-identical velocities share one motion group. */
+REL_API rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *desc,
+                                      uint32_t *out_mesh_index);
+
+typedef enum rel_camera_type {
+    REL_CAMERA_PERSPECTIVE = 0,
+    REL_CAMERA_ORTHOGRAPHIC = 1
+} rel_camera_type;
+
+/* Blender's sensor fit. */
+typedef enum rel_sensor_fit {
+    REL_SENSOR_FIT_AUTO = 0,
+    REL_SENSOR_FIT_HORIZONTAL = 1,
+    REL_SENSOR_FIT_VERTICAL = 2
+} rel_sensor_fit;
+
+/* A camera with Blender's projection models. The camera looks along its local -Z with +Y up.
+ * Its proper orientation is the rotation part of matrix_world (scale is removed). */
+typedef struct rel_camera_desc {
+    rel_camera_type type;
+    double matrix_world[16];   /* row-major 4x4, world from camera, as Blender's matrix_world */
+    double focal_length;       /* mm (perspective) */
+    double sensor_width;       /* mm */
+    double sensor_height;      /* mm */
+    rel_sensor_fit sensor_fit;
+    double shift_x, shift_y;   /* in units of the larger image dimension, as Blender */
+    double ortho_scale;        /* scene units (orthographic) */
+    double clip_start, clip_end; /* camera-frame distances along the view axis */
+    double velocity[3];        /* fraction of c */
+    double reference_time;     /* lab time at which matrix_world is the camera's pose */
+    double observation_time;   /* lab time t0 at which the image is received */
+} rel_camera_desc;
+
+/* Fills desc with Blender's default camera at the origin, looking down -Z. */
+REL_API void rel_camera_desc_default(rel_camera_desc *desc);
+
+typedef enum rel_integrator {
+    REL_INTEGRATOR_ALBEDO = 0  /* first-hit surface colour */
+} rel_integrator;
+
+typedef enum rel_pixel_filter {
+    REL_FILTER_BOX = 0,            /* uniform over the filter width */
+    REL_FILTER_BLACKMAN_HARRIS = 1 /* Cycles' default pixel filter */
+} rel_pixel_filter;
+
+/* Called from the thread that called rel_render, about every 20 ms and once at the end, with the
+ * completed fraction in [0, 1]. Returning non-zero cancels the render. */
+typedef int (*rel_progress_fn)(void *user, double fraction);
+
+typedef struct rel_render_desc {
+    uint32_t width, height;       /* pixels */
+    double pixel_aspect_x, pixel_aspect_y;
+    rel_integrator integrator;
+    uint32_t samples;             /* per pixel, >= 1 */
+    uint32_t seed;
+    uint32_t threads;             /* 0 = all cores */
+    rel_pixel_filter filter;
+    double filter_width;          /* pixels; 0 with samples == 1 samples pixel centres */
+    int light_delay;              /* 1: relativistic (finite c); 0: classical snapshot at t0 */
+    int film_transparent;         /* 1: escaped rays give (0,0,0,0); 0: background, alpha 1 */
+    float background[3];          /* scene-linear colour of the background, at rest in the lab */
+    rel_progress_fn progress;     /* optional */
+    void *progress_user;
+    const volatile int *cancel;   /* optional: polled with the progress; non-zero cancels */
+} rel_render_desc;
+
+/* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on. */
+REL_API void rel_render_desc_default(rel_render_desc *desc);
+
+/* Caller-owned output buffers, width*height pixels each, row 0 at the top. rgba is required; every
+ * pass is optional (NULL = not computed). Like Cycles' depth pass, each pass holds the value of
+ * the pixel's first sample (no averaging across edges). */
+typedef struct rel_film {
+    float *rgba;          /* 4 floats per pixel, scene-linear Rec.709, premultiplied alpha */
+    float *depth;         /* camera-frame distance along the view axis to the first hit; 1e10 on miss */
+    float *normal;        /* 3 floats: the hit surface's unit normal in its rest frame (world axes) */
+    float *doppler;       /* nu_observed / nu_emitted at the first hit; 1 on miss */
+    float *emission_time; /* lab time of the first-hit event; 0 on miss */
+} rel_film;
+
+/* Statistics of one render. */
+typedef struct rel_render_stats {
+    uint32_t motion_groups;    /* distinct velocities in the scene */
+    uint32_t threads;          /* worker threads used */
+    uint64_t camera_rays;      /* primary rays traced */
+    uint64_t group_traversals; /* backend traversals performed (rays x groups not culled) */
+    double seconds;            /* wall time of the render call */
+} rel_render_stats;
+
+/* Renders the scene as seen by the camera into the film. Blocks until done or cancelled; uses a
+ * pool of worker threads. stats may be NULL. */
+REL_API rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera,
+                              const rel_render_desc *desc, const rel_film *film,
+                              rel_render_stats *stats);
+
+/* Writes the film to an OpenEXR file: layers RGBA, and Depth.Z, Normal.XYZ, Doppler.Y,
+ * EmissionTime.Y for each pass present. */
+REL_API rel_result rel_film_write_exr(rel_context_t ctx, const char *path, uint32_t width,
+                                      uint32_t height, const rel_film *film);
+
+/* Writes the film's colour as an 8-bit sRGB PNG (display-referred, clamped). */
+REL_API rel_result rel_film_write_png(rel_context_t ctx, const char *path, uint32_t width,
+                                      uint32_t height, const rel_film *film);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,153 @@
+/* Embree 3 behind the rel_bvh interface. */
+#include "bvh.h"
+
+#include <embree3/rtcore.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct rel_bvh_device {
+    RTCDevice device;
+};
+
+struct rel_bvh {
+    RTCDevice device;
+    RTCScene scene;
+    unsigned set_count;
+};
+
+static void fail(char *err, size_t err_size, const char *what, RTCDevice device)
+{
+    enum RTCError code = device ? rtcGetDeviceError(device) : RTC_ERROR_UNKNOWN;
+    snprintf(err, err_size, "Embree: %s failed (error %d)", what, (int)code);
+}
+
+int rel_bvh_device_create(rel_bvh_device **out, char *err, size_t err_size)
+{
+    *out = NULL;
+    rel_bvh_device *dev = calloc(1, sizeof *dev);
+    if (!dev) {
+        snprintf(err, err_size, "out of memory creating the ray-tracing device");
+        return -1;
+    }
+    /* Embree's own verbose output stays off; errors are read back with rtcGetDeviceError. */
+    dev->device = rtcNewDevice("verbose=0");
+    if (!dev->device) {
+        fail(err, err_size, "rtcNewDevice", NULL);
+        free(dev);
+        return -1;
+    }
+    *out = dev;
+    return 0;
+}
+
+void rel_bvh_device_destroy(rel_bvh_device *dev)
+{
+    if (!dev)
+        return;
+    rtcReleaseDevice(dev->device);
+    free(dev);
+}
+
+int rel_bvh_create(rel_bvh_device *dev, rel_bvh **out, char *err, size_t err_size)
+{
+    *out = NULL;
+    rel_bvh *bvh = calloc(1, sizeof *bvh);
+    if (!bvh) {
+        snprintf(err, err_size, "out of memory creating an acceleration structure");
+        return -1;
+    }
+    bvh->device = dev->device;
+    bvh->scene = rtcNewScene(dev->device);
+    if (!bvh->scene) {
+        fail(err, err_size, "rtcNewScene", dev->device);
+        free(bvh);
+        return -1;
+    }
+    /* Robust traversal: hits on shared edges and vertices must not leak through cracks. */
+    rtcSetSceneFlags(bvh->scene, RTC_SCENE_FLAG_ROBUST);
+    rtcSetSceneBuildQuality(bvh->scene, RTC_BUILD_QUALITY_HIGH);
+    *out = bvh;
+    return 0;
+}
+
+void rel_bvh_destroy(rel_bvh *bvh)
+{
+    if (!bvh)
+        return;
+    rtcReleaseScene(bvh->scene);
+    free(bvh);
+}
+
+int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
+                          const uint32_t *indices, size_t triangle_count, char *err,
+                          size_t err_size)
+{
+    RTCGeometry geom = rtcNewGeometry(bvh->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    if (!geom) {
+        fail(err, err_size, "rtcNewGeometry", bvh->device);
+        return -1;
+    }
+    /* Embree-allocated buffers carry the padding its SIMD loads need past the last vertex. */
+    float *v = rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                       3 * sizeof(float), vertex_count);
+    unsigned *ix = rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                           3 * sizeof(unsigned), triangle_count);
+    if (!v || !ix) {
+        fail(err, err_size, "rtcSetNewGeometryBuffer", bvh->device);
+        rtcReleaseGeometry(geom);
+        return -1;
+    }
+    memcpy(v, xyz, vertex_count * 3 * sizeof(float));
+    memcpy(ix, indices, triangle_count * 3 * sizeof(unsigned));
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
+    bvh->set_count++;
+    rtcReleaseGeometry(geom);
+    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
+        snprintf(err, err_size, "Embree: adding %zu triangles failed", triangle_count);
+        return -1;
+    }
+    return 0;
+}
+
+int rel_bvh_commit(rel_bvh *bvh, char *err, size_t err_size)
+{
+    rtcCommitScene(bvh->scene);
+    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
+        fail(err, err_size, "rtcCommitScene", bvh->device);
+        return -1;
+    }
+    return 0;
+}
+
+int rel_bvh_intersect(const rel_bvh *bvh, const float org[3], const float dir[3], float tnear,
+                      float tfar, rel_bvh_hit *hit)
+{
+    struct RTCIntersectContext ctx;
+    struct RTCRayHit rh;
+    rtcInitIntersectContext(&ctx);
+    rh.ray.org_x = org[0];
+    rh.ray.org_y = org[1];
+    rh.ray.org_z = org[2];
+    rh.ray.dir_x = dir[0];
+    rh.ray.dir_y = dir[1];
+    rh.ray.dir_z = dir[2];
+    rh.ray.tnear = tnear;
+    rh.ray.tfar = tfar;
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(bvh->scene, &ctx, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID)
+        return 0;
+    hit->t = rh.ray.tfar;
+    hit->u = rh.hit.u;
+    hit->v = rh.hit.v;
+    hit->set = rh.hit.geomID;
+    hit->prim = rh.hit.primID;
+    return 1;
+}

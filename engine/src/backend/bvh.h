@@ -1,0 +1,40 @@
+/* Ray-triangle acceleration: a thin C interface over Embree 3. Only bvh.c includes Embree. */
+#ifndef REL_BACKEND_BVH_H
+#define REL_BACKEND_BVH_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+typedef struct rel_bvh_device rel_bvh_device;
+typedef struct rel_bvh rel_bvh;
+
+/* The nearest hit along a ray: parameter t, Embree's barycentrics (P = (1-u-v) v0 + u v1 + v v2),
+ * the triangle set (in the order added) and the triangle within it. */
+typedef struct rel_bvh_hit {
+    float t, u, v;
+    uint32_t set, prim;
+} rel_bvh_hit;
+
+/* Creates the backend device. Returns 0, or non-zero with a message in err. */
+int rel_bvh_device_create(rel_bvh_device **out, char *err, size_t err_size);
+void rel_bvh_device_destroy(rel_bvh_device *dev);
+
+/* Creates an empty acceleration structure. */
+int rel_bvh_create(rel_bvh_device *dev, rel_bvh **out, char *err, size_t err_size);
+void rel_bvh_destroy(rel_bvh *bvh);
+
+/* Adds a triangle set (copied): xyz holds vertex_count * 3 floats, indices triangle_count * 3.
+ * Sets are numbered 0, 1, ... in the order added. */
+int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
+                          const uint32_t *indices, size_t triangle_count, char *err,
+                          size_t err_size);
+
+/* Builds the structure; call once after the last add. */
+int rel_bvh_commit(rel_bvh *bvh, char *err, size_t err_size);
+
+/* Finds the nearest hit with t in [tnear, tfar]. Returns 1 and fills hit, or 0 on a miss.
+ * Thread-safe after commit. */
+int rel_bvh_intersect(const rel_bvh *bvh, const float org[3], const float dir[3], float tnear,
+                      float tfar, rel_bvh_hit *hit);
+
+#endif

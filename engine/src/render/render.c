@@ -1,0 +1,262 @@
+/* rel_render: argument checks, per-render set-up, tiles over a pool of worker threads, progress
+ * and cancellation. The albedo integrator shades each first hit. */
+#define _POSIX_C_SOURCE 200809L
+
+#include "camera.h"
+#include "filter.h"
+#include "integrator.h"
+#include "sampler.h"
+#include "trace.h"
+#include "../api/context.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+enum { TILE = 16, MAX_THREADS = 256 };
+
+typedef struct render_job {
+    rel_integrator_ctx ic;
+    const rel_render_desc *desc;
+    const rel_film *film;
+    rel_filter_table filter;
+    uint32_t tiles_x, tile_count;
+    atomic_uint next_tile;
+    atomic_ullong pixels_done;
+    atomic_int stop;
+    atomic_ullong camera_rays, traversals;
+    pthread_mutex_t lock;
+    pthread_cond_t finished;
+    uint32_t running;
+} render_job;
+
+static double now_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays,
+                         uint64_t *traversals)
+{
+    const rel_render_desc *desc = job->desc;
+    uint32_t h = rel_hash_pixel(x, y, desc->seed);
+    double ox = rel_unit_from_bits(h), oy = rel_unit_from_bits(rel_hash_u32(h));
+    int centre_only = desc->samples == 1 && desc->filter_width == 0.0;
+    double sum[4] = {0.0, 0.0, 0.0, 0.0};
+    rel_sample_passes passes;
+    for (uint32_t s = 0; s < desc->samples; s++) {
+        double dx = 0.0, dy = 0.0;
+        if (!centre_only) {
+            double u, v;
+            rel_r2_point(s, ox, oy, &u, &v);
+            dx = rel_filter_sample(&job->filter, u);
+            dy = rel_filter_sample(&job->filter, v);
+        }
+        float rgba[4];
+        rel_albedo_sample(&job->ic, (double)x + 0.5 + dx, (double)y + 0.5 + dy, rgba,
+                          s == 0 ? &passes : NULL, traversals);
+        for (int c = 0; c < 4; c++)
+            sum[c] += rgba[c];
+    }
+    *rays += desc->samples;
+    size_t idx = (size_t)y * desc->width + x;
+    const rel_film *film = job->film;
+    for (int c = 0; c < 4; c++)
+        film->rgba[4 * idx + c] = (float)(sum[c] / desc->samples);
+    if (film->depth)
+        film->depth[idx] = passes.depth;
+    if (film->normal)
+        memcpy(&film->normal[3 * idx], passes.normal, sizeof passes.normal);
+    if (film->doppler)
+        film->doppler[idx] = passes.doppler;
+    if (film->emission_time)
+        film->emission_time[idx] = passes.emission_time;
+}
+
+static void *worker(void *arg)
+{
+    render_job *job = arg;
+    const rel_render_desc *desc = job->desc;
+    uint64_t rays = 0, traversals = 0;
+    for (;;) {
+        if (atomic_load_explicit(&job->stop, memory_order_relaxed))
+            break;
+        uint32_t t = atomic_fetch_add(&job->next_tile, 1);
+        if (t >= job->tile_count)
+            break;
+        uint32_t x0 = (t % job->tiles_x) * TILE, y0 = (t / job->tiles_x) * TILE;
+        uint32_t x1 = x0 + TILE < desc->width ? x0 + TILE : desc->width;
+        uint32_t y1 = y0 + TILE < desc->height ? y0 + TILE : desc->height;
+        for (uint32_t y = y0; y < y1; y++) {
+            /* Checked per pixel: a pixel takes at most samples x groups traversals, so a
+             * cancel is seen within one pixel's work. */
+            for (uint32_t x = x0; x < x1; x++) {
+                if (atomic_load_explicit(&job->stop, memory_order_relaxed))
+                    goto out;
+                render_pixel(job, x, y, &rays, &traversals);
+            }
+            atomic_fetch_add_explicit(&job->pixels_done, x1 - x0, memory_order_relaxed);
+        }
+    }
+out:
+    atomic_fetch_add(&job->camera_rays, rays);
+    atomic_fetch_add(&job->traversals, traversals);
+    pthread_mutex_lock(&job->lock);
+    job->running--;
+    pthread_cond_signal(&job->finished);
+    pthread_mutex_unlock(&job->lock);
+    return NULL;
+}
+
+static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const rel_film *film)
+{
+    if (d->width == 0 || d->height == 0 || d->width > 65536 || d->height > 65536)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: resolution %ux%u is outside 1..65536", d->width, d->height);
+    if (d->samples == 0 || d->samples > (1u << 24))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: samples must be in 1..16777216 (got %u)", d->samples);
+    if (d->integrator != REL_INTEGRATOR_ALBEDO)
+        return rel_report(ctx, REL_ERROR_UNSUPPORTED, "render: integrator %d is not available",
+                          (int)d->integrator);
+    if (d->filter != REL_FILTER_BOX && d->filter != REL_FILTER_BLACKMAN_HARRIS)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: unknown pixel filter %d",
+                          (int)d->filter);
+    if (!(d->filter_width >= 0.0 && d->filter_width <= 16.0))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: filter width must be in [0, 16] pixels (got %g)",
+                          d->filter_width);
+    for (int c = 0; c < 3; c++)
+        if (!isfinite(d->background[c]))
+            return rel_report(ctx, REL_ERROR_NOT_FINITE, "render: background colour is not finite");
+    if (!film || !film->rgba)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: film.rgba must not be NULL");
+    return REL_OK;
+}
+
+static uint32_t thread_count(const rel_render_desc *d)
+{
+    long n = d->threads ? (long)d->threads : sysconf(_SC_NPROCESSORS_ONLN);
+    if (n < 1)
+        n = 1;
+    if (n > MAX_THREADS)
+        n = MAX_THREADS;
+    return (uint32_t)n;
+}
+
+/* Waits for the workers, reporting progress about every 20 ms and honouring cancellation. */
+static int monitor(render_job *job, const rel_render_desc *desc, double total)
+{
+    int cancelled = 0;
+    pthread_mutex_lock(&job->lock);
+    while (job->running > 0) {
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        ts.tv_nsec += 20 * 1000 * 1000;
+        if (ts.tv_nsec >= 1000000000L) {
+            ts.tv_sec++;
+            ts.tv_nsec -= 1000000000L;
+        }
+        int rc = pthread_cond_timedwait(&job->finished, &job->lock, &ts);
+        if (rc != ETIMEDOUT || job->running == 0)
+            continue;
+        pthread_mutex_unlock(&job->lock);
+        double done = (double)atomic_load(&job->pixels_done) / total;
+        int stop = desc->progress && desc->progress(desc->progress_user, done);
+        if (desc->cancel && *desc->cancel)
+            stop = 1;
+        if (stop && !cancelled) {
+            cancelled = 1;
+            atomic_store(&job->stop, 1);
+        }
+        pthread_mutex_lock(&job->lock);
+    }
+    pthread_mutex_unlock(&job->lock);
+    return cancelled;
+}
+
+rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
+                      const rel_render_desc *desc, const rel_film *film, rel_render_stats *stats)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!camera_desc || !desc)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_render: camera and render descriptions must not be NULL");
+    double t_start = now_seconds();
+    rel_result r = check_desc(ctx, desc, film);
+    if (r != REL_OK)
+        return r;
+    render_job job;
+    memset(&job, 0, sizeof job);
+    char err[256];
+    r = rel_camera_init(&job.ic.camera, camera_desc, desc->width, desc->height,
+                        desc->pixel_aspect_x, desc->pixel_aspect_y, err, sizeof err);
+    if (r != REL_OK)
+        return rel_report(ctx, r, "%s", err);
+    r = rel_scene_prepare(scene);
+    if (r == REL_OK && !desc->light_delay)
+        r = rel_scene_prepare_classical(scene);
+    if (r != REL_OK)
+        return r;
+    r = rel_tracer_init(&job.ic.tracer, scene, &job.ic.camera.frame, !desc->light_delay);
+    if (r != REL_OK)
+        return r;
+    job.ic.scene = scene;
+    job.ic.desc = desc;
+    job.desc = desc;
+    job.film = film;
+    rel_filter_table_init(&job.filter, desc->filter, desc->filter_width);
+    job.tiles_x = (desc->width + TILE - 1) / TILE;
+    job.tile_count = job.tiles_x * ((desc->height + TILE - 1) / TILE);
+    pthread_mutex_init(&job.lock, NULL);
+    pthread_cond_init(&job.finished, NULL);
+
+    uint32_t wanted = thread_count(desc), started = 0;
+    pthread_t threads[MAX_THREADS];
+    pthread_mutex_lock(&job.lock);
+    for (uint32_t i = 0; i < wanted; i++) {
+        job.running++;
+        if (pthread_create(&threads[started], NULL, worker, &job) != 0) {
+            job.running--;
+            break;
+        }
+        started++;
+    }
+    pthread_mutex_unlock(&job.lock);
+    int cancelled = 0;
+    if (started == 0) {
+        /* No thread could be started: render on this thread, without progress reports. */
+        job.running = 1;
+        worker(&job);
+    } else {
+        cancelled = monitor(&job, desc, (double)desc->width * desc->height);
+        for (uint32_t i = 0; i < started; i++)
+            pthread_join(threads[i], NULL);
+    }
+    /* The final report always says 1.0 for a finished render; a cancel request arriving now
+     * has nothing left to stop. */
+    if (!cancelled && desc->progress)
+        (void)desc->progress(desc->progress_user, 1.0);
+    pthread_cond_destroy(&job.finished);
+    pthread_mutex_destroy(&job.lock);
+    rel_tracer_release(&job.ic.tracer);
+    if (stats) {
+        stats->motion_groups = scene->group_count;
+        stats->threads = started ? started : 1;
+        stats->camera_rays = atomic_load(&job.camera_rays);
+        stats->group_traversals = atomic_load(&job.traversals);
+        stats->seconds = now_seconds() - t_start;
+    }
+    if (cancelled)
+        return rel_report(ctx, REL_ERROR_CANCELLED, "render cancelled");
+    return REL_OK;
+}

@@ -1,0 +1,105 @@
+/* Multiple-frame intersection with double-precision re-centring. */
+#include "trace.h"
+#include "../api/context.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, const rel_frame *source,
+                           int classical)
+{
+    tr->scene = scene;
+    tr->classical = classical;
+    tr->source = *source;
+    tr->group_count = scene->group_count;
+    tr->groups = NULL;
+    if (scene->group_count == 0)
+        return REL_OK;
+    tr->groups = calloc(scene->group_count, sizeof(rel_trace_group));
+    if (!tr->groups)
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
+    for (uint32_t i = 0; i < scene->group_count; i++) {
+        rel_trace_group *tg = &tr->groups[i];
+        const rel_group *g = &scene->groups[i];
+        tg->group = g;
+        tg->geom = classical ? &g->classical : &g->rest;
+        tg->map = rel_frame_map_between(source, &g->frame);
+        tg->galilean_v = rel_v3_sub(source->boost.u, g->frame.boost.u);
+        tg->galilean_t = source->origin.t - g->frame.origin.t;
+    }
+    return REL_OK;
+}
+
+void rel_tracer_release(rel_tracer *tr)
+{
+    free(tr->groups);
+    tr->groups = NULL;
+}
+
+int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *traversals)
+{
+    double best = ray->s_max;
+    int found = 0;
+    for (uint32_t gi = 0; gi < tr->group_count; gi++) {
+        const rel_trace_group *tg = &tr->groups[gi];
+        rel_vec3 o, d;
+        double stretch;
+        if (tr->classical) {
+            /* Galilean coordinates of the group at the ray's origin time: the source frame's
+             * point x is at x + (O_src - O_grp) + (v_src - v_grp) t in the group's coordinates,
+             * and light is instantaneous, so directions and parameters are unchanged. */
+            o = rel_v3_add(ray->origin.x, tg->map.shift_x);
+            o = rel_v3_madd(o, tr->source.boost.u, ray->origin.t);
+            o = rel_v3_madd(o, tg->group->frame.boost.u, -(ray->origin.t + tg->galilean_t));
+            d = ray->dir;
+            stretch = 1.0;
+        } else {
+            o = rel_frame_map_event(&tg->map, ray->origin).x;
+            d = rel_frame_map_backward_dir(&tg->map, ray->dir, &stretch);
+        }
+        /* Re-centre on the group's bounding sphere in double precision: the closest-approach
+         * offset q is formed without the cancellation of |o - c|^2 - r^2. */
+        const rel_group_geometry *geom = tg->geom;
+        rel_vec3 rel = rel_v3_sub(o, geom->centre);
+        double b = rel_v3_dot(rel, d);
+        rel_vec3 q = rel_v3_madd(rel, d, -b);
+        double disc = geom->radius * geom->radius - rel_v3_dot(q, q);
+        if (!(disc >= 0.0))
+            continue;
+        double h = sqrt(disc);
+        double s_lo = fmax(-b - h, ray->s_min * stretch);
+        double s_hi = fmin(-b + h, best * stretch);
+        if (!(s_lo <= s_hi))
+            continue;
+        rel_vec3 start = rel_v3_madd(rel, d, s_lo);
+        float org[3] = {(float)start.x, (float)start.y, (float)start.z};
+        float dir[3] = {(float)d.x, (float)d.y, (float)d.z};
+        float tfar = nextafterf((float)(s_hi - s_lo), INFINITY);
+        rel_bvh_hit bh;
+        (*traversals)++;
+        if (!rel_bvh_intersect(geom->bvh, org, dir, 0.0f, tfar, &bh))
+            continue;
+        double s_src = (s_lo + (double)bh.t) / stretch;
+        if (!(s_src < best) || s_src < ray->s_min)
+            continue;
+        best = s_src;
+        found = 1;
+        hit->s = s_src;
+        hit->group = gi;
+        hit->mesh = tg->group->meshes[bh.set];
+        hit->prim = bh.prim;
+        hit->u = bh.u;
+        hit->v = bh.v;
+        hit->dir_group = d;
+        hit->stretch = stretch;
+    }
+    if (!found)
+        return 0;
+    /* The hit event's lab time: in the source frame the event is (x + s d, t - s). */
+    rel_event src = {rel_v3_madd(ray->origin.x, ray->dir, hit->s), ray->origin.t - hit->s};
+    if (tr->classical)
+        hit->t_lab = ray->origin.t + tr->source.origin.t;
+    else
+        hit->t_lab = rel_frame_to_lab(&tr->source, src).t;
+    return 1;
+}

@@ -1,0 +1,50 @@
+/* Relativistic intersection across motion groups (Hsiung and Thibadeau's multiple-frame
+ * intersection, with frames composed through the lab). A backward ray given in a source frame is
+ * mapped into every group's coordinates, intersected there, and the nearest hit wins. */
+#ifndef REL_RENDER_TRACE_H
+#define REL_RENDER_TRACE_H
+
+#include "../scene/scene.h"
+
+/* Per render and per group: how rays of the source frame reach the group's coordinates. */
+typedef struct rel_trace_group {
+    const rel_group *group;
+    const rel_group_geometry *geom;
+    rel_frame_map map;      /* source frame to the group's rest frame (relativistic mode) */
+    rel_vec3 galilean_v;    /* classical mode: source velocity minus group velocity */
+    double galilean_t;      /* classical mode: group time offset (source origin minus group) */
+} rel_trace_group;
+
+typedef struct rel_tracer {
+    const struct rel_scene_s *scene;
+    int classical;          /* 1: Galilean snapshot, infinite speed of light */
+    rel_trace_group *groups;
+    uint32_t group_count;
+    rel_frame source;       /* the frame rays are given in */
+} rel_tracer;
+
+/* A backward ray in the source frame: events (origin.x + s dir, origin.t - s), s in [s_min, s_max]. */
+typedef struct rel_ray {
+    rel_event origin;
+    rel_vec3 dir;
+    double s_min, s_max;
+} rel_ray;
+
+typedef struct rel_hit {
+    double s;               /* source-frame ray parameter of the hit */
+    uint32_t group, mesh, prim;
+    float u, v;             /* barycentrics */
+    rel_vec3 dir_group;     /* ray direction in the group's coordinates */
+    double stretch;         /* group parameter per source parameter = 1 / Doppler factor */
+    double t_lab;           /* lab time of the hit event */
+} rel_hit;
+
+/* Sets up a tracer for rays given in frame `source` (velocity source->boost.u). */
+rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, const rel_frame *source,
+                           int classical);
+void rel_tracer_release(rel_tracer *tr);
+
+/* Finds the nearest hit. Returns 1 on a hit. *traversals counts backend traversals. */
+int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *traversals);
+
+#endif

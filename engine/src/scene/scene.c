@@ -1,0 +1,384 @@
+/* Scene construction with full argument checks, and the motion-group build. */
+#include "scene.h"
+#include "../api/context.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static char *dup_name(const char *name)
+{
+    const char *src = name ? name : "(unnamed)";
+    size_t n = strlen(src) + 1;
+    char *s = malloc(n);
+    if (s)
+        memcpy(s, src, n);
+    return s;
+}
+
+static int grow(void **array, uint32_t *capacity, uint32_t count, size_t elem)
+{
+    if (count < *capacity)
+        return 0;
+    uint32_t cap = *capacity ? *capacity * 2 : 8;
+    void *p = realloc(*array, (size_t)cap * elem);
+    if (!p)
+        return -1;
+    *array = p;
+    *capacity = cap;
+    return 0;
+}
+
+static void geometry_release(rel_group_geometry *g)
+{
+    rel_bvh_destroy(g->bvh);
+    g->bvh = NULL;
+}
+
+static void groups_release(rel_scene_t scene)
+{
+    for (uint32_t i = 0; i < scene->group_count; i++) {
+        rel_group *g = &scene->groups[i];
+        if (g->classical_built && !g->at_rest)
+            geometry_release(&g->classical);
+        geometry_release(&g->rest);
+        free(g->meshes);
+    }
+    free(scene->groups);
+    scene->groups = NULL;
+    scene->group_count = 0;
+    scene->prepared = 0;
+}
+
+rel_result rel_scene_create(rel_context_t ctx, rel_scene_t *out)
+{
+    if (!out)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "rel_scene_create: out is NULL");
+    *out = NULL;
+    if (!ctx)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_scene_t s = calloc(1, sizeof *s);
+    if (!s)
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory creating a scene");
+    s->ctx = ctx;
+    *out = s;
+    return REL_OK;
+}
+
+void rel_scene_destroy(rel_scene_t scene)
+{
+    if (!scene)
+        return;
+    groups_release(scene);
+    for (uint32_t i = 0; i < scene->material_count; i++)
+        free(scene->materials[i].name);
+    free(scene->materials);
+    for (uint32_t i = 0; i < scene->mesh_count; i++) {
+        rel_mesh *m = &scene->meshes[i];
+        free(m->name);
+        free(m->positions);
+        free(m->indices);
+        free(m->corner_normals);
+        free(m->corner_uvs);
+        free(m->material_indices);
+    }
+    free(scene->meshes);
+    free(scene);
+}
+
+rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *desc,
+                                  uint32_t *out_index)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!desc || !out_index)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_scene_add_material: desc and out_index must not be NULL");
+    const char *name = desc->name ? desc->name : "(unnamed)";
+    for (int c = 0; c < 3; c++) {
+        if (!isfinite(desc->base_color[c]))
+            return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                              "material '%s': base colour component %d is not finite", name, c);
+        if (desc->base_color[c] < 0.0f)
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': base colour component %d is negative (%g)", name,
+                              c, (double)desc->base_color[c]);
+    }
+    if (grow((void **)&scene->materials, &scene->material_capacity, scene->material_count,
+             sizeof(rel_material)))
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
+    rel_material *m = &scene->materials[scene->material_count];
+    m->name = dup_name(desc->name);
+    if (!m->name)
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
+    memcpy(m->base_color, desc->base_color, sizeof m->base_color);
+    *out_index = scene->material_count++;
+    return REL_OK;
+}
+
+static int floats_finite(const float *v, size_t n, size_t *bad)
+{
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(v[i])) {
+            *bad = i;
+            return 0;
+        }
+    return 1;
+}
+
+static void *copy_array(const void *src, size_t count, size_t elem)
+{
+    void *p = malloc(count * elem);
+    if (p)
+        memcpy(p, src, count * elem);
+    return p;
+}
+
+/* Checks everything about a mesh description; returns REL_OK or a reported error. */
+static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const char *name)
+{
+    rel_context_t ctx = scene->ctx;
+    if (!d->positions || d->vertex_count == 0 || !d->indices || d->triangle_count == 0)
+        return rel_report(ctx, REL_ERROR_EMPTY_MESH, "mesh '%s': no vertices or no triangles",
+                          name);
+    if (d->vertex_count > UINT32_MAX || d->triangle_count > UINT32_MAX / 3)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': too many elements", name);
+    rel_vec3 v = rel_v3(d->velocity[0], d->velocity[1], d->velocity[2]);
+    if (!rel_v3_is_finite(v))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': velocity is not finite", name);
+    double speed = rel_v3_length(v);
+    if (!(speed < 1.0))
+        return rel_report(ctx, REL_ERROR_SUPERLUMINAL,
+                          "mesh '%s': speed %.17g c is not below the speed of light", name, speed);
+    if (!isfinite(d->anchor[0]) || !isfinite(d->anchor[1]) || !isfinite(d->anchor[2]) ||
+        !isfinite(d->reference_time))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': anchor or reference time is not finite", name);
+    size_t bad;
+    if (!floats_finite(d->positions, d->vertex_count * 3, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': vertex %zu has a NaN or infinite coordinate", name, bad / 3);
+    for (size_t i = 0; i < d->triangle_count * 3; i++)
+        if (d->indices[i] >= d->vertex_count)
+            return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                              "mesh '%s': triangle %zu uses vertex %u but the mesh has %zu", name,
+                              i / 3, d->indices[i], d->vertex_count);
+    if (d->corner_normals && !floats_finite(d->corner_normals, d->triangle_count * 9, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': the normal of triangle %zu is not finite", name, bad / 9);
+    if (d->corner_uvs && !floats_finite(d->corner_uvs, d->triangle_count * 6, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': the UV of triangle %zu is not finite", name, bad / 6);
+    if (d->material_indices) {
+        for (size_t i = 0; i < d->triangle_count; i++)
+            if (d->material_indices[i] >= scene->material_count)
+                return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                                  "mesh '%s': triangle %zu uses material %u but the scene has %u",
+                                  name, i, d->material_indices[i], scene->material_count);
+    } else if (d->material_index >= scene->material_count) {
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "mesh '%s': material %u does not exist (the scene has %u)", name,
+                          d->material_index, scene->material_count);
+    }
+    return REL_OK;
+}
+
+rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_t *out_mesh_index)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!d)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "rel_scene_add_mesh: desc is NULL");
+    const char *name = d->name ? d->name : "(unnamed)";
+    rel_result r = check_mesh(scene, d, name);
+    if (r != REL_OK)
+        return r;
+    if (grow((void **)&scene->meshes, &scene->mesh_capacity, scene->mesh_count, sizeof(rel_mesh)))
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
+    rel_mesh m;
+    memset(&m, 0, sizeof m);
+    m.vertex_count = d->vertex_count;
+    m.triangle_count = d->triangle_count;
+    m.name = dup_name(d->name);
+    m.positions = copy_array(d->positions, d->vertex_count * 3, sizeof(float));
+    m.indices = copy_array(d->indices, d->triangle_count * 3, sizeof(uint32_t));
+    m.material_indices = malloc(d->triangle_count * sizeof(uint32_t));
+    if (d->corner_normals)
+        m.corner_normals = copy_array(d->corner_normals, d->triangle_count * 9, sizeof(float));
+    if (d->corner_uvs)
+        m.corner_uvs = copy_array(d->corner_uvs, d->triangle_count * 6, sizeof(float));
+    if (!m.name || !m.positions || !m.indices || !m.material_indices ||
+        (d->corner_normals && !m.corner_normals) || (d->corner_uvs && !m.corner_uvs)) {
+        free(m.name);
+        free(m.positions);
+        free(m.indices);
+        free(m.material_indices);
+        free(m.corner_normals);
+        free(m.corner_uvs);
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
+    }
+    for (size_t i = 0; i < d->triangle_count; i++)
+        m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
+    /* Adding 0.0 turns -0.0 into +0.0, so that velocities equal as numbers share a group. */
+    m.velocity = rel_v3(d->velocity[0] + 0.0, d->velocity[1] + 0.0, d->velocity[2] + 0.0);
+    m.anchor = rel_v3(d->anchor[0], d->anchor[1], d->anchor[2]);
+    m.reference_time = d->reference_time;
+    scene->meshes[scene->mesh_count] = m;
+    if (out_mesh_index)
+        *out_mesh_index = scene->mesh_count;
+    scene->mesh_count++;
+    groups_release(scene);
+    return REL_OK;
+}
+
+/* Position of mesh m's anchor in coordinates where the group origin sits at 0: in the rest frame
+ * (classical = 0) the boosted anchor event; in Galilean coordinates at the group's reference time
+ * the anchor moved back by u (t_mesh - t_group). */
+static rel_vec3 anchor_in_group(const rel_group *g, const rel_mesh *m, int classical)
+{
+    rel_event a = {m->anchor, m->reference_time};
+    if (!classical)
+        return rel_frame_from_lab(&g->frame, a).x;
+    rel_vec3 rel = rel_v3_sub(m->anchor, g->frame.origin.x);
+    return rel_v3_madd(rel, g->frame.boost.u, -(m->reference_time - g->frame.origin.t));
+}
+
+/* Builds one geometry of a group: vertex = anchor_in_group + (p - anchor), in double, then stored
+ * in single precision relative to the bounding-sphere centre. */
+static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
+                                 rel_group_geometry *out)
+{
+    rel_context_t ctx = scene->ctx;
+    char err[256];
+    rel_vec3 lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX), hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
+    size_t max_vertices = 0;
+    for (uint32_t k = 0; k < g->mesh_count; k++) {
+        const rel_mesh *m = &scene->meshes[g->meshes[k]];
+        rel_vec3 a = anchor_in_group(g, m, classical);
+        if (m->vertex_count > max_vertices)
+            max_vertices = m->vertex_count;
+        for (size_t i = 0; i < m->vertex_count; i++) {
+            const float *p = &m->positions[3 * i];
+            rel_vec3 v = rel_v3(a.x + ((double)p[0] - m->anchor.x), a.y + ((double)p[1] - m->anchor.y),
+                                a.z + ((double)p[2] - m->anchor.z));
+            lo = rel_v3(fmin(lo.x, v.x), fmin(lo.y, v.y), fmin(lo.z, v.z));
+            hi = rel_v3(fmax(hi.x, v.x), fmax(hi.y, v.y), fmax(hi.z, v.z));
+        }
+    }
+    out->centre = rel_v3_scale(rel_v3_add(lo, hi), 0.5);
+    out->radius = 0.5 * rel_v3_length(rel_v3_sub(hi, lo));
+    float *buf = malloc(max_vertices * 3 * sizeof(float));
+    if (!buf)
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building a motion group");
+    if (rel_bvh_create(ctx->bvh_device, &out->bvh, err, sizeof err)) {
+        free(buf);
+        return rel_report(ctx, REL_ERROR_BACKEND, "%s", err);
+    }
+    double max_dev = 0.0;
+    for (uint32_t k = 0; k < g->mesh_count; k++) {
+        const rel_mesh *m = &scene->meshes[g->meshes[k]];
+        rel_vec3 a = anchor_in_group(g, m, classical);
+        for (size_t i = 0; i < m->vertex_count; i++) {
+            const float *p = &m->positions[3 * i];
+            double v[3] = {a.x + ((double)p[0] - m->anchor.x), a.y + ((double)p[1] - m->anchor.y),
+                           a.z + ((double)p[2] - m->anchor.z)};
+            double c[3] = {out->centre.x, out->centre.y, out->centre.z};
+            for (int j = 0; j < 3; j++) {
+                buf[3 * i + j] = (float)(v[j] - c[j]);
+                double dev = fabs((double)buf[3 * i + j] - (v[j] - c[j]));
+                if (dev > max_dev)
+                    max_dev = dev;
+            }
+        }
+        if (rel_bvh_add_triangles(out->bvh, buf, m->vertex_count, m->indices, m->triangle_count,
+                                  err, sizeof err)) {
+            free(buf);
+            geometry_release(out);
+            return rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", m->name, err);
+        }
+    }
+    free(buf);
+    /* Pad the sphere by the largest single-precision rounding of any vertex, and a little more
+     * for the rounding of the sphere test itself, so that no stored triangle pokes out. */
+    out->radius += 2.0 * max_dev * sqrt(3.0) + out->radius * 1e-9 + 1e-30;
+    if (rel_bvh_commit(out->bvh, err, sizeof err)) {
+        geometry_release(out);
+        return rel_report(ctx, REL_ERROR_BACKEND, "%s", err);
+    }
+    return REL_OK;
+}
+
+static int same_velocity(rel_vec3 a, rel_vec3 b)
+{
+    return a.x == b.x && a.y == b.y && a.z == b.z;
+}
+
+rel_result rel_scene_prepare(rel_scene_t scene)
+{
+    if (scene->prepared)
+        return REL_OK;
+    groups_release(scene);
+    rel_context_t ctx = scene->ctx;
+    if (scene->mesh_count == 0) {
+        scene->prepared = 1;
+        return REL_OK;
+    }
+    scene->groups = calloc(scene->mesh_count, sizeof(rel_group));
+    if (!scene->groups)
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory grouping meshes");
+    /* Group by exact velocity. Quadratic in the number of groups, which is small next to the
+     * geometry build it precedes. */
+    for (uint32_t i = 0; i < scene->mesh_count; i++) {
+        rel_mesh *m = &scene->meshes[i];
+        uint32_t gi = 0;
+        while (gi < scene->group_count && !same_velocity(scene->groups[gi].frame.boost.u, m->velocity))
+            gi++;
+        rel_group *g = &scene->groups[gi];
+        if (gi == scene->group_count) {
+            scene->group_count++;
+            rel_boost_init(&g->frame.boost, m->velocity);
+            g->frame.origin.x = m->anchor;
+            g->frame.origin.t = m->reference_time;
+            g->at_rest = m->velocity.x == 0.0 && m->velocity.y == 0.0 && m->velocity.z == 0.0;
+            g->meshes = malloc(scene->mesh_count * sizeof(uint32_t));
+            if (!g->meshes) {
+                groups_release(scene);
+                return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory grouping meshes");
+            }
+        }
+        m->group = gi;
+        g->meshes[g->mesh_count++] = i;
+    }
+    for (uint32_t gi = 0; gi < scene->group_count; gi++) {
+        rel_group *g = &scene->groups[gi];
+        rel_result r = build_geometry(scene, g, 0, &g->rest);
+        if (r != REL_OK) {
+            groups_release(scene);
+            return r;
+        }
+        if (g->at_rest) {
+            /* At rest the rest frame and Galilean coordinates coincide exactly. */
+            g->classical = g->rest;
+            g->classical_built = 1;
+        }
+    }
+    scene->prepared = 1;
+    return REL_OK;
+}
+
+rel_result rel_scene_prepare_classical(rel_scene_t scene)
+{
+    for (uint32_t gi = 0; gi < scene->group_count; gi++) {
+        rel_group *g = &scene->groups[gi];
+        if (g->classical_built)
+            continue;
+        rel_result r = build_geometry(scene, g, 1, &g->classical);
+        if (r != REL_OK)
+            return r;
+        g->classical_built = 1;
+    }
+    return REL_OK;
+}

@@ -1,0 +1,65 @@
+/* Scenes: materials, meshes, and the motion groups built from them before rendering. */
+#ifndef REL_SCENE_SCENE_H
+#define REL_SCENE_SCENE_H
+
+#include "relativistic.h"
+#include "../backend/bvh.h"
+#include "../physics/lorentz.h"
+
+typedef struct rel_material {
+    char *name;
+    float base_color[3];
+} rel_material;
+
+typedef struct rel_mesh {
+    char *name;
+    float *positions;          /* vertex_count * 3, proper shape as posed at reference_time */
+    uint32_t *indices;         /* triangle_count * 3 */
+    float *corner_normals;     /* NULL or triangle_count * 9 */
+    float *corner_uvs;         /* NULL or triangle_count * 6 */
+    uint32_t *material_indices;/* triangle_count */
+    size_t vertex_count, triangle_count;
+    rel_vec3 velocity;
+    rel_vec3 anchor;
+    double reference_time;
+    uint32_t group;            /* assigned by rel_scene_prepare */
+} rel_mesh;
+
+/* The triangles of one motion group in one set of coordinates, stored in single precision
+ * relative to `centre` so that traversal happens near the origin whatever the coordinates. */
+typedef struct rel_group_geometry {
+    rel_bvh *bvh;        /* set i of the bvh is the group's i-th mesh */
+    rel_vec3 centre;     /* centre of the bounding sphere, in the group's coordinates */
+    double radius;       /* bounding-sphere radius, padded to cover single-precision rounding */
+} rel_group_geometry;
+
+typedef struct rel_group {
+    rel_frame frame;          /* rest frame: boost by the velocity, origin at the first anchor */
+    uint32_t *meshes;         /* scene mesh indices */
+    uint32_t mesh_count;
+    int at_rest;              /* velocity exactly zero: the rest frame is the lab, translated */
+    rel_group_geometry rest;  /* coordinates of the rest frame */
+    rel_group_geometry classical; /* Galilean coordinates (proper shape moved rigidly); built on
+                                     first use; equal to `rest` for a group at rest */
+    int classical_built;
+} rel_group;
+
+struct rel_scene_s {
+    rel_context_t ctx;
+    rel_material *materials;
+    uint32_t material_count, material_capacity;
+    rel_mesh *meshes;
+    uint32_t mesh_count, mesh_capacity;
+    rel_group *groups;
+    uint32_t group_count;
+    int prepared;             /* groups and rest geometry match the meshes */
+};
+
+/* Groups the meshes by velocity and builds every group's rest-frame geometry, if not done since
+ * the last change. */
+rel_result rel_scene_prepare(rel_scene_t scene);
+
+/* Builds the classical geometry of every group, if not yet built. Requires a prepared scene. */
+rel_result rel_scene_prepare_classical(rel_scene_t scene);
+
+#endif
