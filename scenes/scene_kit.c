@@ -5,15 +5,17 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The object's origin is its centre: vertices are object coordinates, the centre a translation. */
 static void set_common(rel_mesh_desc *m, const double centre[3])
 {
-    memcpy(m->anchor, centre, 3 * sizeof(double));
+    for (int i = 0; i < 3; i++)
+        m->matrix_world[4 * i + 3] = centre[i];
 }
 
 int scene_kit_checkered_cube(rel_mesh_desc *m, const double centre[3], double half, int n,
                              uint32_t mat_a, uint32_t mat_b)
 {
-    memset(m, 0, sizeof *m);
+    rel_mesh_desc_default(m);
     size_t verts = 6 * (size_t)(n + 1) * (n + 1), tris = 6 * (size_t)n * n * 2;
     float *pos = malloc(verts * 3 * sizeof(float));
     uint32_t *idx = malloc(tris * 3 * sizeof(uint32_t));
@@ -39,7 +41,7 @@ int scene_kit_checkered_cube(rel_mesh_desc *m, const double centre[3], double ha
                 p[b] = s * half * (2.0 * i / n - 1.0);
                 p[c] = half * (2.0 * j / n - 1.0);
                 for (int k = 0; k < 3; k++)
-                    pos[3 * v + k] = (float)(centre[k] + p[k]);
+                    pos[3 * v + k] = (float)p[k];
                 v++;
             }
         for (int j = 0; j < n; j++)
@@ -65,7 +67,7 @@ int scene_kit_checkered_cube(rel_mesh_desc *m, const double centre[3], double ha
 int scene_kit_uv_sphere(rel_mesh_desc *m, const double centre[3], double r, int segments,
                         uint32_t material)
 {
-    memset(m, 0, sizeof *m);
+    rel_mesh_desc_default(m);
     int rings = segments / 2;
     size_t verts = (size_t)(rings + 1) * (segments + 1);
     size_t tris = (size_t)rings * segments * 2;
@@ -87,7 +89,7 @@ int scene_kit_uv_sphere(rel_mesh_desc *m, const double centre[3], double r, int 
             double phi = 2.0 * 3.14159265358979323846 * i / segments;
             double n[3] = {sin(theta) * cos(phi), sin(theta) * sin(phi), cos(theta)};
             for (int k = 0; k < 3; k++) {
-                pos[3 * v + k] = (float)(centre[k] + r * n[k]);
+                pos[3 * v + k] = (float)(r * n[k]);
                 nrm[3 * v + k] = (float)n[k];
             }
             v++;
@@ -123,7 +125,7 @@ void scene_kit_mesh_free(rel_mesh_desc *m)
     free((void *)m->corner_normals);
     free((void *)m->corner_uvs);
     free((void *)m->material_indices);
-    memset(m, 0, sizeof *m);
+    rel_mesh_desc_default(m);
 }
 
 void scene_kit_look_at(double mtx[16], const double eye[3], const double target[3])

@@ -5,12 +5,12 @@
 
 #include "relativistic.h"
 
-/* A cube of half-size `half` centred on `centre` (also its anchor), each face divided into
+/* A cube of half-size `half` centred on `centre` (its origin), each face divided into
  * n x n squares whose material alternates between mat_a and mat_b like a checkerboard. */
 int scene_kit_checkered_cube(rel_mesh_desc *m, const double centre[3], double half, int n,
                              uint32_t mat_a, uint32_t mat_b);
 
-/* A UV sphere of radius r centred on `centre` (its anchor) with `segments` longitudes and
+/* A UV sphere of radius r centred on `centre` (its origin) with `segments` longitudes and
  * segments / 2 latitudes, with smooth corner normals. */
 int scene_kit_uv_sphere(rel_mesh_desc *m, const double centre[3], double r, int segments,
                         uint32_t material);

@@ -74,23 +74,28 @@ typedef struct rel_material_desc {
 REL_API rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *desc,
                                           uint32_t *out_index);
 
-/* A triangle mesh in its proper shape, in world coordinates as posed at lab time reference_time.
- * Its worldline: at lab time t the mesh is its pose moved by velocity * (t - reference_time), and
- * Lorentz-contracted along the velocity about `anchor` (the object's origin). */
+/* A triangle mesh in its proper shape: vertices in object coordinates, placed in the world by
+ * matrix_world as posed at lab time reference_time. Its worldline: at lab time t the object's
+ * origin (the translation of matrix_world) has moved by velocity * (t - reference_time); in the
+ * lab the shape is Lorentz-contracted along the velocity about that origin. */
 typedef struct rel_mesh_desc {
     const char *name;                /* used in messages; copied */
-    const float *positions;          /* vertex_count * 3 */
+    const float *positions;          /* vertex_count * 3, object coordinates */
     size_t vertex_count;
     const uint32_t *indices;         /* triangle_count * 3 vertex indices */
     size_t triangle_count;
-    const float *corner_normals;     /* optional: triangle_count * 3 * 3, one per corner */
+    const float *corner_normals;     /* optional: triangle_count * 3 * 3, one per corner, in
+                                        object coordinates */
     const float *corner_uvs;         /* optional: triangle_count * 3 * 2, one per corner */
     const uint32_t *material_indices;/* optional: triangle_count scene material indices */
     uint32_t material_index;         /* used when material_indices is NULL */
+    double matrix_world[16];         /* row-major 4x4, world from object, invertible affine */
     double velocity[3];              /* fraction of c, |velocity| < 1 */
-    double anchor[3];                /* world position about which the proper shape is posed */
     double reference_time;           /* lab time of the pose */
 } rel_mesh_desc;
+
+/* Fills desc with an empty mesh: identity transform, at rest, reference time 0. */
+REL_API void rel_mesh_desc_default(rel_mesh_desc *desc);
 
 /* Adds a mesh (copied). Meshes with bit-identical velocities share one motion group. */
 REL_API rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *desc,

@@ -21,6 +21,13 @@ void rel_camera_desc_default(rel_camera_desc *d)
     d->clip_end = 100.0;
 }
 
+void rel_mesh_desc_default(rel_mesh_desc *d)
+{
+    memset(d, 0, sizeof *d);
+    for (int i = 0; i < 4; i++)
+        d->matrix_world[5 * i] = 1.0;
+}
+
 void rel_render_desc_default(rel_render_desc *d)
 {
     memset(d, 0, sizeof *d);

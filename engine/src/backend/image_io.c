@@ -656,10 +656,11 @@ int rel_exr_read_channel(const char *path, const char *channel_name, uint32_t *w
          * NULL (which the API documents as "skip this channel") is not safe with OpenEXRCore 3.1:
          * for a file of exactly 3 or 4 half channels read into planar float, the library picks a
          * specialised unpacker that assumes all channels are filled and writes through the NULL
-         * pointers. So unwanted channels are decoded into a one-row sink, in their stored type
-         * (no conversion work, and the mixed output types keep the library on its general
-         * unpacker, which also handles subsampled channels) with a line stride of 0 so that
-         * every row lands on the same scratch row. */
+         * pointers. With every channel filled, any routine the library picks is valid. Unwanted
+         * channels go to a one-row sink with a line stride of 0, so every row lands on the same
+         * scratch row. They keep their stored type: that skips needless conversion and, for half
+         * files, mixes the output types so the library uses its general unpacker, the only one
+         * that copes with subsampled channels. */
         for (int16_t c = 0; c < decoder.channel_count; ++c) {
             exr_coding_channel_info_t *channel = &decoder.channels[c];
             int64_t first_row = (int64_t)cinfo.start_y - data_window.min.y;

@@ -4,7 +4,7 @@
 
 #include <string.h>
 
-/* Shading normal of a hit in the surface's rest frame, facing the incoming ray. */
+/* Shading normal of a hit in the surface's rest frame (world axes), facing the incoming ray. */
 static rel_vec3 hit_normal(const rel_mesh *m, const rel_hit *hit)
 {
     const uint32_t *ix = &m->indices[3 * hit->prim];
@@ -12,13 +12,14 @@ static rel_vec3 hit_normal(const rel_mesh *m, const rel_hit *hit)
                 *p2 = &m->positions[3 * ix[2]];
     rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
     rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
-    rel_vec3 ng = rel_v3_normalize(rel_v3_cross(e1, e2));
+    rel_vec3 ng = rel_v3_normalize(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)));
     rel_vec3 ns = ng;
     if (m->corner_normals) {
         const float *n = &m->corner_normals[9 * hit->prim];
         double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
         rel_vec3 s = rel_v3(w0 * n[0] + w1 * n[3] + w2 * n[6], w0 * n[1] + w1 * n[4] + w2 * n[7],
                             w0 * n[2] + w1 * n[5] + w2 * n[8]);
+        s = rel_mesh_normal_to_world(m, s);
         if (rel_v3_length(s) > 0.0)
             ns = rel_v3_normalize(s);
     }

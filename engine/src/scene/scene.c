@@ -152,10 +152,17 @@ static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const ch
     if (!(speed < 1.0))
         return rel_report(ctx, REL_ERROR_SUPERLUMINAL,
                           "mesh '%s': speed %.17g c is not below the speed of light", name, speed);
-    if (!isfinite(d->anchor[0]) || !isfinite(d->anchor[1]) || !isfinite(d->anchor[2]) ||
-        !isfinite(d->reference_time))
-        return rel_report(ctx, REL_ERROR_NOT_FINITE,
-                          "mesh '%s': anchor or reference time is not finite", name);
+    for (int i = 0; i < 16; i++)
+        if (!isfinite(d->matrix_world[i]))
+            return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': matrix_world is not finite",
+                              name);
+    if (d->matrix_world[12] != 0.0 || d->matrix_world[13] != 0.0 || d->matrix_world[14] != 0.0 ||
+        d->matrix_world[15] != 1.0)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "mesh '%s': matrix_world is not affine (last row must be 0 0 0 1)", name);
+    if (!isfinite(d->reference_time))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': reference time is not finite",
+                          name);
     size_t bad;
     if (!floats_finite(d->positions, d->vertex_count * 3, &bad))
         return rel_report(ctx, REL_ERROR_NOT_FINITE,
@@ -224,7 +231,33 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
         m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
     /* Adding 0.0 turns -0.0 into +0.0, so that velocities equal as numbers share a group. */
     m.velocity = rel_v3(d->velocity[0] + 0.0, d->velocity[1] + 0.0, d->velocity[2] + 0.0);
-    m.anchor = rel_v3(d->anchor[0], d->anchor[1], d->anchor[2]);
+    const double *w = d->matrix_world;
+    m.anchor = rel_v3(w[3], w[7], w[11]);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            m.linear[i][j] = w[4 * i + j];
+    /* The inverse transpose is the cofactor matrix divided by the determinant. */
+    const double (*a)[3] = m.linear;
+    double cof[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            int i1 = (i + 1) % 3, i2 = (i + 2) % 3, j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+            cof[i][j] = a[i1][j1] * a[i2][j2] - a[i1][j2] * a[i2][j1];
+        }
+    double det = a[0][0] * cof[0][0] + a[0][1] * cof[0][1] + a[0][2] * cof[0][2];
+    if (!(fabs(det) > 0.0) || !isfinite(1.0 / det)) {
+        free(m.name);
+        free(m.positions);
+        free(m.indices);
+        free(m.material_indices);
+        free(m.corner_normals);
+        free(m.corner_uvs);
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': matrix_world is singular",
+                          name);
+    }
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            m.normal_matrix[i][j] = cof[i][j] / det;
     m.reference_time = d->reference_time;
     scene->meshes[scene->mesh_count] = m;
     if (out_mesh_index)
@@ -246,7 +279,7 @@ static rel_vec3 anchor_in_group(const rel_group *g, const rel_mesh *m, int class
     return rel_v3_madd(rel, g->frame.boost.u, -(m->reference_time - g->frame.origin.t));
 }
 
-/* Builds one geometry of a group: vertex = anchor_in_group + (p - anchor), in double, then stored
+/* Builds one geometry of a group: vertex = anchor_in_group + linear * p, in double, then stored
  * in single precision relative to the bounding-sphere centre. */
 static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
                                  rel_group_geometry *out)
@@ -261,9 +294,7 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
         if (m->vertex_count > max_vertices)
             max_vertices = m->vertex_count;
         for (size_t i = 0; i < m->vertex_count; i++) {
-            const float *p = &m->positions[3 * i];
-            rel_vec3 v = rel_v3(a.x + ((double)p[0] - m->anchor.x), a.y + ((double)p[1] - m->anchor.y),
-                                a.z + ((double)p[2] - m->anchor.z));
+            rel_vec3 v = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
             lo = rel_v3(fmin(lo.x, v.x), fmin(lo.y, v.y), fmin(lo.z, v.z));
             hi = rel_v3(fmax(hi.x, v.x), fmax(hi.y, v.y), fmax(hi.z, v.z));
         }
@@ -282,9 +313,8 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
         const rel_mesh *m = &scene->meshes[g->meshes[k]];
         rel_vec3 a = anchor_in_group(g, m, classical);
         for (size_t i = 0; i < m->vertex_count; i++) {
-            const float *p = &m->positions[3 * i];
-            double v[3] = {a.x + ((double)p[0] - m->anchor.x), a.y + ((double)p[1] - m->anchor.y),
-                           a.z + ((double)p[2] - m->anchor.z)};
+            rel_vec3 vv = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
+            double v[3] = {vv.x, vv.y, vv.z};
             double c[3] = {out->centre.x, out->centre.y, out->centre.z};
             for (int j = 0; j < 3; j++) {
                 buf[3 * i + j] = (float)(v[j] - c[j]);

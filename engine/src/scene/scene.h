@@ -13,14 +13,16 @@ typedef struct rel_material {
 
 typedef struct rel_mesh {
     char *name;
-    float *positions;          /* vertex_count * 3, proper shape as posed at reference_time */
+    float *positions;          /* vertex_count * 3, object coordinates of the proper shape */
     uint32_t *indices;         /* triangle_count * 3 */
-    float *corner_normals;     /* NULL or triangle_count * 9 */
+    float *corner_normals;     /* NULL or triangle_count * 9, object coordinates */
     float *corner_uvs;         /* NULL or triangle_count * 6 */
     uint32_t *material_indices;/* triangle_count */
     size_t vertex_count, triangle_count;
+    double linear[3][3];       /* world from object, without the translation */
+    double normal_matrix[3][3];/* inverse transpose of linear: object normals to world */
     rel_vec3 velocity;
-    rel_vec3 anchor;
+    rel_vec3 anchor;           /* the object's origin in the world at reference_time */
     double reference_time;
     uint32_t group;            /* assigned by rel_scene_prepare */
 } rel_mesh;
@@ -61,5 +63,22 @@ rel_result rel_scene_prepare(rel_scene_t scene);
 
 /* Builds the classical geometry of every group, if not yet built. Requires a prepared scene. */
 rel_result rel_scene_prepare_classical(rel_scene_t scene);
+
+/* World-axes offset of an object-space point from the object's origin: linear * p. */
+static inline rel_vec3 rel_mesh_offset(const rel_mesh *m, const float *p)
+{
+    return rel_v3(m->linear[0][0] * p[0] + m->linear[0][1] * p[1] + m->linear[0][2] * p[2],
+                  m->linear[1][0] * p[0] + m->linear[1][1] * p[1] + m->linear[1][2] * p[2],
+                  m->linear[2][0] * p[0] + m->linear[2][1] * p[1] + m->linear[2][2] * p[2]);
+}
+
+/* An object-space normal in world axes (not normalised). */
+static inline rel_vec3 rel_mesh_normal_to_world(const rel_mesh *m, rel_vec3 n)
+{
+    const double (*a)[3] = m->normal_matrix;
+    return rel_v3(a[0][0] * n.x + a[0][1] * n.y + a[0][2] * n.z,
+                  a[1][0] * n.x + a[1][1] * n.y + a[1][2] * n.z,
+                  a[2][0] * n.x + a[2][1] * n.y + a[2][2] * n.z);
+}
 
 #endif
