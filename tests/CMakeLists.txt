@@ -1,1 +1,37 @@
+# C tests: one executable; every REL_TEST(suite, name) found in the sources is its own ctest case.
+set(REL_TEST_SOURCES
+  c/test_main.c
+  c/test_physics.c
+  c/test_render.c
+  c/test_api.c
+  c/render_util.c
+)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)
+  list(APPEND REL_TEST_SOURCES c/test_camera_framing.c)
+endif()
+add_executable(rel_tests ${REL_TEST_SOURCES})
+target_link_libraries(rel_tests PRIVATE relativistic_objects scene_kit m)
+target_include_directories(rel_tests PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)
+target_compile_options(rel_tests PRIVATE ${REL_WARNINGS} -Wno-missing-prototypes)
 
+foreach(src ${REL_TEST_SOURCES})
+  file(STRINGS ${src} lines REGEX "^REL_TEST\\(")
+  foreach(line ${lines})
+    string(REGEX REPLACE "^REL_TEST\\(([a-z_0-9]+), *([a-z_0-9]+)\\).*" "\\1.\\2" name "${line}")
+    add_test(NAME ${name} COMMAND rel_tests ${name})
+  endforeach()
+endforeach()
+
+# Camera framing against Blender itself: a headless Blender computes reference projections and
+# renders Cycles images of the same cameras; the C tests compare the engine's camera with them.
+find_program(BLENDER_EXECUTABLE blender REQUIRED)
+set(REL_CAMERA_REFERENCE ${CMAKE_CURRENT_BINARY_DIR}/camera_framing)
+add_test(NAME blender.camera_framing_reference
+  COMMAND ${BLENDER_EXECUTABLE} -b --factory-startup --python-exit-code 1
+          --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/camera_framing.py -- ${REL_CAMERA_REFERENCE})
+set_tests_properties(blender.camera_framing_reference PROPERTIES FIXTURES_SETUP camera_reference
+  TIMEOUT 600)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)
+set_tests_properties(camera.blender_projection camera.cycles_masks PROPERTIES
+  FIXTURES_REQUIRED camera_reference ENVIRONMENT REL_CAMERA_REFERENCE=${REL_CAMERA_REFERENCE})
+endif()

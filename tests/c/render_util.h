@@ -1,0 +1,39 @@
+/* Shared helpers for render tests: a film with every pass, an independent pinhole model for the
+ * default test camera, and a quiet error callback that counts messages. */
+#ifndef REL_TEST_RENDER_UTIL_H
+#define REL_TEST_RENDER_UTIL_H
+
+#include "relativistic.h"
+
+#include <stddef.h>
+
+typedef struct test_film {
+    uint32_t width, height;
+    rel_film film;
+} test_film;
+
+/* Allocates a film with every pass; returns 0 on success. */
+int test_film_alloc(test_film *f, uint32_t width, uint32_t height);
+void test_film_free(test_film *f);
+
+/* Collects the last error message of a context. */
+typedef struct test_errors {
+    int count;
+    rel_result last_code;
+    char last[512];
+} test_errors;
+void test_error_callback(void *user, rel_result code, const char *message);
+
+/* A perspective camera at the world origin looking down -Z (+Y up) with the given horizontal
+ * field-of-view tangent (half width / distance), square pixels. */
+void test_camera_desc(rel_camera_desc *cam, double tan_half_fov);
+
+/* Render settings: one sample through each pixel centre, transparent film, light delay on. */
+void test_render_desc(rel_render_desc *rd, uint32_t width, uint32_t height);
+
+/* The direction of pixel (x, y)'s centre for test_camera_desc, computed independently of the
+ * engine's camera code. */
+void test_pixel_dir(uint32_t x, uint32_t y, uint32_t width, uint32_t height, double tan_half_fov,
+                    double dir[3]);
+
+#endif

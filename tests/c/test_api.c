@@ -1,0 +1,151 @@
+/* Bad input: every call returns a specific code and a message naming the object. */
+#include "test.h"
+#include "render_util.h"
+
+#include <math.h>
+#include <string.h>
+
+static const float tri_positions[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+static const uint32_t tri_indices[] = {0, 1, 2};
+
+static void triangle_desc(rel_mesh_desc *m, const char *name)
+{
+    rel_mesh_desc_default(m);
+    m->name = name;
+    m->positions = tri_positions;
+    m->vertex_count = 3;
+    m->indices = tri_indices;
+    m->triangle_count = 1;
+}
+
+REL_TEST(api, mesh_errors_name_the_object)
+{
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    uint32_t mat;
+    rel_material_desc md = {"Paint", {0.5f, 0.5f, 0.5f}};
+    CHECK(rel_scene_add_material(scene, &md, &mat) == REL_OK);
+
+    rel_mesh_desc m;
+    triangle_desc(&m, "Rocket");
+    m.velocity[0] = 0.8;
+    m.velocity[1] = 0.7; /* |v| = 1.063 c */
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_SUPERLUMINAL);
+    CHECK(strstr(e.last, "Rocket") != NULL && strstr(e.last, "speed") != NULL);
+
+    triangle_desc(&m, "Photon");
+    m.velocity[2] = 1.0; /* exactly c */
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_SUPERLUMINAL);
+    CHECK(strstr(e.last, "Photon") != NULL);
+
+    triangle_desc(&m, "Ghost");
+    m.velocity[0] = NAN;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_NOT_FINITE);
+    CHECK(strstr(e.last, "Ghost") != NULL);
+
+    float bad_positions[9];
+    memcpy(bad_positions, tri_positions, sizeof bad_positions);
+    bad_positions[4] = INFINITY;
+    triangle_desc(&m, "Spiky");
+    m.positions = bad_positions;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_NOT_FINITE);
+    CHECK(strstr(e.last, "Spiky") != NULL && strstr(e.last, "vertex 1") != NULL);
+
+    const uint32_t bad_indices[] = {0, 1, 3};
+    triangle_desc(&m, "Broken");
+    m.indices = bad_indices;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_BAD_INDEX);
+    CHECK(strstr(e.last, "Broken") != NULL && strstr(e.last, "vertex 3") != NULL);
+
+    triangle_desc(&m, "Empty");
+    m.triangle_count = 0;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_EMPTY_MESH);
+    CHECK(strstr(e.last, "Empty") != NULL);
+
+    triangle_desc(&m, "Unpainted");
+    m.material_index = 7;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_BAD_INDEX);
+    CHECK(strstr(e.last, "Unpainted") != NULL && strstr(e.last, "material 7") != NULL);
+
+    triangle_desc(&m, "Flat");
+    m.matrix_world[5] = 0.0; /* zero scale on Y */
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Flat") != NULL && strstr(e.last, "singular") != NULL);
+
+    rel_material_desc bad = {"Glow", {NAN, 0, 0}};
+    CHECK(rel_scene_add_material(scene, &bad, &mat) == REL_ERROR_NOT_FINITE);
+    CHECK(strstr(e.last, "Glow") != NULL);
+
+    /* None of the failures added anything: the scene renders empty. */
+    triangle_desc(&m, "Good");
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_OK);
+    int before = e.count;
+
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    cam.velocity[0] = 1.5;
+    rel_render_desc rd;
+    test_render_desc(&rd, 8, 8);
+    test_film f;
+    test_film_alloc(&f, 8, 8);
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_ERROR_SUPERLUMINAL);
+    CHECK(strstr(e.last, "camera") != NULL);
+    cam.velocity[0] = 0.0;
+    cam.clip_end = cam.clip_start;
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "clip") != NULL);
+    test_camera_desc(&cam, 0.5);
+    rd.samples = 0;
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "samples") != NULL);
+    rd.samples = 1;
+    rel_film no_rgba = f.film;
+    no_rgba.rgba = NULL;
+    CHECK(rel_render(scene, &cam, &rd, &no_rgba, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(e.count == before + 4);
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+    CHECK(e.count == before + 4);
+    test_film_free(&f);
+
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    /* Destroying NULL is a no-op. */
+    rel_scene_destroy(NULL);
+    rel_context_destroy(NULL);
+    CHECK(strcmp(rel_result_string(REL_ERROR_SUPERLUMINAL), "speed not below the speed of light") == 0);
+}
+
+/* An empty scene, and a camera looking away from everything, give a transparent image; with an
+ * opaque film the background colour with alpha 1. */
+REL_TEST(api, empty_scene_and_background)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(NULL, NULL, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    rel_render_desc rd;
+    test_render_desc(&rd, 16, 8);
+    test_film f;
+    test_film_alloc(&f, 16, 8);
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+    float maxv = 0.0f;
+    for (size_t i = 0; i < 16 * 8 * 4; i++)
+        maxv = fmaxf(maxv, fabsf(f.film.rgba[i]));
+    CHECK(maxv == 0.0f);
+    CHECK(f.film.depth[5] == 1e10f && f.film.doppler[5] == 1.0f);
+    rd.film_transparent = 0;
+    rd.background[0] = 0.25f;
+    rd.background[1] = 0.5f;
+    rd.background[2] = 0.75f;
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+    CHECK(f.film.rgba[4 * 9 + 0] == 0.25f && f.film.rgba[4 * 9 + 2] == 0.75f &&
+          f.film.rgba[4 * 9 + 3] == 1.0f);
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

@@ -1,0 +1,522 @@
+/* Whole renders through the public API, checked against closed forms of special relativity and
+ * against independent configurations that physics says must look the same. */
+#define _POSIX_C_SOURCE 200809L
+#include "test.h"
+#include "render_util.h"
+#include "scene_kit.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+typedef struct sphere_case {
+    double centre[3];   /* position at reference time 0 */
+    double velocity[3];
+} sphere_case;
+
+/* Renders a sphere of radius r (UV sphere, `segments` longitudes) with the test camera. */
+static rel_result render_sphere(const sphere_case *c, double r, int segments, double t0,
+                                double tan_half, test_film *f, uint32_t *groups)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result res = rel_context_create(NULL, NULL, &ctx);
+    if (res != REL_OK)
+        return res;
+    rel_scene_create(ctx, &scene);
+    uint32_t mat;
+    rel_material_desc md = {"white", {1.0f, 1.0f, 1.0f}};
+    rel_scene_add_material(scene, &md, &mat);
+    rel_mesh_desc m;
+    scene_kit_uv_sphere(&m, c->centre, r, segments, mat);
+    m.name = "Sphere";
+    memcpy(m.velocity, c->velocity, sizeof m.velocity);
+    res = rel_scene_add_mesh(scene, &m, NULL);
+    scene_kit_mesh_free(&m);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, tan_half);
+    cam.observation_time = t0;
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rel_render_stats st;
+    if (res == REL_OK)
+        res = rel_render(scene, &cam, &rd, &f->film, &st);
+    if (groups)
+        *groups = st.motion_groups;
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return res;
+}
+
+/* The closed-form outline (Penrose 1959, Terrell 1959): in the sphere's rest frame the observer
+ * sees a circle of angular radius asin(R / distance) around the direction to the centre; the
+ * aberration between the frames maps circles on the sky to circles. Computes the lab circle's
+ * centre direction and angular radius. Written independently of the engine's formulas. */
+static void predicted_outline(const sphere_case *c, double r, double t0, double centre[3],
+                              double *radius)
+{
+    const double *u = c->velocity;
+    double b2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2], beta = sqrt(b2);
+    double gamma = 1.0 / sqrt(1.0 - b2);
+    /* Observation event (0, t0) relative to the sphere's reference event (c, 0). */
+    double x[3] = {-c->centre[0], -c->centre[1], -c->centre[2]}, t = t0;
+    double ux = u[0] * x[0] + u[1] * x[1] + u[2] * x[2];
+    double xp[3];
+    for (int i = 0; i < 3; i++)
+        xp[i] = x[i] + (b2 > 0 ? (gamma - 1.0) / b2 * ux * u[i] : 0.0) - gamma * u[i] * t;
+    double dist = sqrt(xp[0] * xp[0] + xp[1] * xp[1] + xp[2] * xp[2]);
+    double alpha_rest = asin(r / dist);
+    double axis[3] = {-xp[0] / dist, -xp[1] / dist, -xp[2] / dist}; /* observer to centre */
+    /* A unit vector perpendicular to the axis in the plane of the axis and u. */
+    double n[3];
+    double uhat[3] = {0, 0, 0};
+    if (beta > 0)
+        for (int i = 0; i < 3; i++)
+            uhat[i] = u[i] / beta;
+    double proj = uhat[0] * axis[0] + uhat[1] * axis[1] + uhat[2] * axis[2];
+    for (int i = 0; i < 3; i++)
+        n[i] = uhat[i] - proj * axis[i];
+    double nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (nl < 1e-9) {
+        /* Motion along the axis (or none): any perpendicular will do. */
+        double a[3] = {1, 0, 0};
+        if (fabs(axis[0]) > 0.9)
+            a[0] = 0, a[1] = 1;
+        double d = a[0] * axis[0] + a[1] * axis[1] + a[2] * axis[2];
+        for (int i = 0; i < 3; i++)
+            n[i] = a[i] - d * axis[i];
+        nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    }
+    for (int i = 0; i < 3; i++)
+        n[i] /= nl;
+    /* The two extreme rim directions in that plane, mapped to the lab by the textbook
+     * aberration of a backward ray under the boost by -u:
+     *     cos(theta_lab) = (cos(theta') - beta) / (1 - beta cos(theta')) along u_hat. */
+    double rim_lab[2][3];
+    for (int k = 0; k < 2; k++) {
+        double sgn = k ? -1.0 : 1.0;
+        double dr[3];
+        for (int i = 0; i < 3; i++)
+            dr[i] = cos(alpha_rest) * axis[i] + sgn * sin(alpha_rest) * n[i];
+        double mu = uhat[0] * dr[0] + uhat[1] * dr[1] + uhat[2] * dr[2];
+        double par = (mu - beta) / (1.0 - beta * mu);
+        double len = 0.0;
+        for (int i = 0; i < 3; i++) {
+            double perp = dr[i] - mu * uhat[i];
+            rim_lab[k][i] = par * uhat[i] + perp / (gamma * (1.0 - beta * mu));
+            len += rim_lab[k][i] * rim_lab[k][i];
+        }
+        for (int i = 0; i < 3; i++)
+            rim_lab[k][i] /= sqrt(len);
+    }
+    double cl = 0.0, dot = 0.0;
+    for (int i = 0; i < 3; i++) {
+        centre[i] = rim_lab[0][i] + rim_lab[1][i];
+        cl += centre[i] * centre[i];
+        dot += rim_lab[0][i] * rim_lab[1][i];
+    }
+    for (int i = 0; i < 3; i++)
+        centre[i] /= sqrt(cl);
+    *radius = 0.5 * acos(fmax(-1.0, fmin(1.0, dot)));
+}
+
+REL_TEST(render, penrose_terrell_sphere)
+{
+    const double r = 2.0, tan_half = 0.8;
+    const uint32_t w = 300, h = 300;
+    const sphere_case cases[] = {
+        {{0, 0, -8}, {0, 0, 0}},
+        {{0, 0, -8}, {0, 0, 0.5}},                      /* toward the camera */
+        {{1, -1, -8}, {0.5196, 0.2598, -0.6928}},       /* 0.9c oblique */
+        {{-3, 0, -8}, {0.99, 0, 0}},                    /* 0.99c transverse */
+        {{0, 2, -20}, {0, -0.3, 0.9}},                  /* 0.95c, mostly toward */
+        {{0, 0, -6}, {0, 0, -0.99}},                    /* 0.99c receding */
+    };
+    test_film f;
+    CHECK(test_film_alloc(&f, w, h) == 0);
+    double pixel_angle = 2.0 * tan_half / w;
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        const sphere_case *c = &cases[k];
+        double t0 = sqrt(c->centre[0] * c->centre[0] + c->centre[1] * c->centre[1] +
+                         c->centre[2] * c->centre[2]);
+        CHECK(render_sphere(c, r, 512, t0, tan_half, &f, NULL) == REL_OK);
+        double centre[3], radius;
+        predicted_outline(c, r, t0, centre, &radius);
+        CHECK(radius > 0.05); /* the observer is outside the sphere in its rest frame */
+        /* Tessellation: the 512-gon silhouette lies inside the sphere by r (1 - cos(pi/512)),
+         * an angle of at most ~3e-5 rad in the rest frame, magnified by aberration by at most
+         * sqrt((1+beta)/(1-beta)) ~ 14; one pixel of margin covers it. */
+        double margin = 1.0 * pixel_angle;
+        int inside = 0, mismatched = 0;
+        for (uint32_t y = 0; y < h; y++)
+            for (uint32_t x = 0; x < w; x++) {
+                double d[3];
+                test_pixel_dir(x, y, w, h, tan_half, d);
+                double cosang = d[0] * centre[0] + d[1] * centre[1] + d[2] * centre[2];
+                double ang = acos(fmax(-1.0, fmin(1.0, cosang)));
+                float alpha = f.film.rgba[4 * ((size_t)y * w + x) + 3];
+                if (ang < radius - margin) {
+                    inside++;
+                    mismatched += alpha != 1.0f;
+                } else if (ang > radius + margin) {
+                    mismatched += alpha != 0.0f;
+                }
+            }
+        fprintf(stderr, "case %zu: predicted radius %.4f rad, %d pixels inside, %d disagree\n", k,
+                radius, inside, mismatched);
+        CHECK(mismatched == 0);
+        CHECK(inside > 200); /* the sphere really is in view */
+    }
+    test_film_free(&f);
+}
+
+/* The same predicted circle must NOT match if the light delay is ignored: the classical
+ * snapshot puts the sphere elsewhere. This shows the test above can fail. */
+REL_TEST(render, penrose_terrell_discriminates)
+{
+    const double r = 2.0, tan_half = 0.8;
+    const uint32_t w = 200, h = 200;
+    sphere_case c = {{-3, 0, -8}, {0.9, 0, 0}};
+    double t0 = sqrt(73.0);
+    double centre[3], radius;
+    predicted_outline(&c, r, t0, centre, &radius);
+    /* The classical snapshot at t0 has the centre at c + u t0, nowhere near the true image. */
+    double snap[3] = {c.centre[0] + c.velocity[0] * t0, c.centre[1], c.centre[2]};
+    double sl = sqrt(snap[0] * snap[0] + snap[1] * snap[1] + snap[2] * snap[2]);
+    double sep = acos((snap[0] * centre[0] + snap[1] * centre[1] + snap[2] * centre[2]) / sl);
+    CHECK(sep > 0.2);
+    test_film f;
+    CHECK(test_film_alloc(&f, w, h) == 0);
+    CHECK(render_sphere(&c, r, 256, t0, tan_half, &f, NULL) == REL_OK);
+    /* The rendered centroid direction lies within the predicted circle. */
+    double sum[3] = {0, 0, 0};
+    for (uint32_t y = 0; y < h; y++)
+        for (uint32_t x = 0; x < w; x++)
+            if (f.film.rgba[4 * ((size_t)y * w + x) + 3] > 0.5f) {
+                double d[3];
+                test_pixel_dir(x, y, w, h, tan_half, d);
+                for (int i = 0; i < 3; i++)
+                    sum[i] += d[i];
+            }
+    double len = sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+    double cosang = (sum[0] * centre[0] + sum[1] * centre[1] + sum[2] * centre[2]) / len;
+    CHECK(acos(fmin(1.0, cosang)) < 0.5 * radius);
+    test_film_free(&f);
+}
+
+/* Every first-hit event lies on the camera's backward light cone and on the sphere's worldline
+ * tube: boosted into the sphere's rest frame it is at distance r from the centre. The emission
+ * time pass is t0 - s and the Doppler pass is 1 / (gamma (1 + u.d)). */
+REL_TEST(render, hit_events_and_doppler)
+{
+    const double r = 1.5, tan_half = 0.6;
+    const uint32_t w = 160, h = 160;
+    sphere_case c = {{0.5, -0.5, -7}, {0.3, 0.6, 0.5}};
+    double t0 = 6.0;
+    test_film f;
+    CHECK(test_film_alloc(&f, w, h) == 0);
+    CHECK(render_sphere(&c, r, 512, t0, tan_half, &f, NULL) == REL_OK);
+    const double *u = c.velocity;
+    double b2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2], gamma = 1.0 / sqrt(1.0 - b2);
+    int hits = 0;
+    double worst_r = 0.0, worst_t = 0.0, worst_d = 0.0;
+    for (uint32_t y = 0; y < h; y++)
+        for (uint32_t x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            if (f.film.rgba[4 * i + 3] != 1.0f)
+                continue;
+            hits++;
+            double d[3];
+            test_pixel_dir(x, y, w, h, tan_half, d);
+            double s = f.film.depth[i] / -d[2];
+            double ev[3] = {s * d[0], s * d[1], s * d[2]}, te = t0 - s;
+            worst_t = fmax(worst_t, fabs(f.film.emission_time[i] - te));
+            /* Rest-frame position of the event relative to the sphere's reference event. */
+            double x0[3] = {ev[0] - c.centre[0], ev[1] - c.centre[1], ev[2] - c.centre[2]};
+            double ux = u[0] * x0[0] + u[1] * x0[1] + u[2] * x0[2], rr = 0.0;
+            for (int k = 0; k < 3; k++) {
+                double xp = x0[k] + (gamma - 1.0) / b2 * ux * u[k] - gamma * u[k] * te;
+                rr += xp * xp;
+            }
+            worst_r = fmax(worst_r, fabs(sqrt(rr) - r));
+            double dop = 1.0 / (gamma * (1.0 + u[0] * d[0] + u[1] * d[1] + u[2] * d[2]));
+            worst_d = fmax(worst_d, fabs(f.film.doppler[i] - dop) / dop);
+        }
+    CHECK(hits > 1000);
+    /* The mesh is inscribed: faces lie up to r (1 - cos(pi/256)) ~ 1.1e-4 inside; float depth
+     * adds ~1e-6 relative. */
+    CHECK(worst_r < 2.5e-4 * r + 1e-5);
+    CHECK(worst_t < 1e-5 * t0);
+    CHECK(worst_d < 1e-6);
+    test_film_free(&f);
+}
+
+typedef struct cube_scene {
+    double centre[3];
+    double velocity[3];
+    double reference_time;
+} cube_scene;
+
+/* Renders checkered cubes with a camera description; all passes. */
+static rel_result render_cubes(const cube_scene *cubes, size_t n, const rel_camera_desc *cam,
+                               test_film *f, int light_delay, uint32_t threads,
+                               rel_render_stats *st)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result res = rel_context_create(NULL, NULL, &ctx);
+    if (res != REL_OK)
+        return res;
+    rel_scene_create(ctx, &scene);
+    uint32_t ma, mb;
+    rel_material_desc a = {"light", {0.9f, 0.9f, 0.9f}}, b = {"dark", {0.1f, 0.3f, 0.8f}};
+    rel_scene_add_material(scene, &a, &ma);
+    rel_scene_add_material(scene, &b, &mb);
+    for (size_t i = 0; i < n && res == REL_OK; i++) {
+        rel_mesh_desc m;
+        scene_kit_checkered_cube(&m, cubes[i].centre, 1.0, 6, ma, mb);
+        m.name = "Cube";
+        memcpy(m.velocity, cubes[i].velocity, sizeof m.velocity);
+        m.reference_time = cubes[i].reference_time;
+        res = rel_scene_add_mesh(scene, &m, NULL);
+        scene_kit_mesh_free(&m);
+    }
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rd.light_delay = light_delay;
+    rd.threads = threads;
+    rel_render_stats local;
+    if (res == REL_OK)
+        res = rel_render(scene, cam, &rd, &f->film, st ? st : &local);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return res;
+}
+
+static size_t count_differences(const test_film *a, const test_film *b, double depth_tol,
+                                double *max_depth)
+{
+    size_t n = (size_t)a->width * a->height, diff = 0;
+    *max_depth = 0.0;
+    for (size_t i = 0; i < n; i++) {
+        int same = memcmp(&a->film.rgba[4 * i], &b->film.rgba[4 * i], 4 * sizeof(float)) == 0;
+        if (same && a->film.rgba[4 * i + 3] > 0.0f) {
+            double dd = fabs(a->film.depth[i] - b->film.depth[i]);
+            *max_depth = fmax(*max_depth, dd);
+            same = dd <= depth_tol;
+        }
+        diff += !same;
+    }
+    return diff;
+}
+
+/* A scene at rest renders bit-identically with relativity on and off. */
+REL_TEST(render, static_relativity_on_off)
+{
+    cube_scene cubes[] = {{{0, 0, -6}, {0, 0, 0}, 0}, {{2.5, 1, -9}, {0, 0, 0}, 0},
+                          {{-2, -1.5, -5}, {0, 0, 0}, 3.0}};
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.7);
+    cam.observation_time = 12.0;
+    test_film on, off;
+    CHECK(test_film_alloc(&on, 120, 90) == 0 && test_film_alloc(&off, 120, 90) == 0);
+    CHECK(render_cubes(cubes, 3, &cam, &on, 1, 0, NULL) == REL_OK);
+    CHECK(render_cubes(cubes, 3, &cam, &off, 0, 0, NULL) == REL_OK);
+    size_t n = 120 * 90;
+    CHECK(memcmp(on.film.rgba, off.film.rgba, n * 4 * sizeof(float)) == 0);
+    CHECK(memcmp(on.film.depth, off.film.depth, n * sizeof(float)) == 0);
+    CHECK(memcmp(on.film.normal, off.film.normal, n * 3 * sizeof(float)) == 0);
+    int covered = 0;
+    for (size_t i = 0; i < n; i++)
+        covered += on.film.rgba[4 * i + 3] == 1.0f;
+    CHECK(covered > 500);
+    test_film_free(&on);
+    test_film_free(&off);
+}
+
+/* The principle of relativity: a camera moving at v through a scene at rest sees what a camera
+ * at rest sees of the scene moving at -v, posed at the Lorentz-transformed events. */
+REL_TEST(render, principle_of_relativity)
+{
+    const double v[3] = {0.3, -0.2, -0.6};
+    double b2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2], gamma = 1.0 / sqrt(1.0 - b2);
+    cube_scene lab[] = {{{0, 0, -5}, {0, 0, 0}, 0}, {{2.5, 1, -7}, {0, 0, 0}, 0}};
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    cam.velocity[0] = v[0];
+    cam.velocity[1] = v[1];
+    cam.velocity[2] = v[2];
+    cam.observation_time = 4.0;
+    test_film a, b;
+    CHECK(test_film_alloc(&a, 160, 120) == 0 && test_film_alloc(&b, 160, 120) == 0);
+    CHECK(render_cubes(lab, 2, &cam, &a, 1, 0, NULL) == REL_OK);
+
+    /* In the camera's frame each cube's reference event (c, 0) is boosted by v, and the cube
+     * moves at -v; the camera is at rest and its clock reads t0 / gamma. */
+    cube_scene moving[2];
+    for (int k = 0; k < 2; k++) {
+        const double *x = lab[k].centre;
+        double vx = v[0] * x[0] + v[1] * x[1] + v[2] * x[2];
+        for (int i = 0; i < 3; i++) {
+            moving[k].centre[i] = x[i] + (gamma - 1.0) / b2 * vx * v[i];
+            moving[k].velocity[i] = -v[i];
+        }
+        moving[k].reference_time = -gamma * vx;
+    }
+    rel_camera_desc rest = cam;
+    rest.velocity[0] = rest.velocity[1] = rest.velocity[2] = 0.0;
+    rest.observation_time = 4.0 / gamma;
+    CHECK(render_cubes(moving, 2, &rest, &b, 1, 0, NULL) == REL_OK);
+    double max_depth;
+    size_t diff = count_differences(&a, &b, 1e-4, &max_depth);
+    size_t covered = 0;
+    for (size_t i = 0; i < 160 * 120; i++)
+        covered += a.film.rgba[4 * i + 3] == 1.0f;
+    fprintf(stderr, "principle of relativity: %zu of %zu covered pixels differ, max depth "
+            "difference %.3g\n", diff, covered, max_depth);
+    CHECK(covered > 1000);
+    /* Only pixels whose centre grazes a checker edge may flip through rounding. */
+    CHECK(diff <= covered / 500);
+    test_film_free(&a);
+    test_film_free(&b);
+}
+
+/* Events far from the origin (t0 = 1e6, objects 1e5 away) render like the same configuration
+ * translated near the origin. */
+REL_TEST(render, far_from_origin)
+{
+    const double X[3] = {1e5, -3e4, 2e4}, T = 1e6;
+    cube_scene near[] = {{{0, 0, -8}, {0.9, 0, 0}, 0}, {{2, 1, -10}, {0, 0.5, 0.3}, -2}};
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    cam.velocity[2] = -0.3;
+    cam.observation_time = 6.0;
+    test_film a, b;
+    CHECK(test_film_alloc(&a, 160, 120) == 0 && test_film_alloc(&b, 160, 120) == 0);
+    CHECK(render_cubes(near, 2, &cam, &a, 1, 0, NULL) == REL_OK);
+    cube_scene far[2];
+    memcpy(far, near, sizeof far);
+    for (int k = 0; k < 2; k++) {
+        for (int i = 0; i < 3; i++)
+            far[k].centre[i] += X[i];
+        far[k].reference_time += T;
+    }
+    rel_camera_desc fc = cam;
+    fc.matrix_world[3] += X[0];
+    fc.matrix_world[7] += X[1];
+    fc.matrix_world[11] += X[2];
+    fc.reference_time += T;
+    fc.observation_time += T;
+    CHECK(render_cubes(far, 2, &fc, &b, 1, 0, NULL) == REL_OK);
+    double max_depth;
+    size_t diff = count_differences(&a, &b, 1e-4, &max_depth);
+    fprintf(stderr, "far from origin: %zu pixels differ, max depth difference %.3g\n", diff,
+            max_depth);
+    CHECK(diff <= 4);
+    CHECK(max_depth < 1e-4);
+    test_film_free(&a);
+    test_film_free(&b);
+}
+
+/* The image does not depend on the number of threads, and meshes sharing a velocity share one
+ * motion group. */
+REL_TEST(render, deterministic_and_grouped)
+{
+    cube_scene cubes[] = {{{0, 0, -8}, {0.5, 0, 0}, 0},
+                          {{3, 0, -8}, {0.5, 0, 0}, 0},
+                          {{-3, 0, -8}, {0, 0.5, 0}, 0}};
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    cam.observation_time = 8.0;
+    test_film a, b;
+    CHECK(test_film_alloc(&a, 96, 64) == 0 && test_film_alloc(&b, 96, 64) == 0);
+    rel_render_stats sa, sb;
+    CHECK(render_cubes(cubes, 3, &cam, &a, 1, 1, &sa) == REL_OK);
+    CHECK(render_cubes(cubes, 3, &cam, &b, 1, 2, &sb) == REL_OK);
+    CHECK(memcmp(a.film.rgba, b.film.rgba, 96 * 64 * 4 * sizeof(float)) == 0);
+    CHECK(memcmp(a.film.depth, b.film.depth, 96 * 64 * sizeof(float)) == 0);
+    CHECK(sa.motion_groups == 2);
+    CHECK(sa.threads == 1 && sb.threads == 2);
+    CHECK(sa.camera_rays == 96 * 64);
+    test_film_free(&a);
+    test_film_free(&b);
+}
+
+typedef struct cancel_probe {
+    int calls;
+    double last_fraction;
+    int monotonic;
+    double cancelled_at;
+    int cancel_after;
+} cancel_probe;
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int probe_progress(void *user, double fraction)
+{
+    cancel_probe *p = user;
+    p->calls++;
+    if (fraction < p->last_fraction)
+        p->monotonic = 0;
+    p->last_fraction = fraction;
+    if (p->cancel_after && p->calls >= p->cancel_after && p->cancelled_at == 0.0) {
+        p->cancelled_at = now();
+        return 1;
+    }
+    return 0;
+}
+
+/* Progress is reported in order and ends at 1; a cancel request stops the render within 100 ms
+ * and leaves it unfinished. */
+REL_TEST(render, progress_and_cancel)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(NULL, NULL, &ctx) == REL_OK);
+    rel_scene_create(ctx, &scene);
+    uint32_t mat;
+    rel_material_desc md = {"white", {1, 1, 1}};
+    rel_scene_add_material(scene, &md, &mat);
+    const double c[3] = {0, 0, -5};
+    rel_mesh_desc m;
+    scene_kit_uv_sphere(&m, c, 2.0, 64, mat);
+    m.velocity[0] = 0.7;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_OK);
+    scene_kit_mesh_free(&m);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    cam.observation_time = 5.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, 64, 64);
+    rd.samples = 4;
+    cancel_probe p = {0, 0.0, 1, 0.0, 0};
+    rd.progress = probe_progress;
+    rd.progress_user = &p;
+    test_film f;
+    test_film_alloc(&f, 64, 64);
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+    CHECK(p.calls >= 1 && p.monotonic && p.last_fraction == 1.0);
+    test_film_free(&f);
+
+    /* A render of several seconds, cancelled at its second progress report. */
+    rd.width = rd.height = 1024;
+    rd.samples = 256;
+    cancel_probe q = {0, 0.0, 1, 0.0, 2};
+    rd.progress_user = &q;
+    test_film_alloc(&f, 1024, 1024);
+    rel_result r = rel_render(scene, &cam, &rd, &f.film, NULL);
+    double latency = now() - q.cancelled_at;
+    CHECK(r == REL_ERROR_CANCELLED);
+    CHECK(q.last_fraction < 0.5);
+    fprintf(stderr, "cancel latency %.4f s\n", latency);
+    CHECK(latency < 0.1);
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
