@@ -24,7 +24,6 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
         tg->group = g;
         tg->geom = classical ? &g->classical : &g->rest;
         tg->map = rel_frame_map_between(source, &g->frame);
-        tg->galilean_v = rel_v3_sub(source->boost.u, g->frame.boost.u);
         tg->galilean_t = source->origin.t - g->frame.origin.t;
     }
     return REL_OK;
@@ -40,6 +39,16 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *
 {
     double best = ray->s_max;
     int found = 0;
+    /* The first half of every frame map (source to lab) is the same for all groups: do it once
+     * per ray. The result equals rel_frame_map_event / rel_frame_map_backward_dir exactly. */
+    rel_event lab = ray->origin;
+    rel_vec3 d_lab = ray->dir;
+    double stretch_lab = 1.0;
+    if (!tr->classical && tr->group_count > 0) {
+        const rel_boost *to_lab = &tr->groups[0].map.lab_from_a;
+        lab = rel_boost_event(to_lab, ray->origin);
+        d_lab = rel_boost_backward_dir(to_lab, ray->dir, &stretch_lab);
+    }
     for (uint32_t gi = 0; gi < tr->group_count; gi++) {
         const rel_trace_group *tg = &tr->groups[gi];
         rel_vec3 o, d;
@@ -54,8 +63,11 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *
             d = ray->dir;
             stretch = 1.0;
         } else {
-            o = rel_frame_map_event(&tg->map, ray->origin).x;
-            d = rel_frame_map_backward_dir(&tg->map, ray->dir, &stretch);
+            rel_event e = {rel_v3_add(lab.x, tg->map.shift_x), lab.t + tg->map.shift_t};
+            o = rel_boost_event(&tg->map.b_from_lab, e).x;
+            double st;
+            d = rel_boost_backward_dir(&tg->map.b_from_lab, d_lab, &st);
+            stretch = stretch_lab * st;
         }
         /* Re-centre on the group's bounding sphere in double precision: the closest-approach
          * offset q is formed without the cancellation of |o - c|^2 - r^2. */

@@ -11,7 +11,6 @@ typedef struct rel_trace_group {
     const rel_group *group;
     const rel_group_geometry *geom;
     rel_frame_map map;      /* source frame to the group's rest frame (relativistic mode) */
-    rel_vec3 galilean_v;    /* classical mode: source velocity minus group velocity */
     double galilean_t;      /* classical mode: group time offset (source origin minus group) */
 } rel_trace_group;
 
