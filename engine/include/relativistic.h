@@ -187,7 +187,9 @@ typedef struct rel_render_stats {
 } rel_render_stats;
 
 /* Renders the scene as seen by the camera into the film. Blocks until done or cancelled; uses a
- * pool of worker threads. stats may be NULL. */
+ * pool of worker threads. The first render after a change to the scene builds its motion groups
+ * and acceleration structures; a scene must not be changed or rendered from two threads at once.
+ * stats may be NULL. */
 REL_API rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera,
                               const rel_render_desc *desc, const rel_film *film,
                               rel_render_stats *stats);
