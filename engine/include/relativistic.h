@@ -154,7 +154,9 @@ typedef struct rel_render_desc {
     uint32_t seed;
     uint32_t threads;             /* 0 = all cores */
     rel_pixel_filter filter;
-    double filter_width;          /* pixels; 0 with samples == 1 samples pixel centres */
+    double filter_width;          /* pixels, as Blender's Film > Filter Size (Blackman-Harris
+                                     spans twice this, as in Cycles); 0 with samples == 1 samples
+                                     pixel centres */
     int light_delay;              /* 1: relativistic (finite c); 0: classical snapshot at t0 */
     int film_transparent;         /* 1: escaped rays give (0,0,0,0); 0: background, alpha 1 */
     float background[3];          /* scene-linear colour of the background, at rest in the lab */

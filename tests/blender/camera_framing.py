@@ -8,7 +8,8 @@ Run headless:
 For each camera configuration in CONFIGS the script
   (a) projects world points with bpy_extras.object_utils.world_to_camera_view, which frames the
       image with camera.view_frame(scene=scene) and so accounts for lens shift, sensor fit, pixel
-      aspect and the orthographic scale, and converts the result to raster pixels, and
+      aspect and the orthographic scale (its steps are repeated in double precision, checked
+      against it, and the result converted to raster pixels), and
   (b) renders a few small emissive quads with Cycles (CPU, transparent film, default
       Blackman-Harris 1.5 px pixel filter, fixed seed, no denoising, no adaptive sampling) and
       keeps the alpha channel.
@@ -55,8 +56,10 @@ whitespace-separated values. Numbers are printed with repr(), so doubles round-t
 
 Camera object scale: Cycles takes the camera's model matrix with the scale normalised away
 (BKE_camera_multiview_model_matrix calls normalize_m4), and world_to_camera_view also uses
-matrix_world.normalized(), so a scaled camera frames exactly like the unscaled one. One
-configuration below has a non-uniform camera scale; its Cycles image is the evidence.
+matrix_world.normalized(), so a scaled camera frames exactly like the unscaled one. Two
+configurations below (one perspective, one orthographic) have a non-uniform camera scale; their
+Cycles images are the evidence, and matrix_world is written with the scale in it so that the
+engine has to remove it too.
 """
 
 import io
@@ -71,8 +74,8 @@ from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Euler, Matrix, Vector
 
 # Cycles samples per pixel. Edge pixels are the only noisy ones (alpha is exactly 0 or 1
-# elsewhere); 256 progressive multi-jitter samples keep their alpha error near 0.01 while the
-# whole fixture still renders in well under a minute on two cores.
+# elsewhere); at 256 progressive multi-jitter samples two seeds differ by at most 0.043 in any
+# pixel and 4e-4 on average, and the whole fixture still renders in about 3 s on two cores.
 CYCLES_SAMPLES = 256
 CYCLES_SEED = 1
 
@@ -160,7 +163,7 @@ def fail(message):
 
 
 def clear_scene(scene):
-    """Removes every object and orphaned mesh and material, keeping the camera object."""
+    """Removes every object but the camera, and the meshes left without users."""
     for obj in list(bpy.data.objects):
         if obj.type != "CAMERA":
             bpy.data.objects.remove(obj, do_unlink=True)
@@ -246,25 +249,23 @@ def configure_camera(scene, cam_obj, cfg):
     bpy.context.view_layer.update()
 
 
+def local_frame(scene, cam_obj, depth):
+    """(min_x, max_x, min_y, max_y) of the image frame at view-axis distance `depth`, in the
+    camera's local coordinates (scale removed), from camera.view_frame(scene=scene)."""
+    frame = [Vector(p) for p in cam_obj.data.view_frame(scene=scene)]
+    # view_frame order: top-right, bottom-right, bottom-left, top-left. A perspective frame is
+    # scaled from its own depth to the requested one; an orthographic one does not change.
+    s = depth / -frame[0].z if cam_obj.data.type == "PERSP" else 1.0
+    return frame[2].x * s, frame[0].x * s, frame[2].y * s, frame[0].y * s
+
+
 def frame_point(scene, cam_obj, u, v, depth):
     """The world point at normalised frame position (u, v) and view-axis distance `depth`.
 
-    The frame comes from camera.view_frame(scene=scene), in camera-local coordinates; for a
-    perspective camera it is scaled from its own depth to the requested one. The camera's
-    scale is normalised away, as Cycles and world_to_camera_view do."""
-    cam = cam_obj.data
-    frame = [Vector(p) for p in cam.view_frame(scene=scene)]
-    # view_frame order: top-right, bottom-right, bottom-left, top-left.
-    min_x, max_x = frame[2].x, frame[0].x
-    min_y, max_y = frame[2].y, frame[0].y
-    x = min_x + u * (max_x - min_x)
-    y = min_y + v * (max_y - min_y)
-    if cam.type == "PERSP":
-        s = depth / -frame[0].z
-        x, y = x * s, y * s
-    local = Vector((x, y, -depth))
-    return cam_obj.matrix_world.normalized() @ local, (max_x - min_x) * (
-        depth / -frame[0].z if cam.type == "PERSP" else 1.0)
+    The camera's scale is normalised away, as Cycles and world_to_camera_view do."""
+    min_x, max_x, min_y, max_y = local_frame(scene, cam_obj, depth)
+    local = Vector((min_x + u * (max_x - min_x), min_y + v * (max_y - min_y), -depth))
+    return cam_obj.matrix_world.normalized() @ local
 
 
 def build_quads(scene, cam_obj, cfg, material):
@@ -272,8 +273,9 @@ def build_quads(scene, cam_obj, cfg, material):
     rotation = cam_obj.matrix_world.normalized().to_3x3()
     quads = []
     for (u, v, depth, half_size, spin, tilt) in cfg["quads"]:
-        centre, frame_width = frame_point(scene, cam_obj, u, v, depth)
-        h = half_size * frame_width
+        centre = frame_point(scene, cam_obj, u, v, depth)
+        min_x, max_x, _, _ = local_frame(scene, cam_obj, depth)
+        h = half_size * (max_x - min_x)
         turn = Matrix.Rotation(math.radians(spin), 3, "Z") @ Matrix.Rotation(
             math.radians(tilt), 3, "X")
         a = rotation @ (turn @ Vector((h, 0.0, 0.0)))
@@ -296,11 +298,35 @@ def build_quads(scene, cam_obj, cfg, material):
 
 
 def project(scene, cam_obj, world, width, height):
-    """Blender's own projection to raster pixels from the top-left corner."""
+    """Blender's projection of a world point to raster pixels from the top-left corner.
+
+    world_to_camera_view frames the image with camera.view_frame(scene=scene), so it honours
+    lens shift, sensor fit (including AUTO resolved with the pixel aspect) and the orthographic
+    scale; but mathutils works in single precision, which leaves errors of up to ~5e-7 rad in
+    these configurations. The same steps are therefore repeated in double precision on the same
+    inputs (the stored matrix_world and view_frame), and the two must agree to float accuracy
+    before the double-precision result is written."""
     ndc = world_to_camera_view(scene, cam_obj, Vector(world))
-    if not ndc.z > cam_obj.data.clip_start:
+    cam = cam_obj.data
+    if not ndc.z > cam.clip_start:
         fail("point %r is not in front of the camera" % (tuple(world),))
-    return ndc.x * width, (1.0 - ndc.y) * height
+    m = np.array(cam_obj.matrix_world, dtype=np.float64)
+    # Matrix.normalized() scales each basis axis (a column) to unit length.
+    m[:3, :3] /= np.linalg.norm(m[:3, :3], axis=0)
+    local = np.linalg.solve(m, np.array(tuple(world) + (1.0,), dtype=np.float64))[:3]
+    z = -local[2]
+    frame = np.array([tuple(v) for v in cam.view_frame(scene=scene)], dtype=np.float64)
+    if cam.type != "ORTHO":
+        frame = frame * (z / -frame[:, 2:3])
+    # view_frame order: top-right, bottom-right, bottom-left, top-left.
+    u = (local[0] - frame[2, 0]) / (frame[1, 0] - frame[2, 0])
+    v = (local[1] - frame[1, 1]) / (frame[0, 1] - frame[1, 1])
+    px, py = u * width, (1.0 - v) * height
+    if abs(px - ndc.x * width) > 1e-3 or abs(py - (1.0 - ndc.y) * height) > 1e-3:
+        fail("double-precision projection of %r disagrees with world_to_camera_view: "
+             "(%r, %r) against (%r, %r)" % (tuple(world), px, py, ndc.x * width,
+                                            (1.0 - ndc.y) * height))
+    return float(px), float(py)
 
 
 def render_alpha(scene, outdir, name):
@@ -394,7 +420,7 @@ def main():
         w, h = cfg["width"], cfg["height"]
         world_points = [c for q in quads for c in q]
         world_points += [tuple(sum(c[k] for c in q) / 4.0 for k in range(3)) for q in quads]
-        world_points += [tuple(frame_point(scene, cam_obj, u, v, d)[0])
+        world_points += [tuple(frame_point(scene, cam_obj, u, v, d))
                          for (u, v, d) in EXTRA_POINTS]
         points = [(p, project(scene, cam_obj, p, w, h)) for p in world_points]
         t0 = time.monotonic()

@@ -16,6 +16,12 @@ void rel_filter_table_init(rel_filter_table *t, rel_pixel_filter type, double wi
 {
     enum { FINE = 4096 };
     double cdf[FINE + 1];
+    /* Cycles gives its Blackman-Harris window twice the nominal width of support (the window
+     * falls to almost nothing in its outer quarters), so "1.5 px" spans offsets of -1.5..1.5 px.
+     * Matching that is what makes our edges equal Cycles' edges; the box filter spans the
+     * nominal width. */
+    if (type == REL_FILTER_BLACKMAN_HARRIS)
+        width *= 2.0;
     t->width = width;
     if (!(width > 0.0)) {
         for (int i = 0; i <= REL_FILTER_TABLE_SIZE; i++)

@@ -7,11 +7,12 @@
 #define REL_FILTER_TABLE_SIZE 256
 
 typedef struct rel_filter_table {
-    double width;                              /* pixels */
+    double width;                              /* support in pixels */
     double inverse_cdf[REL_FILTER_TABLE_SIZE + 1]; /* offset in [-width/2, width/2] at xi = i/N */
 } rel_filter_table;
 
-/* Tabulates the inverse cumulative distribution of the filter. */
+/* Tabulates the inverse cumulative distribution of the filter. `width` has Cycles' meaning: the
+ * box spans width pixels, the Blackman-Harris window 2 * width (as in Cycles). */
 void rel_filter_table_init(rel_filter_table *t, rel_pixel_filter type, double width);
 
 /* Maps xi in [0, 1) to a pixel offset distributed as the filter. */
