@@ -14,8 +14,10 @@ add_library(relativistic_objects OBJECT
   src/render/trace.c
   src/scene/scene.c
 )
+# Link-time optimisation lets the small physics functions inline into the tracer's per-group
+# loop across translation units.
 set_target_properties(relativistic_objects PROPERTIES POSITION_INDEPENDENT_CODE ON
-                      C_VISIBILITY_PRESET hidden)
+                      C_VISIBILITY_PRESET hidden INTERPROCEDURAL_OPTIMIZATION ON)
 target_include_directories(relativistic_objects PUBLIC include)
 target_compile_definitions(relativistic_objects PRIVATE REL_BUILDING_LIBRARY)
 target_compile_options(relativistic_objects PRIVATE ${REL_WARNINGS})
@@ -25,4 +27,5 @@ target_link_libraries(relativistic_objects PUBLIC embree OpenEXR::OpenEXRCore PN
 add_library(relativistic SHARED $<TARGET_OBJECTS:relativistic_objects>)
 target_include_directories(relativistic PUBLIC include)
 target_link_libraries(relativistic PRIVATE embree OpenEXR::OpenEXRCore PNG::PNG Threads::Threads m)
-set_target_properties(relativistic PROPERTIES VERSION 0.1 SOVERSION 0)
+set_target_properties(relativistic PROPERTIES VERSION 0.1 SOVERSION 0
+                      INTERPROCEDURAL_OPTIMIZATION ON)

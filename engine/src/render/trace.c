@@ -2,6 +2,7 @@
 #include "trace.h"
 #include "../api/context.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 
@@ -79,14 +80,19 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *
         if (!(disc >= 0.0))
             continue;
         double h = sqrt(disc);
-        double s_lo = fmax(-b - h, ray->s_min * stretch);
-        double s_hi = fmin(-b + h, best * stretch);
+        /* Plain comparisons: every operand is finite here, and fmin/fmax are library calls. */
+        double s_lo = -b - h, s_hi = -b + h;
+        double clip_lo = ray->s_min * stretch, clip_hi = best * stretch;
+        s_lo = s_lo > clip_lo ? s_lo : clip_lo;
+        s_hi = s_hi < clip_hi ? s_hi : clip_hi;
         if (!(s_lo <= s_hi))
             continue;
         rel_vec3 start = rel_v3_madd(rel, d, s_lo);
         float org[3] = {(float)start.x, (float)start.y, (float)start.z};
         float dir[3] = {(float)d.x, (float)d.y, (float)d.z};
-        float tfar = nextafterf((float)(s_hi - s_lo), INFINITY);
+        /* Widen the far limit by a few single-precision ulps so rounding never culls the hit;
+         * the exact comparison with the best hit so far is made in double below. */
+        float tfar = (float)(s_hi - s_lo) * (1.0f + 4.0f * FLT_EPSILON) + FLT_MIN;
         rel_bvh_hit bh;
         (*traversals)++;
         if (!rel_bvh_intersect(geom->bvh, org, dir, 0.0f, tfar, &bh))
