@@ -175,8 +175,9 @@ typedef struct rel_film {
     float *rgba;          /* 4 floats per pixel, scene-linear Rec.709, premultiplied alpha */
     float *depth;         /* camera-frame distance along the view axis to the first hit; 1e10 on miss */
     float *normal;        /* 3 floats: the hit surface's unit normal in its rest frame (world axes) */
-    float *doppler;       /* nu_observed / nu_emitted at the first hit; 1 on miss */
-    float *emission_time; /* lab time of the first-hit event; 0 on miss */
+    float *doppler;       /* nu_observed / nu_emitted at the first hit; on a miss, that of the
+                             background (at rest in the lab) */
+    float *emission_time; /* lab time of the first-hit event (engine time units); 0 on miss */
 } rel_film;
 
 /* Statistics of one render. */

@@ -110,6 +110,24 @@ REL_TEST(physics, small_beta_identity)
     CHECK_NEAR(stretch, 1.0, 4e-15);
 }
 
+/* Speeds far below double's squaring range keep full precision: beta = 1e-300 is exact, its
+ * direction a unit vector, and the boost the identity to rounding. */
+REL_TEST(physics, tiny_beta_no_underflow)
+{
+    rel_boost b;
+    CHECK(rel_boost_init(&b, rel_v3(6e-301, 8e-301, 0.0)) == 0);
+    CHECK_REL(b.beta, 1e-300, 4 * DBL_EPSILON);
+    CHECK_NEAR(rel_v3_length(b.u_hat), 1.0, 4 * DBL_EPSILON);
+    CHECK_NEAR(b.u_hat.x, 0.6, 4 * DBL_EPSILON);
+    CHECK(b.gamma == 1.0);
+    rel_vec3 d = rel_v3_normalize(rel_v3(-0.6, -0.8, 0.0)); /* anti-parallel */
+    double stretch;
+    rel_vec3 dp = rel_boost_backward_dir(&b, d, &stretch);
+    CHECK(stretch == 1.0);
+    CHECK_NEAR(dp.x, d.x, 4 * DBL_EPSILON);
+    CHECK_NEAR(dp.y, d.y, 4 * DBL_EPSILON);
+}
+
 /* Near the speed of light: gamma, Doppler factors along and against the motion, and the
  * aberrated direction of a ray nearly opposite to the motion, against long-double references. */
 REL_TEST(physics, near_light_speed)

@@ -520,3 +520,35 @@ REL_TEST(render, progress_and_cancel)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* The background is at rest in the lab: a camera moving at v sees it with Doppler factor
+ * D = 1 / (gamma (1 - v.d)) in the camera-frame direction d (blue ahead, red behind). */
+REL_TEST(render, background_doppler_moving_camera)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(NULL, NULL, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    const double v[3] = {0.2, 0.1, -0.6}, tan_half = 0.9;
+    rel_camera_desc cam;
+    test_camera_desc(&cam, tan_half);
+    memcpy(cam.velocity, v, sizeof cam.velocity);
+    rel_render_desc rd;
+    test_render_desc(&rd, 40, 30);
+    test_film f;
+    test_film_alloc(&f, 40, 30);
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+    double gamma = 1.0 / sqrt(1.0 - (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])), worst = 0.0;
+    for (uint32_t y = 0; y < 30; y++)
+        for (uint32_t x = 0; x < 40; x++) {
+            double d[3];
+            test_pixel_dir(x, y, 40, 30, tan_half, d);
+            double expect = 1.0 / (gamma * (1.0 - (v[0] * d[0] + v[1] * d[1] + v[2] * d[2])));
+            worst = fmax(worst, fabs(f.film.doppler[y * 40 + x] - expect) / expect);
+        }
+    CHECK(worst < 1e-6);
+    CHECK(f.film.doppler[15 * 40 + 20] > 1.5); /* ahead: strongly blue-shifted */
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

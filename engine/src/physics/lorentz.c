@@ -2,18 +2,30 @@
  * for the derivations. */
 #include "lorentz.h"
 
+/* |u| without underflow or overflow: scale by the largest component first, so that speeds as
+ * small as the smallest subnormal keep full relative precision and u_hat stays a unit vector. */
+static double speed_of(rel_vec3 u)
+{
+    double m = fmax(fabs(u.x), fmax(fabs(u.y), fabs(u.z)));
+    if (!(m > 0.0))
+        return 0.0;
+    rel_vec3 s = rel_v3_scale(u, 1.0 / m);
+    return m * sqrt(rel_v3_dot(s, s));
+}
+
 int rel_boost_init(rel_boost *b, rel_vec3 u)
 {
-    double b2 = rel_v3_dot(u, u);
     b->u = rel_v3(0.0, 0.0, 0.0);
     b->u_hat = rel_v3(0.0, 0.0, 0.0);
     b->beta = 0.0;
     b->gamma = 1.0;
     b->k = 0.5;
     b->one_minus_beta = 1.0;
-    if (!rel_v3_is_finite(u) || !(b2 < 1.0))
+    if (!rel_v3_is_finite(u))
         return -1;
-    double beta = sqrt(b2);
+    double beta = speed_of(u);
+    if (!(beta < 1.0))
+        return -1;
     /* 1 - beta is an exact subtraction for beta in [0.5, 1] (Sterbenz), so the only error is
      * the one already in beta; (1 - beta)(1 + beta) then loses nothing either. */
     double one_minus_beta = 1.0 - beta;
@@ -22,7 +34,12 @@ int rel_boost_init(rel_boost *b, rel_vec3 u)
         return -1;
     double gamma = 1.0 / sqrt(one_minus_b2);
     b->u = u;
-    b->u_hat = beta > 0.0 ? rel_v3_scale(u, 1.0 / beta) : rel_v3(0.0, 0.0, 0.0);
+    if (beta > 0.0) {
+        /* Divide component-wise by the scaled length: 1 / beta may overflow for tiny beta. */
+        double m = fmax(fabs(u.x), fmax(fabs(u.y), fabs(u.z)));
+        rel_vec3 s = rel_v3_scale(u, 1.0 / m);
+        b->u_hat = rel_v3_scale(s, 1.0 / rel_v3_length(s));
+    }
     b->beta = beta;
     b->gamma = gamma;
     b->k = gamma * gamma / (gamma + 1.0);
@@ -69,7 +86,7 @@ rel_vec3 rel_boost_backward_dir(const rel_boost *b, rel_vec3 d, double *stretch)
      * For u = 0 exactly the map is the identity; returning d untouched (rather than a
      * renormalised copy) keeps a scene at rest bit-identical to the classical computation.
      * This is an exact identity, not a small-velocity threshold: beta = 1e-300 takes the
-     * general path, which is accurate there too. */
+     * general path (beta is computed without underflow), which is accurate there too. */
     if (b->beta == 0.0) {
         *stretch = 1.0;
         return d;

@@ -42,7 +42,8 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, float
     ray.s_min = cr.s_min;
     ray.s_max = cr.s_max;
     rel_hit hit;
-    if (!rel_trace(&ic->tracer, &ray, &hit, traversals)) {
+    double lab_stretch;
+    if (!rel_trace(&ic->tracer, &ray, &hit, &lab_stretch, traversals)) {
         const rel_render_desc *d = ic->desc;
         if (d->film_transparent) {
             rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
@@ -53,7 +54,8 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, float
         if (passes) {
             passes->depth = 1e10f;
             passes->normal[0] = passes->normal[1] = passes->normal[2] = 0.0f;
-            passes->doppler = 1.0f;
+            /* The background is at rest in the lab: a moving camera sees it shifted. */
+            passes->doppler = (float)(1.0 / lab_stretch);
             passes->emission_time = 0.0f;
         }
         return;

@@ -14,6 +14,7 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
     tr->source = *source;
     tr->group_count = scene->group_count;
     tr->groups = NULL;
+    rel_boost_init(&tr->lab_from_source, rel_v3_scale(source->boost.u, -1.0));
     if (scene->group_count == 0)
         return REL_OK;
     tr->groups = calloc(scene->group_count, sizeof(rel_trace_group));
@@ -36,7 +37,8 @@ void rel_tracer_release(rel_tracer *tr)
     tr->groups = NULL;
 }
 
-int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *traversals)
+int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *lab_stretch,
+              uint64_t *traversals)
 {
     double best = ray->s_max;
     int found = 0;
@@ -45,11 +47,11 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *
     rel_event lab = ray->origin;
     rel_vec3 d_lab = ray->dir;
     double stretch_lab = 1.0;
-    if (!tr->classical && tr->group_count > 0) {
-        const rel_boost *to_lab = &tr->groups[0].map.lab_from_a;
-        lab = rel_boost_event(to_lab, ray->origin);
-        d_lab = rel_boost_backward_dir(to_lab, ray->dir, &stretch_lab);
+    if (!tr->classical) {
+        lab = rel_boost_event(&tr->lab_from_source, ray->origin);
+        d_lab = rel_boost_backward_dir(&tr->lab_from_source, ray->dir, &stretch_lab);
     }
+    *lab_stretch = stretch_lab;
     for (uint32_t gi = 0; gi < tr->group_count; gi++) {
         const rel_trace_group *tg = &tr->groups[gi];
         rel_vec3 o, d;

@@ -20,6 +20,7 @@ typedef struct rel_tracer {
     rel_trace_group *groups;
     uint32_t group_count;
     rel_frame source;       /* the frame rays are given in */
+    rel_boost lab_from_source; /* the boost by -u_source, shared by every group's frame map */
 } rel_tracer;
 
 /* A backward ray in the source frame: events (origin.x + s dir, origin.t - s), s in [s_min, s_max]. */
@@ -43,7 +44,10 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
                            int classical);
 void rel_tracer_release(rel_tracer *tr);
 
-/* Finds the nearest hit. Returns 1 on a hit. *traversals counts backend traversals. */
-int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, uint64_t *traversals);
+/* Finds the nearest hit. Returns 1 on a hit. *traversals counts backend traversals. Hit or miss,
+ * *lab_stretch receives the ray's stretch from the source frame to the lab (1 / the Doppler
+ * factor of light from the background, which is at rest in the lab). */
+int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *lab_stretch,
+              uint64_t *traversals);
 
 #endif
