@@ -30,6 +30,16 @@ static int grow(void **array, uint32_t *capacity, uint32_t count, size_t elem)
     return 0;
 }
 
+static void mesh_release(rel_mesh *m)
+{
+    free(m->name);
+    free(m->positions);
+    free(m->indices);
+    free(m->corner_normals);
+    free(m->corner_uvs);
+    free(m->material_indices);
+}
+
 static void geometry_release(rel_group_geometry *g)
 {
     rel_bvh_destroy(g->bvh);
@@ -74,15 +84,8 @@ void rel_scene_destroy(rel_scene_t scene)
     for (uint32_t i = 0; i < scene->material_count; i++)
         free(scene->materials[i].name);
     free(scene->materials);
-    for (uint32_t i = 0; i < scene->mesh_count; i++) {
-        rel_mesh *m = &scene->meshes[i];
-        free(m->name);
-        free(m->positions);
-        free(m->indices);
-        free(m->corner_normals);
-        free(m->corner_uvs);
-        free(m->material_indices);
-    }
+    for (uint32_t i = 0; i < scene->mesh_count; i++)
+        mesh_release(&scene->meshes[i]);
     free(scene->meshes);
     free(scene);
 }
@@ -134,6 +137,28 @@ static void *copy_array(const void *src, size_t count, size_t elem)
     if (p)
         memcpy(p, src, count * elem);
     return p;
+}
+
+/* Splits matrix_world into its linear part and the inverse transpose of that (the cofactor
+ * matrix over the determinant) for normals. Returns 0, or -1 if the matrix is singular. */
+static int split_transform(const double w[16], double linear[3][3], double normal[3][3])
+{
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            linear[i][j] = w[4 * i + j];
+    double cof[3][3];
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            int i1 = (i + 1) % 3, i2 = (i + 2) % 3, j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+            cof[i][j] = linear[i1][j1] * linear[i2][j2] - linear[i1][j2] * linear[i2][j1];
+        }
+    double det = linear[0][0] * cof[0][0] + linear[0][1] * cof[0][1] + linear[0][2] * cof[0][2];
+    if (!(fabs(det) > 0.0) || !isfinite(1.0 / det))
+        return -1;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            normal[i][j] = cof[i][j] / det;
+    return 0;
 }
 
 /* Checks everything about a mesh description; returns REL_OK or a reported error. */
@@ -207,6 +232,9 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
     rel_mesh m;
     memset(&m, 0, sizeof m);
+    if (split_transform(d->matrix_world, m.linear, m.normal_matrix) != 0)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': matrix_world is singular",
+                          name);
     m.vertex_count = d->vertex_count;
     m.triangle_count = d->triangle_count;
     m.name = dup_name(d->name);
@@ -219,12 +247,7 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
         m.corner_uvs = copy_array(d->corner_uvs, d->triangle_count * 6, sizeof(float));
     if (!m.name || !m.positions || !m.indices || !m.material_indices ||
         (d->corner_normals && !m.corner_normals) || (d->corner_uvs && !m.corner_uvs)) {
-        free(m.name);
-        free(m.positions);
-        free(m.indices);
-        free(m.material_indices);
-        free(m.corner_normals);
-        free(m.corner_uvs);
+        mesh_release(&m);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
     }
     for (size_t i = 0; i < d->triangle_count; i++)
@@ -233,31 +256,6 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
     m.velocity = rel_v3(d->velocity[0] + 0.0, d->velocity[1] + 0.0, d->velocity[2] + 0.0);
     const double *w = d->matrix_world;
     m.anchor = rel_v3(w[3], w[7], w[11]);
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            m.linear[i][j] = w[4 * i + j];
-    /* The inverse transpose is the cofactor matrix divided by the determinant. */
-    const double (*a)[3] = m.linear;
-    double cof[3][3];
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) {
-            int i1 = (i + 1) % 3, i2 = (i + 2) % 3, j1 = (j + 1) % 3, j2 = (j + 2) % 3;
-            cof[i][j] = a[i1][j1] * a[i2][j2] - a[i1][j2] * a[i2][j1];
-        }
-    double det = a[0][0] * cof[0][0] + a[0][1] * cof[0][1] + a[0][2] * cof[0][2];
-    if (!(fabs(det) > 0.0) || !isfinite(1.0 / det)) {
-        free(m.name);
-        free(m.positions);
-        free(m.indices);
-        free(m.material_indices);
-        free(m.corner_normals);
-        free(m.corner_uvs);
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': matrix_world is singular",
-                          name);
-    }
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            m.normal_matrix[i][j] = cof[i][j] / det;
     m.reference_time = d->reference_time;
     scene->meshes[scene->mesh_count] = m;
     if (out_mesh_index)
