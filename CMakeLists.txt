@@ -25,6 +25,7 @@ find_package(Threads REQUIRED)
 add_subdirectory(engine)
 add_subdirectory(scenes)
 add_subdirectory(bench)
+add_subdirectory(blender_addon)
 
 enable_testing()
 add_subdirectory(tests)

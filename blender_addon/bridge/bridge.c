@@ -1,0 +1,566 @@
+/* relativistic._bridge: the CPython extension that carries Blender's scene data into
+ * librelativistic. The only file of the project that includes Python.h.
+ *
+ * Mesh data arrives through the buffer protocol (numpy arrays filled by foreach_get): format,
+ * shape and size are checked here, index ranges by the engine. The GIL is released while the
+ * engine renders and re-acquired only for the progress callback, which the engine calls on this
+ * same thread. Engine errors become relativistic._bridge.Error with the engine's message. */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include "relativistic.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static PyObject *bridge_error; /* the module's exception type; owned by the module */
+
+typedef struct {
+    PyObject_HEAD
+    rel_context_t ctx;
+    rel_scene_t scene;
+    int busy;           /* a call is running with the GIL released */
+    char message[1024]; /* the engine's last error message */
+} scene_object;
+
+/* A scene is used by one call at a time; another thread calling in meanwhile gets an error
+ * instead of a data race. */
+static int claim(scene_object *self)
+{
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return -1;
+    }
+    self->busy = 1;
+    return 0;
+}
+
+static void on_engine_error(void *user, rel_result code, const char *message)
+{
+    scene_object *self = user;
+    (void)code;
+    snprintf(self->message, sizeof self->message, "%s", message);
+}
+
+/* Raises bridge.Error for a failed engine call; returns NULL for the caller to return. */
+static PyObject *raise_engine(scene_object *self, rel_result r)
+{
+    if (!PyErr_Occurred())
+        PyErr_Format(bridge_error, "%s", self->message[0] ? self->message : rel_result_string(r));
+    return NULL;
+}
+
+static int scene_init(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {NULL};
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, ":Scene", kwlist))
+        return -1;
+    if (self->ctx)
+        return 0;
+    rel_result r = rel_context_create(on_engine_error, self, &self->ctx);
+    if (r == REL_OK)
+        r = rel_scene_create(self->ctx, &self->scene);
+    if (r != REL_OK) {
+        raise_engine(self, r);
+        return -1;
+    }
+    return 0;
+}
+
+static void scene_dealloc(scene_object *self)
+{
+    rel_scene_destroy(self->scene);
+    rel_context_destroy(self->ctx);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* Reads exactly n floats from a sequence (a tuple, a list, a mathutils vector or matrix rows). */
+static int read_doubles(PyObject *obj, double *out, Py_ssize_t n, const char *what)
+{
+    PyObject *seq = PySequence_Fast(obj, what);
+    if (!seq)
+        return -1;
+    Py_ssize_t len = PySequence_Fast_GET_SIZE(seq);
+    Py_ssize_t k = 0;
+    int ok = 1;
+    /* Accept a flat sequence of n numbers, or rows (a 4x4 matrix as 4 rows of 4). */
+    if (len == n) {
+        for (Py_ssize_t i = 0; i < n && ok; i++) {
+            out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+            ok = !(out[i] == -1.0 && PyErr_Occurred());
+        }
+        k = n;
+    } else if (n == 16 && len == 4) {
+        for (Py_ssize_t i = 0; i < 4 && ok; i++) {
+            PyObject *row = PySequence_Fast(PySequence_Fast_GET_ITEM(seq, i), what);
+            if (!row || PySequence_Fast_GET_SIZE(row) != 4) {
+                Py_XDECREF(row);
+                ok = 0;
+                break;
+            }
+            for (Py_ssize_t j = 0; j < 4 && ok; j++) {
+                out[k] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(row, j));
+                ok = !(out[k] == -1.0 && PyErr_Occurred());
+                k++;
+            }
+            Py_DECREF(row);
+        }
+    }
+    Py_DECREF(seq);
+    if (!ok || k != n) {
+        if (!PyErr_Occurred())
+            PyErr_Format(PyExc_ValueError, "%s must have %zd numbers", what, n);
+        return -1;
+    }
+    return 0;
+}
+
+/* Gets a C-contiguous buffer of `count` items of `itemsize` bytes whose format is one of
+ * `formats` (struct-module codes). `obj` may be None when optional. */
+static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ssize_t itemsize,
+                      int writable, const char *what)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj, view, flags) != 0)
+        return -1;
+    const char *f = view->format ? view->format : "B";
+    if (*f == '<' || *f == '=' || *f == '@')
+        f++;
+    if (view->itemsize != itemsize || strlen(f) != 1 || !strchr(formats, *f)) {
+        PyErr_Format(PyExc_TypeError, "%s: expected a contiguous buffer of %s (format '%s'), got "
+                     "format '%s' with item size %zd", what,
+                     itemsize == 4 && strchr(formats, 'f') ? "float32" : "32-bit integers",
+                     formats, view->format ? view->format : "B", view->itemsize);
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {"name", "base_color", NULL};
+    const char *name;
+    PyObject *color;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO:add_material", kwlist, &name, &color))
+        return NULL;
+    double c[3];
+    if (read_doubles(color, c, 3, "base_color") != 0)
+        return NULL;
+    rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]}};
+    uint32_t index;
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return NULL;
+    }
+    rel_result r = rel_scene_add_material(self->scene, &d, &index);
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    return PyLong_FromUnsignedLong(index);
+}
+
+static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
+                             "reference_time", "corner_normals", "corner_uvs",
+                             "material_indices", "material_index", NULL};
+    const char *name;
+    PyObject *positions, *indices, *matrix, *velocity;
+    PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None;
+    double reference_time;
+    unsigned int material_index = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOI:add_mesh", kwlist, &name,
+                                     &positions, &indices, &matrix, &velocity, &reference_time,
+                                     &normals, &uvs, &materials, &material_index))
+        return NULL;
+    rel_mesh_desc d;
+    rel_mesh_desc_default(&d);
+    d.name = name;
+    d.material_index = material_index;
+    d.reference_time = reference_time;
+    if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
+        read_doubles(velocity, d.velocity, 3, "velocity") != 0)
+        return NULL;
+    Py_buffer pv = {0}, iv = {0}, nv = {0}, uv = {0}, mv = {0};
+    int have_p = 0, have_i = 0, have_n = 0, have_u = 0, have_m = 0;
+    PyObject *result = NULL;
+    if (get_buffer(positions, &pv, "f", 4, 0, "positions") != 0)
+        goto out;
+    have_p = 1;
+    if (get_buffer(indices, &iv, "iI", 4, 0, "indices") != 0)
+        goto out;
+    have_i = 1;
+    if (pv.len % 12 != 0 || iv.len % 12 != 0) {
+        PyErr_Format(PyExc_ValueError, "mesh '%s': positions and indices must hold whole "
+                     "triples (got %zd and %zd values)", name, pv.len / 4, iv.len / 4);
+        goto out;
+    }
+    d.positions = pv.buf;
+    d.vertex_count = (size_t)(pv.len / 12);
+    d.indices = iv.buf;
+    d.triangle_count = (size_t)(iv.len / 12);
+    if (normals != Py_None) {
+        if (get_buffer(normals, &nv, "f", 4, 0, "corner_normals") != 0)
+            goto out;
+        have_n = 1;
+        if ((size_t)nv.len != d.triangle_count * 9 * 4) {
+            PyErr_Format(PyExc_ValueError, "mesh '%s': corner_normals needs 9 floats per "
+                         "triangle (%zu triangles, got %zd floats)", name, d.triangle_count,
+                         nv.len / 4);
+            goto out;
+        }
+        d.corner_normals = nv.buf;
+    }
+    if (uvs != Py_None) {
+        if (get_buffer(uvs, &uv, "f", 4, 0, "corner_uvs") != 0)
+            goto out;
+        have_u = 1;
+        if ((size_t)uv.len != d.triangle_count * 6 * 4) {
+            PyErr_Format(PyExc_ValueError, "mesh '%s': corner_uvs needs 6 floats per triangle "
+                         "(%zu triangles, got %zd floats)", name, d.triangle_count, uv.len / 4);
+            goto out;
+        }
+        d.corner_uvs = uv.buf;
+    }
+    if (materials != Py_None) {
+        if (get_buffer(materials, &mv, "iI", 4, 0, "material_indices") != 0)
+            goto out;
+        have_m = 1;
+        if ((size_t)mv.len != d.triangle_count * 4) {
+            PyErr_Format(PyExc_ValueError, "mesh '%s': material_indices needs one index per "
+                         "triangle (%zu triangles, got %zd)", name, d.triangle_count, mv.len / 4);
+            goto out;
+        }
+        d.material_indices = mv.buf;
+    }
+    /* Signed indices reinterpret as unsigned: a negative one becomes huge and the engine rejects
+     * it as out of range, naming the mesh and the triangle. The engine copies the arrays with
+     * the GIL released; the buffer views keep them alive meanwhile. */
+    uint32_t index;
+    rel_result r;
+    if (claim(self) != 0)
+        goto out;
+    Py_BEGIN_ALLOW_THREADS
+    r = rel_scene_add_mesh(self->scene, &d, &index);
+    Py_END_ALLOW_THREADS
+    self->busy = 0;
+    if (r != REL_OK) {
+        raise_engine(self, r);
+        goto out;
+    }
+    result = PyLong_FromUnsignedLong(index);
+out:
+    if (have_p)
+        PyBuffer_Release(&pv);
+    if (have_i)
+        PyBuffer_Release(&iv);
+    if (have_n)
+        PyBuffer_Release(&nv);
+    if (have_u)
+        PyBuffer_Release(&uv);
+    if (have_m)
+        PyBuffer_Release(&mv);
+    return result;
+}
+
+/* Reads an optional number from a dict into *out (left unchanged when the key is absent). */
+static int dict_double(PyObject *dict, const char *key, double *out)
+{
+    PyObject *v = PyDict_GetItemString(dict, key); /* borrowed */
+    if (!v)
+        return 0;
+    double x = PyFloat_AsDouble(v);
+    if (x == -1.0 && PyErr_Occurred())
+        return -1;
+    *out = x;
+    return 0;
+}
+
+static int dict_uint(PyObject *dict, const char *key, uint32_t *out)
+{
+    PyObject *v = PyDict_GetItemString(dict, key);
+    if (!v)
+        return 0;
+    unsigned long x = PyLong_AsUnsignedLong(v);
+    if (x == (unsigned long)-1 && PyErr_Occurred())
+        return -1;
+    if (x > UINT32_MAX) {
+        PyErr_Format(PyExc_OverflowError, "%s is too large", key);
+        return -1;
+    }
+    *out = (uint32_t)x;
+    return 0;
+}
+
+static int dict_int(PyObject *dict, const char *key, int *out)
+{
+    uint32_t u = (uint32_t)*out;
+    int r = dict_uint(dict, key, &u);
+    *out = (int)u;
+    return r;
+}
+
+static int dict_sequence(PyObject *dict, const char *key, double *out, Py_ssize_t n)
+{
+    PyObject *v = PyDict_GetItemString(dict, key);
+    return v ? read_doubles(v, out, n, key) : 0;
+}
+
+static int parse_camera(PyObject *dict, rel_camera_desc *c)
+{
+    if (!PyDict_Check(dict)) {
+        PyErr_SetString(PyExc_TypeError, "camera must be a dict");
+        return -1;
+    }
+    rel_camera_desc_default(c);
+    int type = (int)c->type, fit = (int)c->sensor_fit;
+    if (dict_int(dict, "type", &type) || dict_int(dict, "sensor_fit", &fit) ||
+        dict_sequence(dict, "matrix_world", c->matrix_world, 16) ||
+        dict_double(dict, "focal_length", &c->focal_length) ||
+        dict_double(dict, "sensor_width", &c->sensor_width) ||
+        dict_double(dict, "sensor_height", &c->sensor_height) ||
+        dict_double(dict, "shift_x", &c->shift_x) || dict_double(dict, "shift_y", &c->shift_y) ||
+        dict_double(dict, "ortho_scale", &c->ortho_scale) ||
+        dict_double(dict, "clip_start", &c->clip_start) ||
+        dict_double(dict, "clip_end", &c->clip_end) ||
+        dict_sequence(dict, "velocity", c->velocity, 3) ||
+        dict_double(dict, "reference_time", &c->reference_time) ||
+        dict_double(dict, "observation_time", &c->observation_time))
+        return -1;
+    c->type = (rel_camera_type)type;
+    c->sensor_fit = (rel_sensor_fit)fit;
+    return 0;
+}
+
+static int parse_settings(PyObject *dict, rel_render_desc *d)
+{
+    if (!PyDict_Check(dict)) {
+        PyErr_SetString(PyExc_TypeError, "settings must be a dict");
+        return -1;
+    }
+    rel_render_desc_default(d);
+    int integrator = (int)d->integrator, filter = (int)d->filter;
+    double bg[3] = {d->background[0], d->background[1], d->background[2]};
+    if (dict_uint(dict, "width", &d->width) || dict_uint(dict, "height", &d->height) ||
+        dict_double(dict, "pixel_aspect_x", &d->pixel_aspect_x) ||
+        dict_double(dict, "pixel_aspect_y", &d->pixel_aspect_y) ||
+        dict_int(dict, "integrator", &integrator) || dict_uint(dict, "samples", &d->samples) ||
+        dict_uint(dict, "seed", &d->seed) || dict_uint(dict, "threads", &d->threads) ||
+        dict_int(dict, "filter", &filter) || dict_double(dict, "filter_width", &d->filter_width) ||
+        dict_int(dict, "light_delay", &d->light_delay) ||
+        dict_int(dict, "film_transparent", &d->film_transparent) ||
+        dict_sequence(dict, "background", bg, 3))
+        return -1;
+    d->integrator = (rel_integrator)integrator;
+    d->filter = (rel_pixel_filter)filter;
+    for (int i = 0; i < 3; i++)
+        d->background[i] = (float)bg[i];
+    return 0;
+}
+
+/* State shared with the progress callback, which runs on this thread without the GIL. */
+typedef struct progress_state {
+    PyObject *callback;  /* borrowed; may be NULL */
+    int failed;          /* the callback raised: its exception is kept for after the render */
+    PyObject *exc_type, *exc_value, *exc_tb;
+} progress_state;
+
+static int on_progress(void *user, double fraction)
+{
+    progress_state *ps = user;
+    if (!ps->callback || ps->failed)
+        return ps->failed;
+    PyGILState_STATE g = PyGILState_Ensure();
+    int cancel = 0;
+    PyObject *r = PyObject_CallFunction(ps->callback, "d", fraction);
+    if (!r) {
+        ps->failed = 1;
+        PyErr_Fetch(&ps->exc_type, &ps->exc_value, &ps->exc_tb);
+        cancel = 1;
+    } else {
+        cancel = PyObject_IsTrue(r) == 1;
+        Py_DECREF(r);
+    }
+    PyGILState_Release(g);
+    return cancel;
+}
+
+/* Blender's pixel rows run bottom to top; the engine's top to bottom. */
+static void flip_rows(float *data, uint32_t width, uint32_t height, uint32_t channels, float *tmp)
+{
+    size_t row = (size_t)width * channels;
+    for (uint32_t y = 0; y < height / 2; y++) {
+        float *a = data + (size_t)y * row, *b = data + (size_t)(height - 1 - y) * row;
+        memcpy(tmp, a, row * sizeof(float));
+        memcpy(a, b, row * sizeof(float));
+        memcpy(b, tmp, row * sizeof(float));
+    }
+}
+
+static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {"camera", "settings", "rgba", "depth", "normal", "doppler",
+                             "emission_time", "progress", NULL};
+    PyObject *camera, *settings, *rgba;
+    PyObject *bufs[4] = {Py_None, Py_None, Py_None, Py_None};
+    PyObject *progress = Py_None;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOO|OOOOO:render", kwlist, &camera,
+                                     &settings, &rgba, &bufs[0], &bufs[1], &bufs[2], &bufs[3],
+                                     &progress))
+        return NULL;
+    rel_camera_desc cam;
+    rel_render_desc rd;
+    if (parse_camera(camera, &cam) != 0 || parse_settings(settings, &rd) != 0)
+        return NULL;
+    if (progress != Py_None && !PyCallable_Check(progress)) {
+        PyErr_SetString(PyExc_TypeError, "progress must be callable or None");
+        return NULL;
+    }
+    static const char *const names[4] = {"depth", "normal", "doppler", "emission_time"};
+    static const uint32_t channels[4] = {1, 3, 1, 1};
+    Py_buffer rv = {0}, pv[4];
+    int have_rgba = 0, have[4] = {0, 0, 0, 0};
+    float *tmp = NULL;
+    PyObject *result = NULL;
+    size_t pixels = (size_t)rd.width * rd.height;
+    if (get_buffer(rgba, &rv, "f", 4, 1, "rgba") != 0)
+        goto out;
+    have_rgba = 1;
+    if ((size_t)rv.len != pixels * 4 * 4) {
+        PyErr_Format(PyExc_ValueError, "rgba must hold %zu floats for %ux%u pixels, got %zd",
+                     pixels * 4, rd.width, rd.height, rv.len / 4);
+        goto out;
+    }
+    rel_film film = {rv.buf, NULL, NULL, NULL, NULL};
+    float **slots[4] = {&film.depth, &film.normal, &film.doppler, &film.emission_time};
+    for (int i = 0; i < 4; i++) {
+        if (bufs[i] == Py_None)
+            continue;
+        if (get_buffer(bufs[i], &pv[i], "f", 4, 1, names[i]) != 0)
+            goto out;
+        have[i] = 1;
+        if ((size_t)pv[i].len != pixels * channels[i] * 4) {
+            PyErr_Format(PyExc_ValueError, "%s must hold %zu floats, got %zd", names[i],
+                         pixels * channels[i], pv[i].len / 4);
+            goto out;
+        }
+        *slots[i] = pv[i].buf;
+    }
+    tmp = malloc((size_t)rd.width * 4 * sizeof(float));
+    if (!tmp) {
+        PyErr_NoMemory();
+        goto out;
+    }
+    progress_state ps = {progress == Py_None ? NULL : progress, 0, NULL, NULL, NULL};
+    rd.progress = on_progress;
+    rd.progress_user = &ps;
+    rel_render_stats st;
+    memset(&st, 0, sizeof st);
+    rel_result r;
+    self->message[0] = '\0';
+    if (claim(self) != 0)
+        goto out;
+    Py_BEGIN_ALLOW_THREADS
+    r = rel_render(self->scene, &cam, &rd, &film, &st);
+    if (r == REL_OK || r == REL_ERROR_CANCELLED) {
+        flip_rows(film.rgba, rd.width, rd.height, 4, tmp);
+        for (int i = 0; i < 4; i++)
+            if (*slots[i])
+                flip_rows(*slots[i], rd.width, rd.height, channels[i], tmp);
+    }
+    Py_END_ALLOW_THREADS
+    self->busy = 0;
+    if (ps.failed) {
+        PyErr_Restore(ps.exc_type, ps.exc_value, ps.exc_tb);
+        goto out;
+    }
+    if (r != REL_OK && r != REL_ERROR_CANCELLED) {
+        raise_engine(self, r);
+        goto out;
+    }
+    result = Py_BuildValue("{s:I,s:I,s:K,s:K,s:d,s:O}", "motion_groups", st.motion_groups,
+                           "threads", st.threads, "camera_rays",
+                           (unsigned long long)st.camera_rays, "group_traversals",
+                           (unsigned long long)st.group_traversals, "seconds", st.seconds,
+                           "cancelled", r == REL_ERROR_CANCELLED ? Py_True : Py_False);
+out:
+    free(tmp);
+    if (have_rgba)
+        PyBuffer_Release(&rv);
+    for (int i = 0; i < 4; i++)
+        if (have[i])
+            PyBuffer_Release(&pv[i]);
+    return result;
+}
+
+static PyMethodDef scene_methods[] = {
+    {"add_material", (PyCFunction)(void (*)(void))scene_add_material, METH_VARARGS | METH_KEYWORDS,
+     "add_material(name, base_color) -> index\nAdds a material with a scene-linear base colour."},
+    {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
+     "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
+     "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"
+     "Adds a mesh (copied). positions: float32 (N, 3) object coordinates; indices: int32 (M, 3)."},
+    {"render", (PyCFunction)(void (*)(void))scene_render, METH_VARARGS | METH_KEYWORDS,
+     "render(camera, settings, rgba, depth=None, normal=None, doppler=None, emission_time=None, "
+     "progress=None) -> stats\nRenders into float32 buffers (rows bottom to top, as Blender's "
+     "passes). progress(fraction) is called about every 20 ms; returning True cancels."},
+    {NULL, NULL, 0, NULL}};
+
+static PyTypeObject scene_type = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "relativistic._bridge.Scene",
+    .tp_basicsize = sizeof(scene_object),
+    .tp_dealloc = (destructor)scene_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "A scene of the relativistic engine: materials and meshes, rendered on demand.",
+    .tp_methods = scene_methods,
+    .tp_init = (initproc)scene_init,
+    .tp_new = PyType_GenericNew,
+};
+
+static struct PyModuleDef bridge_module = {
+    PyModuleDef_HEAD_INIT, "_bridge",
+    "The bridge between Blender's Python and librelativistic.", -1, NULL, NULL, NULL, NULL, NULL};
+
+PyMODINIT_FUNC PyInit__bridge(void);
+PyMODINIT_FUNC PyInit__bridge(void)
+{
+    if (PyType_Ready(&scene_type) < 0)
+        return NULL;
+    PyObject *m = PyModule_Create(&bridge_module);
+    if (!m)
+        return NULL;
+    bridge_error = PyErr_NewException("relativistic._bridge.Error", NULL, NULL);
+    Py_INCREF(&scene_type);
+    if (!bridge_error || PyModule_AddObject(m, "Scene", (PyObject *)&scene_type) < 0 ||
+        PyModule_AddObject(m, "Error", bridge_error) < 0) {
+        Py_XDECREF(bridge_error);
+        Py_DECREF(&scene_type);
+        Py_DECREF(m);
+        return NULL;
+    }
+    Py_INCREF(bridge_error);
+    /* Enumerations come from the C header, never retyped in Python. */
+    struct {
+        const char *name;
+        long value;
+    } constants[] = {
+        {"CAMERA_PERSPECTIVE", REL_CAMERA_PERSPECTIVE},
+        {"CAMERA_ORTHOGRAPHIC", REL_CAMERA_ORTHOGRAPHIC},
+        {"SENSOR_FIT_AUTO", REL_SENSOR_FIT_AUTO},
+        {"SENSOR_FIT_HORIZONTAL", REL_SENSOR_FIT_HORIZONTAL},
+        {"SENSOR_FIT_VERTICAL", REL_SENSOR_FIT_VERTICAL},
+        {"INTEGRATOR_ALBEDO", REL_INTEGRATOR_ALBEDO},
+        {"FILTER_BOX", REL_FILTER_BOX},
+        {"FILTER_BLACKMAN_HARRIS", REL_FILTER_BLACKMAN_HARRIS},
+        {"VERSION_MAJOR", REL_VERSION_MAJOR},
+        {"VERSION_MINOR", REL_VERSION_MINOR},
+    };
+    for (size_t i = 0; i < sizeof constants / sizeof constants[0]; i++)
+        if (PyModule_AddIntConstant(m, constants[i].name, constants[i].value) < 0) {
+            Py_DECREF(m);
+            return NULL;
+        }
+    return m;
+}

@@ -1,0 +1,149 @@
+"""The render engine: scene export in update(), rendering with the GIL released in render()."""
+import math
+
+import bpy
+import numpy as np
+
+from . import _bridge
+from .export import Export, ExportError, observation_time
+
+NOT_YET = {
+    "integrator": ("PATH", "path tracing is not available yet: rendered with Albedo"),
+    "doppler": (("RGB_HUE", "SPECTRAL"), "Doppler colour shifts are not available yet: colours "
+                "unchanged (the Doppler pass is exact)"),
+    "searchlight": (True, "the searchlight effect is not available yet: ignored"),
+}
+
+
+def pending_notes(settings):
+    """Settings accepted now but implemented later, each with what happens instead."""
+    notes = []
+    for key, (values, text) in NOT_YET.items():
+        value = getattr(settings, key)
+        if value == values or (isinstance(values, tuple) and value in values):
+            notes.append(text)
+    return notes
+
+
+def effects(settings, export):
+    moving = any(any(v) for v in export.velocities) or any(export.camera["velocity"])
+    if not settings.light_delay:
+        return "classical snapshot (light delay off)"
+    if not moving:
+        return "nothing moves: light delay only"
+    return "light delay, aberration, Terrell rotation"
+
+
+class RelativisticRenderEngine(bpy.types.RenderEngine):
+    bl_idname = "RELATIVISTIC"
+    bl_label = "Relativistic"
+    bl_use_preview = False
+    bl_use_postprocess = True
+
+    def __init__(self):
+        self._export = None
+        self._error = None
+
+    def update(self, data, depsgraph):
+        self._export = None
+        self._error = None
+        try:
+            self._export = Export(depsgraph)
+        except ExportError as e:
+            self._error = str(e)
+        except _bridge.Error as e:
+            self._error = f"Scene '{depsgraph.scene.name}': {e}"
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", 'COLOR')
+        if renderlayer.use_pass_z:
+            self.register_pass(scene, renderlayer, "Depth", 1, "Z", 'VALUE')
+        if renderlayer.use_pass_normal:
+            self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
+        self.register_pass(scene, renderlayer, "Doppler", 1, "X", 'VALUE')
+        self.register_pass(scene, renderlayer, "Emission Time", 1, "X", 'VALUE')
+
+    def render(self, depsgraph):
+        scene = depsgraph.scene
+        if self._error is None and self._export is None:
+            self.update(None, depsgraph)
+        if self._error is not None:
+            # An error report stops the render job; no image is written for this frame.
+            self.report({'ERROR'}, self._error)
+            return
+        export = self._export
+        settings = scene.relativistic
+        r = scene.render
+        scale = r.resolution_percentage / 100.0
+        width, height = int(r.resolution_x * scale), int(r.resolution_y * scale)
+        camera = dict(export.camera)
+        camera["observation_time"] = observation_time(scene) * export.light_speed
+        view_layer = depsgraph.view_layer
+        render_settings = {
+            "width": width, "height": height,
+            "pixel_aspect_x": r.pixel_aspect_x, "pixel_aspect_y": r.pixel_aspect_y,
+            "integrator": _bridge.INTEGRATOR_ALBEDO,
+            "samples": settings.samples, "seed": settings.seed, "threads": settings.threads,
+            "filter": _bridge.FILTER_BLACKMAN_HARRIS, "filter_width": r.filter_size,
+            "light_delay": int(settings.light_delay),
+            "film_transparent": int(r.film_transparent),
+            "background": world_color(scene),
+        }
+        n = width * height
+        rgba = np.empty(n * 4, np.float32)
+        depth = np.empty(n, np.float32) if view_layer.use_pass_z else None
+        normal = np.empty(n * 3, np.float32) if view_layer.use_pass_normal else None
+        doppler = np.empty(n, np.float32)
+        emission = np.empty(n, np.float32)
+
+        notes = pending_notes(settings)
+        summary = (f"{settings.samples} samples | {len(export.velocities)} motion groups | "
+                   f"{export.meshes} objects, {export.triangles} triangles | "
+                   f"{effects(settings, export)}")
+        for note in notes + export.warnings:
+            print(f"Relativistic: {note}")
+        self.update_stats("", f"Relativistic | {summary} | rendering")
+
+        def progress(fraction):
+            self.update_progress(fraction)
+            return self.test_break()
+
+        try:
+            stats = export.bridge.render(camera, render_settings, rgba, depth=depth,
+                                         normal=normal, doppler=doppler, emission_time=emission,
+                                         progress=progress)
+        except (_bridge.Error, ValueError, TypeError) as e:
+            self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
+            return
+        if stats["cancelled"]:
+            return
+        emission /= export.light_speed  # engine time units to seconds
+        result = self.begin_result(0, 0, width, height)
+        layer = result.layers[0]
+        # One foreach_set per pass; rect is a sequence of pixels, each of the pass's channels.
+        layer.passes["Combined"].rect.foreach_set(rgba.reshape(n, 4))
+        if depth is not None:
+            layer.passes["Depth"].rect.foreach_set(depth.reshape(n, 1))
+        if normal is not None:
+            layer.passes["Normal"].rect.foreach_set(normal.reshape(n, 3))
+        layer.passes["Doppler"].rect.foreach_set(doppler.reshape(n, 1))
+        layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
+        self.end_result(result)
+        tail = f" | {'; '.join(notes)}" if notes else ""
+        self.update_stats("", f"Relativistic | {summary} | export {export.seconds:.2f} s, render "
+                              f"{stats['seconds']:.2f} s{tail}")
+
+
+def world_color(scene):
+    world = scene.world
+    if world is None:
+        return (0.0, 0.0, 0.0)
+    if world.use_nodes and world.node_tree is not None:
+        bg = next((n for n in world.node_tree.nodes if n.type == 'BACKGROUND'), None)
+        if bg is not None and not bg.inputs['Color'].is_linked:
+            strength = bg.inputs['Strength'].default_value
+            return tuple(c * strength for c in bg.inputs['Color'].default_value[:3])
+    return tuple(world.color)
+
+
+classes = [RelativisticRenderEngine]

@@ -1,0 +1,219 @@
+"""From Blender's evaluated depsgraph to the engine: meshes, materials, camera and settings.
+
+All mesh data moves through foreach_get into typed numpy arrays, handed to the bridge through the
+buffer protocol: no per-vertex Python loops. Every problem is raised as ExportError with a message
+that names the object."""
+import math
+import time
+
+import numpy as np
+
+from . import _bridge
+from .properties import VELOCITY_KEY
+
+GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
+DEFAULT_COLOR = (0.8, 0.8, 0.8)
+
+
+class ExportError(Exception):
+    """A scene the engine cannot render, with a message naming the object and the problem."""
+
+
+def read_velocity(obj):
+    """The object's `velocity` custom property as a tuple of 3 floats (c = 1); (0, 0, 0) if absent."""
+    if obj is None or VELOCITY_KEY not in obj.keys():
+        return (0.0, 0.0, 0.0)
+    raw = obj[VELOCITY_KEY]
+    try:
+        v = tuple(float(x) for x in raw)
+    except (TypeError, ValueError):
+        raise ExportError(f"Object '{obj.name}': the 'velocity' property must be 3 numbers "
+                          f"(a fraction of the speed of light per world axis), not {raw!r}")
+    if len(v) != 3:
+        raise ExportError(f"Object '{obj.name}': the 'velocity' property has {len(v)} components; "
+                          "it needs 3 (x, y, z as fractions of the speed of light)")
+    if not all(math.isfinite(x) for x in v):
+        raise ExportError(f"Object '{obj.name}': the velocity {v} is not finite (NaN or infinity)")
+    speed = math.sqrt(sum(x * x for x in v))
+    if not speed < 1.0:
+        raise ExportError(f"Object '{obj.name}': speed {speed:.6g}c is not below the speed of "
+                          f"light (velocity {tuple(round(x, 6) for x in v)}); every object must "
+                          "move slower than light")
+    return v
+
+
+def material_color(mat):
+    """Base colour of a material: the Principled BSDF's or Diffuse BSDF's colour input feeding
+    the output, else the viewport colour. Returns (colour, warning or None)."""
+    if mat is None:
+        return DEFAULT_COLOR, None
+    if mat.use_nodes and mat.node_tree is not None:
+        out = next((n for n in mat.node_tree.nodes
+                    if n.type == 'OUTPUT_MATERIAL' and n.is_active_output), None)
+        if out is not None and out.inputs['Surface'].is_linked:
+            node = out.inputs['Surface'].links[0].from_node
+            socket = {'BSDF_PRINCIPLED': 'Base Color', 'BSDF_DIFFUSE': 'Color',
+                      'EMISSION': 'Color'}.get(node.type)
+            if socket is not None and not node.inputs[socket].is_linked:
+                return tuple(node.inputs[socket].default_value)[:3], None
+            return (tuple(mat.diffuse_color)[:3],
+                    f"Material '{mat.name}': shader '{node.name}' is not supported yet; using the "
+                    "viewport colour")
+    return tuple(mat.diffuse_color)[:3], None
+
+
+class MeshData:
+    """Triangulated arrays of one evaluated mesh, shared by all its instances."""
+
+    def __init__(self, mesh):
+        mesh.calc_loop_triangles()
+        tris = mesh.loop_triangles
+        n_tri, n_vert = len(tris), len(mesh.vertices)
+        self.positions = np.empty(n_vert * 3, np.float32)
+        mesh.vertices.foreach_get("co", self.positions)
+        self.indices = np.empty(n_tri * 3, np.int32)
+        tris.foreach_get("vertices", self.indices)
+        # Split normals honour smooth and flat faces, auto smooth and custom normals alike.
+        mesh.calc_normals_split()
+        self.normals = np.empty(n_tri * 9, np.float32)
+        tris.foreach_get("split_normals", self.normals)
+        self.material_indices = np.empty(n_tri, np.int32)
+        tris.foreach_get("material_index", self.material_indices)
+        self.uvs = None
+        uv_layer = mesh.uv_layers.active
+        if uv_layer is not None and n_tri:
+            loop_uv = np.empty(len(mesh.loops) * 2, np.float32)
+            uv_layer.data.foreach_get("uv", loop_uv)
+            loops = np.empty(n_tri * 3, np.int32)
+            tris.foreach_get("loops", loops)
+            self.uvs = loop_uv.reshape(-1, 2)[loops].reshape(-1)
+        self.triangles = n_tri
+
+
+def matrix_rows(m):
+    return [tuple(row) for row in m]
+
+
+class Export:
+    """The engine scene built from one depsgraph, plus what the render needs to know."""
+
+    def __init__(self, depsgraph):
+        t_start = time.perf_counter()
+        scene = depsgraph.scene
+        settings = scene.relativistic
+        self.scene_name = scene.name
+        self.warnings = []
+        self.bridge = _bridge.Scene()
+        self.light_speed = settings.light_speed
+        self.reference_time = settings.reference_time * settings.light_speed
+        self.meshes = 0
+        self.triangles = 0
+        self.velocities = set()
+        self._materials = {}
+        self._mesh_cache = {}
+        self._export_objects(depsgraph)
+        self.camera = self._export_camera(depsgraph, scene)
+        self.seconds = time.perf_counter() - t_start
+
+    def _material_index(self, mat):
+        key = mat.name_full if mat is not None else None
+        index = self._materials.get(key)
+        if index is None:
+            color, warning = material_color(mat)
+            if warning:
+                self.warnings.append(warning)
+            name = mat.name if mat is not None else "(no material)"
+            index = self.bridge.add_material(name, color)
+            self._materials[key] = index
+        return index
+
+    def _export_objects(self, depsgraph):
+        for inst in depsgraph.object_instances:
+            obj = inst.object
+            if obj.type not in GEOMETRY_TYPES:
+                continue
+            original = obj.original
+            # An instance moves with its instancer (a collection-instance empty or a particle
+            # system's object) when that carries a velocity, else with its own object.
+            mover = original
+            if inst.is_instance and inst.parent is not None and \
+                    VELOCITY_KEY in inst.parent.original.keys():
+                mover = inst.parent.original
+            velocity = read_velocity(mover)
+            data = self._mesh_data(obj)
+            if data is None or data.triangles == 0:
+                continue
+            slots = [self._material_index(s.material) for s in obj.material_slots] or \
+                [self._material_index(None)]
+            lut = np.asarray(slots, np.int32)
+            material_indices = lut[np.clip(data.material_indices, 0, len(slots) - 1)]
+            name = original.name if not inst.is_instance else \
+                f"{original.name} (instanced by {inst.parent.original.name})"
+            try:
+                self.bridge.add_mesh(
+                    name, data.positions, data.indices, matrix_rows(inst.matrix_world), velocity,
+                    self.reference_time, corner_normals=data.normals, corner_uvs=data.uvs,
+                    material_indices=material_indices)
+            except _bridge.Error as e:
+                raise ExportError(f"Object '{name}': {e}") from None
+            self.meshes += 1
+            self.triangles += data.triangles
+            self.velocities.add(velocity)
+
+    def _mesh_data(self, obj):
+        # Linked duplicates and instances share one evaluated mesh: triangulate it once. With
+        # modifiers the evaluated mesh belongs to the object.
+        key = None
+        if obj.type == 'MESH' and obj.data is not None:
+            key = ("object", obj.original.name_full) if len(obj.modifiers) else \
+                ("mesh", obj.data.name_full)
+        if key is not None and key in self._mesh_cache:
+            return self._mesh_cache[key]
+        if obj.type == 'MESH':
+            data = MeshData(obj.data)
+        else:
+            mesh = obj.to_mesh()
+            try:
+                data = MeshData(mesh) if mesh is not None else None
+            finally:
+                obj.to_mesh_clear()
+        if key is not None:
+            self._mesh_cache[key] = data
+        return data
+
+    def _export_camera(self, depsgraph, scene):
+        cam_obj = scene.camera
+        if cam_obj is None:
+            raise ExportError(f"Scene '{scene.name}' has no active camera; add a camera and make "
+                              "it active (Scene Properties > Camera)")
+        if cam_obj.type != 'CAMERA':
+            raise ExportError(f"Object '{cam_obj.name}' is the scene camera but is not a camera")
+        cam_eval = cam_obj.evaluated_get(depsgraph)
+        cam = cam_eval.data
+        if cam.type == 'PANO':
+            raise ExportError(f"Camera '{cam_obj.name}': panoramic cameras are not supported; "
+                              "use Perspective or Orthographic")
+        fit = {'AUTO': _bridge.SENSOR_FIT_AUTO, 'HORIZONTAL': _bridge.SENSOR_FIT_HORIZONTAL,
+               'VERTICAL': _bridge.SENSOR_FIT_VERTICAL}[cam.sensor_fit]
+        return {
+            "type": _bridge.CAMERA_ORTHOGRAPHIC if cam.type == 'ORTHO'
+            else _bridge.CAMERA_PERSPECTIVE,
+            "matrix_world": matrix_rows(cam_eval.matrix_world),
+            "focal_length": cam.lens,
+            "sensor_width": cam.sensor_width,
+            "sensor_height": cam.sensor_height,
+            "sensor_fit": fit,
+            "shift_x": cam.shift_x,
+            "shift_y": cam.shift_y,
+            "ortho_scale": cam.ortho_scale,
+            "clip_start": cam.clip_start,
+            "clip_end": cam.clip_end,
+            "velocity": read_velocity(cam_obj),
+            "reference_time": self.reference_time,
+        }
+
+
+def observation_time(scene):
+    """Lab time t0 (seconds) of the frame being rendered, as the brief defines it."""
+    r = scene.render
+    return (scene.frame_current + scene.frame_subframe) * r.fps_base / r.fps

@@ -1,0 +1,136 @@
+"""Scene settings (scene.relativistic) and the per-object `velocity` custom property."""
+import math
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
+
+VELOCITY_KEY = "velocity"
+
+
+class RelativisticSceneSettings(bpy.types.PropertyGroup):
+    light_speed: FloatProperty(
+        name="Light Speed",
+        description="Speed of light in scene units per second. Smaller values make relativistic "
+                    "effects visible at everyday sizes: with 10, light crosses a 10 m room in "
+                    "one second",
+        default=10.0, min=1e-9, soft_min=0.01, soft_max=1e9, precision=3)
+    reference_time: FloatProperty(
+        name="Reference Time",
+        description="Lab time (seconds) at which every object, and the camera, is where its "
+                    "Blender transform puts it. At other times a moving object is displaced by "
+                    "velocity x light speed x (time - reference time)",
+        default=0.0, precision=3, unit='TIME_ABSOLUTE')
+    integrator: EnumProperty(
+        name="Integrator",
+        description="How light is gathered",
+        items=[("ALBEDO", "Albedo",
+                "First-hit surface colour: shows where the light that reaches the camera left "
+                "each surface, without lighting"),
+               ("PATH", "Path Tracing",
+                "Global illumination with relativistic shadows and reflections (not yet "
+                "available: renders as Albedo, with a note in the stats)")],
+        default="ALBEDO")
+    samples: IntProperty(
+        name="Samples",
+        description="Camera samples per pixel; more samples give smoother edges and less noise",
+        default=16, min=1, soft_max=4096)
+    max_bounces: IntProperty(
+        name="Max Bounces",
+        description="Longest light path for path tracing (not used by the Albedo integrator)",
+        default=8, min=0, soft_max=64)
+    light_sampling: BoolProperty(
+        name="Light Sampling",
+        description="Sample lights directly at every bounce (next-event estimation with multiple "
+                    "importance sampling). Path tracing only",
+        default=True)
+    seed: IntProperty(
+        name="Seed",
+        description="Seed of the sampling pattern; the same seed renders the same image",
+        default=0, min=0)
+    light_delay: BoolProperty(
+        name="Light Delay",
+        description="Light travels at the finite light speed, so each object is seen where it "
+                    "was when the light left it (with Terrell rotation and aberration). Off: a "
+                    "classical snapshot at the frame's time, as a non-relativistic renderer "
+                    "shows it",
+        default=True)
+    doppler: EnumProperty(
+        name="Doppler",
+        description="How the colour of light changes between moving frames",
+        items=[("OFF", "Off", "Colours unchanged (light delay and aberration still apply)"),
+               ("RGB_HUE", "RGB Hue",
+                "Shift each RGB channel's hue by the Doppler factor (the original paper's "
+                "approximation; not yet available)"),
+               ("SPECTRAL", "Spectral",
+                "Shift full spectra, bringing infrared and ultraviolet into view (not yet "
+                "available)")],
+        default="OFF")
+    doppler_strength: FloatProperty(
+        name="Doppler Strength",
+        description="Scale of the wavelength shift for the RGB Hue mode: 1 is physical, 0 none",
+        default=1.0, min=0.0, soft_max=1.0)
+    searchlight: BoolProperty(
+        name="Searchlight",
+        description="Brighten light from approaching sources and dim receding ones by the fourth "
+                    "power of the Doppler factor (not yet available)",
+        default=False)
+    threads: IntProperty(
+        name="Threads",
+        description="Worker threads; 0 uses every core",
+        default=0, min=0, soft_max=256)
+
+
+def _velocity_of(obj):
+    value = obj.get(VELOCITY_KEY)
+    if value is None:
+        return None
+    try:
+        v = [float(x) for x in value]
+    except (TypeError, ValueError):
+        return None
+    return v if len(v) == 3 else None
+
+
+class RELATIVISTIC_OT_add_velocity(bpy.types.Operator):
+    """Give the active object a velocity (fraction of the speed of light)"""
+    bl_idname = "relativistic.add_velocity"
+    bl_label = "Add Velocity"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None
+
+    def execute(self, context):
+        obj = context.object
+        obj[VELOCITY_KEY] = (0.0, 0.0, 0.0)
+        # Soft limits and a tooltip on the custom property itself.
+        ui = obj.id_properties_ui(VELOCITY_KEY)
+        ui.update(min=-1.0, max=1.0, soft_min=-0.999, soft_max=0.999, precision=4,
+                  subtype='XYZ',
+                  description="Velocity as a fraction of the speed of light along the world "
+                              "axes; its length must stay below 1")
+        return {'FINISHED'}
+
+
+def speed_and_gamma(obj):
+    """|v|/c and the Lorentz factor of an object's velocity, or None if it has none or a bad one."""
+    v = _velocity_of(obj)
+    if v is None:
+        return None
+    speed = math.sqrt(sum(x * x for x in v))
+    gamma = 1.0 / math.sqrt((1.0 - speed) * (1.0 + speed)) if speed < 1.0 else math.inf
+    return speed, gamma
+
+
+classes = [RelativisticSceneSettings, RELATIVISTIC_OT_add_velocity]
+
+
+def register():
+    bpy.types.Scene.relativistic = PointerProperty(
+        type=RelativisticSceneSettings, name="Relativistic",
+        description="Settings of the Relativistic render engine")
+
+
+def unregister():
+    del bpy.types.Scene.relativistic
