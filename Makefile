@@ -16,9 +16,21 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD) -j $(JOBS)
 
+DEMO_SCENE ?= cube_right_0.8c
+LAUNCHER = $(BUILD)/relativistic-blender -b --factory-startup --python-exit-code 1
+
+# Builds the demonstration .blend files into out/scenes, renders one of them as an animation
+# through Blender and turns the frames into out/$(DEMO_SCENE).gif; also renders the engine-only
+# stills (EXR with every pass, and PNG) of the checkered cube.
 demo: build
 	@mkdir -p out
 	$(BUILD)/scenes/checkered_cube out
+	$(LAUNCHER) --python scenes/build_scenes.py -- out/scenes
+	rm -rf out/scenes/$(DEMO_SCENE)
+	$(BUILD)/relativistic-blender -b out/scenes/$(DEMO_SCENE).blend -a
+	ffmpeg -y -loglevel error -framerate 24 -i out/scenes/$(DEMO_SCENE)/frame_%04d.png \
+	  -vf "split[a][b];[a]palettegen[p];[b][p]paletteuse" out/$(DEMO_SCENE).gif
+	@echo "demo: out/$(DEMO_SCENE).gif, out/scenes/*.blend, out/cube_*.{exr,png}"
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)

@@ -1,0 +1,212 @@
+"""Builds the demonstration scenes of the method's original paper as .blend files.
+
+Run through the launcher:
+    relativistic-blender -b --factory-startup --python scenes/build_scenes.py -- OUTDIR
+
+Every scene uses the Relativistic engine, light_speed = 10 scene units per second and 24 frames
+per second, and has an animation range in which the moving object crosses the view; render one
+with `relativistic-blender -b OUTDIR/NAME.blend -a`.
+"""
+import math
+import os
+import sys
+
+import bpy
+import bmesh
+
+LIGHT_SPEED = 10.0
+FPS = 24
+
+
+def reset():
+    # Emptying the data by hand keeps the add-on registered (reading factory settings would
+    # unload it).
+    for collection in (bpy.data.objects, bpy.data.meshes, bpy.data.materials, bpy.data.cameras,
+                       bpy.data.lights, bpy.data.worlds):
+        for block in list(collection):
+            collection.remove(block)
+    scene = bpy.context.scene
+    scene.render.engine = 'RELATIVISTIC'
+    scene.render.fps = FPS
+    scene.render.resolution_x, scene.render.resolution_y = 480, 270
+    scene.render.resolution_percentage = 100
+    scene.relativistic.light_speed = LIGHT_SPEED
+    scene.relativistic.samples = 16
+    world = bpy.data.worlds.new("World")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.02, 0.02, 0.03, 1)
+    scene.world = world
+    return scene
+
+
+def material(name, color, metallic=0.0, roughness=0.5, transmission=0.0):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    bsdf = mat.node_tree.nodes["Principled BSDF"]
+    bsdf.inputs["Base Color"].default_value = (*color, 1.0)
+    bsdf.inputs["Metallic"].default_value = metallic
+    bsdf.inputs["Roughness"].default_value = roughness
+    bsdf.inputs["Transmission"].default_value = transmission
+    mat.diffuse_color = (*color, 1.0)
+    return mat
+
+
+def checkered_cube(name, size=2.0, cells=8, location=(0, 0, 0)):
+    """A cube whose faces are divided into cells x cells squares alternating two materials
+    (per-face materials render identically in every engine)."""
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=size)
+    bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=cells - 1, use_grid_fill=True)
+    h = size / 2.0
+    for f in bm.faces:
+        c = f.calc_center_median()
+        n = f.normal
+        # Cell coordinates on the two axes spanning the face.
+        axes = [i for i in range(3) if abs(n[i]) < 0.5]
+        ij = [int(math.floor((c[a] + h) / size * cells)) for a in axes]
+        f.material_index = (ij[0] + ij[1]) % 2
+    bm.to_mesh(mesh)
+    bm.free()
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    mesh.materials.append(material("Checker Light", (0.8, 0.8, 0.8)))
+    mesh.materials.append(material("Checker Blue", (0.1, 0.25, 0.7)))
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def plane(name, size, location, rotation, mat):
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_grid(bm, x_segments=1, y_segments=1, size=size / 2.0)
+    bm.to_mesh(mesh)
+    bm.free()
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    obj.rotation_euler = rotation
+    mesh.materials.append(mat)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def sphere(name, radius, location, mat):
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_uvsphere(bm, u_segments=64, v_segments=32, radius=radius)
+    for f in bm.faces:
+        f.smooth = True
+    bm.to_mesh(mesh)
+    bm.free()
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    mesh.materials.append(mat)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def camera(location, target, lens=35.0):
+    cam_data = bpy.data.cameras.new("Camera")
+    cam_data.lens = lens
+    cam_data.clip_end = 1000.0
+    cam = bpy.data.objects.new("Camera", cam_data)
+    cam.location = location
+    direction = [t - l for t, l in zip(target, location)]
+    import mathutils
+    cam.rotation_euler = mathutils.Vector(direction).to_track_quat('-Z', 'Y').to_euler()
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.scene.camera = cam
+    return cam
+
+
+def floor():
+    plane("Floor", 60.0, (0, 0, -1.0), (0, 0, 0), material("Floor", (0.25, 0.25, 0.25)))
+
+
+def save(scene, outdir, name, frames):
+    scene.frame_start, scene.frame_end = frames
+    scene.frame_current = (frames[0] + frames[1]) // 2
+    scene.render.filepath = "//" + name + "/frame_"
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(outdir, name + ".blend"))
+    print(f"wrote {name}.blend (frames {frames[0]}-{frames[1]})")
+
+
+def cube_scene(outdir, name, velocity, frames=(1, 48)):
+    """The checkered cube seen from 12 units. The light delay is 1.2 s, so the reference time
+    puts the cube's apparent crossing in the middle of the animation."""
+    scene = reset()
+    cube = checkered_cube("Cube")
+    if any(velocity):
+        cube["velocity"] = velocity
+    floor()
+    camera((7.0, -9.5, 3.0), (0, 0, 0))
+    mid = 0.5 * (frames[0] + frames[1]) / FPS
+    scene.relativistic.reference_time = mid - 1.2
+    save(scene, outdir, name, frames)
+
+
+def cornell_scene(outdir, name):
+    """A Cornell box, with a mirror ball moving toward the camera and a glass ball moving away."""
+    scene = reset()
+    white = material("White", (0.73, 0.73, 0.73))
+    red = material("Red", (0.63, 0.065, 0.05))
+    green = material("Green", (0.14, 0.45, 0.091))
+    plane("Floor", 10, (0, 0, 0), (0, 0, 0), white)
+    plane("Ceiling", 10, (0, 0, 10), (math.pi, 0, 0), white)
+    plane("Back", 10, (0, 5, 5), (math.pi / 2, 0, 0), white)
+    plane("Left", 10, (-5, 0, 5), (0, math.pi / 2, 0), red)
+    plane("Right", 10, (5, 0, 5), (0, -math.pi / 2, 0), green)
+    light = material("Light", (1.0, 1.0, 1.0))
+    light.node_tree.nodes["Principled BSDF"].inputs["Emission"].default_value = (1, 1, 1, 1)
+    light.node_tree.nodes["Principled BSDF"].inputs["Emission Strength"].default_value = 15.0
+    plane("Light", 3, (0, 0, 9.99), (math.pi, 0, 0), light)
+    mirror = sphere("Mirror Ball", 1.6, (-2.0, 1.5, 1.6),
+                    material("Mirror", (0.95, 0.95, 0.95), metallic=1.0, roughness=0.0))
+    glass = sphere("Glass Ball", 1.6, (2.0, -1.0, 1.6),
+                   material("Glass", (1.0, 1.0, 1.0), roughness=0.0, transmission=1.0))
+    mirror["velocity"] = (0.0, -0.5, 0.0)
+    glass["velocity"] = (0.0, 0.5, 0.0)
+    camera((0, -21.0, 5.0), (0, 0, 5.0), lens=35.0)
+    scene.relativistic.reference_time = 1.0 - 2.0
+    save(scene, outdir, name, (1, 48))
+
+
+def ship_scene(outdir, name, speed):
+    """A long ship-like hull moving right, for the Doppler shift along its length."""
+    scene = reset()
+    mesh = bpy.data.meshes.new("Ship")
+    bm = bmesh.new()
+    bmesh.ops.create_cone(bm, cap_ends=True, segments=24, radius1=1.0, radius2=0.2, depth=16.0)
+    bm.to_mesh(mesh)
+    bm.free()
+    ship = bpy.data.objects.new("Ship", mesh)
+    ship.rotation_euler = (0, math.pi / 2, 0)
+    mesh.materials.append(material("Hull", (0.7, 0.7, 0.72)))
+    scene.collection.objects.link(ship)
+    ship["velocity"] = (speed, 0.0, 0.0)
+    camera((0, -22.0, 2.0), (0, 0, 0), lens=30.0)
+    scene.relativistic.reference_time = 1.0 - 2.2
+    save(scene, outdir, name, (1, 48))
+
+
+def main():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    outdir = os.path.abspath(argv[0] if argv else "scenes_out")
+    os.makedirs(outdir, exist_ok=True)
+    cube_scene(outdir, "cube_rest", (0.0, 0.0, 0.0))
+    # Toward and away along the line of sight from the camera at (7, -9.5, 3).
+    los = [7.0, -9.5, 3.0]
+    norm = math.sqrt(sum(c * c for c in los))
+    toward = tuple(0.8 * c / norm for c in los)
+    cube_scene(outdir, "cube_toward_0.8c", toward)
+    cube_scene(outdir, "cube_away_0.8c", tuple(-c for c in toward))
+    # Moving right as the camera sees it: along the camera's x axis.
+    right = (9.5 / math.hypot(7.0, 9.5), 7.0 / math.hypot(7.0, 9.5), 0.0)
+    for speed in (0.2, 0.4, 0.6, 0.8, 0.9):
+        cube_scene(outdir, f"cube_right_{speed:.1f}c", tuple(speed * c for c in right))
+    cornell_scene(outdir, "cornell_balls")
+    ship_scene(outdir, "ship_0.4c", 0.4)
+    ship_scene(outdir, "ship_0.8c", 0.8)
+
+
+main()
