@@ -35,3 +35,16 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)
 set_tests_properties(camera.blender_projection camera.cycles_masks PROPERTIES
   FIXTURES_REQUIRED camera_reference ENVIRONMENT REL_CAMERA_REFERENCE=${REL_CAMERA_REFERENCE})
 endif()
+
+# Add-on tests: every `def test_NAME` in tests/blender/test_addon.py runs as addon.NAME inside
+# headless Blender through the launcher.
+set(REL_LAUNCHER ${CMAKE_BINARY_DIR}/relativistic-blender)
+file(STRINGS blender/test_addon.py addon_lines REGEX "^def test_")
+foreach(line ${addon_lines})
+  string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
+  add_test(NAME addon.${name}
+    COMMAND ${REL_LAUNCHER} -b --factory-startup --python-exit-code 1
+            --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py -- ${name})
+  set_tests_properties(addon.${name} PROPERTIES ENVIRONMENT REL_LAUNCHER=${REL_LAUNCHER}
+                       TIMEOUT 300)
+endforeach()

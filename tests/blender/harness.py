@@ -1,0 +1,155 @@
+"""A tiny harness for tests that run inside headless Blender through the launcher.
+
+    relativistic-blender -b --factory-startup --python-exit-code 1 --python tests/blender/FILE.py -- NAME
+
+runs the function test_NAME of FILE.py; an exception fails it (Blender exits with code 1). CMake
+registers every `def test_...` as its own ctest case. Helpers build scenes, save them, run the
+launcher in a subprocess, and read images back as numpy arrays."""
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import traceback
+
+import bpy
+import numpy as np
+
+
+def run(namespace):
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    names = argv or sorted(k[5:] for k in namespace if k.startswith("test_"))
+    for name in names:
+        fn = namespace.get("test_" + name)
+        if fn is None:
+            raise SystemExit(f"no test named {name}")
+        try:
+            fn()
+        except Exception:
+            traceback.print_exc()
+            print(f"FAIL: {name}")
+            sys.stdout.flush()
+            raise
+        print(f"ok: {name}")
+
+
+def launcher():
+    path = os.environ.get("REL_LAUNCHER")
+    if not path:
+        raise RuntimeError("REL_LAUNCHER is not set; run the test through ctest")
+    return path
+
+
+def run_launcher(*args, timeout=300):
+    """Runs the launcher in a subprocess; returns (returncode, combined output)."""
+    proc = subprocess.run([launcher(), "--factory-startup", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True, timeout=timeout)
+    return proc.returncode, proc.stdout
+
+
+def tmpdir():
+    return tempfile.mkdtemp(prefix="relativistic-test-")
+
+
+def clear_scene(width=64, height=48):
+    """Empties the file's data (keeping the add-on registered) and sets the engine up."""
+    for coll in (bpy.data.objects, bpy.data.meshes, bpy.data.materials, bpy.data.cameras,
+                 bpy.data.lights, bpy.data.worlds, bpy.data.collections, bpy.data.images):
+        for block in list(coll):
+            coll.remove(block)
+    scene = bpy.context.scene
+    scene.render.engine = 'RELATIVISTIC'
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+    scene.render.film_transparent = True
+    scene.render.image_settings.file_format = 'OPEN_EXR'
+    scene.render.image_settings.color_depth = '32'
+    scene.render.image_settings.color_mode = 'RGBA'
+    scene.view_settings.view_transform = 'Standard'
+    scene.relativistic.samples = 4
+    scene.frame_set(1)
+    return scene
+
+
+def material(name, color):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (*color, 1.0)
+    return mat
+
+
+def add_mesh_object(name, verts, faces, mats=(), location=(0, 0, 0), material_indices=None):
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(verts, [], faces)
+    for m in mats:
+        mesh.materials.append(m)
+    if material_indices is not None:
+        mesh.polygons.foreach_set("material_index", material_indices)
+    mesh.update()
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def add_uv_sphere(name, radius, location, segments=64):
+    import bmesh
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_uvsphere(bm, u_segments=segments, v_segments=segments // 2, radius=radius)
+    bm.to_mesh(mesh)
+    bm.free()
+    mesh.materials.append(material(name + " Paint", (1.0, 1.0, 1.0)))
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def add_camera(location=(0, 0, 0), rotation=(0, 0, 0), lens=50.0, ortho_scale=None):
+    data = bpy.data.cameras.new("Camera")
+    data.lens = lens
+    data.sensor_fit = 'HORIZONTAL'
+    data.sensor_width = 36.0
+    data.clip_start, data.clip_end = 0.01, 1000.0
+    if ortho_scale is not None:
+        data.type = 'ORTHO'
+        data.ortho_scale = ortho_scale
+    cam = bpy.data.objects.new("Camera", data)
+    cam.location = location
+    cam.rotation_euler = rotation
+    bpy.context.scene.collection.objects.link(cam)
+    bpy.context.scene.camera = cam
+    return cam
+
+
+def render_to(path):
+    """Renders the current frame in this process and writes it to path (EXR, linear)."""
+    scene = bpy.context.scene
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    return read_image(path)
+
+
+def read_image(path):
+    """An image file as a float array of shape (height, width, 4), row 0 at the TOP."""
+    img = bpy.data.images.load(path, check_existing=False)
+    try:
+        w, h = img.size
+        px = np.empty(w * h * 4, np.float32)
+        img.pixels.foreach_get(px)
+    finally:
+        bpy.data.images.remove(img)
+    return px.reshape(h, w, 4)[::-1]
+
+
+def pixel_direction(x, y, width, height, lens, sensor=36.0):
+    """Unit camera-space direction through pixel (x, y) (row 0 at the top) of a horizontal-fit
+    perspective camera looking down -Z, computed independently of the engine."""
+    half = 0.5 * sensor / lens
+    pix = 2.0 * half / width
+    px = (x + 0.5 - 0.5 * width) * pix
+    py = (0.5 * height - (y + 0.5)) * pix
+    n = math.sqrt(px * px + py * py + 1.0)
+    return np.array([px / n, py / n, -1.0 / n])

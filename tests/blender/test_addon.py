@@ -1,0 +1,450 @@
+"""Tests of the Blender add-on, run inside headless Blender through the launcher (see harness)."""
+import math
+import os
+import sys
+import time
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import harness  # noqa: E402
+from harness import (add_camera, add_mesh_object, add_uv_sphere, clear_scene, material,  # noqa: E402
+                     pixel_direction, read_image, render_to, run_launcher, tmpdir)
+
+import relativistic  # noqa: E402  (enabled by the launcher)
+from relativistic import _bridge, engine, export, properties  # noqa: E402
+
+QUAD = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)]
+
+
+def test_registration_contract():
+    engines = {e.bl_idname: e for e in bpy.types.RenderEngine.__subclasses__()}
+    assert "RELATIVISTIC" in engines, engines
+    assert engines["RELATIVISTIC"].bl_label == "Relativistic"
+    s = bpy.context.scene.relativistic
+    expected = {
+        "light_speed": 'FLOAT', "reference_time": 'FLOAT', "integrator": 'ENUM',
+        "samples": 'INT', "max_bounces": 'INT', "light_sampling": 'BOOLEAN', "seed": 'INT',
+        "light_delay": 'BOOLEAN', "doppler": 'ENUM', "doppler_strength": 'FLOAT',
+        "searchlight": 'BOOLEAN',
+    }
+    props = s.bl_rna.properties
+    for name, kind in expected.items():
+        assert name in props, f"scene.relativistic.{name} missing"
+        assert props[name].type == kind, (name, props[name].type)
+        assert len(props[name].description) > 20, f"{name} needs a real tooltip"
+    assert {i.identifier for i in props["integrator"].enum_items} == {"ALBEDO", "PATH"}
+    assert {i.identifier for i in props["doppler"].enum_items} == {"OFF", "RGB_HUE", "SPECTRAL"}
+    for name in props.keys():
+        if name not in ("rna_type", "name"):
+            assert props[name].description, f"{name} has no tooltip"
+    # Defaults a user relies on.
+    assert s.light_delay is True and s.integrator == "ALBEDO" and s.doppler == "OFF"
+    assert s.light_speed > 0
+    # Panels, including Relativistic Motion in Object properties.
+    assert hasattr(bpy.types, "RELATIVISTIC_PT_motion")
+    assert bpy.types.RELATIVISTIC_PT_motion.bl_label == "Relativistic Motion"
+    assert bpy.types.RELATIVISTIC_PT_motion.bl_context == "object"
+    # Enumerations come from the C header through the bridge.
+    assert _bridge.CAMERA_ORTHOGRAPHIC != _bridge.CAMERA_PERSPECTIVE
+
+
+def test_velocity_property_and_panel_values():
+    clear_scene()
+    obj = add_mesh_object("Probe", QUAD, [(0, 1, 2, 3)])
+    bpy.context.view_layer.objects.active = obj
+    assert properties.speed_and_gamma(obj) is None
+    with bpy.context.temp_override(object=obj):
+        assert bpy.ops.relativistic.add_velocity() == {'FINISHED'}
+    assert tuple(obj["velocity"]) == (0.0, 0.0, 0.0)
+    obj["velocity"] = (0.36, 0.48, 0.0)
+    speed, gamma = properties.speed_and_gamma(obj)
+    assert abs(speed - 0.6) < 1e-12 and abs(gamma - 1.25) < 1e-12
+    assert export.read_velocity(obj) == (0.36, 0.48, 0.0)
+
+
+def ortho_top_camera(scale=8.0):
+    return add_camera(location=(0, 0, 10), rotation=(0, 0, 0), ortho_scale=scale)
+
+
+def test_colors_and_several_materials():
+    scene = clear_scene(64, 32)
+    red, blue = material("Red", (0.8, 0.05, 0.1)), material("Blue", (0.05, 0.2, 0.9))
+    # Two quads in one mesh, left red and right blue, filling x in [-3, 3], y in [-1, 1].
+    verts = [(-3, -1, 0), (0, -1, 0), (0, 1, 0), (-3, 1, 0), (3, -1, 0), (3, 1, 0)]
+    add_mesh_object("Panel", verts, [(0, 1, 2, 3), (1, 4, 5, 2)], mats=(red, blue),
+                    material_indices=[0, 1])
+    ortho_top_camera(8.0)
+    img = render_to(os.path.join(tmpdir(), "colors.exr"))
+    # Ortho scale 8 over 64 px: 8 px per unit. Sample pixels well inside each half.
+    left, right, outside = img[16, 16], img[16, 44], img[2, 2]
+    assert np.allclose(left, (0.8, 0.05, 0.1, 1.0), atol=1e-5), left
+    assert np.allclose(right, (0.05, 0.2, 0.9, 1.0), atol=1e-5), right
+    assert np.allclose(outside, 0.0, atol=1e-6), outside
+    covered = (img[..., 3] > 0.5).sum()
+    assert abs(covered - 48 * 16) <= 64, covered  # 6 x 2 units = 48 x 16 pixels
+
+
+def test_instances_and_instancer_velocity():
+    scene = clear_scene(96, 32)
+    coll = bpy.data.collections.new("Parts")
+    scene.collection.children.link(coll)
+    quad = add_mesh_object("Tile", [(x * 0.5, y * 0.5, 0) for x, y, _ in QUAD], [(0, 1, 2, 3)],
+                           mats=(material("Tile Paint", (0.3, 0.6, 0.2)),))
+    scene.collection.objects.unlink(quad)
+    coll.objects.link(quad)
+    layer_coll = bpy.context.view_layer.layer_collection.children["Parts"]
+    layer_coll.exclude = True  # only the instances render
+    empties = []
+    for i, x in enumerate((-4.0, 0.0, 4.0)):
+        e = bpy.data.objects.new(f"Instancer {i}", None)
+        e.instance_type = 'COLLECTION'
+        e.instance_collection = coll
+        e.location = (x, 0, 0)
+        scene.collection.objects.link(e)
+        empties.append(e)
+    empties[2]["velocity"] = (0.0, 0.0, 0.5)
+    ortho_top_camera(12.0)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    ex = export.Export(depsgraph)
+    assert ex.meshes == 3 and ex.triangles == 6, (ex.meshes, ex.triangles)
+    assert ex.velocities == {(0.0, 0.0, 0.0), (0.0, 0.0, 0.5)}, ex.velocities
+    scene.relativistic.light_delay = False  # classical snapshot: tiles where they are placed
+    img = render_to(os.path.join(tmpdir(), "instances.exr"))
+    # 12 units over 96 px = 8 px per unit: tiles centred at columns 16, 48 and 80.
+    cols = np.where(img[16, :, 3] > 0.5)[0]
+    groups = np.split(cols, np.where(np.diff(cols) > 1)[0] + 1)
+    centres = [g.mean() + 0.5 for g in groups]
+    assert len(centres) == 3 and np.allclose(centres, [16, 48, 80], atol=0.6), centres
+
+
+def predicted_outline(centre, velocity, radius, t0):
+    """Penrose-Terrell: the lab circle (unit centre direction, angular radius) of a sphere whose
+    centre passes `centre` at time 0 with `velocity`, seen from the origin at time t0 (c = 1)."""
+    u = np.asarray(velocity, float)
+    b2 = u @ u
+    beta = math.sqrt(b2)
+    gamma = 1.0 / math.sqrt(1.0 - b2)
+    x = -np.asarray(centre, float)
+    xp = x + ((gamma - 1.0) / b2 * (u @ x) * u if b2 > 0 else 0.0) - gamma * u * t0
+    dist = np.linalg.norm(xp)
+    alpha = math.asin(radius / dist)
+    axis = -xp / dist
+    uhat = u / beta
+    n = uhat - (uhat @ axis) * axis
+    n /= np.linalg.norm(n)
+    rims = []
+    for sgn in (1.0, -1.0):
+        d = math.cos(alpha) * axis + sgn * math.sin(alpha) * n
+        mu = uhat @ d
+        lab = (mu - beta) / (1 - beta * mu) * uhat + (d - mu * uhat) / (gamma * (1 - beta * mu))
+        rims.append(lab / np.linalg.norm(lab))
+    c = rims[0] + rims[1]
+    return c / np.linalg.norm(c), 0.5 * math.acos(np.clip(rims[0] @ rims[1], -1, 1))
+
+
+def test_moving_sphere_outline_through_blender():
+    """The Penrose-Terrell circle, through the add-on's conventions: velocity custom property,
+    light_speed, reference_time and t0 from the frame."""
+    width, height, lens = 160, 120, 30.0
+    scene = clear_scene(width, height)
+    scene.render.filter_size = 0.0
+    scene.relativistic.samples = 1
+    scene.relativistic.light_speed = 10.0
+    centre, velocity, radius = (-2.0, 0.5, -8.0), (0.9, 0.0, 0.1), 1.5
+    sphere = add_uv_sphere("Ball", radius, centre, segments=256)
+    sphere["velocity"] = velocity
+    add_camera(lens=lens)
+    frame = 12
+    t0_s = frame / 24.0
+    dist = math.sqrt(sum(c * c for c in centre))
+    # Light that left the centre's reference position at the reference time arrives at t0.
+    scene.relativistic.reference_time = t0_s - dist / 10.0
+    scene.frame_set(frame)
+    img = render_to(os.path.join(tmpdir(), "sphere.exr"))
+    t0 = dist  # engine units, relative to the reference time
+    axis, alpha = predicted_outline(centre, velocity, radius, t0)
+    pixel = 2.0 * (0.5 * 36.0 / lens) / width
+    inside = mismatched = 0
+    for y in range(height):
+        for x in range(width):
+            d = pixel_direction(x, y, width, height, lens)
+            ang = math.acos(np.clip(d @ axis, -1, 1))
+            a = img[y, x, 3]
+            if ang < alpha - pixel:
+                inside += 1
+                mismatched += a != 1.0
+            elif ang > alpha + pixel:
+                mismatched += a != 0.0
+    print(f"sphere outline: {inside} pixels inside, {mismatched} disagree")
+    assert inside > 300 and mismatched == 0, (inside, mismatched)
+
+
+def file_output_passes(scene, directory, passes):
+    """Routes render passes through the compositor to one EXR per pass."""
+    scene.use_nodes = True
+    tree = scene.node_tree
+    for node in list(tree.nodes):
+        tree.nodes.remove(node)
+    rl = tree.nodes.new("CompositorNodeRLayers")
+    out = tree.nodes.new("CompositorNodeOutputFile")
+    out.base_path = directory
+    out.format.file_format = 'OPEN_EXR'
+    out.format.color_depth = '32'
+    # Reuse the node's first slot rather than clearing the slots: clearing them makes Blender
+    # 3.4 itself report an unfreed block at exit, whatever the render engine.
+    for i, name in enumerate(passes):
+        if i == 0:
+            out.file_slots[0].path = name.replace(" ", "_")
+        else:
+            out.file_slots.new(name.replace(" ", "_"))
+        tree.links.new(rl.outputs[name], out.inputs[i])
+    comp = tree.nodes.new("CompositorNodeComposite")
+    tree.links.new(rl.outputs["Image"], comp.inputs["Image"])
+
+
+def test_passes_depth_normal_doppler_emission_time():
+    """A wall receding at 0.6c: Depth is the view-axis distance, Normal faces the camera, Doppler
+    is 1 / (gamma (1 + u.d)), and Emission Time is t0 - s / light_speed, in seconds."""
+    width, height, lens, c = 48, 36, 25.0, 10.0
+    scene = clear_scene(width, height)
+    scene.render.filter_size = 0.0
+    scene.relativistic.samples = 1
+    scene.relativistic.light_speed = c
+    scene.view_layers[0].use_pass_z = True
+    scene.view_layers[0].use_pass_normal = True
+    wall = add_mesh_object("Wall", [(x * 20, y * 20, 0) for x, y, _ in QUAD], [(0, 1, 2, 3)],
+                           mats=(material("Wall Paint", (0.5, 0.5, 0.5)),), location=(0, 0, -6))
+    u = np.array([0.0, 0.0, -0.6])
+    wall["velocity"] = tuple(u)
+    add_camera(lens=lens)
+    scene.frame_set(30)
+    directory = tmpdir()
+    file_output_passes(scene, directory, ["Depth", "Normal", "Doppler", "Emission Time"])
+    render_to(os.path.join(directory, "combined.exr"))
+    depth = read_image(os.path.join(directory, "Depth0030.exr"))[..., 0]
+    normal = read_image(os.path.join(directory, "Normal0030.exr"))[..., :3]
+    doppler = read_image(os.path.join(directory, "Doppler0030.exr"))[..., 0]
+    etime = read_image(os.path.join(directory, "Emission_Time0030.exr"))[..., 0]
+    gamma = 1.0 / math.sqrt(1.0 - u @ u)
+    t0 = 30 / 24.0
+    worst = np.zeros(3)
+    for y in range(height):
+        for x in range(width):
+            d = pixel_direction(x, y, width, height, lens)
+            s = depth[y, x] / -d[2]
+            # The wall is at z = -6 at lab time 0 and recedes: it is hit where
+            # -s d_z = 6 + 0.6 (t_emit * c), with t_emit = t0 - s / c.
+            s_expect = (6.0 + 0.6 * t0 * c) / (-d[2] + 0.6)
+            worst[0] = max(worst[0], abs(s - s_expect) / s_expect)
+            worst[1] = max(worst[1], abs(doppler[y, x] - 1.0 / (gamma * (1.0 + u @ d))))
+            worst[2] = max(worst[2], abs(etime[y, x] - (t0 - s / c)))
+    assert worst[0] < 1e-5 and worst[1] < 1e-5 and worst[2] < 1e-5, worst
+    assert np.allclose(normal, (0.0, 0.0, 1.0), atol=1e-5)
+
+
+def save_moving_cube_blend(path, frames=(1, 3)):
+    scene = clear_scene(48, 32)
+    verts = [(x, y, z) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    cube = add_mesh_object("Cube", verts, faces, mats=(material("Paint", (0.9, 0.5, 0.1)),))
+    cube["velocity"] = (0.8, 0.0, 0.0)
+    add_camera(location=(0, 0, 10), lens=20.0)
+    scene.relativistic.light_speed = 10.0
+    scene.relativistic.reference_time = -1.0 + 2 / 24.0
+    scene.frame_start, scene.frame_end = frames
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+
+
+def test_animation_frames_move_and_single_frame_matches():
+    d = tmpdir()
+    blend = os.path.join(d, "tiny.blend")
+    save_moving_cube_blend(blend)
+    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "anim", "f_"), "-a")
+    assert code == 0, out
+    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "single", "f_"), "-f", "2")
+    assert code == 0, out
+    frames = [read_image(os.path.join(d, "anim", f"f_{i:04d}.exr")) for i in (1, 2, 3)]
+    single = read_image(os.path.join(d, "single", "f_0002.exr"))
+    for a, b in ((0, 1), (1, 2)):
+        moved = np.abs(frames[a] - frames[b]).max()
+        assert moved > 0.5, f"frames {a + 1} and {b + 1} should differ as the cube moves"
+    # Render farms split animations by frame: a frame alone equals that frame inside -a.
+    assert np.array_equal(frames[1], single)
+    # The cube moves right (+x) across the image: its centroid column grows frame by frame.
+    cols = [np.nonzero(f[..., 3] > 0.5)[1].mean() for f in frames]
+    assert cols[0] < cols[1] < cols[2], cols
+
+
+def expect_render_error(build, words, name):
+    """Saves a scene made by build(), renders frame 1 through the launcher, and checks that the
+    render stopped with an error containing every one of `words` and wrote no image."""
+    d = tmpdir()
+    clear_scene(16, 16)
+    build()
+    blend = os.path.join(d, name + ".blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "out", "f_"), "-f", "1")
+    lines = [ln for ln in out.splitlines() if "Error" in ln or "error" in ln]
+    assert any(all(w in ln for w in words) for ln in lines), (words, out[-2000:])
+    written = os.listdir(os.path.join(d, "out")) if os.path.isdir(os.path.join(d, "out")) else []
+    assert written == [], f"an image was written despite the error: {written}"
+    assert "Traceback" not in out, out[-2000:]
+
+
+def _cube_with(velocity, name="Rocket"):
+    obj = add_mesh_object(name, QUAD, [(0, 1, 2, 3)], location=(0, 0, -5))
+    obj["velocity"] = velocity
+    add_camera()
+
+
+def test_error_superluminal_object():
+    expect_render_error(lambda: _cube_with((0.8, 0.7, 0.0)),
+                        ["Rocket", "not below the speed of light"], "fast")
+
+
+def test_error_light_speed_object():
+    expect_render_error(lambda: _cube_with((0.0, 0.0, 1.0), "Photon"),
+                        ["Photon", "not below the speed of light"], "light")
+
+
+def test_error_nan_velocity():
+    expect_render_error(lambda: _cube_with((float("nan"), 0.0, 0.0), "Ghost"),
+                        ["Ghost", "not finite"], "nan")
+
+
+def test_error_velocity_shape():
+    expect_render_error(lambda: _cube_with((0.1, 0.2), "Flat"), ["Flat", "3"], "shape")
+
+
+def test_error_no_camera():
+    def build():
+        add_mesh_object("Lonely", QUAD, [(0, 1, 2, 3)])
+    # Blender itself may refuse first ("No camera found in scene"); either way the message
+    # says what is missing and nothing is written.
+    expect_render_error(build, ["camera"], "nocam")
+
+
+def test_error_panoramic_camera():
+    def build():
+        add_mesh_object("Thing", QUAD, [(0, 1, 2, 3)], location=(0, 0, -5))
+        cam = add_camera()
+        cam.data.type = 'PANO'
+    expect_render_error(build, ["Camera", "panoramic"], "pano")
+
+
+def test_error_superluminal_camera():
+    def build():
+        add_mesh_object("Thing", QUAD, [(0, 1, 2, 3)], location=(0, 0, -5))
+        cam = add_camera()
+        cam["velocity"] = (0.0, 1.5, 0.0)
+    expect_render_error(build, ["Camera", "not below the speed of light"], "fastcam")
+
+
+def test_pending_settings_render_with_a_note():
+    d = tmpdir()
+    clear_scene(16, 16)
+    _cube_with((0.0, 0.0, 0.0), "Box")
+    bpy.context.scene.relativistic.integrator = 'PATH'
+    blend = os.path.join(d, "path.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "f_"), "-f", "1")
+    assert code == 0 and os.path.exists(os.path.join(d, "f_0001.exr")), out
+    assert "path tracing is not available yet" in out, out
+
+
+def test_bridge_rejects_bad_buffers():
+    s = _bridge.Scene()
+    m = s.add_material("Paint", (0.5, 0.5, 0.5))
+    pos = np.zeros((3, 3), np.float32)
+    idx = np.array([[0, 1, 2]], np.int32)
+    eye = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    assert s.add_mesh("Good", pos, idx, eye, (0, 0, 0), 0.0, material_index=m) == 0
+    for bad, kind in ((np.zeros((3, 3), np.float64), TypeError),
+                      (np.zeros((2, 2), np.float32), ValueError)):
+        try:
+            s.add_mesh("Bad", bad, idx, eye, (0, 0, 0), 0.0)
+        except kind as e:
+            assert "positions" in str(e) or "Bad" in str(e), e
+        else:
+            raise AssertionError(f"{kind.__name__} expected")
+    try:
+        s.add_mesh("Negative", pos, np.array([[0, 1, -1]], np.int32), eye, (0, 0, 0), 0.0)
+    except _bridge.Error as e:
+        assert "Negative" in str(e) and "triangle 0" in str(e), e
+    else:
+        raise AssertionError("negative index accepted")
+    try:
+        s.add_mesh("Fast", pos, idx, eye, (0.9, 0.9, 0), 0.0)
+    except _bridge.Error as e:
+        assert "Fast" in str(e) and "speed" in str(e), e
+    else:
+        raise AssertionError("superluminal mesh accepted")
+
+
+def test_bridge_cancel_is_prompt():
+    s = _bridge.Scene()
+    m = s.add_material("Paint", (0.5, 0.5, 0.5))
+    pos = np.array([[-50, -50, -5], [50, -50, -5], [0, 50, -5]], np.float32)
+    eye = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    s.add_mesh("Wall", pos, np.array([[0, 1, 2]], np.int32), eye, (0, 0, 0.5), 0.0,
+               material_index=m)
+    w, h = 1024, 1024
+    rgba = np.empty(w * h * 4, np.float32)
+    calls = []
+
+    def progress(fraction):
+        calls.append((time.perf_counter(), fraction))
+        return len(calls) >= 2  # like Esc pressed during the render
+
+    stats = s.render({"observation_time": 0.0}, {"width": w, "height": h, "samples": 512}, rgba,
+                     progress=progress)
+    latency = time.perf_counter() - calls[-1][0]
+    assert stats["cancelled"] is True, stats
+    assert calls[-1][1] < 0.5, calls
+    assert latency < 0.1, latency
+    # A progress callback that raises stops the render and re-raises here.
+    def broken(fraction):
+        raise KeyError("boom")
+    try:
+        s.render({}, {"width": 64, "height": 64, "samples": 4096}, np.empty(64 * 64 * 4,
+                 np.float32), progress=broken)
+    except KeyError:
+        pass
+    else:
+        raise AssertionError("the callback's exception was lost")
+
+
+def test_at_rest_alpha_matches_cycles():
+    """At rest, with parenting, rotation, scale and lens shift, the Relativistic alpha mask equals
+    Cycles' rendering of the same scene."""
+    scene = clear_scene(80, 60)
+    scene.relativistic.samples = 256
+    parent = bpy.data.objects.new("Rig", None)
+    parent.location = (0.5, -0.3, -7.0)
+    parent.rotation_euler = (0.3, 0.2, 0.5)
+    parent.scale = (1.2, 0.8, 1.0)
+    scene.collection.objects.link(parent)
+    for i, (x, y) in enumerate(((-1.5, 0.0), (1.2, 0.8), (0.3, -1.4))):
+        obj = add_mesh_object(f"Tile {i}", [(a * 0.6, b * 0.4, 0) for a, b, _ in QUAD],
+                              [(0, 1, 2, 3)], mats=(material(f"Tile Paint {i}", (1, 1, 1)),),
+                              location=(x, y, 0))
+        obj.rotation_euler = (0.0, 0.0, 0.4 * i)
+        obj.parent = parent
+    cam = add_camera(location=(0.2, 0.1, 0.0), rotation=(0.05, -0.04, 0.02), lens=30.0)
+    cam.data.shift_x, cam.data.shift_y = 0.07, -0.05
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))
+    scene.render.engine = 'CYCLES'
+    scene.cycles.samples = 256
+    scene.cycles.use_denoising = False
+    scene.cycles.device = 'CPU'
+    theirs = render_to(os.path.join(d, "cycles.exr"))
+    diff = np.abs(ours[..., 3] - theirs[..., 3])
+    print(f"alpha vs Cycles: max {diff.max():.4f}, mean {diff.mean():.2e}")
+    assert (theirs[..., 3] > 0.5).sum() > 200
+    assert diff.mean() < 2e-3 and diff.max() < 0.1, (diff.mean(), diff.max())
+
+
+harness.run(globals())
