@@ -77,8 +77,10 @@ class MeshData:
         mesh.calc_normals_split()
         self.normals = np.empty(n_tri * 9, np.float32)
         tris.foreach_get("split_normals", self.normals)
-        self.material_indices = np.empty(n_tri, np.int32)
-        tris.foreach_get("material_index", self.material_indices)
+        # One slot or none: every triangle uses slot 0, and the copy can be skipped.
+        self.material_indices = np.zeros(n_tri, np.int32)
+        if len(mesh.materials) > 1:
+            tris.foreach_get("material_index", self.material_indices)
         self.uvs = None
         uv_layer = mesh.uv_layers.active
         if uv_layer is not None and n_tri:
