@@ -447,4 +447,36 @@ def test_at_rest_alpha_matches_cycles():
     assert diff.mean() < 2e-3 and diff.max() < 0.1, (diff.mean(), diff.max())
 
 
+def test_at_rest_depth_and_normal_match_cycles():
+    """Depth (distance along the view axis) and Normal (world-space, facing the camera) mean the
+    same as Cycles' passes: at rest they agree to single-precision rounding."""
+    scene = clear_scene(40, 30)
+    scene.render.filter_size = 0.0
+    scene.relativistic.samples = 1
+    scene.cycles.samples = 1
+    scene.cycles.filter_width = 0.01
+    scene.cycles.use_denoising = False
+    scene.view_layers[0].use_pass_z = True
+    scene.view_layers[0].use_pass_normal = True
+    wall = add_mesh_object("Tilted", [(-3, -2, 0), (3, -2, 0), (3, 2, 0), (-3, 2, 0)],
+                           [(0, 1, 2, 3)], location=(0.3, 0.2, -5))
+    wall.rotation_euler = (0.5, 0.3, 0.2)
+    add_camera(lens=30.0)
+    results = {}
+    for name in ("RELATIVISTIC", "CYCLES"):
+        scene.render.engine = name
+        d = tmpdir()
+        file_output_passes(scene, d, ["Depth", "Normal"])
+        alpha = render_to(os.path.join(d, "combined.exr"))[..., 3]
+        results[name] = (read_image(os.path.join(d, "Depth0001.exr"))[..., 0],
+                         read_image(os.path.join(d, "Normal0001.exr"))[..., :3], alpha)
+    ours, cycles = results["RELATIVISTIC"], results["CYCLES"]
+    both = (ours[2] > 0.99) & (cycles[2] > 0.99)
+    assert both.sum() > 500, both.sum()
+    depth_diff = np.abs(ours[0] - cycles[0])[both].max()
+    normal_diff = np.abs(ours[1] - cycles[1])[both].max()
+    print(f"Depth vs Cycles {depth_diff:.2e}, Normal vs Cycles {normal_diff:.2e}")
+    assert depth_diff < 1e-4 and normal_diff < 1e-5, (depth_diff, normal_diff)
+
+
 harness.run(globals())
