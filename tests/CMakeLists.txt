@@ -45,6 +45,6 @@ foreach(line ${addon_lines})
   add_test(NAME addon.${name}
     COMMAND ${REL_LAUNCHER} -b --factory-startup --python-exit-code 1
             --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py -- ${name})
-  set_tests_properties(addon.${name} PROPERTIES ENVIRONMENT REL_LAUNCHER=${REL_LAUNCHER}
-                       TIMEOUT 300)
+  set_tests_properties(addon.${name} PROPERTIES TIMEOUT 300 ENVIRONMENT
+    "REL_LAUNCHER=${REL_LAUNCHER};REL_ADDON_ZIP=${CMAKE_BINARY_DIR}/relativistic-addon.zip")
 endforeach()

@@ -479,4 +479,32 @@ def test_at_rest_depth_and_normal_match_cycles():
     assert depth_diff < 1e-4 and normal_diff < 1e-5, (depth_diff, normal_diff)
 
 
+def test_zip_installs_into_a_users_blender():
+    """The add-on zip installs through Blender's own installer into a fresh user folder and
+    loads its bridge and engine library from there (rpath $ORIGIN), not from the build tree."""
+    import subprocess
+    zip_path = os.environ["REL_ADDON_ZIP"]
+    user = tmpdir()
+    script = (
+        "import bpy, addon_utils, sys\n"
+        f"assert bpy.ops.preferences.addon_install(filepath={zip_path!r}) == {{'FINISHED'}}\n"
+        "m = addon_utils.enable('relativistic', default_set=True)\n"
+        "assert m is not None\n"
+        "import relativistic._bridge as b\n"
+        "print('BRIDGE', b.__file__)\n"
+        "maps = open('/proc/self/maps').read()\n"
+        "print('LIBS', sorted({l.split()[-1] for l in maps.splitlines() "
+        "if 'librelativistic' in l}))\n"
+        "assert 'RELATIVISTIC' in {e.bl_idname for e in bpy.types.RenderEngine.__subclasses__()}\n")
+    env = dict(os.environ, BLENDER_USER_SCRIPTS=user)
+    proc = subprocess.run(["blender", "-b", "--factory-startup", "--python-exit-code", "1",
+                           "--python-expr", script], env=env, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    installed = os.path.join(user, "addons", "relativistic")
+    assert f"BRIDGE {installed}" in proc.stdout, proc.stdout[-3000:]
+    libs = [ln for ln in proc.stdout.splitlines() if ln.startswith("LIBS")][0]
+    assert installed in libs and "addon/relativistic" not in libs, libs
+
+
 harness.run(globals())
