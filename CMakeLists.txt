@@ -1,18 +1,24 @@
 cmake_minimum_required(VERSION 3.25)
-project(relativistic VERSION 0.1 LANGUAGES C)
+project(relativistic VERSION 0.1 LANGUAGES C CXX)
 
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
+# C++ only for the OpenSubdiv shim (engine/src/backend/subdiv.cpp).
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 # -O2 with frame pointers keeps profiles readable; never -ffast-math: the physics relies on IEEE
 # semantics (exact zeros, no reassociation).
 set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 
 option(REL_WERROR "Treat warnings as errors" ON)
-set(REL_WARNINGS -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes)
+set(REL_WARNINGS -Wall -Wextra -Wshadow $<$<COMPILE_LANGUAGE:C>:-Wstrict-prototypes
+                 -Wmissing-prototypes>)
 if(REL_WERROR)
   list(APPEND REL_WARNINGS -Werror)
 endif()
@@ -20,6 +26,13 @@ endif()
 find_package(embree 3 REQUIRED)
 find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(PNG REQUIRED)
+# Debian's OpenSubdivConfig.cmake names static libraries the package does not ship, so the
+# shared library is found directly.
+find_path(OSD_INCLUDE_DIR opensubdiv/far/topologyRefiner.h REQUIRED)
+find_library(OSD_CPU_LIBRARY osdCPU REQUIRED)
+add_library(rel_opensubdiv INTERFACE)
+target_include_directories(rel_opensubdiv INTERFACE ${OSD_INCLUDE_DIR})
+target_link_libraries(rel_opensubdiv INTERFACE ${OSD_CPU_LIBRARY})
 find_package(Threads REQUIRED)
 
 add_subdirectory(engine)

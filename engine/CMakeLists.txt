@@ -6,6 +6,7 @@ add_library(relativistic_objects OBJECT
   src/api/context.c
   src/backend/bvh.c
   src/backend/image_io.c
+  src/backend/subdiv.cpp
   src/physics/lorentz.c
   src/render/camera.c
   src/render/filter.c
@@ -22,10 +23,11 @@ target_include_directories(relativistic_objects PUBLIC include)
 target_compile_definitions(relativistic_objects PRIVATE REL_BUILDING_LIBRARY)
 target_compile_options(relativistic_objects PRIVATE ${REL_WARNINGS})
 target_link_libraries(relativistic_objects PUBLIC embree OpenEXR::OpenEXRCore PNG::PNG
-                      Threads::Threads m)
+                      rel_opensubdiv Threads::Threads m)
 
 add_library(relativistic SHARED $<TARGET_OBJECTS:relativistic_objects>)
 target_include_directories(relativistic PUBLIC include)
-target_link_libraries(relativistic PRIVATE embree OpenEXR::OpenEXRCore PNG::PNG Threads::Threads m)
+target_link_libraries(relativistic PRIVATE embree OpenEXR::OpenEXRCore PNG::PNG rel_opensubdiv
+                      Threads::Threads m)
 set_target_properties(relativistic PROPERTIES VERSION 0.1 SOVERSION 0
                       INTERPROCEDURAL_OPTIMIZATION ON)

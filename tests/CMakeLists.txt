@@ -36,15 +36,17 @@ set_tests_properties(camera.blender_projection camera.cycles_masks PROPERTIES
   FIXTURES_REQUIRED camera_reference ENVIRONMENT REL_CAMERA_REFERENCE=${REL_CAMERA_REFERENCE})
 endif()
 
-# Add-on tests: every `def test_NAME` in tests/blender/test_addon.py runs as addon.NAME inside
-# headless Blender through the launcher.
+# Blender tests: every `def test_NAME` in tests/blender/test_SUITE.py runs as SUITE.NAME inside
+# headless Blender through the launcher (addon.*, subdiv.*).
 set(REL_LAUNCHER ${CMAKE_BINARY_DIR}/relativistic-blender)
-file(STRINGS blender/test_addon.py addon_lines REGEX "^def test_")
-foreach(line ${addon_lines})
-  string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
-  add_test(NAME addon.${name}
-    COMMAND ${REL_LAUNCHER} -b --factory-startup --python-exit-code 1
-            --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py -- ${name})
-  set_tests_properties(addon.${name} PROPERTIES TIMEOUT 300 ENVIRONMENT
-    "REL_LAUNCHER=${REL_LAUNCHER};REL_ADDON_ZIP=${CMAKE_BINARY_DIR}/relativistic-addon.zip")
+foreach(suite addon subdiv)
+  set(script ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_${suite}.py)
+  file(STRINGS ${script} suite_lines REGEX "^def test_")
+  foreach(line ${suite_lines})
+    string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
+    add_test(NAME ${suite}.${name}
+      COMMAND ${REL_LAUNCHER} -b --factory-startup --python-exit-code 1 --python ${script} -- ${name})
+    set_tests_properties(${suite}.${name} PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "REL_LAUNCHER=${REL_LAUNCHER};REL_ADDON_ZIP=${CMAKE_BINARY_DIR}/relativistic-addon.zip")
+  endforeach()
 endforeach()

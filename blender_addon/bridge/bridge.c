@@ -264,6 +264,164 @@ out:
     return result;
 }
 
+/* Gets an optional buffer (None allowed) holding exactly `count` 4-byte items. */
+static int get_optional(PyObject *obj, Py_buffer *view, int *have, const char *formats,
+                        size_t count, const char *mesh, const char *what)
+{
+    *have = 0;
+    if (obj == Py_None)
+        return 0;
+    if (get_buffer(obj, view, formats, 4, 0, what) != 0)
+        return -1;
+    *have = 1;
+    if ((size_t)view->len != count * 4) {
+        PyErr_Format(PyExc_ValueError, "mesh '%s': %s needs %zu values, got %zd", mesh, what,
+                     count, view->len / 4);
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *scene_add_subdiv_mesh(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {"name", "positions", "face_sizes", "face_vertices", "matrix_world",
+                             "velocity", "reference_time", "level", "boundary",
+                             "uv_interpolation", "use_limit_surface", "crease_edges",
+                             "crease_values", "vertex_creases", "face_uvs", "face_materials",
+                             "material_index", "quality", NULL};
+    const char *name;
+    PyObject *positions, *sizes, *fverts, *matrix, *velocity;
+    PyObject *opt[5] = {Py_None, Py_None, Py_None, Py_None, Py_None};
+    double reference_time;
+    unsigned int level, material_index = 0, quality = 3;
+    int boundary, uv_interp, limit;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOOdIiip|OOOOOII:add_subdiv_mesh", kwlist,
+                                     &name, &positions, &sizes, &fverts, &matrix, &velocity,
+                                     &reference_time, &level, &boundary, &uv_interp, &limit,
+                                     &opt[0], &opt[1], &opt[2], &opt[3], &opt[4],
+                                     &material_index, &quality))
+        return NULL;
+    rel_subdiv_desc d;
+    rel_subdiv_desc_default(&d);
+    d.name = name;
+    d.reference_time = reference_time;
+    d.level = level;
+    d.boundary = (rel_subdiv_boundary)boundary;
+    d.uv_interpolation = (rel_subdiv_uv)uv_interp;
+    d.use_limit_surface = limit;
+    d.quality = quality;
+    d.material_index = material_index;
+    if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
+        read_doubles(velocity, d.velocity, 3, "velocity") != 0)
+        return NULL;
+    Py_buffer pv, sv, fv, ov[5];
+    int have_p = 0, have_s = 0, have_f = 0, have_o[5] = {0, 0, 0, 0, 0};
+    PyObject *result = NULL;
+    if (get_buffer(positions, &pv, "f", 4, 0, "positions") != 0)
+        goto out;
+    have_p = 1;
+    if (get_buffer(sizes, &sv, "iI", 4, 0, "face_sizes") != 0)
+        goto out;
+    have_s = 1;
+    if (get_buffer(fverts, &fv, "iI", 4, 0, "face_vertices") != 0)
+        goto out;
+    have_f = 1;
+    if (pv.len % 12 != 0) {
+        PyErr_Format(PyExc_ValueError, "mesh '%s': positions must hold whole triples", name);
+        goto out;
+    }
+    d.positions = pv.buf;
+    d.vertex_count = (size_t)(pv.len / 12);
+    d.face_sizes = sv.buf;
+    d.face_count = (size_t)(sv.len / 4);
+    d.face_vertices = fv.buf;
+    /* The corner count the sizes promise must be what face_vertices holds. */
+    size_t corners = 0;
+    for (size_t i = 0; i < d.face_count; i++) {
+        int32_t n = ((const int32_t *)sv.buf)[i];
+        if (n < 3) {
+            PyErr_Format(PyExc_ValueError, "mesh '%s': face %zu has %d vertices", name, i, n);
+            goto out;
+        }
+        corners += (size_t)n;
+    }
+    if ((size_t)fv.len != corners * 4) {
+        PyErr_Format(PyExc_ValueError, "mesh '%s': face_sizes add up to %zu corners but "
+                     "face_vertices has %zd", name, corners, fv.len / 4);
+        goto out;
+    }
+    if (opt[0] != Py_None) {
+        if (get_buffer(opt[0], &ov[0], "iI", 4, 0, "crease_edges") != 0)
+            goto out;
+        have_o[0] = 1;
+        if (ov[0].len % 8 != 0) {
+            PyErr_Format(PyExc_ValueError, "mesh '%s': crease_edges must hold vertex pairs", name);
+            goto out;
+        }
+        d.crease_edges = ov[0].buf;
+        d.crease_count = (size_t)(ov[0].len / 8);
+    }
+    if (get_optional(opt[1], &ov[1], &have_o[1], "f", d.crease_count, name, "crease_values") ||
+        get_optional(opt[2], &ov[2], &have_o[2], "f", d.vertex_count, name, "vertex_creases") ||
+        get_optional(opt[3], &ov[3], &have_o[3], "f", corners * 2, name, "face_uvs") ||
+        get_optional(opt[4], &ov[4], &have_o[4], "iI", d.face_count, name, "face_materials"))
+        goto out;
+    if (d.crease_count && !have_o[1]) {
+        PyErr_Format(PyExc_ValueError, "mesh '%s': crease_edges without crease_values", name);
+        goto out;
+    }
+    d.crease_values = have_o[1] ? ov[1].buf : NULL;
+    d.vertex_creases = have_o[2] ? ov[2].buf : NULL;
+    d.face_uvs = have_o[3] ? ov[3].buf : NULL;
+    d.face_materials = have_o[4] ? ov[4].buf : NULL;
+    uint32_t index;
+    rel_result r;
+    if (claim(self) != 0)
+        goto out;
+    self->message[0] = '\0';
+    Py_BEGIN_ALLOW_THREADS
+    r = rel_scene_add_subdiv_mesh(self->scene, &d, &index);
+    Py_END_ALLOW_THREADS
+    self->busy = 0;
+    if (r != REL_OK) {
+        raise_engine(self, r);
+        goto out;
+    }
+    result = PyLong_FromUnsignedLong(index);
+out:
+    if (have_p)
+        PyBuffer_Release(&pv);
+    if (have_s)
+        PyBuffer_Release(&sv);
+    if (have_f)
+        PyBuffer_Release(&fv);
+    for (int i = 0; i < 5; i++)
+        if (have_o[i])
+            PyBuffer_Release(&ov[i]);
+    return result;
+}
+
+static PyObject *scene_mesh_vertices(scene_object *self, PyObject *args)
+{
+    unsigned int index;
+    if (!PyArg_ParseTuple(args, "I:mesh_vertices", &index))
+        return NULL;
+    size_t count;
+    rel_result r = rel_scene_get_mesh_vertices(self->scene, index, NULL, 0, &count);
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    PyObject *bytes = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(count * 3 * sizeof(float)));
+    if (!bytes)
+        return NULL;
+    r = rel_scene_get_mesh_vertices(self->scene, index, (float *)PyBytes_AS_STRING(bytes), count,
+                                    &count);
+    if (r != REL_OK) {
+        Py_DECREF(bytes);
+        return raise_engine(self, r);
+    }
+    return bytes;
+}
+
 /* Reads an optional number from a dict into *out (left unchanged when the key is absent). */
 static int dict_double(PyObject *dict, const char *key, double *out)
 {
@@ -501,6 +659,15 @@ static PyMethodDef scene_methods[] = {
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"
      "Adds a mesh (copied). positions: float32 (N, 3) object coordinates; indices: int32 (M, 3)."},
+    {"add_subdiv_mesh", (PyCFunction)(void (*)(void))scene_add_subdiv_mesh,
+     METH_VARARGS | METH_KEYWORDS,
+     "add_subdiv_mesh(name, positions, face_sizes, face_vertices, matrix_world, velocity, "
+     "reference_time, level, boundary, uv_interpolation, use_limit_surface, crease_edges=None, "
+     "crease_values=None, vertex_creases=None, face_uvs=None, face_materials=None, "
+     "material_index=0) -> index\nAdds a Catmull-Clark control cage; the engine refines it."},
+    {"mesh_vertices", (PyCFunction)scene_mesh_vertices, METH_VARARGS,
+     "mesh_vertices(index) -> bytes\nThe mesh's vertex positions (float32 x 3, object "
+     "coordinates; refined ones for a subdivision surface)."},
     {"render", (PyCFunction)(void (*)(void))scene_render, METH_VARARGS | METH_KEYWORDS,
      "render(camera, settings, rgba, depth=None, normal=None, doppler=None, emission_time=None, "
      "progress=None) -> stats\nRenders into float32 buffers (rows bottom to top, as Blender's "
@@ -554,6 +721,14 @@ PyMODINIT_FUNC PyInit__bridge(void)
         {"INTEGRATOR_ALBEDO", REL_INTEGRATOR_ALBEDO},
         {"FILTER_BOX", REL_FILTER_BOX},
         {"FILTER_BLACKMAN_HARRIS", REL_FILTER_BLACKMAN_HARRIS},
+        {"SUBDIV_BOUNDARY_SMOOTH_ALL", REL_SUBDIV_BOUNDARY_SMOOTH_ALL},
+        {"SUBDIV_BOUNDARY_KEEP_CORNERS", REL_SUBDIV_BOUNDARY_KEEP_CORNERS},
+        {"SUBDIV_UV_LINEAR_NONE", REL_SUBDIV_UV_LINEAR_NONE},
+        {"SUBDIV_UV_LINEAR_CORNERS_ONLY", REL_SUBDIV_UV_LINEAR_CORNERS_ONLY},
+        {"SUBDIV_UV_LINEAR_CORNERS_PLUS1", REL_SUBDIV_UV_LINEAR_CORNERS_PLUS1},
+        {"SUBDIV_UV_LINEAR_CORNERS_PLUS2", REL_SUBDIV_UV_LINEAR_CORNERS_PLUS2},
+        {"SUBDIV_UV_LINEAR_BOUNDARIES", REL_SUBDIV_UV_LINEAR_BOUNDARIES},
+        {"SUBDIV_UV_LINEAR_ALL", REL_SUBDIV_UV_LINEAR_ALL},
         {"VERSION_MAJOR", REL_VERSION_MAJOR},
         {"VERSION_MINOR", REL_VERSION_MINOR},
     };

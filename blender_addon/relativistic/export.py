@@ -92,6 +92,82 @@ class MeshData:
         self.triangles = n_tri
 
 
+BOUNDARY = {'ALL': _bridge.SUBDIV_BOUNDARY_SMOOTH_ALL,
+            'PRESERVE_CORNERS': _bridge.SUBDIV_BOUNDARY_KEEP_CORNERS}
+UV_SMOOTH = {'NONE': _bridge.SUBDIV_UV_LINEAR_ALL,
+             'PRESERVE_CORNERS': _bridge.SUBDIV_UV_LINEAR_CORNERS_ONLY,
+             'PRESERVE_CORNERS_AND_JUNCTIONS': _bridge.SUBDIV_UV_LINEAR_CORNERS_PLUS1,
+             'PRESERVE_CORNERS_JUNCTIONS_AND_CONCAVE': _bridge.SUBDIV_UV_LINEAR_CORNERS_PLUS2,
+             'PRESERVE_BOUNDARIES': _bridge.SUBDIV_UV_LINEAR_BOUNDARIES,
+             'SMOOTH_ALL': _bridge.SUBDIV_UV_LINEAR_NONE}
+
+
+def subdivision_modifier(obj, render):
+    """The object's Catmull-Clark Subdivision Surface modifier when the engine can refine the
+    control cage itself: it is the only modifier enabled for this kind of evaluation, with a
+    level above 0, and the mesh has no shape keys (then the cage is the mesh as modelled).
+    Otherwise None, and Blender's evaluated mesh is shipped instead."""
+    if obj.type != 'MESH' or obj.data is None or obj.data.shape_keys is not None:
+        return None
+    enabled = [m for m in obj.modifiers if (m.show_render if render else m.show_viewport)]
+    if len(enabled) != 1:
+        return None
+    mod = enabled[0]
+    if mod.type != 'SUBSURF' or mod.subdivision_type != 'CATMULL_CLARK':
+        return None
+    level = mod.render_levels if render else mod.levels
+    return mod if level > 0 else None
+
+
+class CageData:
+    """The control cage of a subdivision surface as flat arrays: polygons, creases, UVs."""
+
+    def __init__(self, mesh, mod, render):
+        nv, nf, nl = len(mesh.vertices), len(mesh.polygons), len(mesh.loops)
+        self.positions = np.empty(nv * 3, np.float32)
+        mesh.vertices.foreach_get("co", self.positions)
+        self.face_sizes = np.empty(nf, np.int32)
+        mesh.polygons.foreach_get("loop_total", self.face_sizes)
+        starts = np.empty(nf, np.int32)
+        mesh.polygons.foreach_get("loop_start", starts)
+        loop_vertex = np.empty(nl, np.int32)
+        mesh.loops.foreach_get("vertex_index", loop_vertex)
+        # Corners in polygon order (loops are normally already stored that way).
+        order = np.repeat(starts - np.concatenate(([0], np.cumsum(self.face_sizes)[:-1])),
+                          self.face_sizes) + np.arange(nl, dtype=np.int64)
+        self.face_vertices = loop_vertex[order]
+        self.crease_edges = self.crease_values = self.vertex_creases = None
+        if mod.use_creases:
+            ne = len(mesh.edges)
+            creases = np.empty(ne, np.float32)
+            mesh.edges.foreach_get("crease", creases)
+            sel = creases > 0.0
+            if sel.any():
+                ev = np.empty(ne * 2, np.int32)
+                mesh.edges.foreach_get("vertices", ev)
+                self.crease_edges = np.ascontiguousarray(ev.reshape(-1, 2)[sel])
+                self.crease_values = np.ascontiguousarray(creases[sel])
+            if len(mesh.vertex_creases):
+                vc = np.empty(nv, np.float32)
+                mesh.vertex_creases[0].data.foreach_get("value", vc)
+                if (vc > 0.0).any():
+                    self.vertex_creases = vc
+        self.face_uvs = None
+        if mesh.uv_layers.active is not None:
+            loop_uv = np.empty(nl * 2, np.float32)
+            mesh.uv_layers.active.data.foreach_get("uv", loop_uv)
+            self.face_uvs = np.ascontiguousarray(loop_uv.reshape(-1, 2)[order].reshape(-1))
+        self.face_materials = np.zeros(nf, np.int32)
+        if len(mesh.materials) > 1:
+            mesh.polygons.foreach_get("material_index", self.face_materials)
+        self.level = mod.render_levels if render else mod.levels
+        self.boundary = BOUNDARY[mod.boundary_smooth]
+        self.uv_interpolation = UV_SMOOTH[mod.uv_smooth]
+        self.limit = bool(mod.use_limit_surface)
+        self.quality = int(mod.quality)
+        self.faces = nf
+
+
 def matrix_rows(m):
     return [tuple(row) for row in m]
 
@@ -110,6 +186,9 @@ class Export:
         self.reference_time = settings.reference_time * settings.light_speed
         self.meshes = 0
         self.triangles = 0
+        self.subdivided = 0
+        self.mesh_indices = {}  # object (or instance) name -> engine mesh index
+        self._render = depsgraph.mode == 'RENDER'
         self.velocities = set()
         self._materials = {}
         self._mesh_cache = {}
@@ -142,6 +221,12 @@ class Export:
                     VELOCITY_KEY in inst.parent.original.keys():
                 mover = inst.parent.original
             velocity = read_velocity(mover)
+            name = original.name if not inst.is_instance else \
+                f"{original.name} (instanced by {inst.parent.original.name})"
+            mod = subdivision_modifier(original, self._render)
+            if mod is not None:
+                self._export_cage(original, mod, name, inst.matrix_world, velocity)
+                continue
             data = self._mesh_data(obj)
             if data is None or data.triangles == 0:
                 continue
@@ -149,18 +234,44 @@ class Export:
                 [self._material_index(None)]
             lut = np.asarray(slots, np.int32)
             material_indices = lut[np.clip(data.material_indices, 0, len(slots) - 1)]
-            name = original.name if not inst.is_instance else \
-                f"{original.name} (instanced by {inst.parent.original.name})"
             try:
-                self.bridge.add_mesh(
+                index = self.bridge.add_mesh(
                     name, data.positions, data.indices, matrix_rows(inst.matrix_world), velocity,
                     self.reference_time, corner_normals=data.normals, corner_uvs=data.uvs,
                     material_indices=material_indices)
             except _bridge.Error as e:
                 raise ExportError(f"Object '{name}': {e}") from None
+            self.mesh_indices[name] = index
             self.meshes += 1
             self.triangles += data.triangles
             self.velocities.add(velocity)
+
+    def _export_cage(self, original, mod, name, matrix_world, velocity):
+        key = ("cage", original.data.name_full, mod.name)
+        cage = self._mesh_cache.get(key)
+        if cage is None:
+            cage = CageData(original.data, mod, self._render)
+            self._mesh_cache[key] = cage
+        slots = [self._material_index(s.material) for s in original.material_slots] or \
+            [self._material_index(None)]
+        lut = np.asarray(slots, np.int32)
+        materials = lut[np.clip(cage.face_materials, 0, len(slots) - 1)]
+        try:
+            index = self.bridge.add_subdiv_mesh(
+                name, cage.positions, cage.face_sizes, cage.face_vertices,
+                matrix_rows(matrix_world), velocity, self.reference_time, cage.level,
+                cage.boundary, cage.uv_interpolation, cage.limit,
+                crease_edges=cage.crease_edges, crease_values=cage.crease_values,
+                vertex_creases=cage.vertex_creases, face_uvs=cage.face_uvs,
+                face_materials=materials, quality=cage.quality)
+        except _bridge.Error as e:
+            raise ExportError(f"Object '{name}': {e}") from None
+        self.mesh_indices[name] = index
+        self.meshes += 1
+        self.subdivided += 1
+        # Each refined level quadruples the quads: 2 triangles per final quad.
+        self.triangles += int(cage.face_sizes.sum()) * 2 * 4 ** (cage.level - 1)
+        self.velocities.add(velocity)
 
     def _mesh_data(self, obj):
         # Linked duplicates and instances share one evaluated mesh: triangulate it once. With

@@ -101,6 +101,65 @@ REL_API void rel_mesh_desc_default(rel_mesh_desc *desc);
 REL_API rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *desc,
                                       uint32_t *out_mesh_index);
 
+/* How a subdivision surface treats boundary vertices (Blender's "Boundary Smooth"). */
+typedef enum rel_subdiv_boundary {
+    REL_SUBDIV_BOUNDARY_SMOOTH_ALL = 0,    /* "All": boundary corners are smoothed too */
+    REL_SUBDIV_BOUNDARY_KEEP_CORNERS = 1   /* "Keep Corners": corners stay sharp */
+} rel_subdiv_boundary;
+
+/* How UVs are interpolated, in OpenSubdiv's order; Blender's "UV Smooth" choices map as noted. */
+typedef enum rel_subdiv_uv {
+    REL_SUBDIV_UV_LINEAR_NONE = 0,         /* "All": smooth everywhere */
+    REL_SUBDIV_UV_LINEAR_CORNERS_ONLY = 1, /* "Keep Corners" */
+    REL_SUBDIV_UV_LINEAR_CORNERS_PLUS1 = 2,/* "Keep Corners, Junctions" */
+    REL_SUBDIV_UV_LINEAR_CORNERS_PLUS2 = 3,/* "Keep Corners, Junctions, Concave" */
+    REL_SUBDIV_UV_LINEAR_BOUNDARIES = 4,   /* "Keep Boundaries" */
+    REL_SUBDIV_UV_LINEAR_ALL = 5           /* "None": UVs follow the cage linearly */
+} rel_subdiv_uv;
+
+/* A Catmull-Clark subdivision surface given by its control cage (polygons of any size), with
+ * the settings of Blender's Subdivision Surface modifier. The engine refines it uniformly to
+ * `level` and renders the result like any mesh (refinement happens in the rest frame). The
+ * placement, velocity and reference time mean what they mean for rel_mesh_desc. */
+typedef struct rel_subdiv_desc {
+    const char *name;                 /* used in messages; copied */
+    const float *positions;           /* vertex_count * 3, object coordinates */
+    size_t vertex_count;
+    const uint32_t *face_sizes;       /* face_count vertex counts, each >= 3 */
+    size_t face_count;
+    const uint32_t *face_vertices;    /* the faces' vertex indices, one after another */
+    const uint32_t *crease_edges;     /* optional: crease_count vertex pairs */
+    const float *crease_values;       /* Blender edge creases in [0, 1] (sharpness 10 c^2) */
+    size_t crease_count;
+    const float *vertex_creases;      /* optional: vertex_count Blender vertex creases */
+    const float *face_uvs;            /* optional: 2 floats per face corner */
+    const uint32_t *face_materials;   /* optional: face_count scene material indices */
+    uint32_t material_index;          /* used when face_materials is NULL */
+    uint32_t level;                   /* 1..8 */
+    rel_subdiv_boundary boundary;
+    rel_subdiv_uv uv_interpolation;
+    int use_limit_surface;            /* 1: vertices on the limit surface, as Blender's default */
+    uint32_t quality;                 /* 1..10, Blender's "Quality": the accuracy of the limit
+                                         surface near irregular vertices (default 3) */
+    double matrix_world[16];
+    double velocity[3];
+    double reference_time;
+} rel_subdiv_desc;
+
+/* Fills desc with an empty cage: level 1, Keep Corners, limit surface at quality 3, identity
+ * transform. */
+REL_API void rel_subdiv_desc_default(rel_subdiv_desc *desc);
+
+/* Refines a subdivision surface with OpenSubdiv and adds the result as a mesh. */
+REL_API rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *desc,
+                                             uint32_t *out_mesh_index);
+
+/* Reads a mesh's vertex positions in object coordinates (the refined ones for a subdivision
+ * surface). *count receives the vertex count; up to `capacity` vertices (3 floats each) are
+ * copied into positions, which may be NULL to ask for the count only. */
+REL_API rel_result rel_scene_get_mesh_vertices(rel_scene_t scene, uint32_t mesh_index,
+                                               float *positions, size_t capacity, size_t *count);
+
 typedef enum rel_camera_type {
     REL_CAMERA_PERSPECTIVE = 0,
     REL_CAMERA_ORTHOGRAPHIC = 1

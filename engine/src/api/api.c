@@ -28,6 +28,18 @@ void rel_mesh_desc_default(rel_mesh_desc *d)
         d->matrix_world[5 * i] = 1.0;
 }
 
+void rel_subdiv_desc_default(rel_subdiv_desc *d)
+{
+    memset(d, 0, sizeof *d);
+    for (int i = 0; i < 4; i++)
+        d->matrix_world[5 * i] = 1.0;
+    d->level = 1;
+    d->boundary = REL_SUBDIV_BOUNDARY_KEEP_CORNERS;
+    d->uv_interpolation = REL_SUBDIV_UV_LINEAR_BOUNDARIES;
+    d->use_limit_surface = 1;
+    d->quality = 3;
+}
+
 void rel_render_desc_default(rel_render_desc *d)
 {
     memset(d, 0, sizeof *d);

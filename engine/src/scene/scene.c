@@ -1,6 +1,7 @@
 /* Scene construction with full argument checks, and the motion-group build. */
 #include "scene.h"
 #include "../api/context.h"
+#include "../backend/subdiv.h"
 
 #include <float.h>
 #include <math.h>
@@ -407,6 +408,159 @@ rel_result rel_scene_prepare_classical(rel_scene_t scene)
         if (r != REL_OK)
             return r;
         g->classical_built = 1;
+    }
+    return REL_OK;
+}
+
+rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *d,
+                                     uint32_t *out_mesh_index)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!d)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_scene_add_subdiv_mesh: desc is NULL");
+    const char *name = d->name ? d->name : "(unnamed)";
+    if (!d->positions || d->vertex_count == 0 || !d->face_sizes || d->face_count == 0 ||
+        !d->face_vertices)
+        return rel_report(ctx, REL_ERROR_EMPTY_MESH, "mesh '%s': the cage has no vertices or "
+                          "no faces", name);
+    if (d->vertex_count > UINT32_MAX / 4 || d->face_count > UINT32_MAX / 4 ||
+        d->crease_count > UINT32_MAX / 4)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': the cage is too large",
+                          name);
+    if (d->level < 1 || d->level > 8)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "mesh '%s': subdivision level %u is outside 1..8", name, d->level);
+    if (d->boundary != REL_SUBDIV_BOUNDARY_SMOOTH_ALL &&
+        d->boundary != REL_SUBDIV_BOUNDARY_KEEP_CORNERS)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': unknown boundary rule %d",
+                          name, (int)d->boundary);
+    if (d->quality < 1 || d->quality > 10)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "mesh '%s': subdivision quality %u is outside 1..10", name, d->quality);
+    if ((int)d->uv_interpolation < 0 || (int)d->uv_interpolation > 5)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "mesh '%s': unknown UV interpolation %d", name, (int)d->uv_interpolation);
+    size_t corners = 0, bad;
+    for (size_t f = 0; f < d->face_count; f++) {
+        if (d->face_sizes[f] < 3)
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "mesh '%s': face %zu has %u vertices (at least 3 needed)", name, f,
+                              d->face_sizes[f]);
+        corners += d->face_sizes[f];
+    }
+    if (!floats_finite(d->positions, d->vertex_count * 3, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': vertex %zu has a NaN or infinite coordinate", name, bad / 3);
+    for (size_t i = 0; i < corners; i++)
+        if (d->face_vertices[i] >= d->vertex_count)
+            return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                              "mesh '%s': a face uses vertex %u but the cage has %zu", name,
+                              d->face_vertices[i], d->vertex_count);
+    if (d->face_uvs && !floats_finite(d->face_uvs, corners * 2, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': a UV is not finite", name);
+    if (d->face_materials)
+        for (size_t f = 0; f < d->face_count; f++)
+            if (d->face_materials[f] >= scene->material_count)
+                return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                                  "mesh '%s': face %zu uses material %u but the scene has %u",
+                                  name, f, d->face_materials[f], scene->material_count);
+    /* Blender's creases c in [0, 1] are OpenSubdiv sharpness 10 c^2. */
+    float *edge_sharp = NULL, *vertex_sharp = NULL;
+    rel_result r = REL_OK;
+    if (d->crease_count) {
+        if (!d->crease_edges || !d->crease_values)
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "mesh '%s': creases need both edges and values", name);
+        edge_sharp = malloc(d->crease_count * sizeof(float));
+        if (!edge_sharp)
+            return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
+        for (size_t i = 0; i < d->crease_count; i++) {
+            float c = d->crease_values[i];
+            if (!isfinite(c) || d->crease_edges[2 * i] >= d->vertex_count ||
+                d->crease_edges[2 * i + 1] >= d->vertex_count) {
+                free(edge_sharp);
+                return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                                  "mesh '%s': crease %zu has a bad edge or value", name, i);
+            }
+            c = c < 0.0f ? 0.0f : (c > 1.0f ? 1.0f : c);
+            edge_sharp[i] = 10.0f * c * c;
+        }
+    }
+    if (d->vertex_creases) {
+        vertex_sharp = malloc(d->vertex_count * sizeof(float));
+        if (!vertex_sharp) {
+            free(edge_sharp);
+            return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
+        }
+        for (size_t v = 0; v < d->vertex_count; v++) {
+            float c = d->vertex_creases[v];
+            c = !(c > 0.0f) ? 0.0f : (c > 1.0f ? 1.0f : c);
+            vertex_sharp[v] = 10.0f * c * c;
+        }
+    }
+    rel_subdiv_input in = {d->positions, (uint32_t)d->vertex_count, d->face_sizes,
+                           (uint32_t)d->face_count, d->face_vertices, d->crease_edges, edge_sharp,
+                           (uint32_t)d->crease_count, vertex_sharp, d->face_uvs, d->level,
+                           d->boundary == REL_SUBDIV_BOUNDARY_KEEP_CORNERS,
+                           (int)d->uv_interpolation, d->use_limit_surface != 0,
+                           (int)d->quality};
+    rel_subdiv_output out;
+    char err[256];
+    if (rel_subdiv_refine(&in, &out, err, sizeof err) != 0) {
+        r = rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", name, err);
+        goto done;
+    }
+    uint32_t *materials = malloc((size_t)out.triangle_count * sizeof(uint32_t));
+    if (!materials) {
+        r = rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
+        rel_subdiv_output_free(&out);
+        goto done;
+    }
+    for (uint32_t t = 0; t < out.triangle_count; t++)
+        materials[t] = d->face_materials ? d->face_materials[out.triangle_face[t]]
+                                         : d->material_index;
+    rel_mesh_desc m;
+    rel_mesh_desc_default(&m);
+    m.name = d->name;
+    m.positions = out.positions;
+    m.vertex_count = out.vertex_count;
+    m.indices = out.triangles;
+    m.triangle_count = out.triangle_count;
+    m.corner_normals = out.corner_normals;
+    m.corner_uvs = out.corner_uvs;
+    m.material_indices = materials;
+    memcpy(m.matrix_world, d->matrix_world, sizeof m.matrix_world);
+    memcpy(m.velocity, d->velocity, sizeof m.velocity);
+    m.reference_time = d->reference_time;
+    r = rel_scene_add_mesh(scene, &m, out_mesh_index);
+    free(materials);
+    rel_subdiv_output_free(&out);
+done:
+    free(edge_sharp);
+    free(vertex_sharp);
+    return r;
+}
+
+rel_result rel_scene_get_mesh_vertices(rel_scene_t scene, uint32_t mesh_index, float *positions,
+                                       size_t capacity, size_t *count)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    if (!count)
+        return rel_report(scene->ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_scene_get_mesh_vertices: count must not be NULL");
+    if (mesh_index >= scene->mesh_count)
+        return rel_report(scene->ctx, REL_ERROR_BAD_INDEX,
+                          "mesh %u does not exist (the scene has %u)", mesh_index,
+                          scene->mesh_count);
+    const rel_mesh *m = &scene->meshes[mesh_index];
+    *count = m->vertex_count;
+    if (positions) {
+        size_t n = capacity < m->vertex_count ? capacity : m->vertex_count;
+        memcpy(positions, m->positions, n * 3 * sizeof(float));
     }
     return REL_OK;
 }
