@@ -26,11 +26,13 @@ def register():
     for cls in _classes:
         bpy.utils.register_class(cls)
     properties.register()
+    engine.register()
     ui.register()
 
 
 def unregister():
     ui.unregister()
+    engine.unregister()
     properties.unregister()
     for cls in reversed(_classes):
         bpy.utils.unregister_class(cls)

@@ -146,4 +146,36 @@ def world_color(scene):
     return tuple(world.color)
 
 
+@bpy.app.handlers.persistent
+def _render_init(scene, *_args):
+    from .export import suspend_subdivision
+    suspend_subdivision(scene)
+
+
+@bpy.app.handlers.persistent
+def _render_end(*_args):
+    from .export import restore_subdivision
+    restore_subdivision()
+
+
+_handlers = [(bpy.app.handlers.render_init, _render_init),
+             (bpy.app.handlers.render_complete, _render_end),
+             (bpy.app.handlers.render_cancel, _render_end),
+             (bpy.app.handlers.save_pre, _render_end),
+             (bpy.app.handlers.load_pre, _render_end)]
+
+
+def register():
+    for handlers, fn in _handlers:
+        if fn not in handlers:
+            handlers.append(fn)
+
+
+def unregister():
+    _render_end()
+    for handlers, fn in _handlers:
+        if fn in handlers:
+            handlers.remove(fn)
+
+
 classes = [RelativisticRenderEngine]

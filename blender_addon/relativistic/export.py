@@ -102,14 +102,20 @@ UV_SMOOTH = {'NONE': _bridge.SUBDIV_UV_LINEAR_ALL,
              'SMOOTH_ALL': _bridge.SUBDIV_UV_LINEAR_NONE}
 
 
+# Subdivision modifiers switched off for the duration of a render, as (object, modifier) names:
+# Blender then skips subdividing them itself, and the engine refines their cages instead.
+_suspended = set()
+
+
 def subdivision_modifier(obj, render):
     """The object's Catmull-Clark Subdivision Surface modifier when the engine can refine the
-    control cage itself: it is the only modifier enabled for this kind of evaluation, with a
-    level above 0, and the mesh has no shape keys (then the cage is the mesh as modelled).
-    Otherwise None, and Blender's evaluated mesh is shipped instead."""
+    control cage itself: it is the only modifier enabled for this kind of evaluation (or one
+    suspended for this render), with a level above 0, and the mesh has no shape keys (then the
+    cage is the mesh as modelled). Otherwise None, and Blender's evaluated mesh is shipped."""
     if obj.type != 'MESH' or obj.data is None or obj.data.shape_keys is not None:
         return None
-    enabled = [m for m in obj.modifiers if (m.show_render if render else m.show_viewport)]
+    enabled = [m for m in obj.modifiers if (m.show_render if render else m.show_viewport) or
+               (render and (obj.name, m.name) in _suspended)]
     if len(enabled) != 1:
         return None
     mod = enabled[0]
@@ -166,6 +172,30 @@ class CageData:
         self.limit = bool(mod.use_limit_surface)
         self.quality = int(mod.quality)
         self.faces = nf
+
+
+def suspend_subdivision(scene):
+    """Before a render: switches off each Subdivision Surface modifier the engine will refine
+    itself, so that Blender does not subdivide the mesh first. Only the modifier's render
+    visibility changes, and restore_subdivision() puts it back."""
+    if scene.render.engine != 'RELATIVISTIC':
+        return
+    for obj in scene.objects:
+        mod = subdivision_modifier(obj, True)
+        if mod is not None and mod.show_render:
+            mod.show_render = False
+            _suspended.add((obj.name, mod.name))
+
+
+def restore_subdivision():
+    """After a render (finished or cancelled), and before any file is saved or loaded."""
+    import bpy
+    for obj_name, mod_name in list(_suspended):
+        obj = bpy.data.objects.get(obj_name)
+        mod = obj.modifiers.get(mod_name) if obj is not None else None
+        if mod is not None:
+            mod.show_render = True
+    _suspended.clear()
 
 
 def matrix_rows(m):

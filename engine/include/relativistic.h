@@ -86,6 +86,8 @@ typedef struct rel_mesh_desc {
     size_t triangle_count;
     const float *corner_normals;     /* optional: triangle_count * 3 * 3, one per corner, in
                                         object coordinates */
+    const float *vertex_normals;     /* optional, used when corner_normals is NULL:
+                                        vertex_count * 3, object coordinates */
     const float *corner_uvs;         /* optional: triangle_count * 3 * 2, one per corner */
     const uint32_t *material_indices;/* optional: triangle_count scene material indices */
     uint32_t material_index;         /* used when material_indices is NULL */

@@ -152,4 +152,34 @@ def test_moving_subdivided_object():
     assert covered > 200 and differ <= covered // 100, (covered, differ)
 
 
+def test_modifier_suspended_only_during_render():
+    """During a render Blender skips the modifier (the engine refines the cage), and afterwards
+    the user's modifier is exactly as it was."""
+    scene = clear_scene(16, 16)
+    obj = suzanne()
+    obj.modifiers[-1].render_levels = 2
+    add_camera()
+    seen = []
+
+    def during(scene, *args):
+        seen.append(obj.modifiers[-1].show_render)
+    bpy.app.handlers.render_pre.append(during)
+    try:
+        render_to(os.path.join(tmpdir(), "suspended.exr"))
+    finally:
+        bpy.app.handlers.render_pre.remove(during)
+    assert seen == [False], seen
+    assert obj.modifiers[-1].show_render is True
+    assert not export._suspended
+    # Objects the engine cannot refine itself keep their modifiers on.
+    obj.modifiers.new("Noop", 'WEIGHTED_NORMAL')
+    seen.clear()
+    bpy.app.handlers.render_pre.append(during)
+    try:
+        render_to(os.path.join(tmpdir(), "kept.exr"))
+    finally:
+        bpy.app.handlers.render_pre.remove(during)
+    assert seen == [True], seen
+
+
 harness.run(globals())

@@ -15,6 +15,7 @@
 #include <opensubdiv/far/topologyRefinerFactory.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +25,7 @@
 #include <memory>
 #include <new>
 #include <stdexcept>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -94,14 +96,14 @@ void normal_of(const Vec3 &du, const Vec3 &dv, double n[3])
 
 // Blender evaluates the limit surface with OpenSubdiv's patches: the cage refined adaptively
 // to the modifier's quality (isolation level), regular B-spline patches where the surface is
-// regular and end-cap patches around what remains irregular. Those patches approximate the
-// exact limit near irregular features, by an amount that shrinks with the quality, so matching
-// Blender means evaluating the same patches at the same parameters. The parameters of every
-// refined vertex come from a uniform patch table of the uniformly refined cage.
+// regular and end-cap patches around what remains irregular, infinitely sharp features on
+// patches of their own. Those patches approximate the exact limit near irregular features, by an
+// amount that shrinks with the quality, so matching Blender means evaluating the same patches at
+// the same parameters. The parameters of every refined vertex come from a uniform patch table of
+// the uniformly refined cage. Writes positions and (unoriented) limit normals.
 void evaluate_like_blender(const Far::TopologyDescriptor &desc, const Sdc::Options &sdc,
                            const Far::TopologyRefiner &uniform_refiner, int level, int quality,
-                           std::vector<Vec3> &pos, std::vector<Vec3> &du, std::vector<Vec3> &dv,
-                           const float *cage_positions)
+                           const float *cage_positions, float *positions, float *normals)
 {
     using Factory = Far::TopologyRefinerFactory<Far::TopologyDescriptor>;
     std::unique_ptr<Far::TopologyRefiner> adaptive(
@@ -136,32 +138,49 @@ void evaluate_like_blender(const Far::TopologyDescriptor &desc, const Sdc::Optio
     if (patches->GetNumLocalPoints() > 0)
         patches->GetLocalPointStencilTable()->UpdateValues(cvs.data(), cvs.data() + nrefined);
 
-    // Parameters of the uniformly refined vertices, from a uniform table of the final level.
+    // Each refined vertex takes its parameters from the first uniform patch that has it as a
+    // corner, which makes the result independent of the thread count.
     Far::PatchTableFactory::Options uopt;
     uopt.includeBaseLevelIndices = false;
     std::unique_ptr<Far::PatchTable> grid(Far::PatchTableFactory::Create(uniform_refiner, uopt));
     if (!grid)
         throw std::runtime_error("OpenSubdiv could not build the uniform patch table");
-    Far::PatchMap map(*patches);
     const int nfine = uniform_refiner.GetLevel(level).GetNumVertices();
-    std::vector<char> done(nfine, 0);
+    struct Where {
+        int face;
+        double u, v;
+    };
+    std::vector<Where> where(nfine, Where{-1, 0.0, 0.0});
     static const double corner_st[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-    float wp[20], wu[20], wv[20];
     for (int a = 0; a < grid->GetNumPatchArrays(); a++)
         for (int pi = 0; pi < grid->GetNumPatches(a); pi++) {
             Far::ConstIndexArray pv = grid->GetPatchVertices(a, pi);
             Far::PatchParam param = grid->GetPatchParam(a, pi);
             for (int k = 0; k < pv.size() && k < 4; k++) {
                 int v = pv[k];
-                if (v < 0 || v >= nfine || done[v])
+                if (v < 0 || v >= nfine || where[v].face >= 0)
                     continue;
                 double u = corner_st[k][0], t = corner_st[k][1];
                 param.Unnormalize(u, t);
-                const Far::PatchTable::PatchHandle *h = map.FindPatch(param.GetFaceId(), u, t);
-                if (!h)
-                    throw std::runtime_error("no patch covers a refined vertex");
-                patches->EvaluateBasis(*h, static_cast<float>(u), static_cast<float>(t), wp, wu,
-                                       wv);
+                where[v] = Where{param.GetFaceId(), u, t};
+            }
+        }
+
+    Far::PatchMap map(*patches);
+    std::atomic<int> failed(0);
+    auto work = [&](int begin, int end) {
+        try {
+            float wp[20], wu[20], wv[20];
+            for (int v = begin; v < end; v++) {
+                const Where &w = where[v];
+                const Far::PatchTable::PatchHandle *h =
+                    w.face >= 0 ? map.FindPatch(w.face, w.u, w.v) : nullptr;
+                if (!h) {
+                    failed = 1;
+                    return;
+                }
+                patches->EvaluateBasis(*h, static_cast<float>(w.u), static_cast<float>(w.v), wp,
+                                       wu, wv);
                 Far::ConstIndexArray cv = patches->GetPatchVertices(*h);
                 Vec3 P{}, U{}, V{};
                 for (int c = 0; c < cv.size(); c++) {
@@ -169,15 +188,33 @@ void evaluate_like_blender(const Far::TopologyDescriptor &desc, const Sdc::Optio
                     U.AddWithWeight(cvs[cv[c]], wu[c]);
                     V.AddWithWeight(cvs[cv[c]], wv[c]);
                 }
-                pos[v] = P;
-                du[v] = U;
-                dv[v] = V;
-                done[v] = 1;
+                double n[3];
+                normal_of(U, V, n);
+                for (int k = 0; k < 3; k++) {
+                    positions[3 * v + k] = static_cast<float>(P.p[k]);
+                    normals[3 * v + k] = static_cast<float>(n[k]);
+                }
             }
+        } catch (...) {
+            failed = 1;
         }
-    for (int v = 0; v < nfine; v++)
-        if (!done[v])
-            throw std::runtime_error("a refined vertex has no parameters");
+    };
+    // The vertices are independent: split them over the cores.
+    unsigned threads = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+    if (nfine < 4096)
+        threads = 1;
+    std::vector<std::thread> pool;
+    int chunk = (nfine + static_cast<int>(threads) - 1) / static_cast<int>(threads);
+    for (unsigned i = 1; i < threads; i++) {
+        int b = static_cast<int>(i) * chunk, e = std::min(nfine, b + chunk);
+        if (b < e)
+            pool.emplace_back(work, b, e);
+    }
+    work(0, std::min(nfine, chunk));
+    for (auto &t : pool)
+        t.join();
+    if (failed)
+        throw std::runtime_error("a refined vertex could not be evaluated on the limit surface");
 }
 
 int refine(const rel_subdiv_input *in, rel_subdiv_output *out, char *err, size_t err_size)
@@ -258,33 +295,117 @@ int refine(const rel_subdiv_input *in, rel_subdiv_output *out, char *err, size_t
     }
     const int level = static_cast<int>(in->level);
     Far::TopologyRefiner::UniformOptions uniform(level);
-    uniform.fullTopologyInLastLevel = true;
+    // The last level's full topology (edges, vertex relations) costs memory and time and is not
+    // needed: faces, their parents and their face-varying values are kept regardless.
+    uniform.fullTopologyInLastLevel = false;
     refiner->RefineUniform(uniform);
-
-    // Positions, level by level.
-    std::vector<Vec3> verts(refiner->GetNumVerticesTotal());
-    for (uint32_t v = 0; v < in->vertex_count; v++)
-        for (int k = 0; k < 3; k++)
-            verts[v].p[k] = in->positions[3 * v + k];
-    Far::PrimvarRefiner primvar(*refiner);
-    Vec3 *src = verts.data();
-    for (int l = 1; l <= level; l++) {
-        Vec3 *dst = src + refiner->GetLevel(l - 1).GetNumVertices();
-        primvar.Interpolate(l, src, dst);
-        src = dst;
-    }
     const Far::TopologyLevel &fine = refiner->GetLevel(level);
     const int nverts = fine.GetNumVertices(), nfaces = fine.GetNumFaces();
-    std::vector<Vec3> final_pos(src, src + nverts), du(nverts), dv(nverts);
-    bool have_tangents = false;
+    const size_t ntri = 2 * static_cast<size_t>(nfaces);
+    out->vertex_count = static_cast<uint32_t>(nverts);
+    out->triangle_count = static_cast<uint32_t>(ntri);
+    out->positions = alloc<float>(3 * static_cast<size_t>(nverts));
+    out->vertex_normals = alloc<float>(3 * static_cast<size_t>(nverts));
+    out->triangles = alloc<uint32_t>(3 * ntri);
+    out->triangle_face = alloc<uint32_t>(ntri);
+    out->corner_uvs = in->face_uvs ? alloc<float>(6 * ntri) : nullptr;
+
+    Far::PrimvarRefiner primvar(*refiner);
+    bool oriented_normals = false;
     if (in->limit) {
-        evaluate_like_blender(desc, sdc, *refiner, level, in->quality, final_pos, du, dv,
-                              in->positions);
-        have_tangents = true;
+        evaluate_like_blender(desc, sdc, *refiner, level, in->quality, in->positions,
+                              out->positions, out->vertex_normals);
+    } else {
+        // Without the limit, Blender keeps the refined control points: interpolate level by
+        // level, and take area-weighted averages of the faces' normals.
+        std::vector<Vec3> verts(refiner->GetNumVerticesTotal());
+        for (uint32_t v = 0; v < in->vertex_count; v++)
+            for (int k = 0; k < 3; k++)
+                verts[v].p[k] = in->positions[3 * v + k];
+        Vec3 *src = verts.data();
+        for (int l = 1; l <= level; l++) {
+            Vec3 *dst = src + refiner->GetLevel(l - 1).GetNumVertices();
+            primvar.Interpolate(l, src, dst);
+            src = dst;
+        }
+        std::vector<double> acc(3 * static_cast<size_t>(nverts), 0.0);
+        for (int f = 0; f < nfaces; f++) {
+            Far::ConstIndexArray q = fine.GetFaceVertices(f);
+            const Vec3 &a = src[q[0]], &b = src[q[1]], &c = src[q[2]], &d = src[q[3]];
+            Vec3 d1{{c.p[0] - a.p[0], c.p[1] - a.p[1], c.p[2] - a.p[2]}};
+            Vec3 d2{{d.p[0] - b.p[0], d.p[1] - b.p[1], d.p[2] - b.p[2]}};
+            double n[3];
+            normal_of(d1, d2, n);
+            for (int k = 0; k < 4; k++)
+                for (int j = 0; j < 3; j++)
+                    acc[3 * q[k] + j] += n[j];
+        }
+        for (int v = 0; v < nverts; v++)
+            for (int k = 0; k < 3; k++) {
+                out->positions[3 * v + k] = static_cast<float>(src[v].p[k]);
+                out->vertex_normals[3 * v + k] = static_cast<float>(acc[3 * v + k]);
+            }
+        oriented_normals = true;
     }
 
-    // UVs on the same path.
-    std::vector<Vec2> fine_uv;
+    // Triangles, the cage face of each, and the normals' orientation: a limit normal faces the
+    // way of the first refined face around its vertex.
+    std::vector<char> oriented(oriented_normals ? 0 : nverts, 0);
+    std::vector<int> corner_fvar(in->face_uvs ? 3 * ntri : 0);
+    const float *P = out->positions;
+    float *N = out->vertex_normals;
+    size_t t = 0;
+    for (int f = 0; f < nfaces; f++) {
+        Far::ConstIndexArray q = fine.GetFaceVertices(f);
+        if (q.size() != 4)
+            throw std::runtime_error("refined face is not a quad");
+        int base = f;
+        for (int l = level; l >= 1; l--)
+            base = refiner->GetLevel(l).GetFaceParentFace(base);
+        if (!oriented_normals) {
+            Vec3 d1{{(double)P[3 * q[2]] - P[3 * q[0]], (double)P[3 * q[2] + 1] - P[3 * q[0] + 1],
+                     (double)P[3 * q[2] + 2] - P[3 * q[0] + 2]}};
+            Vec3 d2{{(double)P[3 * q[3]] - P[3 * q[1]], (double)P[3 * q[3] + 1] - P[3 * q[1] + 1],
+                     (double)P[3 * q[3] + 2] - P[3 * q[1] + 2]}};
+            double g[3];
+            normal_of(d1, d2, g);
+            for (int k = 0; k < 4; k++) {
+                int v = q[k];
+                if (oriented[v])
+                    continue;
+                oriented[v] = 1;
+                if (N[3 * v] * g[0] + N[3 * v + 1] * g[1] + N[3 * v + 2] * g[2] < 0.0)
+                    for (int j = 0; j < 3; j++)
+                        N[3 * v + j] = -N[3 * v + j];
+            }
+        }
+        static const int split[2][3] = {{0, 1, 2}, {0, 2, 3}};
+        Far::ConstIndexArray fuv;
+        if (in->face_uvs)
+            fuv = fine.GetFaceFVarValues(f, 0);
+        for (const auto &tri : split) {
+            for (int k = 0; k < 3; k++)
+                out->triangles[3 * t + k] = static_cast<uint32_t>(q[tri[k]]);
+            out->triangle_face[t] = static_cast<uint32_t>(base);
+            if (in->face_uvs)
+                for (int k = 0; k < 3; k++)
+                    corner_fvar[3 * t + k] = fuv[tri[k]];
+            t++;
+        }
+    }
+    // Unit normals (a zero one, at a degenerate point, stays zero: the renderer then uses the
+    // triangle's own normal).
+    for (int v = 0; v < nverts; v++) {
+        double len = std::sqrt((double)N[3 * v] * N[3 * v] + (double)N[3 * v + 1] * N[3 * v + 1] +
+                               (double)N[3 * v + 2] * N[3 * v + 2]);
+        for (int k = 0; k < 3; k++)
+            N[3 * v + k] = len > 0.0 && std::isfinite(len) ? static_cast<float>(N[3 * v + k] / len)
+                                                           : 0.0f;
+    }
+
+    // UVs: the face-varying values refined level by level with the modifier's UV rule. They are
+    // not projected to the limit surface: at levels up to the quality, the linear face-varying
+    // patches of the isolated faces take exactly these values at their corners.
     if (in->face_uvs) {
         std::vector<Vec2> fv(refiner->GetNumFVarValuesTotal(0));
         std::copy(uv_values.begin(), uv_values.end(), fv.begin());
@@ -294,77 +415,11 @@ int refine(const rel_subdiv_input *in, rel_subdiv_output *out, char *err, size_t
             primvar.InterpolateFaceVarying(l, usrc, udst, 0);
             usrc = udst;
         }
-        fine_uv.assign(usrc, usrc + fine.GetNumFVarValues(0));
-        if (in->limit) {
-            std::vector<Vec2> lim(fine_uv.size());
-            primvar.LimitFaceVarying(usrc, lim, 0);
-            fine_uv.swap(lim);
-        }
-    }
-
-    // Output: two triangles per refined quad, with the cage face each comes from.
-    size_t ntri = 2 * static_cast<size_t>(nfaces);
-    out->vertex_count = static_cast<uint32_t>(nverts);
-    out->triangle_count = static_cast<uint32_t>(ntri);
-    out->positions = alloc<float>(3 * static_cast<size_t>(nverts));
-    out->triangles = alloc<uint32_t>(3 * ntri);
-    out->corner_normals = alloc<float>(9 * ntri);
-    out->triangle_face = alloc<uint32_t>(ntri);
-    out->corner_uvs = in->face_uvs ? alloc<float>(6 * ntri) : nullptr;
-    for (int v = 0; v < nverts; v++)
-        for (int k = 0; k < 3; k++)
-            out->positions[3 * v + k] = static_cast<float>(final_pos[v].p[k]);
-    size_t t = 0;
-    for (int f = 0; f < nfaces; f++) {
-        Far::ConstIndexArray fvx = fine.GetFaceVertices(f);
-        if (fvx.size() != 4)
-            throw std::runtime_error("refined face is not a quad");
-        int base = f;
-        for (int l = level; l >= 1; l--)
-            base = refiner->GetLevel(l).GetFaceParentFace(base);
-        Far::ConstIndexArray fuv;
-        if (in->face_uvs)
-            fuv = fine.GetFaceFVarValues(f, 0);
-        static const int split[2][3] = {{0, 1, 2}, {0, 2, 3}};
-        for (const auto &tri : split) {
-            // The triangle's own normal decides which way the limit normals face.
-            double g[3];
-            {
-                const Vec3 &a = final_pos[fvx[tri[0]]], &b = final_pos[fvx[tri[1]]],
-                           &c = final_pos[fvx[tri[2]]];
-                Vec3 e1{{b.p[0] - a.p[0], b.p[1] - a.p[1], b.p[2] - a.p[2]}};
-                Vec3 e2{{c.p[0] - a.p[0], c.p[1] - a.p[1], c.p[2] - a.p[2]}};
-                normal_of(e1, e2, g);
-            }
-            for (int k = 0; k < 3; k++) {
-                int v = fvx[tri[k]];
-                out->triangles[3 * t + k] = static_cast<uint32_t>(v);
-                double n[3] = {g[0], g[1], g[2]};
-                if (have_tangents) {
-                    normal_of(du[v], dv[v], n);
-                    double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-                    if (!(len > 0.0) || !std::isfinite(len)) {
-                        n[0] = g[0];
-                        n[1] = g[1];
-                        n[2] = g[2];
-                    } else if (n[0] * g[0] + n[1] * g[1] + n[2] * g[2] < 0.0) {
-                        n[0] = -n[0];
-                        n[1] = -n[1];
-                        n[2] = -n[2];
-                    }
-                }
-                double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-                for (int j = 0; j < 3; j++)
-                    out->corner_normals[9 * t + 3 * k + j] =
-                        len > 0.0 ? static_cast<float>(n[j] / len) : 0.0f;
-                if (out->corner_uvs) {
-                    const Vec2 &uv = fine_uv[fuv[tri[k]]];
-                    out->corner_uvs[6 * t + 2 * k] = static_cast<float>(uv.p[0]);
-                    out->corner_uvs[6 * t + 2 * k + 1] = static_cast<float>(uv.p[1]);
-                }
-            }
-            out->triangle_face[t] = static_cast<uint32_t>(base);
-            t++;
+        const Vec2 *fine_uv = usrc;
+        for (size_t c = 0; c < 3 * ntri; c++) {
+            const Vec2 &uv = fine_uv[static_cast<size_t>(corner_fvar[c])];
+            out->corner_uvs[2 * c] = static_cast<float>(uv.p[0]);
+            out->corner_uvs[2 * c + 1] = static_cast<float>(uv.p[1]);
         }
     }
     return 0;
@@ -399,7 +454,7 @@ extern "C" void rel_subdiv_output_free(rel_subdiv_output *out)
 {
     std::free(out->positions);
     std::free(out->triangles);
-    std::free(out->corner_normals);
+    std::free(out->vertex_normals);
     std::free(out->corner_uvs);
     std::free(out->triangle_face);
     std::memset(out, 0, sizeof *out);

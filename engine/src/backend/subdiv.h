@@ -36,8 +36,8 @@ typedef struct rel_subdiv_output {
     uint32_t vertex_count;
     uint32_t *triangles;     /* triangle_count * 3 */
     uint32_t triangle_count;
-    float *corner_normals;   /* triangle_count * 9: limit normals (interpolated ones without
-                                the limit), facing like the triangle */
+    float *vertex_normals;   /* vertex_count * 3: unit limit-surface normals (averaged face
+                                normals without the limit), facing like the faces */
     float *corner_uvs;       /* triangle_count * 6, or NULL without input UVs */
     uint32_t *triangle_face; /* triangle_count: the cage face each triangle comes from */
 } rel_subdiv_output;

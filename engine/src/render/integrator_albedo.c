@@ -22,6 +22,15 @@ static rel_vec3 hit_normal(const rel_mesh *m, const rel_hit *hit)
         s = rel_mesh_normal_to_world(m, s);
         if (rel_v3_length(s) > 0.0)
             ns = rel_v3_normalize(s);
+    } else if (m->vertex_normals) {
+        const float *n0 = &m->vertex_normals[3 * ix[0]], *n1 = &m->vertex_normals[3 * ix[1]],
+                    *n2 = &m->vertex_normals[3 * ix[2]];
+        double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
+        rel_vec3 s = rel_v3(w0 * n0[0] + w1 * n1[0] + w2 * n2[0], w0 * n0[1] + w1 * n1[1] + w2 * n2[1],
+                            w0 * n0[2] + w1 * n1[2] + w2 * n2[2]);
+        s = rel_mesh_normal_to_world(m, s);
+        if (rel_v3_length(s) > 0.0)
+            ns = rel_v3_normalize(s);
     }
     /* Like Cycles, a back-facing hit reports the flipped normal. */
     if (rel_v3_dot(ng, hit->dir_group) > 0.0)

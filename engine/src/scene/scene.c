@@ -37,6 +37,7 @@ static void mesh_release(rel_mesh *m)
     free(m->positions);
     free(m->indices);
     free(m->corner_normals);
+    free(m->vertex_normals);
     free(m->corner_uvs);
     free(m->material_indices);
 }
@@ -162,6 +163,35 @@ static int split_transform(const double w[16], double linear[3][3], double norma
     return 0;
 }
 
+/* Checks where a mesh is and how it moves: a finite affine invertible matrix_world, a finite
+ * velocity below c and a finite reference time. */
+static rel_result check_placement(rel_context_t ctx, const char *name, const double w[16],
+                                  const double velocity[3], double reference_time)
+{
+    rel_vec3 v = rel_v3(velocity[0], velocity[1], velocity[2]);
+    if (!rel_v3_is_finite(v))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': velocity is not finite", name);
+    double speed = rel_v3_length(v);
+    if (!(speed < 1.0))
+        return rel_report(ctx, REL_ERROR_SUPERLUMINAL,
+                          "mesh '%s': speed %.17g c is not below the speed of light", name, speed);
+    for (int i = 0; i < 16; i++)
+        if (!isfinite(w[i]))
+            return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': matrix_world is not finite",
+                              name);
+    if (w[12] != 0.0 || w[13] != 0.0 || w[14] != 0.0 || w[15] != 1.0)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "mesh '%s': matrix_world is not affine (last row must be 0 0 0 1)", name);
+    double linear[3][3], normal[3][3];
+    if (split_transform(w, linear, normal) != 0)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': matrix_world is singular",
+                          name);
+    if (!isfinite(reference_time))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': reference time is not finite",
+                          name);
+    return REL_OK;
+}
+
 /* Checks everything about a mesh description; returns REL_OK or a reported error. */
 static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const char *name)
 {
@@ -171,24 +201,9 @@ static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const ch
                           name);
     if (d->vertex_count > UINT32_MAX || d->triangle_count > UINT32_MAX / 3)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': too many elements", name);
-    rel_vec3 v = rel_v3(d->velocity[0], d->velocity[1], d->velocity[2]);
-    if (!rel_v3_is_finite(v))
-        return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': velocity is not finite", name);
-    double speed = rel_v3_length(v);
-    if (!(speed < 1.0))
-        return rel_report(ctx, REL_ERROR_SUPERLUMINAL,
-                          "mesh '%s': speed %.17g c is not below the speed of light", name, speed);
-    for (int i = 0; i < 16; i++)
-        if (!isfinite(d->matrix_world[i]))
-            return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': matrix_world is not finite",
-                              name);
-    if (d->matrix_world[12] != 0.0 || d->matrix_world[13] != 0.0 || d->matrix_world[14] != 0.0 ||
-        d->matrix_world[15] != 1.0)
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "mesh '%s': matrix_world is not affine (last row must be 0 0 0 1)", name);
-    if (!isfinite(d->reference_time))
-        return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': reference time is not finite",
-                          name);
+    rel_result r = check_placement(ctx, name, d->matrix_world, d->velocity, d->reference_time);
+    if (r != REL_OK)
+        return r;
     size_t bad;
     if (!floats_finite(d->positions, d->vertex_count * 3, &bad))
         return rel_report(ctx, REL_ERROR_NOT_FINITE,
@@ -201,6 +216,10 @@ static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const ch
     if (d->corner_normals && !floats_finite(d->corner_normals, d->triangle_count * 9, &bad))
         return rel_report(ctx, REL_ERROR_NOT_FINITE,
                           "mesh '%s': the normal of triangle %zu is not finite", name, bad / 9);
+    if (!d->corner_normals && d->vertex_normals &&
+        !floats_finite(d->vertex_normals, d->vertex_count * 3, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': the normal of vertex %zu is not finite", name, bad / 3);
     if (d->corner_uvs && !floats_finite(d->corner_uvs, d->triangle_count * 6, &bad))
         return rel_report(ctx, REL_ERROR_NOT_FINITE,
                           "mesh '%s': the UV of triangle %zu is not finite", name, bad / 6);
@@ -218,6 +237,29 @@ static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const ch
     return REL_OK;
 }
 
+/* Appends a mesh whose arrays are already allocated (they become the scene's), with its placement
+ * (checked by the caller). On failure the arrays are released. */
+static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
+                             const double velocity[3], double reference_time, uint32_t *out_index)
+{
+    if (grow((void **)&scene->meshes, &scene->mesh_capacity, scene->mesh_count, sizeof(rel_mesh))) {
+        rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", m->name);
+        mesh_release(m);
+        return REL_ERROR_OUT_OF_MEMORY;
+    }
+    split_transform(w, m->linear, m->normal_matrix);
+    /* Adding 0.0 turns -0.0 into +0.0, so that velocities equal as numbers share a group. */
+    m->velocity = rel_v3(velocity[0] + 0.0, velocity[1] + 0.0, velocity[2] + 0.0);
+    m->anchor = rel_v3(w[3], w[7], w[11]);
+    m->reference_time = reference_time;
+    scene->meshes[scene->mesh_count] = *m;
+    if (out_index)
+        *out_index = scene->mesh_count;
+    scene->mesh_count++;
+    groups_release(scene);
+    return REL_OK;
+}
+
 rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_t *out_mesh_index)
 {
     if (!scene)
@@ -229,13 +271,8 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
     rel_result r = check_mesh(scene, d, name);
     if (r != REL_OK)
         return r;
-    if (grow((void **)&scene->meshes, &scene->mesh_capacity, scene->mesh_count, sizeof(rel_mesh)))
-        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
     rel_mesh m;
     memset(&m, 0, sizeof m);
-    if (split_transform(d->matrix_world, m.linear, m.normal_matrix) != 0)
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "mesh '%s': matrix_world is singular",
-                          name);
     m.vertex_count = d->vertex_count;
     m.triangle_count = d->triangle_count;
     m.name = dup_name(d->name);
@@ -244,26 +281,20 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
     m.material_indices = malloc(d->triangle_count * sizeof(uint32_t));
     if (d->corner_normals)
         m.corner_normals = copy_array(d->corner_normals, d->triangle_count * 9, sizeof(float));
+    else if (d->vertex_normals)
+        m.vertex_normals = copy_array(d->vertex_normals, d->vertex_count * 3, sizeof(float));
     if (d->corner_uvs)
         m.corner_uvs = copy_array(d->corner_uvs, d->triangle_count * 6, sizeof(float));
     if (!m.name || !m.positions || !m.indices || !m.material_indices ||
-        (d->corner_normals && !m.corner_normals) || (d->corner_uvs && !m.corner_uvs)) {
+        (d->corner_normals && !m.corner_normals) ||
+        (!d->corner_normals && d->vertex_normals && !m.vertex_normals) ||
+        (d->corner_uvs && !m.corner_uvs)) {
         mesh_release(&m);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
     }
     for (size_t i = 0; i < d->triangle_count; i++)
         m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
-    /* Adding 0.0 turns -0.0 into +0.0, so that velocities equal as numbers share a group. */
-    m.velocity = rel_v3(d->velocity[0] + 0.0, d->velocity[1] + 0.0, d->velocity[2] + 0.0);
-    const double *w = d->matrix_world;
-    m.anchor = rel_v3(w[3], w[7], w[11]);
-    m.reference_time = d->reference_time;
-    scene->meshes[scene->mesh_count] = m;
-    if (out_mesh_index)
-        *out_mesh_index = scene->mesh_count;
-    scene->mesh_count++;
-    groups_release(scene);
-    return REL_OK;
+    return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }
 
 /* Position of mesh m's anchor in coordinates where the group origin sits at 0: in the rest frame
@@ -443,6 +474,9 @@ rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *d
     if ((int)d->uv_interpolation < 0 || (int)d->uv_interpolation > 5)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "mesh '%s': unknown UV interpolation %d", name, (int)d->uv_interpolation);
+    rel_result pr = check_placement(ctx, name, d->matrix_world, d->velocity, d->reference_time);
+    if (pr != REL_OK)
+        return pr;
     size_t corners = 0, bad;
     for (size_t f = 0; f < d->face_count; f++) {
         if (d->face_sizes[f] < 3)
@@ -513,31 +547,27 @@ rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *d
         r = rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", name, err);
         goto done;
     }
-    uint32_t *materials = malloc((size_t)out.triangle_count * sizeof(uint32_t));
-    if (!materials) {
-        r = rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
+    /* The refined arrays become the mesh's; the per-triangle cage face turns into the material
+     * index in place. */
+    for (uint32_t t = 0; t < out.triangle_count; t++)
+        out.triangle_face[t] = d->face_materials ? d->face_materials[out.triangle_face[t]]
+                                                 : d->material_index;
+    rel_mesh m;
+    memset(&m, 0, sizeof m);
+    m.name = dup_name(d->name);
+    if (!m.name) {
         rel_subdiv_output_free(&out);
+        r = rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
         goto done;
     }
-    for (uint32_t t = 0; t < out.triangle_count; t++)
-        materials[t] = d->face_materials ? d->face_materials[out.triangle_face[t]]
-                                         : d->material_index;
-    rel_mesh_desc m;
-    rel_mesh_desc_default(&m);
-    m.name = d->name;
     m.positions = out.positions;
     m.vertex_count = out.vertex_count;
     m.indices = out.triangles;
     m.triangle_count = out.triangle_count;
-    m.corner_normals = out.corner_normals;
+    m.vertex_normals = out.vertex_normals;
     m.corner_uvs = out.corner_uvs;
-    m.material_indices = materials;
-    memcpy(m.matrix_world, d->matrix_world, sizeof m.matrix_world);
-    memcpy(m.velocity, d->velocity, sizeof m.velocity);
-    m.reference_time = d->reference_time;
-    r = rel_scene_add_mesh(scene, &m, out_mesh_index);
-    free(materials);
-    rel_subdiv_output_free(&out);
+    m.material_indices = out.triangle_face;
+    r = adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 done:
     free(edge_sharp);
     free(vertex_sharp);

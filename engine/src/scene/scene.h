@@ -16,6 +16,7 @@ typedef struct rel_mesh {
     float *positions;          /* vertex_count * 3, object coordinates of the proper shape */
     uint32_t *indices;         /* triangle_count * 3 */
     float *corner_normals;     /* NULL or triangle_count * 9, object coordinates */
+    float *vertex_normals;     /* NULL or vertex_count * 3 (used without corner normals) */
     float *corner_uvs;         /* NULL or triangle_count * 6 */
     uint32_t *material_indices;/* triangle_count */
     size_t vertex_count, triangle_count;
