@@ -160,6 +160,24 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     return PyLong_FromUnsignedLong(index);
 }
 
+/* Gets an optional buffer (None allowed) holding exactly `count` 4-byte items. */
+static int get_optional(PyObject *obj, Py_buffer *view, int *have, const char *formats,
+                        size_t count, const char *mesh, const char *what)
+{
+    *have = 0;
+    if (obj == Py_None)
+        return 0;
+    if (get_buffer(obj, view, formats, 4, 0, what) != 0)
+        return -1;
+    *have = 1;
+    if ((size_t)view->len != count * 4) {
+        PyErr_Format(PyExc_ValueError, "mesh '%s': %s needs %zu values, got %zd", mesh, what,
+                     count, view->len / 4);
+        return -1;
+    }
+    return 0;
+}
+
 static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kwargs)
 {
     static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
@@ -200,40 +218,13 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     d.vertex_count = (size_t)(pv.len / 12);
     d.indices = iv.buf;
     d.triangle_count = (size_t)(iv.len / 12);
-    if (normals != Py_None) {
-        if (get_buffer(normals, &nv, "f", 4, 0, "corner_normals") != 0)
-            goto out;
-        have_n = 1;
-        if ((size_t)nv.len != d.triangle_count * 9 * 4) {
-            PyErr_Format(PyExc_ValueError, "mesh '%s': corner_normals needs 9 floats per "
-                         "triangle (%zu triangles, got %zd floats)", name, d.triangle_count,
-                         nv.len / 4);
-            goto out;
-        }
-        d.corner_normals = nv.buf;
-    }
-    if (uvs != Py_None) {
-        if (get_buffer(uvs, &uv, "f", 4, 0, "corner_uvs") != 0)
-            goto out;
-        have_u = 1;
-        if ((size_t)uv.len != d.triangle_count * 6 * 4) {
-            PyErr_Format(PyExc_ValueError, "mesh '%s': corner_uvs needs 6 floats per triangle "
-                         "(%zu triangles, got %zd floats)", name, d.triangle_count, uv.len / 4);
-            goto out;
-        }
-        d.corner_uvs = uv.buf;
-    }
-    if (materials != Py_None) {
-        if (get_buffer(materials, &mv, "iI", 4, 0, "material_indices") != 0)
-            goto out;
-        have_m = 1;
-        if ((size_t)mv.len != d.triangle_count * 4) {
-            PyErr_Format(PyExc_ValueError, "mesh '%s': material_indices needs one index per "
-                         "triangle (%zu triangles, got %zd)", name, d.triangle_count, mv.len / 4);
-            goto out;
-        }
-        d.material_indices = mv.buf;
-    }
+    if (get_optional(normals, &nv, &have_n, "f", d.triangle_count * 9, name, "corner_normals") ||
+        get_optional(uvs, &uv, &have_u, "f", d.triangle_count * 6, name, "corner_uvs") ||
+        get_optional(materials, &mv, &have_m, "iI", d.triangle_count, name, "material_indices"))
+        goto out;
+    d.corner_normals = have_n ? nv.buf : NULL;
+    d.corner_uvs = have_u ? uv.buf : NULL;
+    d.material_indices = have_m ? mv.buf : NULL;
     /* Signed indices reinterpret as unsigned: a negative one becomes huge and the engine rejects
      * it as out of range, naming the mesh and the triangle. The engine copies the arrays with
      * the GIL released; the buffer views keep them alive meanwhile. */
@@ -241,6 +232,7 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     rel_result r;
     if (claim(self) != 0)
         goto out;
+    self->message[0] = '\0';
     Py_BEGIN_ALLOW_THREADS
     r = rel_scene_add_mesh(self->scene, &d, &index);
     Py_END_ALLOW_THREADS
@@ -262,24 +254,6 @@ out:
     if (have_m)
         PyBuffer_Release(&mv);
     return result;
-}
-
-/* Gets an optional buffer (None allowed) holding exactly `count` 4-byte items. */
-static int get_optional(PyObject *obj, Py_buffer *view, int *have, const char *formats,
-                        size_t count, const char *mesh, const char *what)
-{
-    *have = 0;
-    if (obj == Py_None)
-        return 0;
-    if (get_buffer(obj, view, formats, 4, 0, what) != 0)
-        return -1;
-    *have = 1;
-    if ((size_t)view->len != count * 4) {
-        PyErr_Format(PyExc_ValueError, "mesh '%s': %s needs %zu values, got %zd", mesh, what,
-                     count, view->len / 4);
-        return -1;
-    }
-    return 0;
 }
 
 static PyObject *scene_add_subdiv_mesh(scene_object *self, PyObject *args, PyObject *kwargs)
