@@ -5,6 +5,7 @@
 Builds a grid of about one million triangles and times, best of 3: triangulation and normals in
 Blender, the foreach_get copies into numpy, the bridge call (argument checks and the engine's own
 copy), and the first render's acceleration-structure build. Writes a Markdown section."""
+import os
 import sys
 import time
 
@@ -13,14 +14,8 @@ import numpy as np
 
 from relativistic import _bridge, export
 
-
-def best_of(n, fn):
-    best, value = float("inf"), None
-    for _ in range(n):
-        t = time.perf_counter()
-        value = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, value
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchlib import best_of, emit, script_args  # noqa: E402
 
 
 def fresh_grid():
@@ -34,7 +29,8 @@ def fresh_grid():
 
 
 def main():
-    out = sys.argv[sys.argv.index("--") + 1] if "--" in sys.argv else None
+    args = script_args()
+    out = args[0] if args else None
     scene = bpy.context.scene
     scene.render.engine = 'RELATIVISTIC'
     t_tri = t_normals = t_gets = float("inf")
@@ -111,11 +107,7 @@ def main():
         "which any renderer pays, comes on top.",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if out:
-        with open(out, "w") as f:
-            f.write(text + "\n")
+    emit(lines, out)
 
 
 main()

@@ -4,6 +4,7 @@ engine, against shipping Blender's evaluated (subdivided) mesh. Run through the 
     relativistic-blender -b --factory-startup --python bench/subdiv_bench.py -- OUT.md
 
 Times are best of 3; memory is the bytes of the arrays handed to the bridge."""
+import os
 import sys
 import time
 
@@ -12,16 +13,10 @@ import numpy as np
 
 from relativistic import _bridge, export
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchlib import best_of, emit, script_args  # noqa: E402
+
 EYE = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
-
-
-def best_of(n, fn):
-    best, value = float("inf"), None
-    for _ in range(n):
-        t = time.perf_counter()
-        value = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, value
 
 
 def nbytes(*arrays):
@@ -29,11 +24,11 @@ def nbytes(*arrays):
 
 
 def main():
-    out = sys.argv[sys.argv.index("--") + 1] if "--" in sys.argv else None
+    args = script_args()
+    out = args[0] if args else None
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
-    cage_kind = sys.argv[sys.argv.index("--") + 2] if "--" in sys.argv and \
-        len(sys.argv) > sys.argv.index("--") + 2 else "suzanne"
+    cage_kind = args[1] if len(args) > 1 else "suzanne"
     if cage_kind == "sphere":
         bpy.ops.mesh.primitive_uv_sphere_add(segments=100, ring_count=101, radius=2.0)
     else:
@@ -103,11 +98,7 @@ def main():
         "plus shipping) for the evaluated mesh.",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if out:
-        with open(out, "w") as f:
-            f.write(text + "\n")
+    emit(lines, out)
 
 
 main()
