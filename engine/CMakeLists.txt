@@ -11,6 +11,8 @@ add_library(relativistic_objects OBJECT
   src/render/camera.c
   src/render/filter.c
   src/render/integrator_albedo.c
+  src/render/integrator_path.c
+  src/render/shading.c
   src/render/render.c
   src/render/trace.c
   src/scene/scene.c

@@ -148,7 +148,7 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     double c[3];
     if (read_doubles(color, c, 3, "base_color") != 0)
         return NULL;
-    rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]}};
+    rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]}, {0.0f, 0.0f, 0.0f}};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");

@@ -67,7 +67,9 @@ REL_API void rel_scene_destroy(rel_scene_t scene);
 /* A material. Textures and BSDFs come later; today a material is its base colour. */
 typedef struct rel_material_desc {
     const char *name;     /* used in messages; copied */
-    float base_color[3];  /* scene-linear Rec.709 reflectance, each in [0, 1] */
+    float base_color[3];  /* scene-linear Rec.709 diffuse reflectance, each in [0, 1] */
+    float emission[3];    /* emitted radiance in the surface's rest frame (Blender's emission
+                             colour times strength), each >= 0 */
 } rel_material_desc;
 
 /* Adds a material; *out_index receives its index for rel_mesh_desc.material_indices. */
@@ -195,7 +197,8 @@ typedef struct rel_camera_desc {
 REL_API void rel_camera_desc_default(rel_camera_desc *desc);
 
 typedef enum rel_integrator {
-    REL_INTEGRATOR_ALBEDO = 0  /* first-hit surface colour */
+    REL_INTEGRATOR_ALBEDO = 0, /* first-hit surface colour */
+    REL_INTEGRATOR_PATH = 1    /* relativistic path tracing: diffuse surfaces and emitters */
 } rel_integrator;
 
 typedef enum rel_pixel_filter {
@@ -212,6 +215,7 @@ typedef struct rel_render_desc {
     double pixel_aspect_x, pixel_aspect_y;
     rel_integrator integrator;
     uint32_t samples;             /* per pixel, >= 1 */
+    uint32_t max_bounces;         /* path tracing: longest path, in surface bounces */
     uint32_t seed;
     uint32_t threads;             /* 0 = all cores */
     rel_pixel_filter filter;

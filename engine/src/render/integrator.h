@@ -3,6 +3,7 @@
 #define REL_RENDER_INTEGRATOR_H
 
 #include "camera.h"
+#include "sampler.h"
 #include "trace.h"
 
 /* Everything an integrator reads; shared read-only by all worker threads. */
@@ -10,7 +11,8 @@ typedef struct rel_integrator_ctx {
     const struct rel_scene_s *scene;
     const rel_render_desc *desc;
     rel_camera camera;
-    rel_tracer tracer;
+    rel_tracer tracer;          /* rays from the camera's frame */
+    rel_tracer *group_tracers;  /* path tracing: rays from each group's rest frame */
 } rel_integrator_ctx;
 
 /* Per-sample auxiliary values written to the passes. */
@@ -21,9 +23,31 @@ typedef struct rel_sample_passes {
     float emission_time;
 } rel_sample_passes;
 
-/* The albedo integrator: traces the camera ray through raster position (px, py) and returns the
- * first hit's base colour with alpha 1, or the background. passes may be NULL. */
-void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, float rgba[4],
-                       rel_sample_passes *passes, uint64_t *traversals);
+/* One camera sample through raster position (px, py): colour and alpha, and the first hit's
+ * passes when passes is not NULL. rng supplies the sample's random numbers. */
+typedef void (*rel_sample_fn)(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
+                              float rgba[4], rel_sample_passes *passes, uint64_t *traversals);
+
+/* The albedo integrator: the first hit's base colour with alpha 1, or the background. */
+void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
+                       float rgba[4], rel_sample_passes *passes, uint64_t *traversals);
+
+/* The relativistic path tracer: Lambertian surfaces and emitters, each bounce in the rest frame
+ * of the surface it leaves. */
+void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
+                     float rgba[4], rel_sample_passes *passes, uint64_t *traversals);
+
+/* The camera's backward light cone through (px, py), as a ray of the camera's frame. */
+rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
+                                rel_camera_ray *cr);
+
+/* Unit geometric and shading normals at a hit, in the surface's rest frame (world axes), both
+ * facing the incoming ray. */
+void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
+                     rel_vec3 *shading);
+
+/* Writes the passes of a camera ray's first hit, or of a miss when hit is NULL. */
+void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,
+                      double lab_stretch, rel_sample_passes *passes);
 
 #endif

@@ -22,6 +22,7 @@ enum { TILE = 16, MAX_THREADS = 256 };
 
 typedef struct render_job {
     rel_integrator_ctx ic;
+    rel_sample_fn sample;
     const rel_render_desc *desc;
     const rel_film *film;
     rel_filter_table filter;
@@ -59,9 +60,13 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
             dx = rel_filter_sample(&job->filter, u);
             dy = rel_filter_sample(&job->filter, v);
         }
+        /* Each sample's random numbers depend on the pixel, the seed and the sample index
+         * only: frames are the same whatever the tiles and threads. */
+        rel_rng rng;
+        rel_rng_seed(&rng, ((uint64_t)h << 32) | s, (uint64_t)y * desc->width + x);
         float rgba[4];
-        rel_albedo_sample(&job->ic, (double)x + 0.5 + dx, (double)y + 0.5 + dy, rgba,
-                          s == 0 ? &passes : NULL, traversals);
+        job->sample(&job->ic, (double)x + 0.5 + dx, (double)y + 0.5 + dy, &rng, rgba,
+                    s == 0 ? &passes : NULL, traversals);
         for (int c = 0; c < 4; c++)
             sum[c] += rgba[c];
     }
@@ -115,6 +120,39 @@ out:
     return NULL;
 }
 
+/* One tracer per motion group, for rays leaving that group's surfaces in its rest frame. */
+static rel_result init_group_tracers(rel_integrator_ctx *ic, rel_scene_t scene, int classical)
+{
+    ic->group_tracers = NULL;
+    if (scene->group_count == 0)
+        return REL_OK;
+    ic->group_tracers = calloc(scene->group_count, sizeof(rel_tracer));
+    if (!ic->group_tracers)
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
+    for (uint32_t g = 0; g < scene->group_count; g++) {
+        rel_result r = rel_tracer_init(&ic->group_tracers[g], scene, &scene->groups[g].frame,
+                                       classical, (int)g);
+        if (r != REL_OK) {
+            for (uint32_t k = 0; k < g; k++)
+                rel_tracer_release(&ic->group_tracers[k]);
+            free(ic->group_tracers);
+            ic->group_tracers = NULL;
+            return r;
+        }
+    }
+    return REL_OK;
+}
+
+static void release_group_tracers(rel_integrator_ctx *ic, uint32_t count)
+{
+    if (!ic->group_tracers)
+        return;
+    for (uint32_t g = 0; g < count; g++)
+        rel_tracer_release(&ic->group_tracers[g]);
+    free(ic->group_tracers);
+    ic->group_tracers = NULL;
+}
+
 static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const rel_film *film)
 {
     if (d->width == 0 || d->height == 0 || d->width > 65536 || d->height > 65536)
@@ -123,9 +161,12 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
     if (d->samples == 0 || d->samples > (1u << 24))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "render: samples must be in 1..16777216 (got %u)", d->samples);
-    if (d->integrator != REL_INTEGRATOR_ALBEDO)
+    if (d->integrator != REL_INTEGRATOR_ALBEDO && d->integrator != REL_INTEGRATOR_PATH)
         return rel_report(ctx, REL_ERROR_UNSUPPORTED, "render: integrator %d is not available",
                           (int)d->integrator);
+    if (d->max_bounces > 1024)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: max_bounces must be at most 1024 (got %u)", d->max_bounces);
     if (d->filter != REL_FILTER_BOX && d->filter != REL_FILTER_BLACKMAN_HARRIS)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: unknown pixel filter %d",
                           (int)d->filter);
@@ -207,9 +248,18 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         r = rel_scene_prepare_classical(scene);
     if (r != REL_OK)
         return r;
-    r = rel_tracer_init(&job.ic.tracer, scene, &job.ic.camera.frame, !desc->light_delay);
+    r = rel_tracer_init(&job.ic.tracer, scene, &job.ic.camera.frame, !desc->light_delay, -1);
     if (r != REL_OK)
         return r;
+    job.sample = rel_albedo_sample;
+    if (desc->integrator == REL_INTEGRATOR_PATH) {
+        job.sample = rel_path_sample;
+        r = init_group_tracers(&job.ic, scene, !desc->light_delay);
+        if (r != REL_OK) {
+            rel_tracer_release(&job.ic.tracer);
+            return r;
+        }
+    }
     job.ic.scene = scene;
     job.ic.desc = desc;
     job.desc = desc;
@@ -249,6 +299,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     pthread_cond_destroy(&job.finished);
     pthread_mutex_destroy(&job.lock);
     rel_tracer_release(&job.ic.tracer);
+    release_group_tracers(&job.ic, scene->group_count);
     if (stats) {
         stats->motion_groups = scene->group_count;
         stats->threads = started ? started : 1;

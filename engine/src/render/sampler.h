@@ -40,4 +40,34 @@ static inline void rel_r2_point(uint32_t i, double ox, double oy, double *u, dou
     *v = y - (double)(int64_t)y;
 }
 
+/* PCG32 (O'Neill's permuted congruential generator): a small, fast stream of random numbers per
+ * camera sample, seeded from the pixel, the seed and the sample index. */
+typedef struct rel_rng {
+    uint64_t state, inc;
+} rel_rng;
+
+static inline uint32_t rel_rng_u32(rel_rng *r)
+{
+    uint64_t old = r->state;
+    r->state = old * 6364136223846793005ull + r->inc;
+    uint32_t xorshifted = (uint32_t)(((old >> 18u) ^ old) >> 27u);
+    uint32_t rot = (uint32_t)(old >> 59u);
+    return (xorshifted >> rot) | (xorshifted << ((-rot) & 31u));
+}
+
+static inline void rel_rng_seed(rel_rng *r, uint64_t seed, uint64_t stream)
+{
+    r->state = 0u;
+    r->inc = (stream << 1u) | 1u;
+    rel_rng_u32(r);
+    r->state += seed;
+    rel_rng_u32(r);
+}
+
+/* A double in [0, 1). */
+static inline double rel_rng_unit(rel_rng *r)
+{
+    return rel_unit_from_bits(rel_rng_u32(r));
+}
+
 #endif

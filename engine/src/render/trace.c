@@ -7,7 +7,7 @@
 #include <stdlib.h>
 
 rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, const rel_frame *source,
-                           int classical)
+                           int classical, int source_group)
 {
     tr->scene = scene;
     tr->classical = classical;
@@ -27,6 +27,9 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
         tg->geom = classical ? &g->classical : &g->rest;
         tg->map = rel_frame_map_between(source, &g->frame);
         tg->galilean_t = source->origin.t - g->frame.origin.t;
+        /* Rays leaving a surface of group i, traced back into group i, stay in its coordinates
+         * exactly: the two boosts through the lab would cancel only to rounding. */
+        tg->identity = (int)i == source_group;
     }
     return REL_OK;
 }
@@ -54,20 +57,26 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *la
     *lab_stretch = stretch_lab;
     for (uint32_t gi = 0; gi < tr->group_count; gi++) {
         const rel_trace_group *tg = &tr->groups[gi];
-        rel_vec3 o, d;
+        rel_event og;
+        rel_vec3 d;
         double stretch;
-        if (tr->classical) {
+        if (tg->identity) {
+            og = ray->origin;
+            d = ray->dir;
+            stretch = 1.0;
+        } else if (tr->classical) {
             /* Galilean coordinates of the group at the ray's origin time: the source frame's
              * point x is at x + (O_src - O_grp) + (v_src - v_grp) t in the group's coordinates,
              * and light is instantaneous, so directions and parameters are unchanged. */
-            o = rel_v3_add(ray->origin.x, tg->map.shift_x);
+            rel_vec3 o = rel_v3_add(ray->origin.x, tg->map.shift_x);
             o = rel_v3_madd(o, tr->source.boost.u, ray->origin.t);
-            o = rel_v3_madd(o, tg->group->frame.boost.u, -(ray->origin.t + tg->galilean_t));
+            og.t = ray->origin.t + tg->galilean_t;
+            og.x = rel_v3_madd(o, tg->group->frame.boost.u, -og.t);
             d = ray->dir;
             stretch = 1.0;
         } else {
             rel_event e = {rel_v3_add(lab.x, tg->map.shift_x), lab.t + tg->map.shift_t};
-            o = rel_boost_event(&tg->map.b_from_lab, e).x;
+            og = rel_boost_event(&tg->map.b_from_lab, e);
             double st;
             d = rel_boost_backward_dir(&tg->map.b_from_lab, d_lab, &st);
             stretch = stretch_lab * st;
@@ -75,7 +84,7 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *la
         /* Re-centre on the group's bounding sphere in double precision: the closest-approach
          * offset q is formed without the cancellation of |o - c|^2 - r^2. */
         const rel_group_geometry *geom = tg->geom;
-        rel_vec3 rel = rel_v3_sub(o, geom->centre);
+        rel_vec3 rel = rel_v3_sub(og.x, geom->centre);
         double b = rel_v3_dot(rel, d);
         rel_vec3 q = rel_v3_madd(rel, d, -b);
         double disc = geom->radius * geom->radius - rel_v3_dot(q, q);
@@ -99,9 +108,14 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *la
         (*traversals)++;
         if (!rel_bvh_intersect(geom->bvh, org, dir, 0.0f, tfar, &bh))
             continue;
-        double s_src = (s_lo + (double)bh.t) / stretch;
+        double s_grp = s_lo + (double)bh.t;
+        double s_src = s_grp / stretch;
         if (!(s_src < best) || s_src < ray->s_min)
             continue;
+        /* The hit event in the group's coordinates; in the classical snapshot light is
+         * instantaneous and the event keeps the ray's time. */
+        hit->event_group.x = rel_v3_madd(og.x, d, s_grp);
+        hit->event_group.t = tr->classical ? og.t : og.t - s_grp;
         best = s_src;
         found = 1;
         hit->s = s_src;

@@ -12,6 +12,7 @@ typedef struct rel_trace_group {
     const rel_group_geometry *geom;
     rel_frame_map map;      /* source frame to the group's rest frame (relativistic mode) */
     double galilean_t;      /* classical mode: group time offset (source origin minus group) */
+    int identity;           /* the source frame is this group's own frame */
 } rel_trace_group;
 
 typedef struct rel_tracer {
@@ -35,13 +36,15 @@ typedef struct rel_hit {
     uint32_t group, mesh, prim;
     float u, v;             /* barycentrics */
     rel_vec3 dir_group;     /* ray direction in the group's coordinates */
+    rel_event event_group;  /* the hit event in the group's coordinates */
     double stretch;         /* group parameter per source parameter = 1 / Doppler factor */
     double t_lab;           /* lab time of the hit event */
 } rel_hit;
 
-/* Sets up a tracer for rays given in frame `source` (velocity source->boost.u). */
+/* Sets up a tracer for rays given in frame `source` (velocity source->boost.u). When the source
+ * is the rest frame of group `source_group` (or -1 for none), rays reach that group unchanged. */
 rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, const rel_frame *source,
-                           int classical);
+                           int classical, int source_group);
 void rel_tracer_release(rel_tracer *tr);
 
 /* Finds the nearest hit. Returns 1 on a hit. *traversals counts backend traversals. Hit or miss,

@@ -103,6 +103,10 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
                           "rel_scene_add_material: desc and out_index must not be NULL");
     const char *name = desc->name ? desc->name : "(unnamed)";
     for (int c = 0; c < 3; c++) {
+        if (!isfinite(desc->emission[c]) || desc->emission[c] < 0.0f)
+            return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                              "material '%s': emission component %d must be finite and >= 0",
+                              name, c);
         if (!isfinite(desc->base_color[c]))
             return rel_report(ctx, REL_ERROR_NOT_FINITE,
                               "material '%s': base colour component %d is not finite", name, c);
@@ -119,6 +123,7 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
     if (!m->name)
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
     memcpy(m->base_color, desc->base_color, sizeof m->base_color);
+    memcpy(m->emission, desc->emission, sizeof m->emission);
     *out_index = scene->material_count++;
     return REL_OK;
 }

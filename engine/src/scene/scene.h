@@ -9,6 +9,7 @@
 typedef struct rel_material {
     char *name;
     float base_color[3];
+    float emission[3];
 } rel_material;
 
 typedef struct rel_mesh {

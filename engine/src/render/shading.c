@@ -1,0 +1,76 @@
+/* What integrators share: camera rays as backward light cones, and surface normals at hits. */
+#include "integrator.h"
+
+rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
+                                rel_camera_ray *cr)
+{
+    const rel_camera *cam = &ic->camera;
+    *cr = rel_camera_generate(cam, px, py);
+    rel_ray ray;
+    ray.origin.x = cr->origin;
+    /* In the classical snapshot time is Galilean: the camera's clock reads lab time. */
+    ray.origin.t = ic->tracer.classical ? cam->observation_time - cam->frame.origin.t : cam->tau;
+    ray.dir = cr->dir;
+    ray.s_min = cr->s_min;
+    ray.s_max = cr->s_max;
+    return ray;
+}
+
+/* Interpolates three per-vertex or per-corner normals with the hit's barycentrics. */
+static rel_vec3 interpolate(const float *n0, const float *n1, const float *n2, const rel_hit *hit)
+{
+    double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
+    return rel_v3(w0 * n0[0] + w1 * n1[0] + w2 * n2[0], w0 * n0[1] + w1 * n1[1] + w2 * n2[1],
+                  w0 * n0[2] + w1 * n1[2] + w2 * n2[2]);
+}
+
+void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
+                     rel_vec3 *shading)
+{
+    const uint32_t *ix = &m->indices[3 * hit->prim];
+    const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
+                *p2 = &m->positions[3 * ix[2]];
+    rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
+    rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
+    rel_vec3 ng = rel_v3_normalize(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)));
+    rel_vec3 ns = ng;
+    rel_vec3 s = rel_v3(0.0, 0.0, 0.0);
+    if (m->corner_normals) {
+        const float *n = &m->corner_normals[9 * hit->prim];
+        s = interpolate(n, n + 3, n + 6, hit);
+    } else if (m->vertex_normals) {
+        s = interpolate(&m->vertex_normals[3 * ix[0]], &m->vertex_normals[3 * ix[1]],
+                        &m->vertex_normals[3 * ix[2]], hit);
+    }
+    s = rel_mesh_normal_to_world(m, s);
+    if (rel_v3_length(s) > 0.0)
+        ns = rel_v3_normalize(s);
+    /* Like Cycles, a back-facing hit reports flipped normals: both face the incoming ray. */
+    if (rel_v3_dot(ng, hit->dir_group) > 0.0) {
+        ng = rel_v3_scale(ng, -1.0);
+        ns = rel_v3_scale(ns, -1.0);
+    }
+    *geometric = ng;
+    *shading = ns;
+}
+
+void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,
+                      double lab_stretch, rel_sample_passes *passes)
+{
+    if (!hit) {
+        passes->depth = 1e10f;
+        passes->normal[0] = passes->normal[1] = passes->normal[2] = 0.0f;
+        /* The background is at rest in the lab: a moving camera sees it shifted. */
+        passes->doppler = (float)(1.0 / lab_stretch);
+        passes->emission_time = 0.0f;
+        return;
+    }
+    rel_vec3 ng, n;
+    rel_hit_normals(&ic->scene->meshes[hit->mesh], hit, &ng, &n);
+    passes->depth = (float)(hit->s * cr->depth_scale);
+    passes->normal[0] = (float)n.x;
+    passes->normal[1] = (float)n.y;
+    passes->normal[2] = (float)n.z;
+    passes->doppler = (float)(1.0 / hit->stretch);
+    passes->emission_time = (float)hit->t_lab;
+}

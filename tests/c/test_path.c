@@ -1,0 +1,190 @@
+/* The relativistic path tracer against closed forms and against the principle of relativity. */
+#include "test.h"
+#include "render_util.h"
+#include "scene_kit.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* A closed sphere of radius 5 around the camera, emitting E and reflecting diffusely with albedo
+ * a, both moving at `velocity` (the camera too). Returns the image's mean colour. */
+static rel_result furnace(const double velocity[3], uint32_t bounces, const float albedo[3],
+                          double mean[3])
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    uint32_t mat;
+    rel_material_desc md = {"glowing wall", {albedo[0], albedo[1], albedo[2]}, {1.0f, 1.0f, 1.0f}};
+    rel_scene_add_material(scene, &md, &mat);
+    const double c[3] = {0.0, 0.0, 0.0};
+    rel_mesh_desc m;
+    scene_kit_uv_sphere(&m, c, 5.0, 96, mat);
+    /* Flat facets: the cosine lobe then follows the geometric normal exactly. */
+    free((void *)m.corner_normals);
+    m.corner_normals = NULL;
+    m.name = "Enclosure";
+    memcpy(m.velocity, velocity, sizeof m.velocity);
+    r = rel_scene_add_mesh(scene, &m, NULL);
+    scene_kit_mesh_free(&m);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    memcpy(cam.velocity, velocity, sizeof cam.velocity);
+    cam.observation_time = 3.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, 64, 48);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = 24;
+    rd.max_bounces = bounces;
+    test_film f;
+    test_film_alloc(&f, 64, 48);
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f.film, NULL);
+    mean[0] = mean[1] = mean[2] = 0.0;
+    for (size_t i = 0; i < 64 * 48; i++)
+        for (int k = 0; k < 3; k++)
+            mean[k] += f.film.rgba[4 * i + k] / (64.0 * 48.0);
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* Inside a uniformly emitting, uniformly reflecting enclosure every path gathers
+ * E (1 + a + ... + a^N) = E (1 - a^(N+1)) / (1 - a): the classic furnace test. */
+REL_TEST(path, furnace_closed_form)
+{
+    const float albedo[3] = {0.3f, 0.5f, 0.8f};
+    const double rest[3] = {0.0, 0.0, 0.0};
+    const uint32_t bounces[] = {0, 1, 4, 12};
+    for (size_t k = 0; k < sizeof bounces / sizeof bounces[0]; k++) {
+        double mean[3];
+        CHECK(furnace(rest, bounces[k], albedo, mean) == REL_OK);
+        for (int c = 0; c < 3; c++) {
+            double a = albedo[c];
+            double expect = (1.0 - pow(a, bounces[k] + 1.0)) / (1.0 - a);
+            /* 73 728 samples; the per-sample spread is below 2, so 5 sigma < 0.04. */
+            CHECK_NEAR(mean[c], expect, 0.04 * (bounces[k] > 1 ? 1.0 : 0.1));
+        }
+    }
+}
+
+/* The same enclosure and camera moving together at 0.8c: one inertial frame, so the same image
+ * statistics (radiance is carried unchanged when Doppler and searchlight are off). */
+REL_TEST(path, furnace_comoving)
+{
+    const float albedo[3] = {0.5f, 0.5f, 0.5f};
+    const double v[3] = {0.48, 0.0, -0.64};
+    double mean[3];
+    CHECK(furnace(v, 6, albedo, mean) == REL_OK);
+    double expect = (1.0 - pow(0.5, 7.0)) / 0.5;
+    for (int c = 0; c < 3; c++)
+        CHECK_NEAR(mean[c], expect, 0.04);
+}
+
+typedef struct lit_object {
+    double centre[3];
+    double half;
+    float albedo[3];
+    float emission[3];
+} lit_object;
+
+/* Renders cubes (some emitting) with the path tracer; each cube moves at velocity and passes its
+ * centre at the given reference time. */
+static rel_result render_lit(const lit_object *objs, size_t n, const double velocity[3],
+                             const double *centres, const double *times, const rel_camera_desc *cam,
+                             test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    for (size_t i = 0; i < n && r == REL_OK; i++) {
+        uint32_t mat;
+        rel_material_desc md = {"paint",
+                                {objs[i].albedo[0], objs[i].albedo[1], objs[i].albedo[2]},
+                                {objs[i].emission[0], objs[i].emission[1], objs[i].emission[2]}};
+        rel_scene_add_material(scene, &md, &mat);
+        rel_mesh_desc m;
+        scene_kit_checkered_cube(&m, &centres[3 * i], objs[i].half, 2, mat, mat);
+        m.name = "Block";
+        memcpy(m.velocity, velocity, sizeof m.velocity);
+        m.reference_time = times[i];
+        r = rel_scene_add_mesh(scene, &m, NULL);
+        scene_kit_mesh_free(&m);
+    }
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = 16;
+    rd.max_bounces = 6;
+    if (r == REL_OK)
+        r = rel_render(scene, cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* The principle of relativity for global illumination: a camera moving at v through a lit room at
+ * rest sees what a camera at rest sees of the room moving at -v from the Lorentz-transformed
+ * events. Light bounces between the room's surfaces in the room's frame in both. */
+REL_TEST(path, principle_of_relativity)
+{
+    const lit_object objs[] = {
+        {{0, -3, -8}, 2.5, {0.7f, 0.7f, 0.7f}, {0, 0, 0}},   /* floor block */
+        {{0, 4, -8}, 1.0, {0.0f, 0.0f, 0.0f}, {6, 5, 4}},    /* lamp */
+        {{-2, 0, -9}, 0.8, {0.8f, 0.2f, 0.2f}, {0, 0, 0}},   /* red block */
+        {{2.2, 0.3, -7}, 0.7, {0.2f, 0.3f, 0.9f}, {0, 0, 0}},/* blue block */
+        {{0, 0, -30}, 16.0, {0.6f, 0.6f, 0.5f}, {0, 0, 0}},  /* back wall */
+    };
+    const size_t n = sizeof objs / sizeof objs[0];
+    const double v[3] = {0.35, 0.1, -0.5};
+    double b2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2], gamma = 1.0 / sqrt(1.0 - b2);
+    double centres[15], times[5] = {0, 0, 0, 0, 0}, moved[15], moved_t[5];
+    const double rest[3] = {0, 0, 0}, minus_v[3] = {-v[0], -v[1], -v[2]};
+    for (size_t i = 0; i < n; i++) {
+        memcpy(&centres[3 * i], objs[i].centre, 3 * sizeof(double));
+        const double *x = objs[i].centre;
+        double vx = v[0] * x[0] + v[1] * x[1] + v[2] * x[2];
+        for (int k = 0; k < 3; k++)
+            moved[3 * i + k] = x[k] + (gamma - 1.0) / b2 * vx * v[k];
+        moved_t[i] = -gamma * vx;
+    }
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.9);
+    memcpy(cam.velocity, v, sizeof cam.velocity);
+    cam.observation_time = 4.0;
+    test_film a, b;
+    test_film_alloc(&a, 80, 60);
+    test_film_alloc(&b, 80, 60);
+    CHECK(render_lit(objs, n, rest, centres, times, &cam, &a) == REL_OK);
+    rel_camera_desc still = cam;
+    memset(still.velocity, 0, sizeof still.velocity);
+    still.observation_time = 4.0 / gamma;
+    CHECK(render_lit(objs, n, minus_v, moved, moved_t, &still, &b) == REL_OK);
+    double sum_a = 0.0, sum_diff = 0.0;
+    size_t close = 0, lit = 0;
+    for (size_t i = 0; i < 80 * 60; i++) {
+        double la = a.film.rgba[4 * i] + a.film.rgba[4 * i + 1] + a.film.rgba[4 * i + 2];
+        double lb = b.film.rgba[4 * i] + b.film.rgba[4 * i + 1] + b.film.rgba[4 * i + 2];
+        sum_a += la;
+        sum_diff += fabs(la - lb);
+        lit += la > 0.0;
+        close += fabs(la - lb) <= 1e-3 * (1.0 + la);
+    }
+    fprintf(stderr, "path principle: %zu of %zu lit pixels within 1e-3, mean |difference| %.3g of "
+            "mean %.3g\n", close, lit, sum_diff / (80 * 60), sum_a / (80 * 60));
+    CHECK(lit > 1500);
+    /* The same random numbers drive both renders, so paths coincide but for rounding that
+     * occasionally sends a ray past an edge the other way. */
+    CHECK(close >= (size_t)(0.97 * 80 * 60));
+    CHECK(sum_diff < 0.02 * sum_a);
+    test_film_free(&a);
+    test_film_free(&b);
+}
