@@ -140,15 +140,18 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
 
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
 {
-    static char *kwlist[] = {"name", "base_color", NULL};
+    static char *kwlist[] = {"name", "base_color", "emission", NULL};
     const char *name;
-    PyObject *color;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO:add_material", kwlist, &name, &color))
+    PyObject *color, *emission = Py_None;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|O:add_material", kwlist, &name, &color,
+                                     &emission))
         return NULL;
-    double c[3];
-    if (read_doubles(color, c, 3, "base_color") != 0)
+    double c[3], e[3] = {0.0, 0.0, 0.0};
+    if (read_doubles(color, c, 3, "base_color") != 0 ||
+        (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0))
         return NULL;
-    rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]}, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]},
+                           {(float)e[0], (float)e[1], (float)e[2]}};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
@@ -478,6 +481,7 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
         dict_double(dict, "pixel_aspect_x", &d->pixel_aspect_x) ||
         dict_double(dict, "pixel_aspect_y", &d->pixel_aspect_y) ||
         dict_int(dict, "integrator", &integrator) || dict_uint(dict, "samples", &d->samples) ||
+        dict_uint(dict, "max_bounces", &d->max_bounces) ||
         dict_uint(dict, "seed", &d->seed) || dict_uint(dict, "threads", &d->threads) ||
         dict_int(dict, "filter", &filter) || dict_double(dict, "filter_width", &d->filter_width) ||
         dict_int(dict, "light_delay", &d->light_delay) ||
@@ -628,7 +632,8 @@ out:
 
 static PyMethodDef scene_methods[] = {
     {"add_material", (PyCFunction)(void (*)(void))scene_add_material, METH_VARARGS | METH_KEYWORDS,
-     "add_material(name, base_color) -> index\nAdds a material with a scene-linear base colour."},
+     "add_material(name, base_color, emission=None) -> index\nAdds a material: scene-linear base "
+     "colour (diffuse reflectance) and emitted radiance."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"
@@ -693,6 +698,7 @@ PyMODINIT_FUNC PyInit__bridge(void)
         {"SENSOR_FIT_HORIZONTAL", REL_SENSOR_FIT_HORIZONTAL},
         {"SENSOR_FIT_VERTICAL", REL_SENSOR_FIT_VERTICAL},
         {"INTEGRATOR_ALBEDO", REL_INTEGRATOR_ALBEDO},
+        {"INTEGRATOR_PATH", REL_INTEGRATOR_PATH},
         {"FILTER_BOX", REL_FILTER_BOX},
         {"FILTER_BLACKMAN_HARRIS", REL_FILTER_BLACKMAN_HARRIS},
         {"SUBDIV_BOUNDARY_SMOOTH_ALL", REL_SUBDIV_BOUNDARY_SMOOTH_ALL},

@@ -8,7 +8,6 @@ from . import _bridge
 from .export import Export, ExportError, observation_time
 
 NOT_YET = {
-    "integrator": ("PATH", "path tracing is not available yet: rendered with Albedo"),
     "doppler": (("RGB_HUE", "SPECTRAL"), "Doppler colour shifts are not available yet: colours "
                 "unchanged (the Doppler pass is exact)"),
     "searchlight": (True, "the searchlight effect is not available yet: ignored"),
@@ -18,6 +17,8 @@ NOT_YET = {
 def pending_notes(settings):
     """Settings accepted now but implemented later, each with what happens instead."""
     notes = []
+    if settings.integrator == 'PATH' and settings.light_sampling:
+        notes.append("light sampling is not available yet: paths find lights by bouncing")
     for key, (values, text) in NOT_YET.items():
         value = getattr(settings, key)
         if value == values or (isinstance(values, tuple) and value in values):
@@ -82,8 +83,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         render_settings = {
             "width": width, "height": height,
             "pixel_aspect_x": r.pixel_aspect_x, "pixel_aspect_y": r.pixel_aspect_y,
-            "integrator": _bridge.INTEGRATOR_ALBEDO,
-            "samples": settings.samples, "seed": settings.seed, "threads": settings.threads,
+            "integrator": _bridge.INTEGRATOR_PATH if settings.integrator == 'PATH'
+            else _bridge.INTEGRATOR_ALBEDO,
+            "samples": settings.samples, "max_bounces": settings.max_bounces,
+            "seed": settings.seed, "threads": settings.threads,
             "filter": _bridge.FILTER_BLACKMAN_HARRIS, "filter_width": r.filter_size,
             "light_delay": int(settings.light_delay),
             "film_transparent": int(r.film_transparent),
@@ -97,7 +100,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         emission = np.empty(n, np.float32)
 
         notes = pending_notes(settings)
-        summary = (f"{settings.samples} samples | {len(export.velocities)} motion groups | "
+        summary = (f"{settings.integrator.title()} | {settings.samples} samples | "
+                   f"{len(export.velocities)} motion groups | "
                    f"{export.meshes} objects, {export.triangles} triangles | "
                    f"{effects(settings, export)}")
         for note in notes + export.warnings:

@@ -42,24 +42,49 @@ def read_velocity(obj):
     return v
 
 
-def material_color(mat):
-    """Base colour of a material: the Principled BSDF's or Diffuse BSDF's colour input feeding
-    the output, else the viewport colour. Returns (colour, warning or None)."""
+def _input(node, name):
+    """An unlinked input's value, or None when a texture or node feeds it."""
+    socket = node.inputs.get(name)
+    if socket is None or socket.is_linked:
+        return None
+    return socket.default_value
+
+
+def material_params(mat):
+    """A material's (base colour, emission radiance, warning or None). The base colour is the
+    diffuse reflectance of a Principled or Diffuse BSDF; emission is colour times strength of a
+    Principled BSDF's emission or an Emission shader (a pure emitter reflects nothing). Other
+    shaders fall back to the viewport colour, with a warning."""
+    black = (0.0, 0.0, 0.0)
     if mat is None:
-        return DEFAULT_COLOR, None
-    if mat.use_nodes and mat.node_tree is not None:
-        out = next((n for n in mat.node_tree.nodes
-                    if n.type == 'OUTPUT_MATERIAL' and n.is_active_output), None)
-        if out is not None and out.inputs['Surface'].is_linked:
-            node = out.inputs['Surface'].links[0].from_node
-            socket = {'BSDF_PRINCIPLED': 'Base Color', 'BSDF_DIFFUSE': 'Color',
-                      'EMISSION': 'Color'}.get(node.type)
-            if socket is not None and not node.inputs[socket].is_linked:
-                return tuple(node.inputs[socket].default_value)[:3], None
-            return (tuple(mat.diffuse_color)[:3],
-                    f"Material '{mat.name}': shader '{node.name}' is not supported yet; using the "
-                    "viewport colour")
-    return tuple(mat.diffuse_color)[:3], None
+        return DEFAULT_COLOR, black, None
+    viewport = tuple(mat.diffuse_color)[:3]
+    if not mat.use_nodes or mat.node_tree is None:
+        return viewport, black, None
+    out = next((n for n in mat.node_tree.nodes
+                if n.type == 'OUTPUT_MATERIAL' and n.is_active_output), None)
+    if out is None or not out.inputs['Surface'].is_linked:
+        return viewport, black, None
+    node = out.inputs['Surface'].links[0].from_node
+    if node.type == 'BSDF_PRINCIPLED':
+        base = _input(node, 'Base Color')
+        emission, strength = _input(node, 'Emission'), _input(node, 'Emission Strength')
+        emitted = tuple(c * strength for c in emission[:3]) if emission is not None and \
+            strength is not None else black
+        if base is None:
+            return viewport, emitted, (f"Material '{mat.name}': a texture feeds the Base Color; "
+                                       "using the viewport colour")
+        return tuple(base)[:3], emitted, None
+    if node.type == 'BSDF_DIFFUSE':
+        base = _input(node, 'Color')
+        if base is not None:
+            return tuple(base)[:3], black, None
+    if node.type == 'EMISSION':
+        color, strength = _input(node, 'Color'), _input(node, 'Strength')
+        if color is not None and strength is not None:
+            return black, tuple(c * strength for c in color[:3]), None
+    return viewport, black, (f"Material '{mat.name}': shader '{node.name}' is not supported yet; "
+                             "using the viewport colour")
 
 
 class MeshData:
@@ -230,11 +255,11 @@ class Export:
         key = mat.name_full if mat is not None else None
         index = self._materials.get(key)
         if index is None:
-            color, warning = material_color(mat)
+            color, emission, warning = material_params(mat)
             if warning:
                 self.warnings.append(warning)
             name = mat.name if mat is not None else "(no material)"
-            index = self.bridge.add_material(name, color)
+            index = self.bridge.add_material(name, color, emission)
             self._materials[key] = index
         return index
 

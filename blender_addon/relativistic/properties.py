@@ -27,8 +27,9 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
                 "First-hit surface colour: shows where the light that reaches the camera left "
                 "each surface, without lighting"),
                ("PATH", "Path Tracing",
-                "Global illumination with relativistic shadows and reflections (not yet "
-                "available: renders as Albedo, with a note in the stats)")],
+                "Global illumination: every bounce happens in the rest frame of the surface it "
+                "leaves, so shadows and reflections show other objects where they were when the "
+                "light left them. Diffuse surfaces and emitters for now")],
         default="ALBEDO")
     samples: IntProperty(
         name="Samples",
@@ -41,7 +42,7 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
     light_sampling: BoolProperty(
         name="Light Sampling",
         description="Sample lights directly at every bounce (next-event estimation with multiple "
-                    "importance sampling). Path tracing only",
+                    "importance sampling). Not yet available: paths find lights by bouncing",
         default=True)
     seed: IntProperty(
         name="Seed",

@@ -346,12 +346,12 @@ def test_pending_settings_render_with_a_note():
     d = tmpdir()
     clear_scene(16, 16)
     _cube_with((0.0, 0.0, 0.0), "Box")
-    bpy.context.scene.relativistic.integrator = 'PATH'
-    blend = os.path.join(d, "path.blend")
+    bpy.context.scene.relativistic.doppler = 'SPECTRAL'
+    blend = os.path.join(d, "spectral.blend")
     bpy.ops.wm.save_as_mainfile(filepath=blend)
     code, out = run_launcher("-b", blend, "-o", os.path.join(d, "f_"), "-f", "1")
     assert code == 0 and os.path.exists(os.path.join(d, "f_0001.exr")), out
-    assert "path tracing is not available yet" in out, out
+    assert "Doppler colour shifts are not available yet" in out, out
 
 
 def test_bridge_rejects_bad_buffers():

@@ -27,6 +27,11 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     }
     const rel_mesh *m = &ic->scene->meshes[hit.mesh];
     const rel_material *mat = &ic->scene->materials[m->material_indices[hit.prim]];
-    memcpy(rgba, mat->base_color, 3 * sizeof(float));
+    /* A pure emitter reflects nothing; its first-hit colour is its emission, clipped to 1. */
+    int reflects = mat->base_color[0] > 0.0f || mat->base_color[1] > 0.0f ||
+                   mat->base_color[2] > 0.0f;
+    for (int c = 0; c < 3; c++)
+        rgba[c] = reflects ? mat->base_color[c]
+                           : (mat->emission[c] < 1.0f ? mat->emission[c] : 1.0f);
     rgba[3] = 1.0f;
 }

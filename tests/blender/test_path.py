@@ -1,0 +1,96 @@
+"""The path tracer through Blender: at rest it must converge to what Cycles renders from the same
+.blend. Run inside headless Blender (see harness)."""
+import os
+import sys
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import harness  # noqa: E402
+from harness import add_camera, add_mesh_object, clear_scene, render_to, tmpdir  # noqa: E402
+
+
+def diffuse(name, color):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out = nodes.new("ShaderNodeOutputMaterial")
+    bsdf = nodes.new("ShaderNodeBsdfDiffuse")
+    bsdf.inputs["Color"].default_value = (*color, 1.0)
+    mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    return mat
+
+
+def emitter(name, color, strength):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out = nodes.new("ShaderNodeOutputMaterial")
+    em = nodes.new("ShaderNodeEmission")
+    em.inputs["Color"].default_value = (*color, 1.0)
+    em.inputs["Strength"].default_value = strength
+    mat.node_tree.links.new(em.outputs["Emission"], out.inputs["Surface"])
+    return mat
+
+
+def quad(name, corners, mat):
+    return add_mesh_object(name, corners, [(0, 1, 2, 3)], mats=(mat,))
+
+
+def cornell_box():
+    """A closed 10 x 10 x 10 box of diffuse walls, a 4 x 4 lamp under the ceiling and a block."""
+    white, red, green = diffuse("White", (0.7, 0.7, 0.7)), diffuse("Red", (0.7, 0.1, 0.1)), \
+        diffuse("Green", (0.15, 0.6, 0.15))
+    h = 5.0
+    quad("Floor", [(-h, -h, -h), (h, -h, -h), (h, h, -h), (-h, h, -h)], white)
+    quad("Ceiling", [(-h, -h, h), (-h, h, h), (h, h, h), (h, -h, h)], white)
+    quad("Back", [(-h, h, -h), (h, h, -h), (h, h, h), (-h, h, h)], white)
+    quad("Front", [(-h, -h, -h), (-h, -h, h), (h, -h, h), (h, -h, -h)], white)
+    quad("Left", [(-h, -h, -h), (-h, h, -h), (-h, h, h), (-h, -h, h)], red)
+    quad("Right", [(h, -h, -h), (h, -h, h), (h, h, h), (h, h, -h)], green)
+    s = 2.0
+    quad("Lamp", [(-s, -s, h - 0.01), (-s, s, h - 0.01), (s, s, h - 0.01), (s, -s, h - 0.01)],
+         emitter("Lamp Light", (1.0, 0.9, 0.8), 4.0))
+    verts = [(x, y, z) for x in (-1.5, 0.5) for y in (-0.5, 1.5) for z in (-h, -h + 3.0)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    add_mesh_object("Block", verts, faces, mats=(white,))
+    # Inside the box, looking at the back wall.
+    add_camera(location=(0.0, -4.5, 0.0), rotation=(1.5708, 0.0, 0.0), lens=18.0)
+
+
+def test_diffuse_box_converges_to_cycles():
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    s = scene.relativistic
+    s.integrator = 'PATH'
+    s.samples = 1024
+    s.max_bounces = 12
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
+    scene.render.engine = 'CYCLES'
+    c = scene.cycles
+    c.samples = 1024
+    c.use_denoising = False
+    c.use_adaptive_sampling = False
+    c.max_bounces = c.diffuse_bounces = 12
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.caustics_reflective = c.caustics_refractive = True
+    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    mean_ours, mean_theirs = ours.mean(axis=(0, 1)), theirs.mean(axis=(0, 1))
+    # Block averages of 6 x 6 pixels average out the noise but keep the lighting's structure.
+    def blocks(img):
+        return img.reshape(6, 6, 8, 6, 3).mean(axis=(1, 3))
+    rel = np.abs(blocks(ours) - blocks(theirs)) / np.maximum(blocks(theirs), 1e-3)
+    print(f"mean colour: ours {mean_ours}, Cycles {mean_theirs}; block relative difference: "
+          f"median {np.median(rel):.3f}, 95th percentile {np.percentile(rel, 95):.3f}")
+    assert np.all(np.abs(mean_ours - mean_theirs) <= 0.03 * mean_theirs), (mean_ours, mean_theirs)
+    assert np.median(rel) < 0.05 and np.percentile(rel, 95) < 0.15, rel
+
+
+harness.run(globals())
