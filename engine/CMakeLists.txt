@@ -12,6 +12,7 @@ add_library(relativistic_objects OBJECT
   src/render/filter.c
   src/render/integrator_albedo.c
   src/render/integrator_path.c
+  src/render/lights.c
   src/render/shading.c
   src/render/render.c
   src/render/trace.c

@@ -482,6 +482,7 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
         dict_double(dict, "pixel_aspect_y", &d->pixel_aspect_y) ||
         dict_int(dict, "integrator", &integrator) || dict_uint(dict, "samples", &d->samples) ||
         dict_uint(dict, "max_bounces", &d->max_bounces) ||
+        dict_int(dict, "light_sampling", &d->light_sampling) ||
         dict_uint(dict, "seed", &d->seed) || dict_uint(dict, "threads", &d->threads) ||
         dict_int(dict, "filter", &filter) || dict_double(dict, "filter_width", &d->filter_width) ||
         dict_int(dict, "light_delay", &d->light_delay) ||

@@ -17,8 +17,6 @@ NOT_YET = {
 def pending_notes(settings):
     """Settings accepted now but implemented later, each with what happens instead."""
     notes = []
-    if settings.integrator == 'PATH' and settings.light_sampling:
-        notes.append("light sampling is not available yet: paths find lights by bouncing")
     for key, (values, text) in NOT_YET.items():
         value = getattr(settings, key)
         if value == values or (isinstance(values, tuple) and value in values):
@@ -86,6 +84,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             "integrator": _bridge.INTEGRATOR_PATH if settings.integrator == 'PATH'
             else _bridge.INTEGRATOR_ALBEDO,
             "samples": settings.samples, "max_bounces": settings.max_bounces,
+            "light_sampling": int(settings.light_sampling),
             "seed": settings.seed, "threads": settings.threads,
             "filter": _bridge.FILTER_BLACKMAN_HARRIS, "filter_width": r.filter_size,
             "light_delay": int(settings.light_delay),

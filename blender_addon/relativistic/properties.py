@@ -41,8 +41,10 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         default=8, min=0, soft_max=64)
     light_sampling: BoolProperty(
         name="Light Sampling",
-        description="Sample lights directly at every bounce (next-event estimation with multiple "
-                    "importance sampling). Not yet available: paths find lights by bouncing",
+        description="Sample emitters directly at every bounce: each connection runs along the past "
+                    "light cone of the shading point to where the (possibly moving) emitter was, "
+                    "weighted against bounce sampling by multiple importance sampling. Off, paths "
+                    "find lights only by bouncing: the same image, with more noise",
         default=True)
     seed: IntProperty(
         name="Seed",

@@ -198,7 +198,8 @@ REL_API void rel_camera_desc_default(rel_camera_desc *desc);
 
 typedef enum rel_integrator {
     REL_INTEGRATOR_ALBEDO = 0, /* first-hit surface colour */
-    REL_INTEGRATOR_PATH = 1    /* relativistic path tracing: diffuse surfaces and emitters */
+    REL_INTEGRATOR_PATH = 1    /* relativistic path tracing: diffuse surfaces and emitters, with
+                                  light sampling of moving emitters */
 } rel_integrator;
 
 typedef enum rel_pixel_filter {
@@ -216,6 +217,8 @@ typedef struct rel_render_desc {
     rel_integrator integrator;
     uint32_t samples;             /* per pixel, >= 1 */
     uint32_t max_bounces;         /* path tracing: longest path, in surface bounces */
+    int light_sampling;           /* path tracing: 1 samples emitters directly at every bounce
+                                     (next-event estimation with multiple importance sampling) */
     uint32_t seed;
     uint32_t threads;             /* 0 = all cores */
     rel_pixel_filter filter;

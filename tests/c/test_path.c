@@ -188,3 +188,109 @@ REL_TEST(path, principle_of_relativity)
     test_film_free(&a);
     test_film_free(&b);
 }
+
+/* A square of side 2h centred on `c`, normal +z (or -z when down), as a mesh at velocity v. */
+static rel_result add_square(rel_scene_t scene, const char *name, const double c[3], double h,
+                             int down, uint32_t mat, const double v[3])
+{
+    const float pos[12] = {(float)-h, (float)-h, 0, (float)h, (float)-h, 0,
+                           (float)h,  (float)h,  0, (float)-h, (float)h, 0};
+    const uint32_t up_idx[6] = {0, 1, 2, 0, 2, 3}, down_idx[6] = {0, 2, 1, 0, 3, 2};
+    rel_mesh_desc m;
+    rel_mesh_desc_default(&m);
+    m.name = name;
+    m.positions = pos;
+    m.vertex_count = 4;
+    m.indices = down ? down_idx : up_idx;
+    m.triangle_count = 2;
+    m.material_index = mat;
+    for (int i = 0; i < 3; i++)
+        m.matrix_world[4 * i + 3] = c[i];
+    memcpy(m.velocity, v, sizeof m.velocity);
+    return rel_scene_add_mesh(scene, &m, NULL);
+}
+
+/* Renders a floor lit by a moving square lamp past a moving occluder, looking down. */
+static rel_result lamp_scene(int light_sampling, uint32_t samples, test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    uint32_t floor_mat, lamp_mat, block_mat;
+    rel_material_desc fm = {"floor", {0.8f, 0.8f, 0.8f}, {0, 0, 0}};
+    rel_material_desc lm = {"lamp", {0, 0, 0}, {8.0f, 7.0f, 6.0f}};
+    rel_material_desc bm = {"block", {0.5f, 0.5f, 0.5f}, {0, 0, 0}};
+    rel_scene_add_material(scene, &fm, &floor_mat);
+    rel_scene_add_material(scene, &lm, &lamp_mat);
+    rel_scene_add_material(scene, &bm, &block_mat);
+    const double rest[3] = {0, 0, 0}, lamp_v[3] = {0.6, 0.2, 0.0}, block_v[3] = {-0.5, 0.0, 0.3};
+    const double floor_c[3] = {0, 0, -10}, lamp_c[3] = {-3.0, -1.0, -5.5};
+    r = add_square(scene, "Floor", floor_c, 8.0, 0, floor_mat, rest);
+    if (r == REL_OK)
+        r = add_square(scene, "Lamp", lamp_c, 1.5, 1, lamp_mat, lamp_v);
+    rel_mesh_desc blk;
+    const double block_c[3] = {1.5, 0.5, -8.0};
+    scene_kit_checkered_cube(&blk, block_c, 0.8, 1, block_mat, block_mat);
+    blk.name = "Occluder";
+    memcpy(blk.velocity, block_v, sizeof blk.velocity);
+    if (r == REL_OK)
+        r = rel_scene_add_mesh(scene, &blk, NULL);
+    scene_kit_mesh_free(&blk);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.7);
+    cam.observation_time = 10.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 3;
+    rd.light_sampling = light_sampling;
+    rd.seed = light_sampling ? 7u : 11u;
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* Light sampling proves itself: with a lamp moving at 0.63c and an occluder at 0.58c, sampling
+ * the lamp on the past light cone of each shading point (with the solid-angle Jacobian between
+ * the lamp's frame and the floor's) converges to the image that bouncing alone converges to. */
+REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
+{
+    const uint32_t w = 48, h = 36, bw = 6;
+    test_film a, b;
+    test_film_alloc(&a, w, h);
+    test_film_alloc(&b, w, h);
+    CHECK(lamp_scene(1, 256, &a) == REL_OK);
+    CHECK(lamp_scene(0, 4096, &b) == REL_OK);
+    /* Compare 6 x 6 pixel blocks of the red channel: noise averages out, structure stays. */
+    double worst = 0.0, sum_a = 0.0, sum_b = 0.0;
+    int blocks = 0, lit = 0;
+    for (uint32_t by = 0; by < h / bw; by++)
+        for (uint32_t bx = 0; bx < w / bw; bx++) {
+            double ma = 0.0, mb = 0.0;
+            for (uint32_t y = by * bw; y < (by + 1) * bw; y++)
+                for (uint32_t x = bx * bw; x < (bx + 1) * bw; x++) {
+                    ma += a.film.rgba[4 * (y * w + x)] / (bw * bw);
+                    mb += b.film.rgba[4 * (y * w + x)] / (bw * bw);
+                }
+            sum_a += ma;
+            sum_b += mb;
+            blocks++;
+            if (mb > 0.05) {
+                lit++;
+                worst = fmax(worst, fabs(ma - mb) / mb);
+            }
+        }
+    fprintf(stderr, "light sampling vs bouncing: mean %.4f vs %.4f, worst lit block %.3f (%d of "
+            "%d blocks lit)\n", sum_a / blocks, sum_b / blocks, worst, lit, blocks);
+    CHECK(lit > blocks / 2);
+    CHECK(fabs(sum_a - sum_b) <= 0.02 * sum_b);
+    CHECK(worst < 0.12);
+    test_film_free(&a);
+    test_film_free(&b);
+}

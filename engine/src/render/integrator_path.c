@@ -6,6 +6,7 @@
  * Colour is carried unchanged between frames: with the Doppler shift and the searchlight effect
  * off, radiance is not transformed (both come with spectral transport). */
 #include "integrator.h"
+#include "lights.h"
 
 #include <math.h>
 #include <string.h>
@@ -24,16 +25,66 @@ static rel_vec3 cosine_direction(rel_vec3 n, double u1, double u2)
                                        rel_v3_scale(n, z)));
 }
 
+/* Maps an event given in group `from`'s coordinates into group `to`'s. */
+static rel_event event_between(const rel_integrator_ctx *ic, uint32_t from, uint32_t to,
+                               rel_event e)
+{
+    const rel_trace_group *tg = &ic->group_tracers[from].groups[to];
+    return tg->identity ? e : rel_frame_map_event(&tg->map, e);
+}
+
+/* Maps a backward-ray direction from group `from`'s frame into group `to`'s; *stretch receives
+ * the ray-parameter scale of the map. */
+static rel_vec3 direction_between(const rel_integrator_ctx *ic, uint32_t from, uint32_t to,
+                                  rel_vec3 d, double *stretch)
+{
+    const rel_trace_group *tg = &ic->group_tracers[from].groups[to];
+    if (tg->identity) {
+        *stretch = 1.0;
+        return d;
+    }
+    return rel_frame_map_backward_dir(&tg->map, d, stretch);
+}
+
+static double power_heuristic(double a, double b)
+{
+    return a * a / (a * a + b * b);
+}
+
+/* The solid-angle density, in the shading frame, with which light sampling picks the emitter
+ * point y of triangle `light` (group coordinates of the emitter) from the shading event x_e
+ * (the same event, mapped into the emitter's group):
+ *     p_e = P(triangle) r^2 / (A |cos theta_y|)          in the emitter's rest frame,
+ *     p_s = p_e * stretch_es^2                            in the shading surface's frame,
+ * where stretch_es is the ray-parameter scale of the map from the emitter's frame to the shading
+ * frame: solid angles change by dOmega_e / dOmega_s = stretch_es^2 (docs/physics.md). */
+static double light_pdf(double select_prob, double area, rel_vec3 light_normal, rel_vec3 x_e,
+                        rel_vec3 y, double stretch_es)
+{
+    rel_vec3 d = rel_v3_sub(y, x_e);
+    double r2 = rel_v3_dot(d, d);
+    double cos_y = fabs(rel_v3_dot(light_normal, d)) / sqrt(r2);
+    if (!(cos_y > 1e-12) || !(area > 0.0))
+        return 0.0;
+    return select_prob * r2 / (area * cos_y) * stretch_es * stretch_es;
+}
+
 void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
                      float rgba[4], rel_sample_passes *passes, uint64_t *traversals)
 {
     const rel_render_desc *d = ic->desc;
     const struct rel_scene_s *scene = ic->scene;
+    const int classical = ic->tracer.classical;
+    const int nee = d->light_sampling && ic->lights.count > 0;
     rel_camera_ray cr;
     rel_ray ray = rel_camera_backward_ray(ic, px, py, &cr);
     const rel_tracer *tracer = &ic->tracer;
     double L[3] = {0.0, 0.0, 0.0}, beta[3] = {1.0, 1.0, 1.0};
     float alpha = 1.0f;
+    /* The previous shading event, for the light-sampling density of emitters hit by bouncing. */
+    rel_event prev_event = {{0.0, 0.0, 0.0}, 0.0};
+    uint32_t prev_group = 0;
+    double prev_bsdf_pdf = 0.0;
     for (uint32_t bounce = 0;; bounce++) {
         rel_hit hit;
         double lab_stretch;
@@ -53,19 +104,78 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         }
         const rel_mesh *m = &scene->meshes[hit.mesh];
         const rel_material *mat = &scene->materials[m->material_indices[hit.prim]];
-        for (int c = 0; c < 3; c++)
-            L[c] += beta[c] * mat->emission[c];
+        const float *le = mat->emission;
+        if (le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f) {
+            double w = 1.0;
+            if (nee && bounce > 0) {
+                /* Found by bouncing, but light sampling could have found it too. */
+                double prob = rel_lights_prob(&ic->lights, scene, hit.mesh, hit.prim, classical);
+                const uint32_t *ix = &m->indices[3 * hit.prim];
+                rel_vec3 a = rel_mesh_vertex_in_group(scene, m, ix[0], classical);
+                rel_vec3 e1 = rel_v3_sub(rel_mesh_vertex_in_group(scene, m, ix[1], classical), a);
+                rel_vec3 e2 = rel_v3_sub(rel_mesh_vertex_in_group(scene, m, ix[2], classical), a);
+                rel_vec3 n = rel_v3_cross(e1, e2);
+                rel_event x_e = event_between(ic, prev_group, hit.group, prev_event);
+                double p_light = light_pdf(prob, 0.5 * rel_v3_length(n), rel_v3_normalize(n),
+                                           x_e.x, hit.event_group.x, 1.0 / hit.stretch);
+                w = power_heuristic(prev_bsdf_pdf, p_light);
+            }
+            for (int c = 0; c < 3; c++)
+                L[c] += beta[c] * w * le[c];
+        }
         if (bounce >= d->max_bounces)
             break;
+        const float *kd = mat->base_color;
+        if (!(kd[0] > 0.0f || kd[1] > 0.0f || kd[2] > 0.0f))
+            break; /* a pure emitter reflects nothing */
         /* Bounce in the surface's rest frame. */
         rel_vec3 ng, ns;
         rel_hit_normals(m, &hit, &ng, &ns);
+        /* The next rays leave the hit event, offset along the geometric normal by a margin far
+         * above single-precision rounding at the group's scale, so they cannot hit their own
+         * triangle again. */
+        const rel_group *g = &scene->groups[hit.group];
+        double eps = 1e-5 * g->rest.radius + 1e-9;
+        rel_event origin = {rel_v3_madd(hit.event_group.x, ng, eps), hit.event_group.t};
+
+        if (nee) {
+            /* Next-event estimation: a point y on an emitter, in the emitter's rest frame, and
+             * the backward ray from the shading event to where y was when its light left. */
+            double prob;
+            const rel_light_tri *lt = rel_lights_pick(&ic->lights, rel_rng_unit(rng), &prob);
+            double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
+            double su = sqrt(u1);
+            rel_vec3 y = rel_v3_madd(rel_v3_madd(lt->p0, lt->e1, 1.0 - su), lt->e2, su * u2);
+            rel_event x_e = event_between(ic, hit.group, lt->group, origin);
+            rel_vec3 d_e = rel_v3_normalize(rel_v3_sub(y, x_e.x));
+            double stretch_es;
+            rel_vec3 d_s = direction_between(ic, lt->group, hit.group, d_e, &stretch_es);
+            double cos_s = rel_v3_dot(ns, d_s);
+            double p_light = light_pdf(prob, lt->area, lt->normal, x_e.x, y, stretch_es);
+            if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0 && p_light > 0.0) {
+                rel_ray shadow = {origin, d_s, 0.0, INFINITY};
+                rel_hit sh;
+                double unused;
+                int seen = rel_trace(&ic->group_tracers[hit.group], &shadow, &sh, &unused,
+                                     traversals);
+                double tol = 1e-4 * (scene->groups[lt->group].rest.radius + 1.0);
+                if (seen && sh.group == lt->group && sh.mesh == lt->mesh &&
+                    rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol) {
+                    const float *e = scene->materials[scene->meshes[lt->mesh]
+                                                          .material_indices[lt->prim]].emission;
+                    double w = power_heuristic(p_light, cos_s / REL_PI);
+                    for (int c = 0; c < 3; c++)
+                        L[c] += beta[c] * (kd[c] / REL_PI) * cos_s * e[c] / p_light * w;
+                }
+            }
+        }
+
         double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
         rel_vec3 dir = cosine_direction(ns, u1, u2);
         if (!(rel_v3_dot(dir, ng) > 0.0))
             break; /* below the geometric surface: the shading normal leaked */
         for (int c = 0; c < 3; c++)
-            beta[c] *= mat->base_color[c];
+            beta[c] *= kd[c];
         if (bounce + 1 >= ROULETTE_AFTER) {
             double q = fmax(beta[0], fmax(beta[1], beta[2]));
             q = q < 0.95 ? q : 0.95;
@@ -74,13 +184,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             for (int c = 0; c < 3; c++)
                 beta[c] /= q;
         }
-        /* The next ray leaves the hit event, offset along the geometric normal by a margin far
-         * above single-precision rounding at the group's scale, so it cannot hit its own
-         * triangle again. */
-        const rel_group *g = &scene->groups[hit.group];
-        double eps = 1e-5 * g->rest.radius + 1e-9;
-        ray.origin.x = rel_v3_madd(hit.event_group.x, ng, eps);
-        ray.origin.t = hit.event_group.t;
+        prev_event = origin;
+        prev_group = hit.group;
+        prev_bsdf_pdf = rel_v3_dot(dir, ns) / REL_PI;
+        ray.origin = origin;
         ray.dir = dir;
         ray.s_min = 0.0;
         ray.s_max = INFINITY;

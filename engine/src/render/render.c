@@ -255,7 +255,10 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     if (desc->integrator == REL_INTEGRATOR_PATH) {
         job.sample = rel_path_sample;
         r = init_group_tracers(&job.ic, scene, !desc->light_delay);
+        if (r == REL_OK && desc->light_sampling)
+            r = rel_lights_build(&job.ic.lights, scene, !desc->light_delay);
         if (r != REL_OK) {
+            release_group_tracers(&job.ic, scene->group_count);
             rel_tracer_release(&job.ic.tracer);
             return r;
         }
@@ -300,6 +303,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     pthread_mutex_destroy(&job.lock);
     rel_tracer_release(&job.ic.tracer);
     release_group_tracers(&job.ic, scene->group_count);
+    rel_lights_release(&job.ic.lights);
     if (stats) {
         stats->motion_groups = scene->group_count;
         stats->threads = started ? started : 1;

@@ -314,6 +314,13 @@ static rel_vec3 anchor_in_group(const rel_group *g, const rel_mesh *m, int class
     return rel_v3_madd(rel, g->frame.boost.u, -(m->reference_time - g->frame.origin.t));
 }
 
+rel_vec3 rel_mesh_vertex_in_group(const struct rel_scene_s *scene, const rel_mesh *m,
+                                  uint32_t vertex, int classical)
+{
+    const rel_group *g = &scene->groups[m->group];
+    return rel_v3_add(anchor_in_group(g, m, classical), rel_mesh_offset(m, &m->positions[3 * vertex]));
+}
+
 /* Builds one geometry of a group: vertex = anchor_in_group + linear * p, in double, then stored
  * in single precision relative to the bounding-sphere centre. */
 static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,

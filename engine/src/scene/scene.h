@@ -66,6 +66,12 @@ rel_result rel_scene_prepare(rel_scene_t scene);
 /* Builds the classical geometry of every group, if not yet built. Requires a prepared scene. */
 rel_result rel_scene_prepare_classical(rel_scene_t scene);
 
+/* A mesh vertex in its motion group's coordinates (rest frame, or Galilean for classical), in
+ * double precision, exactly as the group's geometry stores it before rounding. Requires a
+ * prepared scene. */
+rel_vec3 rel_mesh_vertex_in_group(const struct rel_scene_s *scene, const rel_mesh *m,
+                                  uint32_t vertex, int classical);
+
 /* World-axes offset of an object-space point from the object's origin: linear * p. */
 static inline rel_vec3 rel_mesh_offset(const rel_mesh *m, const float *p)
 {

@@ -1,0 +1,106 @@
+/* The emitter table for light sampling. */
+#include "lights.h"
+#include "../api/context.h"
+
+#include <stdlib.h>
+
+static double emission_weight(const float e[3])
+{
+    return (double)e[0] + (double)e[1] + (double)e[2];
+}
+
+/* A triangle in group coordinates, with its proper area (the mesh is static in its group). */
+static void triangle_in_group(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t prim,
+                              int classical, rel_light_tri *t)
+{
+    const uint32_t *ix = &m->indices[3 * prim];
+    rel_vec3 a = rel_mesh_vertex_in_group(scene, m, ix[0], classical);
+    rel_vec3 b = rel_mesh_vertex_in_group(scene, m, ix[1], classical);
+    rel_vec3 c = rel_mesh_vertex_in_group(scene, m, ix[2], classical);
+    t->p0 = a;
+    t->e1 = rel_v3_sub(b, a);
+    t->e2 = rel_v3_sub(c, a);
+    rel_vec3 n = rel_v3_cross(t->e1, t->e2);
+    t->area = 0.5 * rel_v3_length(n);
+    t->normal = rel_v3_normalize(n);
+}
+
+rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical)
+{
+    lights->tris = NULL;
+    lights->cdf = NULL;
+    lights->count = 0;
+    lights->total = 0.0;
+    size_t n = 0;
+    for (uint32_t mi = 0; mi < scene->mesh_count; mi++) {
+        const rel_mesh *m = &scene->meshes[mi];
+        for (size_t t = 0; t < m->triangle_count; t++)
+            n += emission_weight(scene->materials[m->material_indices[t]].emission) > 0.0;
+    }
+    if (n == 0)
+        return REL_OK;
+    lights->tris = malloc(n * sizeof(rel_light_tri));
+    lights->cdf = malloc(n * sizeof(double));
+    if (!lights->tris || !lights->cdf) {
+        rel_lights_release(lights);
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory listing emitters");
+    }
+    for (uint32_t mi = 0; mi < scene->mesh_count; mi++) {
+        const rel_mesh *m = &scene->meshes[mi];
+        for (size_t t = 0; t < m->triangle_count; t++) {
+            double w = emission_weight(scene->materials[m->material_indices[t]].emission);
+            if (!(w > 0.0))
+                continue;
+            rel_light_tri *lt = &lights->tris[lights->count];
+            lt->mesh = mi;
+            lt->prim = (uint32_t)t;
+            lt->group = m->group;
+            triangle_in_group(scene, m, (uint32_t)t, classical, lt);
+            lt->weight = w * lt->area;
+            lights->total += lt->weight;
+            lights->cdf[lights->count] = lights->total;
+            lights->count++;
+        }
+    }
+    return REL_OK;
+}
+
+void rel_lights_release(rel_lights *lights)
+{
+    free(lights->tris);
+    free(lights->cdf);
+    lights->tris = NULL;
+    lights->cdf = NULL;
+    lights->count = 0;
+}
+
+const rel_light_tri *rel_lights_pick(const rel_lights *lights, double xi, double *prob)
+{
+    if (lights->count == 0 || !(lights->total > 0.0))
+        return NULL;
+    double target = xi * lights->total;
+    uint32_t lo = 0, hi = lights->count - 1;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (lights->cdf[mid] > target)
+            hi = mid;
+        else
+            lo = mid + 1;
+    }
+    *prob = lights->tris[lo].weight / lights->total;
+    return &lights->tris[lo];
+}
+
+double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene, uint32_t mesh,
+                       uint32_t prim, int classical)
+{
+    if (!(lights->total > 0.0))
+        return 0.0;
+    const rel_mesh *m = &scene->meshes[mesh];
+    double w = emission_weight(scene->materials[m->material_indices[prim]].emission);
+    if (!(w > 0.0))
+        return 0.0;
+    rel_light_tri t;
+    triangle_in_group(scene, m, prim, classical, &t);
+    return w * t.area / lights->total;
+}
