@@ -140,18 +140,23 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
 
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
 {
-    static char *kwlist[] = {"name", "base_color", "emission", NULL};
+    static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior", NULL};
     const char *name;
-    PyObject *color, *emission = Py_None;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|O:add_material", kwlist, &name, &color,
-                                     &emission))
+    PyObject *color, *emission = Py_None, *mirror = Py_None, *glass = Py_None;
+    double ior = 1.45;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOd:add_material", kwlist, &name, &color,
+                                     &emission, &mirror, &glass, &ior))
         return NULL;
-    double c[3], e[3] = {0.0, 0.0, 0.0};
+    double c[3], e[3] = {0, 0, 0}, mr[3] = {0, 0, 0}, gl[3] = {0, 0, 0};
     if (read_doubles(color, c, 3, "base_color") != 0 ||
-        (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0))
+        (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0) ||
+        (mirror != Py_None && read_doubles(mirror, mr, 3, "mirror") != 0) ||
+        (glass != Py_None && read_doubles(glass, gl, 3, "glass") != 0))
         return NULL;
     rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]},
-                           {(float)e[0], (float)e[1], (float)e[2]}};
+                           {(float)e[0], (float)e[1], (float)e[2]},
+                           {(float)mr[0], (float)mr[1], (float)mr[2]},
+                           {(float)gl[0], (float)gl[1], (float)gl[2]}, (float)ior};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
@@ -633,8 +638,8 @@ out:
 
 static PyMethodDef scene_methods[] = {
     {"add_material", (PyCFunction)(void (*)(void))scene_add_material, METH_VARARGS | METH_KEYWORDS,
-     "add_material(name, base_color, emission=None) -> index\nAdds a material: scene-linear base "
-     "colour (diffuse reflectance) and emitted radiance."},
+     "add_material(name, base_color, emission=None, mirror=None, glass=None, ior=1.45) -> index\n"
+     "Adds a material: diffuse colour, emitted radiance, ideal mirror and glass lobes."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"

@@ -44,47 +44,111 @@ def read_velocity(obj):
 
 def _input(node, name):
     """An unlinked input's value, or None when a texture or node feeds it."""
-    socket = node.inputs.get(name)
+    socket = node.inputs.get(name) if node is not None else None
     if socket is None or socket.is_linked:
         return None
     return socket.default_value
 
 
+BLACK = (0.0, 0.0, 0.0)
+
+
+def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45):
+    return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior}
+
+
+def _scaled(lobes, f):
+    return _lobes(*(tuple(c * f for c in lobes[k]) for k in ("base", "emission", "mirror",
+                                                             "glass")), ior=lobes["ior"])
+
+
+def _summed(a, b):
+    ior = b["ior"] if any(b["glass"]) else a["ior"]
+    return _lobes(*(tuple(x + y for x, y in zip(a[k], b[k]))
+                    for k in ("base", "emission", "mirror", "glass")), ior=ior)
+
+
+def shader_lobes(node, notes, depth=0):
+    """The engine's lobes for a shader node: Principled, Diffuse, Glossy, Glass, Emission, and
+    Mix and Add of these. None when a node (or a texture feeding a colour) is not supported;
+    approximations are described in `notes`."""
+    if node is None or depth > 16:
+        return None
+    kind = node.type
+    if kind == 'BSDF_PRINCIPLED':
+        color = _input(node, 'Base Color')
+        metallic, transmission = _input(node, 'Metallic'), _input(node, 'Transmission')
+        emission, strength = _input(node, 'Emission'), _input(node, 'Emission Strength')
+        if None in (color, metallic, transmission):
+            return None
+        c = tuple(color)[:3]
+        m, t = float(metallic), float(transmission)
+        if (m > 0.0 or t > 0.0) and (_input(node, 'Roughness') or 0.0) > 0.0:
+            notes.append("rough metal and glass are rendered smooth")
+        emitted = tuple(x * strength for x in emission[:3]) \
+            if emission is not None and strength is not None else BLACK
+        return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
+                      mirror=tuple(x * m for x in c), glass=tuple(x * (1 - m) * t for x in c),
+                      ior=float(_input(node, 'IOR') or 1.45))
+    if kind == 'BSDF_DIFFUSE':
+        color = _input(node, 'Color')
+        return None if color is None else _lobes(base=tuple(color)[:3])
+    if kind == 'BSDF_GLOSSY':
+        color = _input(node, 'Color')
+        if color is None:
+            return None
+        if (_input(node, 'Roughness') or 0.0) > 0.0:
+            notes.append("rough glossy is rendered as a mirror")
+        return _lobes(mirror=tuple(color)[:3])
+    if kind == 'BSDF_GLASS':
+        color, ior = _input(node, 'Color'), _input(node, 'IOR')
+        if color is None or ior is None:
+            return None
+        if (_input(node, 'Roughness') or 0.0) > 0.0:
+            notes.append("rough glass is rendered smooth")
+        return _lobes(glass=tuple(color)[:3], ior=float(ior))
+    if kind == 'EMISSION':
+        color, strength = _input(node, 'Color'), _input(node, 'Strength')
+        if color is None or strength is None:
+            return None
+        return _lobes(emission=tuple(x * strength for x in color[:3]))
+    if kind in ('MIX_SHADER', 'ADD_SHADER'):
+        shaders = [s for s in node.inputs if s.type == 'SHADER']
+        parts = [shader_lobes(s.links[0].from_node, notes, depth + 1) if s.is_linked
+                 else _lobes() for s in shaders[:2]]
+        if any(p is None for p in parts):
+            return None
+        if kind == 'ADD_SHADER':
+            return _summed(parts[0], parts[1])
+        fac = _input(node, 'Fac')
+        if fac is None:
+            return None
+        return _summed(_scaled(parts[0], 1.0 - fac), _scaled(parts[1], fac))
+    return None
+
+
 def material_params(mat):
-    """A material's (base colour, emission radiance, warning or None). The base colour is the
-    diffuse reflectance of a Principled or Diffuse BSDF; emission is colour times strength of a
-    Principled BSDF's emission or an Emission shader (a pure emitter reflects nothing). Other
-    shaders fall back to the viewport colour, with a warning."""
-    black = (0.0, 0.0, 0.0)
+    """A material's engine lobes (a dict: base, emission, mirror, glass, ior) and a warning or
+    None. Unsupported node trees fall back to the viewport colour as a diffuse surface."""
     if mat is None:
-        return DEFAULT_COLOR, black, None
-    viewport = tuple(mat.diffuse_color)[:3]
+        return _lobes(base=DEFAULT_COLOR), None
+    viewport = _lobes(base=tuple(mat.diffuse_color)[:3])
     if not mat.use_nodes or mat.node_tree is None:
-        return viewport, black, None
+        return viewport, None
     out = next((n for n in mat.node_tree.nodes
                 if n.type == 'OUTPUT_MATERIAL' and n.is_active_output), None)
     if out is None or not out.inputs['Surface'].is_linked:
-        return viewport, black, None
-    node = out.inputs['Surface'].links[0].from_node
-    if node.type == 'BSDF_PRINCIPLED':
-        base = _input(node, 'Base Color')
-        emission, strength = _input(node, 'Emission'), _input(node, 'Emission Strength')
-        emitted = tuple(c * strength for c in emission[:3]) if emission is not None and \
-            strength is not None else black
-        if base is None:
-            return viewport, emitted, (f"Material '{mat.name}': a texture feeds the Base Color; "
-                                       "using the viewport colour")
-        return tuple(base)[:3], emitted, None
-    if node.type == 'BSDF_DIFFUSE':
-        base = _input(node, 'Color')
-        if base is not None:
-            return tuple(base)[:3], black, None
-    if node.type == 'EMISSION':
-        color, strength = _input(node, 'Color'), _input(node, 'Strength')
-        if color is not None and strength is not None:
-            return black, tuple(c * strength for c in color[:3]), None
-    return viewport, black, (f"Material '{mat.name}': shader '{node.name}' is not supported yet; "
-                             "using the viewport colour")
+        return viewport, None
+    notes = []
+    lobes = shader_lobes(out.inputs['Surface'].links[0].from_node, notes)
+    if lobes is None:
+        return viewport, (f"Material '{mat.name}': its shader nodes are not supported yet; "
+                          "using the viewport colour")
+    # Lobes are bounded reflectances: keep every channel's mirror and glass within [0, 1].
+    for k in ("mirror", "glass"):
+        lobes[k] = tuple(min(max(c, 0.0), 1.0) for c in lobes[k])
+    warning = f"Material '{mat.name}': {'; '.join(sorted(set(notes)))}" if notes else None
+    return lobes, warning
 
 
 class MeshData:
@@ -255,11 +319,12 @@ class Export:
         key = mat.name_full if mat is not None else None
         index = self._materials.get(key)
         if index is None:
-            color, emission, warning = material_params(mat)
+            lobes, warning = material_params(mat)
             if warning:
                 self.warnings.append(warning)
             name = mat.name if mat is not None else "(no material)"
-            index = self.bridge.add_material(name, color, emission)
+            index = self.bridge.add_material(name, lobes["base"], lobes["emission"],
+                                             lobes["mirror"], lobes["glass"], lobes["ior"])
             self._materials[key] = index
         return index
 

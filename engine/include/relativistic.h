@@ -70,7 +70,14 @@ typedef struct rel_material_desc {
     float base_color[3];  /* scene-linear Rec.709 diffuse reflectance, each in [0, 1] */
     float emission[3];    /* emitted radiance in the surface's rest frame (Blender's emission
                              colour times strength), each >= 0 */
+    float mirror[3];      /* reflectance of an ideal mirror lobe, each in [0, 1]; 0 = none */
+    float glass[3];       /* tint of an ideal dielectric (reflection and refraction by Fresnel),
+                             each in [0, 1]; 0 = none */
+    float ior;            /* the dielectric's index of refraction, > 0 (used with glass) */
 } rel_material_desc;
+
+/* The lobes are added: a surface reflects base_color diffusely plus mirror specularly plus glass
+ * as a dielectric, so each channel's sum should stay at most 1. */
 
 /* Adds a material; *out_index receives its index for rel_mesh_desc.material_indices. */
 REL_API rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *desc,

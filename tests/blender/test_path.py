@@ -93,4 +93,60 @@ def test_diffuse_box_converges_to_cycles():
     assert np.median(rel) < 0.05 and np.percentile(rel, 95) < 0.15, rel
 
 
+def shader(name, kind, color, **inputs):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out = nodes.new("ShaderNodeOutputMaterial")
+    node = nodes.new(kind)
+    node.inputs["Color"].default_value = (*color, 1.0)
+    for key, value in inputs.items():
+        node.inputs[key].default_value = value
+    mat.node_tree.links.new(node.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def test_mirror_and_glass_converge_to_cycles():
+    """A mirror ball and a glass ball (smooth Glossy and Glass shaders) in the box: reflections,
+    refraction and caustics against Cycles at rest."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    bpy.data.objects.remove(bpy.data.objects["Block"])
+    from harness import add_uv_sphere
+    mirror = add_uv_sphere("Mirror Ball", 1.4, (-2.0, 1.5, -3.6), segments=48)
+    mirror.data.materials[0] = shader("Mirror", "ShaderNodeBsdfGlossy", (0.9, 0.9, 0.9),
+                                      Roughness=0.0)
+    glass = add_uv_sphere("Glass Ball", 1.4, (2.0, 0.0, -3.6), segments=48)
+    glass.data.materials[0] = shader("Glass", "ShaderNodeBsdfGlass", (1.0, 1.0, 1.0),
+                                     Roughness=0.0, IOR=1.45)
+    for obj in (mirror, glass):
+        for poly in obj.data.polygons:
+            poly.use_smooth = True
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', 2048, 12
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
+    scene.render.engine = 'CYCLES'
+    c = scene.cycles
+    c.samples = 2048
+    c.use_denoising = c.use_adaptive_sampling = False
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = 12
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.caustics_reflective = c.caustics_refractive = True
+    c.blur_glossy = 0.0
+    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+
+    def blocks(img):
+        return img.reshape(6, 6, 8, 6, 3).mean(axis=(1, 3))
+    rel = np.abs(blocks(ours) - blocks(theirs)) / np.maximum(blocks(theirs), 1e-2)
+    mean_ours, mean_theirs = ours.mean(axis=(0, 1)), theirs.mean(axis=(0, 1))
+    print(f"mirror and glass: mean ours {mean_ours}, Cycles {mean_theirs}; block relative "
+          f"difference median {np.median(rel):.3f}, 90th percentile {np.percentile(rel, 90):.3f}")
+    assert np.all(np.abs(mean_ours - mean_theirs) <= 0.03 * mean_theirs), (mean_ours, mean_theirs)
+    assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
+
+
 harness.run(globals())

@@ -48,6 +48,9 @@ rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double 
 void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
                      rel_vec3 *shading);
 
+/* 1 when the ray hit the triangle's front (the side its winding's normal points to). */
+int rel_hit_front(const rel_mesh *m, const rel_hit *hit);
+
 /* Writes the passes of a camera ray's first hit, or of a miss when hit is NULL. */
 void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,
                       double lab_stretch, rel_sample_passes *passes);

@@ -27,11 +27,17 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     }
     const rel_mesh *m = &ic->scene->meshes[hit.mesh];
     const rel_material *mat = &ic->scene->materials[m->material_indices[hit.prim]];
-    /* A pure emitter reflects nothing; its first-hit colour is its emission, clipped to 1. */
-    int reflects = mat->base_color[0] > 0.0f || mat->base_color[1] > 0.0f ||
-                   mat->base_color[2] > 0.0f;
-    for (int c = 0; c < 3; c++)
-        rgba[c] = reflects ? mat->base_color[c]
-                           : (mat->emission[c] < 1.0f ? mat->emission[c] : 1.0f);
+    /* The surface colour is what its lobes reflect in all (diffuse, mirror and glass tints);
+     * a pure emitter reflects nothing and shows its emission, clipped to 1. */
+    float reflect[3];
+    int reflects = 0;
+    for (int c = 0; c < 3; c++) {
+        reflect[c] = mat->base_color[c] + mat->mirror[c] + mat->glass[c];
+        reflects |= reflect[c] > 0.0f;
+    }
+    for (int c = 0; c < 3; c++) {
+        float v = reflects ? reflect[c] : mat->emission[c];
+        rgba[c] = reflects ? v : (v < 1.0f ? v : 1.0f);
+    }
     rgba[3] = 1.0f;
 }

@@ -1,7 +1,8 @@
 /* The relativistic path tracer (the seed's path integrator, recursive multiple-frame
  * intersection): each hit event becomes, in the rest frame of the surface hit, the origin of the
- * next backward ray, which is traced across all motion groups again. Surfaces are Lambertian
- * with their base colour and emit their emission radiance; the background lights the scene.
+ * next backward ray, which is traced across all motion groups again. Surfaces combine a
+ * Lambertian lobe, an ideal mirror and an ideal dielectric, and emit their emission radiance;
+ * the background lights the scene.
  *
  * Colour is carried unchanged between frames: with the Doppler shift and the searchlight effect
  * off, radiance is not transformed (both come with spectral transport). */
@@ -118,29 +119,34 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 rel_event x_e = event_between(ic, prev_group, hit.group, prev_event);
                 double p_light = light_pdf(prob, 0.5 * rel_v3_length(n), rel_v3_normalize(n),
                                            x_e.x, hit.event_group.x, 1.0 / hit.stretch);
-                w = power_heuristic(prev_bsdf_pdf, p_light);
+                w = isinf(prev_bsdf_pdf) ? 1.0 : power_heuristic(prev_bsdf_pdf, p_light);
             }
             for (int c = 0; c < 3; c++)
                 L[c] += beta[c] * w * le[c];
         }
         if (bounce >= d->max_bounces)
             break;
-        const float *kd = mat->base_color;
-        if (!(kd[0] > 0.0f || kd[1] > 0.0f || kd[2] > 0.0f))
+        /* The surface's lobes: diffuse, ideal mirror, ideal dielectric, chosen with probability
+         * proportional to their largest channel. */
+        const float *kd = mat->base_color, *km = mat->mirror, *kg = mat->glass;
+        double wd = fmax(kd[0], fmax(kd[1], kd[2])), wm = fmax(km[0], fmax(km[1], km[2]));
+        double wg = fmax(kg[0], fmax(kg[1], kg[2])), wsum = wd + wm + wg;
+        if (!(wsum > 0.0))
             break; /* a pure emitter reflects nothing */
         /* Bounce in the surface's rest frame. */
         rel_vec3 ng, ns;
         rel_hit_normals(m, &hit, &ng, &ns);
-        /* The next rays leave the hit event, offset along the geometric normal by a margin far
-         * above single-precision rounding at the group's scale, so they cannot hit their own
-         * triangle again. */
+        /* The next rays leave the hit event, offset along the geometric normal (to the side they
+         * leave by) by a margin far above single-precision rounding at the group's scale, so they
+         * cannot hit their own triangle again. */
         const rel_group *g = &scene->groups[hit.group];
         double eps = 1e-5 * g->rest.radius + 1e-9;
         rel_event origin = {rel_v3_madd(hit.event_group.x, ng, eps), hit.event_group.t};
 
-        if (nee) {
-            /* Next-event estimation: a point y on an emitter, in the emitter's rest frame, and
-             * the backward ray from the shading event to where y was when its light left. */
+        if (nee && wd > 0.0) {
+            /* Next-event estimation for the diffuse lobe: a point y on an emitter, in the
+             * emitter's rest frame, and the backward ray from the shading event to where y was
+             * when its light left. */
             double prob;
             const rel_light_tri *lt = rel_lights_pick(&ic->lights, rel_rng_unit(rng), &prob);
             double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
@@ -163,19 +169,56 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                     rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol) {
                     const float *e = scene->materials[scene->meshes[lt->mesh]
                                                           .material_indices[lt->prim]].emission;
-                    double w = power_heuristic(p_light, cos_s / REL_PI);
+                    double w = power_heuristic(p_light, (wd / wsum) * cos_s / REL_PI);
                     for (int c = 0; c < 3; c++)
                         L[c] += beta[c] * (kd[c] / REL_PI) * cos_s * e[c] / p_light * w;
                 }
             }
         }
 
-        double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
-        rel_vec3 dir = cosine_direction(ns, u1, u2);
-        if (!(rel_v3_dot(dir, ng) > 0.0))
-            break; /* below the geometric surface: the shading normal leaked */
+        double pick = rel_rng_unit(rng) * wsum;
+        rel_vec3 dir, din = hit.dir_group;
+        const float *tint;
+        double lobe_prob;
+        int specular = 1;
+        if (pick < wd) {
+            double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
+            dir = cosine_direction(ns, u1, u2);
+            tint = kd;
+            lobe_prob = wd / wsum;
+            specular = 0;
+        } else if (pick < wd + wm) {
+            dir = rel_v3_madd(din, ns, -2.0 * rel_v3_dot(din, ns));
+            tint = km;
+            lobe_prob = wm / wsum;
+        } else {
+            /* A smooth dielectric: reflect with the Fresnel probability, else refract. */
+            double eta = rel_hit_front(m, &hit) ? 1.0 / mat->ior : mat->ior;
+            double cosi = -rel_v3_dot(din, ns);
+            double sin2t = eta * eta * (1.0 - cosi * cosi);
+            double fresnel = 1.0, cost = 0.0;
+            if (sin2t < 1.0) {
+                cost = sqrt(1.0 - sin2t);
+                double rs = (eta * cosi - cost) / (eta * cosi + cost);
+                double rp = (cosi - eta * cost) / (cosi + eta * cost);
+                fresnel = 0.5 * (rs * rs + rp * rp);
+            }
+            if (rel_rng_unit(rng) < fresnel) {
+                dir = rel_v3_madd(din, ns, 2.0 * cosi);
+            } else {
+                dir = rel_v3_normalize(rel_v3_madd(rel_v3_scale(din, eta), ns, eta * cosi - cost));
+                origin.x = rel_v3_madd(hit.event_group.x, ng, -eps); /* through the surface */
+            }
+            tint = kg;
+            lobe_prob = wg / wsum;
+        }
+        /* A reflection must leave on the incoming side, a refraction on the other. */
+        double side = rel_v3_dot(dir, ng);
+        int through = rel_v3_dot(rel_v3_sub(origin.x, hit.event_group.x), ng) < 0.0;
+        if (!(through ? side < 0.0 : side > 0.0))
+            break;
         for (int c = 0; c < 3; c++)
-            beta[c] *= kd[c];
+            beta[c] *= tint[c] / lobe_prob;
         if (bounce + 1 >= ROULETTE_AFTER) {
             double q = fmax(beta[0], fmax(beta[1], beta[2]));
             q = q < 0.95 ? q : 0.95;
@@ -184,9 +227,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             for (int c = 0; c < 3; c++)
                 beta[c] /= q;
         }
+        /* An emitter seen next by a specular bounce cannot be light-sampled: full weight. */
+        prev_bsdf_pdf = specular ? INFINITY : lobe_prob * rel_v3_dot(dir, ns) / REL_PI;
         prev_event = origin;
         prev_group = hit.group;
-        prev_bsdf_pdf = rel_v3_dot(dir, ns) / REL_PI;
         ray.origin = origin;
         ray.dir = dir;
         ray.s_min = 0.0;

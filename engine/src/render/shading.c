@@ -74,3 +74,13 @@ void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, co
     passes->doppler = (float)(1.0 / hit->stretch);
     passes->emission_time = (float)hit->t_lab;
 }
+
+int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
+{
+    const uint32_t *ix = &m->indices[3 * hit->prim];
+    const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
+                *p2 = &m->positions[3 * ix[2]];
+    rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
+    rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
+    return rel_v3_dot(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)), hit->dir_group) < 0.0;
+}

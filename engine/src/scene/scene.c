@@ -102,6 +102,19 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "rel_scene_add_material: desc and out_index must not be NULL");
     const char *name = desc->name ? desc->name : "(unnamed)";
+    const float *lobes[3] = {desc->base_color, desc->mirror, desc->glass};
+    static const char *const lobe_names[3] = {"base colour", "mirror colour", "glass colour"};
+    for (int l = 1; l < 3; l++)
+        for (int c = 0; c < 3; c++)
+            if (!(lobes[l][c] >= 0.0f && lobes[l][c] <= 1.0f))
+                return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                                  "material '%s': %s component %d must be in [0, 1] (got %g)",
+                                  name, lobe_names[l], c, (double)lobes[l][c]);
+    if ((desc->glass[0] > 0.0f || desc->glass[1] > 0.0f || desc->glass[2] > 0.0f) &&
+        !(desc->ior > 0.0f && isfinite(desc->ior)))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': glass needs a positive index of refraction (got %g)",
+                          name, (double)desc->ior);
     for (int c = 0; c < 3; c++) {
         if (!isfinite(desc->emission[c]) || desc->emission[c] < 0.0f)
             return rel_report(ctx, REL_ERROR_NOT_FINITE,
@@ -124,6 +137,9 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
     memcpy(m->base_color, desc->base_color, sizeof m->base_color);
     memcpy(m->emission, desc->emission, sizeof m->emission);
+    memcpy(m->mirror, desc->mirror, sizeof m->mirror);
+    memcpy(m->glass, desc->glass, sizeof m->glass);
+    m->ior = desc->ior;
     *out_index = scene->material_count++;
     return REL_OK;
 }

@@ -10,6 +10,9 @@ typedef struct rel_material {
     char *name;
     float base_color[3];
     float emission[3];
+    float mirror[3];
+    float glass[3];
+    float ior;
 } rel_material;
 
 typedef struct rel_mesh {
