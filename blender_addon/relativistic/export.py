@@ -151,6 +151,66 @@ def material_params(mat):
     return lobes, warning
 
 
+def _uv_sphere(radius, segments=32):
+    rings = segments // 2
+    theta = np.linspace(0.0, np.pi, rings + 1)
+    phi = np.linspace(0.0, 2.0 * np.pi, segments + 1)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    pos = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1) * radius
+    idx = []
+    for j in range(rings):
+        for i in range(segments):
+            a = j * (segments + 1) + i
+            b, c = a + 1, a + segments + 1
+            idx += [a, c, c + 1, a, c + 1, b]
+    return pos.reshape(-1).astype(np.float32), np.asarray(idx, np.int32)
+
+
+def light_mesh(light, matrix):
+    """A Blender light as an emissive mesh: (positions, indices, radiance, one-sided, matrix).
+    Powers follow Blender's units as Cycles interprets them: an area light of power P watts and
+    world area A emits radiance P / (4 A) from its front (local -Z); a point light of radius r
+    emits P / (4 pi^2 r^2) from a sphere of that radius (its intensity is then P / (4 pi) in every
+    direction). Returns None for light types not supported yet."""
+    color = tuple(light.color)[:3]
+    if light.type == 'AREA':
+        sx = light.size
+        sy = light.size_y if light.shape in ('RECTANGLE', 'ELLIPSE') else light.size
+        if light.shape in ('SQUARE', 'RECTANGLE'):
+            pos = np.array([[-sx / 2, -sy / 2, 0], [sx / 2, -sy / 2, 0], [sx / 2, sy / 2, 0],
+                            [-sx / 2, sy / 2, 0]], np.float32).reshape(-1)
+            idx = np.array([0, 2, 1, 0, 3, 2], np.int32)  # winding normal -Z: the lit side
+            local_area = sx * sy
+        else:
+            n = 64
+            ang = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+            ring = np.stack([np.cos(ang) * sx / 2, np.sin(ang) * sy / 2, np.zeros(n)], -1)
+            pos = np.concatenate([[[0, 0, 0]], ring]).astype(np.float32).reshape(-1)
+            idx = np.array([[0, 1 + (i + 1) % n, 1 + i] for i in range(n)], np.int32).reshape(-1)
+            # The polygon's own area, so that the emitted power is exact for the mesh.
+            local_area = 0.5 * n * (sx / 2) * (sy / 2) * np.sin(2.0 * np.pi / n)
+        m = np.array(matrix)
+        scale_area = np.linalg.norm(np.cross(m[:3, 0], m[:3, 1]))
+        area = local_area * scale_area
+        if not area > 0.0:
+            return None
+        # Cycles (Blender 3.4) gives an area light of power P and area A the radiance P / (4 A),
+        # so that it emits pi/4 of its nominal power; matching Cycles is the contract.
+        radiance = tuple(c * light.energy / (4.0 * area) for c in color)
+        return pos, idx, radiance, True, matrix_rows(matrix)
+    if light.type == 'POINT':
+        r = max(light.shadow_soft_size, 1e-3)
+        pos, idx = _uv_sphere(r)
+        # Blender sizes a point light by its radius alone, whatever the object's scale.
+        m = np.array(matrix)
+        rot = m[:3, :3] / np.linalg.norm(m[:3, :3], axis=0)
+        placed = np.eye(4)
+        placed[:3, :3], placed[:3, 3] = rot, m[:3, 3]
+        radiance = tuple(c * light.energy / (4.0 * np.pi ** 2 * r * r) for c in color)
+        return pos, idx, radiance, False, [tuple(row) for row in placed]
+    return None
+
+
 class MeshData:
     """Triangulated arrays of one evaluated mesh, shared by all its instances."""
 
@@ -306,6 +366,7 @@ class Export:
         self.meshes = 0
         self.triangles = 0
         self.subdivided = 0
+        self.lights = 0
         self.mesh_indices = {}  # object (or instance) name -> engine mesh index
         self._render = depsgraph.mode == 'RENDER'
         self.velocities = set()
@@ -331,6 +392,9 @@ class Export:
     def _export_objects(self, depsgraph):
         for inst in depsgraph.object_instances:
             obj = inst.object
+            if obj.type == 'LIGHT':
+                self._export_light(inst)
+                continue
             if obj.type not in GEOMETRY_TYPES:
                 continue
             original = obj.original
@@ -365,6 +429,27 @@ class Export:
             self.meshes += 1
             self.triangles += data.triangles
             self.velocities.add(velocity)
+
+    def _export_light(self, inst):
+        original = inst.object.original
+        light = inst.object.data
+        built = light_mesh(light, inst.matrix_world)
+        if built is None:
+            self.warnings.append(f"Light '{original.name}': {light.type.lower()} lights are not "
+                                 "supported yet; it is left out")
+            return
+        pos, idx, radiance, one_sided, matrix = built
+        velocity = read_velocity(original)
+        mat = self.bridge.add_material(f"{original.name} (light)", (0.0, 0.0, 0.0), radiance)
+        try:
+            index = self.bridge.add_mesh(original.name, pos, idx, matrix, velocity,
+                                         self.reference_time, material_index=mat,
+                                         one_sided_emission=one_sided)
+        except _bridge.Error as e:
+            raise ExportError(f"Light '{original.name}': {e}") from None
+        self.mesh_indices[original.name] = index
+        self.lights += 1
+        self.velocities.add(velocity)
 
     def _export_cage(self, original, mod, name, matrix_world, velocity):
         key = ("cage", original.data.name_full, mod.name)

@@ -103,6 +103,8 @@ typedef struct rel_mesh_desc {
     double matrix_world[16];         /* row-major 4x4, world from object, invertible affine */
     double velocity[3];              /* fraction of c, |velocity| < 1 */
     double reference_time;           /* lab time of the pose */
+    int one_sided_emission;          /* 1: emits only to the front (the side the winding's normal
+                                        points to), like Blender's area lights */
 } rel_mesh_desc;
 
 /* Fills desc with an empty mesh: identity transform, at rest, reference time 0. */

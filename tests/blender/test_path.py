@@ -149,4 +149,61 @@ def test_mirror_and_glass_converge_to_cycles():
     assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
 
 
+def lamp_box(light_type):
+    """The diffuse box without its emissive quad, lit by a Blender light under the ceiling."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    bpy.data.objects.remove(bpy.data.objects["Lamp"])
+    data = bpy.data.lights.new("Light", light_type)
+    data.energy = 400.0 if light_type == 'AREA' else 300.0
+    data.color = (1.0, 0.9, 0.8)
+    if light_type == 'AREA':
+        data.shape, data.size, data.size_y = 'RECTANGLE', 3.0, 2.0
+    else:
+        data.shadow_soft_size = 0.3
+    light = bpy.data.objects.new("Light", data)
+    light.location = (0.5, 0.5, 4.5)
+    light.rotation_euler = (0.2, 0.1, 0.0)
+    light.scale = (1.2, 0.9, 1.0)
+    scene.collection.objects.link(light)
+    # Look down at the floor and the block, away from the light itself.
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
+    return scene
+
+
+def compare_with_cycles(scene, samples, label):
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', samples, 12
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
+    scene.render.engine = 'CYCLES'
+    c = scene.cycles
+    c.samples = samples
+    c.use_denoising = c.use_adaptive_sampling = False
+    c.max_bounces = c.diffuse_bounces = 12
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+
+    def blocks(img):
+        return img.reshape(6, 6, 8, 6, 3).mean(axis=(1, 3))
+    rel = np.abs(blocks(ours) - blocks(theirs)) / np.maximum(blocks(theirs), 1e-2)
+    mean_ours, mean_theirs = ours.mean(axis=(0, 1)), theirs.mean(axis=(0, 1))
+    print(f"{label}: mean ours {mean_ours}, Cycles {mean_theirs}; block relative difference "
+          f"median {np.median(rel):.3f}, 90th percentile {np.percentile(rel, 90):.3f}")
+    assert np.all(np.abs(mean_ours - mean_theirs) <= 0.03 * mean_theirs), (mean_ours, mean_theirs)
+    assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
+
+
+def test_area_light_converges_to_cycles():
+    """A rectangular area light (scaled, tilted), in Blender's watts, against Cycles."""
+    compare_with_cycles(lamp_box('AREA'), 1024, "area light")
+
+
+def test_point_light_converges_to_cycles():
+    """A point light with a radius, in Blender's watts, against Cycles."""
+    compare_with_cycles(lamp_box('POINT'), 1024, "point light")
+
+
 harness.run(globals())

@@ -106,7 +106,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         const rel_mesh *m = &scene->meshes[hit.mesh];
         const rel_material *mat = &scene->materials[m->material_indices[hit.prim]];
         const float *le = mat->emission;
-        if (le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f) {
+        if ((le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f) &&
+            (!m->one_sided_emission || rel_hit_front(m, &hit))) {
             double w = 1.0;
             if (nee && bounce > 0) {
                 /* Found by bouncing, but light sampling could have found it too. */
@@ -165,8 +166,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 int seen = rel_trace(&ic->group_tracers[hit.group], &shadow, &sh, &unused,
                                      traversals);
                 double tol = 1e-4 * (scene->groups[lt->group].rest.radius + 1.0);
+                const rel_mesh *lm = &scene->meshes[lt->mesh];
                 if (seen && sh.group == lt->group && sh.mesh == lt->mesh &&
-                    rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol) {
+                    rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol &&
+                    (!lm->one_sided_emission || rel_hit_front(lm, &sh))) {
                     const float *e = scene->materials[scene->meshes[lt->mesh]
                                                           .material_indices[lt->prim]].emission;
                     double w = power_heuristic(p_light, (wd / wsum) * cos_s / REL_PI);

@@ -29,6 +29,7 @@ typedef struct rel_mesh {
     rel_vec3 velocity;
     rel_vec3 anchor;           /* the object's origin in the world at reference_time */
     double reference_time;
+    int one_sided_emission;    /* emits only from the front */
     uint32_t group;            /* assigned by rel_scene_prepare */
 } rel_mesh;
 
