@@ -385,6 +385,37 @@ out:
     return result;
 }
 
+static PyObject *scene_add_distant_light(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {"name", "direction", "angle", "irradiance", "velocity", NULL};
+    const char *name;
+    PyObject *direction, *irradiance, *velocity;
+    double angle;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOdOO:add_distant_light", kwlist, &name,
+                                     &direction, &angle, &irradiance, &velocity))
+        return NULL;
+    rel_distant_light_desc d;
+    memset(&d, 0, sizeof d);
+    d.name = name;
+    d.angle = angle;
+    double e[3];
+    if (read_doubles(direction, d.direction, 3, "direction") != 0 ||
+        read_doubles(irradiance, e, 3, "irradiance") != 0 ||
+        read_doubles(velocity, d.velocity, 3, "velocity") != 0)
+        return NULL;
+    for (int i = 0; i < 3; i++)
+        d.irradiance[i] = (float)e[i];
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return NULL;
+    }
+    self->message[0] = '\0';
+    rel_result r = rel_scene_add_distant_light(self->scene, &d);
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    Py_RETURN_NONE;
+}
+
 static PyObject *scene_mesh_vertices(scene_object *self, PyObject *args)
 {
     unsigned int index;
@@ -652,6 +683,10 @@ static PyMethodDef scene_methods[] = {
      "reference_time, level, boundary, uv_interpolation, use_limit_surface, crease_edges=None, "
      "crease_values=None, vertex_creases=None, face_uvs=None, face_materials=None, "
      "material_index=0) -> index\nAdds a Catmull-Clark control cage; the engine refines it."},
+    {"add_distant_light", (PyCFunction)(void (*)(void))scene_add_distant_light,
+     METH_VARARGS | METH_KEYWORDS,
+     "add_distant_light(name, direction, angle, irradiance, velocity)\nAdds a light at infinity "
+     "(Blender's sun): direction towards it, angular diameter in radians, irradiance in W/m^2."},
     {"mesh_vertices", (PyCFunction)scene_mesh_vertices, METH_VARARGS,
      "mesh_vertices(index) -> bytes\nThe mesh's vertex positions (float32 x 3, object "
      "coordinates; refined ones for a subdivision surface)."},

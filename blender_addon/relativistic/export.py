@@ -433,6 +433,18 @@ class Export:
     def _export_light(self, inst):
         original = inst.object.original
         light = inst.object.data
+        if light.type == 'SUN':
+            # A sun shines along its local -Z: the light is towards +Z.
+            m = np.array(inst.matrix_world)
+            try:
+                self.bridge.add_distant_light(
+                    original.name, tuple(m[:3, 2]), max(light.angle, 1e-4),
+                    tuple(c * light.energy for c in tuple(light.color)[:3]),
+                    read_velocity(original))
+            except _bridge.Error as e:
+                raise ExportError(f"Light '{original.name}': {e}") from None
+            self.lights += 1
+            return
         built = light_mesh(light, inst.matrix_world)
         if built is None:
             self.warnings.append(f"Light '{original.name}': {light.type.lower()} lights are not "

@@ -167,6 +167,22 @@ REL_API void rel_subdiv_desc_default(rel_subdiv_desc *desc);
 REL_API rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *desc,
                                              uint32_t *out_mesh_index);
 
+/* A light at infinity, like Blender's sun: a disk on the sky of angular diameter `angle`
+ * around `direction` (towards the light, in the light's frame), giving `irradiance` on a surface
+ * facing it. The light's frame moves at `velocity` (fraction of c; zero: at rest in the lab), so
+ * a moving observer sees it aberrated and a moving light's direction is aberrated in the lab. */
+typedef struct rel_distant_light_desc {
+    const char *name;     /* used in messages; copied */
+    double direction[3];  /* towards the light, need not be unit */
+    double angle;         /* angular diameter, radians, in (0, pi) */
+    float irradiance[3];  /* W/m^2 per channel on a surface facing the light, >= 0 */
+    double velocity[3];
+} rel_distant_light_desc;
+
+/* Adds a distant light (copied). Rendered by the path tracer. */
+REL_API rel_result rel_scene_add_distant_light(rel_scene_t scene,
+                                               const rel_distant_light_desc *desc);
+
 /* Reads a mesh's vertex positions in object coordinates (the refined ones for a subdivision
  * surface). *count receives the vertex count; up to `capacity` vertices (3 floats each) are
  * copied into positions, which may be NULL to ask for the count only. */

@@ -206,4 +206,21 @@ def test_point_light_converges_to_cycles():
     compare_with_cycles(lamp_box('POINT'), 1024, "point light")
 
 
+def test_sun_converges_to_cycles():
+    """A sun (angle 5 degrees, strength in W/m^2) shining into an open box, against Cycles."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    for name in ("Lamp", "Ceiling"):
+        bpy.data.objects.remove(bpy.data.objects[name])
+    data = bpy.data.lights.new("Sun", 'SUN')
+    data.energy, data.angle, data.color = 3.0, 0.0873, (1.0, 0.95, 0.9)
+    sun = bpy.data.objects.new("Sun", data)
+    sun.rotation_euler = (0.35, -0.25, 0.0)
+    scene.collection.objects.link(sun)
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
+    compare_with_cycles(scene, 1024, "sun")
+
+
 harness.run(globals())

@@ -294,3 +294,61 @@ REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
     test_film_free(&a);
     test_film_free(&b);
 }
+
+/* A floor moving at 0.7c under a sun at rest in the lab: the sun's disk is aberrated in the
+ * floor's frame. Sampling the disk in the sun's frame and carrying the density across (with the
+ * solid-angle Jacobian) converges to what bouncing alone finds. */
+static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    uint32_t floor_mat;
+    rel_material_desc fm = {"floor", {0.8f, 0.8f, 0.8f}, {0, 0, 0}, {0.0f, 0.0f, 0.0f},
+                            {0.0f, 0.0f, 0.0f}, 1.45f};
+    rel_scene_add_material(scene, &fm, &floor_mat);
+    const double floor_v[3] = {0.7, 0.0, 0.0}, floor_c[3] = {0, 0, -10};
+    r = add_square(scene, "Floor", floor_c, 40.0, 0, floor_mat, floor_v);
+    rel_distant_light_desc sun = {"Sun", {0.3, 0.2, 1.0}, 0.5, {5.0f, 5.0f, 5.0f}, {0, 0, 0}};
+    if (r == REL_OK)
+        r = rel_scene_add_distant_light(scene, &sun);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    cam.observation_time = 10.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 2;
+    rd.light_sampling = light_sampling;
+    rd.seed = light_sampling ? 3u : 5u;
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+REL_TEST(path, sun_sampling_on_a_moving_floor)
+{
+    test_film a, b;
+    test_film_alloc(&a, 24, 18);
+    test_film_alloc(&b, 24, 18);
+    CHECK(sun_scene(1, 64, &a) == REL_OK);
+    CHECK(sun_scene(0, 8192, &b) == REL_OK);
+    double ma = 0.0, mb = 0.0;
+    for (size_t i = 0; i < 24 * 18; i++) {
+        ma += a.film.rgba[4 * i] / (24.0 * 18.0);
+        mb += b.film.rgba[4 * i] / (24.0 * 18.0);
+    }
+    /* At rest the floor would be E rho / pi cos(theta) = 5 * 0.8 / pi * 0.937 = 1.19; the
+     * aberrated sun gives a different value, the same with either sampling. */
+    fprintf(stderr, "moving floor under the sun: light sampling %.4f, bouncing %.4f\n", ma, mb);
+    CHECK(mb > 0.1);
+    CHECK(fabs(ma - mb) <= 0.03 * mb);
+    test_film_free(&a);
+    test_film_free(&b);
+}

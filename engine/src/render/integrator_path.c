@@ -70,6 +70,49 @@ static double light_pdf(double select_prob, double area, rel_vec3 light_normal, 
     return select_prob * r2 / (area * cos_y) * stretch_es * stretch_es;
 }
 
+/* A backward-ray direction of a source frame (given by its boost to the lab) in a distant
+ * light's frame; *stretch receives the scale of the map. */
+static rel_vec3 to_light_frame(const rel_boost *lab_from_source, const rel_distant_light *l,
+                               rel_vec3 d, double *stretch)
+{
+    double s1, s2;
+    if (!lab_from_source) { /* the classical snapshot: no aberration */
+        *stretch = 1.0;
+        return d;
+    }
+    rel_vec3 d_lab = rel_boost_backward_dir(lab_from_source, d, &s1);
+    rel_vec3 r = rel_boost_backward_dir(&l->frame, d_lab, &s2);
+    *stretch = s1 * s2;
+    return r;
+}
+
+/* The light-sampling density, in the source frame, of a direction inside a distant light's
+ * disk: uniform over the disk's solid angle in the light's frame, times the Jacobian. */
+static double distant_pdf(const rel_distant_light *l, uint32_t count, double stretch_source_light)
+{
+    double cone = 2.0 * REL_PI * (1.0 - l->cos_half);
+    return 1.0 / (count * cone * stretch_source_light * stretch_source_light);
+}
+
+/* Radiance from the distant lights seen along an escaping ray, with its MIS weight. */
+static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_source,
+                        rel_vec3 dir, double prev_bsdf_pdf, const double beta[3], double L[3])
+{
+    const struct rel_scene_s *scene = ic->scene;
+    for (uint32_t i = 0; i < scene->distant_count; i++) {
+        const rel_distant_light *l = &scene->distant[i];
+        double st;
+        rel_vec3 dl = to_light_frame(lab_from_source, l, dir, &st);
+        if (rel_v3_dot(dl, l->axis) < l->cos_half)
+            continue;
+        double w = 1.0;
+        if (ic->desc->light_sampling && !isinf(prev_bsdf_pdf))
+            w = power_heuristic(prev_bsdf_pdf, distant_pdf(l, scene->distant_count, st));
+        for (int c = 0; c < 3; c++)
+            L[c] += beta[c] * w * l->radiance[c];
+    }
+}
+
 void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
                      float rgba[4], rel_sample_passes *passes, uint64_t *traversals)
 {
@@ -101,6 +144,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             }
             for (int c = 0; c < 3; c++)
                 L[c] += beta[c] * d->background[c];
+            /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
+            if (bounce > 0)
+                add_distant(ic, classical ? NULL : &tracer->lab_from_source, ray.dir,
+                            prev_bsdf_pdf, beta, L);
             break;
         }
         const rel_mesh *m = &scene->meshes[hit.mesh];
@@ -175,6 +222,40 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                     double w = power_heuristic(p_light, (wd / wsum) * cos_s / REL_PI);
                     for (int c = 0; c < 3; c++)
                         L[c] += beta[c] * (kd[c] / REL_PI) * cos_s * e[c] / p_light * w;
+                }
+            }
+        }
+
+        if (d->light_sampling && wd > 0.0 && scene->distant_count > 0) {
+            /* Next-event estimation of a distant light: a direction in its disk, uniform in its
+             * own frame, aberrated into the surface's frame; visible if the ray escapes. */
+            uint32_t li = (uint32_t)(rel_rng_unit(rng) * scene->distant_count);
+            li = li < scene->distant_count ? li : scene->distant_count - 1;
+            const rel_distant_light *l = &scene->distant[li];
+            double cz = 1.0 - rel_rng_unit(rng) * (1.0 - l->cos_half);
+            double sz = sqrt(fmax(0.0, 1.0 - cz * cz)), phi = 2.0 * REL_PI * rel_rng_unit(rng);
+            rel_vec3 a = l->axis;
+            rel_vec3 t = fabs(a.x) < 0.9 ? rel_v3(1, 0, 0) : rel_v3(0, 1, 0);
+            rel_vec3 b1 = rel_v3_normalize(rel_v3_cross(a, t)), b2 = rel_v3_cross(a, b1);
+            rel_vec3 dl = rel_v3_add(rel_v3_scale(a, cz), rel_v3_add(rel_v3_scale(b1, sz * cos(phi)),
+                                                                     rel_v3_scale(b2, sz * sin(phi))));
+            double s1 = 1.0, s2 = 1.0;
+            rel_vec3 d_s = dl;
+            if (!classical) {
+                rel_vec3 d_lab = rel_boost_backward_dir(&l->lab_from, dl, &s1);
+                d_s = rel_boost_backward_dir(&scene->groups[hit.group].frame.boost, d_lab, &s2);
+            }
+            double cos_s = rel_v3_dot(ns, d_s);
+            if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0) {
+                /* The map light -> surface has stretch s1 s2, so surface -> light 1 / (s1 s2). */
+                double p_light = distant_pdf(l, scene->distant_count, 1.0 / (s1 * s2));
+                rel_ray shadow = {origin, d_s, 0.0, INFINITY};
+                rel_hit sh;
+                double unused;
+                if (!rel_trace(&ic->group_tracers[hit.group], &shadow, &sh, &unused, traversals)) {
+                    double w = power_heuristic(p_light, (wd / wsum) * cos_s / REL_PI);
+                    for (int c = 0; c < 3; c++)
+                        L[c] += beta[c] * (kd[c] / REL_PI) * cos_s * l->radiance[c] / p_light * w;
                 }
             }
         }

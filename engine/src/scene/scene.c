@@ -88,6 +88,9 @@ void rel_scene_destroy(rel_scene_t scene)
     free(scene->materials);
     for (uint32_t i = 0; i < scene->mesh_count; i++)
         mesh_release(&scene->meshes[i]);
+    for (uint32_t i = 0; i < scene->distant_count; i++)
+        free(scene->distant[i].name);
+    free(scene->distant);
     free(scene->meshes);
     free(scene);
 }
@@ -621,5 +624,52 @@ rel_result rel_scene_get_mesh_vertices(rel_scene_t scene, uint32_t mesh_index, f
         size_t n = capacity < m->vertex_count ? capacity : m->vertex_count;
         memcpy(positions, m->positions, n * 3 * sizeof(float));
     }
+    return REL_OK;
+}
+
+rel_result rel_scene_add_distant_light(rel_scene_t scene, const rel_distant_light_desc *d)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!d)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_scene_add_distant_light: desc is NULL");
+    const char *name = d->name ? d->name : "(unnamed)";
+    rel_vec3 dir = rel_v3(d->direction[0], d->direction[1], d->direction[2]);
+    rel_vec3 v = rel_v3(d->velocity[0], d->velocity[1], d->velocity[2]);
+    if (!rel_v3_is_finite(dir) || !(rel_v3_length(dir) > 0.0))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "light '%s': the direction must be finite and non-zero", name);
+    if (!(d->angle > 0.0 && d->angle < REL_PI))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "light '%s': the angle must be in (0, pi) radians (got %g)", name,
+                          d->angle);
+    for (int c = 0; c < 3; c++)
+        if (!(d->irradiance[c] >= 0.0f) || !isfinite(d->irradiance[c]))
+            return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                              "light '%s': irradiance must be finite and >= 0", name);
+    if (!rel_v3_is_finite(v))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE, "light '%s': velocity is not finite", name);
+    if (!(rel_v3_length(v) < 1.0))
+        return rel_report(ctx, REL_ERROR_SUPERLUMINAL,
+                          "light '%s': speed %.17g c is not below the speed of light", name,
+                          rel_v3_length(v));
+    if (grow((void **)&scene->distant, &scene->distant_capacity, scene->distant_count,
+             sizeof(rel_distant_light)))
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "light '%s': out of memory", name);
+    rel_distant_light *l = &scene->distant[scene->distant_count];
+    l->name = dup_name(d->name);
+    if (!l->name)
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "light '%s': out of memory", name);
+    rel_boost_init(&l->frame, rel_v3(v.x + 0.0, v.y + 0.0, v.z + 0.0));
+    rel_boost_init(&l->lab_from, rel_v3(-v.x + 0.0, -v.y + 0.0, -v.z + 0.0));
+    l->axis = rel_v3_normalize(dir);
+    double half = 0.5 * d->angle, s = sin(half);
+    l->cos_half = cos(half);
+    /* A disk of half-angle a and radiance L gives E = L pi sin^2(a) on a surface facing it. */
+    for (int c = 0; c < 3; c++)
+        l->radiance[c] = (float)(d->irradiance[c] / (REL_PI * s * s));
+    scene->distant_count++;
     return REL_OK;
 }

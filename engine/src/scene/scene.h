@@ -52,8 +52,19 @@ typedef struct rel_group {
     int classical_built;
 } rel_group;
 
+typedef struct rel_distant_light {
+    char *name;
+    rel_boost frame;       /* the light's frame: the boost by its velocity */
+    rel_boost lab_from;    /* the boost by minus its velocity: light frame to lab */
+    rel_vec3 axis;         /* unit direction towards the light, in its frame */
+    double cos_half;       /* cosine of half the angular diameter */
+    float radiance[3];     /* radiance of the disk */
+} rel_distant_light;
+
 struct rel_scene_s {
     rel_context_t ctx;
+    rel_distant_light *distant;
+    uint32_t distant_count, distant_capacity;
     rel_material *materials;
     uint32_t material_count, material_capacity;
     rel_mesh *meshes;
