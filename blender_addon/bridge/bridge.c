@@ -190,16 +190,19 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
 {
     static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
                              "reference_time", "corner_normals", "corner_uvs",
-                             "material_indices", "material_index", "one_sided_emission", NULL};
+                             "material_indices", "material_index", "one_sided_emission",
+                             "spot", NULL};
     const char *name;
     PyObject *positions, *indices, *matrix, *velocity;
     PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None;
     double reference_time;
     unsigned int material_index = 0;
     int one_sided = 0;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOIp:add_mesh", kwlist, &name,
+    PyObject *spot = Py_None;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOIpO:add_mesh", kwlist, &name,
                                      &positions, &indices, &matrix, &velocity, &reference_time,
-                                     &normals, &uvs, &materials, &material_index, &one_sided))
+                                     &normals, &uvs, &materials, &material_index, &one_sided,
+                                     &spot))
         return NULL;
     rel_mesh_desc d;
     rel_mesh_desc_default(&d);
@@ -210,6 +213,16 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
         read_doubles(velocity, d.velocity, 3, "velocity") != 0)
         return NULL;
+    if (spot != Py_None) {
+        /* (axis x, y, z, cos of half the cone, smooth) */
+        double sp[5];
+        if (read_doubles(spot, sp, 5, "spot") != 0)
+            return NULL;
+        d.spot = 1;
+        memcpy(d.spot_axis, sp, sizeof d.spot_axis);
+        d.spot_cos_half = sp[3];
+        d.spot_smooth = sp[4];
+    }
     Py_buffer pv = {0}, iv = {0}, nv = {0}, uv = {0}, mv = {0};
     int have_p = 0, have_i = 0, have_n = 0, have_u = 0, have_m = 0;
     PyObject *result = NULL;

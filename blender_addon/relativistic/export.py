@@ -198,7 +198,7 @@ def light_mesh(light, matrix):
         # so that it emits pi/4 of its nominal power; matching Cycles is the contract.
         radiance = tuple(c * light.energy / (4.0 * area) for c in color)
         return pos, idx, radiance, True, matrix_rows(matrix)
-    if light.type == 'POINT':
+    if light.type in ('POINT', 'SPOT'):
         r = max(light.shadow_soft_size, 1e-3)
         pos, idx = _uv_sphere(r)
         # Blender sizes a point light by its radius alone, whatever the object's scale.
@@ -209,6 +209,14 @@ def light_mesh(light, matrix):
         radiance = tuple(c * light.energy / (4.0 * np.pi ** 2 * r * r) for c in color)
         return pos, idx, radiance, False, [tuple(row) for row in placed]
     return None
+
+
+def spot_shape(light):
+    """A spot light's cone for the engine: (axis in object coordinates, cos of half the cone,
+    smooth), as Cycles shapes it: no light outside the cone, the cosine of the angle inside,
+    faded by smoothstep over the blend."""
+    cos_half = float(np.cos(0.5 * light.spot_size))
+    return (0.0, 0.0, -1.0, cos_half, (1.0 - cos_half) * light.spot_blend)
 
 
 class MeshData:
@@ -456,7 +464,8 @@ class Export:
         try:
             index = self.bridge.add_mesh(original.name, pos, idx, matrix, velocity,
                                          self.reference_time, material_index=mat,
-                                         one_sided_emission=one_sided)
+                                         one_sided_emission=one_sided,
+                                         spot=spot_shape(light) if light.type == 'SPOT' else None)
         except _bridge.Error as e:
             raise ExportError(f"Light '{original.name}': {e}") from None
         self.mesh_indices[original.name] = index

@@ -105,6 +105,10 @@ typedef struct rel_mesh_desc {
     double reference_time;           /* lab time of the pose */
     int one_sided_emission;          /* 1: emits only to the front (the side the winding's normal
                                         points to), like Blender's area lights */
+    int spot;                        /* 1: emission shaped like Blender's spot light */
+    double spot_axis[3];             /* object coordinates: the direction the spot shines */
+    double spot_cos_half;            /* cosine of half the cone angle */
+    double spot_smooth;              /* (1 - spot_cos_half) times Blender's spot blend */
 } rel_mesh_desc;
 
 /* Fills desc with an empty mesh: identity transform, at rest, reference time 0. */

@@ -162,6 +162,8 @@ def lamp_box(light_type):
         data.shape, data.size, data.size_y = 'RECTANGLE', 3.0, 2.0
     else:
         data.shadow_soft_size = 0.3
+    if light_type == 'SPOT':
+        data.energy, data.spot_size, data.spot_blend = 800.0, 1.2, 0.3
     light = bpy.data.objects.new("Light", data)
     light.location = (0.5, 0.5, 4.5)
     light.rotation_euler = (0.2, 0.1, 0.0)
@@ -204,6 +206,11 @@ def test_area_light_converges_to_cycles():
 def test_point_light_converges_to_cycles():
     """A point light with a radius, in Blender's watts, against Cycles."""
     compare_with_cycles(lamp_box('POINT'), 1024, "point light")
+
+
+def test_spot_light_converges_to_cycles():
+    """A spot light (cone and blend) pointing down, against Cycles."""
+    compare_with_cycles(lamp_box('SPOT'), 1024, "spot light")
 
 
 def test_sun_converges_to_cycles():

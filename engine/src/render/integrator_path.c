@@ -70,6 +70,23 @@ static double light_pdf(double select_prob, double area, rel_vec3 light_normal, 
     return select_prob * r2 / (area * cos_y) * stretch_es * stretch_es;
 }
 
+/* How much of its emission a mesh sends along `emitted` (a unit direction in its rest frame,
+ * away from it): 1, or the spot cone's attenuation as Cycles computes it. */
+static double emission_factor(const rel_mesh *m, rel_vec3 emitted)
+{
+    if (!m->spot)
+        return 1.0;
+    double att = rel_v3_dot(emitted, m->spot_axis);
+    if (att <= m->spot_cos_half)
+        return 0.0;
+    double t = att - m->spot_cos_half;
+    if (t < m->spot_smooth && m->spot_smooth > 0.0) {
+        double x = t / m->spot_smooth;
+        att *= x * x * (3.0 - 2.0 * x);
+    }
+    return att;
+}
+
 /* A backward-ray direction of a source frame (given by its boost to the lab) in a distant
  * light's frame; *stretch receives the scale of the map. */
 static rel_vec3 to_light_frame(const rel_boost *lab_from_source, const rel_distant_light *l,
@@ -169,6 +186,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                                            x_e.x, hit.event_group.x, 1.0 / hit.stretch);
                 w = isinf(prev_bsdf_pdf) ? 1.0 : power_heuristic(prev_bsdf_pdf, p_light);
             }
+            w *= emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
             for (int c = 0; c < 3; c++)
                 L[c] += beta[c] * w * le[c];
         }
@@ -220,6 +238,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                     const float *e = scene->materials[scene->meshes[lt->mesh]
                                                           .material_indices[lt->prim]].emission;
                     double w = power_heuristic(p_light, (wd / wsum) * cos_s / REL_PI);
+                    w *= emission_factor(lm, rel_v3_scale(d_e, -1.0));
                     for (int c = 0; c < 3; c++)
                         L[c] += beta[c] * (kd[c] / REL_PI) * cos_s * e[c] / p_light * w;
                 }

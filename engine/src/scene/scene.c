@@ -319,6 +319,24 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
     for (size_t i = 0; i < d->triangle_count; i++)
         m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
     m.one_sided_emission = d->one_sided_emission != 0;
+    if (d->spot) {
+        double lin[3][3], nrm[3][3];
+        split_transform(d->matrix_world, lin, nrm);
+        rel_vec3 a = rel_v3(d->spot_axis[0], d->spot_axis[1], d->spot_axis[2]);
+        rel_vec3 w = rel_v3(lin[0][0] * a.x + lin[0][1] * a.y + lin[0][2] * a.z,
+                            lin[1][0] * a.x + lin[1][1] * a.y + lin[1][2] * a.z,
+                            lin[2][0] * a.x + lin[2][1] * a.y + lin[2][2] * a.z);
+        if (!rel_v3_is_finite(w) || !(rel_v3_length(w) > 0.0) || !isfinite(d->spot_cos_half) ||
+            !(d->spot_smooth >= 0.0) || !isfinite(d->spot_smooth)) {
+            mesh_release(&m);
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "mesh '%s': the spot axis, angle or blend is not valid", name);
+        }
+        m.spot = 1;
+        m.spot_axis = rel_v3_normalize(w);
+        m.spot_cos_half = d->spot_cos_half;
+        m.spot_smooth = d->spot_smooth;
+    }
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }
 

@@ -30,6 +30,9 @@ typedef struct rel_mesh {
     rel_vec3 anchor;           /* the object's origin in the world at reference_time */
     double reference_time;
     int one_sided_emission;    /* emits only from the front */
+    int spot;                  /* emission shaped by a spot cone */
+    rel_vec3 spot_axis;        /* unit, world axes */
+    double spot_cos_half, spot_smooth;
     uint32_t group;            /* assigned by rel_scene_prepare */
 } rel_mesh;
 
