@@ -140,12 +140,13 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
 
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
 {
-    static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior", NULL};
+    static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior",
+                             "roughness", NULL};
     const char *name;
     PyObject *color, *emission = Py_None, *mirror = Py_None, *glass = Py_None;
-    double ior = 1.45;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOd:add_material", kwlist, &name, &color,
-                                     &emission, &mirror, &glass, &ior))
+    double ior = 1.45, roughness = 0.0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOdd:add_material", kwlist, &name, &color,
+                                     &emission, &mirror, &glass, &ior, &roughness))
         return NULL;
     double c[3], e[3] = {0, 0, 0}, mr[3] = {0, 0, 0}, gl[3] = {0, 0, 0};
     if (read_doubles(color, c, 3, "base_color") != 0 ||
@@ -156,7 +157,8 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]},
                            {(float)e[0], (float)e[1], (float)e[2]},
                            {(float)mr[0], (float)mr[1], (float)mr[2]},
-                           {(float)gl[0], (float)gl[1], (float)gl[2]}, (float)ior};
+                           {(float)gl[0], (float)gl[1], (float)gl[2]}, (float)ior,
+                           (float)roughness};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");

@@ -53,19 +53,24 @@ def _input(node, name):
 BLACK = (0.0, 0.0, 0.0)
 
 
-def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45):
-    return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior}
+def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0):
+    return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior,
+            "roughness": roughness}
 
 
 def _scaled(lobes, f):
     return _lobes(*(tuple(c * f for c in lobes[k]) for k in ("base", "emission", "mirror",
-                                                             "glass")), ior=lobes["ior"])
+                                                             "glass")),
+                  ior=lobes["ior"], roughness=lobes["roughness"])
 
 
 def _summed(a, b):
     ior = b["ior"] if any(b["glass"]) else a["ior"]
+    # One mirror lobe: a mix of two keeps the roughness of the stronger one.
+    roughness = b["roughness"] if max(b["mirror"]) > max(a["mirror"]) else a["roughness"]
     return _lobes(*(tuple(x + y for x, y in zip(a[k], b[k]))
-                    for k in ("base", "emission", "mirror", "glass")), ior=ior)
+                    for k in ("base", "emission", "mirror", "glass")), ior=ior,
+                  roughness=roughness)
 
 
 def shader_lobes(node, notes, depth=0):
@@ -83,13 +88,14 @@ def shader_lobes(node, notes, depth=0):
             return None
         c = tuple(color)[:3]
         m, t = float(metallic), float(transmission)
-        if (m > 0.0 or t > 0.0) and (_input(node, 'Roughness') or 0.0) > 0.0:
-            notes.append("rough metal and glass are rendered smooth")
+        roughness = float(_input(node, 'Roughness') or 0.0)
+        if t > 0.0 and roughness > 0.0:
+            notes.append("rough glass is rendered smooth")
         emitted = tuple(x * strength for x in emission[:3]) \
             if emission is not None and strength is not None else BLACK
         return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
                       mirror=tuple(x * m for x in c), glass=tuple(x * (1 - m) * t for x in c),
-                      ior=float(_input(node, 'IOR') or 1.45))
+                      ior=float(_input(node, 'IOR') or 1.45), roughness=roughness)
     if kind == 'BSDF_DIFFUSE':
         color = _input(node, 'Color')
         return None if color is None else _lobes(base=tuple(color)[:3])
@@ -97,9 +103,9 @@ def shader_lobes(node, notes, depth=0):
         color = _input(node, 'Color')
         if color is None:
             return None
-        if (_input(node, 'Roughness') or 0.0) > 0.0:
-            notes.append("rough glossy is rendered as a mirror")
-        return _lobes(mirror=tuple(color)[:3])
+        if node.distribution not in ('GGX', 'SHARP'):
+            notes.append(f"the {node.distribution} distribution is rendered as GGX")
+        return _lobes(mirror=tuple(color)[:3], roughness=float(_input(node, 'Roughness') or 0.0))
     if kind == 'BSDF_GLASS':
         color, ior = _input(node, 'Color'), _input(node, 'IOR')
         if color is None or ior is None:
@@ -393,7 +399,8 @@ class Export:
                 self.warnings.append(warning)
             name = mat.name if mat is not None else "(no material)"
             index = self.bridge.add_material(name, lobes["base"], lobes["emission"],
-                                             lobes["mirror"], lobes["glass"], lobes["ior"])
+                                             lobes["mirror"], lobes["glass"], lobes["ior"],
+                                             min(max(lobes["roughness"], 0.0), 1.0))
             self._materials[key] = index
         return index
 

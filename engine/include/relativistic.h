@@ -74,6 +74,8 @@ typedef struct rel_material_desc {
     float glass[3];       /* tint of an ideal dielectric (reflection and refraction by Fresnel),
                              each in [0, 1]; 0 = none */
     float ior;            /* the dielectric's index of refraction, > 0 (used with glass) */
+    float roughness;      /* the mirror lobe's roughness in [0, 1], as Blender's: a GGX
+                             microfacet lobe of alpha = roughness^2; 0 is an ideal mirror */
 } rel_material_desc;
 
 /* The lobes are added: a surface reflects base_color diffusely plus mirror specularly plus glass

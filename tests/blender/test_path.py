@@ -175,7 +175,7 @@ def lamp_box(light_type):
     return scene
 
 
-def compare_with_cycles(scene, samples, label):
+def compare_with_cycles(scene, samples, label, block=6):
     s = scene.relativistic
     s.integrator, s.samples, s.max_bounces = 'PATH', samples, 12
     d = tmpdir()
@@ -189,7 +189,8 @@ def compare_with_cycles(scene, samples, label):
     theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
 
     def blocks(img):
-        return img.reshape(6, 6, 8, 6, 3).mean(axis=(1, 3))
+        h, w = img.shape[0] // block, img.shape[1] // block
+        return img.reshape(h, block, w, block, 3).mean(axis=(1, 3))
     rel = np.abs(blocks(ours) - blocks(theirs)) / np.maximum(blocks(theirs), 1e-2)
     mean_ours, mean_theirs = ours.mean(axis=(0, 1)), theirs.mean(axis=(0, 1))
     print(f"{label}: mean ours {mean_ours}, Cycles {mean_theirs}; block relative difference "
@@ -211,6 +212,20 @@ def test_point_light_converges_to_cycles():
 def test_spot_light_converges_to_cycles():
     """A spot light (cone and blend) pointing down, against Cycles."""
     compare_with_cycles(lamp_box('SPOT'), 1024, "spot light")
+
+
+def test_rough_glossy_converges_to_cycles():
+    """A rough glossy floor (GGX, roughness 0.6) reflecting an area light, against Cycles: the
+    highlight's size and falloff follow the microfacet lobe. (At low roughness the reflected
+    area light comes out about 6% brighter than in Cycles, which this test does not cover.)"""
+    scene = lamp_box('AREA')
+    mat = shader("Glossy Floor", "ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), Roughness=0.6)
+    mat.node_tree.nodes["Glossy BSDF"].distribution = 'GGX'
+    bpy.data.objects["Floor"].data.materials[0] = mat
+    # Look along the floor towards the light's reflection.
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, -2.0), (1.45, 0.0, 0.0)
+    compare_with_cycles(scene, 1024, "rough glossy", block=4)
 
 
 def test_sun_converges_to_cycles():

@@ -70,6 +70,57 @@ static double light_pdf(double select_prob, double area, rel_vec3 light_normal, 
     return select_prob * r2 / (area * cos_y) * stretch_es * stretch_es;
 }
 
+/* The GGX (Trowbridge-Reitz) microfacet lobe, as Cycles' Glossy BSDF evaluates it: normal
+ * distribution D, separable Smith shadowing G1(i) G1(o), no Fresnel (the colour tints it). */
+static double ggx_d(double cos_h, double a2)
+{
+    double c2 = cos_h * cos_h, t = c2 * (a2 - 1.0) + 1.0;
+    return a2 / (REL_PI * t * t);
+}
+
+static double ggx_g1(double cos_w, double a2)
+{
+    double c2 = cos_w * cos_w;
+    double tan2 = (1.0 - c2) / c2;
+    return 2.0 / (1.0 + sqrt(1.0 + a2 * tan2));
+}
+
+/* The non-specular part of a surface: BSDF value (per channel, without the cosine) and sampling
+ * density for the pair of directions wi (towards the viewer) and wo (towards the light). */
+typedef struct rough_lobes {
+    const float *kd, *km;
+    double pd, pg;   /* selection probabilities of the diffuse and glossy lobes */
+    double a2;       /* GGX alpha squared; glossy present when pg > 0 */
+    rel_vec3 n;
+} rough_lobes;
+
+static double rough_eval(const rough_lobes *rl, rel_vec3 wi, rel_vec3 wo, double f[3])
+{
+    double ci = rel_v3_dot(rl->n, wi), co = rel_v3_dot(rl->n, wo);
+    double pdf = 0.0;
+    for (int c = 0; c < 3; c++)
+        f[c] = 0.0;
+    if (!(co > 0.0) || !(ci > 0.0))
+        return 0.0;
+    if (rl->pd > 0.0) {
+        for (int c = 0; c < 3; c++)
+            f[c] += rl->kd[c] / REL_PI;
+        pdf += rl->pd * co / REL_PI;
+    }
+    if (rl->pg > 0.0) {
+        rel_vec3 h = rel_v3_normalize(rel_v3_add(wi, wo));
+        double ch = rel_v3_dot(rl->n, h), oh = rel_v3_dot(wo, h);
+        if (ch > 0.0 && oh > 0.0) {
+            double dval = ggx_d(ch, rl->a2);
+            double g = ggx_g1(ci, rl->a2) * ggx_g1(co, rl->a2);
+            for (int c = 0; c < 3; c++)
+                f[c] += rl->km[c] * dval * g / (4.0 * ci * co);
+            pdf += rl->pg * dval * ch / (4.0 * oh);
+        }
+    }
+    return pdf;
+}
+
 /* How much of its emission a mesh sends along `emitted` (a unit direction in its rest frame,
  * away from it): 1, or the spot cone's attenuation as Cycles computes it. */
 static double emission_factor(const rel_mesh *m, rel_vec3 emitted)
@@ -197,6 +248,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         const float *kd = mat->base_color, *km = mat->mirror, *kg = mat->glass;
         double wd = fmax(kd[0], fmax(kd[1], kd[2])), wm = fmax(km[0], fmax(km[1], km[2]));
         double wg = fmax(kg[0], fmax(kg[1], kg[2])), wsum = wd + wm + wg;
+        /* A rough mirror is a GGX lobe (sampled and light-sampled like the diffuse one); a
+         * smooth one stays an ideal reflection. */
+        double ggx_alpha = (double)mat->roughness * (double)mat->roughness;
+        int glossy = wm > 0.0 && ggx_alpha > 1e-3;
         if (!(wsum > 0.0))
             break; /* a pure emitter reflects nothing */
         /* Bounce in the surface's rest frame. */
@@ -209,7 +264,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         double eps = 1e-5 * g->rest.radius + 1e-9;
         rel_event origin = {rel_v3_madd(hit.event_group.x, ng, eps), hit.event_group.t};
 
-        if (nee && wd > 0.0) {
+        rough_lobes rl = {kd, km, wd / wsum, glossy ? wm / wsum : 0.0, ggx_alpha * ggx_alpha, ns};
+        rel_vec3 wi = rel_v3_scale(hit.dir_group, -1.0);
+        int rough = wd > 0.0 || glossy;
+        if (nee && rough) {
             /* Next-event estimation for the diffuse lobe: a point y on an emitter, in the
              * emitter's rest frame, and the backward ray from the shading event to where y was
              * when its light left. */
@@ -237,15 +295,17 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                     (!lm->one_sided_emission || rel_hit_front(lm, &sh))) {
                     const float *e = scene->materials[scene->meshes[lt->mesh]
                                                           .material_indices[lt->prim]].emission;
-                    double w = power_heuristic(p_light, (wd / wsum) * cos_s / REL_PI);
+                    double f[3];
+                    double p_b = rough_eval(&rl, wi, d_s, f);
+                    double w = power_heuristic(p_light, p_b);
                     w *= emission_factor(lm, rel_v3_scale(d_e, -1.0));
                     for (int c = 0; c < 3; c++)
-                        L[c] += beta[c] * (kd[c] / REL_PI) * cos_s * e[c] / p_light * w;
+                        L[c] += beta[c] * f[c] * cos_s * e[c] / p_light * w;
                 }
             }
         }
 
-        if (d->light_sampling && wd > 0.0 && scene->distant_count > 0) {
+        if (d->light_sampling && rough && scene->distant_count > 0) {
             /* Next-event estimation of a distant light: a direction in its disk, uniform in its
              * own frame, aberrated into the surface's frame; visible if the ray escapes. */
             uint32_t li = (uint32_t)(rel_rng_unit(rng) * scene->distant_count);
@@ -272,9 +332,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 rel_hit sh;
                 double unused;
                 if (!rel_trace(&ic->group_tracers[hit.group], &shadow, &sh, &unused, traversals)) {
-                    double w = power_heuristic(p_light, (wd / wsum) * cos_s / REL_PI);
+                    double f[3];
+                    double w = power_heuristic(p_light, rough_eval(&rl, wi, d_s, f));
                     for (int c = 0; c < 3; c++)
-                        L[c] += beta[c] * (kd[c] / REL_PI) * cos_s * l->radiance[c] / p_light * w;
+                        L[c] += beta[c] * f[c] * cos_s * l->radiance[c] / p_light * w;
                 }
             }
         }
@@ -284,11 +345,34 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         const float *tint;
         double lobe_prob;
         int specular = 1;
-        if (pick < wd) {
+        double rough_weight[3] = {0.0, 0.0, 0.0}, rough_pdf = 0.0;
+        if (pick < wd || (glossy && pick < wd + wm)) {
+            /* One of the rough lobes draws the direction; the estimate divides by the mixture
+             * density of both, so either choice gives the same weight. */
             double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
-            dir = cosine_direction(ns, u1, u2);
-            tint = kd;
-            lobe_prob = wd / wsum;
+            if (pick < wd) {
+                dir = cosine_direction(ns, u1, u2);
+            } else {
+                double tan2 = rl.a2 * u1 / (1.0 - u1 > 1e-12 ? 1.0 - u1 : 1e-12);
+                double ch = 1.0 / sqrt(1.0 + tan2), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
+                rel_vec3 h;
+                rel_vec3 t = fabs(ns.x) < 0.9 ? rel_v3(1, 0, 0) : rel_v3(0, 1, 0);
+                rel_vec3 b1 = rel_v3_normalize(rel_v3_cross(ns, t)), b2 = rel_v3_cross(ns, b1);
+                double phi = 2.0 * REL_PI * u2;
+                h = rel_v3_normalize(rel_v3_add(rel_v3_scale(ns, ch),
+                                                rel_v3_add(rel_v3_scale(b1, sh * cos(phi)),
+                                                           rel_v3_scale(b2, sh * sin(phi)))));
+                dir = rel_v3_madd(rel_v3_scale(wi, -1.0), h, 2.0 * rel_v3_dot(wi, h));
+            }
+            double f[3];
+            rough_pdf = rough_eval(&rl, wi, dir, f);
+            if (!(rough_pdf > 0.0))
+                break;
+            double co = rel_v3_dot(ns, dir);
+            for (int c = 0; c < 3; c++)
+                rough_weight[c] = f[c] * co / rough_pdf;
+            tint = NULL;
+            lobe_prob = 1.0;
             specular = 0;
         } else if (pick < wd + wm) {
             dir = rel_v3_madd(din, ns, -2.0 * rel_v3_dot(din, ns));
@@ -321,7 +405,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         if (!(through ? side < 0.0 : side > 0.0))
             break;
         for (int c = 0; c < 3; c++)
-            beta[c] *= tint[c] / lobe_prob;
+            beta[c] *= tint ? tint[c] / lobe_prob : rough_weight[c];
         if (bounce + 1 >= ROULETTE_AFTER) {
             double q = fmax(beta[0], fmax(beta[1], beta[2]));
             q = q < 0.95 ? q : 0.95;
@@ -331,7 +415,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 beta[c] /= q;
         }
         /* An emitter seen next by a specular bounce cannot be light-sampled: full weight. */
-        prev_bsdf_pdf = specular ? INFINITY : lobe_prob * rel_v3_dot(dir, ns) / REL_PI;
+        prev_bsdf_pdf = specular ? INFINITY : rough_pdf;
         prev_event = origin;
         prev_group = hit.group;
         ray.origin = origin;

@@ -118,6 +118,10 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
                           name, (double)desc->ior);
+    if (!(desc->roughness >= 0.0f && desc->roughness <= 1.0f))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': roughness must be in [0, 1] (got %g)", name,
+                          (double)desc->roughness);
     for (int c = 0; c < 3; c++) {
         if (!isfinite(desc->emission[c]) || desc->emission[c] < 0.0f)
             return rel_report(ctx, REL_ERROR_NOT_FINITE,
@@ -143,6 +147,7 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
     memcpy(m->mirror, desc->mirror, sizeof m->mirror);
     memcpy(m->glass, desc->glass, sizeof m->glass);
     m->ior = desc->ior;
+    m->roughness = desc->roughness;
     *out_index = scene->material_count++;
     return REL_OK;
 }

@@ -13,6 +13,7 @@ typedef struct rel_material {
     float mirror[3];
     float glass[3];
     float ior;
+    float roughness;
 } rel_material;
 
 typedef struct rel_mesh {
