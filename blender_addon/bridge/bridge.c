@@ -193,18 +193,18 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
                              "reference_time", "corner_normals", "corner_uvs",
                              "material_indices", "material_index", "one_sided_emission",
-                             "spot", NULL};
+                             "spot", "camera_invisible", NULL};
     const char *name;
     PyObject *positions, *indices, *matrix, *velocity;
     PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None;
     double reference_time;
     unsigned int material_index = 0;
-    int one_sided = 0;
+    int one_sided = 0, camera_invisible = 0;
     PyObject *spot = Py_None;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOIpO:add_mesh", kwlist, &name,
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOIpOp:add_mesh", kwlist, &name,
                                      &positions, &indices, &matrix, &velocity, &reference_time,
                                      &normals, &uvs, &materials, &material_index, &one_sided,
-                                     &spot))
+                                     &spot, &camera_invisible))
         return NULL;
     rel_mesh_desc d;
     rel_mesh_desc_default(&d);
@@ -212,6 +212,7 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     d.material_index = material_index;
     d.reference_time = reference_time;
     d.one_sided_emission = one_sided;
+    d.camera_invisible = camera_invisible;
     if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
         read_doubles(velocity, d.velocity, 3, "velocity") != 0)
         return NULL;

@@ -472,7 +472,8 @@ class Export:
             index = self.bridge.add_mesh(original.name, pos, idx, matrix, velocity,
                                          self.reference_time, material_index=mat,
                                          one_sided_emission=one_sided,
-                                         spot=spot_shape(light) if light.type == 'SPOT' else None)
+                                         spot=spot_shape(light) if light.type == 'SPOT' else None,
+                                         camera_invisible=True)
         except _bridge.Error as e:
             raise ExportError(f"Light '{original.name}': {e}") from None
         self.mesh_indices[original.name] = index

@@ -107,6 +107,8 @@ typedef struct rel_mesh_desc {
     double reference_time;           /* lab time of the pose */
     int one_sided_emission;          /* 1: emits only to the front (the side the winding's normal
                                         points to), like Blender's area lights */
+    int camera_invisible;            /* 1: camera rays pass through it (Blender's lights are not
+                                        seen directly, only their light and reflections) */
     int spot;                        /* 1: emission shaped like Blender's spot light */
     double spot_axis[3];             /* object coordinates: the direction the spot shines */
     double spot_cos_half;            /* cosine of half the cone angle */

@@ -43,6 +43,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
 rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
                                 rel_camera_ray *cr);
 
+/* Traces a camera ray, passing through meshes invisible to the camera. */
+int rel_trace_camera(const rel_integrator_ctx *ic, rel_ray *ray, rel_hit *hit,
+                     double *lab_stretch, uint64_t *traversals);
+
 /* Unit geometric and shading normals at a hit, in the surface's rest frame (world axes), both
  * facing the incoming ray. */
 void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,

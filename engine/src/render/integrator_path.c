@@ -200,7 +200,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     for (uint32_t bounce = 0;; bounce++) {
         rel_hit hit;
         double lab_stretch;
-        int found = rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
+        int found = bounce == 0 ? rel_trace_camera(ic, &ray, &hit, &lab_stretch, traversals)
+                                : rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
         if (bounce == 0 && passes)
             rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
         if (!found) {

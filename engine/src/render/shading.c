@@ -1,6 +1,21 @@
 /* What integrators share: camera rays as backward light cones, and surface normals at hits. */
 #include "integrator.h"
 
+int rel_trace_camera(const rel_integrator_ctx *ic, rel_ray *ray, rel_hit *hit,
+                     double *lab_stretch, uint64_t *traversals)
+{
+    /* Camera rays pass through meshes that are invisible to the camera: trace on from just
+     * beyond each such hit (a bounded number of times). */
+    for (int pass = 0; pass < 16; pass++) {
+        if (!rel_trace(&ic->tracer, ray, hit, lab_stretch, traversals))
+            return 0;
+        if (!ic->scene->meshes[hit->mesh].camera_invisible)
+            return 1;
+        ray->s_min = hit->s * (1.0 + 1e-7) + 1e-7;
+    }
+    return 0;
+}
+
 rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
                                 rel_camera_ray *cr)
 {

@@ -324,6 +324,7 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
     for (size_t i = 0; i < d->triangle_count; i++)
         m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
     m.one_sided_emission = d->one_sided_emission != 0;
+    m.camera_invisible = d->camera_invisible != 0;
     if (d->spot) {
         double lin[3][3], nrm[3][3];
         split_transform(d->matrix_world, lin, nrm);

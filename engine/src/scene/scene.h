@@ -31,6 +31,7 @@ typedef struct rel_mesh {
     rel_vec3 anchor;           /* the object's origin in the world at reference_time */
     double reference_time;
     int one_sided_emission;    /* emits only from the front */
+    int camera_invisible;      /* camera rays pass through it */
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */
     double spot_cos_half, spot_smooth;
