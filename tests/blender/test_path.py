@@ -184,8 +184,10 @@ def compare_with_cycles(scene, samples, label, block=6):
     c = scene.cycles
     c.samples = samples
     c.use_denoising = c.use_adaptive_sampling = False
-    c.max_bounces = c.diffuse_bounces = 12
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = 12
     c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.blur_glossy = 0.0  # no glossy regularisation: the unbiased result
+    c.caustics_reflective = c.caustics_refractive = True
     theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
 
     def blocks(img):
@@ -215,11 +217,11 @@ def test_spot_light_converges_to_cycles():
 
 
 def test_rough_glossy_converges_to_cycles():
-    """A rough glossy floor (GGX, roughness 0.6) reflecting an area light, against Cycles: the
-    highlight's size and falloff follow the microfacet lobe. (At low roughness the reflected
-    area light comes out about 6% brighter than in Cycles, which this test does not cover.)"""
+    """A rough glossy floor (GGX, roughness 0.3) reflecting an area light, against Cycles (with
+    Cycles' Filter Glossy off, which would otherwise bias it): the highlight's size and falloff
+    follow the microfacet lobe."""
     scene = lamp_box('AREA')
-    mat = shader("Glossy Floor", "ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), Roughness=0.6)
+    mat = shader("Glossy Floor", "ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), Roughness=0.3)
     mat.node_tree.nodes["Glossy BSDF"].distribution = 'GGX'
     bpy.data.objects["Floor"].data.materials[0] = mat
     # Look along the floor towards the light's reflection.
