@@ -72,8 +72,8 @@ def main():
         f"{three / per * 1e6:.2f} |",
         "",
         f"Ratio Relativistic / Cycles at rest: **{ours / theirs:.2f}** (target: at most 1.0). "
-        "Relativistic has Lambertian and emissive materials only so far; Cycles evaluates its "
-        "full shader machinery for the same Diffuse and Emission nodes.",
+        "Both render the same Diffuse and Emission nodes; Relativistic's material model is "
+        "simpler than Cycles' shader machinery, which evaluates node graphs.",
         "",
     ]
     emit(lines, out)

@@ -11,31 +11,28 @@ import harness  # noqa: E402
 from harness import add_camera, add_mesh_object, clear_scene, render_to, tmpdir  # noqa: E402
 
 
-def diffuse(name, color):
+def shader(name, kind, color, **inputs):
+    """A material whose output is one shader node of the given kind, colour and inputs."""
     mat = bpy.data.materials.new(name)
     mat.use_nodes = True
     nodes = mat.node_tree.nodes
     for n in list(nodes):
         nodes.remove(n)
     out = nodes.new("ShaderNodeOutputMaterial")
-    bsdf = nodes.new("ShaderNodeBsdfDiffuse")
-    bsdf.inputs["Color"].default_value = (*color, 1.0)
-    mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    node = nodes.new(kind)
+    node.inputs["Color"].default_value = (*color, 1.0)
+    for key, value in inputs.items():
+        node.inputs[key].default_value = value
+    mat.node_tree.links.new(node.outputs[0], out.inputs["Surface"])
     return mat
+
+
+def diffuse(name, color):
+    return shader(name, "ShaderNodeBsdfDiffuse", color)
 
 
 def emitter(name, color, strength):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    for n in list(nodes):
-        nodes.remove(n)
-    out = nodes.new("ShaderNodeOutputMaterial")
-    em = nodes.new("ShaderNodeEmission")
-    em.inputs["Color"].default_value = (*color, 1.0)
-    em.inputs["Strength"].default_value = strength
-    mat.node_tree.links.new(em.outputs["Emission"], out.inputs["Surface"])
-    return mat
+    return shader(name, "ShaderNodeEmission", color, Strength=strength)
 
 
 def quad(name, corners, mat):
@@ -91,21 +88,6 @@ def test_diffuse_box_converges_to_cycles():
           f"median {np.median(rel):.3f}, 95th percentile {np.percentile(rel, 95):.3f}")
     assert np.all(np.abs(mean_ours - mean_theirs) <= 0.03 * mean_theirs), (mean_ours, mean_theirs)
     assert np.median(rel) < 0.05 and np.percentile(rel, 95) < 0.15, rel
-
-
-def shader(name, kind, color, **inputs):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    for n in list(nodes):
-        nodes.remove(n)
-    out = nodes.new("ShaderNodeOutputMaterial")
-    node = nodes.new(kind)
-    node.inputs["Color"].default_value = (*color, 1.0)
-    for key, value in inputs.items():
-        node.inputs[key].default_value = value
-    mat.node_tree.links.new(node.outputs[0], out.inputs["Surface"])
-    return mat
 
 
 def test_mirror_and_glass_converge_to_cycles():
