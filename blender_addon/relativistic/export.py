@@ -53,24 +53,50 @@ def _input(node, name):
 BLACK = (0.0, 0.0, 0.0)
 
 
-def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0):
+def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0,
+           checker=BLACK, checker_scale=0.0):
     return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior,
-            "roughness": roughness}
+            "roughness": roughness, "checker": checker, "checker_scale": checker_scale}
 
 
 def _scaled(lobes, f):
     return _lobes(*(tuple(c * f for c in lobes[k]) for k in ("base", "emission", "mirror",
                                                              "glass")),
-                  ior=lobes["ior"], roughness=lobes["roughness"])
+                  ior=lobes["ior"], roughness=lobes["roughness"],
+                  checker=tuple(c * f for c in lobes["checker"]),
+                  checker_scale=lobes["checker_scale"])
 
 
 def _summed(a, b):
+    if a["checker_scale"] > 0.0 and b["checker_scale"] > 0.0:
+        return None  # two checker patterns cannot share one diffuse lobe
     ior = b["ior"] if any(b["glass"]) else a["ior"]
     # One mirror lobe: a mix of two keeps the roughness of the stronger one.
     roughness = b["roughness"] if max(b["mirror"]) > max(a["mirror"]) else a["roughness"]
+    # With a checker on one side, the other side's diffuse colour adds to both checker colours.
+    checked, other = (a, b) if a["checker_scale"] > 0.0 else (b, a)
+    checker = tuple(x + y for x, y in zip(checked["checker"], other["base"])) \
+        if checked["checker_scale"] > 0.0 else BLACK
     return _lobes(*(tuple(x + y for x, y in zip(a[k], b[k]))
                     for k in ("base", "emission", "mirror", "glass")), ior=ior,
-                  roughness=roughness)
+                  roughness=roughness, checker=checker,
+                  checker_scale=checked["checker_scale"])
+
+
+def _color_source(node, name):
+    """A colour input as (colour, checker colour, checker scale): an unlinked value, or a Checker
+    Texture on generated coordinates with unlinked inputs. None otherwise."""
+    socket = node.inputs.get(name)
+    if socket is None:
+        return None
+    if not socket.is_linked:
+        return tuple(socket.default_value)[:3], BLACK, 0.0
+    tex = socket.links[0].from_node
+    if tex.type != 'TEX_CHECKER' or tex.inputs['Vector'].is_linked or \
+            any(tex.inputs[k].is_linked for k in ('Color1', 'Color2', 'Scale')):
+        return None
+    return (tuple(tex.inputs['Color1'].default_value)[:3],
+            tuple(tex.inputs['Color2'].default_value)[:3], float(tex.inputs['Scale'].default_value))
 
 
 def shader_lobes(node, notes, depth=0):
@@ -81,13 +107,15 @@ def shader_lobes(node, notes, depth=0):
         return None
     kind = node.type
     if kind == 'BSDF_PRINCIPLED':
-        color = _input(node, 'Base Color')
+        source = _color_source(node, 'Base Color')
         metallic, transmission = _input(node, 'Metallic'), _input(node, 'Transmission')
         emission, strength = _input(node, 'Emission'), _input(node, 'Emission Strength')
-        if None in (color, metallic, transmission):
+        if None in (source, metallic, transmission):
             return None
-        c = tuple(color)[:3]
+        c, checker, scale = source
         m, t = float(metallic), float(transmission)
+        if scale > 0.0 and (m > 0.0 or t > 0.0):
+            return None  # a checker only on the diffuse lobe
         roughness = float(_input(node, 'Roughness') or 0.0)
         if t > 0.0 and roughness > 0.0:
             notes.append("rough glass is rendered smooth")
@@ -95,10 +123,13 @@ def shader_lobes(node, notes, depth=0):
             if emission is not None and strength is not None else BLACK
         return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
                       mirror=tuple(x * m for x in c), glass=tuple(x * (1 - m) * t for x in c),
-                      ior=float(_input(node, 'IOR') or 1.45), roughness=roughness)
+                      ior=float(_input(node, 'IOR') or 1.45), roughness=roughness,
+                      checker=checker, checker_scale=scale)
     if kind == 'BSDF_DIFFUSE':
-        color = _input(node, 'Color')
-        return None if color is None else _lobes(base=tuple(color)[:3])
+        source = _color_source(node, 'Color')
+        if source is None:
+            return None
+        return _lobes(base=source[0], checker=source[1], checker_scale=source[2])
     if kind == 'BSDF_GLOSSY':
         color = _input(node, 'Color')
         if color is None:
@@ -400,7 +431,8 @@ class Export:
             name = mat.name if mat is not None else "(no material)"
             index = self.bridge.add_material(name, lobes["base"], lobes["emission"],
                                              lobes["mirror"], lobes["glass"], lobes["ior"],
-                                             min(max(lobes["roughness"], 0.0), 1.0))
+                                             min(max(lobes["roughness"], 0.0), 1.0),
+                                             lobes["checker"], lobes["checker_scale"])
             self._materials[key] = index
         return index
 

@@ -76,6 +76,9 @@ typedef struct rel_material_desc {
     float ior;            /* the dielectric's index of refraction, > 0 (used with glass) */
     float roughness;      /* the mirror lobe's roughness in [0, 1], as Blender's: a GGX
                              microfacet lobe of alpha = roughness^2; 0 is an ideal mirror */
+    float checker_color[3]; /* with checker_scale > 0, the diffuse colour alternates between
+                               base_color and this in Blender's Checker Texture pattern */
+    float checker_scale;  /* cells per unit of the mesh's generated coordinates (0 = none) */
 } rel_material_desc;
 
 /* The lobes are added: a surface reflects base_color diffusely plus mirror specularly plus glass

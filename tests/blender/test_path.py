@@ -212,6 +212,24 @@ def test_rough_glossy_converges_to_cycles():
     compare_with_cycles(scene, 1024, "rough glossy", block=4)
 
 
+def test_checker_texture_matches_cycles():
+    """A Checker Texture (generated coordinates, scale 5) feeding a Diffuse BSDF on the floor and
+    on a rotated, scaled cube: at rest the pattern and its shading equal Cycles'."""
+    scene = lamp_box('AREA')
+    mat = shader("Checker", "ShaderNodeBsdfDiffuse", (1, 1, 1))
+    tex = mat.node_tree.nodes.new("ShaderNodeTexChecker")
+    tex.inputs["Color1"].default_value = (0.9, 0.8, 0.2, 1.0)
+    tex.inputs["Color2"].default_value = (0.1, 0.2, 0.7, 1.0)
+    tex.inputs["Scale"].default_value = 5.0
+    mat.node_tree.links.new(tex.outputs["Color"], mat.node_tree.nodes["Diffuse BSDF"].inputs["Color"])
+    block = bpy.data.objects["Block"]
+    block.data.materials[0] = mat
+    block.rotation_euler = (0.0, 0.0, 0.4)
+    block.scale = (1.3, 1.0, 0.9)
+    bpy.data.objects["Floor"].data.materials[0] = mat  # large cells, well resolved
+    compare_with_cycles(scene, 1024, "checker texture", block=4)
+
+
 def test_sun_converges_to_cycles():
     """A sun (angle 5 degrees, strength in W/m^2) shining into an open box, against Cycles."""
     scene = clear_scene(48, 36)

@@ -29,10 +29,11 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     const rel_material *mat = &ic->scene->materials[m->material_indices[hit.prim]];
     /* The surface colour is what its lobes reflect in all (diffuse, mirror and glass tints);
      * a pure emitter reflects nothing and shows its emission, clipped to 1. */
-    float reflect[3];
+    float reflect[3], base[3];
     int reflects = 0;
+    rel_surface_color(m, mat, &hit, base);
     for (int c = 0; c < 3; c++) {
-        reflect[c] = mat->base_color[c] + mat->mirror[c] + mat->glass[c];
+        reflect[c] = base[c] + mat->mirror[c] + mat->glass[c];
         reflects |= reflect[c] > 0.0f;
     }
     for (int c = 0; c < 3; c++) {

@@ -246,7 +246,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             break;
         /* The surface's lobes: diffuse, ideal mirror, ideal dielectric, chosen with probability
          * proportional to their largest channel. */
-        const float *kd = mat->base_color, *km = mat->mirror, *kg = mat->glass;
+        float base[3];
+        rel_surface_color(m, mat, &hit, base);
+        const float *kd = base, *km = mat->mirror, *kg = mat->glass;
         double wd = fmax(kd[0], fmax(kd[1], kd[2])), wm = fmax(km[0], fmax(km[1], km[2]));
         double wg = fmax(kg[0], fmax(kg[1], kg[2])), wsum = wd + wm + wg;
         /* A rough mirror is a GGX lobe (sampled and light-sampled like the diffuse one); a

@@ -1,6 +1,10 @@
 /* What integrators share: camera rays as backward light cones, and surface normals at hits. */
 #include "integrator.h"
 
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
 int rel_trace_camera(const rel_integrator_ctx *ic, rel_ray *ray, rel_hit *hit,
                      double *lab_stretch, uint64_t *traversals)
 {
@@ -98,4 +102,28 @@ int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
     rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
     rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
     return rel_v3_dot(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)), hit->dir_group) < 0.0;
+}
+
+void rel_surface_color(const rel_mesh *m, const rel_material *mat, const rel_hit *hit,
+                       float out[3])
+{
+    if (!(mat->checker_scale > 0.0f)) {
+        memcpy(out, mat->base_color, 3 * sizeof(float));
+        return;
+    }
+    /* Generated coordinates of the hit: its object-space position within the mesh's bounding
+     * box, then Blender's checker: the parity of the cells, with its nudge off exact cell
+     * boundaries. */
+    const uint32_t *ix = &m->indices[3 * hit->prim];
+    double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
+    int cell[3];
+    for (int k = 0; k < 3; k++) {
+        double p = w0 * m->positions[3 * ix[0] + k] + w1 * m->positions[3 * ix[1] + k] +
+                   w2 * m->positions[3 * ix[2] + k];
+        double g = m->bounds_size[k] > 0.0f ? (p - m->bounds_lo[k]) / m->bounds_size[k] : 0.0;
+        double s = (g * mat->checker_scale + 0.000001) * 0.999999;
+        cell[k] = abs((int)floor(s));
+    }
+    int first = ((cell[0] % 2) == (cell[1] % 2)) == (cell[2] % 2);
+    memcpy(out, first ? mat->base_color : mat->checker_color, 3 * sizeof(float));
 }

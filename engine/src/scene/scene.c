@@ -118,6 +118,9 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
                           name, (double)desc->ior);
+    if (!(desc->checker_scale >= 0.0f) || !isfinite(desc->checker_scale))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': checker scale must be finite and >= 0", name);
     if (!(desc->roughness >= 0.0f && desc->roughness <= 1.0f))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': roughness must be in [0, 1] (got %g)", name,
@@ -148,6 +151,8 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
     memcpy(m->glass, desc->glass, sizeof m->glass);
     m->ior = desc->ior;
     m->roughness = desc->roughness;
+    memcpy(m->checker_color, desc->checker_color, sizeof m->checker_color);
+    m->checker_scale = desc->checker_scale;
     *out_index = scene->material_count++;
     return REL_OK;
 }
@@ -325,6 +330,17 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
         m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
     m.one_sided_emission = d->one_sided_emission != 0;
     m.camera_invisible = d->camera_invisible != 0;
+    /* Blender's generated texture coordinates span the mesh's own bounding box. */
+    for (int k = 0; k < 3; k++) {
+        float lo = m.positions[k], hi = m.positions[k];
+        for (size_t i = 1; i < m.vertex_count; i++) {
+            float v = m.positions[3 * i + k];
+            lo = v < lo ? v : lo;
+            hi = v > hi ? v : hi;
+        }
+        m.bounds_lo[k] = lo;
+        m.bounds_size[k] = hi - lo;
+    }
     if (d->spot) {
         double lin[3][3], nrm[3][3];
         split_transform(d->matrix_world, lin, nrm);

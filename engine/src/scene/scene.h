@@ -14,6 +14,8 @@ typedef struct rel_material {
     float glass[3];
     float ior;
     float roughness;
+    float checker_color[3];
+    float checker_scale;
 } rel_material;
 
 typedef struct rel_mesh {
@@ -32,6 +34,7 @@ typedef struct rel_mesh {
     double reference_time;
     int one_sided_emission;    /* emits only from the front */
     int camera_invisible;      /* camera rays pass through it */
+    float bounds_lo[3], bounds_size[3]; /* object-space bounding box: generated coordinates */
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */
     double spot_cos_half, spot_smooth;
