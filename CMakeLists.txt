@@ -11,7 +11,7 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
-# -O2 with frame pointers keeps profiles readable; never -ffast-math: the physics relies on IEEE
+# -O2 with debug information keeps profiles readable; no fast-math flags: the physics relies on IEEE
 # semantics (exact zeros, no reassociation).
 set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
