@@ -3,6 +3,7 @@
 #include "render_util.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const float tri_positions[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
@@ -146,6 +147,80 @@ REL_TEST(api, empty_scene_and_background)
     CHECK(f.film.rgba[4 * 9 + 0] == 0.25f && f.film.rgba[4 * 9 + 2] == 0.75f &&
           f.film.rgba[4 * 9 + 3] == 1.0f);
     test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
+
+/* Subdivision through the C API: the refined cube has V + E + F vertices per level, its corner
+ * goes to the Catmull-Clark limit point (1/2, 1/2, 1/2) of the cube [-1, 1]^3 (the refined
+ * control point is 5/9 without the limit), and a bad cage is refused naming the mesh. */
+REL_TEST(api, subdivision_cube_closed_form)
+{
+    static const float cube[24] = {-1, -1, -1, 1, -1, -1, 1, 1, -1, -1, 1, -1,
+                                   -1, -1, 1,  1, -1, 1,  1, 1, 1,  -1, 1, 1};
+    static const uint32_t sizes[6] = {4, 4, 4, 4, 4, 4};
+    static const uint32_t faces[24] = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4,
+                                       2, 3, 7, 6, 1, 2, 6, 5, 0, 4, 7, 3};
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    rel_scene_create(ctx, &scene);
+    uint32_t mat;
+    rel_material_desc md = {"Paint", {0.5f, 0.5f, 0.5f}, {0, 0, 0}, {0.0f, 0.0f, 0.0f},
+                            {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f};
+    rel_scene_add_material(scene, &md, &mat);
+    const size_t expect_vertices[3] = {26, 98, 386};
+    for (uint32_t level = 1; level <= 3; level++)
+        for (int limit = 0; limit <= 1; limit++) {
+            rel_subdiv_desc d;
+            rel_subdiv_desc_default(&d);
+            d.name = "Box";
+            d.positions = cube;
+            d.vertex_count = 8;
+            d.face_sizes = sizes;
+            d.face_count = 6;
+            d.face_vertices = faces;
+            d.level = level;
+            d.boundary = REL_SUBDIV_BOUNDARY_SMOOTH_ALL;
+            d.use_limit_surface = limit;
+            d.material_index = mat;
+            uint32_t index;
+            CHECK(rel_scene_add_subdiv_mesh(scene, &d, &index) == REL_OK);
+            size_t count;
+            CHECK(rel_scene_get_mesh_vertices(scene, index, NULL, 0, &count) == REL_OK);
+            CHECK(count == expect_vertices[level - 1]);
+            float *p = malloc(count * 3 * sizeof(float));
+            CHECK(rel_scene_get_mesh_vertices(scene, index, p, count, &count) == REL_OK);
+            double corner = 0.0;
+            for (size_t i = 0; i < count; i++)
+                corner = fmax(corner, (p[3 * i] + p[3 * i + 1] + p[3 * i + 2]) / 3.0);
+            free(p);
+            /* Uniform refinement moves the corner to 5/9, then 0.509..., 0.5015... (the
+             * control points converge to the limit); the limit is 1/2 at every level. */
+            if (limit)
+                CHECK_NEAR(corner, 0.5, 1e-6);
+            else if (level == 1)
+                CHECK_NEAR(corner, 5.0 / 9.0, 1e-6);
+            else
+                CHECK(corner > 0.5 && corner < 5.0 / 9.0);
+        }
+    rel_subdiv_desc bad;
+    rel_subdiv_desc_default(&bad);
+    const uint32_t bad_sizes[1] = {2};
+    bad.name = "Sliver";
+    bad.positions = cube;
+    bad.vertex_count = 8;
+    bad.face_sizes = bad_sizes;
+    bad.face_count = 1;
+    bad.face_vertices = faces;
+    CHECK(rel_scene_add_subdiv_mesh(scene, &bad, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Sliver") != NULL);
+    const uint32_t bad_faces[4] = {0, 1, 2, 9};
+    bad.face_sizes = sizes;
+    bad.face_vertices = bad_faces;
+    CHECK(rel_scene_add_subdiv_mesh(scene, &bad, NULL) == REL_ERROR_BAD_INDEX);
+    CHECK(strstr(e.last, "Sliver") != NULL && strstr(e.last, "vertex 9") != NULL);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
