@@ -168,6 +168,10 @@ def cornell_scene(outdir, name):
     glass["velocity"] = (0.0, 0.5, 0.0)
     camera((0, -21.0, 5.0), (0, 0, 5.0), lens=35.0)
     scene.relativistic.reference_time = 1.0 - 2.0
+    # Global illumination: reflections and shadows show the balls where they were.
+    scene.relativistic.integrator = 'PATH'
+    scene.relativistic.samples = 64
+    scene.relativistic.max_bounces = 8
     save(scene, outdir, name, (1, 48))
 
 
