@@ -141,14 +141,15 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
 {
     static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior",
-                             "roughness", "checker_color", "checker_scale", NULL};
+                             "roughness", "checker_color", "checker_scale", "base_image", NULL};
     const char *name;
     PyObject *color, *emission = Py_None, *mirror = Py_None, *glass = Py_None;
     double ior = 1.45, roughness = 0.0, checker_scale = 0.0;
     PyObject *checker = Py_None;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOd:add_material", kwlist, &name,
+    unsigned int base_image = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdI:add_material", kwlist, &name,
                                      &color, &emission, &mirror, &glass, &ior, &roughness,
-                                     &checker, &checker_scale))
+                                     &checker, &checker_scale, &base_image))
         return NULL;
     double c[3], e[3] = {0, 0, 0}, mr[3] = {0, 0, 0}, gl[3] = {0, 0, 0}, ck[3] = {0, 0, 0};
     if ((checker != Py_None && read_doubles(checker, ck, 3, "checker_color") != 0) ||
@@ -162,7 +163,7 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
                            {(float)mr[0], (float)mr[1], (float)mr[2]},
                            {(float)gl[0], (float)gl[1], (float)gl[2]}, (float)ior,
                            (float)roughness, {(float)ck[0], (float)ck[1], (float)ck[2]},
-                           (float)checker_scale};
+                           (float)checker_scale, base_image};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
@@ -436,6 +437,36 @@ static PyObject *scene_add_distant_light(scene_object *self, PyObject *args, PyO
     Py_RETURN_NONE;
 }
 
+static PyObject *scene_add_image(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {"name", "rgba", "width", "height", "srgb", NULL};
+    const char *name;
+    PyObject *rgba;
+    unsigned int width, height;
+    int srgb = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOII|p:add_image", kwlist, &name, &rgba,
+                                     &width, &height, &srgb))
+        return NULL;
+    Py_buffer view;
+    if (get_buffer(rgba, &view, "f", 4, 0, "rgba") != 0)
+        return NULL;
+    PyObject *result = NULL;
+    if ((size_t)view.len != (size_t)width * height * 16) {
+        PyErr_Format(PyExc_ValueError, "image '%s': rgba must hold %u x %u x 4 floats", name,
+                     width, height);
+    } else if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+    } else {
+        uint32_t index;
+        self->message[0] = '\0';
+        rel_result r = rel_scene_add_image(self->scene, name, view.buf, width, height, srgb,
+                                           &index);
+        result = r == REL_OK ? PyLong_FromUnsignedLong(index) : raise_engine(self, r);
+    }
+    PyBuffer_Release(&view);
+    return result;
+}
+
 static PyObject *scene_mesh_vertices(scene_object *self, PyObject *args)
 {
     unsigned int index;
@@ -707,6 +738,9 @@ static PyMethodDef scene_methods[] = {
      METH_VARARGS | METH_KEYWORDS,
      "add_distant_light(name, direction, angle, irradiance, velocity)\nAdds a light at infinity "
      "(Blender's sun): direction towards it, angular diameter in radians, irradiance in W/m^2."},
+    {"add_image", (PyCFunction)(void (*)(void))scene_add_image, METH_VARARGS | METH_KEYWORDS,
+     "add_image(name, rgba, width, height, srgb=False) -> index\nAdds an image of RGBA float32 "
+     "pixels, rows from the bottom: scene-linear, or sRGB-encoded (decoded after filtering)."},
     {"mesh_vertices", (PyCFunction)scene_mesh_vertices, METH_VARARGS,
      "mesh_vertices(index) -> bytes\nThe mesh's vertex positions (float32 x 3, object "
      "coordinates; refined ones for a subdivision surface)."},

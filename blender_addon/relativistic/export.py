@@ -54,12 +54,15 @@ BLACK = (0.0, 0.0, 0.0)
 
 
 def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0,
-           checker=BLACK, checker_scale=0.0):
+           checker=BLACK, checker_scale=0.0, image=None):
     return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior,
-            "roughness": roughness, "checker": checker, "checker_scale": checker_scale}
+            "roughness": roughness, "checker": checker, "checker_scale": checker_scale,
+            "image": image}
 
 
 def _scaled(lobes, f):
+    if lobes["image"] is not None:
+        return None
     return _lobes(*(tuple(c * f for c in lobes[k]) for k in ("base", "emission", "mirror",
                                                              "glass")),
                   ior=lobes["ior"], roughness=lobes["roughness"],
@@ -68,6 +71,8 @@ def _scaled(lobes, f):
 
 
 def _summed(a, b):
+    if a is None or b is None or a["image"] is not None or b["image"] is not None:
+        return None
     if a["checker_scale"] > 0.0 and b["checker_scale"] > 0.0:
         return None  # two checker patterns cannot share one diffuse lobe
     ior = b["ior"] if any(b["glass"]) else a["ior"]
@@ -92,6 +97,8 @@ def _color_source(node, name):
     if not socket.is_linked:
         return tuple(socket.default_value)[:3], BLACK, 0.0
     tex = socket.links[0].from_node
+    if tex.type == 'TEX_IMAGE' and tex.image is not None and not tex.inputs['Vector'].is_linked:
+        return (1.0, 1.0, 1.0), tex, -1.0  # an image node: scale -1 marks it
     if tex.type != 'TEX_CHECKER' or tex.inputs['Vector'].is_linked or \
             any(tex.inputs[k].is_linked for k in ('Color1', 'Color2', 'Scale')):
         return None
@@ -114,8 +121,12 @@ def shader_lobes(node, notes, depth=0):
             return None
         c, checker, scale = source
         m, t = float(metallic), float(transmission)
-        if scale > 0.0 and (m > 0.0 or t > 0.0):
-            return None  # a checker only on the diffuse lobe
+        if scale != 0.0 and (m > 0.0 or t > 0.0):
+            return None  # a texture only on the diffuse lobe
+        if scale < 0.0:
+            return _lobes(base=c, image=checker,
+                          emission=tuple(x * strength for x in emission[:3])
+                          if emission is not None and strength is not None else BLACK)
         roughness = float(_input(node, 'Roughness') or 0.0)
         if t > 0.0 and roughness > 0.0:
             notes.append("rough glass is rendered smooth")
@@ -129,6 +140,8 @@ def shader_lobes(node, notes, depth=0):
         source = _color_source(node, 'Color')
         if source is None:
             return None
+        if source[2] < 0.0:
+            return _lobes(base=source[0], image=source[1])
         return _lobes(base=source[0], checker=source[1], checker_scale=source[2])
     if kind == 'BSDF_GLOSSY':
         color = _input(node, 'Color')
@@ -149,7 +162,7 @@ def shader_lobes(node, notes, depth=0):
         if color is None or strength is None:
             return None
         return _lobes(emission=tuple(x * strength for x in color[:3]))
-    if kind in ('MIX_SHADER', 'ADD_SHADER'):
+    if kind in ('MIX_SHADER', 'ADD_SHADER'):  # (textures mixed in are not supported)
         shaders = [s for s in node.inputs if s.type == 'SHADER']
         parts = [shader_lobes(s.links[0].from_node, notes, depth + 1) if s.is_linked
                  else _lobes() for s in shaders[:2]]
@@ -416,6 +429,7 @@ class Export:
         self._render = depsgraph.mode == 'RENDER'
         self.velocities = set()
         self._materials = {}
+        self._images = {}
         self._mesh_cache = {}
         self._export_objects(depsgraph)
         self.camera = self._export_camera(depsgraph, scene)
@@ -429,11 +443,33 @@ class Export:
             if warning:
                 self.warnings.append(warning)
             name = mat.name if mat is not None else "(no material)"
+            image = 0
+            if lobes["image"] is not None:
+                image = self._image_index(lobes["image"]) + 1
             index = self.bridge.add_material(name, lobes["base"], lobes["emission"],
                                              lobes["mirror"], lobes["glass"], lobes["ior"],
                                              min(max(lobes["roughness"], 0.0), 1.0),
-                                             lobes["checker"], lobes["checker_scale"])
+                                             lobes["checker"], lobes["checker_scale"], image)
             self._materials[key] = index
+        return index
+
+    def _image_index(self, node):
+        """Ships an Image Texture's image once, as linear RGBA floats."""
+        img = node.image
+        key = img.name_full
+        if key in self._images:
+            return self._images[key]
+        if node.interpolation != 'Linear' or node.extension != 'REPEAT':
+            self.warnings.append(f"Image '{img.name}': rendered with linear interpolation and "
+                                 "repeat extension")
+        w, h = img.size
+        px = np.empty(w * h * 4, np.float32)
+        img.pixels.foreach_get(px)
+        # Byte sRGB images keep their encoded values; like Cycles, the engine decodes them to
+        # scene-linear after filtering.
+        srgb = img.colorspace_settings.name == 'sRGB' and not img.is_float
+        index = self.bridge.add_image(img.name, px, w, h, srgb)
+        self._images[key] = index
         return index
 
     def _export_objects(self, depsgraph):

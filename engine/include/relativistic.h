@@ -79,7 +79,17 @@ typedef struct rel_material_desc {
     float checker_color[3]; /* with checker_scale > 0, the diffuse colour alternates between
                                base_color and this in Blender's Checker Texture pattern */
     float checker_scale;  /* cells per unit of the mesh's generated coordinates (0 = none) */
+    uint32_t base_image;  /* 0: none; i + 1: the diffuse colour is image i of the scene, looked up
+                             at the mesh's UVs (bilinear, repeating), instead of base_color */
 } rel_material_desc;
+
+/* Adds an image (copied): width * height RGBA floats, rows from the bottom (as Blender's pixels
+ * and UVs), scene-linear, or sRGB-encoded when srgb is 1 (then decoded after interpolation, as
+ * Cycles does for 8-bit sRGB images). *out_index receives its index for
+ * rel_material_desc.base_image - 1. */
+REL_API rel_result rel_scene_add_image(rel_scene_t scene, const char *name, const float *rgba,
+                                       uint32_t width, uint32_t height, int srgb,
+                                       uint32_t *out_index);
 
 /* The lobes are added: a surface reflects base_color diffusely plus mirror specularly plus glass
  * as a dielectric, so each channel's sum should stay at most 1. */

@@ -230,6 +230,37 @@ def test_checker_texture_matches_cycles():
     compare_with_cycles(scene, 1024, "checker texture", block=4)
 
 
+def image_texture_case(float_buffer, label):
+    scene = lamp_box('AREA')
+    rng = np.random.default_rng(4)
+    img = bpy.data.images.new("Noise", 8, 6, float_buffer=float_buffer)
+    img.colorspace_settings.name = 'Linear' if float_buffer else 'sRGB'
+    px = np.ones((6, 8, 4), np.float32)
+    px[..., :3] = rng.uniform(0.05, 0.9, (6, 8, 3))
+    img.pixels.foreach_set(px.reshape(-1))
+    mat = shader("Textured", "ShaderNodeBsdfDiffuse", (1, 1, 1))
+    tex = mat.node_tree.nodes.new("ShaderNodeTexImage")
+    tex.image = img
+    mat.node_tree.links.new(tex.outputs["Color"], mat.node_tree.nodes["Diffuse BSDF"].inputs["Color"])
+    floor = bpy.data.objects["Floor"]
+    floor.data.materials[0] = mat
+    uv = floor.data.uv_layers.new(name="UVMap")
+    uv.data.foreach_set("uv", [0.1, 0.2, 2.1, 0.2, 2.1, 2.2, 0.1, 2.2])
+    compare_with_cycles(scene, 1024, label, block=4)
+
+
+def test_image_texture_matches_cycles():
+    """An Image Texture (a float image of 8 x 6 random colours, linear interpolation, repeat,
+    UVs covering the floor twice) feeding a Diffuse BSDF: the texture's placement, filtering and
+    shading equal Cycles'."""
+    image_texture_case(True, "float image texture")
+
+
+def test_srgb_image_texture_matches_cycles():
+    """The same with an 8-bit sRGB image, decoded to scene-linear as Cycles decodes it."""
+    image_texture_case(False, "sRGB image texture")
+
+
 def test_sun_converges_to_cycles():
     """A sun (angle 5 degrees, strength in W/m^2) shining into an open box, against Cycles."""
     scene = clear_scene(48, 36)

@@ -43,9 +43,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
 rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
                                 rel_camera_ray *cr);
 
-/* The diffuse colour of a surface at a hit: the base colour, or the checker pattern. */
-void rel_surface_color(const rel_mesh *m, const rel_material *mat, const rel_hit *hit,
-                       float out[3]);
+/* The diffuse colour of a surface at a hit: the base colour, the checker pattern, or the image
+ * at the hit's UVs. */
+void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
+                       const rel_material *mat, const rel_hit *hit, float out[3]);
 
 /* Traces a camera ray, passing through meshes invisible to the camera. */
 int rel_trace_camera(const rel_integrator_ctx *ic, rel_ray *ray, rel_hit *hit,

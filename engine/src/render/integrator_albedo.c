@@ -31,7 +31,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
      * a pure emitter reflects nothing and shows its emission, clipped to 1. */
     float reflect[3], base[3];
     int reflects = 0;
-    rel_surface_color(m, mat, &hit, base);
+    rel_surface_color(ic->scene, m, mat, &hit, base);
     for (int c = 0; c < 3; c++) {
         reflect[c] = base[c] + mat->mirror[c] + mat->glass[c];
         reflects |= reflect[c] > 0.0f;

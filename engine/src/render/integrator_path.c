@@ -247,7 +247,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         /* The surface's lobes: diffuse, ideal mirror, ideal dielectric, chosen with probability
          * proportional to their largest channel. */
         float base[3];
-        rel_surface_color(m, mat, &hit, base);
+        rel_surface_color(ic->scene, m, mat, &hit, base);
         const float *kd = base, *km = mat->mirror, *kg = mat->glass;
         double wd = fmax(kd[0], fmax(kd[1], kd[2])), wm = fmax(km[0], fmax(km[1], km[2]));
         double wg = fmax(kg[0], fmax(kg[1], kg[2])), wsum = wd + wm + wg;

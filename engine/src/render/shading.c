@@ -104,9 +104,35 @@ int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
     return rel_v3_dot(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)), hit->dir_group) < 0.0;
 }
 
-void rel_surface_color(const rel_mesh *m, const rel_material *mat, const rel_hit *hit,
-                       float out[3])
+/* Bilinear lookup with repeat, texel centres at (i + 0.5) / size, as Cycles' linear
+ * interpolation. */
+static void image_lookup(const rel_image *im, double u, double v, float out[3])
 {
+    double x = u * im->width - 0.5, y = v * im->height - 0.5;
+    double fx = floor(x), fy = floor(y), tx = x - fx, ty = y - fy;
+    long ix = (long)fx, iy = (long)fy, w = (long)im->width, h = (long)im->height;
+    long x0 = ((ix % w) + w) % w, x1 = (x0 + 1) % w, y0 = ((iy % h) + h) % h, y1 = (y0 + 1) % h;
+    const float *p00 = &im->rgba[4 * (y0 * w + x0)], *p10 = &im->rgba[4 * (y0 * w + x1)],
+                *p01 = &im->rgba[4 * (y1 * w + x0)], *p11 = &im->rgba[4 * (y1 * w + x1)];
+    for (int c = 0; c < 3; c++) {
+        double val = (1 - ty) * ((1 - tx) * p00[c] + tx * p10[c]) +
+                     ty * ((1 - tx) * p01[c] + tx * p11[c]);
+        if (im->srgb)
+            val = val <= 0.04045 ? val / 12.92 : pow((val + 0.055) / 1.055, 2.4);
+        out[c] = (float)val;
+    }
+}
+
+void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
+                       const rel_material *mat, const rel_hit *hit, float out[3])
+{
+    if (mat->base_image && m->corner_uvs) {
+        const float *uv = &m->corner_uvs[6 * hit->prim];
+        double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
+        image_lookup(&scene->images[mat->base_image - 1], w0 * uv[0] + w1 * uv[2] + w2 * uv[4],
+                     w0 * uv[1] + w1 * uv[3] + w2 * uv[5], out);
+        return;
+    }
     if (!(mat->checker_scale > 0.0f)) {
         memcpy(out, mat->base_color, 3 * sizeof(float));
         return;

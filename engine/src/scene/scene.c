@@ -91,6 +91,11 @@ void rel_scene_destroy(rel_scene_t scene)
     for (uint32_t i = 0; i < scene->distant_count; i++)
         free(scene->distant[i].name);
     free(scene->distant);
+    for (uint32_t i = 0; i < scene->image_count; i++) {
+        free(scene->images[i].name);
+        free(scene->images[i].rgba);
+    }
+    free(scene->images);
     free(scene->meshes);
     free(scene);
 }
@@ -118,6 +123,10 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
                           name, (double)desc->ior);
+    if (desc->base_image > scene->image_count)
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "material '%s': image %u does not exist (the scene has %u)", name,
+                          desc->base_image - 1, scene->image_count);
     if (!(desc->checker_scale >= 0.0f) || !isfinite(desc->checker_scale))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': checker scale must be finite and >= 0", name);
@@ -153,6 +162,7 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
     m->roughness = desc->roughness;
     memcpy(m->checker_color, desc->checker_color, sizeof m->checker_color);
     m->checker_scale = desc->checker_scale;
+    m->base_image = desc->base_image;
     *out_index = scene->material_count++;
     return REL_OK;
 }
@@ -711,5 +721,39 @@ rel_result rel_scene_add_distant_light(rel_scene_t scene, const rel_distant_ligh
     for (int c = 0; c < 3; c++)
         l->radiance[c] = (float)(d->irradiance[c] / (REL_PI * s * s));
     scene->distant_count++;
+    return REL_OK;
+}
+
+rel_result rel_scene_add_image(rel_scene_t scene, const char *name, const float *rgba,
+                               uint32_t width, uint32_t height, int srgb, uint32_t *out_index)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    const char *n = name ? name : "(unnamed)";
+    if (!rgba || width == 0 || height == 0 || width > 65536 || height > 65536)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "image '%s': pixels and a size in 1..65536 are required", n);
+    size_t count = (size_t)width * height * 4, bad;
+    if (!floats_finite(rgba, count, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE, "image '%s': pixel %zu is not finite", n,
+                          bad / 4);
+    if (grow((void **)&scene->images, &scene->image_capacity, scene->image_count,
+             sizeof(rel_image)))
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "image '%s': out of memory", n);
+    rel_image *im = &scene->images[scene->image_count];
+    im->name = dup_name(name);
+    im->rgba = copy_array(rgba, count, sizeof(float));
+    if (!im->name || !im->rgba) {
+        free(im->name);
+        free(im->rgba);
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "image '%s': out of memory", n);
+    }
+    im->width = width;
+    im->height = height;
+    im->srgb = srgb != 0;
+    if (out_index)
+        *out_index = scene->image_count;
+    scene->image_count++;
     return REL_OK;
 }

@@ -16,7 +16,15 @@ typedef struct rel_material {
     float roughness;
     float checker_color[3];
     float checker_scale;
+    uint32_t base_image;       /* 0 none, else image index + 1 */
 } rel_material;
+
+typedef struct rel_image {
+    char *name;
+    float *rgba;               /* width * height * 4, rows from the bottom */
+    uint32_t width, height;
+    int srgb;                  /* values are sRGB-encoded: decode after interpolation */
+} rel_image;
 
 typedef struct rel_mesh {
     char *name;
@@ -73,6 +81,8 @@ struct rel_scene_s {
     rel_context_t ctx;
     rel_distant_light *distant;
     uint32_t distant_count, distant_capacity;
+    rel_image *images;
+    uint32_t image_count, image_capacity;
     rel_material *materials;
     uint32_t material_count, material_capacity;
     rel_mesh *meshes;
