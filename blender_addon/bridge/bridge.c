@@ -576,7 +576,8 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
         dict_int(dict, "filter", &filter) || dict_double(dict, "filter_width", &d->filter_width) ||
         dict_int(dict, "light_delay", &d->light_delay) ||
         dict_int(dict, "film_transparent", &d->film_transparent) ||
-        dict_sequence(dict, "background", bg, 3))
+        dict_sequence(dict, "background", bg, 3) ||
+        dict_uint(dict, "background_image", &d->background_image))
         return -1;
     d->integrator = (rel_integrator)integrator;
     d->filter = (rel_pixel_filter)filter;

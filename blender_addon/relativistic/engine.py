@@ -89,7 +89,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             "filter": _bridge.FILTER_BLACKMAN_HARRIS, "filter_width": r.filter_size,
             "light_delay": int(settings.light_delay),
             "film_transparent": int(r.film_transparent),
-            "background": world_color(scene),
+            "background": export.background,
+            "background_image": export.background_image,
         }
         n = width * height
         rgba = np.empty(n * 4, np.float32)
@@ -135,18 +136,6 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         tail = f" | {'; '.join(notes)}" if notes else ""
         self.update_stats("", f"Relativistic | {summary} | export {export.seconds:.2f} s, render "
                               f"{stats['seconds']:.2f} s{tail}")
-
-
-def world_color(scene):
-    world = scene.world
-    if world is None:
-        return (0.0, 0.0, 0.0)
-    if world.use_nodes and world.node_tree is not None:
-        bg = next((n for n in world.node_tree.nodes if n.type == 'BACKGROUND'), None)
-        if bg is not None and not bg.inputs['Color'].is_linked:
-            strength = bg.inputs['Strength'].default_value
-            return tuple(c * strength for c in bg.inputs['Color'].default_value[:3])
-    return tuple(world.color)
 
 
 @bpy.app.handlers.persistent

@@ -433,6 +433,7 @@ class Export:
         self._mesh_cache = {}
         self._export_objects(depsgraph)
         self.camera = self._export_camera(depsgraph, scene)
+        self.background, self.background_image = self._export_world(scene)
         self.seconds = time.perf_counter() - t_start
 
     def _material_index(self, mat):
@@ -453,13 +454,37 @@ class Export:
             self._materials[key] = index
         return index
 
+    def _export_world(self, scene):
+        """The World's background: (colour times strength, 1 + environment image index or 0).
+        An Environment Texture (equirectangular, default mapping) may feed the colour."""
+        world = scene.world
+        if world is None:
+            return (0.0, 0.0, 0.0), 0
+        if not world.use_nodes or world.node_tree is None:
+            return tuple(world.color), 0
+        bg = next((n for n in world.node_tree.nodes if n.type == 'BACKGROUND'), None)
+        if bg is None or bg.inputs['Strength'].is_linked:
+            self.warnings.append(f"World '{world.name}': its nodes are not supported; black")
+            return (0.0, 0.0, 0.0), 0
+        strength = bg.inputs['Strength'].default_value
+        color = bg.inputs['Color']
+        if not color.is_linked:
+            return tuple(c * strength for c in color.default_value[:3]), 0
+        tex = color.links[0].from_node
+        if tex.type == 'TEX_ENVIRONMENT' and tex.image is not None and \
+                tex.projection == 'EQUIRECTANGULAR' and not tex.inputs['Vector'].is_linked:
+            return (strength, strength, strength), self._image_index(tex) + 1
+        self.warnings.append(f"World '{world.name}': a '{tex.name}' node feeds the background; "
+                             "rendered black")
+        return (0.0, 0.0, 0.0), 0
+
     def _image_index(self, node):
         """Ships an Image Texture's image once, as linear RGBA floats."""
         img = node.image
         key = img.name_full
         if key in self._images:
             return self._images[key]
-        if node.interpolation != 'Linear' or node.extension != 'REPEAT':
+        if node.interpolation != 'Linear' or getattr(node, 'extension', 'REPEAT') != 'REPEAT':
             self.warnings.append(f"Image '{img.name}': rendered with linear interpolation and "
                                  "repeat extension")
         w, h = img.size

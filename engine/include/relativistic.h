@@ -274,6 +274,8 @@ typedef struct rel_render_desc {
     int light_delay;              /* 1: relativistic (finite c); 0: classical snapshot at t0 */
     int film_transparent;         /* 1: escaped rays give (0,0,0,0); 0: background, alpha 1 */
     float background[3];          /* scene-linear colour of the background, at rest in the lab */
+    uint32_t background_image;    /* 0: none; i + 1: the background is image i (equirectangular,
+                                     as Blender's Environment Texture) times background */
     rel_progress_fn progress;     /* optional */
     void *progress_user;
     const volatile int *cancel;   /* optional: polled with the progress; non-zero cancels */

@@ -261,6 +261,34 @@ def test_srgb_image_texture_matches_cycles():
     image_texture_case(False, "sRGB image texture")
 
 
+def test_environment_texture_converges_to_cycles():
+    """An equirectangular Environment Texture lighting an open box (no ceiling, no lamp): the
+    mapping of directions to the image, and the light it gives, equal Cycles'."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    for name in ("Lamp", "Ceiling"):
+        bpy.data.objects.remove(bpy.data.objects[name])
+    img = bpy.data.images.new("Sky", 16, 8, float_buffer=True)
+    img.colorspace_settings.name = 'Linear'
+    v = np.linspace(0.0, 1.0, 8)[:, None, None]
+    u = np.linspace(0.0, 1.0, 16)[None, :, None]
+    px = np.ones((8, 16, 4), np.float32)
+    px[..., :3] = 0.2 + 2.0 * v * np.concatenate([u, 1.0 - u, 0.5 + 0.0 * u], axis=2)
+    img.pixels.foreach_set(px.reshape(-1))
+    world = bpy.data.worlds.new("World")
+    world.use_nodes = True
+    scene.world = world
+    tree = world.node_tree
+    env = tree.nodes.new("ShaderNodeTexEnvironment")
+    env.image = img
+    tree.links.new(env.outputs["Color"], tree.nodes["Background"].inputs["Color"])
+    tree.nodes["Background"].inputs["Strength"].default_value = 1.5
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
+    compare_with_cycles(scene, 1024, "environment texture")
+
+
 def test_sun_converges_to_cycles():
     """A sun (angle 5 degrees, strength in W/m^2) shining into an open box, against Cycles."""
     scene = clear_scene(48, 36)

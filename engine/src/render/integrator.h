@@ -48,6 +48,11 @@ rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double 
 void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
                        const rel_material *mat, const rel_hit *hit, float out[3]);
 
+/* The background's radiance along a ray escaping with direction dir (of the tracer's source
+ * frame): its colour, times the environment image looked up in the lab. */
+void rel_background(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_vec3 dir,
+                    float out[3]);
+
 /* Traces a camera ray, passing through meshes invisible to the camera. */
 int rel_trace_camera(const rel_integrator_ctx *ic, rel_ray *ray, rel_hit *hit,
                      double *lab_stretch, uint64_t *traversals);

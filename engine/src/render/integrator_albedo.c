@@ -20,7 +20,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         if (d->film_transparent) {
             rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
         } else {
-            memcpy(rgba, d->background, 3 * sizeof(float));
+            rel_background(ic, &ic->tracer, ray.dir, rgba);
             rgba[3] = 1.0f;
         }
         return;

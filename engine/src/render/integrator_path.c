@@ -211,8 +211,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 alpha = 0.0f;
                 break;
             }
+            float bg[3];
+            rel_background(ic, tracer, ray.dir, bg);
             for (int c = 0; c < 3; c++)
-                L[c] += beta[c] * d->background[c];
+                L[c] += beta[c] * bg[c];
             /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
             if (bounce > 0)
                 add_distant(ic, classical ? NULL : &tracer->lab_from_source, ray.dir,

@@ -236,6 +236,10 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     rel_result r = check_desc(ctx, desc, film);
     if (r != REL_OK)
         return r;
+    if (desc->background_image > scene->image_count)
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "render: background image %u does not exist (the scene has %u)",
+                          desc->background_image - 1, scene->image_count);
     render_job job;
     memset(&job, 0, sizeof job);
     char err[256];
