@@ -141,18 +141,22 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
 {
     static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior",
-                             "roughness", "checker_color", "checker_scale", "base_image", NULL};
+                             "roughness", "checker_color", "checker_scale", "base_image",
+                             "transparent", NULL};
     const char *name;
     PyObject *color, *emission = Py_None, *mirror = Py_None, *glass = Py_None;
     double ior = 1.45, roughness = 0.0, checker_scale = 0.0;
     PyObject *checker = Py_None;
     unsigned int base_image = 0;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdI:add_material", kwlist, &name,
+    PyObject *transparent = Py_None;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdIO:add_material", kwlist, &name,
                                      &color, &emission, &mirror, &glass, &ior, &roughness,
-                                     &checker, &checker_scale, &base_image))
+                                     &checker, &checker_scale, &base_image, &transparent))
         return NULL;
     double c[3], e[3] = {0, 0, 0}, mr[3] = {0, 0, 0}, gl[3] = {0, 0, 0}, ck[3] = {0, 0, 0};
+    double tr[3] = {0, 0, 0};
     if ((checker != Py_None && read_doubles(checker, ck, 3, "checker_color") != 0) ||
+        (transparent != Py_None && read_doubles(transparent, tr, 3, "transparent") != 0) ||
         read_doubles(color, c, 3, "base_color") != 0 ||
         (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0) ||
         (mirror != Py_None && read_doubles(mirror, mr, 3, "mirror") != 0) ||
@@ -163,7 +167,8 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
                            {(float)mr[0], (float)mr[1], (float)mr[2]},
                            {(float)gl[0], (float)gl[1], (float)gl[2]}, (float)ior,
                            (float)roughness, {(float)ck[0], (float)ck[1], (float)ck[2]},
-                           (float)checker_scale, base_image};
+                           (float)checker_scale, base_image,
+                           {(float)tr[0], (float)tr[1], (float)tr[2]}};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");

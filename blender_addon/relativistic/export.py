@@ -54,10 +54,10 @@ BLACK = (0.0, 0.0, 0.0)
 
 
 def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0,
-           checker=BLACK, checker_scale=0.0, image=None):
+           checker=BLACK, checker_scale=0.0, image=None, transparent=BLACK):
     return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior,
             "roughness": roughness, "checker": checker, "checker_scale": checker_scale,
-            "image": image}
+            "image": image, "transparent": transparent}
 
 
 def _scaled(lobes, f):
@@ -67,7 +67,8 @@ def _scaled(lobes, f):
                                                              "glass")),
                   ior=lobes["ior"], roughness=lobes["roughness"],
                   checker=tuple(c * f for c in lobes["checker"]),
-                  checker_scale=lobes["checker_scale"])
+                  checker_scale=lobes["checker_scale"],
+                  transparent=tuple(c * f for c in lobes["transparent"]))
 
 
 def _summed(a, b):
@@ -85,7 +86,8 @@ def _summed(a, b):
     return _lobes(*(tuple(x + y for x, y in zip(a[k], b[k]))
                     for k in ("base", "emission", "mirror", "glass")), ior=ior,
                   roughness=roughness, checker=checker,
-                  checker_scale=checked["checker_scale"])
+                  checker_scale=checked["checker_scale"],
+                  transparent=tuple(x + y for x, y in zip(a["transparent"], b["transparent"])))
 
 
 def _color_source(node, name):
@@ -114,28 +116,46 @@ def shader_lobes(node, notes, depth=0):
         return None
     kind = node.type
     if kind == 'BSDF_PRINCIPLED':
-        source = _color_source(node, 'Base Color')
-        metallic, transmission = _input(node, 'Metallic'), _input(node, 'Transmission')
-        emission, strength = _input(node, 'Emission'), _input(node, 'Emission Strength')
-        if None in (source, metallic, transmission):
+        alpha = _input(node, 'Alpha')
+        if alpha is None:
             return None
-        c, checker, scale = source
-        m, t = float(metallic), float(transmission)
-        if scale != 0.0 and (m > 0.0 or t > 0.0):
-            return None  # a texture only on the diffuse lobe
-        if scale < 0.0:
-            return _lobes(base=c, image=checker,
-                          emission=tuple(x * strength for x in emission[:3])
-                          if emission is not None and strength is not None else BLACK)
-        roughness = float(_input(node, 'Roughness') or 0.0)
-        if t > 0.0 and roughness > 0.0:
-            notes.append("rough glass is rendered smooth")
-        emitted = tuple(x * strength for x in emission[:3]) \
-            if emission is not None and strength is not None else BLACK
-        return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
-                      mirror=tuple(x * m for x in c), glass=tuple(x * (1 - m) * t for x in c),
-                      ior=float(_input(node, 'IOR') or 1.45), roughness=roughness,
-                      checker=checker, checker_scale=scale)
+        opaque = _principled(node, notes)
+        if opaque is None or alpha >= 1.0:
+            return opaque
+        # Alpha below 1 mixes the surface with a transparent one, as Cycles does.
+        return _summed(_scaled(opaque, alpha), _lobes(transparent=(1.0 - alpha,) * 3))
+    return _other_shader(node, notes, depth)
+
+
+def _principled(node, notes):
+    """The lobes of an opaque Principled BSDF."""
+    source = _color_source(node, 'Base Color')
+    metallic, transmission = _input(node, 'Metallic'), _input(node, 'Transmission')
+    emission, strength = _input(node, 'Emission'), _input(node, 'Emission Strength')
+    if None in (source, metallic, transmission):
+        return None
+    c, checker, scale = source
+    m, t = float(metallic), float(transmission)
+    if scale != 0.0 and (m > 0.0 or t > 0.0):
+        return None  # a texture only on the diffuse lobe
+    if scale < 0.0:
+        return _lobes(base=c, image=checker,
+                      emission=tuple(x * strength for x in emission[:3])
+                      if emission is not None and strength is not None else BLACK)
+    roughness = float(_input(node, 'Roughness') or 0.0)
+    if t > 0.0 and roughness > 0.0:
+        notes.append("rough glass is rendered smooth")
+    emitted = tuple(x * strength for x in emission[:3]) \
+        if emission is not None and strength is not None else BLACK
+    return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
+                  mirror=tuple(x * m for x in c), glass=tuple(x * (1 - m) * t for x in c),
+                  ior=float(_input(node, 'IOR') or 1.45), roughness=roughness,
+                  checker=checker, checker_scale=scale)
+
+
+def _other_shader(node, notes, depth):
+    """The lobes of the shader nodes other than the Principled BSDF."""
+    kind = node.type
     if kind == 'BSDF_DIFFUSE':
         source = _color_source(node, 'Color')
         if source is None:
@@ -157,6 +177,9 @@ def shader_lobes(node, notes, depth=0):
         if (_input(node, 'Roughness') or 0.0) > 0.0:
             notes.append("rough glass is rendered smooth")
         return _lobes(glass=tuple(color)[:3], ior=float(ior))
+    if kind == 'BSDF_TRANSPARENT':
+        color = _input(node, 'Color')
+        return None if color is None else _lobes(transparent=tuple(color)[:3])
     if kind == 'EMISSION':
         color, strength = _input(node, 'Color'), _input(node, 'Strength')
         if color is None or strength is None:
@@ -195,7 +218,7 @@ def material_params(mat):
         return viewport, (f"Material '{mat.name}': its shader nodes are not supported yet; "
                           "using the viewport colour")
     # Lobes are bounded reflectances: keep every channel's mirror and glass within [0, 1].
-    for k in ("mirror", "glass"):
+    for k in ("mirror", "glass", "transparent"):
         lobes[k] = tuple(min(max(c, 0.0), 1.0) for c in lobes[k])
     warning = f"Material '{mat.name}': {'; '.join(sorted(set(notes)))}" if notes else None
     return lobes, warning
@@ -450,7 +473,8 @@ class Export:
             index = self.bridge.add_material(name, lobes["base"], lobes["emission"],
                                              lobes["mirror"], lobes["glass"], lobes["ior"],
                                              min(max(lobes["roughness"], 0.0), 1.0),
-                                             lobes["checker"], lobes["checker_scale"], image)
+                                             lobes["checker"], lobes["checker_scale"], image,
+                                             lobes["transparent"])
             self._materials[key] = index
         return index
 

@@ -81,6 +81,8 @@ typedef struct rel_material_desc {
     float checker_scale;  /* cells per unit of the mesh's generated coordinates (0 = none) */
     uint32_t base_image;  /* 0: none; i + 1: the diffuse colour is image i of the scene, looked up
                              at the mesh's UVs (bilinear, repeating), instead of base_color */
+    float transparent[3]; /* light passing straight through, each in [0, 1] (Blender's
+                             Transparent BSDF, and alpha below 1) */
 } rel_material_desc;
 
 /* Adds an image (copied): width * height RGBA floats, rows from the bottom (as Blender's pixels

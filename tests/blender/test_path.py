@@ -289,6 +289,26 @@ def test_environment_texture_converges_to_cycles():
     compare_with_cycles(scene, 1024, "environment texture")
 
 
+def test_transparency_converges_to_cycles():
+    """A tinted Transparent BSDF pane and a Principled block at alpha 0.4 between the camera and
+    the walls, against Cycles."""
+    scene = lamp_box('AREA')
+    pane = quad("Pane", [(-2.0, -2.5, -4.5), (1.0, -2.5, -4.5), (1.0, -2.5, -1.0),
+                         (-2.0, -2.5, -1.0)],
+                shader("Tint", "ShaderNodeBsdfTransparent", (0.9, 0.5, 0.3)))
+    block = bpy.data.objects["Block"]
+    mat = bpy.data.materials.new("Faded")
+    mat.use_nodes = True
+    bsdf = mat.node_tree.nodes["Principled BSDF"]
+    bsdf.inputs["Base Color"].default_value = (0.2, 0.6, 0.9, 1.0)
+    bsdf.inputs["Alpha"].default_value = 0.4
+    bsdf.inputs["Specular"].default_value = 0.0
+    block.data.materials[0] = mat
+    scene.cycles.transparent_max_bounces = 12
+    compare_with_cycles(scene, 1024, "transparency")
+    assert pane.name == "Pane"
+
+
 def test_sun_converges_to_cycles():
     """A sun (angle 5 degrees, strength in W/m^2) shining into an open box, against Cycles."""
     scene = clear_scene(48, 36)

@@ -250,9 +250,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
          * proportional to their largest channel. */
         float base[3];
         rel_surface_color(ic->scene, m, mat, &hit, base);
-        const float *kd = base, *km = mat->mirror, *kg = mat->glass;
+        const float *kd = base, *km = mat->mirror, *kg = mat->glass, *kt = mat->transparent;
         double wd = fmax(kd[0], fmax(kd[1], kd[2])), wm = fmax(km[0], fmax(km[1], km[2]));
-        double wg = fmax(kg[0], fmax(kg[1], kg[2])), wsum = wd + wm + wg;
+        double wg = fmax(kg[0], fmax(kg[1], kg[2])), wt = fmax(kt[0], fmax(kt[1], kt[2]));
+        double wsum = wd + wm + wg + wt;
         /* A rough mirror is a GGX lobe (sampled and light-sampled like the diffuse one); a
          * smooth one stays an ideal reflection. */
         double ggx_alpha = (double)mat->roughness * (double)mat->roughness;
@@ -383,6 +384,12 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             dir = rel_v3_madd(din, ns, -2.0 * rel_v3_dot(din, ns));
             tint = km;
             lobe_prob = wm / wsum;
+        } else if (pick >= wd + wm + wg) {
+            /* Transparent: straight on, through the surface. */
+            dir = din;
+            origin.x = rel_v3_madd(hit.event_group.x, ng, -eps);
+            tint = kt;
+            lobe_prob = wt / wsum;
         } else {
             /* A smooth dielectric: reflect with the Fresnel probability, else refract. */
             double eta = rel_hit_front(m, &hit) ? 1.0 / mat->ior : mat->ior;

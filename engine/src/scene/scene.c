@@ -110,9 +110,10 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "rel_scene_add_material: desc and out_index must not be NULL");
     const char *name = desc->name ? desc->name : "(unnamed)";
-    const float *lobes[3] = {desc->base_color, desc->mirror, desc->glass};
-    static const char *const lobe_names[3] = {"base colour", "mirror colour", "glass colour"};
-    for (int l = 1; l < 3; l++)
+    const float *lobes[4] = {desc->base_color, desc->mirror, desc->glass, desc->transparent};
+    static const char *const lobe_names[4] = {"base colour", "mirror colour", "glass colour",
+                                              "transparent colour"};
+    for (int l = 1; l < 4; l++)
         for (int c = 0; c < 3; c++)
             if (!(lobes[l][c] >= 0.0f && lobes[l][c] <= 1.0f))
                 return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
@@ -163,6 +164,7 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
     memcpy(m->checker_color, desc->checker_color, sizeof m->checker_color);
     m->checker_scale = desc->checker_scale;
     m->base_image = desc->base_image;
+    memcpy(m->transparent, desc->transparent, sizeof m->transparent);
     *out_index = scene->material_count++;
     return REL_OK;
 }

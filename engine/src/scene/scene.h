@@ -17,6 +17,7 @@ typedef struct rel_material {
     float checker_color[3];
     float checker_scale;
     uint32_t base_image;       /* 0 none, else image index + 1 */
+    float transparent[3];
 } rel_material;
 
 typedef struct rel_image {
