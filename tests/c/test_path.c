@@ -211,7 +211,7 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
 }
 
 /* Renders a floor lit by a moving square lamp past a moving occluder, looking down. */
-static rel_result lamp_scene(int light_sampling, uint32_t samples, test_film *f)
+static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_delay, test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -248,6 +248,7 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, test_film *f)
     rd.samples = samples;
     rd.max_bounces = 3;
     rd.light_sampling = light_sampling;
+    rd.light_delay = light_delay;
     rd.seed = light_sampling ? 7u : 11u;
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f->film, NULL);
@@ -259,14 +260,14 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, test_film *f)
 /* Light sampling proves itself: with a lamp moving at 0.63c and an occluder at 0.58c, sampling
  * the lamp on the past light cone of each shading point (with the solid-angle Jacobian between
  * the lamp's frame and the floor's) converges to the image that bouncing alone converges to. */
-REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
+static void check_lamp_convergence(rel_test_state *ts, int light_delay)
 {
     const uint32_t w = 48, h = 36, bw = 6;
     test_film a, b;
     test_film_alloc(&a, w, h);
     test_film_alloc(&b, w, h);
-    CHECK(lamp_scene(1, 256, &a) == REL_OK);
-    CHECK(lamp_scene(0, 4096, &b) == REL_OK);
+    CHECK(lamp_scene(1, 256, light_delay, &a) == REL_OK);
+    CHECK(lamp_scene(0, 4096, light_delay, &b) == REL_OK);
     /* Compare 6 x 6 pixel blocks of the red channel: noise averages out, structure stays. */
     double worst = 0.0, sum_a = 0.0, sum_b = 0.0;
     int blocks = 0, lit = 0;
@@ -293,6 +294,18 @@ REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
     CHECK(worst < 0.12);
     test_film_free(&a);
     test_film_free(&b);
+}
+
+REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
+{
+    check_lamp_convergence(ts, 1);
+}
+
+/* The same in the classical snapshot (light delay off): connections to the moving lamp are then
+ * Galilean, without aberration or Jacobian. */
+REL_TEST(path, light_sampling_converges_in_the_classical_snapshot)
+{
+    check_lamp_convergence(ts, 0);
 }
 
 /* A floor moving at 0.7c under a sun at rest in the lab: the sun's disk is aberrated in the

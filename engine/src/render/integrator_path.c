@@ -30,8 +30,7 @@ static rel_vec3 cosine_direction(rel_vec3 n, double u1, double u2)
 static rel_event event_between(const rel_integrator_ctx *ic, uint32_t from, uint32_t to,
                                rel_event e)
 {
-    const rel_trace_group *tg = &ic->group_tracers[from].groups[to];
-    return tg->identity ? e : rel_frame_map_event(&tg->map, e);
+    return rel_tracer_event_in_group(&ic->group_tracers[from], to, e);
 }
 
 /* Maps a backward-ray direction from group `from`'s frame into group `to`'s; *stretch receives
@@ -40,7 +39,7 @@ static rel_vec3 direction_between(const rel_integrator_ctx *ic, uint32_t from, u
                                   rel_vec3 d, double *stretch)
 {
     const rel_trace_group *tg = &ic->group_tracers[from].groups[to];
-    if (tg->identity) {
+    if (tg->identity || ic->tracer.classical) { /* the snapshot has no aberration */
         *stretch = 1.0;
         return d;
     }

@@ -34,6 +34,23 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
     return REL_OK;
 }
 
+rel_event rel_tracer_event_in_group(const rel_tracer *tr, uint32_t group, rel_event e)
+{
+    const rel_trace_group *tg = &tr->groups[group];
+    if (tg->identity)
+        return e;
+    if (!tr->classical)
+        return rel_frame_map_event(&tg->map, e);
+    /* Galilean coordinates of the group at the event's time: the source frame's point x is at
+     * x + (O_src - O_grp) + v_src t - v_grp t_grp in the group's coordinates. */
+    rel_event og;
+    rel_vec3 o = rel_v3_add(e.x, tg->map.shift_x);
+    o = rel_v3_madd(o, tr->source.boost.u, e.t);
+    og.t = e.t + tg->galilean_t;
+    og.x = rel_v3_madd(o, tg->group->frame.boost.u, -og.t);
+    return og;
+}
+
 void rel_tracer_release(rel_tracer *tr)
 {
     free(tr->groups);
@@ -65,13 +82,8 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *la
             d = ray->dir;
             stretch = 1.0;
         } else if (tr->classical) {
-            /* Galilean coordinates of the group at the ray's origin time: the source frame's
-             * point x is at x + (O_src - O_grp) + (v_src - v_grp) t in the group's coordinates,
-             * and light is instantaneous, so directions and parameters are unchanged. */
-            rel_vec3 o = rel_v3_add(ray->origin.x, tg->map.shift_x);
-            o = rel_v3_madd(o, tr->source.boost.u, ray->origin.t);
-            og.t = ray->origin.t + tg->galilean_t;
-            og.x = rel_v3_madd(o, tg->group->frame.boost.u, -og.t);
+            /* Light is instantaneous: directions and parameters are unchanged. */
+            og = rel_tracer_event_in_group(tr, gi, ray->origin);
             d = ray->dir;
             stretch = 1.0;
         } else {

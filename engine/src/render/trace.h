@@ -47,6 +47,10 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
                            int classical, int source_group);
 void rel_tracer_release(rel_tracer *tr);
 
+/* An event of the source frame in group `group`'s coordinates (Lorentz, or Galilean for the
+ * classical snapshot). */
+rel_event rel_tracer_event_in_group(const rel_tracer *tr, uint32_t group, rel_event e);
+
 /* Finds the nearest hit. Returns 1 on a hit. *traversals counts backend traversals. Hit or miss,
  * *lab_stretch receives the ray's stretch from the source frame to the lab (1 / the Doppler
  * factor of light from the background, which is at rest in the lab). */
