@@ -226,18 +226,16 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         if ((le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f) &&
             (!m->one_sided_emission || rel_hit_front(m, &hit))) {
             double w = 1.0;
-            if (nee && bounce > 0) {
-                /* Found by bouncing, but light sampling could have found it too. */
-                double prob = rel_lights_prob(&ic->lights, scene, hit.mesh, hit.prim, classical);
-                const uint32_t *ix = &m->indices[3 * hit.prim];
-                rel_vec3 a = rel_mesh_vertex_in_group(scene, m, ix[0], classical);
-                rel_vec3 e1 = rel_v3_sub(rel_mesh_vertex_in_group(scene, m, ix[1], classical), a);
-                rel_vec3 e2 = rel_v3_sub(rel_mesh_vertex_in_group(scene, m, ix[2], classical), a);
-                rel_vec3 n = rel_v3_cross(e1, e2);
+            if (nee && bounce > 0 && !isinf(prev_bsdf_pdf)) {
+                /* Found by bouncing, but light sampling could have found it too (after a
+                 * specular bounce it could not: full weight). */
+                rel_light_tri t;
+                double prob = rel_lights_prob(&ic->lights, scene, hit.mesh, hit.prim, classical,
+                                              &t);
                 rel_event x_e = event_between(ic, prev_group, hit.group, prev_event);
-                double p_light = light_pdf(prob, 0.5 * rel_v3_length(n), rel_v3_normalize(n),
-                                           x_e.x, hit.event_group.x, 1.0 / hit.stretch);
-                w = isinf(prev_bsdf_pdf) ? 1.0 : power_heuristic(prev_bsdf_pdf, p_light);
+                double p_light = light_pdf(prob, t.area, t.normal, x_e.x, hit.event_group.x,
+                                           1.0 / hit.stretch);
+                w = power_heuristic(prev_bsdf_pdf, p_light);
             }
             w *= emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
             for (int c = 0; c < 3; c++)

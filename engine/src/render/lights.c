@@ -92,15 +92,12 @@ const rel_light_tri *rel_lights_pick(const rel_lights *lights, double xi, double
 }
 
 double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene, uint32_t mesh,
-                       uint32_t prim, int classical)
+                       uint32_t prim, int classical, rel_light_tri *tri)
 {
-    if (!(lights->total > 0.0))
-        return 0.0;
     const rel_mesh *m = &scene->meshes[mesh];
+    triangle_in_group(scene, m, prim, classical, tri);
     double w = emission_weight(scene->materials[m->material_indices[prim]].emission);
-    if (!(w > 0.0))
+    if (!(lights->total > 0.0) || !(w > 0.0))
         return 0.0;
-    rel_light_tri t;
-    triangle_in_group(scene, m, prim, classical, &t);
-    return w * t.area / lights->total;
+    return w * tri->area / lights->total;
 }

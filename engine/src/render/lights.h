@@ -27,8 +27,9 @@ void rel_lights_release(rel_lights *lights);
 /* Picks a triangle for xi in [0, 1); *prob receives its selection probability. */
 const rel_light_tri *rel_lights_pick(const rel_lights *lights, double xi, double *prob);
 
-/* The selection probability of triangle prim of mesh (0 for a non-emitter). */
+/* The selection probability of triangle prim of mesh (0 for a non-emitter); *tri receives the
+ * triangle in its group's coordinates (area and normal included). */
 double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene, uint32_t mesh,
-                       uint32_t prim, int classical);
+                       uint32_t prim, int classical, rel_light_tri *tri);
 
 #endif
