@@ -180,22 +180,51 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     return PyLong_FromUnsignedLong(index);
 }
 
-/* Gets an optional buffer (None allowed) holding exactly `count` 4-byte items. */
-static int get_optional(PyObject *obj, Py_buffer *view, int *have, const char *formats,
-                        size_t count, const char *mesh, const char *what)
+/* The buffer views one call holds, all released together on its single exit path. */
+typedef struct held_views {
+    Py_buffer view[8];
+    int count;
+} held_views;
+
+/* Takes a view of a contiguous buffer of 4-byte items of one of `formats`; NULL on error. */
+static Py_buffer *hold(held_views *h, PyObject *obj, const char *formats, int writable,
+                       const char *what)
 {
-    *have = 0;
+    if (h->count >= (int)(sizeof h->view / sizeof h->view[0])) {
+        PyErr_SetString(PyExc_RuntimeError, "too many buffers in one call");
+        return NULL;
+    }
+    Py_buffer *v = &h->view[h->count];
+    if (get_buffer(obj, v, formats, 4, writable, what) != 0)
+        return NULL;
+    h->count++;
+    return v;
+}
+
+/* An optional buffer (None allowed) of exactly `count` 4-byte items: *data receives its memory
+ * or NULL. Returns 0, or -1 with an exception set. */
+static int hold_optional(held_views *h, PyObject *obj, const void **data, const char *formats,
+                         size_t count, const char *mesh, const char *what)
+{
+    *data = NULL;
     if (obj == Py_None)
         return 0;
-    if (get_buffer(obj, view, formats, 4, 0, what) != 0)
+    Py_buffer *v = hold(h, obj, formats, 0, what);
+    if (!v)
         return -1;
-    *have = 1;
-    if ((size_t)view->len != count * 4) {
+    if ((size_t)v->len != count * 4) {
         PyErr_Format(PyExc_ValueError, "mesh '%s': %s needs %zu values, got %zd", mesh, what,
-                     count, view->len / 4);
+                     count, v->len / 4);
         return -1;
     }
+    *data = v->buf;
     return 0;
+}
+
+static void release_views(held_views *h)
+{
+    while (h->count > 0)
+        PyBuffer_Release(&h->view[--h->count]);
 }
 
 static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kwargs)
@@ -236,31 +265,28 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
         d.spot_cos_half = sp[3];
         d.spot_smooth = sp[4];
     }
-    Py_buffer pv = {0}, iv = {0}, nv = {0}, uv = {0}, mv = {0};
-    int have_p = 0, have_i = 0, have_n = 0, have_u = 0, have_m = 0;
+    held_views held = {.count = 0};
     PyObject *result = NULL;
-    if (get_buffer(positions, &pv, "f", 4, 0, "positions") != 0)
+    Py_buffer *pv = hold(&held, positions, "f", 0, "positions");
+    Py_buffer *iv = pv ? hold(&held, indices, "iI", 0, "indices") : NULL;
+    if (!iv)
         goto out;
-    have_p = 1;
-    if (get_buffer(indices, &iv, "iI", 4, 0, "indices") != 0)
-        goto out;
-    have_i = 1;
-    if (pv.len % 12 != 0 || iv.len % 12 != 0) {
+    if (pv->len % 12 != 0 || iv->len % 12 != 0) {
         PyErr_Format(PyExc_ValueError, "mesh '%s': positions and indices must hold whole "
-                     "triples (got %zd and %zd values)", name, pv.len / 4, iv.len / 4);
+                     "triples (got %zd and %zd values)", name, pv->len / 4, iv->len / 4);
         goto out;
     }
-    d.positions = pv.buf;
-    d.vertex_count = (size_t)(pv.len / 12);
-    d.indices = iv.buf;
-    d.triangle_count = (size_t)(iv.len / 12);
-    if (get_optional(normals, &nv, &have_n, "f", d.triangle_count * 9, name, "corner_normals") ||
-        get_optional(uvs, &uv, &have_u, "f", d.triangle_count * 6, name, "corner_uvs") ||
-        get_optional(materials, &mv, &have_m, "iI", d.triangle_count, name, "material_indices"))
+    d.positions = pv->buf;
+    d.vertex_count = (size_t)(pv->len / 12);
+    d.indices = iv->buf;
+    d.triangle_count = (size_t)(iv->len / 12);
+    if (hold_optional(&held, normals, (const void **)&d.corner_normals, "f",
+                      d.triangle_count * 9, name, "corner_normals") ||
+        hold_optional(&held, uvs, (const void **)&d.corner_uvs, "f", d.triangle_count * 6, name,
+                      "corner_uvs") ||
+        hold_optional(&held, materials, (const void **)&d.material_indices, "iI",
+                      d.triangle_count, name, "material_indices"))
         goto out;
-    d.corner_normals = have_n ? nv.buf : NULL;
-    d.corner_uvs = have_u ? uv.buf : NULL;
-    d.material_indices = have_m ? mv.buf : NULL;
     /* Signed indices reinterpret as unsigned: a negative one becomes huge and the engine rejects
      * it as out of range, naming the mesh and the triangle. The engine copies the arrays with
      * the GIL released; the buffer views keep them alive meanwhile. */
@@ -279,16 +305,7 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     }
     result = PyLong_FromUnsignedLong(index);
 out:
-    if (have_p)
-        PyBuffer_Release(&pv);
-    if (have_i)
-        PyBuffer_Release(&iv);
-    if (have_n)
-        PyBuffer_Release(&nv);
-    if (have_u)
-        PyBuffer_Release(&uv);
-    if (have_m)
-        PyBuffer_Release(&mv);
+    release_views(&held);
     return result;
 }
 
@@ -324,66 +341,61 @@ static PyObject *scene_add_subdiv_mesh(scene_object *self, PyObject *args, PyObj
     if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
         read_doubles(velocity, d.velocity, 3, "velocity") != 0)
         return NULL;
-    Py_buffer pv, sv, fv, ov[5];
-    int have_p = 0, have_s = 0, have_f = 0, have_o[5] = {0, 0, 0, 0, 0};
+    held_views held = {.count = 0};
     PyObject *result = NULL;
-    if (get_buffer(positions, &pv, "f", 4, 0, "positions") != 0)
+    Py_buffer *pv = hold(&held, positions, "f", 0, "positions");
+    Py_buffer *sv = pv ? hold(&held, sizes, "iI", 0, "face_sizes") : NULL;
+    Py_buffer *fv = sv ? hold(&held, fverts, "iI", 0, "face_vertices") : NULL;
+    if (!fv)
         goto out;
-    have_p = 1;
-    if (get_buffer(sizes, &sv, "iI", 4, 0, "face_sizes") != 0)
-        goto out;
-    have_s = 1;
-    if (get_buffer(fverts, &fv, "iI", 4, 0, "face_vertices") != 0)
-        goto out;
-    have_f = 1;
-    if (pv.len % 12 != 0) {
+    if (pv->len % 12 != 0) {
         PyErr_Format(PyExc_ValueError, "mesh '%s': positions must hold whole triples", name);
         goto out;
     }
-    d.positions = pv.buf;
-    d.vertex_count = (size_t)(pv.len / 12);
-    d.face_sizes = sv.buf;
-    d.face_count = (size_t)(sv.len / 4);
-    d.face_vertices = fv.buf;
+    d.positions = pv->buf;
+    d.vertex_count = (size_t)(pv->len / 12);
+    d.face_sizes = sv->buf;
+    d.face_count = (size_t)(sv->len / 4);
+    d.face_vertices = fv->buf;
     /* The corner count the sizes promise must be what face_vertices holds. */
     size_t corners = 0;
     for (size_t i = 0; i < d.face_count; i++) {
-        int32_t n = ((const int32_t *)sv.buf)[i];
+        int32_t n = ((const int32_t *)sv->buf)[i];
         if (n < 3) {
             PyErr_Format(PyExc_ValueError, "mesh '%s': face %zu has %d vertices", name, i, n);
             goto out;
         }
         corners += (size_t)n;
     }
-    if ((size_t)fv.len != corners * 4) {
+    if ((size_t)fv->len != corners * 4) {
         PyErr_Format(PyExc_ValueError, "mesh '%s': face_sizes add up to %zu corners but "
-                     "face_vertices has %zd", name, corners, fv.len / 4);
+                     "face_vertices has %zd", name, corners, fv->len / 4);
         goto out;
     }
     if (opt[0] != Py_None) {
-        if (get_buffer(opt[0], &ov[0], "iI", 4, 0, "crease_edges") != 0)
+        Py_buffer *cv = hold(&held, opt[0], "iI", 0, "crease_edges");
+        if (!cv)
             goto out;
-        have_o[0] = 1;
-        if (ov[0].len % 8 != 0) {
+        if (cv->len % 8 != 0) {
             PyErr_Format(PyExc_ValueError, "mesh '%s': crease_edges must hold vertex pairs", name);
             goto out;
         }
-        d.crease_edges = ov[0].buf;
-        d.crease_count = (size_t)(ov[0].len / 8);
+        d.crease_edges = cv->buf;
+        d.crease_count = (size_t)(cv->len / 8);
     }
-    if (get_optional(opt[1], &ov[1], &have_o[1], "f", d.crease_count, name, "crease_values") ||
-        get_optional(opt[2], &ov[2], &have_o[2], "f", d.vertex_count, name, "vertex_creases") ||
-        get_optional(opt[3], &ov[3], &have_o[3], "f", corners * 2, name, "face_uvs") ||
-        get_optional(opt[4], &ov[4], &have_o[4], "iI", d.face_count, name, "face_materials"))
+    if (hold_optional(&held, opt[1], (const void **)&d.crease_values, "f", d.crease_count, name,
+                      "crease_values") ||
+        hold_optional(&held, opt[2], (const void **)&d.vertex_creases, "f", d.vertex_count, name,
+                      "vertex_creases") ||
+        hold_optional(&held, opt[3], (const void **)&d.face_uvs, "f", corners * 2, name,
+                      "face_uvs") ||
+        hold_optional(&held, opt[4], (const void **)&d.face_materials, "iI", d.face_count, name,
+                      "face_materials"))
         goto out;
-    if (d.crease_count && !have_o[1]) {
+    if (d.crease_count && !d.crease_values) {
         PyErr_Format(PyExc_ValueError, "mesh '%s': crease_edges without crease_values", name);
         goto out;
     }
-    d.crease_values = have_o[1] ? ov[1].buf : NULL;
-    d.vertex_creases = have_o[2] ? ov[2].buf : NULL;
-    d.face_uvs = have_o[3] ? ov[3].buf : NULL;
-    d.face_materials = have_o[4] ? ov[4].buf : NULL;
     uint32_t index;
     rel_result r;
     if (claim(self) != 0)
@@ -399,15 +411,7 @@ static PyObject *scene_add_subdiv_mesh(scene_object *self, PyObject *args, PyObj
     }
     result = PyLong_FromUnsignedLong(index);
 out:
-    if (have_p)
-        PyBuffer_Release(&pv);
-    if (have_s)
-        PyBuffer_Release(&sv);
-    if (have_f)
-        PyBuffer_Release(&fv);
-    for (int i = 0; i < 5; i++)
-        if (have_o[i])
-            PyBuffer_Release(&ov[i]);
+    release_views(&held);
     return result;
 }
 
@@ -651,33 +655,32 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
     }
     static const char *const names[4] = {"depth", "normal", "doppler", "emission_time"};
     static const uint32_t channels[4] = {1, 3, 1, 1};
-    Py_buffer rv = {0}, pv[4];
-    int have_rgba = 0, have[4] = {0, 0, 0, 0};
+    held_views held = {.count = 0};
     float *tmp = NULL;
     PyObject *result = NULL;
     size_t pixels = (size_t)rd.width * rd.height;
-    if (get_buffer(rgba, &rv, "f", 4, 1, "rgba") != 0)
+    Py_buffer *rv = hold(&held, rgba, "f", 1, "rgba");
+    if (!rv)
         goto out;
-    have_rgba = 1;
-    if ((size_t)rv.len != pixels * 4 * 4) {
+    if ((size_t)rv->len != pixels * 4 * 4) {
         PyErr_Format(PyExc_ValueError, "rgba must hold %zu floats for %ux%u pixels, got %zd",
-                     pixels * 4, rd.width, rd.height, rv.len / 4);
+                     pixels * 4, rd.width, rd.height, rv->len / 4);
         goto out;
     }
-    rel_film film = {rv.buf, NULL, NULL, NULL, NULL};
+    rel_film film = {rv->buf, NULL, NULL, NULL, NULL};
     float **slots[4] = {&film.depth, &film.normal, &film.doppler, &film.emission_time};
     for (int i = 0; i < 4; i++) {
         if (bufs[i] == Py_None)
             continue;
-        if (get_buffer(bufs[i], &pv[i], "f", 4, 1, names[i]) != 0)
+        Py_buffer *v = hold(&held, bufs[i], "f", 1, names[i]);
+        if (!v)
             goto out;
-        have[i] = 1;
-        if ((size_t)pv[i].len != pixels * channels[i] * 4) {
+        if ((size_t)v->len != pixels * channels[i] * 4) {
             PyErr_Format(PyExc_ValueError, "%s must hold %zu floats, got %zd", names[i],
-                         pixels * channels[i], pv[i].len / 4);
+                         pixels * channels[i], v->len / 4);
             goto out;
         }
-        *slots[i] = pv[i].buf;
+        *slots[i] = v->buf;
     }
     tmp = malloc((size_t)rd.width * 4 * sizeof(float));
     if (!tmp) {
@@ -718,11 +721,7 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
                            "cancelled", r == REL_ERROR_CANCELLED ? Py_True : Py_False);
 out:
     free(tmp);
-    if (have_rgba)
-        PyBuffer_Release(&rv);
-    for (int i = 0; i < 4; i++)
-        if (have[i])
-            PyBuffer_Release(&pv[i]);
+    release_views(&held);
     return result;
 }
 
