@@ -24,7 +24,8 @@ static rel_scene_t build_scene(rel_context_t ctx, int groups, double speed, size
     if (rel_scene_create(ctx, &scene) != REL_OK)
         return NULL;
     uint32_t ma, mb;
-    rel_material_desc a = {"light", {0.9f, 0.9f, 0.9f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}}, b = {"dark", {0.1f, 0.3f, 0.8f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc a = {.name = "light", .base_color = {0.9f, 0.9f, 0.9f}, .ior = 1.45f};
+    rel_material_desc b = {.name = "dark", .base_color = {0.1f, 0.3f, 0.8f}, .ior = 1.45f};
     rel_scene_add_material(scene, &a, &ma);
     rel_scene_add_material(scene, &b, &mb);
     *triangles = 0;

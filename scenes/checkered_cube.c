@@ -25,8 +25,8 @@ static int render_case(rel_context_t ctx, const char *dir, const char *name, con
     if (rel_scene_create(ctx, &scene) != REL_OK)
         goto out;
     uint32_t light, dark;
-    rel_material_desc a = {"checker light", {0.8f, 0.8f, 0.8f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
-    rel_material_desc b = {"checker dark", {0.1f, 0.25f, 0.7f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc a = {.name = "checker light", .base_color = {0.8f, 0.8f, 0.8f}, .ior = 1.45f};
+    rel_material_desc b = {.name = "checker dark", .base_color = {0.1f, 0.25f, 0.7f}, .ior = 1.45f};
     if (rel_scene_add_material(scene, &a, &light) || rel_scene_add_material(scene, &b, &dark))
         goto out;
     const double centre[3] = {0.0, 0.0, 0.0};

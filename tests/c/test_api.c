@@ -27,7 +27,7 @@ REL_TEST(api, mesh_errors_name_the_object)
     CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
     CHECK(rel_scene_create(ctx, &scene) == REL_OK);
     uint32_t mat;
-    rel_material_desc md = {"Paint", {0.5f, 0.5f, 0.5f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc md = {.name = "Paint", .base_color = {0.5f, 0.5f, 0.5f}, .ior = 1.45f};
     CHECK(rel_scene_add_material(scene, &md, &mat) == REL_OK);
 
     rel_mesh_desc m;
@@ -76,7 +76,7 @@ REL_TEST(api, mesh_errors_name_the_object)
     CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_ERROR_INVALID_ARGUMENT);
     CHECK(strstr(e.last, "Flat") != NULL && strstr(e.last, "singular") != NULL);
 
-    rel_material_desc bad = {"Glow", {NAN, 0, 0}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc bad = {.name = "Glow", .base_color = {NAN, 0, 0}, .ior = 1.45f};
     CHECK(rel_scene_add_material(scene, &bad, &mat) == REL_ERROR_NOT_FINITE);
     CHECK(strstr(e.last, "Glow") != NULL);
 
@@ -167,8 +167,7 @@ REL_TEST(api, subdivision_cube_closed_form)
     CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
     rel_scene_create(ctx, &scene);
     uint32_t mat;
-    rel_material_desc md = {"Paint", {0.5f, 0.5f, 0.5f}, {0, 0, 0}, {0.0f, 0.0f, 0.0f},
-                            {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc md = {.name = "Paint", .base_color = {0.5f, 0.5f, 0.5f}, .ior = 1.45f};
     rel_scene_add_material(scene, &md, &mat);
     const size_t expect_vertices[3] = {26, 98, 386};
     for (uint32_t level = 1; level <= 3; level++)

@@ -451,7 +451,7 @@ static float *render_quads(const ref_config *c)
         goto out;
     if (rel_scene_create(ctx, &scene) != REL_OK)
         goto out;
-    rel_material_desc mat = {"quad", {1.0f, 1.0f, 1.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc mat = {.name = "quad", .base_color = {1.0f, 1.0f, 1.0f}, .ior = 1.45f};
     uint32_t mat_index;
     if (rel_scene_add_material(scene, &mat, &mat_index) != REL_OK)
         goto out;

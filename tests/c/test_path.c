@@ -19,7 +19,9 @@ static rel_result furnace(const double velocity[3], uint32_t bounces, const floa
         return r;
     rel_scene_create(ctx, &scene);
     uint32_t mat;
-    rel_material_desc md = {"glowing wall", {albedo[0], albedo[1], albedo[2]}, {1.0f, 1.0f, 1.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc md = {.name = "glowing wall",
+                            .base_color = {albedo[0], albedo[1], albedo[2]},
+                            .emission = {1.0f, 1.0f, 1.0f}, .ior = 1.45f};
     rel_scene_add_material(scene, &md, &mat);
     const double c[3] = {0.0, 0.0, 0.0};
     rel_mesh_desc m;
@@ -107,9 +109,10 @@ static rel_result render_lit(const lit_object *objs, size_t n, const double velo
     rel_scene_create(ctx, &scene);
     for (size_t i = 0; i < n && r == REL_OK; i++) {
         uint32_t mat;
-        rel_material_desc md = {"paint",
-                                {objs[i].albedo[0], objs[i].albedo[1], objs[i].albedo[2]},
-                                {objs[i].emission[0], objs[i].emission[1], objs[i].emission[2]}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+        rel_material_desc md = {.name = "paint",
+                                .base_color = {objs[i].albedo[0], objs[i].albedo[1], objs[i].albedo[2]},
+                                .emission = {objs[i].emission[0], objs[i].emission[1], objs[i].emission[2]},
+                                .ior = 1.45f};
         rel_scene_add_material(scene, &md, &mat);
         rel_mesh_desc m;
         scene_kit_checkered_cube(&m, &centres[3 * i], objs[i].half, 2, mat, mat);
@@ -220,9 +223,9 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_del
         return r;
     rel_scene_create(ctx, &scene);
     uint32_t floor_mat, lamp_mat, block_mat;
-    rel_material_desc fm = {"floor", {0.8f, 0.8f, 0.8f}, {0, 0, 0}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
-    rel_material_desc lm = {"lamp", {0, 0, 0}, {8.0f, 7.0f, 6.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
-    rel_material_desc bm = {"block", {0.5f, 0.5f, 0.5f}, {0, 0, 0}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc fm = {.name = "floor", .base_color = {0.8f, 0.8f, 0.8f}, .ior = 1.45f};
+    rel_material_desc lm = {.name = "lamp", .emission = {8.0f, 7.0f, 6.0f}, .ior = 1.45f};
+    rel_material_desc bm = {.name = "block", .base_color = {0.5f, 0.5f, 0.5f}, .ior = 1.45f};
     rel_scene_add_material(scene, &fm, &floor_mat);
     rel_scene_add_material(scene, &lm, &lamp_mat);
     rel_scene_add_material(scene, &bm, &block_mat);
@@ -320,8 +323,7 @@ static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
         return r;
     rel_scene_create(ctx, &scene);
     uint32_t floor_mat;
-    rel_material_desc fm = {"floor", {0.8f, 0.8f, 0.8f}, {0, 0, 0}, {0.0f, 0.0f, 0.0f},
-                            {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc fm = {.name = "floor", .base_color = {0.8f, 0.8f, 0.8f}, .ior = 1.45f};
     rel_scene_add_material(scene, &fm, &floor_mat);
     const double floor_v[3] = {0.7, 0.0, 0.0}, floor_c[3] = {0, 0, -10};
     r = add_square(scene, "Floor", floor_c, 40.0, 0, floor_mat, floor_v);

@@ -26,7 +26,7 @@ static rel_result render_sphere(const sphere_case *c, double r, int segments, do
         return res;
     rel_scene_create(ctx, &scene);
     uint32_t mat;
-    rel_material_desc md = {"white", {1.0f, 1.0f, 1.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc md = {.name = "white", .base_color = {1.0f, 1.0f, 1.0f}, .ior = 1.45f};
     rel_scene_add_material(scene, &md, &mat);
     rel_mesh_desc m;
     scene_kit_uv_sphere(&m, c->centre, r, segments, mat);
@@ -270,7 +270,8 @@ static rel_result render_cubes(const cube_scene *cubes, size_t n, const rel_came
         return res;
     rel_scene_create(ctx, &scene);
     uint32_t ma, mb;
-    rel_material_desc a = {"light", {0.9f, 0.9f, 0.9f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}}, b = {"dark", {0.1f, 0.3f, 0.8f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc a = {.name = "light", .base_color = {0.9f, 0.9f, 0.9f}, .ior = 1.45f};
+    rel_material_desc b = {.name = "dark", .base_color = {0.1f, 0.3f, 0.8f}, .ior = 1.45f};
     rel_scene_add_material(scene, &a, &ma);
     rel_scene_add_material(scene, &b, &mb);
     for (size_t i = 0; i < n && res == REL_OK; i++) {
@@ -481,7 +482,7 @@ REL_TEST(render, progress_and_cancel)
     CHECK(rel_context_create(NULL, NULL, &ctx) == REL_OK);
     rel_scene_create(ctx, &scene);
     uint32_t mat;
-    rel_material_desc md = {"white", {1, 1, 1}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, {0.0f, 0.0f, 0.0f}, 1.45f, 0.0f, {0.0f, 0.0f, 0.0f}, 0.0f, 0, {0.0f, 0.0f, 0.0f}};
+    rel_material_desc md = {.name = "white", .base_color = {1, 1, 1}, .ior = 1.45f};
     rel_scene_add_material(scene, &md, &mat);
     const double c[3] = {0, 0, -5};
     rel_mesh_desc m;
