@@ -8,6 +8,7 @@ add_library(relativistic_objects OBJECT
   src/backend/image_io.c
   src/backend/subdiv.cpp
   src/physics/lorentz.c
+  src/physics/spectrum.c
   src/render/camera.c
   src/render/filter.c
   src/render/integrator_albedo.c

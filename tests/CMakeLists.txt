@@ -5,6 +5,7 @@ set(REL_TEST_SOURCES
   c/test_render.c
   c/test_api.c
   c/test_path.c
+  c/test_spectrum.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)
