@@ -10,6 +10,7 @@ add_library(relativistic_objects OBJECT
   src/physics/lorentz.c
   src/physics/spectrum.c
   src/render/camera.c
+  src/render/colour.c
   src/render/filter.c
   src/render/integrator_albedo.c
   src/render/integrator_path.c

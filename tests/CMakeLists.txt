@@ -6,6 +6,7 @@ set(REL_TEST_SOURCES
   c/test_api.c
   c/test_path.c
   c/test_spectrum.c
+  c/test_doppler.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)

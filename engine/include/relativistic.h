@@ -83,6 +83,10 @@ typedef struct rel_material_desc {
                              at the mesh's UVs (bilinear, repeating), instead of base_color */
     float transparent[3]; /* light passing straight through, each in [0, 1] (Blender's
                              Transparent BSDF, and alpha below 1) */
+    float emission_temperature; /* 0: the emission is the colour `emission`; T in [100, 1e7]
+                                   kelvin: a blackbody (Blender's Blackbody node) of luminance 1
+                                   times `emission` -- an exact Planck spectrum with spectral
+                                   Doppler, its colour otherwise */
 } rel_material_desc;
 
 /* Adds an image (copied): width * height RGBA floats, rows from the bottom (as Blender's pixels
@@ -250,6 +254,15 @@ typedef enum rel_integrator {
                                   light sampling of moving emitters */
 } rel_integrator;
 
+/* How the Doppler shift changes colours (brief: `doppler`). */
+typedef enum rel_doppler_mode {
+    REL_DOPPLER_OFF = 0,      /* colours unchanged (light delay and aberration still apply) */
+    REL_DOPPLER_RGB_HUE = 1,  /* the seed's approximation: each RGB channel's hue moved along a
+                                 hue-wavelength table */
+    REL_DOPPLER_SPECTRAL = 2  /* spectral transport with hero wavelengths, shifted at every change
+                                 of frame; the film integrates CIE XYZ */
+} rel_doppler_mode;
+
 typedef enum rel_pixel_filter {
     REL_FILTER_BOX = 0,            /* uniform over the filter width */
     REL_FILTER_BLACKMAN_HARRIS = 1 /* Cycles' default pixel filter */
@@ -278,12 +291,18 @@ typedef struct rel_render_desc {
     float background[3];          /* scene-linear colour of the background, at rest in the lab */
     uint32_t background_image;    /* 0: none; i + 1: the background is image i (equirectangular,
                                      as Blender's Environment Texture) times background */
+    rel_doppler_mode doppler;
+    double doppler_strength;      /* RGB_HUE: the fraction of the wavelength shift applied, >= 0 */
+    int searchlight;              /* 1: radiance transforms between frames as D^5 per wavelength
+                                     (spectral) or D^4 (RGB): approaching sources brighten */
+    uint32_t wavelengths;         /* SPECTRAL: hero wavelengths per camera sample, 1..8 */
     rel_progress_fn progress;     /* optional */
     void *progress_user;
     const volatile int *cancel;   /* optional: polled with the progress; non-zero cancels */
 } rel_render_desc;
 
-/* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on. */
+/* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on, Doppler
+ * off, searchlight off, strength 1, 4 hero wavelengths. */
 REL_API void rel_render_desc_default(rel_render_desc *desc);
 
 /* Caller-owned output buffers, width*height pixels each, row 0 at the top. rgba is required; every

@@ -54,6 +54,9 @@ void rel_render_desc_default(rel_render_desc *d)
     d->filter = REL_FILTER_BLACKMAN_HARRIS;
     d->filter_width = 1.5;
     d->light_delay = 1;
+    d->doppler = REL_DOPPLER_OFF;
+    d->doppler_strength = 1.0;
+    d->wavelengths = 4;
     d->film_transparent = 1;
     d->background[0] = d->background[1] = d->background[2] = 0.05f;
 }

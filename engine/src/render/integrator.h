@@ -3,6 +3,7 @@
 #define REL_RENDER_INTEGRATOR_H
 
 #include "camera.h"
+#include "colour.h"
 #include "lights.h"
 #include "sampler.h"
 #include "trace.h"
@@ -15,6 +16,7 @@ typedef struct rel_integrator_ctx {
     rel_tracer tracer;          /* rays from the camera's frame */
     rel_tracer *group_tracers;  /* path tracing: rays from each group's rest frame */
     rel_lights lights;          /* path tracing with light sampling: the emitters */
+    rel_colour_mode colour;     /* how colour crosses frames */
 } rel_integrator_ctx;
 
 /* Per-sample auxiliary values written to the passes. */

@@ -4,10 +4,26 @@
 
 #include <string.h>
 
+/* The colour `rgb` as light of the frame seen with Doppler factor `doppler`: the surface's colour
+ * emitted under the white illuminant, shifted as the colour mode says. */
+static void seen_colour(const rel_integrator_ctx *ic, double doppler, const float rgb[3],
+                        rel_rng *rng, float out[3])
+{
+    const rel_colour_mode *mode = &ic->colour;
+    rel_colour_frame cf = {{0.0}};
+    rel_weights w;
+    double acc[REL_MAX_CHANNELS] = {0.0};
+    if (mode->spectral)
+        rel_colour_camera_frame(mode, rel_rng_unit(rng), &cf);
+    rel_weights_init(mode, &w);
+    rel_emitter_colour e = rel_emitter_rgb(rgb);
+    rel_colour_add_seen(mode, &cf, &w, doppler, &e, 1.0, acc);
+    rel_colour_to_rgb(mode, &cf, acc, out);
+}
+
 void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
                        float rgba[4], rel_sample_passes *passes, uint64_t *traversals)
 {
-    (void)rng;
     rel_camera_ray cr;
     rel_ray ray = rel_camera_backward_ray(ic, px, py, &cr);
     rel_hit hit;
@@ -20,7 +36,9 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         if (d->film_transparent) {
             rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
         } else {
-            rel_background(ic, &ic->tracer, ray.dir, rgba);
+            float bg[3];
+            rel_background(ic, &ic->tracer, ray.dir, bg);
+            seen_colour(ic, 1.0 / lab_stretch, bg, rng, rgba);
             rgba[3] = 1.0f;
         }
         return;
@@ -36,9 +54,11 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         reflect[c] = base[c] + mat->mirror[c] + mat->glass[c];
         reflects |= reflect[c] > 0.0f;
     }
+    float colour[3];
     for (int c = 0; c < 3; c++) {
         float v = reflects ? reflect[c] : mat->emission[c];
-        rgba[c] = reflects ? v : (v < 1.0f ? v : 1.0f);
+        colour[c] = reflects ? v : (v < 1.0f ? v : 1.0f);
     }
+    seen_colour(ic, 1.0 / hit.stretch, colour, rng, rgba);
     rgba[3] = 1.0f;
 }

@@ -4,8 +4,8 @@
  * Lambertian lobe, an ideal mirror and an ideal dielectric, and emit their emission radiance;
  * the background lights the scene.
  *
- * Colour is carried unchanged between frames: with the Doppler shift and the searchlight effect
- * off, radiance is not transformed (both come with spectral transport). */
+ * Colour travels as channels (RGB, or hero wavelengths) that cross frames at every change of
+ * frame: the Doppler shift and the searchlight effect as the colour mode says (colour.h). */
 #include "integrator.h"
 #include "lights.h"
 
@@ -87,22 +87,25 @@ static double ggx_g1(double cos_w, double a2)
 /* The non-specular part of a surface: BSDF value (per channel, without the cosine) and sampling
  * density for the pair of directions wi (towards the viewer) and wo (towards the light). */
 typedef struct rough_lobes {
-    const float *kd, *km;
+    const double *kd, *km; /* per channel */
+    uint32_t channels;
     double pd, pg;   /* selection probabilities of the diffuse and glossy lobes */
     double a2;       /* GGX alpha squared; glossy present when pg > 0 */
     rel_vec3 n;
 } rough_lobes;
 
-static double rough_eval(const rough_lobes *rl, rel_vec3 wi, rel_vec3 wo, double f[3])
+static double rough_eval(const rough_lobes *rl, rel_vec3 wi, rel_vec3 wo,
+                         double f[REL_MAX_CHANNELS])
 {
     double ci = rel_v3_dot(rl->n, wi), co = rel_v3_dot(rl->n, wo);
     double pdf = 0.0;
-    for (int c = 0; c < 3; c++)
+    const uint32_t n = rl->channels;
+    for (uint32_t c = 0; c < n; c++)
         f[c] = 0.0;
     if (!(co > 0.0) || !(ci > 0.0))
         return 0.0;
     if (rl->pd > 0.0) {
-        for (int c = 0; c < 3; c++)
+        for (uint32_t c = 0; c < n; c++)
             f[c] += rl->kd[c] / REL_PI;
         pdf += rl->pd * co / REL_PI;
     }
@@ -112,7 +115,7 @@ static double rough_eval(const rough_lobes *rl, rel_vec3 wi, rel_vec3 wo, double
         if (ch > 0.0 && oh > 0.0) {
             double dval = ggx_d(ch, rl->a2);
             double g = ggx_g1(ci, rl->a2) * ggx_g1(co, rl->a2);
-            for (int c = 0; c < 3; c++)
+            for (uint32_t c = 0; c < n; c++)
                 f[c] += rl->km[c] * dval * g / (4.0 * ci * co);
             pdf += rl->pg * dval * ch / (4.0 * oh);
         }
@@ -161,9 +164,18 @@ static double distant_pdf(const rel_distant_light *l, uint32_t count, double str
     return 1.0 / (count * cone * stretch_source_light * stretch_source_light);
 }
 
+/* The colour a mesh's material emits. */
+static rel_emitter_colour material_emitter(const rel_material *mat)
+{
+    rel_emitter_colour e = {mat->emission, mat->emission_filter, mat->emission_kelvin,
+                            mat->emission_scale};
+    return e;
+}
+
 /* Radiance from the distant lights seen along an escaping ray, with its MIS weight. */
 static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_source,
-                        rel_vec3 dir, double prev_bsdf_pdf, const double beta[3], double L[3])
+                        rel_vec3 dir, double prev_bsdf_pdf, const rel_colour_frame *cf,
+                        const rel_weights *wt, double L[REL_MAX_CHANNELS])
 {
     const struct rel_scene_s *scene = ic->scene;
     for (uint32_t i = 0; i < scene->distant_count; i++) {
@@ -175,8 +187,8 @@ static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_
         double w = 1.0;
         if (ic->desc->light_sampling && !isinf(prev_bsdf_pdf))
             w = power_heuristic(prev_bsdf_pdf, distant_pdf(l, scene->distant_count, st));
-        for (int c = 0; c < 3; c++)
-            L[c] += beta[c] * w * l->radiance[c];
+        rel_emitter_colour e = rel_emitter_rgb(l->radiance);
+        rel_colour_add_seen(&ic->colour, cf, wt, 1.0 / st, &e, w, L);
     }
 }
 
@@ -190,7 +202,17 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     rel_camera_ray cr;
     rel_ray ray = rel_camera_backward_ray(ic, px, py, &cr);
     const rel_tracer *tracer = &ic->tracer;
-    double L[3] = {0.0, 0.0, 0.0}, beta[3] = {1.0, 1.0, 1.0};
+    const rel_colour_mode *mode = &ic->colour;
+    const uint32_t nch = mode->channels;
+    /* Channel radiance in the camera's frame, the path's weights, and the channels' wavelengths
+     * in the camera's frame and in the frame the path is in. */
+    double L[REL_MAX_CHANNELS] = {0.0};
+    rel_weights beta;
+    rel_weights_init(mode, &beta);
+    rel_colour_frame cam_cf = {{0.0}}, cf;
+    if (mode->spectral)
+        rel_colour_camera_frame(mode, rel_rng_unit(rng), &cam_cf);
+    cf = cam_cf;
     float alpha = 1.0f;
     /* The previous shading event, for the light-sampling density of emitters hit by bouncing. */
     rel_event prev_event = {{0.0, 0.0, 0.0}, 0.0};
@@ -212,14 +234,16 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             }
             float bg[3];
             rel_background(ic, tracer, ray.dir, bg);
-            for (int c = 0; c < 3; c++)
-                L[c] += beta[c] * bg[c];
+            rel_emitter_colour e = rel_emitter_rgb(bg);
+            rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, 1.0, L);
             /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
             if (bounce > 0)
                 add_distant(ic, classical ? NULL : &tracer->lab_from_source, ray.dir,
-                            prev_bsdf_pdf, beta, L);
+                            prev_bsdf_pdf, &cf, &beta, L);
             break;
         }
+        /* Into the rest frame of the surface hit. */
+        rel_colour_cross(mode, &cf, &beta, 1.0 / hit.stretch, &cf, &beta);
         const rel_mesh *m = &scene->meshes[hit.mesh];
         const rel_material *mat = &scene->materials[m->material_indices[hit.prim]];
         const float *le = mat->emission;
@@ -238,8 +262,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 w = power_heuristic(prev_bsdf_pdf, p_light);
             }
             w *= emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
-            for (int c = 0; c < 3; c++)
-                L[c] += beta[c] * w * le[c];
+            rel_emitter_colour e = material_emitter(mat);
+            rel_colour_add_seen(mode, &cf, &beta, 1.0, &e, w, L);
         }
         if (bounce >= d->max_bounces)
             break;
@@ -248,6 +272,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         float base[3];
         rel_surface_color(ic->scene, m, mat, &hit, base);
         const float *kd = base, *km = mat->mirror, *kg = mat->glass, *kt = mat->transparent;
+        /* Lobes are chosen by their RGB colours, the same for every wavelength, so one path
+         * serves all channels. */
         double wd = fmax(kd[0], fmax(kd[1], kd[2])), wm = fmax(km[0], fmax(km[1], km[2]));
         double wg = fmax(kg[0], fmax(kg[1], kg[2])), wt = fmax(kt[0], fmax(kt[1], kt[2]));
         double wsum = wd + wm + wg + wt;
@@ -267,7 +293,12 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         double eps = 1e-5 * g->rest.radius + 1e-9;
         rel_event origin = {rel_v3_madd(hit.event_group.x, ng, eps), hit.event_group.t};
 
-        rough_lobes rl = {kd, km, wd / wsum, glossy ? wm / wsum : 0.0, ggx_alpha * ggx_alpha, ns};
+        /* The lobes' colours in this frame's channels. */
+        double kd_ch[REL_MAX_CHANNELS], km_ch[REL_MAX_CHANNELS];
+        rel_colour_reflectance(mode, &cf, kd, kd_ch);
+        rel_colour_reflectance(mode, &cf, km, km_ch);
+        rough_lobes rl = {kd_ch, km_ch, nch, wd / wsum, glossy ? wm / wsum : 0.0,
+                          ggx_alpha * ggx_alpha, ns};
         rel_vec3 wi = rel_v3_scale(hit.dir_group, -1.0);
         int rough = wd > 0.0 || glossy;
         if (nee && rough) {
@@ -296,14 +327,16 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 if (seen && sh.group == lt->group && sh.mesh == lt->mesh &&
                     rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol &&
                     (!lm->one_sided_emission || rel_hit_front(lm, &sh))) {
-                    const float *e = scene->materials[scene->meshes[lt->mesh]
-                                                          .material_indices[lt->prim]].emission;
-                    double f[3];
+                    rel_emitter_colour e = material_emitter(
+                        &scene->materials[lm->material_indices[lt->prim]]);
+                    double f[REL_MAX_CHANNELS];
                     double p_b = rough_eval(&rl, wi, d_s, f);
                     double w = power_heuristic(p_light, p_b);
                     w *= emission_factor(lm, rel_v3_scale(d_e, -1.0));
-                    for (int c = 0; c < 3; c++)
-                        L[c] += beta[c] * f[c] * cos_s * e[c] / p_light * w;
+                    /* The emitter's light crosses from its frame into this one. */
+                    rel_weights wf = beta;
+                    rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+                    rel_colour_add_seen(mode, &cf, &wf, stretch_es, &e, 1.0, L);
                 }
             }
         }
@@ -335,10 +368,12 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 rel_hit sh;
                 double unused;
                 if (!rel_trace(&ic->group_tracers[hit.group], &shadow, &sh, &unused, traversals)) {
-                    double f[3];
+                    double f[REL_MAX_CHANNELS];
                     double w = power_heuristic(p_light, rough_eval(&rl, wi, d_s, f));
-                    for (int c = 0; c < 3; c++)
-                        L[c] += beta[c] * f[c] * cos_s * l->radiance[c] / p_light * w;
+                    rel_weights wf = beta;
+                    rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+                    rel_emitter_colour e = rel_emitter_rgb(l->radiance);
+                    rel_colour_add_seen(mode, &cf, &wf, s1 * s2, &e, 1.0, L);
                 }
             }
         }
@@ -348,7 +383,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         const float *tint;
         double lobe_prob;
         int specular = 1;
-        double rough_weight[3] = {0.0, 0.0, 0.0}, rough_pdf = 0.0;
+        double rough_weight[REL_MAX_CHANNELS] = {0.0}, rough_pdf = 0.0;
         if (pick < wd || (glossy && pick < wd + wm)) {
             /* One of the rough lobes draws the direction; the estimate divides by the mixture
              * density of both, so either choice gives the same weight. */
@@ -367,12 +402,12 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                                                            rel_v3_scale(b2, sh * sin(phi)))));
                 dir = rel_v3_madd(rel_v3_scale(wi, -1.0), h, 2.0 * rel_v3_dot(wi, h));
             }
-            double f[3];
+            double f[REL_MAX_CHANNELS];
             rough_pdf = rough_eval(&rl, wi, dir, f);
             if (!(rough_pdf > 0.0))
                 break;
             double co = rel_v3_dot(ns, dir);
-            for (int c = 0; c < 3; c++)
+            for (uint32_t c = 0; c < nch; c++)
                 rough_weight[c] = f[c] * co / rough_pdf;
             tint = NULL;
             lobe_prob = 1.0;
@@ -413,15 +448,19 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         int through = rel_v3_dot(rel_v3_sub(origin.x, hit.event_group.x), ng) < 0.0;
         if (!(through ? side < 0.0 : side > 0.0))
             break;
-        for (int c = 0; c < 3; c++)
-            beta[c] *= tint ? tint[c] / lobe_prob : rough_weight[c];
+        if (tint) {
+            double tint_ch[REL_MAX_CHANNELS];
+            rel_colour_reflectance(mode, &cf, tint, tint_ch);
+            rel_weights_scale(mode, &beta, tint_ch, 1.0 / lobe_prob);
+        } else {
+            rel_weights_scale(mode, &beta, rough_weight, 1.0);
+        }
         if (bounce + 1 >= ROULETTE_AFTER) {
-            double q = fmax(beta[0], fmax(beta[1], beta[2]));
+            double q = rel_weights_max(mode, &beta);
             q = q < 0.95 ? q : 0.95;
             if (!(rel_rng_unit(rng) < q))
                 break;
-            for (int c = 0; c < 3; c++)
-                beta[c] /= q;
+            rel_weights_scale(mode, &beta, NULL, 1.0 / q);
         }
         /* An emitter seen next by a specular bounce cannot be light-sampled: full weight. */
         prev_bsdf_pdf = specular ? INFINITY : rough_pdf;
@@ -434,7 +473,6 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         tracer = &ic->group_tracers[hit.group];
     }
     /* Premultiplied: an escaped camera ray on a transparent film contributes nothing. */
-    for (int c = 0; c < 3; c++)
-        rgba[c] = (float)L[c];
+    rel_colour_to_rgb(mode, &cam_cf, L, rgba);
     rgba[3] = alpha;
 }

@@ -177,6 +177,18 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
     for (int c = 0; c < 3; c++)
         if (!isfinite(d->background[c]))
             return rel_report(ctx, REL_ERROR_NOT_FINITE, "render: background colour is not finite");
+    if (d->doppler != REL_DOPPLER_OFF && d->doppler != REL_DOPPLER_RGB_HUE &&
+        d->doppler != REL_DOPPLER_SPECTRAL)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: unknown Doppler mode %d",
+                          (int)d->doppler);
+    if (!(d->doppler_strength >= 0.0 && d->doppler_strength <= 1e6))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: Doppler strength must be in [0, 1e6] (got %g)",
+                          d->doppler_strength);
+    if (d->wavelengths < 1 || d->wavelengths > REL_MAX_CHANNELS)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: hero wavelengths must be in 1..%d (got %u)", REL_MAX_CHANNELS,
+                          d->wavelengths);
     if (!film || !film->rgba)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: film.rgba must not be NULL");
     return REL_OK;
@@ -269,6 +281,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     }
     job.ic.scene = scene;
     job.ic.desc = desc;
+    rel_colour_mode_init(&job.ic.colour, desc);
     job.desc = desc;
     job.film = film;
     rel_filter_table_init(&job.filter, desc->filter, desc->filter_width);

@@ -1,5 +1,6 @@
 /* Scene construction with full argument checks, and the motion-group build. */
 #include "scene.h"
+#include "../physics/spectrum.h"
 #include "../api/context.h"
 #include "../backend/subdiv.h"
 
@@ -148,6 +149,12 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
                               "material '%s': base colour component %d is negative (%g)", name,
                               c, (double)desc->base_color[c]);
     }
+    double kelvin = desc->emission_temperature;
+    if (!(kelvin == 0.0 || (kelvin >= 100.0 && kelvin <= 1e7)))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': blackbody temperature must be 0 (none) or in "
+                          "[100, 1e7] K (got %g)",
+                          name, kelvin);
     if (grow((void **)&scene->materials, &scene->material_capacity, scene->material_count,
              sizeof(rel_material)))
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
@@ -157,6 +164,16 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
     memcpy(m->base_color, desc->base_color, sizeof m->base_color);
     memcpy(m->emission, desc->emission, sizeof m->emission);
+    memcpy(m->emission_filter, desc->emission, sizeof m->emission_filter);
+    m->emission_kelvin = kelvin;
+    m->emission_scale = 0.0;
+    if (kelvin > 0.0) {
+        float bb[3];
+        rel_blackbody_rgb(kelvin, bb);
+        for (int c = 0; c < 3; c++)
+            m->emission[c] = desc->emission[c] * bb[c];
+        m->emission_scale = rel_blackbody_normalization(kelvin);
+    }
     memcpy(m->mirror, desc->mirror, sizeof m->mirror);
     memcpy(m->glass, desc->glass, sizeof m->glass);
     m->ior = desc->ior;

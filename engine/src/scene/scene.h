@@ -9,7 +9,7 @@
 typedef struct rel_material {
     char *name;
     float base_color[3];
-    float emission[3];
+    float emission[3];         /* scene-linear colour emitted (a blackbody's colour included) */
     float mirror[3];
     float glass[3];
     float ior;
@@ -18,6 +18,9 @@ typedef struct rel_material {
     float checker_scale;
     uint32_t base_image;       /* 0 none, else image index + 1 */
     float transparent[3];
+    float emission_filter[3];  /* the description's emission: a blackbody's strength per channel */
+    double emission_kelvin;    /* 0, or the blackbody temperature */
+    double emission_scale;     /* the blackbody's normalisation to luminance 1 */
 } rel_material;
 
 typedef struct rel_image {

@@ -1,0 +1,263 @@
+/* Doppler colour and the searchlight effect in whole renders, against Planck's law, the
+ * broadband D^4 law and RGB transport at rest. */
+#include "test.h"
+#include "physics/spectrum.h"
+#include "render_util.h"
+#include "scene_kit.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* A square emitter 40 units wide at z = -5 facing an orthographic camera at the origin, moving
+ * along the view axis at `beta_z` (positive: towards the camera). Every camera ray meets it with
+ * the same Doppler factor. Returns the image's mean colour. */
+static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode doppler,
+                                 int searchlight, uint32_t samples, double mean[3])
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    uint32_t mat;
+    rel_material_desc md = {.name = "glow", .emission = {1.0f, 1.0f, 1.0f},
+                            .emission_temperature = kelvin};
+    if (kelvin == 0.0f) {
+        md.emission[0] = 0.9f; /* a colour, lifted with the white illuminant */
+        md.emission[1] = 0.5f;
+        md.emission[2] = 0.2f;
+    }
+    rel_scene_add_material(scene, &md, &mat);
+    const float pos[12] = {-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20, 0};
+    const uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
+    rel_mesh_desc m;
+    rel_mesh_desc_default(&m);
+    m.name = "Panel";
+    m.positions = pos;
+    m.vertex_count = 4;
+    m.indices = idx;
+    m.triangle_count = 2;
+    m.material_index = mat;
+    m.matrix_world[11] = -5.0;
+    m.velocity[2] = beta_z;
+    r = rel_scene_add_mesh(scene, &m, NULL);
+    rel_camera_desc cam;
+    rel_camera_desc_default(&cam);
+    cam.type = REL_CAMERA_ORTHOGRAPHIC;
+    cam.ortho_scale = 4.0;
+    cam.clip_start = 1e-3;
+    cam.clip_end = 1e6;
+    rel_render_desc rd;
+    test_render_desc(&rd, 32, 32);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 0;
+    rd.doppler = doppler;
+    rd.searchlight = searchlight;
+    rd.wavelengths = 8;
+    test_film f;
+    test_film_alloc(&f, 32, 32);
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f.film, NULL);
+    mean[0] = mean[1] = mean[2] = 0.0;
+    for (size_t i = 0; i < 32 * 32; i++)
+        for (int k = 0; k < 3; k++)
+            mean[k] += f.film.rgba[4 * i + k] / (32.0 * 32.0);
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* Rec.709 to XYZ: the inverse of the engine's matrix, by Cramer's rule. */
+static void rgb_to_xyz(const double rgb[3], double xyz[3])
+{
+    double m[3][3];
+    for (int c = 0; c < 3; c++) {
+        double e[3] = {0.0, 0.0, 0.0}, col[3];
+        e[c] = 1.0;
+        rel_xyz_to_rgb(e, col);
+        for (int r = 0; r < 3; r++)
+            m[r][c] = col[r];
+    }
+    double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                 m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                 m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    for (int k = 0; k < 3; k++) {
+        double a[3][3];
+        memcpy(a, m, sizeof a);
+        for (int r = 0; r < 3; r++)
+            a[r][k] = rgb[r];
+        xyz[k] = (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                  a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                  a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])) /
+                 det;
+    }
+}
+
+/* XYZ of a Planck spectrum by the test's own quadrature (0.25 nm over the visible range). */
+static void planck_xyz(double kelvin, double xyz[3])
+{
+    xyz[0] = xyz[1] = xyz[2] = 0.0;
+    for (double l = REL_VISIBLE_MIN_NM; l <= REL_VISIBLE_MAX_NM; l += 0.25) {
+        double c[3], b = rel_planck(l, kelvin) * 0.25;
+        rel_cie_xyz(l, c);
+        for (int k = 0; k < 3; k++)
+            xyz[k] += b * c[k];
+    }
+}
+
+/* The Doppler factor of a source approaching head-on at beta: sqrt((1 + beta) / (1 - beta)). */
+static double head_on_doppler(double beta)
+{
+    return sqrt((1.0 + beta) / (1.0 - beta));
+}
+
+/* Planck's law maps onto itself: a blackbody at T seen with Doppler factor D is a blackbody at
+ * D T, at the luminance the shifted spectrum integrates to (and D^-5 of it without the
+ * searchlight effect). */
+REL_TEST(doppler, blackbody_temperature)
+{
+    const double kelvin = 4000.0;
+    const double betas[] = {0.0, 1.25 / 3.25, -1.25 / 3.25, 0.6};
+    double rest_xyz[3];
+    planck_xyz(kelvin, rest_xyz);
+    for (int i = 0; i < 4; i++) {
+        double d = head_on_doppler(betas[i]);
+        CHECK_REL(d, i == 0 ? 1.0 : (i == 1 ? 1.5 : (i == 2 ? 1.0 / 1.5 : 2.0)), 1e-12);
+        double expect[3];
+        planck_xyz(d * kelvin, expect);
+        double ex = expect[0] / (expect[0] + expect[1] + expect[2]);
+        double ey = expect[1] / (expect[0] + expect[1] + expect[2]);
+        double ratio = expect[1] / rest_xyz[1];
+        for (int searchlight = 0; searchlight < 2; searchlight++) {
+            double mean[3], xyz[3];
+            CHECK(emitter_render(betas[i], (float)kelvin, REL_DOPPLER_SPECTRAL, searchlight, 16,
+                                 mean) == REL_OK);
+            rgb_to_xyz(mean, xyz);
+            double sum = xyz[0] + xyz[1] + xyz[2];
+            fprintf(stderr, "D = %.3f searchlight %d: xy (%.4f, %.4f) expect (%.4f, %.4f); "
+                    "Y %.5g expect %.5g\n", d, searchlight, xyz[0] / sum, xyz[1] / sum, ex, ey,
+                    xyz[1], searchlight ? ratio : ratio * pow(d, -5.0));
+            CHECK_NEAR(xyz[0] / sum, ex, 0.002);
+            CHECK_NEAR(xyz[1] / sum, ey, 0.002);
+            CHECK_REL(xyz[1], searchlight ? ratio : ratio * pow(d, -5.0), 0.01);
+        }
+    }
+}
+
+/* Without a Doppler mode colours keep their chromaticity; with the searchlight effect the
+ * broadband radiance scales by D^4 exactly (no colour noise in RGB). */
+REL_TEST(doppler, off_keeps_colour)
+{
+    double rest[3], moving[3], bright[3];
+    CHECK(emitter_render(0.0, 0.0f, REL_DOPPLER_OFF, 0, 2, rest) == REL_OK);
+    CHECK(emitter_render(0.6, 0.0f, REL_DOPPLER_OFF, 0, 2, moving) == REL_OK);
+    CHECK(emitter_render(0.6, 0.0f, REL_DOPPLER_OFF, 1, 2, bright) == REL_OK);
+    const double expect[3] = {0.9, 0.5, 0.2};
+    for (int c = 0; c < 3; c++) {
+        CHECK_NEAR(rest[c], expect[c], 1e-6);
+        CHECK_NEAR(moving[c], expect[c], 1e-6);
+        CHECK_REL(bright[c], expect[c] * 16.0, 1e-5); /* D = 2 */
+    }
+}
+
+/* Spectral transport at rest reproduces the RGB colour of an emitter (the uplift round-trips);
+ * moving, the image is the lifted spectrum shifted, L_r(lambda) = D^5 L_s(lambda D), integrated
+ * here by quadrature. */
+REL_TEST(doppler, spectral_rgb_emitter)
+{
+    const float colour[3] = {0.9f, 0.5f, 0.2f};
+    const double betas[] = {0.0, -0.2, 0.3};
+    for (int i = 0; i < 3; i++) {
+        double d = head_on_doppler(betas[i]), xyz[3] = {0.0, 0.0, 0.0}, expect[3], got[3];
+        for (double l = REL_VISIBLE_MIN_NM; l <= REL_VISIBLE_MAX_NM; l += 0.25) {
+            double c[3], e = rel_white_illuminant(l * d) * rel_rgb_spectrum(colour, l * d);
+            rel_cie_xyz(l, c);
+            for (int k = 0; k < 3; k++)
+                xyz[k] += 0.25 * pow(d, 5.0) * e * c[k];
+        }
+        rel_xyz_to_rgb(xyz, expect);
+        CHECK(emitter_render(betas[i], 0.0f, REL_DOPPLER_SPECTRAL, 1, 16, got) == REL_OK);
+        fprintf(stderr, "D = %.3f: (%.4f %.4f %.4f) expect (%.4f %.4f %.4f)\n", d, got[0],
+                got[1], got[2], expect[0], expect[1], expect[2]);
+        for (int c = 0; c < 3; c++)
+            CHECK_NEAR(got[c], expect[c], 0.01 * (expect[0] + expect[1] + expect[2]));
+        if (i == 0)
+            for (int c = 0; c < 3; c++)
+                CHECK_REL(got[c], colour[c], 0.01);
+    }
+}
+
+/* A long ship passing the camera sideways at 0.5c: its approaching end (left: light from it
+ * arrives from where it moves towards the camera) turns blue, its receding end red, in both
+ * Doppler modes; at rest it stays neutral. */
+static rel_result ship_render(double beta, rel_doppler_mode mode, double left[3], double right[3])
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    uint32_t mat;
+    rel_material_desc md = {.name = "hull", .base_color = {0.6f, 0.6f, 0.6f}};
+    rel_scene_add_material(scene, &md, &mat);
+    const double c[3] = {0.0, 0.0, -6.0};
+    rel_mesh_desc m;
+    scene_kit_checkered_cube(&m, c, 1.0, 1, mat, mat);
+    /* Stretched into a hull 16 units long along x. */
+    m.matrix_world[0] = 8.0;
+    m.name = "Ship";
+    m.velocity[0] = beta;
+    r = rel_scene_add_mesh(scene, &m, NULL);
+    scene_kit_mesh_free(&m);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 1.0);
+    rel_render_desc rd;
+    test_render_desc(&rd, 64, 16);
+    rd.integrator = REL_INTEGRATOR_ALBEDO;
+    rd.samples = 32;
+    rd.doppler = mode;
+    rd.wavelengths = 4;
+    test_film f;
+    test_film_alloc(&f, 64, 16);
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f.film, NULL);
+    for (int k = 0; k < 3; k++)
+        left[k] = right[k] = 0.0;
+    for (uint32_t y = 0; y < 16; y++)
+        for (uint32_t x = 0; x < 64; x++) {
+            const float *p = &f.film.rgba[4 * (y * 64 + x)];
+            if (p[3] < 1.0f)
+                continue;
+            double *side = x < 16 ? left : (x >= 48 ? right : NULL);
+            if (side)
+                for (int k = 0; k < 3; k++)
+                    side[k] += p[k];
+        }
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+REL_TEST(doppler, ship_ends)
+{
+    const rel_doppler_mode modes[2] = {REL_DOPPLER_SPECTRAL, REL_DOPPLER_RGB_HUE};
+    for (int i = 0; i < 2; i++) {
+        double l[3], r[3];
+        CHECK(ship_render(0.0, modes[i], l, r) == REL_OK);
+        CHECK(l[0] > 0.0 && r[0] > 0.0);
+        CHECK_REL(l[2] / l[0], 1.0, 0.015);
+        CHECK_REL(r[2] / r[0], 1.0, 0.015);
+        CHECK(ship_render(0.5, modes[i], l, r) == REL_OK);
+        fprintf(stderr, "mode %d: left b/r %.3f, right b/r %.3f\n", (int)modes[i], l[2] / l[0],
+                r[2] / r[0]);
+        CHECK(l[0] > 0.0 && r[0] > 0.0);
+        CHECK(l[2] / l[0] > 1.3); /* blue */
+        CHECK(r[2] / r[0] < 0.7); /* red */
+    }
+}
