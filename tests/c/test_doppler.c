@@ -261,3 +261,91 @@ REL_TEST(doppler, ship_ends)
         CHECK(r[2] / r[0] < 0.7); /* red */
     }
 }
+
+/* Coloured blocks lit by a lamp, all at rest, path traced in RGB or spectrally. */
+static rel_result room_render(rel_doppler_mode mode, uint32_t samples, test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    static const struct {
+        double centre[3], half;
+        float albedo[3], emission[3];
+    } blocks[] = {
+        {{0, -3.5, -8}, 3.0, {0.75f, 0.75f, 0.75f}, {0, 0, 0}}, /* floor */
+        {{-3.2, 0, -8}, 1.0, {0.8f, 0.12f, 0.1f}, {0, 0, 0}},   /* red */
+        {{3.2, 0, -8}, 1.0, {0.1f, 0.65f, 0.15f}, {0, 0, 0}},   /* green */
+        {{0, 0.2, -9}, 0.8, {0.15f, 0.25f, 0.8f}, {0, 0, 0}},   /* blue */
+        {{0, 4.0, -8}, 0.9, {0, 0, 0}, {9.0f, 8.0f, 7.0f}},     /* lamp */
+        {{0, 0, -20}, 10.0, {0.7f, 0.6f, 0.4f}, {0, 0, 0}},     /* back wall */
+    };
+    for (size_t i = 0; i < sizeof blocks / sizeof blocks[0] && r == REL_OK; i++) {
+        uint32_t mat;
+        rel_material_desc md = {.name = "paint"};
+        memcpy(md.base_color, blocks[i].albedo, sizeof md.base_color);
+        memcpy(md.emission, blocks[i].emission, sizeof md.emission);
+        rel_scene_add_material(scene, &md, &mat);
+        rel_mesh_desc m;
+        scene_kit_checkered_cube(&m, blocks[i].centre, blocks[i].half, 1, mat, mat);
+        m.name = "Block";
+        r = rel_scene_add_mesh(scene, &m, NULL);
+        scene_kit_mesh_free(&m);
+    }
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 4;
+    rd.doppler = mode;
+    rd.wavelengths = 4;
+    rd.seed = mode == REL_DOPPLER_SPECTRAL ? 3u : 5u;
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* At rest nothing shifts: spectral and RGB transport agree within noise, block by block and
+ * channel by channel, interreflections between coloured surfaces included. */
+REL_TEST(doppler, spectral_matches_rgb_at_rest)
+{
+    const uint32_t w = 48, h = 36, bw = 6;
+    test_film a, b;
+    test_film_alloc(&a, w, h);
+    test_film_alloc(&b, w, h);
+    CHECK(room_render(REL_DOPPLER_OFF, 512, &a) == REL_OK);
+    CHECK(room_render(REL_DOPPLER_SPECTRAL, 512, &b) == REL_OK);
+    double sum_a[3] = {0, 0, 0}, sum_b[3] = {0, 0, 0}, worst = 0.0;
+    int lit = 0, blocks = 0;
+    for (uint32_t by = 0; by < h / bw; by++)
+        for (uint32_t bx = 0; bx < w / bw; bx++, blocks++)
+            for (int c = 0; c < 3; c++) {
+                double ma = 0.0, mb = 0.0;
+                for (uint32_t y = by * bw; y < (by + 1) * bw; y++)
+                    for (uint32_t x = bx * bw; x < (bx + 1) * bw; x++) {
+                        ma += a.film.rgba[4 * (y * w + x) + c] / (bw * bw);
+                        mb += b.film.rgba[4 * (y * w + x) + c] / (bw * bw);
+                    }
+                sum_a[c] += ma;
+                sum_b[c] += mb;
+                if (ma > 0.05) {
+                    lit++;
+                    worst = fmax(worst, fabs(mb - ma) / ma);
+                }
+            }
+    fprintf(stderr, "spectral vs RGB at rest: means (%.4f %.4f %.4f) vs (%.4f %.4f %.4f), worst "
+            "block channel %.3f of %d\n", sum_b[0] / blocks, sum_b[1] / blocks, sum_b[2] / blocks,
+            sum_a[0] / blocks, sum_a[1] / blocks, sum_a[2] / blocks, worst, lit);
+    CHECK(lit > blocks);
+    for (int c = 0; c < 3; c++)
+        CHECK_REL(sum_b[c], sum_a[c], 0.02);
+    CHECK(worst < 0.08);
+    test_film_free(&a);
+    test_film_free(&b);
+}

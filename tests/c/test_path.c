@@ -99,7 +99,7 @@ typedef struct lit_object {
  * centre at the given reference time. */
 static rel_result render_lit(const lit_object *objs, size_t n, const double velocity[3],
                              const double *centres, const double *times, const rel_camera_desc *cam,
-                             test_film *f)
+                             rel_doppler_mode doppler, test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -127,6 +127,10 @@ static rel_result render_lit(const lit_object *objs, size_t n, const double velo
     rd.integrator = REL_INTEGRATOR_PATH;
     rd.samples = 16;
     rd.max_bounces = 6;
+    rd.doppler = doppler;
+    rd.searchlight = doppler != REL_DOPPLER_OFF;
+    /* The background is at rest in the lab, so it would tell the two set-ups apart: black. */
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
     if (r == REL_OK)
         r = rel_render(scene, cam, &rd, &f->film, NULL);
     rel_scene_destroy(scene);
@@ -136,8 +140,9 @@ static rel_result render_lit(const lit_object *objs, size_t n, const double velo
 
 /* The principle of relativity for global illumination: a camera moving at v through a lit room at
  * rest sees what a camera at rest sees of the room moving at -v from the Lorentz-transformed
- * events. Light bounces between the room's surfaces in the room's frame in both. */
-REL_TEST(path, principle_of_relativity)
+ * events. Light bounces between the room's surfaces in the room's frame in both. With Doppler
+ * colour and the searchlight effect the light is shifted and brightened the same way in both. */
+static void check_principle(rel_test_state *ts, rel_doppler_mode doppler)
 {
     const lit_object objs[] = {
         {{0, -3, -8}, 2.5, {0.7f, 0.7f, 0.7f}, {0, 0, 0}},   /* floor block */
@@ -166,11 +171,11 @@ REL_TEST(path, principle_of_relativity)
     test_film a, b;
     test_film_alloc(&a, 80, 60);
     test_film_alloc(&b, 80, 60);
-    CHECK(render_lit(objs, n, rest, centres, times, &cam, &a) == REL_OK);
+    CHECK(render_lit(objs, n, rest, centres, times, &cam, doppler, &a) == REL_OK);
     rel_camera_desc still = cam;
     memset(still.velocity, 0, sizeof still.velocity);
     still.observation_time = 4.0 / gamma;
-    CHECK(render_lit(objs, n, minus_v, moved, moved_t, &still, &b) == REL_OK);
+    CHECK(render_lit(objs, n, minus_v, moved, moved_t, &still, doppler, &b) == REL_OK);
     double sum_a = 0.0, sum_diff = 0.0;
     size_t close = 0, lit = 0;
     for (size_t i = 0; i < 80 * 60; i++) {
@@ -190,6 +195,21 @@ REL_TEST(path, principle_of_relativity)
     CHECK(sum_diff < 0.02 * sum_a);
     test_film_free(&a);
     test_film_free(&b);
+}
+
+REL_TEST(path, principle_of_relativity)
+{
+    check_principle(ts, REL_DOPPLER_OFF);
+}
+
+REL_TEST(path, principle_of_relativity_spectral)
+{
+    check_principle(ts, REL_DOPPLER_SPECTRAL);
+}
+
+REL_TEST(path, principle_of_relativity_hue_shift)
+{
+    check_principle(ts, REL_DOPPLER_RGB_HUE);
 }
 
 /* A square of side 2h centred on `c`, normal +z (or -z when down), as a mesh at velocity v. */
@@ -214,7 +234,8 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
 }
 
 /* Renders a floor lit by a moving square lamp past a moving occluder, looking down. */
-static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_delay, test_film *f)
+static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_delay,
+                             rel_doppler_mode doppler, test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -253,6 +274,8 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_del
     rd.light_sampling = light_sampling;
     rd.light_delay = light_delay;
     rd.seed = light_sampling ? 7u : 11u;
+    rd.doppler = doppler;
+    rd.searchlight = doppler != REL_DOPPLER_OFF;
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f->film, NULL);
     rel_scene_destroy(scene);
@@ -263,14 +286,14 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_del
 /* Light sampling proves itself: with a lamp moving at 0.63c and an occluder at 0.58c, sampling
  * the lamp on the past light cone of each shading point (with the solid-angle Jacobian between
  * the lamp's frame and the floor's) converges to the image that bouncing alone converges to. */
-static void check_lamp_convergence(rel_test_state *ts, int light_delay)
+static void check_lamp_convergence(rel_test_state *ts, int light_delay, rel_doppler_mode doppler)
 {
     const uint32_t w = 48, h = 36, bw = 6;
     test_film a, b;
     test_film_alloc(&a, w, h);
     test_film_alloc(&b, w, h);
-    CHECK(lamp_scene(1, 256, light_delay, &a) == REL_OK);
-    CHECK(lamp_scene(0, 4096, light_delay, &b) == REL_OK);
+    CHECK(lamp_scene(1, 256, light_delay, doppler, &a) == REL_OK);
+    CHECK(lamp_scene(0, 4096, light_delay, doppler, &b) == REL_OK);
     /* Compare 6 x 6 pixel blocks of the red channel: noise averages out, structure stays. */
     double worst = 0.0, sum_a = 0.0, sum_b = 0.0;
     int blocks = 0, lit = 0;
@@ -301,14 +324,21 @@ static void check_lamp_convergence(rel_test_state *ts, int light_delay)
 
 REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
 {
-    check_lamp_convergence(ts, 1);
+    check_lamp_convergence(ts, 1, REL_DOPPLER_OFF);
+}
+
+/* With spectral Doppler and the searchlight effect, light sampling shifts the lamp's spectrum
+ * and scales it by D^5 across the connection exactly as bouncing into the lamp does. */
+REL_TEST(path, light_sampling_converges_with_spectral_doppler)
+{
+    check_lamp_convergence(ts, 1, REL_DOPPLER_SPECTRAL);
 }
 
 /* The same in the classical snapshot (light delay off): connections to the moving lamp are then
  * Galilean, without aberration or Jacobian. */
 REL_TEST(path, light_sampling_converges_in_the_classical_snapshot)
 {
-    check_lamp_convergence(ts, 0);
+    check_lamp_convergence(ts, 0, REL_DOPPLER_OFF);
 }
 
 /* A floor moving at 0.7c under a sun at rest in the lab: the sun's disk is aberrated in the
