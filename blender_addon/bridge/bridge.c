@@ -142,16 +142,18 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
 {
     static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior",
                              "roughness", "checker_color", "checker_scale", "base_image",
-                             "transparent", NULL};
+                             "transparent", "emission_temperature", NULL};
     const char *name;
     PyObject *color, *emission = Py_None, *mirror = Py_None, *glass = Py_None;
     double ior = 1.45, roughness = 0.0, checker_scale = 0.0;
     PyObject *checker = Py_None;
     unsigned int base_image = 0;
     PyObject *transparent = Py_None;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdIO:add_material", kwlist, &name,
+    double kelvin = 0.0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdIOd:add_material", kwlist, &name,
                                      &color, &emission, &mirror, &glass, &ior, &roughness,
-                                     &checker, &checker_scale, &base_image, &transparent))
+                                     &checker, &checker_scale, &base_image, &transparent,
+                                     &kelvin))
         return NULL;
     double c[3], e[3] = {0, 0, 0}, mr[3] = {0, 0, 0}, gl[3] = {0, 0, 0}, ck[3] = {0, 0, 0};
     double tr[3] = {0, 0, 0};
@@ -162,13 +164,18 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
         (mirror != Py_None && read_doubles(mirror, mr, 3, "mirror") != 0) ||
         (glass != Py_None && read_doubles(glass, gl, 3, "glass") != 0))
         return NULL;
-    rel_material_desc d = {name, {(float)c[0], (float)c[1], (float)c[2]},
-                           {(float)e[0], (float)e[1], (float)e[2]},
-                           {(float)mr[0], (float)mr[1], (float)mr[2]},
-                           {(float)gl[0], (float)gl[1], (float)gl[2]}, (float)ior,
-                           (float)roughness, {(float)ck[0], (float)ck[1], (float)ck[2]},
-                           (float)checker_scale, base_image,
-                           {(float)tr[0], (float)tr[1], (float)tr[2]}};
+    rel_material_desc d = {.name = name,
+                           .base_color = {(float)c[0], (float)c[1], (float)c[2]},
+                           .emission = {(float)e[0], (float)e[1], (float)e[2]},
+                           .mirror = {(float)mr[0], (float)mr[1], (float)mr[2]},
+                           .glass = {(float)gl[0], (float)gl[1], (float)gl[2]},
+                           .ior = (float)ior,
+                           .roughness = (float)roughness,
+                           .checker_color = {(float)ck[0], (float)ck[1], (float)ck[2]},
+                           .checker_scale = (float)checker_scale,
+                           .base_image = base_image,
+                           .transparent = {(float)tr[0], (float)tr[1], (float)tr[2]},
+                           .emission_temperature = (float)kelvin};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
@@ -573,7 +580,7 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
         return -1;
     }
     rel_render_desc_default(d);
-    int integrator = (int)d->integrator, filter = (int)d->filter;
+    int integrator = (int)d->integrator, filter = (int)d->filter, doppler = (int)d->doppler;
     double bg[3] = {d->background[0], d->background[1], d->background[2]};
     if (dict_uint(dict, "width", &d->width) || dict_uint(dict, "height", &d->height) ||
         dict_double(dict, "pixel_aspect_x", &d->pixel_aspect_x) ||
@@ -586,9 +593,14 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
         dict_int(dict, "light_delay", &d->light_delay) ||
         dict_int(dict, "film_transparent", &d->film_transparent) ||
         dict_sequence(dict, "background", bg, 3) ||
-        dict_uint(dict, "background_image", &d->background_image))
+        dict_uint(dict, "background_image", &d->background_image) ||
+        dict_int(dict, "doppler", &doppler) ||
+        dict_double(dict, "doppler_strength", &d->doppler_strength) ||
+        dict_int(dict, "searchlight", &d->searchlight) ||
+        dict_uint(dict, "wavelengths", &d->wavelengths))
         return -1;
     d->integrator = (rel_integrator)integrator;
+    d->doppler = (rel_doppler_mode)doppler;
     d->filter = (rel_pixel_filter)filter;
     for (int i = 0; i < 3; i++)
         d->background[i] = (float)bg[i];
@@ -727,8 +739,11 @@ out:
 
 static PyMethodDef scene_methods[] = {
     {"add_material", (PyCFunction)(void (*)(void))scene_add_material, METH_VARARGS | METH_KEYWORDS,
-     "add_material(name, base_color, emission=None, mirror=None, glass=None, ior=1.45) -> index\n"
-     "Adds a material: diffuse colour, emitted radiance, ideal mirror and glass lobes."},
+     "add_material(name, base_color, emission=None, mirror=None, glass=None, ior=1.45, "
+     "roughness=0, checker_color=None, checker_scale=0, base_image=0, transparent=None, "
+     "emission_temperature=0) -> index\n"
+     "Adds a material: diffuse colour, emitted radiance (a blackbody's strength when "
+     "emission_temperature > 0), mirror, glass and transparent lobes."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"
@@ -802,6 +817,9 @@ PyMODINIT_FUNC PyInit__bridge(void)
         {"INTEGRATOR_ALBEDO", REL_INTEGRATOR_ALBEDO},
         {"INTEGRATOR_PATH", REL_INTEGRATOR_PATH},
         {"FILTER_BOX", REL_FILTER_BOX},
+        {"DOPPLER_OFF", REL_DOPPLER_OFF},
+        {"DOPPLER_RGB_HUE", REL_DOPPLER_RGB_HUE},
+        {"DOPPLER_SPECTRAL", REL_DOPPLER_SPECTRAL},
         {"FILTER_BLACKMAN_HARRIS", REL_FILTER_BLACKMAN_HARRIS},
         {"SUBDIV_BOUNDARY_SMOOTH_ALL", REL_SUBDIV_BOUNDARY_SMOOTH_ALL},
         {"SUBDIV_BOUNDARY_KEEP_CORNERS", REL_SUBDIV_BOUNDARY_KEEP_CORNERS},

@@ -7,21 +7,8 @@ import numpy as np
 from . import _bridge
 from .export import Export, ExportError, observation_time
 
-NOT_YET = {
-    "doppler": (("RGB_HUE", "SPECTRAL"), "Doppler colour shifts are not available yet: colours "
-                "unchanged (the Doppler pass is exact)"),
-    "searchlight": (True, "the searchlight effect is not available yet: ignored"),
-}
-
-
-def pending_notes(settings):
-    """Settings accepted now but implemented later, each with what happens instead."""
-    notes = []
-    for key, (values, text) in NOT_YET.items():
-        value = getattr(settings, key)
-        if value == values or (isinstance(values, tuple) and value in values):
-            notes.append(text)
-    return notes
+DOPPLER_MODES = {"OFF": _bridge.DOPPLER_OFF, "RGB_HUE": _bridge.DOPPLER_RGB_HUE,
+                 "SPECTRAL": _bridge.DOPPLER_SPECTRAL}
 
 
 def effects(settings, export):
@@ -30,7 +17,14 @@ def effects(settings, export):
         return "classical snapshot (light delay off)"
     if not moving:
         return "nothing moves: light delay only"
-    return "light delay, aberration, Terrell rotation"
+    parts = ["light delay, aberration, Terrell rotation"]
+    if settings.doppler == 'SPECTRAL':
+        parts.append(f"spectral Doppler ({settings.wavelengths} wavelengths)")
+    elif settings.doppler == 'RGB_HUE':
+        parts.append("RGB hue Doppler")
+    if settings.searchlight:
+        parts.append("searchlight")
+    return ", ".join(parts)
 
 
 class RelativisticRenderEngine(bpy.types.RenderEngine):
@@ -91,6 +85,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             "film_transparent": int(r.film_transparent),
             "background": export.background,
             "background_image": export.background_image,
+            "doppler": DOPPLER_MODES[settings.doppler],
+            "doppler_strength": settings.doppler_strength,
+            "searchlight": int(settings.searchlight),
+            "wavelengths": settings.wavelengths,
         }
         n = width * height
         rgba = np.empty(n * 4, np.float32)
@@ -99,12 +97,11 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         doppler = np.empty(n, np.float32)
         emission = np.empty(n, np.float32)
 
-        notes = pending_notes(settings)
         summary = (f"{settings.integrator.title()} | {settings.samples} samples | "
                    f"{len(export.velocities)} motion groups | "
                    f"{export.meshes} objects, {export.triangles} triangles | "
                    f"{effects(settings, export)}")
-        for note in notes + export.warnings:
+        for note in export.warnings:
             print(f"Relativistic: {note}")
         self.update_stats("", f"Relativistic | {summary} | rendering")
 
@@ -133,9 +130,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         layer.passes["Doppler"].rect.foreach_set(doppler.reshape(n, 1))
         layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
         self.end_result(result)
-        tail = f" | {'; '.join(notes)}" if notes else ""
         self.update_stats("", f"Relativistic | {summary} | export {export.seconds:.2f} s, render "
-                              f"{stats['seconds']:.2f} s{tail}")
+                              f"{stats['seconds']:.2f} s")
 
 
 @bpy.app.handlers.persistent

@@ -54,10 +54,26 @@ BLACK = (0.0, 0.0, 0.0)
 
 
 def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0,
-           checker=BLACK, checker_scale=0.0, image=None, transparent=BLACK):
+           checker=BLACK, checker_scale=0.0, image=None, transparent=BLACK, kelvin=0.0):
     return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior,
             "roughness": roughness, "checker": checker, "checker_scale": checker_scale,
-            "image": image, "transparent": transparent}
+            "image": image, "transparent": transparent, "kelvin": kelvin}
+
+
+def _emission_source(node, name):
+    """An emission colour input as (colour, blackbody temperature or 0): an unlinked colour, or
+    a Blackbody node with an unlinked temperature (its colour of luminance 1). None otherwise."""
+    socket = node.inputs.get(name)
+    if socket is None:
+        return None
+    if not socket.is_linked:
+        return tuple(socket.default_value)[:3], 0.0
+    src = socket.links[0].from_node
+    if src.type != 'BLACKBODY' or src.inputs['Temperature'].is_linked:
+        return None
+    kelvin = float(src.inputs['Temperature'].default_value)
+    # The engine accepts 100 K to 1e7 K; colder is black to the eye in any case.
+    return ((1.0, 1.0, 1.0), min(max(kelvin, 100.0), 1e7)) if kelvin > 0.0 else (BLACK, 0.0)
 
 
 def _scaled(lobes, f):
@@ -68,7 +84,7 @@ def _scaled(lobes, f):
                   ior=lobes["ior"], roughness=lobes["roughness"],
                   checker=tuple(c * f for c in lobes["checker"]),
                   checker_scale=lobes["checker_scale"],
-                  transparent=tuple(c * f for c in lobes["transparent"]))
+                  transparent=tuple(c * f for c in lobes["transparent"]), kelvin=lobes["kelvin"])
 
 
 def _summed(a, b):
@@ -76,6 +92,10 @@ def _summed(a, b):
         return None
     if a["checker_scale"] > 0.0 and b["checker_scale"] > 0.0:
         return None  # two checker patterns cannot share one diffuse lobe
+    emits_a, emits_b = any(a["emission"]), any(b["emission"])
+    if emits_a and emits_b and a["kelvin"] != b["kelvin"]:
+        return None  # one emission spectrum per material
+    kelvin = a["kelvin"] if emits_a else b["kelvin"]
     ior = b["ior"] if any(b["glass"]) else a["ior"]
     # One mirror lobe: a mix of two keeps the roughness of the stronger one.
     roughness = b["roughness"] if max(b["mirror"]) > max(a["mirror"]) else a["roughness"]
@@ -87,7 +107,8 @@ def _summed(a, b):
                     for k in ("base", "emission", "mirror", "glass")), ior=ior,
                   roughness=roughness, checker=checker,
                   checker_scale=checked["checker_scale"],
-                  transparent=tuple(x + y for x, y in zip(a["transparent"], b["transparent"])))
+                  transparent=tuple(x + y for x, y in zip(a["transparent"], b["transparent"])),
+                  kelvin=kelvin)
 
 
 def _color_source(node, name):
@@ -131,26 +152,23 @@ def _principled(node, notes):
     """The lobes of an opaque Principled BSDF."""
     source = _color_source(node, 'Base Color')
     metallic, transmission = _input(node, 'Metallic'), _input(node, 'Transmission')
-    emission, strength = _input(node, 'Emission'), _input(node, 'Emission Strength')
-    if None in (source, metallic, transmission):
+    emission, strength = _emission_source(node, 'Emission'), _input(node, 'Emission Strength')
+    if None in (source, metallic, transmission, emission, strength):
         return None
     c, checker, scale = source
     m, t = float(metallic), float(transmission)
     if scale != 0.0 and (m > 0.0 or t > 0.0):
         return None  # a texture only on the diffuse lobe
+    emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
     if scale < 0.0:
-        return _lobes(base=c, image=checker,
-                      emission=tuple(x * strength for x in emission[:3])
-                      if emission is not None and strength is not None else BLACK)
+        return _lobes(base=c, image=checker, emission=emitted, kelvin=kelvin)
     roughness = float(_input(node, 'Roughness') or 0.0)
     if t > 0.0 and roughness > 0.0:
         notes.append("rough glass is rendered smooth")
-    emitted = tuple(x * strength for x in emission[:3]) \
-        if emission is not None and strength is not None else BLACK
     return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
                   mirror=tuple(x * m for x in c), glass=tuple(x * (1 - m) * t for x in c),
                   ior=float(_input(node, 'IOR') or 1.45), roughness=roughness,
-                  checker=checker, checker_scale=scale)
+                  checker=checker, checker_scale=scale, kelvin=kelvin)
 
 
 def _other_shader(node, notes, depth):
@@ -181,10 +199,10 @@ def _other_shader(node, notes, depth):
         color = _input(node, 'Color')
         return None if color is None else _lobes(transparent=tuple(color)[:3])
     if kind == 'EMISSION':
-        color, strength = _input(node, 'Color'), _input(node, 'Strength')
-        if color is None or strength is None:
+        source, strength = _emission_source(node, 'Color'), _input(node, 'Strength')
+        if source is None or strength is None:
             return None
-        return _lobes(emission=tuple(x * strength for x in color[:3]))
+        return _lobes(emission=tuple(x * strength for x in source[0]), kelvin=source[1])
     if kind in ('MIX_SHADER', 'ADD_SHADER'):  # (textures mixed in are not supported)
         shaders = [s for s in node.inputs if s.type == 'SHADER']
         parts = [shader_lobes(s.links[0].from_node, notes, depth + 1) if s.is_linked
@@ -474,7 +492,8 @@ class Export:
                                              lobes["mirror"], lobes["glass"], lobes["ior"],
                                              min(max(lobes["roughness"], 0.0), 1.0),
                                              lobes["checker"], lobes["checker_scale"], image,
-                                             lobes["transparent"])
+                                             lobes["transparent"],
+                                             lobes["kelvin"] if any(lobes["emission"]) else 0.0)
             self._materials[key] = index
         return index
 

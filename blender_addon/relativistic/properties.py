@@ -62,20 +62,30 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         description="How the colour of light changes between moving frames",
         items=[("OFF", "Off", "Colours unchanged (light delay and aberration still apply)"),
                ("RGB_HUE", "RGB Hue",
-                "Shift each RGB channel's hue by the Doppler factor (the original paper's "
-                "approximation; not yet available)"),
+                "The original paper's approximation: each RGB channel's hue is moved along a "
+                "hue-to-wavelength table by the Doppler factor and clamped to the visible range. "
+                "Cheap; not physical (white never shifts as a whole)"),
                ("SPECTRAL", "Spectral",
-                "Shift full spectra, bringing infrared and ultraviolet into view (not yet "
-                "available)")],
+                "Light is carried as spectra at a few wavelengths per sample and shifted at "
+                "every change of frame: infrared and ultraviolet shift into view, a blackbody "
+                "stays a blackbody at the shifted temperature")],
         default="OFF")
+    wavelengths: IntProperty(
+        name="Wavelengths",
+        description="Spectral Doppler: wavelengths carried by each camera sample (hero "
+                    "wavelength sampling). More wavelengths give less colour noise per sample "
+                    "at a small cost",
+        default=4, min=1, max=8)
     doppler_strength: FloatProperty(
         name="Doppler Strength",
-        description="Scale of the wavelength shift for the RGB Hue mode: 1 is physical, 0 none",
+        description="RGB Hue mode: the fraction of the wavelength shift applied (1 is the full "
+                    "shift, 0 none); Spectral mode always shifts fully",
         default=1.0, min=0.0, soft_max=1.0)
     searchlight: BoolProperty(
         name="Searchlight",
-        description="Brighten light from approaching sources and dim receding ones by the fourth "
-                    "power of the Doppler factor (not yet available)",
+        description="Brighten light from approaching sources and dim receding ones: radiance "
+                    "changes by D^5 per wavelength with spectral Doppler (D^4 in total "
+                    "otherwise), D being the Doppler factor between the frames",
         default=False)
     threads: IntProperty(
         name="Threads",

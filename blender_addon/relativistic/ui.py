@@ -48,6 +48,9 @@ class RELATIVISTIC_PT_relativity(RelativisticRenderPanel, bpy.types.Panel):
         row = layout.row()
         row.active = s.doppler == 'RGB_HUE'
         row.prop(s, "doppler_strength")
+        row = layout.row()
+        row.active = s.doppler == 'SPECTRAL'
+        row.prop(s, "wavelengths")
         layout.prop(s, "searchlight")
 
 

@@ -342,18 +342,6 @@ def test_error_superluminal_camera():
     expect_render_error(build, ["Camera", "not below the speed of light"], "fastcam")
 
 
-def test_pending_settings_render_with_a_note():
-    d = tmpdir()
-    clear_scene(16, 16)
-    _cube_with((0.0, 0.0, 0.0), "Box")
-    bpy.context.scene.relativistic.doppler = 'SPECTRAL'
-    blend = os.path.join(d, "spectral.blend")
-    bpy.ops.wm.save_as_mainfile(filepath=blend)
-    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "f_"), "-f", "1")
-    assert code == 0 and os.path.exists(os.path.join(d, "f_0001.exr")), out
-    assert "Doppler colour shifts are not available yet" in out, out
-
-
 def test_bridge_rejects_bad_buffers():
     s = _bridge.Scene()
     m = s.add_material("Paint", (0.5, 0.5, 0.5))
