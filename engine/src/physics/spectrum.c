@@ -138,6 +138,53 @@ double rel_wavelength_pdf(double lambda)
     return SAMPLE_A / ((hi - lo) * c * c);
 }
 
+void rel_spectral_tables_init(rel_spectral_tables *t)
+{
+    for (int i = 0; i < REL_CMF_NODES; i++)
+        rel_cie_xyz(REL_VISIBLE_MIN_NM + 0.5 * i, t->cmf[i]);
+    for (int i = 0; i < REL_WHITE_NODES; i++)
+        t->white[i] = rel_white_illuminant(200.0 + 0.5 * i);
+    for (int i = 0; i <= REL_SAMPLE_NODES; i++)
+        t->sample_lambda[i] = rel_sample_wavelength((double)i / REL_SAMPLE_NODES);
+    t->sample_lambda[0] = REL_VISIBLE_MIN_NM;
+    t->sample_lambda[REL_SAMPLE_NODES] = REL_VISIBLE_MAX_NM;
+}
+
+double rel_tables_sample(const rel_spectral_tables *t, double u, double *pdf)
+{
+    double pos = u * REL_SAMPLE_NODES;
+    int i = (int)pos;
+    i = i < 0 ? 0 : (i >= REL_SAMPLE_NODES ? REL_SAMPLE_NODES - 1 : i);
+    double lo = t->sample_lambda[i], width = t->sample_lambda[i + 1] - lo;
+    *pdf = 1.0 / (REL_SAMPLE_NODES * width);
+    return lo + (pos - i) * width;
+}
+
+void rel_tables_cmf(const rel_spectral_tables *t, double lambda, double xyz[3])
+{
+    double pos = (lambda - REL_VISIBLE_MIN_NM) * 2.0;
+    if (!(pos >= 0.0 && pos <= REL_CMF_NODES - 1)) {
+        rel_cie_xyz(lambda, xyz);
+        return;
+    }
+    int i = (int)pos;
+    i = i > REL_CMF_NODES - 2 ? REL_CMF_NODES - 2 : i;
+    double f = pos - i;
+    for (int k = 0; k < 3; k++)
+        xyz[k] = (1.0 - f) * t->cmf[i][k] + f * t->cmf[i + 1][k];
+}
+
+double rel_tables_white(const rel_spectral_tables *t, double lambda)
+{
+    double pos = (lambda - 200.0) * 2.0;
+    if (!(pos >= 0.0 && pos <= REL_WHITE_NODES - 1))
+        return rel_white_illuminant(lambda);
+    int i = (int)pos;
+    i = i > REL_WHITE_NODES - 2 ? REL_WHITE_NODES - 2 : i;
+    double f = pos - i;
+    return (1.0 - f) * t->white[i] + f * t->white[i + 1];
+}
+
 double rel_hue_min_nm(void)
 {
     return REL_HUE_LO_NM;

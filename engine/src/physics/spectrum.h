@@ -50,6 +50,30 @@ void rel_blackbody_rgb(double kelvin, float rgb[3]);
 double rel_sample_wavelength(double u);
 double rel_wavelength_pdf(double lambda);
 
+/* Tables of the functions the renderer evaluates for every sample: the colour-matching functions
+ * and the white illuminant (linear between 0.5 nm nodes, within 2e-5 of the closed forms) and
+ * the inverse distribution of wavelength sampling. */
+enum {
+    REL_CMF_NODES = 941,     /* 360..830 nm */
+    REL_WHITE_NODES = 3601,  /* 200..2000 nm; the closed form outside */
+    REL_SAMPLE_NODES = 1024  /* intervals of the inverse distribution */
+};
+typedef struct rel_spectral_tables {
+    double cmf[REL_CMF_NODES][3];
+    double white[REL_WHITE_NODES];
+    double sample_lambda[REL_SAMPLE_NODES + 1]; /* the wavelength at u = i / REL_SAMPLE_NODES */
+} rel_spectral_tables;
+
+void rel_spectral_tables_init(rel_spectral_tables *t);
+
+/* A wavelength for u in [0, 1): rel_sample_wavelength's distribution, linear within each of the
+ * table's intervals. *pdf receives the exact density of this sampling at the result. */
+double rel_tables_sample(const rel_spectral_tables *t, double u, double *pdf);
+
+/* rel_cie_xyz and rel_white_illuminant from the tables. */
+void rel_tables_cmf(const rel_spectral_tables *t, double lambda, double xyz[3]);
+double rel_tables_white(const rel_spectral_tables *t, double lambda);
+
 /* The seed's Doppler approximation as a linear map of RGB radiance: each channel alone is a
  * colour of hue 0, 120 or 240 degrees, taken to a wavelength by the hue-wavelength table, shifted
  * to lambda / doppler, moved only `strength` of the way there, clamped to the table's range and

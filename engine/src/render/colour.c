@@ -3,9 +3,10 @@
 #include "../physics/spectrum.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
-void rel_colour_mode_init(rel_colour_mode *mode, const rel_render_desc *desc)
+int rel_colour_mode_init(rel_colour_mode *mode, const rel_render_desc *desc)
 {
     memset(mode, 0, sizeof *mode);
     mode->spectral = desc->doppler == REL_DOPPLER_SPECTRAL;
@@ -13,6 +14,19 @@ void rel_colour_mode_init(rel_colour_mode *mode, const rel_render_desc *desc)
     mode->searchlight = desc->searchlight != 0;
     mode->strength = desc->doppler_strength;
     mode->channels = mode->spectral ? desc->wavelengths : 3;
+    if (mode->spectral) {
+        mode->tables = malloc(sizeof *mode->tables);
+        if (!mode->tables)
+            return -1;
+        rel_spectral_tables_init(mode->tables);
+    }
+    return 0;
+}
+
+void rel_colour_mode_release(rel_colour_mode *mode)
+{
+    free(mode->tables);
+    mode->tables = NULL;
 }
 
 void rel_colour_camera_frame(const rel_colour_mode *mode, double u, rel_colour_frame *frame)
@@ -20,8 +34,9 @@ void rel_colour_camera_frame(const rel_colour_mode *mode, double u, rel_colour_f
     if (!mode->spectral)
         return;
     for (uint32_t j = 0; j < mode->channels; j++) {
-        double uj = u + (double)j / mode->channels;
-        frame->lambda[j] = rel_sample_wavelength(uj < 1.0 ? uj : uj - 1.0);
+        double uj = u + (double)j / mode->channels, pdf;
+        frame->lambda[j] = rel_tables_sample(mode->tables, uj < 1.0 ? uj : uj - 1.0, &pdf);
+        frame->weight[j] = 1.0 / (pdf * mode->channels);
     }
 }
 
@@ -31,6 +46,11 @@ void rel_colour_reflectance(const rel_colour_mode *mode, const rel_colour_frame 
     if (!mode->spectral) {
         for (int c = 0; c < 3; c++)
             out[c] = rgb[c];
+        return;
+    }
+    if (rgb[0] == 0.0f && rgb[1] == 0.0f && rgb[2] == 0.0f) {
+        for (uint32_t j = 0; j < mode->channels; j++)
+            out[j] = 0.0;
         return;
     }
     for (uint32_t j = 0; j < mode->channels; j++)
@@ -48,7 +68,7 @@ void rel_colour_emission(const rel_colour_mode *mode, const rel_colour_frame *fr
     for (uint32_t j = 0; j < mode->channels; j++) {
         double lambda = frame->lambda[j];
         double illuminant = e->kelvin > 0.0 ? e->scale * rel_planck(lambda, e->kelvin)
-                                            : rel_white_illuminant(lambda);
+                                            : rel_tables_white(mode->tables, lambda);
         out[j] = illuminant * rel_rgb_spectrum(e->filter, lambda);
     }
 }
@@ -166,13 +186,10 @@ void rel_colour_to_rgb(const rel_colour_mode *mode, const rel_colour_frame *came
     /* Monte Carlo estimate of the XYZ integrals, one term per hero wavelength. */
     double xyz[3] = {0.0, 0.0, 0.0}, out[3];
     for (uint32_t j = 0; j < mode->channels; j++) {
-        double cmf[3], lambda = camera->lambda[j];
-        double pdf = rel_wavelength_pdf(lambda);
-        if (!(pdf > 0.0))
-            continue;
-        rel_cie_xyz(lambda, cmf);
+        double cmf[3];
+        rel_tables_cmf(mode->tables, camera->lambda[j], cmf);
         for (int k = 0; k < 3; k++)
-            xyz[k] += cmf[k] * radiance[j] / (pdf * mode->channels);
+            xyz[k] += cmf[k] * radiance[j] * camera->weight[j];
     }
     rel_xyz_to_rgb(xyz, out);
     for (int c = 0; c < 3; c++)

@@ -16,6 +16,7 @@
 #define REL_RENDER_COLOUR_H
 
 #include "relativistic.h"
+#include "../physics/spectrum.h"
 
 #include <stdint.h>
 
@@ -27,11 +28,14 @@ typedef struct rel_colour_mode {
     int searchlight;
     double strength;      /* hue shift strength */
     uint32_t channels;    /* 3, or the number of hero wavelengths */
+    rel_spectral_tables *tables; /* spectral: owned, see rel_colour_mode_release */
 } rel_colour_mode;
 
-/* The wavelengths (nm) of a path's channels in the frame it is in (spectral mode only). */
+/* The wavelengths (nm) of a path's channels in the frame it is in (spectral mode only), and in
+ * the camera's frame the Monte Carlo weight of each: 1 / (channels * sampling density). */
 typedef struct rel_colour_frame {
     double lambda[REL_MAX_CHANNELS];
+    double weight[REL_MAX_CHANNELS];
 } rel_colour_frame;
 
 /* A path's throughput (see above). */
@@ -49,7 +53,9 @@ typedef struct rel_emitter_colour {
     double scale;         /* the Planck spectrum's normalisation */
 } rel_emitter_colour;
 
-void rel_colour_mode_init(rel_colour_mode *mode, const rel_render_desc *desc);
+/* Sets up a render's colour mode; returns non-zero when out of memory. */
+int rel_colour_mode_init(rel_colour_mode *mode, const rel_render_desc *desc);
+void rel_colour_mode_release(rel_colour_mode *mode);
 
 /* The camera-frame wavelengths of one camera sample, from one uniform number: hero wavelength
  * sampling, the others evenly rotated in the sampling density's primary space. */

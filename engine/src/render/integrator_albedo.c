@@ -10,7 +10,7 @@ static void seen_colour(const rel_integrator_ctx *ic, double doppler, const floa
                         rel_rng *rng, float out[3])
 {
     const rel_colour_mode *mode = &ic->colour;
-    rel_colour_frame cf = {{0.0}};
+    rel_colour_frame cf = {{0.0}, {0.0}};
     rel_weights w;
     double acc[REL_MAX_CHANNELS] = {0.0};
     if (mode->spectral)

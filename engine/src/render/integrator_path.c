@@ -209,7 +209,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     double L[REL_MAX_CHANNELS] = {0.0};
     rel_weights beta;
     rel_weights_init(mode, &beta);
-    rel_colour_frame cam_cf = {{0.0}}, cf;
+    rel_colour_frame cam_cf = {{0.0}, {0.0}}, cf;
     if (mode->spectral)
         rel_colour_camera_frame(mode, rel_rng_unit(rng), &cam_cf);
     cf = cam_cf;

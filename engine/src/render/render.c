@@ -281,7 +281,12 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     }
     job.ic.scene = scene;
     job.ic.desc = desc;
-    rel_colour_mode_init(&job.ic.colour, desc);
+    if (rel_colour_mode_init(&job.ic.colour, desc) != 0) {
+        release_group_tracers(&job.ic, scene->group_count);
+        rel_tracer_release(&job.ic.tracer);
+        rel_lights_release(&job.ic.lights);
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
+    }
     job.desc = desc;
     job.film = film;
     rel_filter_table_init(&job.filter, desc->filter, desc->filter_width);
@@ -321,6 +326,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     rel_tracer_release(&job.ic.tracer);
     release_group_tracers(&job.ic, scene->group_count);
     rel_lights_release(&job.ic.lights);
+    rel_colour_mode_release(&job.ic.colour);
     if (stats) {
         stats->motion_groups = scene->group_count;
         stats->threads = started ? started : 1;
