@@ -48,7 +48,7 @@ static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode d
     cam.type = REL_CAMERA_ORTHOGRAPHIC;
     cam.ortho_scale = 4.0;
     cam.clip_start = 1e-3;
-    cam.clip_end = 1e6;
+    cam.clip_end = 1e12;
     rel_render_desc rd;
     test_render_desc(&rd, 32, 32);
     rd.integrator = REL_INTEGRATOR_PATH;
@@ -348,4 +348,30 @@ REL_TEST(doppler, spectral_matches_rgb_at_rest)
     CHECK(worst < 0.08);
     test_film_free(&a);
     test_film_free(&b);
+}
+
+/* Shifts that move all emitted light out of the visible range give black, not NaN; extreme
+ * approach gives a finite, enormous radiance: a 4000 K blackbody at D ~ 1414 looks like one at
+ * 5.7 million kelvin, bluish white, about 1.4e5 times brighter. */
+REL_TEST(doppler, extreme_shifts_stay_finite)
+{
+    const double beta = 0.999999;
+    double away[3], towards[3], white_away[3];
+    CHECK(emitter_render(-beta, 4000.0f, REL_DOPPLER_SPECTRAL, 1, 2, away) == REL_OK);
+    CHECK(emitter_render(beta, 4000.0f, REL_DOPPLER_SPECTRAL, 1, 2, towards) == REL_OK);
+    CHECK(emitter_render(-beta, 0.0f, REL_DOPPLER_SPECTRAL, 1, 2, white_away) == REL_OK);
+    for (int c = 0; c < 3; c++) {
+        CHECK(isfinite(away[c]) && fabs(away[c]) < 1e-30);
+        CHECK(isfinite(white_away[c]) && fabs(white_away[c]) < 1e-30);
+        CHECK(isfinite(towards[c]) && towards[c] > 1e4);
+    }
+    double d = head_on_doppler(beta), expect[3], xyz[3];
+    planck_xyz(d * 4000.0, expect);
+    rgb_to_xyz(towards, xyz);
+    double sum = xyz[0] + xyz[1] + xyz[2], esum = expect[0] + expect[1] + expect[2];
+    CHECK_NEAR(xyz[0] / sum, expect[0] / esum, 0.003);
+    CHECK_NEAR(xyz[1] / sum, expect[1] / esum, 0.003);
+    double rest[3];
+    planck_xyz(4000.0, rest);
+    CHECK_REL(xyz[1], expect[1] / rest[1], 0.02);
 }
