@@ -77,7 +77,8 @@ REL_TEST(spectrum, uplift_round_trip)
             CHECK(r >= 0.0 && r <= 1.0 + 1e-6);
         }
     }
-    CHECK_NEAR(worst, 0.0, 2e-4);
+    fprintf(stderr, "uplift round trip: worst channel error %.2e\n", worst);
+    CHECK_NEAR(worst, 0.0, 1e-6);
     /* Grey is flat. */
     const float grey[3] = {0.5f, 0.5f, 0.5f};
     for (double lambda = 300.0; lambda <= 900.0; lambda += 7.0)

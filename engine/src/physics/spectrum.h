@@ -51,8 +51,9 @@ double rel_sample_wavelength(double u);
 double rel_wavelength_pdf(double lambda);
 
 /* Tables of the functions the renderer evaluates for every sample: the colour-matching functions
- * and the white illuminant (linear between 0.5 nm nodes, within 2e-5 of the closed forms) and
- * the inverse distribution of wavelength sampling. */
+ * and the white illuminant, linear between 0.5 nm nodes (measured: the illuminant within 1.5e-5
+ * relative, the matching functions within 3e-4 of peaks of 1 to 1.8), and the inverse
+ * distribution of wavelength sampling. */
 enum {
     REL_CMF_NODES = 941,     /* 360..830 nm */
     REL_WHITE_NODES = 3601,  /* 200..2000 nm; the closed form outside */
