@@ -30,6 +30,10 @@ def reset():
     scene.render.fps = FPS
     scene.render.resolution_x, scene.render.resolution_y = 480, 270
     scene.render.resolution_percentage = 100
+    # Every setting a scene builder may change starts from its default.
+    for key in ("integrator", "max_bounces", "doppler", "searchlight", "doppler_strength",
+                "reference_time", "wavelengths"):
+        scene.relativistic.property_unset(key)
     scene.relativistic.light_speed = LIGHT_SPEED
     scene.relativistic.samples = 16
     world = bpy.data.worlds.new("World")
@@ -175,8 +179,9 @@ def cornell_scene(outdir, name):
     save(scene, outdir, name, (1, 48))
 
 
-def ship_scene(outdir, name, speed):
-    """A long ship-like hull moving right, for the Doppler shift along its length."""
+def ship_scene(outdir, name, speed, doppler='SPECTRAL', searchlight=True):
+    """A long ship-like hull moving right, for the Doppler shift along its length (the seed's
+    figures 5 and 6): spectral Doppler with the searchlight effect, or the seed's hue shift."""
     scene = reset()
     mesh = bpy.data.meshes.new("Ship")
     bm = bmesh.new()
@@ -190,6 +195,8 @@ def ship_scene(outdir, name, speed):
     ship["velocity"] = (speed, 0.0, 0.0)
     camera((0, -22.0, 2.0), (0, 0, 0), lens=30.0)
     scene.relativistic.reference_time = 1.0 - 2.2
+    scene.relativistic.doppler = doppler
+    scene.relativistic.searchlight = searchlight
     save(scene, outdir, name, (1, 48))
 
 
@@ -209,7 +216,9 @@ def main():
     for speed in (0.2, 0.4, 0.6, 0.8, 0.9):
         cube_scene(outdir, f"cube_right_{speed:.1f}c", tuple(speed * c for c in right))
     cornell_scene(outdir, "cornell_balls")
+    ship_scene(outdir, "ship_rest", 0.0)
     ship_scene(outdir, "ship_0.4c", 0.4)
+    ship_scene(outdir, "ship_0.4c_hue", 0.4, doppler='RGB_HUE', searchlight=False)
     ship_scene(outdir, "ship_0.8c", 0.8)
 
 
