@@ -88,33 +88,36 @@ int main(int argc, char **argv)
         {"spectral, 4 wavelengths + searchlight", REL_DOPPLER_SPECTRAL, 1, 4},
         {"spectral, 8 wavelengths + searchlight", REL_DOPPLER_SPECTRAL, 1, 8},
     };
-    printf("| transport | seconds per render | time per sample per pixel | vs RGB |\n");
-    printf("|---|---|---|---|\n");
-    double base = 0.0;
-    for (size_t k = 0; k < sizeof modes / sizeof modes[0]; k++) {
-        rel_render_desc rd;
-        rel_render_desc_default(&rd);
-        rd.width = WIDTH;
-        rd.height = HEIGHT;
-        rd.integrator = REL_INTEGRATOR_PATH;
-        rd.samples = SAMPLES;
-        rd.max_bounces = BOUNCES;
-        rd.film_transparent = 0;
-        rd.doppler = modes[k].mode;
-        rd.searchlight = modes[k].searchlight;
-        rd.wavelengths = modes[k].wavelengths;
-        double best = 1e30;
-        for (int rep = 0; rep < repeats; rep++) {
+    enum { MODES = sizeof modes / sizeof modes[0] };
+    double best[MODES];
+    for (size_t k = 0; k < MODES; k++)
+        best[k] = 1e30;
+    /* Modes take turns within each repeat, so slow drifts of the machine's speed affect every
+     * mode alike; the first pass also builds the scene's acceleration structures. */
+    for (int rep = 0; rep <= repeats; rep++)
+        for (size_t k = 0; k < MODES; k++) {
+            rel_render_desc rd;
+            rel_render_desc_default(&rd);
+            rd.width = WIDTH;
+            rd.height = HEIGHT;
+            rd.integrator = REL_INTEGRATOR_PATH;
+            rd.samples = SAMPLES;
+            rd.max_bounces = BOUNCES;
+            rd.film_transparent = 0;
+            rd.doppler = modes[k].mode;
+            rd.searchlight = modes[k].searchlight;
+            rd.wavelengths = modes[k].wavelengths;
             rel_render_stats st;
             if (rel_render(scene, &cam, &rd, &film, &st) != REL_OK)
                 return 1;
-            best = st.seconds < best ? st.seconds : best;
+            if (rep > 0 && st.seconds < best[k])
+                best[k] = st.seconds;
         }
-        if (k == 0)
-            base = best;
-        printf("| %s | %.3f | %.2f us | %.2f |\n", modes[k].label, best,
-               1e6 * best / ((double)WIDTH * HEIGHT * SAMPLES), best / base);
-    }
+    printf("| transport | seconds per render | time per sample per pixel | vs RGB |\n");
+    printf("|---|---|---|---|\n");
+    for (size_t k = 0; k < MODES; k++)
+        printf("| %s | %.3f | %.2f us | %.2f |\n", modes[k].label, best[k],
+               1e6 * best[k] / ((double)WIDTH * HEIGHT * SAMPLES), best[k] / best[0]);
     free(rgba);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
