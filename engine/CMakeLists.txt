@@ -16,6 +16,7 @@ add_library(relativistic_objects OBJECT
   src/render/integrator_path.c
   src/render/lights.c
   src/render/shading.c
+  src/render/spacetime.c
   src/render/render.c
   src/render/trace.c
   src/scene/scene.c

@@ -7,6 +7,7 @@ set(REL_TEST_SOURCES
   c/test_path.c
   c/test_spectrum.c
   c/test_doppler.c
+  c/test_culling.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)

@@ -296,13 +296,17 @@ typedef struct rel_render_desc {
     int searchlight;              /* 1: radiance transforms between frames as D^5 per wavelength
                                      (spectral) or D^4 (RGB): approaching sources brighten */
     uint32_t wavelengths;         /* SPECTRAL: hero wavelengths per camera sample, 1..8 */
+    int spacetime_culling;        /* 1: with many motion groups (160 or more, where it pays),
+                                     rays find the groups they can meet through a hierarchy over
+                                     the groups' positions and velocities; 0: every ray tries
+                                     every group. The image is the same */
     rel_progress_fn progress;     /* optional */
     void *progress_user;
     const volatile int *cancel;   /* optional: polled with the progress; non-zero cancels */
 } rel_render_desc;
 
 /* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on, Doppler
- * off, searchlight off, strength 1, 4 hero wavelengths. */
+ * off, searchlight off, strength 1, 4 hero wavelengths, spacetime culling on. */
 REL_API void rel_render_desc_default(rel_render_desc *desc);
 
 /* Caller-owned output buffers, width*height pixels each, row 0 at the top. rgba is required; every

@@ -57,6 +57,7 @@ void rel_render_desc_default(rel_render_desc *d)
     d->doppler = REL_DOPPLER_OFF;
     d->doppler_strength = 1.0;
     d->wavelengths = 4;
+    d->spacetime_culling = 1;
     d->film_transparent = 1;
     d->background[0] = d->background[1] = d->background[2] = 0.05f;
 }

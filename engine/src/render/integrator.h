@@ -17,6 +17,7 @@ typedef struct rel_integrator_ctx {
     rel_tracer *group_tracers;  /* path tracing: rays from each group's rest frame */
     rel_lights lights;          /* path tracing with light sampling: the emitters */
     rel_colour_mode colour;     /* how colour crosses frames */
+    rel_spacetime culling;      /* the groups' worldtubes, when culling is worth it */
 } rel_integrator_ctx;
 
 /* Per-sample auxiliary values written to the passes. */

@@ -20,6 +20,10 @@
 
 enum { TILE = 16, MAX_THREADS = 256 };
 
+/* From this many motion groups on, rays find the groups they can meet through the spacetime
+ * hierarchy instead of trying every group (measured in bench/bench_groups.c). */
+enum { CULLING_MIN_GROUPS = 160 };
+
 typedef struct render_job {
     rel_integrator_ctx ic;
     rel_sample_fn sample;
@@ -267,6 +271,18 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     r = rel_tracer_init(&job.ic.tracer, scene, &job.ic.camera.frame, !desc->light_delay, -1);
     if (r != REL_OK)
         return r;
+    if (desc->spacetime_culling && desc->light_delay &&
+        scene->group_count >= CULLING_MIN_GROUPS) {
+        /* Built around the observation event: the lab event of the camera at t0. */
+        rel_event eye = {{0.0, 0.0, 0.0}, job.ic.camera.tau};
+        rel_event observer = rel_frame_to_lab(&job.ic.camera.frame, eye);
+        r = rel_spacetime_build(&job.ic.culling, scene, observer);
+        if (r != REL_OK) {
+            rel_tracer_release(&job.ic.tracer);
+            return r;
+        }
+        rel_tracer_use_culling(&job.ic.tracer, &job.ic.culling);
+    }
     job.sample = rel_albedo_sample;
     if (desc->integrator == REL_INTEGRATOR_PATH) {
         job.sample = rel_path_sample;
@@ -276,8 +292,11 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         if (r != REL_OK) {
             release_group_tracers(&job.ic, scene->group_count);
             rel_tracer_release(&job.ic.tracer);
+            rel_spacetime_release(&job.ic.culling);
             return r;
         }
+        for (uint32_t g = 0; g < scene->group_count; g++)
+            rel_tracer_use_culling(&job.ic.group_tracers[g], &job.ic.culling);
     }
     job.ic.scene = scene;
     job.ic.desc = desc;
@@ -285,6 +304,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         release_group_tracers(&job.ic, scene->group_count);
         rel_tracer_release(&job.ic.tracer);
         rel_lights_release(&job.ic.lights);
+        rel_spacetime_release(&job.ic.culling);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
     }
     job.desc = desc;
@@ -327,6 +347,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     release_group_tracers(&job.ic, scene->group_count);
     rel_lights_release(&job.ic.lights);
     rel_colour_mode_release(&job.ic.colour);
+    rel_spacetime_release(&job.ic.culling);
     if (stats) {
         stats->motion_groups = scene->group_count;
         stats->threads = started ? started : 1;

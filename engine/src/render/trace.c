@@ -14,6 +14,7 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
     tr->source = *source;
     tr->group_count = scene->group_count;
     tr->groups = NULL;
+    tr->culling = NULL;
     rel_boost_init(&tr->lab_from_source, rel_v3_scale(source->boost.u, -1.0));
     if (scene->group_count == 0)
         return REL_OK;
@@ -57,88 +58,183 @@ void rel_tracer_release(rel_tracer *tr)
     tr->groups = NULL;
 }
 
+void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st)
+{
+    if (tr->classical || !st || st->node_count == 0)
+        return;
+    tr->culling = st;
+    tr->culling_offset[0] = tr->source.origin.x.x - st->origin.x.x;
+    tr->culling_offset[1] = tr->source.origin.x.y - st->origin.x.y;
+    tr->culling_offset[2] = tr->source.origin.x.z - st->origin.x.z;
+    tr->culling_offset[3] = tr->source.origin.t - st->origin.t;
+}
+
+/* The nearest hit so far of one ray. */
+typedef struct trace_state {
+    const rel_ray *ray;
+    rel_event lab;      /* the ray's origin in the lab, relative to the source frame's origin */
+    rel_vec3 d_lab;
+    double stretch_lab;
+    double best;        /* source-frame parameter of the nearest hit so far */
+    int found;
+    rel_hit *hit;
+    uint64_t *traversals;
+} trace_state;
+
+/* Intersects the ray with group gi for source parameters in [s_lo, s_hi]. */
+static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, double s_lo_src,
+                        double s_hi_src)
+{
+    const rel_ray *ray = ts->ray;
+    const rel_trace_group *tg = &tr->groups[gi];
+    rel_event og;
+    rel_vec3 d;
+    double stretch;
+    if (tg->identity) {
+        og = ray->origin;
+        d = ray->dir;
+        stretch = 1.0;
+    } else if (tr->classical) {
+        /* Light is instantaneous: directions and parameters are unchanged. */
+        og = rel_tracer_event_in_group(tr, gi, ray->origin);
+        d = ray->dir;
+        stretch = 1.0;
+    } else {
+        rel_event e = {rel_v3_add(ts->lab.x, tg->map.shift_x), ts->lab.t + tg->map.shift_t};
+        og = rel_boost_event(&tg->map.b_from_lab, e);
+        double st;
+        d = rel_boost_backward_dir(&tg->map.b_from_lab, ts->d_lab, &st);
+        stretch = ts->stretch_lab * st;
+    }
+    /* Re-centre on the group's bounding sphere in double precision: the closest-approach
+     * offset q is formed without the cancellation of |o - c|^2 - r^2. */
+    const rel_group_geometry *geom = tg->geom;
+    rel_vec3 rel = rel_v3_sub(og.x, geom->centre);
+    double b = rel_v3_dot(rel, d);
+    rel_vec3 q = rel_v3_madd(rel, d, -b);
+    double disc = geom->radius * geom->radius - rel_v3_dot(q, q);
+    if (!(disc >= 0.0))
+        return;
+    double h = sqrt(disc);
+    /* Plain comparisons: every operand is finite here, and fmin/fmax are library calls. */
+    double s_lo = -b - h, s_hi = -b + h;
+    double lo_src = s_lo_src > ray->s_min ? s_lo_src : ray->s_min;
+    double hi_src = s_hi_src < ts->best ? s_hi_src : ts->best;
+    double clip_lo = lo_src * stretch, clip_hi = hi_src * stretch;
+    s_lo = s_lo > clip_lo ? s_lo : clip_lo;
+    s_hi = s_hi < clip_hi ? s_hi : clip_hi;
+    if (!(s_lo <= s_hi))
+        return;
+    rel_vec3 start = rel_v3_madd(rel, d, s_lo);
+    float org[3] = {(float)start.x, (float)start.y, (float)start.z};
+    float dir[3] = {(float)d.x, (float)d.y, (float)d.z};
+    /* Widen the far limit by a few single-precision ulps so rounding never culls the hit;
+     * the exact comparison with the best hit so far is made in double below. */
+    float tfar = (float)(s_hi - s_lo) * (1.0f + 4.0f * FLT_EPSILON) + FLT_MIN;
+    rel_bvh_hit bh;
+    (*ts->traversals)++;
+    if (!rel_bvh_intersect(geom->bvh, org, dir, 0.0f, tfar, &bh))
+        return;
+    double s_grp = s_lo + (double)bh.t;
+    double s_src = s_grp / stretch;
+    if (!(s_src < ts->best) || s_src < ray->s_min)
+        return;
+    /* The hit event in the group's coordinates; in the classical snapshot light is
+     * instantaneous and the event keeps the ray's time. */
+    rel_hit *hit = ts->hit;
+    hit->event_group.x = rel_v3_madd(og.x, d, s_grp);
+    hit->event_group.t = tr->classical ? og.t : og.t - s_grp;
+    ts->best = s_src;
+    ts->found = 1;
+    hit->s = s_src;
+    hit->group = gi;
+    hit->mesh = tg->group->meshes[bh.set];
+    hit->prim = bh.prim;
+    hit->u = bh.u;
+    hit->v = bh.v;
+    hit->dir_group = d;
+    hit->stretch = stretch;
+}
+
+/* Visits the hierarchy's nodes along the ray, nearest first, trying each group the ray can
+ * meet over the ray parameters at which it can. */
+static void trace_culled(const rel_tracer *tr, trace_state *ts)
+{
+    const rel_spacetime *st = tr->culling;
+    const double *off = tr->culling_offset;
+    const double x[3] = {ts->lab.x.x + off[0], ts->lab.x.y + off[1], ts->lab.x.z + off[2]};
+    const double t_r = ts->lab.t + off[3];
+    const double d[3] = {ts->d_lab.x, ts->d_lab.y, ts->d_lab.z};
+    /* Lab parameters are source parameters times the stretch to the lab. */
+    const double to_lab = ts->stretch_lab, s_min = ts->ray->s_min * to_lab;
+    struct {
+        uint32_t node;
+        double s_in;
+    } stack[64];
+    int sp = 0;
+    double s_in, s_out;
+    if (!rel_st_box_range(&st->nodes[0].box, st->nodes[0].t_anchor, x, t_r, d, s_min,
+                          ts->best * to_lab, &s_in, &s_out))
+        return;
+    stack[sp].node = 0;
+    stack[sp++].s_in = s_in;
+    while (sp > 0) {
+        sp--;
+        if (stack[sp].s_in > ts->best * to_lab)
+            continue;
+        const rel_st_node *node = &st->nodes[stack[sp].node];
+        if (node->leaf) {
+            if (!rel_st_box_range(&node->box, node->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
+                                  &s_in, &s_out))
+                continue;
+            /* Padded so that rounding never loses a hit at the range's ends. */
+            double pad = 1e-9 * (1.0 + fabs(s_in) + fabs(s_out));
+            trace_group(tr, node->first, ts, (s_in - pad) / to_lab, (s_out + pad) / to_lab);
+            continue;
+        }
+        double in_l, out_l, in_r, out_r;
+        const rel_st_node *l = &st->nodes[node->first], *r = l + 1;
+        int hit_l = rel_st_box_range(&l->box, l->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
+                                     &in_l, &out_l);
+        int hit_r = rel_st_box_range(&r->box, r->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
+                                     &in_r, &out_r);
+        if (sp + 2 > (int)(sizeof stack / sizeof stack[0])) {
+            /* Deeper than a median-split tree over 2^32 groups gets: every group. */
+            for (uint32_t gi = 0; gi < tr->group_count; gi++)
+                trace_group(tr, gi, ts, ts->ray->s_min, ts->best);
+            return;
+        }
+        /* Push the farther child first so the nearer is visited first. */
+        if (hit_l && hit_r) {
+            int left_first = in_l <= in_r;
+            stack[sp].node = node->first + (left_first ? 1u : 0u);
+            stack[sp++].s_in = left_first ? in_r : in_l;
+            stack[sp].node = node->first + (left_first ? 0u : 1u);
+            stack[sp++].s_in = left_first ? in_l : in_r;
+        } else if (hit_l || hit_r) {
+            stack[sp].node = node->first + (hit_l ? 0u : 1u);
+            stack[sp++].s_in = hit_l ? in_l : in_r;
+        }
+    }
+}
+
 int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *lab_stretch,
               uint64_t *traversals)
 {
-    double best = ray->s_max;
-    int found = 0;
+    trace_state ts = {ray, ray->origin, ray->dir, 1.0, ray->s_max, 0, hit, traversals};
     /* The first half of every frame map (source to lab) is the same for all groups: do it once
      * per ray. The result equals rel_frame_map_event / rel_frame_map_backward_dir exactly. */
-    rel_event lab = ray->origin;
-    rel_vec3 d_lab = ray->dir;
-    double stretch_lab = 1.0;
     if (!tr->classical) {
-        lab = rel_boost_event(&tr->lab_from_source, ray->origin);
-        d_lab = rel_boost_backward_dir(&tr->lab_from_source, ray->dir, &stretch_lab);
+        ts.lab = rel_boost_event(&tr->lab_from_source, ray->origin);
+        ts.d_lab = rel_boost_backward_dir(&tr->lab_from_source, ray->dir, &ts.stretch_lab);
     }
-    *lab_stretch = stretch_lab;
-    for (uint32_t gi = 0; gi < tr->group_count; gi++) {
-        const rel_trace_group *tg = &tr->groups[gi];
-        rel_event og;
-        rel_vec3 d;
-        double stretch;
-        if (tg->identity) {
-            og = ray->origin;
-            d = ray->dir;
-            stretch = 1.0;
-        } else if (tr->classical) {
-            /* Light is instantaneous: directions and parameters are unchanged. */
-            og = rel_tracer_event_in_group(tr, gi, ray->origin);
-            d = ray->dir;
-            stretch = 1.0;
-        } else {
-            rel_event e = {rel_v3_add(lab.x, tg->map.shift_x), lab.t + tg->map.shift_t};
-            og = rel_boost_event(&tg->map.b_from_lab, e);
-            double st;
-            d = rel_boost_backward_dir(&tg->map.b_from_lab, d_lab, &st);
-            stretch = stretch_lab * st;
-        }
-        /* Re-centre on the group's bounding sphere in double precision: the closest-approach
-         * offset q is formed without the cancellation of |o - c|^2 - r^2. */
-        const rel_group_geometry *geom = tg->geom;
-        rel_vec3 rel = rel_v3_sub(og.x, geom->centre);
-        double b = rel_v3_dot(rel, d);
-        rel_vec3 q = rel_v3_madd(rel, d, -b);
-        double disc = geom->radius * geom->radius - rel_v3_dot(q, q);
-        if (!(disc >= 0.0))
-            continue;
-        double h = sqrt(disc);
-        /* Plain comparisons: every operand is finite here, and fmin/fmax are library calls. */
-        double s_lo = -b - h, s_hi = -b + h;
-        double clip_lo = ray->s_min * stretch, clip_hi = best * stretch;
-        s_lo = s_lo > clip_lo ? s_lo : clip_lo;
-        s_hi = s_hi < clip_hi ? s_hi : clip_hi;
-        if (!(s_lo <= s_hi))
-            continue;
-        rel_vec3 start = rel_v3_madd(rel, d, s_lo);
-        float org[3] = {(float)start.x, (float)start.y, (float)start.z};
-        float dir[3] = {(float)d.x, (float)d.y, (float)d.z};
-        /* Widen the far limit by a few single-precision ulps so rounding never culls the hit;
-         * the exact comparison with the best hit so far is made in double below. */
-        float tfar = (float)(s_hi - s_lo) * (1.0f + 4.0f * FLT_EPSILON) + FLT_MIN;
-        rel_bvh_hit bh;
-        (*traversals)++;
-        if (!rel_bvh_intersect(geom->bvh, org, dir, 0.0f, tfar, &bh))
-            continue;
-        double s_grp = s_lo + (double)bh.t;
-        double s_src = s_grp / stretch;
-        if (!(s_src < best) || s_src < ray->s_min)
-            continue;
-        /* The hit event in the group's coordinates; in the classical snapshot light is
-         * instantaneous and the event keeps the ray's time. */
-        hit->event_group.x = rel_v3_madd(og.x, d, s_grp);
-        hit->event_group.t = tr->classical ? og.t : og.t - s_grp;
-        best = s_src;
-        found = 1;
-        hit->s = s_src;
-        hit->group = gi;
-        hit->mesh = tg->group->meshes[bh.set];
-        hit->prim = bh.prim;
-        hit->u = bh.u;
-        hit->v = bh.v;
-        hit->dir_group = d;
-        hit->stretch = stretch;
-    }
+    *lab_stretch = ts.stretch_lab;
+    if (tr->culling)
+        trace_culled(tr, &ts);
+    else
+        for (uint32_t gi = 0; gi < tr->group_count; gi++)
+            trace_group(tr, gi, &ts, ray->s_min, ray->s_max);
+    int found = ts.found;
     if (!found)
         return 0;
     /* The hit event's lab time: in the source frame the event is (x + s d, t - s). */

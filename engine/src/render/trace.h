@@ -5,6 +5,7 @@
 #define REL_RENDER_TRACE_H
 
 #include "../scene/scene.h"
+#include "spacetime.h"
 
 /* Per render and per group: how rays of the source frame reach the group's coordinates. */
 typedef struct rel_trace_group {
@@ -22,6 +23,8 @@ typedef struct rel_tracer {
     uint32_t group_count;
     rel_frame source;       /* the frame rays are given in */
     rel_boost lab_from_source; /* the boost by -u_source, shared by every group's frame map */
+    const rel_spacetime *culling; /* NULL: every group is tried for every ray */
+    double culling_offset[4];  /* the source origin in the hierarchy's coordinates */
 } rel_tracer;
 
 /* A backward ray in the source frame: events (origin.x + s dir, origin.t - s), s in [s_min, s_max]. */
@@ -46,6 +49,10 @@ typedef struct rel_hit {
 rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, const rel_frame *source,
                            int classical, int source_group);
 void rel_tracer_release(rel_tracer *tr);
+
+/* Lets the tracer find the groups a ray can meet through a spacetime hierarchy (relativistic
+ * mode only; the hierarchy must outlive the tracer's use). */
+void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st);
 
 /* An event of the source frame in group `group`'s coordinates (Lorentz, or Galilean for the
  * classical snapshot). */

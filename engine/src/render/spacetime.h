@@ -1,0 +1,116 @@
+/* Spacetime culling: a bounding volume hierarchy over the motion groups by where they are and
+ * how they move.
+ *
+ * A group's geometry lies, in its rest frame, inside a sphere of radius r about a centre whose
+ * lab worldline is a + u t (a: the centre at the lab time t = 0 of the hierarchy's origin event).
+ * At every lab time all of the group lies within r of its centre, since Lorentz contraction only
+ * shrinks the sphere. A backward ray of the lab, events (x + s d, t_r - s), meets the group only
+ * where
+ *     a = x + s d + u (s - t_r) + e,   |e| <= r,
+ * so a group is a point (a, u) of a six-dimensional space (a widened by r), and a node of the
+ * hierarchy is a box [a_lo, a_hi] x [u_lo, u_hi]. On each axis the condition is that the
+ * interval of x + s d + u (s - t_r) over the node's velocities meets [a_lo, a_hi]: two linear
+ * inequalities in s on each side of s = t_r. Their intersection over three axes is the range of
+ * ray parameters at which the ray can meet anything in the node, exact for a single group and
+ * conservative for a node; no time window or horizon is needed, and every group is one leaf.
+ *
+ * A node is anchored at its own lab time: its box holds its groups' centres at the time light
+ * from them left for the observer (their retarded time), so that for rays from near the observer
+ * the velocity's lever (the ray's time minus the anchor) is small and the box is tight. Groups are
+ * split by where the observer sees them and by velocity. */
+#ifndef REL_RENDER_SPACETIME_H
+#define REL_RENDER_SPACETIME_H
+
+#include "../scene/scene.h"
+
+typedef struct rel_st_box {
+    double a_lo[3], a_hi[3]; /* the centres at t = 0, widened by the radii */
+    double u_lo[3], u_hi[3]; /* the velocities */
+} rel_st_box;
+
+typedef struct rel_st_node {
+    rel_st_box box;       /* centres at lab time t_anchor */
+    double t_anchor;      /* about when rays from the observer meet the node's groups */
+    uint32_t first; /* leaf: its group; inner: left child (the right one follows it) */
+    uint32_t leaf;  /* 1 for a leaf */
+} rel_st_node;
+
+typedef struct rel_spacetime {
+    rel_st_node *nodes;
+    uint32_t node_count;
+    rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
+} rel_spacetime;
+
+/* Builds the hierarchy for a prepared scene, in lab coordinates relative to `origin`, the
+ * observation event (anchors are the retarded times as seen from it). Requires the rest-frame
+ * geometry. */
+rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scene,
+                               rel_event origin);
+void rel_spacetime_release(rel_spacetime *st);
+
+/* The range of s within [s_lo, s_hi] where, on every axis, the interval of
+ * x + s d + u (s - t_rel) over u in [u_lo, u_hi] meets [a_lo, a_hi], for s where s - t_rel has
+ * the sign `sign` (+1: u_hi gives the upper end; -1: u_lo does). */
+static inline int rel_st_range_signed(const rel_st_box *b, const double x[3], double t_rel,
+                                      const double d[3], double s_lo, double s_hi, int sign,
+                                      double *s_in, double *s_out)
+{
+    for (int k = 0; k < 3; k++) {
+        double u_up = sign > 0 ? b->u_hi[k] : b->u_lo[k];
+        double u_dn = sign > 0 ? b->u_lo[k] : b->u_hi[k];
+        /* The interval's upper end x + s d + u_up (s - t_rel) must reach a_lo ... */
+        double slope = d[k] + u_up, gap = b->a_lo[k] - (x[k] - u_up * t_rel);
+        if (slope > 0.0) {
+            double s = gap / slope;
+            s_lo = s > s_lo ? s : s_lo;
+        } else if (slope < 0.0) {
+            double s = gap / slope;
+            s_hi = s < s_hi ? s : s_hi;
+        } else if (gap > 0.0) {
+            return 0;
+        }
+        /* ... and its lower end x + s d + u_dn (s - t_rel) must not pass a_hi. */
+        slope = d[k] + u_dn;
+        gap = b->a_hi[k] - (x[k] - u_dn * t_rel);
+        if (slope > 0.0) {
+            double s = gap / slope;
+            s_hi = s < s_hi ? s : s_hi;
+        } else if (slope < 0.0) {
+            double s = gap / slope;
+            s_lo = s > s_lo ? s : s_lo;
+        } else if (gap < 0.0) {
+            return 0;
+        }
+        if (!(s_lo <= s_hi))
+            return 0;
+    }
+    *s_in = s_lo;
+    *s_out = s_hi;
+    return 1;
+}
+
+/* The ray parameters [*s_in, *s_out] within [s_lo, s_hi] at which the lab ray from (x, t_r)
+ * with direction d can meet something in a node anchored at lab time t_anchor (its box holds
+ * the centres at that time). Returns 0 when there are none. */
+static inline int rel_st_box_range(const rel_st_box *b, double t_anchor, const double x[3],
+                                   double t_r, const double d[3], double s_lo, double s_hi,
+                                   double *s_in, double *s_out)
+{
+    /* The centre at lab time t is a + u (t - t_anchor); the ray is at lab time t_r - s, so the
+     * velocity's lever is s - t_rel, t_rel = t_r - t_anchor, which changes sign at s = t_rel. */
+    double t_rel = t_r - t_anchor;
+    if (s_lo >= t_rel)
+        return rel_st_range_signed(b, x, t_rel, d, s_lo, s_hi, 1, s_in, s_out);
+    if (s_hi <= t_rel)
+        return rel_st_range_signed(b, x, t_rel, d, s_lo, s_hi, -1, s_in, s_out);
+    double in1 = 0.0, out1 = 0.0, in2 = 0.0, out2 = 0.0;
+    int early = rel_st_range_signed(b, x, t_rel, d, s_lo, t_rel, -1, &in1, &out1);
+    int late = rel_st_range_signed(b, x, t_rel, d, t_rel, s_hi, 1, &in2, &out2);
+    if (!early && !late)
+        return 0;
+    *s_in = early ? in1 : in2;
+    *s_out = late ? out2 : out1;
+    return 1;
+}
+
+#endif

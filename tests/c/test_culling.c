@@ -1,0 +1,147 @@
+/* Spacetime culling must not change a single pixel: a swarm of small objects, each with its own
+ * velocity up to 0.9c, rendered with the hierarchy over the motion groups and with every ray
+ * trying every group. */
+#include "test.h"
+#include "render_util.h"
+#include "scene_kit.h"
+#include "render/spacetime.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static double unit(uint64_t *s)
+{
+    *s = *s * 6364136223846793005ull + 1442695040888963407ull;
+    return (double)(*s >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* `count` cubes in a field, each its own motion group; one of them a lamp. */
+static rel_scene_t swarm(rel_context_t ctx, int count, double max_speed)
+{
+    rel_scene_t scene;
+    rel_scene_create(ctx, &scene);
+    uint32_t rock, lamp;
+    rel_material_desc a = {.name = "rock", .base_color = {0.7f, 0.6f, 0.5f}};
+    rel_material_desc l = {.name = "lamp", .emission = {20.0f, 18.0f, 15.0f}};
+    rel_scene_add_material(scene, &a, &rock);
+    rel_scene_add_material(scene, &l, &lamp);
+    uint64_t s = 5;
+    for (int i = 0; i < count; i++) {
+        double c[3] = {30.0 * (unit(&s) - 0.5), 20.0 * (unit(&s) - 0.5), -8.0 - 30.0 * unit(&s)};
+        rel_mesh_desc m;
+        scene_kit_checkered_cube(&m, c, 0.4 + 0.6 * unit(&s), 1, i == 0 ? lamp : rock,
+                                 i == 0 ? lamp : rock);
+        m.name = "Rock";
+        double v[3], n2;
+        do {
+            for (int k = 0; k < 3; k++)
+                v[k] = 2.0 * unit(&s) - 1.0;
+            n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        } while (n2 > 1.0 || n2 < 1e-6);
+        double speed = max_speed * unit(&s) / sqrt(n2);
+        for (int k = 0; k < 3; k++)
+            m.velocity[k] = v[k] * speed;
+        rel_scene_add_mesh(scene, &m, NULL);
+        scene_kit_mesh_free(&m);
+    }
+    return scene;
+}
+
+static void check_identical(rel_test_state *ts, rel_integrator integrator, double camera_speed)
+{
+    rel_context_t ctx;
+    rel_context_create(NULL, NULL, &ctx);
+    rel_scene_t scene = swarm(ctx, 300, 0.9);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    cam.velocity[0] = camera_speed;
+    cam.observation_time = 3.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, 64, 48);
+    rd.integrator = integrator;
+    rd.samples = 4;
+    rd.max_bounces = 3;
+    rd.film_transparent = 0;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.3f;
+    test_film a, b;
+    test_film_alloc(&a, 64, 48);
+    test_film_alloc(&b, 64, 48);
+    rel_render_stats sa, sb;
+    rd.spacetime_culling = 1;
+    CHECK(rel_render(scene, &cam, &rd, &a.film, &sa) == REL_OK);
+    rd.spacetime_culling = 0;
+    CHECK(rel_render(scene, &cam, &rd, &b.film, &sb) == REL_OK);
+    size_t differ = 0, hits = 0;
+    for (size_t i = 0; i < 64 * 48; i++) {
+        differ += memcmp(&a.film.rgba[4 * i], &b.film.rgba[4 * i], 4 * sizeof(float)) != 0;
+        hits += a.film.depth[i] < 1e9f;
+    }
+    fprintf(stderr, "culling: %zu of %d pixels differ; %zu pixels see a rock; traversals per "
+            "ray %.2f with culling, %.2f without\n", differ, 64 * 48, hits,
+            (double)sa.group_traversals / sa.camera_rays,
+            (double)sb.group_traversals / sb.camera_rays);
+    CHECK(hits > 200);
+    CHECK(differ == 0);
+    test_film_free(&a);
+    test_film_free(&b);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
+
+REL_TEST(culling, albedo_identical)
+{
+    check_identical(ts, REL_INTEGRATOR_ALBEDO, 0.0);
+}
+
+REL_TEST(culling, path_identical_moving_camera)
+{
+    check_identical(ts, REL_INTEGRATOR_PATH, 0.6);
+}
+
+/* The node test against brute force: for random boxes and rays, every parameter s at which
+ * some velocity and centre in the box put a sphere centre on the ray lies in the range found. */
+REL_TEST(culling, node_range_is_conservative)
+{
+    uint64_t s = 11;
+    int inside = 0;
+    for (int trial = 0; trial < 2000; trial++) {
+        rel_st_box b;
+        for (int k = 0; k < 3; k++) {
+            double c = 20.0 * (unit(&s) - 0.5), w = 3.0 * unit(&s);
+            b.a_lo[k] = c - w;
+            b.a_hi[k] = c + w;
+            double u = 1.2 * (unit(&s) - 0.5), du = 0.3 * unit(&s);
+            b.u_lo[k] = u - du;
+            b.u_hi[k] = u + du;
+        }
+        double anchor = -30.0 * unit(&s), t_r = -10.0 * unit(&s);
+        double x[3] = {4.0 * (unit(&s) - 0.5), 4.0 * (unit(&s) - 0.5), 4.0 * (unit(&s) - 0.5)};
+        double d[3] = {unit(&s) - 0.5, unit(&s) - 0.5, unit(&s) - 0.5};
+        double n = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        for (int k = 0; k < 3; k++)
+            d[k] /= n;
+        double s_in = 0.0, s_out = -1.0;
+        int any = rel_st_box_range(&b, anchor, x, t_r, d, 0.0, 200.0, &s_in, &s_out);
+        /* For sampled velocities of the box and parameters s, the centre that would put the
+         * group on the ray at s: wherever that centre lies in the box, s must be in range. */
+        for (int p = 0; p < 20; p++) {
+            double u[3];
+            for (int k = 0; k < 3; k++)
+                u[k] = b.u_lo[k] + (b.u_hi[k] - b.u_lo[k]) * unit(&s);
+            for (double sp = 0.0; sp <= 200.0; sp += 0.05) {
+                int in_box = 1;
+                for (int k = 0; k < 3; k++) {
+                    double c = x[k] + sp * d[k] - u[k] * (t_r - sp - anchor);
+                    in_box &= c >= b.a_lo[k] && c <= b.a_hi[k];
+                }
+                if (in_box) {
+                    inside++;
+                    CHECK(any && sp >= s_in - 1e-9 && sp <= s_out + 1e-9);
+                }
+            }
+        }
+    }
+    fprintf(stderr, "culling: %d sampled crossings checked\n", inside);
+    CHECK(inside > 50);
+}
