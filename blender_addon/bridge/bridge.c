@@ -704,6 +704,7 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
     rd.progress_user = &ps;
     rel_render_stats st;
     memset(&st, 0, sizeof st);
+    memset(&st, 0, sizeof st);
     rel_result r;
     self->message[0] = '\0';
     if (claim(self) != 0)
@@ -726,11 +727,12 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
         raise_engine(self, r);
         goto out;
     }
-    result = Py_BuildValue("{s:I,s:I,s:K,s:K,s:d,s:O}", "motion_groups", st.motion_groups,
-                           "threads", st.threads, "camera_rays",
+    result = Py_BuildValue("{s:I,s:I,s:K,s:K,s:d,s:O,s:I,s:s}", "motion_groups",
+                           st.motion_groups, "threads", st.threads, "camera_rays",
                            (unsigned long long)st.camera_rays, "group_traversals",
                            (unsigned long long)st.group_traversals, "seconds", st.seconds,
-                           "cancelled", r == REL_ERROR_CANCELLED ? Py_True : Py_False);
+                           "cancelled", r == REL_ERROR_CANCELLED ? Py_True : Py_False,
+                           "effects", st.effects, "effects_summary", st.effects_summary);
 out:
     free(tmp);
     release_views(&held);

@@ -11,22 +11,6 @@ DOPPLER_MODES = {"OFF": _bridge.DOPPLER_OFF, "RGB_HUE": _bridge.DOPPLER_RGB_HUE,
                  "SPECTRAL": _bridge.DOPPLER_SPECTRAL}
 
 
-def effects(settings, export):
-    moving = any(any(v) for v in export.velocities) or any(export.camera["velocity"])
-    if not settings.light_delay:
-        return "classical snapshot (light delay off)"
-    if not moving:
-        return "nothing moves: light delay only"
-    parts = ["light delay, aberration, Terrell rotation"]
-    if settings.doppler == 'SPECTRAL':
-        parts.append(f"spectral Doppler ({settings.wavelengths} wavelengths)")
-    elif settings.doppler == 'RGB_HUE':
-        parts.append("RGB hue Doppler")
-    if settings.searchlight:
-        parts.append("searchlight")
-    return ", ".join(parts)
-
-
 class RelativisticRenderEngine(bpy.types.RenderEngine):
     bl_idname = "RELATIVISTIC"
     bl_label = "Relativistic"
@@ -99,8 +83,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
 
         summary = (f"{settings.integrator.title()} | {settings.samples} samples | "
                    f"{len(export.velocities)} motion groups | "
-                   f"{export.meshes} objects, {export.triangles} triangles | "
-                   f"{effects(settings, export)}")
+                   f"{export.meshes} objects, {export.triangles} triangles")
         for note in export.warnings:
             print(f"Relativistic: {note}")
         self.update_stats("", f"Relativistic | {summary} | rendering")
@@ -118,6 +101,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             return
         if stats["cancelled"]:
             return
+        # What the scene called for of what was asked, and why (the engine's analysis).
+        print(f"Relativistic: simulated: {stats['effects_summary']}")
         emission /= export.light_speed  # engine time units to seconds
         result = self.begin_result(0, 0, width, height)
         layer = result.layers[0]
@@ -130,8 +115,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         layer.passes["Doppler"].rect.foreach_set(doppler.reshape(n, 1))
         layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
         self.end_result(result)
-        self.update_stats("", f"Relativistic | {summary} | export {export.seconds:.2f} s, render "
-                              f"{stats['seconds']:.2f} s")
+        self.update_stats("", f"Relativistic | {summary} | {stats['effects_summary']} | export "
+                              f"{export.seconds:.2f} s, render {stats['seconds']:.2f} s")
 
 
 @bpy.app.handlers.persistent

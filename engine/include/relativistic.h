@@ -321,6 +321,16 @@ typedef struct rel_film {
     float *emission_time; /* lab time of the first-hit event (engine time units); 0 on miss */
 } rel_film;
 
+/* What a render simulated (rel_render_stats.effects). */
+typedef enum rel_effect {
+    REL_EFFECT_LIGHT_DELAY = 1,       /* finite light speed */
+    REL_EFFECT_ABERRATION = 2,        /* frames move relative to each other: boosts of rays */
+    REL_EFFECT_DOPPLER_HUE = 4,       /* the seed's hue shift */
+    REL_EFFECT_DOPPLER_SPECTRAL = 8,  /* spectral transport */
+    REL_EFFECT_SEARCHLIGHT = 16,
+    REL_EFFECT_SPACETIME_CULLING = 32 /* rays found groups through the spacetime hierarchy */
+} rel_effect;
+
 /* Statistics of one render. */
 typedef struct rel_render_stats {
     uint32_t motion_groups;    /* distinct velocities in the scene */
@@ -328,6 +338,10 @@ typedef struct rel_render_stats {
     uint64_t camera_rays;      /* primary rays traced */
     uint64_t group_traversals; /* backend traversals performed (rays x groups not culled) */
     double seconds;            /* wall time of the render call */
+    uint32_t effects;          /* rel_effect bits: what the scene called for of what was asked
+                                  (e.g. no Doppler shift when nothing moves relative to anything
+                                  else: then RGB transport, exactly) */
+    char effects_summary[256]; /* the same in words, with the reasons */
 } rel_render_stats;
 
 /* Renders the scene as seen by the camera into the film. Blocks until done or cancelled; uses a

@@ -132,6 +132,9 @@ def test_moving_blackbody_is_a_hotter_blackbody():
     code, out = harness.run_launcher("-b", blend, "-o", os.path.join(d, "f_"), "-F", "OPEN_EXR",
                                      "-f", "1")
     assert code == 0, out
+    # The render log says what the scene called for.
+    assert "simulated: light delay, aberration, Terrell rotation; spectral Doppler, " \
+        "searchlight" in out, out
     img = harness.read_image(os.path.join(d, "f_0001.exr"))[..., :3].reshape(-1, 3).mean(axis=0)
     xyz = _rgb_to_xyz() @ img
     expect, rest = planck_xyz(6000.0), planck_xyz(4000.0)
@@ -140,6 +143,23 @@ def test_moving_blackbody_is_a_hotter_blackbody():
           f"{expect[1] / rest[1]:.4f}")
     assert np.all(np.abs(got_xy - want_xy) < 0.003), (got_xy, want_xy)
     assert abs(xyz[1] / (expect[1] / rest[1]) - 1.0) < 0.02, xyz
+
+
+def test_static_scene_log_says_nothing_moves():
+    """With nothing moving, the log says spectral Doppler was not needed and why."""
+    scene = clear_scene(16, 16)
+    panel("Still", 0.0, blackbody_material("Still Glow", 3000.0), size=20.0)
+    add_camera(ortho_scale=4.0)
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', 1, 0
+    s.doppler, s.searchlight = 'SPECTRAL', True
+    d = tmpdir()
+    blend = os.path.join(d, "still.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    code, out = harness.run_launcher("-b", blend, "-o", os.path.join(d, "f_"), "-f", "1")
+    assert code == 0, out
+    assert "simulated: light delay only (nothing moves: no boosts); no Doppler shift (nothing " \
+        "moves relative to anything else): RGB transport" in out, out
 
 
 def test_hue_shift_strength_zero_is_no_shift():

@@ -10,6 +10,7 @@
 #include "../api/context.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdatomic.h>
@@ -198,6 +199,78 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
     return REL_OK;
 }
 
+static int same_velocity(rel_vec3 a, rel_vec3 b)
+{
+    return a.x == b.x && a.y == b.y && a.z == b.z;
+}
+
+/* Scene analysis: the cheapest pipeline that is exact for this scene. Adjusts the effective
+ * settings, and says in words what is simulated and why. */
+static uint32_t analyse(const struct rel_scene_s *scene, const rel_camera *cam,
+                        rel_render_desc *d, int *delay_times, char *summary, size_t size)
+{
+    const rel_vec3 zero = rel_v3(0.0, 0.0, 0.0), u0 = cam->velocity;
+    int at_rest = same_velocity(u0, zero), relative = 0;
+    for (uint32_t g = 0; g < scene->group_count; g++) {
+        rel_vec3 u = scene->groups[g].frame.boost.u;
+        at_rest &= same_velocity(u, zero);
+        relative |= !same_velocity(u, u0);
+    }
+    for (uint32_t i = 0; i < scene->distant_count; i++) {
+        rel_vec3 u = scene->distant[i].frame.u;
+        at_rest &= same_velocity(u, zero);
+        relative |= !same_velocity(u, u0);
+    }
+    /* The background is at rest in the lab: it counts when it gives light. */
+    int background = d->background_image || d->background[0] > 0.0f ||
+                     d->background[1] > 0.0f || d->background[2] > 0.0f;
+    relative |= background && !same_velocity(u0, zero);
+    uint32_t effects = 0;
+    const char *delay_text, *doppler_text, *search_text;
+    const int delay = d->light_delay;
+    *delay_times = 0;
+    if (!d->light_delay) {
+        delay_text = "classical snapshot (light delay off)";
+    } else if (at_rest) {
+        /* Nothing moves: the classical tracer gives the same image, without boosts or the
+         * bookkeeping of emission times along paths (the first hit's is still reported). */
+        d->light_delay = 0;
+        *delay_times = 1;
+        effects |= REL_EFFECT_LIGHT_DELAY;
+        delay_text = "light delay only (nothing moves: no boosts)";
+    } else {
+        effects |= REL_EFFECT_LIGHT_DELAY;
+        if (relative)
+            effects |= REL_EFFECT_ABERRATION;
+        delay_text = relative ? "light delay, aberration, Terrell rotation"
+                              : "light delay (everything moves together: no aberration)";
+    }
+    int shifts = delay && relative;
+    if (d->doppler == REL_DOPPLER_OFF) {
+        doppler_text = "Doppler off";
+    } else if (!shifts) {
+        doppler_text = delay ? "no Doppler shift (nothing moves relative to anything else): RGB "
+                               "transport"
+                             : "no Doppler shift in the classical snapshot";
+        d->doppler = REL_DOPPLER_OFF;
+    } else if (d->doppler == REL_DOPPLER_SPECTRAL) {
+        effects |= REL_EFFECT_DOPPLER_SPECTRAL;
+        doppler_text = "spectral Doppler";
+    } else {
+        effects |= REL_EFFECT_DOPPLER_HUE;
+        doppler_text = "RGB hue Doppler";
+    }
+    if (d->searchlight && shifts) {
+        effects |= REL_EFFECT_SEARCHLIGHT;
+        search_text = ", searchlight";
+    } else {
+        search_text = "";
+        d->searchlight = 0;
+    }
+    snprintf(summary, size, "%s; %s%s", delay_text, doppler_text, search_text);
+    return effects;
+}
+
 static uint32_t thread_count(const rel_render_desc *d)
 {
     long n = d->threads ? (long)d->threads : sysconf(_SC_NPROCESSORS_ONLN);
@@ -264,6 +337,15 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     if (r != REL_OK)
         return rel_report(ctx, r, "%s", err);
     r = rel_scene_prepare(scene);
+    if (r != REL_OK)
+        return r;
+    /* From here on the effective settings: what this scene needs of what was asked. */
+    rel_render_desc effective = *desc;
+    char summary[sizeof stats->effects_summary];
+    int delay_times;
+    uint32_t effects = analyse(scene, &job.ic.camera, &effective, &delay_times, summary,
+                               sizeof summary);
+    desc = &effective;
     if (r == REL_OK && !desc->light_delay)
         r = rel_scene_prepare_classical(scene);
     if (r != REL_OK)
@@ -271,6 +353,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     r = rel_tracer_init(&job.ic.tracer, scene, &job.ic.camera.frame, !desc->light_delay, -1);
     if (r != REL_OK)
         return r;
+    job.ic.tracer.delay_times = delay_times;
     if (desc->spacetime_culling && desc->light_delay &&
         scene->group_count >= CULLING_MIN_GROUPS) {
         /* Built around the observation event: the lab event of the camera at t0. */
@@ -282,6 +365,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
             return r;
         }
         rel_tracer_use_culling(&job.ic.tracer, &job.ic.culling);
+        effects |= REL_EFFECT_SPACETIME_CULLING;
     }
     job.sample = rel_albedo_sample;
     if (desc->integrator == REL_INTEGRATOR_PATH) {
@@ -354,6 +438,9 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         stats->camera_rays = atomic_load(&job.camera_rays);
         stats->group_traversals = atomic_load(&job.traversals);
         stats->seconds = now_seconds() - t_start;
+        stats->effects = effects;
+        snprintf(stats->effects_summary, sizeof stats->effects_summary, "%s%s", summary,
+                 effects & REL_EFFECT_SPACETIME_CULLING ? "; spacetime culling" : "");
     }
     if (cancelled)
         return rel_report(ctx, REL_ERROR_CANCELLED, "render cancelled");

@@ -15,6 +15,7 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
     tr->group_count = scene->group_count;
     tr->groups = NULL;
     tr->culling = NULL;
+    tr->delay_times = 0;
     rel_boost_init(&tr->lab_from_source, rel_v3_scale(source->boost.u, -1.0));
     if (scene->group_count == 0)
         return REL_OK;
@@ -240,7 +241,7 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *la
     /* The hit event's lab time: in the source frame the event is (x + s d, t - s). */
     rel_event src = {rel_v3_madd(ray->origin.x, ray->dir, hit->s), ray->origin.t - hit->s};
     if (tr->classical)
-        hit->t_lab = ray->origin.t + tr->source.origin.t;
+        hit->t_lab = ray->origin.t + tr->source.origin.t - (tr->delay_times ? hit->s : 0.0);
     else
         hit->t_lab = rel_frame_to_lab(&tr->source, src).t;
     return 1;

@@ -24,6 +24,8 @@ typedef struct rel_tracer {
     rel_frame source;       /* the frame rays are given in */
     rel_boost lab_from_source; /* the boost by -u_source, shared by every group's frame map */
     const rel_spacetime *culling; /* NULL: every group is tried for every ray */
+    int delay_times;           /* classical tracer of a scene where nothing moves, standing in
+                                  for the relativistic one: hits report lab time t - s */
     double culling_offset[4];  /* the source origin in the hierarchy's coordinates */
 } rel_tracer;
 
