@@ -39,7 +39,8 @@ static rel_vec3 direction_between(const rel_integrator_ctx *ic, uint32_t from, u
                                   rel_vec3 d, double *stretch)
 {
     const rel_trace_group *tg = &ic->group_tracers[from].groups[to];
-    if (tg->identity || ic->tracer.classical) { /* the snapshot has no aberration */
+    /* The snapshot has no aberration, nor have frames moving together. */
+    if (tg->identity || tg->comoving || ic->tracer.classical) {
         *stretch = 1.0;
         return d;
     }

@@ -32,6 +32,12 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
         /* Rays leaving a surface of group i, traced back into group i, stay in its coordinates
          * exactly: the two boosts through the lab would cancel only to rounding. */
         tg->identity = (int)i == source_group;
+        /* A group at rest relative to the source frame needs no Lorentz work: both frames share
+         * one boost, so coordinates differ by the boosted difference of the origins. */
+        rel_vec3 us = source->boost.u, ug = g->frame.boost.u;
+        tg->comoving = !tg->identity && us.x == ug.x && us.y == ug.y && us.z == ug.z;
+        rel_event shift = {tg->map.shift_x, tg->map.shift_t};
+        tg->translation = rel_boost_event(&g->frame.boost, shift);
     }
     return REL_OK;
 }
@@ -41,8 +47,13 @@ rel_event rel_tracer_event_in_group(const rel_tracer *tr, uint32_t group, rel_ev
     const rel_trace_group *tg = &tr->groups[group];
     if (tg->identity)
         return e;
-    if (!tr->classical)
+    if (!tr->classical) {
+        if (tg->comoving) {
+            rel_event out = {rel_v3_add(e.x, tg->translation.x), e.t + tg->translation.t};
+            return out;
+        }
         return rel_frame_map_event(&tg->map, e);
+    }
     /* Galilean coordinates of the group at the event's time: the source frame's point x is at
      * x + (O_src - O_grp) + v_src t - v_grp t_grp in the group's coordinates. */
     rel_event og;
@@ -95,8 +106,9 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
         og = ray->origin;
         d = ray->dir;
         stretch = 1.0;
-    } else if (tr->classical) {
-        /* Light is instantaneous: directions and parameters are unchanged. */
+    } else if (tr->classical || tg->comoving) {
+        /* Light is instantaneous, or the frames move together: directions and parameters are
+         * unchanged. */
         og = rel_tracer_event_in_group(tr, gi, ray->origin);
         d = ray->dir;
         stretch = 1.0;

@@ -14,6 +14,8 @@ typedef struct rel_trace_group {
     rel_frame_map map;      /* source frame to the group's rest frame (relativistic mode) */
     double galilean_t;      /* classical mode: group time offset (source origin minus group) */
     int identity;           /* the source frame is this group's own frame */
+    int comoving;           /* same velocity as the source frame: the map is a translation */
+    rel_event translation;  /* comoving: group coordinates = source coordinates + this */
 } rel_trace_group;
 
 typedef struct rel_tracer {
