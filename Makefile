@@ -36,6 +36,7 @@ test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
 bench: build
+	sh tools/install-deps bench
 	sh bench/run
 
 clean:
