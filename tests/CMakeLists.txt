@@ -9,6 +9,7 @@ set(REL_TEST_SOURCES
   c/test_doppler.c
   c/test_culling.c
   c/test_effects.c
+  c/test_stability.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)

@@ -1,5 +1,6 @@
 /* Helpers for the render tests. */
 #include "render_util.h"
+#include "scene_kit.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -73,4 +74,128 @@ void test_pixel_dir(uint32_t x, uint32_t y, uint32_t width, uint32_t height, dou
     dir[0] = px / len;
     dir[1] = py / len;
     dir[2] = -1.0 / len;
+}
+
+/* Renders a sphere of radius r (UV sphere, `segments` longitudes) with the test camera. */
+rel_result render_sphere(const sphere_case *c, double r, int segments, double t0,
+                                double tan_half, test_film *f, uint32_t *groups)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result res = rel_context_create(NULL, NULL, &ctx);
+    if (res != REL_OK)
+        return res;
+    rel_scene_create(ctx, &scene);
+    uint32_t mat;
+    rel_material_desc md = {.name = "white", .base_color = {1.0f, 1.0f, 1.0f}, .ior = 1.45f};
+    rel_scene_add_material(scene, &md, &mat);
+    rel_mesh_desc m;
+    scene_kit_uv_sphere(&m, c->centre, r, segments, mat);
+    m.name = "Sphere";
+    memcpy(m.velocity, c->velocity, sizeof m.velocity);
+    res = rel_scene_add_mesh(scene, &m, NULL);
+    scene_kit_mesh_free(&m);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, tan_half);
+    cam.observation_time = t0;
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rel_render_stats st;
+    if (res == REL_OK)
+        res = rel_render(scene, &cam, &rd, &f->film, &st);
+    if (groups)
+        *groups = st.motion_groups;
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return res;
+}
+
+/* The closed-form outline (Penrose 1959, Terrell 1959): in the sphere's rest frame the observer
+ * sees a circle of angular radius asin(R / distance) around the direction to the centre; the
+ * aberration between the frames maps circles on the sky to circles. Computes the lab circle's
+ * centre direction and angular radius. Written independently of the engine's formulas. */
+void predicted_outline(const sphere_case *c, double r, double t0, double centre[3],
+                              double *radius)
+{
+    const double *u = c->velocity;
+    double b2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2], beta = sqrt(b2);
+    double gamma = 1.0 / sqrt(1.0 - b2);
+    /* Observation event (0, t0) relative to the sphere's reference event (c, 0). */
+    double x[3] = {-c->centre[0], -c->centre[1], -c->centre[2]}, t = t0;
+    double ux = u[0] * x[0] + u[1] * x[1] + u[2] * x[2];
+    double xp[3];
+    for (int i = 0; i < 3; i++)
+        xp[i] = x[i] + (b2 > 0 ? (gamma - 1.0) / b2 * ux * u[i] : 0.0) - gamma * u[i] * t;
+    double dist = sqrt(xp[0] * xp[0] + xp[1] * xp[1] + xp[2] * xp[2]);
+    double alpha_rest = asin(r / dist);
+    double axis[3] = {-xp[0] / dist, -xp[1] / dist, -xp[2] / dist}; /* observer to centre */
+    /* A unit vector perpendicular to the axis in the plane of the axis and u. */
+    double n[3];
+    double uhat[3] = {0, 0, 0};
+    if (beta > 0)
+        for (int i = 0; i < 3; i++)
+            uhat[i] = u[i] / beta;
+    double proj = uhat[0] * axis[0] + uhat[1] * axis[1] + uhat[2] * axis[2];
+    for (int i = 0; i < 3; i++)
+        n[i] = uhat[i] - proj * axis[i];
+    double nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (nl < 1e-9) {
+        /* Motion along the axis (or none): any perpendicular will do. */
+        double a[3] = {1, 0, 0};
+        if (fabs(axis[0]) > 0.9)
+            a[0] = 0, a[1] = 1;
+        double d = a[0] * axis[0] + a[1] * axis[1] + a[2] * axis[2];
+        for (int i = 0; i < 3; i++)
+            n[i] = a[i] - d * axis[i];
+        nl = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    }
+    for (int i = 0; i < 3; i++)
+        n[i] /= nl;
+    /* The two extreme rim directions in that plane, mapped to the lab by the textbook
+     * aberration of a backward ray under the boost by -u:
+     *     cos(theta_lab) = (cos(theta') - beta) / (1 - beta cos(theta')) along u_hat. */
+    double rim_lab[2][3];
+    for (int k = 0; k < 2; k++) {
+        double sgn = k ? -1.0 : 1.0;
+        double dr[3];
+        for (int i = 0; i < 3; i++)
+            dr[i] = cos(alpha_rest) * axis[i] + sgn * sin(alpha_rest) * n[i];
+        double mu = uhat[0] * dr[0] + uhat[1] * dr[1] + uhat[2] * dr[2];
+        double par = (mu - beta) / (1.0 - beta * mu);
+        double len = 0.0;
+        for (int i = 0; i < 3; i++) {
+            double perp = dr[i] - mu * uhat[i];
+            rim_lab[k][i] = par * uhat[i] + perp / (gamma * (1.0 - beta * mu));
+            len += rim_lab[k][i] * rim_lab[k][i];
+        }
+        for (int i = 0; i < 3; i++)
+            rim_lab[k][i] /= sqrt(len);
+    }
+    double cl = 0.0, dot = 0.0;
+    for (int i = 0; i < 3; i++) {
+        centre[i] = rim_lab[0][i] + rim_lab[1][i];
+        cl += centre[i] * centre[i];
+        dot += rim_lab[0][i] * rim_lab[1][i];
+    }
+    for (int i = 0; i < 3; i++)
+        centre[i] /= sqrt(cl);
+    *radius = 0.5 * acos(fmax(-1.0, fmin(1.0, dot)));
+}
+
+int test_film_finite(const test_film *f)
+{
+    size_t n = (size_t)f->width * f->height;
+    for (size_t i = 0; i < n; i++) {
+        for (int c = 0; c < 4; c++)
+            if (!isfinite(f->film.rgba[4 * i + c]))
+                return 0;
+        for (int c = 0; c < 3; c++)
+            if (f->film.normal && !isfinite(f->film.normal[3 * i + c]))
+                return 0;
+        if ((f->film.depth && !isfinite(f->film.depth[i])) ||
+            (f->film.doppler && !isfinite(f->film.doppler[i])) ||
+            (f->film.emission_time && !isfinite(f->film.emission_time[i])))
+            return 0;
+    }
+    return 1;
 }

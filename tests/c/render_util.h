@@ -36,4 +36,23 @@ void test_render_desc(rel_render_desc *rd, uint32_t width, uint32_t height);
 void test_pixel_dir(uint32_t x, uint32_t y, uint32_t width, uint32_t height, double tan_half_fov,
                     double dir[3]);
 
+/* 1 when every value of every pass of the film is finite (the depth of a miss is 1e10). */
+int test_film_finite(const test_film *f);
+
+/* A sphere's centre at reference time 0 and its velocity. */
+typedef struct sphere_case {
+    double centre[3];   /* position at reference time 0 */
+    double velocity[3];
+} sphere_case;
+
+/* Renders a sphere of radius r (UV sphere, `segments` longitudes) with the test camera observing
+ * at t0; *groups (may be NULL) receives the motion group count. */
+rel_result render_sphere(const sphere_case *c, double r, int segments, double t0,
+                         double tan_half, test_film *f, uint32_t *groups);
+
+/* The closed-form outline (Penrose 1959, Terrell 1959) of that sphere: the lab circle's centre
+ * direction and angular radius, computed independently of the engine. */
+void predicted_outline(const sphere_case *c, double r, double t0, double centre[3],
+                       double *radius);
+
 #endif
