@@ -36,6 +36,12 @@ void test_film_free(test_film *f)
     memset(f, 0, sizeof *f);
 }
 
+void test_print_error(void *user, rel_result code, const char *message)
+{
+    (void)user;
+    fprintf(stderr, "engine: %s (%s)\n", message, rel_result_string(code));
+}
+
 void test_error_callback(void *user, rel_result code, const char *message)
 {
     test_errors *e = user;
@@ -82,7 +88,7 @@ rel_result render_sphere(const sphere_case *c, double r, int segments, double t0
 {
     rel_context_t ctx;
     rel_scene_t scene;
-    rel_result res = rel_context_create(NULL, NULL, &ctx);
+    rel_result res = rel_context_create(test_print_error, NULL, &ctx);
     if (res != REL_OK)
         return res;
     rel_scene_create(ctx, &scene);

@@ -24,6 +24,9 @@ typedef struct test_errors {
 } test_errors;
 void test_error_callback(void *user, rel_result code, const char *message);
 
+/* Prints engine errors to stderr. */
+void test_print_error(void *user, rel_result code, const char *message);
+
 /* A perspective camera at the world origin looking down -Z (+Y up) with the given horizontal
  * field-of-view tangent (half width / distance), square pixels. */
 void test_camera_desc(rel_camera_desc *cam, double tan_half_fov);

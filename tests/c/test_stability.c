@@ -42,14 +42,15 @@ static int outline_mismatch(const test_film *f, const sphere_case *c, double r, 
     return bad;
 }
 
-/* A sphere moving at each hard speed, along the line of sight (towards and away) and obliquely:
- * the image is finite, the outline is the closed-form circle, and no pixel inside it misses (the
- * 512 x 256 mesh is watertight at every speed). */
+/* A sphere moving at each hard speed, along the line of sight (towards and away) and obliquely
+ * away: the image is finite, the outline is the closed-form circle, and no pixel inside it misses
+ * (the 512 x 256 mesh is watertight at every speed). An approaching sphere shrinks on the sky by
+ * up to sqrt((1 - beta) / (1 + beta)) = 2e-5: the camera zooms onto its predicted circle. */
 REL_TEST(stability, sphere_at_every_speed)
 {
-    const double dirs[3][3] = {{0, 0, 1}, {0, 0, -1}, {0.6, 0.48, 0.64}};
+    const double dirs[3][3] = {{0, 0, 1}, {0, 0, -1}, {0.6, 0.48, -0.64}};
     const uint32_t w = 200, h = 200;
-    const double tan_half = 0.8, r = 2.0;
+    const double r = 2.0;
     test_film f;
     CHECK(test_film_alloc(&f, w, h) == 0);
     int worst = 0;
@@ -58,18 +59,31 @@ REL_TEST(stability, sphere_at_every_speed)
             sphere_case c = {{0, 0, -8}, {0, 0, 0}};
             for (int k = 0; k < 3; k++)
                 c.velocity[k] = speeds[si] * dirs[di][k];
-            /* Observed when light from the centre's worldline at its rest position reaches
-             * the camera: t0 = 8 puts the sphere near the middle of the view at low speeds. */
-            double t0 = 8.0;
+            /* Observed at t0 = 2: the approaching sphere (at nearly c) is then still 6 units
+             * off, so the camera is outside it. */
+            double t0 = 2.0, centre[3], radius;
+            predicted_outline(&c, r, t0, centre, &radius);
+            if (di == 0 && speeds[si] > 0.9999999) {
+                /* Approaching at 1 - 1e-9 c the sphere subtends about 3e-10 rad, below what
+                 * the reference (and any test image) resolves: finite, and at most a dot. */
+                CHECK(render_sphere(&c, r, 512, t0, 0.8, &f, NULL) == REL_OK);
+                CHECK(test_film_finite(&f));
+                int covered = 0;
+                for (uint32_t i = 0; i < w * h; i++)
+                    covered += f.film.rgba[4 * i + 3] > 0.0f;
+                CHECK(covered <= 4);
+                continue;
+            }
+            double tan_half = fmin(0.8, 2.5 * tan(radius));
             CHECK(render_sphere(&c, r, 512, t0, tan_half, &f, NULL) == REL_OK);
             CHECK(test_film_finite(&f));
             int inside;
             int bad = outline_mismatch(&f, &c, r, t0, tan_half, 1.0, &inside);
             worst = bad > worst ? bad : worst;
-            if (bad)
-                fprintf(stderr, "speed %.12g direction %d: %d pixels disagree (%d inside)\n",
-                        speeds[si], di, bad, inside);
+            fprintf(stderr, "speed %.12g direction %d: %d pixels inside the circle, %d "
+                    "disagree\n", speeds[si], di, inside, bad);
             CHECK(bad == 0);
+            CHECK(inside > 100); /* the sphere is in view: the comparison is not empty */
         }
     fprintf(stderr, "sphere at every speed: worst %d disagreeing pixels\n", worst);
     test_film_free(&f);
