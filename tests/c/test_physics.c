@@ -130,9 +130,8 @@ REL_TEST(physics, tiny_beta_no_underflow)
 
 /* Near the speed of light: gamma, Doppler factors along and against the motion, and the
  * aberrated direction of a ray nearly opposite to the motion, against long-double references. */
-REL_TEST(physics, near_light_speed)
+static void check_near_light_speed(rel_test_state *ts, double beta)
 {
-    const double beta = 1.0 - 1e-12;
     rel_boost b;
     CHECK(rel_boost_init(&b, rel_v3(beta, 0, 0)) == 0);
     long double one_minus = 1.0L - (long double)beta; /* exact for the double beta */
@@ -162,6 +161,13 @@ REL_TEST(physics, near_light_speed)
     long double sh = sinl(theta / 2.0L);
     long double stretch_ref = gamma_ref * (one_minus + (long double)beta * 2.0L * sh * sh);
     CHECK_REL(stretch, (double)stretch_ref, 1e-8);
+}
+
+/* gamma = 7.1e5 and 1.0e6. */
+REL_TEST(physics, near_light_speed)
+{
+    check_near_light_speed(ts, 1.0 - 1e-12);
+    check_near_light_speed(ts, 1.0 - 5e-13);
 }
 
 /* The frame map composed through the lab equals the product of the 4x4 boost matrices, and for
