@@ -3,7 +3,7 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 
-.PHONY: all deps configure build demo test bench clean
+.PHONY: all deps configure build demo test bench accuracy clean
 
 all: build
 
@@ -38,6 +38,15 @@ test: build
 bench: build
 	sh tools/install-deps bench
 	sh bench/run
+
+# Regenerates docs/accuracy.md (and its plots) from measurements taken now: each accuracy knob's
+# error against a converged reference, and its time.
+accuracy: build
+	sh tools/install-deps bench
+	rm -rf $(BUILD)/accuracy
+	$(LAUNCHER) --python bench/accuracy.py -- $(BUILD)/accuracy
+	/usr/bin/python3 bench/accuracy_report.py $(BUILD)/accuracy docs \
+	  "$$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), $$(nproc) cores, Debian $$(cat /etc/debian_version)"
 
 clean:
 	rm -rf $(BUILD) out

@@ -222,4 +222,5 @@ def main():
     ship_scene(outdir, "ship_0.8c", 0.8)
 
 
-main()
+if __name__ == "__main__":
+    main()
