@@ -262,7 +262,8 @@ def light_mesh(light, matrix):
     Powers follow Blender's units as Cycles interprets them: an area light of power P watts and
     world area A emits radiance P / (4 A) from its front (local -Z); a point light of radius r
     emits P / (4 pi^2 r^2) from a sphere of that radius (its intensity is then P / (4 pi) in every
-    direction). Returns None for light types not supported yet."""
+    direction), corrected for the polygonal sphere's area. Returns None for light types not
+    supported yet."""
     color = tuple(light.color)[:3]
     if light.type == 'AREA':
         sx = light.size
@@ -297,8 +298,16 @@ def light_mesh(light, matrix):
         rot = m[:3, :3] / np.linalg.norm(m[:3, :3], axis=0)
         placed = np.eye(4)
         placed[:3, :3], placed[:3, 3] = rot, m[:3, 3]
-        radiance = tuple(c * light.energy / (4.0 * np.pi ** 2 * r * r) for c in color)
-        return pos, idx, radiance, False, [tuple(row) for row in placed]
+        # The emitted power P / (4 pi^2 r^2) * pi * 4 pi r^2 = P for a true sphere; the polygonal
+        # sphere is a little smaller (0.992 of the area at 32 segments), so its radiance is
+        # raised to emit exactly P, as the disk and ellipse area lights do.
+        tri = pos.reshape(-1, 3)[idx.reshape(-1, 3)]
+        mesh_area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
+                                         axis=1).sum()
+        radiance = tuple(c * light.energy / (np.pi * mesh_area) for c in color)
+        # Emitting outward only: rays pass through the light, and the far side must not emit
+        # a second time.
+        return pos, idx, radiance, True, [tuple(row) for row in placed]
     return None
 
 
@@ -603,7 +612,10 @@ class Export:
             return
         pos, idx, radiance, one_sided, matrix = built
         velocity = read_velocity(original)
-        mat = self.bridge.add_material(f"{original.name} (light)", (0.0, 0.0, 0.0), radiance)
+        # As in Cycles, a light is not an object: it emits, but rays pass through it (it casts no
+        # shadow and absorbs no light), so its surface is fully transparent.
+        mat = self.bridge.add_material(f"{original.name} (light)", (0.0, 0.0, 0.0), radiance,
+                                       transparent=(1.0, 1.0, 1.0))
         try:
             index = self.bridge.add_mesh(original.name, pos, idx, matrix, velocity,
                                          self.reference_time, material_index=mat,

@@ -131,8 +131,9 @@ def test_mirror_and_glass_converge_to_cycles():
     assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
 
 
-def lamp_box(light_type):
-    """The diffuse box without its emissive quad, lit by a Blender light under the ceiling."""
+def lamp_box(light_type, height=4.5):
+    """The diffuse box without its emissive quad, lit by a Blender light under the ceiling (its
+    centre at `height`; the ceiling is at 5)."""
     scene = clear_scene(48, 36)
     scene.render.film_transparent = False
     cornell_box()
@@ -147,7 +148,7 @@ def lamp_box(light_type):
     if light_type == 'SPOT':
         data.energy, data.spot_size, data.spot_blend = 800.0, 1.2, 0.3
     light = bpy.data.objects.new("Light", data)
-    light.location = (0.5, 0.5, 4.5)
+    light.location = (0.5, 0.5, height)
     light.rotation_euler = (0.2, 0.1, 0.0)
     light.scale = (1.2, 0.9, 1.0)
     scene.collection.objects.link(light)
@@ -189,8 +190,11 @@ def test_area_light_converges_to_cycles():
 
 
 def test_point_light_converges_to_cycles():
-    """A point light with a radius, in Blender's watts, against Cycles."""
-    compare_with_cycles(lamp_box('POINT'), 1024, "point light")
+    """A point light with a radius, in Blender's watts, against Cycles. The engine's point light
+    is a sphere of that radius (a shape every frame agrees on); Cycles 3.4's is a disk turned
+    towards each shading point, which near the light subtends less (by 40% at 0.5 units from a
+    0.3 sphere), so the light hangs 2 units below the ceiling, where the two agree."""
+    compare_with_cycles(lamp_box('POINT', height=3.0), 1024, "point light")
 
 
 def test_spot_light_converges_to_cycles():
