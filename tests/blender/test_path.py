@@ -313,6 +313,58 @@ def test_transparency_converges_to_cycles():
     assert pane.name == "Pane"
 
 
+def test_transparent_film_alpha_matches_cycles():
+    """On a transparent film, a tinted Transparent BSDF pane and a plate that mixes Diffuse 0.4
+    with Transparent 0.6, in front of an empty sky and lit by a sun through the pane, leave the
+    pixels behind them partly uncovered, and light reaches the plate through the pane: alpha and
+    colour against Cycles. (A Mix rather than the Principled BSDF's alpha: the engine's
+    Principled diffuse is Lambertian, Cycles' is not.)"""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = True
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    sun.data.energy = 3.0
+    sun.rotation_euler = (0.4, 0.2, 0.0)
+    scene.collection.objects.link(sun)
+    quad("Pane", [(-1.5, -1.0, -4.0), (0.3, -1.0, -4.0), (0.3, 1.0, -4.0), (-1.5, 1.0, -4.0)],
+         shader("Tint", "ShaderNodeBsdfTransparent", (0.9, 0.5, 0.3)))
+    mat = bpy.data.materials.new("Faded")
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out, mix = nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeMixShader")
+    dif, tra = nodes.new("ShaderNodeBsdfDiffuse"), nodes.new("ShaderNodeBsdfTransparent")
+    dif.inputs["Color"].default_value = (0.2, 0.6, 0.9, 1.0)
+    mix.inputs["Fac"].default_value = 0.6
+    links = mat.node_tree.links
+    links.new(dif.outputs[0], mix.inputs[1])
+    links.new(tra.outputs[0], mix.inputs[2])
+    links.new(mix.outputs[0], out.inputs["Surface"])
+    quad("Plate", [(-0.5, -0.8, -6.0), (1.8, -0.8, -6.0), (1.8, 0.9, -6.0), (-0.5, 0.9, -6.0)],
+         mat)
+    add_camera(lens=30.0)
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', 512, 8
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))
+    scene.render.engine = 'CYCLES'
+    c = scene.cycles
+    c.samples = 512
+    c.use_denoising = c.use_adaptive_sampling = False
+    c.max_bounces = c.transparent_max_bounces = 8
+
+    def blocks(img):
+        return img.reshape(6, 6, 8, 6).mean(axis=(1, 3))
+    theirs = render_to(os.path.join(d, "cycles.exr"))
+    for ch, name in ((3, "alpha"), (0, "red"), (1, "green"), (2, "blue")):
+        a, b = ours[..., ch], theirs[..., ch]
+        worst = np.abs(blocks(a) - blocks(b)).max()
+        print(f"transparent film {name}: ours {a.mean():.4f}, Cycles {b.mean():.4f}, largest "
+              f"6x6 block difference {worst:.4f}")
+        assert abs(a.mean() - b.mean()) <= 0.02 * b.mean() + 2e-4, (name, a.mean(), b.mean())
+        assert worst < 0.03, (name, worst)
+
+
 def test_sun_converges_to_cycles():
     """A sun (angle 5 degrees, strength in W/m^2) shining into an open box, against Cycles."""
     scene = clear_scene(48, 36)

@@ -235,7 +235,7 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
 
 /* Renders a floor lit by a moving square lamp past a moving occluder, looking down. */
 static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_delay,
-                             rel_doppler_mode doppler, test_film *f)
+                             rel_doppler_mode doppler, int pane, test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -263,6 +263,15 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_del
     if (r == REL_OK)
         r = rel_scene_add_mesh(scene, &blk, NULL);
     scene_kit_mesh_free(&blk);
+    if (pane && r == REL_OK) {
+        /* A tinted transparent pane moving at 0.5c between the lamp and the floor: light
+         * sampling sees through it (tinted in its own frame), bouncing passes through it. */
+        uint32_t pane_mat;
+        rel_material_desc pm = {.name = "pane", .transparent = {0.8f, 0.5f, 0.3f}};
+        rel_scene_add_material(scene, &pm, &pane_mat);
+        const double pane_c[3] = {-1.0, 0.0, -8.0}, pane_v[3] = {0.0, 0.4, -0.3};
+        r = add_square(scene, "Pane", pane_c, 7.0, 0, pane_mat, pane_v);
+    }
     rel_camera_desc cam;
     test_camera_desc(&cam, 0.7);
     cam.observation_time = 10.0;
@@ -286,14 +295,15 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_del
 /* Light sampling proves itself: with a lamp moving at 0.63c and an occluder at 0.58c, sampling
  * the lamp on the past light cone of each shading point (with the solid-angle Jacobian between
  * the lamp's frame and the floor's) converges to the image that bouncing alone converges to. */
-static void check_lamp_convergence(rel_test_state *ts, int light_delay, rel_doppler_mode doppler)
+static void check_lamp_convergence(rel_test_state *ts, int light_delay, rel_doppler_mode doppler,
+                                   int pane)
 {
     const uint32_t w = 48, h = 36, bw = 6;
     test_film a, b;
     test_film_alloc(&a, w, h);
     test_film_alloc(&b, w, h);
-    CHECK(lamp_scene(1, 256, light_delay, doppler, &a) == REL_OK);
-    CHECK(lamp_scene(0, 4096, light_delay, doppler, &b) == REL_OK);
+    CHECK(lamp_scene(1, 256, light_delay, doppler, pane, &a) == REL_OK);
+    CHECK(lamp_scene(0, 4096, light_delay, doppler, pane, &b) == REL_OK);
     /* Compare 6 x 6 pixel blocks of the red channel: noise averages out, structure stays. */
     double worst = 0.0, sum_a = 0.0, sum_b = 0.0;
     int blocks = 0, lit = 0;
@@ -324,21 +334,28 @@ static void check_lamp_convergence(rel_test_state *ts, int light_delay, rel_dopp
 
 REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
 {
-    check_lamp_convergence(ts, 1, REL_DOPPLER_OFF);
+    check_lamp_convergence(ts, 1, REL_DOPPLER_OFF, 0);
 }
 
 /* With spectral Doppler and the searchlight effect, light sampling shifts the lamp's spectrum
  * and scales it by D^5 across the connection exactly as bouncing into the lamp does. */
 REL_TEST(path, light_sampling_converges_with_spectral_doppler)
 {
-    check_lamp_convergence(ts, 1, REL_DOPPLER_SPECTRAL);
+    check_lamp_convergence(ts, 1, REL_DOPPLER_SPECTRAL, 0);
+}
+
+/* The same through a large tinted transparent pane moving at 0.5c: shadow rays pass through it,
+ * tinted in its own frame, as bouncing does (dropping the tint from shadow rays fails this). */
+REL_TEST(path, light_sampling_converges_through_a_moving_pane)
+{
+    check_lamp_convergence(ts, 1, REL_DOPPLER_SPECTRAL, 1);
 }
 
 /* The same in the classical snapshot (light delay off): connections to the moving lamp are then
  * Galilean, without aberration or Jacobian. */
 REL_TEST(path, light_sampling_converges_in_the_classical_snapshot)
 {
-    check_lamp_convergence(ts, 0, REL_DOPPLER_OFF);
+    check_lamp_convergence(ts, 0, REL_DOPPLER_OFF, 0);
 }
 
 /* A floor moving at 0.7c under a sun at rest in the lab: the sun's disk is aberrated in the

@@ -56,9 +56,10 @@ void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
 void rel_background(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_vec3 dir,
                     float out[3]);
 
-/* Traces a camera ray, passing through meshes invisible to the camera. */
-int rel_trace_camera(const rel_integrator_ctx *ic, rel_ray *ray, rel_hit *hit,
-                     double *lab_stretch, uint64_t *traversals);
+/* Traces a camera ray (or one that went on straight through transparent surfaces, with the
+ * tracer of the frame it is in), passing through meshes invisible to the camera. */
+int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
+                     rel_hit *hit, double *lab_stretch, uint64_t *traversals);
 
 /* Unit geometric and shading normals at a hit, in the surface's rest frame (world axes), both
  * facing the incoming ray. */

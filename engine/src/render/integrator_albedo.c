@@ -28,7 +28,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     rel_ray ray = rel_camera_backward_ray(ic, px, py, &cr);
     rel_hit hit;
     double lab_stretch;
-    int found = rel_trace_camera(ic, &ray, &hit, &lab_stretch, traversals);
+    int found = rel_trace_camera(ic, &ic->tracer, &ray, &hit, &lab_stretch, traversals);
     if (passes)
         rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
     if (!found) {

@@ -175,8 +175,9 @@ static rel_emitter_colour material_emitter(const rel_material *mat)
 
 /* Radiance from the distant lights seen along an escaping ray, with its MIS weight. */
 static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_source,
-                        rel_vec3 dir, double prev_bsdf_pdf, const rel_colour_frame *cf,
-                        const rel_weights *wt, double L[REL_MAX_CHANNELS])
+                        rel_vec3 dir, double prev_bsdf_pdf, double chain_stretch,
+                        const rel_colour_frame *cf, const rel_weights *wt,
+                        double L[REL_MAX_CHANNELS])
 {
     const struct rel_scene_s *scene = ic->scene;
     for (uint32_t i = 0; i < scene->distant_count; i++) {
@@ -187,10 +188,53 @@ static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_
             continue;
         double w = 1.0;
         if (ic->desc->light_sampling && !isinf(prev_bsdf_pdf))
-            w = power_heuristic(prev_bsdf_pdf, distant_pdf(l, scene->distant_count, st));
+            w = power_heuristic(prev_bsdf_pdf,
+                                distant_pdf(l, scene->distant_count, chain_stretch * st));
         rel_emitter_colour e = rel_emitter_rgb(l->radiance);
         rel_colour_add_seen(&ic->colour, cf, wt, 1.0 / st, &e, w, L);
     }
+}
+
+/* Follows a shadow ray of group `from`'s frame through transparent surfaces, as Cycles does:
+ * each multiplies the light by its transparent tint, evaluated in its own rest frame; any other
+ * surface blocks. Returns 1 when the ray reaches point y of emitter triangle `target` (its
+ * lit side), or, with target NULL, when it escapes (a distant light is seen). trans receives the
+ * product of the tints per channel. */
+static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event origin,
+                          rel_vec3 dir, const rel_light_tri *target, rel_vec3 y,
+                          const rel_colour_frame *cf, double trans[REL_MAX_CHANNELS],
+                          uint64_t *traversals)
+{
+    const struct rel_scene_s *scene = ic->scene;
+    const rel_colour_mode *mode = &ic->colour;
+    for (uint32_t c = 0; c < mode->channels; c++)
+        trans[c] = 1.0;
+    rel_ray ray = {origin, dir, 0.0, INFINITY};
+    double tol = target ? 1e-4 * (scene->groups[target->group].rest.radius + 1.0) : 0.0;
+    for (int pass = 0; pass < 16; pass++) {
+        rel_hit sh;
+        double unused;
+        if (!rel_trace(&ic->group_tracers[from], &ray, &sh, &unused, traversals))
+            return target == NULL;
+        const rel_mesh *m = &scene->meshes[sh.mesh];
+        if (target && sh.group == target->group && sh.mesh == target->mesh &&
+            rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol)
+            return !m->one_sided_emission || rel_hit_front(m, &sh);
+        const float *kt = scene->materials[m->material_indices[sh.prim]].transparent;
+        if (!(kt[0] > 0.0f || kt[1] > 0.0f || kt[2] > 0.0f))
+            return 0;
+        /* The tint at the channels' wavelengths in the transparent surface's frame. */
+        rel_colour_frame there = *cf;
+        if (mode->spectral)
+            for (uint32_t c = 0; c < mode->channels; c++)
+                there.lambda[c] = cf->lambda[c] / sh.stretch;
+        double tint[REL_MAX_CHANNELS];
+        rel_colour_reflectance(mode, &there, kt, tint);
+        for (uint32_t c = 0; c < mode->channels; c++)
+            trans[c] *= tint[c];
+        ray.s_min = sh.s * (1.0 + 1e-7) + 1e-7;
+    }
+    return 0;
 }
 
 void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
@@ -215,22 +259,34 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         rel_colour_camera_frame(mode, rel_rng_unit(rng), &cam_cf);
     cf = cam_cf;
     float alpha = 1.0f;
+    /* While the path has only passed straight through transparent surfaces from the camera,
+     * the fraction of the camera ray still transmitted: on a transparent film an escape then
+     * leaves that much of the pixel uncovered, as in Cycles. */
+    int straight = 1;
+    double transmitted = 1.0;
     /* The previous shading event, for the light-sampling density of emitters hit by bouncing. */
     rel_event prev_event = {{0.0, 0.0, 0.0}, 0.0};
     uint32_t prev_group = 0;
-    double prev_bsdf_pdf = 0.0;
+    /* Camera rays cannot be found by light sampling: full weight, like a specular bounce. Passes
+     * straight through transparent surfaces keep the previous shading event and density, and
+     * chain_stretch carries the ray-parameter scale from that event's frame to the current
+     * tracer's, so the light-sampling density of an emitter found beyond them is the one light
+     * sampling (which sees through transparent surfaces) would have used. */
+    double prev_bsdf_pdf = INFINITY, chain_stretch = 1.0;
     for (uint32_t bounce = 0;; bounce++) {
         rel_hit hit;
         double lab_stretch;
-        int found = bounce == 0 ? rel_trace_camera(ic, &ray, &hit, &lab_stretch, traversals)
-                                : rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
+        /* Still a camera ray while it has only gone straight through transparent surfaces:
+         * lights stay invisible to it, as in Cycles. */
+        int found = straight ? rel_trace_camera(ic, tracer, &ray, &hit, &lab_stretch, traversals)
+                             : rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
         if (bounce == 0 && passes)
             rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
         if (!found) {
             /* The background, at rest in the lab; seen directly it is transparent on a
              * transparent film but still lights the scene. */
-            if (bounce == 0 && d->film_transparent) {
-                alpha = 0.0f;
+            if (straight && d->film_transparent) {
+                alpha = (float)(1.0 - transmitted);
                 break;
             }
             float bg[3];
@@ -238,9 +294,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             rel_emitter_colour e = rel_emitter_rgb(bg);
             rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, 1.0, L);
             /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
-            if (bounce > 0)
+            if (!straight)
                 add_distant(ic, classical ? NULL : &tracer->lab_from_source, ray.dir,
-                            prev_bsdf_pdf, &cf, &beta, L);
+                            prev_bsdf_pdf, chain_stretch, &cf, &beta, L);
             break;
         }
         /* Into the rest frame of the surface hit. */
@@ -259,7 +315,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                                               &t);
                 rel_event x_e = event_between(ic, prev_group, hit.group, prev_event);
                 double p_light = light_pdf(prob, t.area, t.normal, x_e.x, hit.event_group.x,
-                                           1.0 / hit.stretch);
+                                           1.0 / (chain_stretch * hit.stretch));
                 w = power_heuristic(prev_bsdf_pdf, p_light);
             }
             w *= emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
@@ -317,17 +373,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             rel_vec3 d_s = direction_between(ic, lt->group, hit.group, d_e, &stretch_es);
             double cos_s = rel_v3_dot(ns, d_s);
             double p_light = light_pdf(prob, lt->area, lt->normal, x_e.x, y, stretch_es);
-            if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0 && p_light > 0.0) {
-                rel_ray shadow = {origin, d_s, 0.0, INFINITY};
-                rel_hit sh;
-                double unused;
-                int seen = rel_trace(&ic->group_tracers[hit.group], &shadow, &sh, &unused,
-                                     traversals);
-                double tol = 1e-4 * (scene->groups[lt->group].rest.radius + 1.0);
+            double trans[REL_MAX_CHANNELS];
+            if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0 && p_light > 0.0 &&
+                shadow_through(ic, hit.group, origin, d_s, lt, y, &cf, trans, traversals)) {
                 const rel_mesh *lm = &scene->meshes[lt->mesh];
-                if (seen && sh.group == lt->group && sh.mesh == lt->mesh &&
-                    rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol &&
-                    (!lm->one_sided_emission || rel_hit_front(lm, &sh))) {
+                {
                     rel_emitter_colour e = material_emitter(
                         &scene->materials[lm->material_indices[lt->prim]]);
                     double f[REL_MAX_CHANNELS];
@@ -337,6 +387,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                     /* The emitter's light crosses from its frame into this one. */
                     rel_weights wf = beta;
                     rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+                    rel_weights_scale(mode, &wf, trans, 1.0);
                     rel_colour_add_seen(mode, &cf, &wf, stretch_es, &e, 1.0, L);
                 }
             }
@@ -362,17 +413,18 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 d_s = rel_boost_backward_dir(&scene->groups[hit.group].frame.boost, d_lab, &s2);
             }
             double cos_s = rel_v3_dot(ns, d_s);
+            const rel_vec3 y_none = rel_v3(0.0, 0.0, 0.0);
             if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0) {
                 /* The map light -> surface has stretch s1 s2, so surface -> light 1 / (s1 s2). */
                 double p_light = distant_pdf(l, scene->distant_count, 1.0 / (s1 * s2));
-                rel_ray shadow = {origin, d_s, 0.0, INFINITY};
-                rel_hit sh;
-                double unused;
-                if (!rel_trace(&ic->group_tracers[hit.group], &shadow, &sh, &unused, traversals)) {
+                double trans[REL_MAX_CHANNELS];
+                if (shadow_through(ic, hit.group, origin, d_s, NULL, y_none, &cf, trans,
+                                   traversals)) {
                     double f[REL_MAX_CHANNELS];
                     double w = power_heuristic(p_light, rough_eval(&rl, wi, d_s, f));
                     rel_weights wf = beta;
                     rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+                    rel_weights_scale(mode, &wf, trans, 1.0);
                     rel_emitter_colour e = rel_emitter_rgb(l->radiance);
                     rel_colour_add_seen(mode, &cf, &wf, s1 * s2, &e, 1.0, L);
                 }
@@ -423,6 +475,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             origin.x = rel_v3_madd(hit.event_group.x, ng, -eps);
             tint = kt;
             lobe_prob = wt / wsum;
+            transmitted *= (kt[0] + kt[1] + kt[2]) / (3.0 * lobe_prob);
         } else {
             /* A smooth dielectric: reflect with the Fresnel probability, else refract. */
             double eta = rel_hit_front(m, &hit) ? 1.0 / mat->ior : mat->ior;
@@ -449,6 +502,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         int through = rel_v3_dot(rel_v3_sub(origin.x, hit.event_group.x), ng) < 0.0;
         if (!(through ? side < 0.0 : side > 0.0))
             break;
+        if (tint != kt)
+            straight = 0;
         if (tint) {
             double tint_ch[REL_MAX_CHANNELS];
             rel_colour_reflectance(mode, &cf, tint, tint_ch);
@@ -462,11 +517,18 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             if (!(rel_rng_unit(rng) < q))
                 break;
             rel_weights_scale(mode, &beta, NULL, 1.0 / q);
+            transmitted /= q;
         }
-        /* An emitter seen next by a specular bounce cannot be light-sampled: full weight. */
-        prev_bsdf_pdf = specular ? INFINITY : rough_pdf;
-        prev_event = origin;
-        prev_group = hit.group;
+        if (tint == kt) {
+            /* Straight through: the ray goes on from the same shading event as before. */
+            chain_stretch *= hit.stretch;
+        } else {
+            /* An emitter seen next by a specular bounce cannot be light-sampled: full weight. */
+            prev_bsdf_pdf = specular ? INFINITY : rough_pdf;
+            prev_event = origin;
+            prev_group = hit.group;
+            chain_stretch = 1.0;
+        }
         ray.origin = origin;
         ray.dir = dir;
         ray.s_min = 0.0;

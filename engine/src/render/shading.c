@@ -5,13 +5,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-int rel_trace_camera(const rel_integrator_ctx *ic, rel_ray *ray, rel_hit *hit,
-                     double *lab_stretch, uint64_t *traversals)
+int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
+                     rel_hit *hit, double *lab_stretch, uint64_t *traversals)
 {
     /* Camera rays pass through meshes that are invisible to the camera: trace on from just
      * beyond each such hit (a bounded number of times). */
     for (int pass = 0; pass < 16; pass++) {
-        if (!rel_trace(&ic->tracer, ray, hit, lab_stretch, traversals))
+        if (!rel_trace(tracer, ray, hit, lab_stretch, traversals))
             return 0;
         if (!ic->scene->meshes[hit->mesh].camera_invisible)
             return 1;
