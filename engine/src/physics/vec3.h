@@ -35,4 +35,10 @@ static inline rel_vec3 rel_v3_normalize(rel_vec3 a)
 }
 static inline int rel_v3_is_finite(rel_vec3 a) { return isfinite(a.x) && isfinite(a.y) && isfinite(a.z); }
 
+/* Exact equality of every component (velocities that share one frame). */
+static inline int rel_v3_equal(rel_vec3 a, rel_vec3 b)
+{
+    return a.x == b.x && a.y == b.y && a.z == b.z;
+}
+
 #endif

@@ -199,32 +199,27 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
     return REL_OK;
 }
 
-static int same_velocity(rel_vec3 a, rel_vec3 b)
-{
-    return a.x == b.x && a.y == b.y && a.z == b.z;
-}
-
 /* Scene analysis: the cheapest pipeline that is exact for this scene. Adjusts the effective
  * settings, and says in words what is simulated and why. */
 static uint32_t analyse(const struct rel_scene_s *scene, const rel_camera *cam,
                         rel_render_desc *d, int *delay_times, char *summary, size_t size)
 {
     const rel_vec3 zero = rel_v3(0.0, 0.0, 0.0), u0 = cam->velocity;
-    int at_rest = same_velocity(u0, zero), relative = 0;
+    int at_rest = rel_v3_equal(u0, zero), relative = 0;
     for (uint32_t g = 0; g < scene->group_count; g++) {
         rel_vec3 u = scene->groups[g].frame.boost.u;
-        at_rest &= same_velocity(u, zero);
-        relative |= !same_velocity(u, u0);
+        at_rest &= rel_v3_equal(u, zero);
+        relative |= !rel_v3_equal(u, u0);
     }
     for (uint32_t i = 0; i < scene->distant_count; i++) {
         rel_vec3 u = scene->distant[i].frame.u;
-        at_rest &= same_velocity(u, zero);
-        relative |= !same_velocity(u, u0);
+        at_rest &= rel_v3_equal(u, zero);
+        relative |= !rel_v3_equal(u, u0);
     }
     /* The background is at rest in the lab: it counts when it gives light. */
     int background = d->background_image || d->background[0] > 0.0f ||
                      d->background[1] > 0.0f || d->background[2] > 0.0f;
-    relative |= background && !same_velocity(u0, zero);
+    relative |= background && !rel_v3_equal(u0, zero);
     uint32_t effects = 0;
     const char *delay_text, *doppler_text, *search_text;
     const int delay = d->light_delay;

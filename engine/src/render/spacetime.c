@@ -7,9 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#ifndef REL_ST_VELOCITY_SCALE
+/* Velocities are weighed against positions for splits as lengths over this fraction of the
+ * scene's light-crossing time (0.25 measured fastest of 0.05, 0.25, 1 and 4 in bench_groups). */
 #define REL_ST_VELOCITY_SCALE 0.25
-#endif
 
 typedef struct item {
     double a[3];      /* the centre at lab time 0 (the observation event's) */

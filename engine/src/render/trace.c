@@ -34,8 +34,7 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
         tg->identity = (int)i == source_group;
         /* A group at rest relative to the source frame needs no Lorentz work: both frames share
          * one boost, so coordinates differ by the boosted difference of the origins. */
-        rel_vec3 us = source->boost.u, ug = g->frame.boost.u;
-        tg->comoving = !tg->identity && us.x == ug.x && us.y == ug.y && us.z == ug.z;
+        tg->comoving = !tg->identity && rel_v3_equal(source->boost.u, g->frame.boost.u);
         rel_event shift = {tg->map.shift_x, tg->map.shift_t};
         tg->translation = rel_boost_event(&g->frame.boost, shift);
     }

@@ -472,11 +472,6 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     return REL_OK;
 }
 
-static int same_velocity(rel_vec3 a, rel_vec3 b)
-{
-    return a.x == b.x && a.y == b.y && a.z == b.z;
-}
-
 rel_result rel_scene_prepare(rel_scene_t scene)
 {
     if (scene->prepared)
@@ -495,7 +490,7 @@ rel_result rel_scene_prepare(rel_scene_t scene)
     for (uint32_t i = 0; i < scene->mesh_count; i++) {
         rel_mesh *m = &scene->meshes[i];
         uint32_t gi = 0;
-        while (gi < scene->group_count && !same_velocity(scene->groups[gi].frame.boost.u, m->velocity))
+        while (gi < scene->group_count && !rel_v3_equal(scene->groups[gi].frame.boost.u, m->velocity))
             gi++;
         rel_group *g = &scene->groups[gi];
         if (gi == scene->group_count) {
