@@ -38,13 +38,7 @@ static rel_event event_between(const rel_integrator_ctx *ic, uint32_t from, uint
 static rel_vec3 direction_between(const rel_integrator_ctx *ic, uint32_t from, uint32_t to,
                                   rel_vec3 d, double *stretch)
 {
-    const rel_trace_group *tg = &ic->group_tracers[from].groups[to];
-    /* The snapshot has no aberration, nor have frames moving together. */
-    if (tg->identity || tg->comoving || ic->tracer.classical) {
-        *stretch = 1.0;
-        return d;
-    }
-    return rel_frame_map_backward_dir(&tg->map, d, stretch);
+    return rel_tracer_dir_in_group(&ic->group_tracers[from], to, d, stretch);
 }
 
 static double power_heuristic(double a, double b)

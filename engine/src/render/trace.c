@@ -13,60 +13,73 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
     tr->classical = classical;
     tr->source = *source;
     tr->group_count = scene->group_count;
-    tr->groups = NULL;
+    tr->source_group = source_group;
     tr->culling = NULL;
     tr->delay_times = 0;
     rel_boost_init(&tr->lab_from_source, rel_v3_scale(source->boost.u, -1.0));
-    if (scene->group_count == 0)
-        return REL_OK;
-    tr->groups = calloc(scene->group_count, sizeof(rel_trace_group));
-    if (!tr->groups)
-        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
-    for (uint32_t i = 0; i < scene->group_count; i++) {
-        rel_trace_group *tg = &tr->groups[i];
-        const rel_group *g = &scene->groups[i];
-        tg->group = g;
-        tg->geom = classical ? &g->classical : &g->rest;
-        tg->map = rel_frame_map_between(source, &g->frame);
-        tg->galilean_t = source->origin.t - g->frame.origin.t;
-        /* Rays leaving a surface of group i, traced back into group i, stay in its coordinates
-         * exactly: the two boosts through the lab would cancel only to rounding. */
-        tg->identity = (int)i == source_group;
-        /* A group at rest relative to the source frame needs no Lorentz work: both frames share
-         * one boost, so coordinates differ by the boosted difference of the origins. */
-        tg->comoving = !tg->identity && rel_v3_equal(source->boost.u, g->frame.boost.u);
-        rel_event shift = {tg->map.shift_x, tg->map.shift_t};
-        tg->translation = rel_boost_event(&g->frame.boost, shift);
-    }
     return REL_OK;
+}
+
+/* Rays leaving a surface of group i, traced back into group i, stay in its coordinates exactly:
+ * the two boosts through the lab would cancel only to rounding. */
+static inline int same_frame(const rel_tracer *tr, uint32_t gi)
+{
+    return (int)gi == tr->source_group;
+}
+
+/* A group at rest relative to the source frame needs no Lorentz work: both frames share one
+ * boost, so coordinates differ by the boosted difference of the origins. */
+static inline int comoving(const rel_tracer *tr, uint32_t gi)
+{
+    return rel_v3_equal(tr->source.boost.u, tr->scene->groups[gi].frame.boost.u);
 }
 
 rel_event rel_tracer_event_in_group(const rel_tracer *tr, uint32_t group, rel_event e)
 {
-    const rel_trace_group *tg = &tr->groups[group];
-    if (tg->identity)
+    if (same_frame(tr, group))
         return e;
+    const rel_frame *g = &tr->scene->groups[group].frame;
+    rel_vec3 shift_x = rel_v3_sub(tr->source.origin.x, g->origin.x);
+    double shift_t = tr->source.origin.t - g->origin.t;
     if (!tr->classical) {
-        if (tg->comoving) {
-            rel_event out = {rel_v3_add(e.x, tg->translation.x), e.t + tg->translation.t};
+        if (comoving(tr, group)) {
+            rel_event shift = {shift_x, shift_t};
+            rel_event tr_shift = rel_boost_event(&g->boost, shift);
+            rel_event out = {rel_v3_add(e.x, tr_shift.x), e.t + tr_shift.t};
             return out;
         }
-        return rel_frame_map_event(&tg->map, e);
+        rel_event lab = rel_boost_event(&tr->lab_from_source, e);
+        lab.x = rel_v3_add(lab.x, shift_x);
+        lab.t += shift_t;
+        return rel_boost_event(&g->boost, lab);
     }
     /* Galilean coordinates of the group at the event's time: the source frame's point x is at
      * x + (O_src - O_grp) + v_src t - v_grp t_grp in the group's coordinates. */
     rel_event og;
-    rel_vec3 o = rel_v3_add(e.x, tg->map.shift_x);
+    rel_vec3 o = rel_v3_add(e.x, shift_x);
     o = rel_v3_madd(o, tr->source.boost.u, e.t);
-    og.t = e.t + tg->galilean_t;
-    og.x = rel_v3_madd(o, tg->group->frame.boost.u, -og.t);
+    og.t = e.t + shift_t;
+    og.x = rel_v3_madd(o, g->boost.u, -og.t);
     return og;
+}
+
+rel_vec3 rel_tracer_dir_in_group(const rel_tracer *tr, uint32_t group, rel_vec3 d,
+                                 double *stretch)
+{
+    if (same_frame(tr, group) || tr->classical || comoving(tr, group)) {
+        *stretch = 1.0;
+        return d;
+    }
+    double s1, s2;
+    rel_vec3 d_lab = rel_boost_backward_dir(&tr->lab_from_source, d, &s1);
+    rel_vec3 out = rel_boost_backward_dir(&tr->scene->groups[group].frame.boost, d_lab, &s2);
+    *stretch = s1 * s2;
+    return out;
 }
 
 void rel_tracer_release(rel_tracer *tr)
 {
-    free(tr->groups);
-    tr->groups = NULL;
+    (void)tr;
 }
 
 void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st)
@@ -97,30 +110,31 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
                         double s_hi_src)
 {
     const rel_ray *ray = ts->ray;
-    const rel_trace_group *tg = &tr->groups[gi];
+    const rel_group *grp = &tr->scene->groups[gi];
     rel_event og;
     rel_vec3 d;
     double stretch;
-    if (tg->identity) {
+    if (same_frame(tr, gi)) {
         og = ray->origin;
         d = ray->dir;
         stretch = 1.0;
-    } else if (tr->classical || tg->comoving) {
+    } else if (tr->classical || comoving(tr, gi)) {
         /* Light is instantaneous, or the frames move together: directions and parameters are
          * unchanged. */
         og = rel_tracer_event_in_group(tr, gi, ray->origin);
         d = ray->dir;
         stretch = 1.0;
     } else {
-        rel_event e = {rel_v3_add(ts->lab.x, tg->map.shift_x), ts->lab.t + tg->map.shift_t};
-        og = rel_boost_event(&tg->map.b_from_lab, e);
+        rel_event e = {rel_v3_add(ts->lab.x, rel_v3_sub(tr->source.origin.x, grp->frame.origin.x)),
+                       ts->lab.t + (tr->source.origin.t - grp->frame.origin.t)};
+        og = rel_boost_event(&grp->frame.boost, e);
         double st;
-        d = rel_boost_backward_dir(&tg->map.b_from_lab, ts->d_lab, &st);
+        d = rel_boost_backward_dir(&grp->frame.boost, ts->d_lab, &st);
         stretch = ts->stretch_lab * st;
     }
     /* Re-centre on the group's bounding sphere in double precision: the closest-approach
      * offset q is formed without the cancellation of |o - c|^2 - r^2. */
-    const rel_group_geometry *geom = tg->geom;
+    const rel_group_geometry *geom = tr->classical ? &grp->classical : &grp->rest;
     rel_vec3 rel = rel_v3_sub(og.x, geom->centre);
     double b = rel_v3_dot(rel, d);
     rel_vec3 q = rel_v3_madd(rel, d, -b);
@@ -160,7 +174,7 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     ts->found = 1;
     hit->s = s_src;
     hit->group = gi;
-    hit->mesh = tg->group->meshes[bh.set];
+    hit->mesh = grp->meshes[bh.set];
     hit->prim = bh.prim;
     hit->u = bh.u;
     hit->v = bh.v;

@@ -7,22 +7,15 @@
 #include "../scene/scene.h"
 #include "spacetime.h"
 
-/* Per render and per group: how rays of the source frame reach the group's coordinates. */
-typedef struct rel_trace_group {
-    const rel_group *group;
-    const rel_group_geometry *geom;
-    rel_frame_map map;      /* source frame to the group's rest frame (relativistic mode) */
-    double galilean_t;      /* classical mode: group time offset (source origin minus group) */
-    int identity;           /* the source frame is this group's own frame */
-    int comoving;           /* same velocity as the source frame: the map is a translation */
-    rel_event translation;  /* comoving: group coordinates = source coordinates + this */
-} rel_trace_group;
-
+/* How rays given in one frame (the source) reach every motion group. What a group needs of
+ * the map (its boost, the difference of the origins) is taken from the group when needed, so a
+ * tracer's size does not grow with the number of groups (a render has one per group). */
 typedef struct rel_tracer {
     const struct rel_scene_s *scene;
     int classical;          /* 1: Galilean snapshot, infinite speed of light */
-    rel_trace_group *groups;
     uint32_t group_count;
+    int source_group;       /* the group whose rest frame the source is, or -1: rays reach it
+                               unchanged */
     rel_frame source;       /* the frame rays are given in */
     rel_boost lab_from_source; /* the boost by -u_source, shared by every group's frame map */
     const rel_spacetime *culling; /* NULL: every group is tried for every ray */
@@ -61,6 +54,11 @@ void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st);
 /* An event of the source frame in group `group`'s coordinates (Lorentz, or Galilean for the
  * classical snapshot). */
 rel_event rel_tracer_event_in_group(const rel_tracer *tr, uint32_t group, rel_event e);
+
+/* A backward-ray direction of the source frame in group `group`'s frame; *stretch receives the
+ * ray-parameter scale of the map (1 where the frames share a velocity, and in the snapshot). */
+rel_vec3 rel_tracer_dir_in_group(const rel_tracer *tr, uint32_t group, rel_vec3 d,
+                                 double *stretch);
 
 /* Finds the nearest hit. Returns 1 on a hit. *traversals counts backend traversals. Hit or miss,
  * *lab_stretch receives the ray's stretch from the source frame to the lab (1 / the Doppler
