@@ -195,7 +195,7 @@ static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_
  * lit side), or, with target NULL, when it escapes (a distant light is seen). trans receives the
  * product of the tints per channel. */
 static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event origin,
-                          rel_vec3 dir, const rel_light_tri *target, rel_vec3 y,
+                          rel_vec3 dir, const rel_light_tri *target, const rel_vec3 *y,
                           const rel_colour_frame *cf, double trans[REL_MAX_CHANNELS],
                           uint64_t *traversals)
 {
@@ -212,7 +212,7 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
             return target == NULL;
         const rel_mesh *m = &scene->meshes[sh.mesh];
         if (target && sh.group == target->group && sh.mesh == target->mesh &&
-            rel_v3_length(rel_v3_sub(sh.event_group.x, y)) <= tol)
+            rel_v3_length(rel_v3_sub(sh.event_group.x, *y)) <= tol)
             return !m->one_sided_emission || rel_hit_front(m, &sh);
         const float *kt = scene->materials[m->material_indices[sh.prim]].transparent;
         if (!(kt[0] > 0.0f || kt[1] > 0.0f || kt[2] > 0.0f))
@@ -369,21 +369,19 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             double p_light = light_pdf(prob, lt->area, lt->normal, x_e.x, y, stretch_es);
             double trans[REL_MAX_CHANNELS];
             if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0 && p_light > 0.0 &&
-                shadow_through(ic, hit.group, origin, d_s, lt, y, &cf, trans, traversals)) {
+                shadow_through(ic, hit.group, origin, d_s, lt, &y, &cf, trans, traversals)) {
                 const rel_mesh *lm = &scene->meshes[lt->mesh];
-                {
-                    rel_emitter_colour e = material_emitter(
-                        &scene->materials[lm->material_indices[lt->prim]]);
-                    double f[REL_MAX_CHANNELS];
-                    double p_b = rough_eval(&rl, wi, d_s, f);
-                    double w = power_heuristic(p_light, p_b);
-                    w *= emission_factor(lm, rel_v3_scale(d_e, -1.0));
-                    /* The emitter's light crosses from its frame into this one. */
-                    rel_weights wf = beta;
-                    rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
-                    rel_weights_scale(mode, &wf, trans, 1.0);
-                    rel_colour_add_seen(mode, &cf, &wf, stretch_es, &e, 1.0, L);
-                }
+                rel_emitter_colour e =
+                    material_emitter(&scene->materials[lm->material_indices[lt->prim]]);
+                double f[REL_MAX_CHANNELS];
+                double p_b = rough_eval(&rl, wi, d_s, f);
+                double w = power_heuristic(p_light, p_b);
+                w *= emission_factor(lm, rel_v3_scale(d_e, -1.0));
+                /* The emitter's light crosses from its frame into this one. */
+                rel_weights wf = beta;
+                rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+                rel_weights_scale(mode, &wf, trans, 1.0);
+                rel_colour_add_seen(mode, &cf, &wf, stretch_es, &e, 1.0, L);
             }
         }
 
@@ -407,12 +405,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 d_s = rel_boost_backward_dir(&scene->groups[hit.group].frame.boost, d_lab, &s2);
             }
             double cos_s = rel_v3_dot(ns, d_s);
-            const rel_vec3 y_none = rel_v3(0.0, 0.0, 0.0);
             if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0) {
                 /* The map light -> surface has stretch s1 s2, so surface -> light 1 / (s1 s2). */
                 double p_light = distant_pdf(l, scene->distant_count, 1.0 / (s1 * s2));
                 double trans[REL_MAX_CHANNELS];
-                if (shadow_through(ic, hit.group, origin, d_s, NULL, y_none, &cf, trans,
+                if (shadow_through(ic, hit.group, origin, d_s, NULL, NULL, &cf, trans,
                                    traversals)) {
                     double f[REL_MAX_CHANNELS];
                     double w = power_heuristic(p_light, rough_eval(&rl, wi, d_s, f));
