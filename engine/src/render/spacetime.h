@@ -51,7 +51,7 @@ void rel_spacetime_release(rel_spacetime *st);
 /* The range of s within [s_lo, s_hi] where, on every axis, the interval of
  * x + s d + u (s - t_rel) over u in [u_lo, u_hi] meets [a_lo, a_hi], for s where s - t_rel has
  * the sign `sign` (+1: u_hi gives the upper end; -1: u_lo does). */
-static inline int rel_st_range_signed(const rel_st_box *b, const double x[3], double t_rel,
+static inline __attribute__((always_inline)) int rel_st_range_signed(const rel_st_box *b, const double x[3], double t_rel,
                                       const double d[3], double s_lo, double s_hi, int sign,
                                       double *s_in, double *s_out)
 {
@@ -92,7 +92,7 @@ static inline int rel_st_range_signed(const rel_st_box *b, const double x[3], do
 /* The ray parameters [*s_in, *s_out] within [s_lo, s_hi] at which the lab ray from (x, t_r)
  * with direction d can meet something in a node anchored at lab time t_anchor (its box holds
  * the centres at that time). Returns 0 when there are none. */
-static inline int rel_st_box_range(const rel_st_box *b, double t_anchor, const double x[3],
+static inline __attribute__((always_inline)) int rel_st_box_range(const rel_st_box *b, double t_anchor, const double x[3],
                                    double t_r, const double d[3], double s_lo, double s_hi,
                                    double *s_in, double *s_out)
 {
