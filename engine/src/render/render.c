@@ -360,6 +360,9 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
             return r;
         }
         rel_tracer_use_culling(&job.ic.tracer, &job.ic.culling);
+        /* A pinhole camera's rays all start at the observation event. */
+        if (camera_desc->type == REL_CAMERA_PERSPECTIVE)
+            rel_tracer_rays_from_observer(&job.ic.tracer);
         effects |= REL_EFFECT_SPACETIME_CULLING;
     }
     job.sample = rel_albedo_sample;

@@ -165,6 +165,30 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         for (int k = 0; k < 3; k++)
             items[gi].key[3 + k] = items[gi].u[k] * scale;
     st->node_count = build_node(st->nodes, items, 0, 1, 0, n);
+    /* The hierarchy of apparent spheres: each group at the position the observer sees its
+     * centre, standing still, widened to r / (1 - beta) and padded for rounding of the ray's
+     * origin. */
+    st->seen = malloc((size_t)2 * n * sizeof *st->seen);
+    if (!st->seen) {
+        free(items);
+        rel_spacetime_release(st);
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
+                          "out of memory building the spacetime hierarchy");
+    }
+    for (uint32_t i = 0; i < n; i++) {
+        item *it = &items[i];
+        const rel_boost *b = &scene->groups[it->group].frame.boost;
+        double seen[3];
+        for (int k = 0; k < 3; k++)
+            seen[k] = it->a[k] + it->u[k] * it->t_seen;
+        it->r = it->r / b->one_minus_beta + 1e-6 * (1.0 + fabs(it->t_seen));
+        for (int k = 0; k < 3; k++) {
+            it->a[k] = it->key[k] = seen[k];
+            it->u[k] = it->key[3 + k] = 0.0;
+        }
+        it->t_seen = 0.0;
+    }
+    st->seen_count = build_node(st->seen, items, 0, 1, 0, n);
     free(items);
     return REL_OK;
 }
@@ -172,6 +196,7 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
 void rel_spacetime_release(rel_spacetime *st)
 {
     free(st->nodes);
-    st->nodes = NULL;
-    st->node_count = 0;
+    free(st->seen);
+    st->nodes = st->seen = NULL;
+    st->node_count = st->seen_count = 0;
 }

@@ -39,6 +39,13 @@ typedef struct rel_spacetime {
     rel_st_node *nodes;
     uint32_t node_count;
     rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
+    /* For rays from the observation event itself (camera rays of a pinhole camera): every group
+     * as the observer sees it. Light reaching the observer left group points x with
+     * |x - c(t)| <= r at t = t0 - |x - x0|; the centre is seen at p = c(t_c), and since
+     * |c(t) - p| = beta |t - t_c| <= beta |x - p|, every such x lies within r / (1 - beta) of p.
+     * Nodes of the same kind with zero velocities: a plain 3D hierarchy of those spheres. */
+    rel_st_node *seen;
+    uint32_t seen_count;
 } rel_spacetime;
 
 /* Builds the hierarchy for a prepared scene, in lab coordinates relative to `origin`, the

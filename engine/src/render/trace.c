@@ -15,6 +15,7 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
     tr->group_count = scene->group_count;
     tr->source_group = source_group;
     tr->culling = NULL;
+    tr->from_observer = 0;
     tr->delay_times = 0;
     rel_boost_init(&tr->lab_from_source, rel_v3_scale(source->boost.u, -1.0));
     return REL_OK;
@@ -91,6 +92,11 @@ void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st)
     tr->culling_offset[1] = tr->source.origin.x.y - st->origin.x.y;
     tr->culling_offset[2] = tr->source.origin.x.z - st->origin.x.z;
     tr->culling_offset[3] = tr->source.origin.t - st->origin.t;
+}
+
+void rel_tracer_rays_from_observer(rel_tracer *tr)
+{
+    tr->from_observer = tr->culling != NULL;
 }
 
 /* The nearest hit so far of one ray. */
@@ -187,6 +193,7 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
 static void trace_culled(const rel_tracer *tr, trace_state *ts)
 {
     const rel_spacetime *st = tr->culling;
+    const rel_st_node *nodes = tr->from_observer ? st->seen : st->nodes;
     const double *off = tr->culling_offset;
     const double x[3] = {ts->lab.x.x + off[0], ts->lab.x.y + off[1], ts->lab.x.z + off[2]};
     const double t_r = ts->lab.t + off[3];
@@ -199,7 +206,7 @@ static void trace_culled(const rel_tracer *tr, trace_state *ts)
     } stack[64];
     int sp = 0;
     double s_in, s_out;
-    if (!rel_st_box_range(&st->nodes[0].box, st->nodes[0].t_anchor, x, t_r, d, s_min,
+    if (!rel_st_box_range(&nodes[0].box, nodes[0].t_anchor, x, t_r, d, s_min,
                           ts->best * to_lab, &s_in, &s_out))
         return;
     stack[sp].node = 0;
@@ -208,7 +215,7 @@ static void trace_culled(const rel_tracer *tr, trace_state *ts)
         sp--;
         if (stack[sp].s_in > ts->best * to_lab)
             continue;
-        const rel_st_node *node = &st->nodes[stack[sp].node];
+        const rel_st_node *node = &nodes[stack[sp].node];
         if (node->leaf) {
             if (!rel_st_box_range(&node->box, node->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
                                   &s_in, &s_out))
@@ -219,7 +226,7 @@ static void trace_culled(const rel_tracer *tr, trace_state *ts)
             continue;
         }
         double in_l, out_l, in_r, out_r;
-        const rel_st_node *l = &st->nodes[node->first], *r = l + 1;
+        const rel_st_node *l = &nodes[node->first], *r = l + 1;
         int hit_l = rel_st_box_range(&l->box, l->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
                                      &in_l, &out_l);
         int hit_r = rel_st_box_range(&r->box, r->t_anchor, x, t_r, d, s_min, ts->best * to_lab,

@@ -19,6 +19,8 @@ typedef struct rel_tracer {
     rel_frame source;       /* the frame rays are given in */
     rel_boost lab_from_source; /* the boost by -u_source, shared by every group's frame map */
     const rel_spacetime *culling; /* NULL: every group is tried for every ray */
+    int from_observer;         /* every ray starts at the observation event (a pinhole camera's
+                                  rays): culling uses the groups as seen from there */
     int delay_times;           /* classical tracer of a scene where nothing moves, standing in
                                   for the relativistic one: hits report lab time t - s */
     double culling_offset[4];  /* the source origin in the hierarchy's coordinates */
@@ -50,6 +52,10 @@ void rel_tracer_release(rel_tracer *tr);
 /* Lets the tracer find the groups a ray can meet through a spacetime hierarchy (relativistic
  * mode only; the hierarchy must outlive the tracer's use). */
 void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st);
+
+/* Declares that every ray of this tracer starts at the hierarchy's origin event (a pinhole
+ * camera observing at it), so that culling can use the groups' apparent bounds. */
+void rel_tracer_rays_from_observer(rel_tracer *tr);
 
 /* An event of the source frame in group `group`'s coordinates (Lorentz, or Galilean for the
  * classical snapshot). */
