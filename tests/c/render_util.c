@@ -205,3 +205,39 @@ int test_film_finite(const test_film *f)
     }
     return 1;
 }
+
+void test_film_mean(const test_film *f, double mean[3])
+{
+    size_t n = (size_t)f->width * f->height;
+    mean[0] = mean[1] = mean[2] = 0.0;
+    for (size_t i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++)
+            mean[k] += f->film.rgba[4 * i + k] / (double)n;
+}
+
+rel_result test_add_wall(rel_scene_t scene, const char *name, uint32_t material, double z,
+                         double velocity_z)
+{
+    const float pos[12] = {-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20, 0};
+    const uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
+    rel_mesh_desc m;
+    rel_mesh_desc_default(&m);
+    m.name = name;
+    m.positions = pos;
+    m.vertex_count = 4;
+    m.indices = idx;
+    m.triangle_count = 2;
+    m.material_index = material;
+    m.matrix_world[11] = z;
+    m.velocity[2] = velocity_z;
+    return rel_scene_add_mesh(scene, &m, NULL);
+}
+
+void test_ortho_camera(rel_camera_desc *cam)
+{
+    rel_camera_desc_default(cam);
+    cam->type = REL_CAMERA_ORTHOGRAPHIC;
+    cam->ortho_scale = 4.0;
+    cam->clip_start = 1e-3;
+    cam->clip_end = 1e30;
+}

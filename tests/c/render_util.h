@@ -39,6 +39,17 @@ void test_render_desc(rel_render_desc *rd, uint32_t width, uint32_t height);
 void test_pixel_dir(uint32_t x, uint32_t y, uint32_t width, uint32_t height, double tan_half_fov,
                     double dir[3]);
 
+/* The mean colour of a film. */
+void test_film_mean(const test_film *f, double mean[3]);
+
+/* A square wall 40 units wide, facing +z at depth z, moving along z at velocity_z. */
+rel_result test_add_wall(rel_scene_t scene, const char *name, uint32_t material, double z,
+                         double velocity_z);
+
+/* An orthographic camera at the origin looking down -Z, 4 units wide, clipping nothing: every
+ * ray has the same direction, so every hit on a wall seen head-on has one Doppler factor. */
+void test_ortho_camera(rel_camera_desc *cam);
+
 /* 1 when every value of every pass of the film is finite (the depth of a miss is 1e10). */
 int test_film_finite(const test_film *f);
 

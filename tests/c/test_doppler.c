@@ -30,25 +30,9 @@ static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode d
         md.emission[2] = 0.2f;
     }
     rel_scene_add_material(scene, &md, &mat);
-    const float pos[12] = {-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20, 0};
-    const uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
-    rel_mesh_desc m;
-    rel_mesh_desc_default(&m);
-    m.name = "Panel";
-    m.positions = pos;
-    m.vertex_count = 4;
-    m.indices = idx;
-    m.triangle_count = 2;
-    m.material_index = mat;
-    m.matrix_world[11] = -5.0;
-    m.velocity[2] = beta_z;
-    r = rel_scene_add_mesh(scene, &m, NULL);
+    r = test_add_wall(scene, "Panel", mat, -5.0, beta_z);
     rel_camera_desc cam;
-    rel_camera_desc_default(&cam);
-    cam.type = REL_CAMERA_ORTHOGRAPHIC;
-    cam.ortho_scale = 4.0;
-    cam.clip_start = 1e-3;
-    cam.clip_end = 1e12;
+    test_ortho_camera(&cam);
     rel_render_desc rd;
     test_render_desc(&rd, 32, 32);
     rd.integrator = REL_INTEGRATOR_PATH;
@@ -61,10 +45,7 @@ static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode d
     test_film_alloc(&f, 32, 32);
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f.film, NULL);
-    mean[0] = mean[1] = mean[2] = 0.0;
-    for (size_t i = 0; i < 32 * 32; i++)
-        for (int k = 0; k < 3; k++)
-            mean[k] += f.film.rgba[4 * i + k] / (32.0 * 32.0);
+    test_film_mean(&f, mean);
     test_film_free(&f);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);

@@ -46,10 +46,7 @@ static rel_result furnace(const double velocity[3], uint32_t bounces, const floa
     test_film_alloc(&f, 64, 48);
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f.film, NULL);
-    mean[0] = mean[1] = mean[2] = 0.0;
-    for (size_t i = 0; i < 64 * 48; i++)
-        for (int k = 0; k < 3; k++)
-            mean[k] += f.film.rgba[4 * i + k] / (64.0 * 48.0);
+    test_film_mean(&f, mean);
     test_film_free(&f);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);

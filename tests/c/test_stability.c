@@ -105,25 +105,9 @@ REL_TEST(stability, doppler_one_millionth_to_one_million)
         rel_material_desc md = {.name = "glow", .base_color = {0.5f, 0.5f, 0.5f},
                                 .emission = {1.0f, 1.0f, 1.0f}};
         rel_scene_add_material(scene, &md, &mat);
-        const float pos[12] = {-20, -20, 0, 20, -20, 0, 20, 20, 0, -20, 20, 0};
-        const uint32_t idx[6] = {0, 1, 2, 0, 2, 3};
-        rel_mesh_desc m;
-        rel_mesh_desc_default(&m);
-        m.name = "Wall";
-        m.positions = pos;
-        m.vertex_count = 4;
-        m.indices = idx;
-        m.triangle_count = 2;
-        m.material_index = mat;
-        m.matrix_world[11] = -5.0;
-        m.velocity[2] = towards ? beta : -beta;
-        CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_OK);
+        CHECK(test_add_wall(scene, "Wall", mat, -5.0, towards ? beta : -beta) == REL_OK);
         rel_camera_desc cam;
-        rel_camera_desc_default(&cam);
-        cam.type = REL_CAMERA_ORTHOGRAPHIC;
-        cam.ortho_scale = 4.0;
-        cam.clip_start = 1e-3;
-        cam.clip_end = 1e30;
+        test_ortho_camera(&cam);
         rel_render_desc rd;
         test_render_desc(&rd, 16, 16);
         rd.integrator = REL_INTEGRATOR_PATH;
@@ -190,11 +174,10 @@ REL_TEST(stability, first_bounce_at_099c)
     test_film_alloc(&f, 48, 36);
     CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
     CHECK(test_film_finite(&f));
-    double mean = 0.0, expect = (1.0 - pow(a, 5.0)) / (1.0 - a);
-    for (int i = 0; i < 48 * 36; i++)
-        mean += f.film.rgba[4 * i] / (48.0 * 36.0);
-    fprintf(stderr, "first bounce at 0.99c: mean %.4f, closed form %.4f\n", mean, expect);
-    CHECK_REL(mean, expect, 0.01);
+    double mean[3], expect = (1.0 - pow(a, 5.0)) / (1.0 - a);
+    test_film_mean(&f, mean);
+    fprintf(stderr, "first bounce at 0.99c: mean %.4f, closed form %.4f\n", mean[0], expect);
+    CHECK_REL(mean[0], expect, 0.01);
     test_film_free(&f);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
