@@ -2,7 +2,9 @@
  * front of the camera, divided into K fleets of neighbours (K = 1 ... 1000), each fleet moving
  * at its own velocity (up to 0.5c): K motion groups. Path traced under a lit sky,
  * with spacetime culling and without. Prints Markdown rows; with a second argument, also a
- * tab-separated file for the plot. Usage: bench_groups [repeats] [data.tsv] */
+ * tab-separated file for the plot; with a third, only that K and only with culling (for
+ * profiling).
+ * Usage: bench_groups [repeats] [data.tsv | -] [K] */
 #include "relativistic.h"
 #include "scene_kit.h"
 
@@ -116,7 +118,8 @@ static rel_scene_t build_scene(rel_context_t ctx, int groups)
 int main(int argc, char **argv)
 {
     int repeats = argc > 1 ? atoi(argv[1]) : 3;
-    FILE *tsv = argc > 2 ? fopen(argv[2], "w") : NULL;
+    FILE *tsv = argc > 2 && strcmp(argv[2], "-") != 0 ? fopen(argv[2], "w") : NULL;
+    int only = argc > 3 ? atoi(argv[3]) : 0;
     rel_context_t ctx;
     if (rel_context_create(print_error, NULL, &ctx) != REL_OK)
         return 1;
@@ -138,12 +141,14 @@ int main(int argc, char **argv)
         fprintf(tsv, "groups\tculled_us\tlinear_us\n");
     double base = 0.0, last = 0.0;
     for (int ki = 0; ki < NK; ki++) {
+        if (only > 0 && ks[ki] != only)
+            continue;
         rel_scene_t scene = build_scene(ctx, ks[ki]);
         if (!scene)
             return 1;
         double best[2] = {1e30, 1e30}, trav[2] = {0.0, 0.0};
         for (int rep = 0; rep <= repeats; rep++)
-            for (int culling = 1; culling >= 0; culling--) {
+            for (int culling = 1; culling >= (only > 0 ? 1 : 0); culling--) {
                 rel_render_desc rd;
                 rel_render_desc_default(&rd);
                 rd.width = WIDTH;

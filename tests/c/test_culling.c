@@ -145,3 +145,71 @@ REL_TEST(culling, node_range_is_conservative)
     fprintf(stderr, "culling: %d sampled crossings checked\n", inside);
     CHECK(inside > 50);
 }
+
+/* The four-lane node tests against the scalar range, lane by lane: the same lanes met and the
+ * same ranges to rounding, for moving boxes on both sides of the lever's sign change, slopes of
+ * zero, and the static slab test of the apparent-sphere hierarchy (with axis-parallel rays). */
+REL_TEST(culling, wide_lanes_match_scalar)
+{
+    if (!__builtin_cpu_supports("avx2")) {
+        fprintf(stderr, "culling: no AVX2 on this processor; the scalar lanes alone are used\n");
+        return;
+    }
+    uint64_t s = 23;
+    int met = 0, missed = 0;
+    for (int trial = 0; trial < 20000; trial++) {
+        int is_static = trial % 3 == 0;
+        rel_st_wide w;
+        memset(&w, 0, sizeof w);
+        w.lanes = 1 + trial % 4;
+        rel_st_ray ray;
+        for (int k = 0; k < 3; k++) {
+            ray.x[k] = 4.0 * (unit(&s) - 0.5);
+            ray.d[k] = unit(&s) - 0.5;
+        }
+        /* Some rays run parallel to an axis, some slopes d + u vanish. */
+        if (trial % 7 == 0)
+            ray.d[trial % 3] = 0.0;
+        double n = sqrt(ray.d[0] * ray.d[0] + ray.d[1] * ray.d[1] + ray.d[2] * ray.d[2]);
+        for (int k = 0; k < 3; k++)
+            ray.d[k] /= n;
+        ray.t_r = -10.0 * unit(&s);
+        ray.s_min = unit(&s) < 0.5 ? 0.0 : 5.0 * unit(&s);
+        rel_st_ray_prepare(&ray);
+        for (uint32_t i = 0; i < w.lanes; i++) {
+            for (int k = 0; k < 3; k++) {
+                double c = 20.0 * (unit(&s) - 0.5), hw = 3.0 * unit(&s);
+                w.a_lo[k][i] = c - hw;
+                w.a_hi[k][i] = c + hw;
+                double u = 1.2 * (unit(&s) - 0.5), du = 0.3 * unit(&s);
+                if (trial % 5 == 1)
+                    u = -ray.d[k] + du; /* u_lo + d = 0 */
+                w.u_lo[k][i] = is_static ? 0.0 : u - du;
+                w.u_hi[k][i] = is_static ? 0.0 : u + du;
+            }
+            w.t_anchor[i] = is_static ? 0.0 : -30.0 * unit(&s);
+        }
+        double s_max = unit(&s) < 0.3 ? INFINITY : 100.0 * unit(&s);
+        double in_a[4], out_a[4], in_b[4], out_b[4];
+        unsigned a = rel_st_wide_test(&w, &ray, s_max, is_static, 0, in_a, out_a);
+        unsigned b = rel_st_wide_test(&w, &ray, s_max, is_static, 1, in_b, out_b);
+        CHECK(a == b);
+        if (a != b) {
+            fprintf(stderr, "trial %d static %d lanes %u: scalar %x simd %x\n", trial, is_static,
+                    w.lanes, a, b);
+            return;
+        }
+        for (uint32_t i = 0; i < w.lanes; i++) {
+            if (!(a & (1u << i))) {
+                missed++;
+                continue;
+            }
+            met++;
+            double tol = 1e-12 * (1.0 + fabs(in_a[i]) + fabs(out_a[i]));
+            CHECK(fabs(in_a[i] - in_b[i]) <= tol);
+            CHECK(out_a[i] == out_b[i] || fabs(out_a[i] - out_b[i]) <= tol);
+        }
+    }
+    fprintf(stderr, "culling: %d lanes met and %d missed, alike in both\n", met, missed);
+    CHECK(met > 1000 && missed > 1000);
+}

@@ -3,6 +3,7 @@
 #include "spacetime.h"
 #include "../api/context.h"
 
+#include <immintrin.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -120,6 +121,253 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
     return build_node(nodes, items, left + 1, next, mid, hi);
 }
 
+/* Collapses binary node `bi` and the next level below it into wide node `*count` (children
+ * that are leaves stay leaves); returns its index. `out` holds room for every inner node. */
+static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, uint32_t *count)
+{
+    uint32_t index = (*count)++;
+    uint32_t child[REL_ST_LANES], n = 0;
+    if (bin[bi].leaf) {
+        child[n++] = bi;
+    } else {
+        for (uint32_t c = bin[bi].first; c < bin[bi].first + 2; c++) {
+            if (bin[c].leaf) {
+                child[n++] = c;
+            } else {
+                child[n++] = bin[c].first;
+                child[n++] = bin[c].first + 1;
+            }
+        }
+    }
+    rel_st_wide *w = &out[index];
+    memset(w, 0, sizeof *w);
+    w->lanes = n;
+    for (uint32_t i = 0; i < n; i++) {
+        const rel_st_node *c = &bin[child[i]];
+        for (int k = 0; k < 3; k++) {
+            w->a_lo[k][i] = c->box.a_lo[k];
+            w->a_hi[k][i] = c->box.a_hi[k];
+            w->u_lo[k][i] = c->box.u_lo[k];
+            w->u_hi[k][i] = c->box.u_hi[k];
+        }
+        w->t_anchor[i] = c->t_anchor;
+    }
+    for (uint32_t i = 0; i < n; i++) {
+        const rel_st_node *c = &bin[child[i]];
+        uint32_t ref = c->leaf ? c->first | REL_ST_LEAF : collapse(bin, child[i], out, count);
+        out[index].ref[i] = ref;
+    }
+    return index;
+}
+
+static rel_st_wide *collapse_all(const rel_st_node *bin, uint32_t bin_count, uint32_t *count)
+{
+    /* A wide node per inner binary node at most, and one for a root that is a leaf. */
+    size_t size = ((size_t)bin_count / 2 + 1) * sizeof(rel_st_wide);
+    rel_st_wide *out = aligned_alloc(32, size);
+    *count = 0;
+    if (out)
+        collapse(bin, 0, out, count);
+    return out;
+}
+
+void rel_st_ray_prepare(rel_st_ray *ray)
+{
+    for (int k = 0; k < 3; k++)
+        ray->inv_d[k] = fabs(ray->d[k]) > 1e-300 ? 1.0 / ray->d[k] : copysign(1e300, ray->d[k]);
+}
+
+/* One lane at a time with the exact scalar range. */
+static unsigned wide_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, double s_max,
+                                 double *s_in, double *s_out)
+{
+    unsigned mask = 0;
+    for (uint32_t i = 0; i < w->lanes; i++) {
+        rel_st_box b;
+        for (int k = 0; k < 3; k++) {
+            b.a_lo[k] = w->a_lo[k][i];
+            b.a_hi[k] = w->a_hi[k][i];
+            b.u_lo[k] = w->u_lo[k][i];
+            b.u_hi[k] = w->u_hi[k][i];
+        }
+        if (rel_st_box_range(&b, w->t_anchor[i], ray->x, ray->t_r, ray->d, ray->s_min, s_max,
+                             &s_in[i], &s_out[i]))
+            mask |= 1u << i;
+    }
+    return mask;
+}
+
+/* The same ranges four lanes at once: both signs of the velocity's lever are bounded without
+ * branches (the early part s <= t_rel takes the velocities' opposite ends), and the products
+ * with reciprocal slopes stand in for the quotients (a few ulps, inside the boxes' padding).
+ * Slopes below 1e-300 in size count as zero, as their quotients would overflow. */
+__attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide *w,
+                                                                const rel_st_ray *ray,
+                                                                double s_max, double *s_in,
+                                                                double *s_out)
+{
+    const __m256d tiny = _mm256_set1_pd(1e-300), ntiny = _mm256_set1_pd(-1e-300);
+    const __m256d inf = _mm256_set1_pd(INFINITY), ninf = _mm256_set1_pd(-INFINITY);
+    const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+    const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+    __m256d t_rel = _mm256_sub_pd(_mm256_set1_pd(ray->t_r), _mm256_load_pd(w->t_anchor));
+    __m256d s_lo = _mm256_set1_pd(ray->s_min), s_hi = _mm256_set1_pd(s_max);
+    __m256d lo_l = _mm256_max_pd(s_lo, t_rel), hi_l = s_hi; /* late: s >= t_rel */
+    __m256d lo_e = s_lo, hi_e = _mm256_min_pd(s_hi, t_rel); /* early: s <= t_rel */
+    __m256d fail_l = zero, fail_e = zero;
+    for (int k = 0; k < 3; k++) {
+        __m256d x = _mm256_set1_pd(ray->x[k]), d = _mm256_set1_pd(ray->d[k]);
+        __m256d u_lo = _mm256_load_pd(w->u_lo[k]), u_hi = _mm256_load_pd(w->u_hi[k]);
+        __m256d lo_gap = _mm256_sub_pd(_mm256_load_pd(w->a_lo[k]), x);
+        __m256d hi_gap = _mm256_sub_pd(_mm256_load_pd(w->a_hi[k]), x);
+        __m256d p_lo = _mm256_add_pd(d, u_lo), p_hi = _mm256_add_pd(d, u_hi);
+        __m256d r_lo = _mm256_div_pd(one, p_lo), r_hi = _mm256_div_pd(one, p_hi);
+        __m256d pos_lo = _mm256_cmp_pd(p_lo, tiny, _CMP_GT_OQ);
+        __m256d neg_lo = _mm256_cmp_pd(p_lo, ntiny, _CMP_LT_OQ);
+        __m256d pos_hi = _mm256_cmp_pd(p_hi, tiny, _CMP_GT_OQ);
+        __m256d neg_hi = _mm256_cmp_pd(p_hi, ntiny, _CMP_LT_OQ);
+        __m256d flat_lo = _mm256_andnot_pd(_mm256_or_pd(pos_lo, neg_lo), all);
+        __m256d flat_hi = _mm256_andnot_pd(_mm256_or_pd(pos_hi, neg_hi), all);
+        /* A constraint p s >= g (lower side: a_lo) or p s <= g (upper side: a_hi). */
+#define REL_ST_BOUND(gap, u, p, r, pos, neg, flat, lo, hi, fail, upper)                          \
+    do {                                                                                    \
+        __m256d g = _mm256_add_pd(gap, _mm256_mul_pd(u, t_rel));                            \
+        __m256d q = _mm256_mul_pd(g, r);                                                    \
+        __m256d raise = upper ? neg : pos, cut = upper ? pos : neg;                         \
+        lo = _mm256_max_pd(lo, _mm256_blendv_pd(ninf, q, raise));                           \
+        hi = _mm256_min_pd(hi, _mm256_blendv_pd(inf, q, cut));                              \
+        fail = _mm256_or_pd(fail, _mm256_and_pd(flat, _mm256_cmp_pd(g, zero,                \
+                                                upper ? _CMP_LT_OQ : _CMP_GT_OQ)));         \
+    } while (0)
+        /* Late: the upper end of the interval moves with u_hi, the lower with u_lo. */
+        REL_ST_BOUND(lo_gap, u_hi, p_hi, r_hi, pos_hi, neg_hi, flat_hi, lo_l, hi_l, fail_l, 0);
+        REL_ST_BOUND(hi_gap, u_lo, p_lo, r_lo, pos_lo, neg_lo, flat_lo, lo_l, hi_l, fail_l, 1);
+        /* Early: the other way round. */
+        REL_ST_BOUND(lo_gap, u_lo, p_lo, r_lo, pos_lo, neg_lo, flat_lo, lo_e, hi_e, fail_e, 0);
+        REL_ST_BOUND(hi_gap, u_hi, p_hi, r_hi, pos_hi, neg_hi, flat_hi, lo_e, hi_e, fail_e, 1);
+#undef REL_ST_BOUND
+    }
+    __m256d ok_l = _mm256_andnot_pd(fail_l, _mm256_cmp_pd(lo_l, hi_l, _CMP_LE_OQ));
+    __m256d ok_e = _mm256_andnot_pd(fail_e, _mm256_cmp_pd(lo_e, hi_e, _CMP_LE_OQ));
+    _mm256_storeu_pd(s_in, _mm256_blendv_pd(lo_l, lo_e, ok_e));
+    _mm256_storeu_pd(s_out, _mm256_blendv_pd(hi_e, hi_l, ok_l));
+    unsigned mask = (unsigned)_mm256_movemask_pd(_mm256_or_pd(ok_l, ok_e));
+    return mask & ((1u << w->lanes) - 1u);
+}
+
+/* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests. */
+static unsigned static_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, double s_max,
+                                   double *s_in, double *s_out)
+{
+    unsigned mask = 0;
+    for (uint32_t i = 0; i < w->lanes; i++) {
+        double lo = ray->s_min, hi = s_max;
+        for (int k = 0; k < 3; k++) {
+            double t1 = (w->a_lo[k][i] - ray->x[k]) * ray->inv_d[k];
+            double t2 = (w->a_hi[k][i] - ray->x[k]) * ray->inv_d[k];
+            double near = t1 < t2 ? t1 : t2, far = t1 < t2 ? t2 : t1;
+            lo = near > lo ? near : lo;
+            hi = far < hi ? far : hi;
+        }
+        s_in[i] = lo;
+        s_out[i] = hi;
+        if (lo <= hi)
+            mask |= 1u << i;
+    }
+    return mask;
+}
+
+__attribute__((target("avx2"))) static unsigned static_test_avx2(const rel_st_wide *w,
+                                                                  const rel_st_ray *ray,
+                                                                  double s_max, double *s_in,
+                                                                  double *s_out)
+{
+    __m256d lo = _mm256_set1_pd(ray->s_min), hi = _mm256_set1_pd(s_max);
+    for (int k = 0; k < 3; k++) {
+        __m256d x = _mm256_set1_pd(ray->x[k]), inv = _mm256_set1_pd(ray->inv_d[k]);
+        __m256d t1 = _mm256_mul_pd(_mm256_sub_pd(_mm256_load_pd(w->a_lo[k]), x), inv);
+        __m256d t2 = _mm256_mul_pd(_mm256_sub_pd(_mm256_load_pd(w->a_hi[k]), x), inv);
+        lo = _mm256_max_pd(lo, _mm256_min_pd(t1, t2));
+        hi = _mm256_min_pd(hi, _mm256_max_pd(t1, t2));
+    }
+    _mm256_storeu_pd(s_in, lo);
+    _mm256_storeu_pd(s_out, hi);
+    unsigned mask = (unsigned)_mm256_movemask_pd(_mm256_cmp_pd(lo, hi, _CMP_LE_OQ));
+    return mask & ((1u << w->lanes) - 1u);
+}
+
+unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max,
+                          int is_static, int simd, double s_in[REL_ST_LANES],
+                          double s_out[REL_ST_LANES])
+{
+    if (is_static)
+        return simd ? static_test_avx2(node, ray, s_max, s_in, s_out)
+                    : static_test_scalar(node, ray, s_max, s_in, s_out);
+    return simd ? wide_test_avx2(node, ray, s_max, s_in, s_out)
+                : wide_test_scalar(node, ray, s_max, s_in, s_out);
+}
+
+/* The traversal, nearest first, for one kind of node test. */
+#define REL_ST_TRAVERSE(name, test, attr)                                                     \
+    attr static int name(const rel_st_wide *nodes, const rel_st_ray *ray, double best,     \
+                         rel_st_leaf_fn leaf, void *user)                                  \
+    {                                                                                      \
+        struct {                                                                           \
+            uint32_t ref;                                                                  \
+            double s_in, s_out;                                                            \
+        } stack[192];                                                                      \
+        int sp = 0;                                                                        \
+        stack[sp].ref = 0;                                                                 \
+        stack[sp].s_in = ray->s_min;                                                       \
+        stack[sp++].s_out = best;                                                          \
+        while (sp > 0) {                                                                   \
+            sp--;                                                                          \
+            if (stack[sp].s_in > best)                                                     \
+                continue;                                                                  \
+            uint32_t ref = stack[sp].ref;                                                  \
+            if (ref & REL_ST_LEAF) {                                                       \
+                best = leaf(user, ref & ~REL_ST_LEAF, stack[sp].s_in, stack[sp].s_out);    \
+                continue;                                                                  \
+            }                                                                              \
+            if (sp + REL_ST_LANES > (int)(sizeof stack / sizeof stack[0]))                 \
+                return -1;                                                                 \
+            const rel_st_wide *w = &nodes[ref];                                            \
+            double s_in[REL_ST_LANES], s_out[REL_ST_LANES];                                \
+            unsigned mask = test(w, ray, best, s_in, s_out);                               \
+            /* Lanes met, farthest first onto the stack (insertion by entry). */           \
+            int base = sp;                                                                 \
+            for (int i = 0; i < REL_ST_LANES; i++) {                                       \
+                if (!(mask & (1u << i)))                                                   \
+                    continue;                                                              \
+                int j = sp++;                                                              \
+                while (j > base && stack[j - 1].s_in < s_in[i]) {                          \
+                    stack[j] = stack[j - 1];                                               \
+                    j--;                                                                   \
+                }                                                                          \
+                stack[j].ref = w->ref[i];                                                  \
+                stack[j].s_in = s_in[i];                                                   \
+                stack[j].s_out = s_out[i];                                                 \
+            }                                                                              \
+        }                                                                                  \
+        return 0;                                                                          \
+    }
+
+REL_ST_TRAVERSE(traverse_scalar, wide_test_scalar, )
+REL_ST_TRAVERSE(traverse_avx2, wide_test_avx2, __attribute__((target("avx2"))))
+REL_ST_TRAVERSE(traverse_static_scalar, static_test_scalar, )
+REL_ST_TRAVERSE(traverse_static_avx2, static_test_avx2, __attribute__((target("avx2"))))
+#undef REL_ST_TRAVERSE
+
+int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
+                        rel_st_leaf_fn leaf, void *user)
+{
+    if (seen)
+        return st->simd ? traverse_static_avx2(st->wide_seen, ray, s_max, leaf, user)
+                        : traverse_static_scalar(st->wide_seen, ray, s_max, leaf, user);
+    return st->simd ? traverse_avx2(st->wide, ray, s_max, leaf, user)
+                    : traverse_scalar(st->wide, ray, s_max, leaf, user);
+}
+
 rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scene,
                                rel_event origin)
 {
@@ -190,6 +438,15 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     }
     st->seen_count = build_node(st->seen, items, 0, 1, 0, n);
     free(items);
+    st->wide = collapse_all(st->nodes, st->node_count, &st->wide_count);
+    st->wide_seen = collapse_all(st->seen, st->seen_count, &st->wide_seen_count);
+    if (!st->wide || !st->wide_seen) {
+        rel_spacetime_release(st);
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
+                          "out of memory building the spacetime hierarchy");
+    }
+    __builtin_cpu_init();
+    st->simd = __builtin_cpu_supports("avx2");
     return REL_OK;
 }
 
@@ -197,6 +454,9 @@ void rel_spacetime_release(rel_spacetime *st)
 {
     free(st->nodes);
     free(st->seen);
+    free(st->wide);
+    free(st->wide_seen);
     st->nodes = st->seen = NULL;
-    st->node_count = st->seen_count = 0;
+    st->wide = st->wide_seen = NULL;
+    st->node_count = st->seen_count = st->wide_count = st->wide_seen_count = 0;
 }

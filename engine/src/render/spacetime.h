@@ -35,9 +35,36 @@ typedef struct rel_st_node {
     uint32_t leaf;  /* 1 for a leaf */
 } rel_st_node;
 
+/* The hierarchies as traversed: binary nodes collapsed two levels at a time into nodes of four
+ * children, each child's box and anchor stored lane by lane so that one node's four tests run
+ * side by side (four doubles per vector). */
+enum { REL_ST_LANES = 4 };
+#define REL_ST_LEAF 0x80000000u /* in a child reference: a group, not a node */
+
+typedef struct rel_st_wide {
+    _Alignas(32) double a_lo[3][REL_ST_LANES];
+    double a_hi[3][REL_ST_LANES];
+    double u_lo[3][REL_ST_LANES];
+    double u_hi[3][REL_ST_LANES];
+    double t_anchor[REL_ST_LANES];
+    uint32_t ref[REL_ST_LANES]; /* a wide node's index, or a group | REL_ST_LEAF */
+    uint32_t lanes;             /* children 0 .. lanes - 1 are used */
+} rel_st_wide;
+
+/* One backward lab ray as the hierarchy sees it (coordinates relative to its origin event). */
+typedef struct rel_st_ray {
+    double x[3], d[3];
+    double inv_d[3];  /* 1 / d, or +-1e300 for a zero component (the static hierarchy's slabs) */
+    double t_r, s_min;
+} rel_st_ray;
+
 typedef struct rel_spacetime {
     rel_st_node *nodes;
     uint32_t node_count;
+    rel_st_wide *wide;      /* `nodes` collapsed; wide[0] is the root */
+    rel_st_wide *wide_seen; /* `seen` collapsed */
+    uint32_t wide_count, wide_seen_count;
+    int simd;               /* the processor has AVX2: four lanes at once */
     rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
     /* For rays from the observation event itself (camera rays of a pinhole camera): every group
      * as the observer sees it. Light reaching the observer left group points x with
@@ -47,6 +74,28 @@ typedef struct rel_spacetime {
     rel_st_node *seen;
     uint32_t seen_count;
 } rel_spacetime;
+
+/* Called for each group the ray can meet, nearest range first, with the lab ray parameters
+ * [s_in, s_out] at which it can; returns the lab parameter of the nearest hit found so far
+ * (the traversal's far limit from then on). */
+typedef double (*rel_st_leaf_fn)(void *user, uint32_t group, double s_in, double s_out);
+
+/* Visits the groups the ray can meet within [ray->s_min, s_max], nearest first; `seen` selects
+ * the hierarchy of apparent spheres (rays from the origin event only). Returns 0, or -1 when
+ * the hierarchy is deeper than the traversal stack holds (no group visited: the caller tries
+ * every group). */
+int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
+                        rel_st_leaf_fn leaf, void *user);
+
+/* Fills ray->inv_d from ray->d. */
+void rel_st_ray_prepare(rel_st_ray *ray);
+
+/* The four child tests of a wide node (for tests): bit i of the result is set when child i can
+ * be met, with its range in s_in[i], s_out[i]. `simd` 0 forces the scalar code; `is_static` uses
+ * the slab test of the apparent-sphere hierarchy (zero velocities, anchors 0). */
+unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max,
+                          int is_static, int simd, double s_in[REL_ST_LANES],
+                          double s_out[REL_ST_LANES]);
 
 /* Builds the hierarchy for a prepared scene, in lab coordinates relative to `origin`, the
  * observation event (anchors are the retarded times as seen from it). Requires the rest-frame

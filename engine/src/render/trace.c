@@ -188,66 +188,41 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     hit->stretch = stretch;
 }
 
+typedef struct culled_state {
+    const rel_tracer *tr;
+    trace_state *ts;
+    double to_lab;
+} culled_state;
+
+/* A group the hierarchy found: intersected over the lab parameters its leaf allows, padded so
+ * that rounding never loses a hit at the range's ends. */
+static double trace_leaf(void *user, uint32_t group, double s_in, double s_out)
+{
+    culled_state *cs = user;
+    double pad = 1e-9 * (1.0 + fabs(s_in) + fabs(s_out));
+    trace_group(cs->tr, group, cs->ts, (s_in - pad) / cs->to_lab, (s_out + pad) / cs->to_lab);
+    return cs->ts->best * cs->to_lab;
+}
+
 /* Visits the hierarchy's nodes along the ray, nearest first, trying each group the ray can
  * meet over the ray parameters at which it can. */
 static void trace_culled(const rel_tracer *tr, trace_state *ts)
 {
-    const rel_spacetime *st = tr->culling;
-    const rel_st_node *nodes = tr->from_observer ? st->seen : st->nodes;
     const double *off = tr->culling_offset;
-    const double x[3] = {ts->lab.x.x + off[0], ts->lab.x.y + off[1], ts->lab.x.z + off[2]};
-    const double t_r = ts->lab.t + off[3];
-    const double d[3] = {ts->d_lab.x, ts->d_lab.y, ts->d_lab.z};
+    rel_st_ray ray = {
+        .x = {ts->lab.x.x + off[0], ts->lab.x.y + off[1], ts->lab.x.z + off[2]},
+        .d = {ts->d_lab.x, ts->d_lab.y, ts->d_lab.z},
+        .t_r = ts->lab.t + off[3],
+    };
     /* Lab parameters are source parameters times the stretch to the lab. */
-    const double to_lab = ts->stretch_lab, s_min = ts->ray->s_min * to_lab;
-    struct {
-        uint32_t node;
-        double s_in;
-    } stack[64];
-    int sp = 0;
-    double s_in, s_out;
-    if (!rel_st_box_range(&nodes[0].box, nodes[0].t_anchor, x, t_r, d, s_min,
-                          ts->best * to_lab, &s_in, &s_out))
-        return;
-    stack[sp].node = 0;
-    stack[sp++].s_in = s_in;
-    while (sp > 0) {
-        sp--;
-        if (stack[sp].s_in > ts->best * to_lab)
-            continue;
-        const rel_st_node *node = &nodes[stack[sp].node];
-        if (node->leaf) {
-            if (!rel_st_box_range(&node->box, node->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
-                                  &s_in, &s_out))
-                continue;
-            /* Padded so that rounding never loses a hit at the range's ends. */
-            double pad = 1e-9 * (1.0 + fabs(s_in) + fabs(s_out));
-            trace_group(tr, node->first, ts, (s_in - pad) / to_lab, (s_out + pad) / to_lab);
-            continue;
-        }
-        double in_l, out_l, in_r, out_r;
-        const rel_st_node *l = &nodes[node->first], *r = l + 1;
-        int hit_l = rel_st_box_range(&l->box, l->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
-                                     &in_l, &out_l);
-        int hit_r = rel_st_box_range(&r->box, r->t_anchor, x, t_r, d, s_min, ts->best * to_lab,
-                                     &in_r, &out_r);
-        if (sp + 2 > (int)(sizeof stack / sizeof stack[0])) {
-            /* Deeper than a median-split tree over 2^32 groups gets: every group. */
-            for (uint32_t gi = 0; gi < tr->group_count; gi++)
-                trace_group(tr, gi, ts, ts->ray->s_min, ts->best);
-            return;
-        }
-        /* Push the farther child first so the nearer is visited first. */
-        if (hit_l && hit_r) {
-            int left_first = in_l <= in_r;
-            stack[sp].node = node->first + (left_first ? 1u : 0u);
-            stack[sp++].s_in = left_first ? in_r : in_l;
-            stack[sp].node = node->first + (left_first ? 0u : 1u);
-            stack[sp++].s_in = left_first ? in_l : in_r;
-        } else if (hit_l || hit_r) {
-            stack[sp].node = node->first + (hit_l ? 0u : 1u);
-            stack[sp++].s_in = hit_l ? in_l : in_r;
-        }
+    culled_state cs = {tr, ts, ts->stretch_lab};
+    ray.s_min = ts->ray->s_min * cs.to_lab;
+    rel_st_ray_prepare(&ray);
+    if (rel_spacetime_trace(tr->culling, tr->from_observer, &ray, ts->best * cs.to_lab,
+                            trace_leaf, &cs) != 0) {
+        /* Deeper than a median-split tree over 2^32 groups gets: every group. */
+        for (uint32_t gi = 0; gi < tr->group_count; gi++)
+            trace_group(tr, gi, ts, ts->ray->s_min, ts->best);
     }
 }
 
