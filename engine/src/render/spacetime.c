@@ -200,13 +200,14 @@ static unsigned wide_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, do
 /* The same ranges four lanes at once: both signs of the velocity's lever are bounded without
  * branches (the early part s <= t_rel takes the velocities' opposite ends), and the products
  * with reciprocal slopes stand in for the quotients (a few ulps, inside the boxes' padding).
- * Slopes below 1e-300 in size count as zero, as their quotients would overflow. */
+ * Slopes below 1e-150 in size count as zero, so that the product of two cannot underflow: such a
+ * slope moves the ray across a box side only at parameters beyond 1e100. */
 __attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide *w,
                                                                 const rel_st_ray *ray,
                                                                 double s_max, double *s_in,
                                                                 double *s_out)
 {
-    const __m256d tiny = _mm256_set1_pd(1e-300), ntiny = _mm256_set1_pd(-1e-300);
+    const __m256d tiny = _mm256_set1_pd(1e-150), ntiny = _mm256_set1_pd(-1e-150);
     const __m256d inf = _mm256_set1_pd(INFINITY), ninf = _mm256_set1_pd(-INFINITY);
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
     const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
@@ -221,13 +222,17 @@ __attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide
         __m256d lo_gap = _mm256_sub_pd(_mm256_load_pd(w->a_lo[k]), x);
         __m256d hi_gap = _mm256_sub_pd(_mm256_load_pd(w->a_hi[k]), x);
         __m256d p_lo = _mm256_add_pd(d, u_lo), p_hi = _mm256_add_pd(d, u_hi);
-        __m256d r_lo = _mm256_div_pd(one, p_lo), r_hi = _mm256_div_pd(one, p_hi);
         __m256d pos_lo = _mm256_cmp_pd(p_lo, tiny, _CMP_GT_OQ);
         __m256d neg_lo = _mm256_cmp_pd(p_lo, ntiny, _CMP_LT_OQ);
         __m256d pos_hi = _mm256_cmp_pd(p_hi, tiny, _CMP_GT_OQ);
         __m256d neg_hi = _mm256_cmp_pd(p_hi, ntiny, _CMP_LT_OQ);
         __m256d flat_lo = _mm256_andnot_pd(_mm256_or_pd(pos_lo, neg_lo), all);
         __m256d flat_hi = _mm256_andnot_pd(_mm256_or_pd(pos_hi, neg_hi), all);
+        /* One division for both reciprocals (flat slopes stand in as 1, their lanes unused). */
+        __m256d q_lo = _mm256_blendv_pd(p_lo, one, flat_lo);
+        __m256d q_hi = _mm256_blendv_pd(p_hi, one, flat_hi);
+        __m256d inv = _mm256_div_pd(one, _mm256_mul_pd(q_lo, q_hi));
+        __m256d r_lo = _mm256_mul_pd(q_hi, inv), r_hi = _mm256_mul_pd(q_lo, inv);
         /* A constraint p s >= g (lower side: a_lo) or p s <= g (upper side: a_hi). */
 #define REL_ST_BOUND(gap, u, p, r, pos, neg, flat, lo, hi, fail, upper)                          \
     do {                                                                                    \
