@@ -201,17 +201,16 @@ static unsigned wide_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, do
  * branches (the early part s <= t_rel takes the velocities' opposite ends), and the products
  * with reciprocal slopes stand in for the quotients (a few ulps, inside the boxes' padding).
  * Slopes below 1e-150 in size count as zero, so that the product of two cannot underflow: such a
- * slope moves the ray across a box side only at parameters beyond 1e100. */
-__attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide *w,
-                                                                const rel_st_ray *ray,
-                                                                double s_max, double *s_in,
-                                                                double *s_out)
+ * slope moves the ray across a box side only at parameters beyond 1e100. With `early` 0 the
+ * caller knows that no lane has parameters before its sign change. */
+__attribute__((target("avx2"), always_inline)) static inline unsigned
+wide_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, double s_max,
+                double *s_in, double *s_out, int early)
 {
     const __m256d tiny = _mm256_set1_pd(1e-150), ntiny = _mm256_set1_pd(-1e-150);
     const __m256d inf = _mm256_set1_pd(INFINITY), ninf = _mm256_set1_pd(-INFINITY);
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
     const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-    __m256d t_rel = _mm256_sub_pd(_mm256_set1_pd(ray->t_r), _mm256_load_pd(w->t_anchor));
     __m256d s_lo = _mm256_set1_pd(ray->s_min), s_hi = _mm256_set1_pd(s_max);
     __m256d lo_l = _mm256_max_pd(s_lo, t_rel), hi_l = s_hi; /* late: s >= t_rel */
     __m256d lo_e = s_lo, hi_e = _mm256_min_pd(s_hi, t_rel); /* early: s <= t_rel */
@@ -248,16 +247,33 @@ __attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide
         REL_ST_BOUND(lo_gap, u_hi, p_hi, r_hi, pos_hi, neg_hi, flat_hi, lo_l, hi_l, fail_l, 0);
         REL_ST_BOUND(hi_gap, u_lo, p_lo, r_lo, pos_lo, neg_lo, flat_lo, lo_l, hi_l, fail_l, 1);
         /* Early: the other way round. */
-        REL_ST_BOUND(lo_gap, u_lo, p_lo, r_lo, pos_lo, neg_lo, flat_lo, lo_e, hi_e, fail_e, 0);
-        REL_ST_BOUND(hi_gap, u_hi, p_hi, r_hi, pos_hi, neg_hi, flat_hi, lo_e, hi_e, fail_e, 1);
+        if (early) {
+            REL_ST_BOUND(lo_gap, u_lo, p_lo, r_lo, pos_lo, neg_lo, flat_lo, lo_e, hi_e, fail_e,
+                         0);
+            REL_ST_BOUND(hi_gap, u_hi, p_hi, r_hi, pos_hi, neg_hi, flat_hi, lo_e, hi_e, fail_e,
+                         1);
+        }
 #undef REL_ST_BOUND
     }
     __m256d ok_l = _mm256_andnot_pd(fail_l, _mm256_cmp_pd(lo_l, hi_l, _CMP_LE_OQ));
-    __m256d ok_e = _mm256_andnot_pd(fail_e, _mm256_cmp_pd(lo_e, hi_e, _CMP_LE_OQ));
+    __m256d ok_e = early ? _mm256_andnot_pd(fail_e, _mm256_cmp_pd(lo_e, hi_e, _CMP_LE_OQ)) : zero;
     _mm256_storeu_pd(s_in, _mm256_blendv_pd(lo_l, lo_e, ok_e));
     _mm256_storeu_pd(s_out, _mm256_blendv_pd(hi_e, hi_l, ok_l));
     unsigned mask = (unsigned)_mm256_movemask_pd(_mm256_or_pd(ok_l, ok_e));
     return mask & ((1u << w->lanes) - 1u);
+}
+
+__attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide *w,
+                                                                const rel_st_ray *ray,
+                                                                double s_max, double *s_in,
+                                                                double *s_out)
+{
+    __m256d t_rel = _mm256_sub_pd(_mm256_set1_pd(ray->t_r), _mm256_load_pd(w->t_anchor));
+    /* Rays from the observer's past mostly meet a node after its anchor (the mean time its
+     * groups are seen at): the early part is then empty in every lane. */
+    if (_mm256_movemask_pd(_mm256_cmp_pd(t_rel, _mm256_set1_pd(ray->s_min), _CMP_GT_OQ)) == 0)
+        return wide_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out, 0);
+    return wide_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out, 1);
 }
 
 /* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests. */
