@@ -148,7 +148,8 @@ REL_TEST(culling, node_range_is_conservative)
 
 /* The four-lane node tests against the scalar range, lane by lane: the same lanes met and the
  * same ranges to rounding, for moving boxes on both sides of the lever's sign change, slopes of
- * zero, and the static slab test of the apparent-sphere hierarchy (with axis-parallel rays). */
+ * zero, nodes of single groups, and the static slab test of the apparent-sphere hierarchy (with
+ * axis-parallel rays). */
 REL_TEST(culling, wide_lanes_match_scalar)
 {
     if (!__builtin_cpu_supports("avx2")) {
@@ -162,6 +163,8 @@ REL_TEST(culling, wide_lanes_match_scalar)
         rel_st_wide w;
         memset(&w, 0, sizeof w);
         w.lanes = 1 + trial % 4;
+        /* A third of the moving nodes hold single groups (one velocity per lane). */
+        w.leaves = !is_static && trial % 9 == 1;
         rel_st_ray ray;
         for (int k = 0; k < 3; k++) {
             ray.x[k] = 4.0 * (unit(&s) - 0.5);
@@ -182,6 +185,8 @@ REL_TEST(culling, wide_lanes_match_scalar)
                 w.a_lo[k][i] = c - hw;
                 w.a_hi[k][i] = c + hw;
                 double u = 1.2 * (unit(&s) - 0.5), du = 0.3 * unit(&s);
+                if (w.leaves)
+                    du = 0.0;
                 if (trial % 5 == 1)
                     u = -ray.d[k] + du; /* u_lo + d = 0 */
                 w.u_lo[k][i] = is_static ? 0.0 : u - du;

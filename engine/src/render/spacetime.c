@@ -142,8 +142,10 @@ static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, 
     rel_st_wide *w = &out[index];
     memset(w, 0, sizeof *w);
     w->lanes = n;
+    w->leaves = 1;
     for (uint32_t i = 0; i < n; i++) {
         const rel_st_node *c = &bin[child[i]];
+        w->leaves &= c->leaf;
         for (int k = 0; k < 3; k++) {
             w->a_lo[k][i] = c->box.a_lo[k];
             w->a_hi[k][i] = c->box.a_hi[k];
@@ -263,12 +265,55 @@ wide_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, doub
     return mask & ((1u << w->lanes) - 1u);
 }
 
+/* A node whose children are single groups: each lane's interval moves with one velocity, so
+ * both signs of the lever give the same constraints, and each axis is a slab for the direction
+ * d + u. The three reciprocals come from one division (slopes under 1e-100 count as zero). */
+__attribute__((target("avx2"))) static inline unsigned
+leaf_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, double s_max,
+                double *s_in, double *s_out)
+{
+    const __m256d tiny = _mm256_set1_pd(1e-100), zero = _mm256_setzero_pd();
+    const __m256d one = _mm256_set1_pd(1.0), inf = _mm256_set1_pd(INFINITY);
+    const __m256d ninf = _mm256_set1_pd(-INFINITY);
+    const __m256d sign = _mm256_set1_pd(-0.0);
+    __m256d p[3], flat[3], lo_gap[3], hi_gap[3];
+    for (int k = 0; k < 3; k++) {
+        __m256d u = _mm256_load_pd(w->u_lo[k]), x = _mm256_set1_pd(ray->x[k]);
+        __m256d ut = _mm256_sub_pd(_mm256_mul_pd(u, t_rel), x);
+        lo_gap[k] = _mm256_add_pd(_mm256_load_pd(w->a_lo[k]), ut);
+        hi_gap[k] = _mm256_add_pd(_mm256_load_pd(w->a_hi[k]), ut);
+        __m256d slope = _mm256_add_pd(_mm256_set1_pd(ray->d[k]), u);
+        flat[k] = _mm256_cmp_pd(_mm256_andnot_pd(sign, slope), tiny, _CMP_LE_OQ);
+        p[k] = _mm256_blendv_pd(slope, one, flat[k]);
+    }
+    __m256d p01 = _mm256_mul_pd(p[0], p[1]);
+    __m256d inv = _mm256_div_pd(one, _mm256_mul_pd(p01, p[2]));
+    __m256d inv2 = _mm256_mul_pd(inv, p[2]);
+    __m256d r[3] = {_mm256_mul_pd(inv2, p[1]), _mm256_mul_pd(inv2, p[0]),
+                    _mm256_mul_pd(inv, p01)};
+    __m256d lo = _mm256_set1_pd(ray->s_min), hi = _mm256_set1_pd(s_max), fail = zero;
+    for (int k = 0; k < 3; k++) {
+        __m256d t1 = _mm256_mul_pd(lo_gap[k], r[k]), t2 = _mm256_mul_pd(hi_gap[k], r[k]);
+        lo = _mm256_max_pd(lo, _mm256_blendv_pd(_mm256_min_pd(t1, t2), ninf, flat[k]));
+        hi = _mm256_min_pd(hi, _mm256_blendv_pd(_mm256_max_pd(t1, t2), inf, flat[k]));
+        __m256d out = _mm256_or_pd(_mm256_cmp_pd(lo_gap[k], zero, _CMP_GT_OQ),
+                                   _mm256_cmp_pd(hi_gap[k], zero, _CMP_LT_OQ));
+        fail = _mm256_or_pd(fail, _mm256_and_pd(flat[k], out));
+    }
+    _mm256_storeu_pd(s_in, lo);
+    _mm256_storeu_pd(s_out, hi);
+    __m256d ok = _mm256_andnot_pd(fail, _mm256_cmp_pd(lo, hi, _CMP_LE_OQ));
+    return (unsigned)_mm256_movemask_pd(ok) & ((1u << w->lanes) - 1u);
+}
+
 __attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide *w,
                                                                 const rel_st_ray *ray,
                                                                 double s_max, double *s_in,
                                                                 double *s_out)
 {
     __m256d t_rel = _mm256_sub_pd(_mm256_set1_pd(ray->t_r), _mm256_load_pd(w->t_anchor));
+    if (w->leaves)
+        return leaf_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out);
     /* Rays from the observer's past mostly meet a node after its anchor (the mean time its
      * groups are seen at): the early part is then empty in every lane. */
     if (_mm256_movemask_pd(_mm256_cmp_pd(t_rel, _mm256_set1_pd(ray->s_min), _CMP_GT_OQ)) == 0)

@@ -49,6 +49,7 @@ typedef struct rel_st_wide {
     double t_anchor[REL_ST_LANES];
     uint32_t ref[REL_ST_LANES]; /* a wide node's index, or a group | REL_ST_LEAF */
     uint32_t lanes;             /* children 0 .. lanes - 1 are used */
+    uint32_t leaves;            /* 1: every child is one group (u_lo == u_hi in every lane) */
 } rel_st_wide;
 
 /* One backward lab ray as the hierarchy sees it (coordinates relative to its origin event). */
