@@ -122,8 +122,12 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
 }
 
 /* Collapses binary node `bi` and the next level below it into wide node `*count` (children
- * that are leaves stay leaves); returns its index. `out` holds room for every inner node. */
-static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, uint32_t *count)
+ * that are leaves stay leaves); returns its index. `out` holds room for every inner node. With
+ * `exact` (each group's leaf in the six-dimensional hierarchy), a node whose children are all
+ * groups takes their moving boxes instead of the apparent spheres: a bound for every ray, and
+ * tighter. */
+static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, uint32_t *count,
+                         const rel_st_node *const *exact)
 {
     uint32_t index = (*count)++;
     uint32_t child[REL_ST_LANES], n = 0;
@@ -143,9 +147,12 @@ static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, 
     memset(w, 0, sizeof *w);
     w->lanes = n;
     w->leaves = 1;
+    for (uint32_t i = 0; i < n; i++)
+        w->leaves &= bin[child[i]].leaf;
+    if (exact && !w->leaves)
+        exact = NULL;
     for (uint32_t i = 0; i < n; i++) {
-        const rel_st_node *c = &bin[child[i]];
-        w->leaves &= c->leaf;
+        const rel_st_node *c = exact ? exact[bin[child[i]].first] : &bin[child[i]];
         for (int k = 0; k < 3; k++) {
             w->a_lo[k][i] = c->box.a_lo[k];
             w->a_hi[k][i] = c->box.a_hi[k];
@@ -156,20 +163,22 @@ static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, 
     }
     for (uint32_t i = 0; i < n; i++) {
         const rel_st_node *c = &bin[child[i]];
-        uint32_t ref = c->leaf ? c->first | REL_ST_LEAF : collapse(bin, child[i], out, count);
+        uint32_t ref =
+            c->leaf ? c->first | REL_ST_LEAF : collapse(bin, child[i], out, count, exact);
         out[index].ref[i] = ref;
     }
     return index;
 }
 
-static rel_st_wide *collapse_all(const rel_st_node *bin, uint32_t bin_count, uint32_t *count)
+static rel_st_wide *collapse_all(const rel_st_node *bin, uint32_t bin_count, uint32_t *count,
+                                 const rel_st_node *const *exact)
 {
     /* A wide node per inner binary node at most, and one for a root that is a leaf. */
     size_t size = ((size_t)bin_count / 2 + 1) * sizeof(rel_st_wide);
     rel_st_wide *out = aligned_alloc(32, size);
     *count = 0;
     if (out)
-        collapse(bin, 0, out, count);
+        collapse(bin, 0, out, count, exact);
     return out;
 }
 
@@ -321,10 +330,13 @@ __attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide
     return wide_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out, 1);
 }
 
-/* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests. */
+/* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests, except in
+ * nodes of groups' moving boxes. */
 static unsigned static_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, double s_max,
                                    double *s_in, double *s_out)
 {
+    if (w->leaves)
+        return wide_test_scalar(w, ray, s_max, s_in, s_out);
     unsigned mask = 0;
     for (uint32_t i = 0; i < w->lanes; i++) {
         double lo = ray->s_min, hi = s_max;
@@ -348,6 +360,10 @@ __attribute__((target("avx2"))) static unsigned static_test_avx2(const rel_st_wi
                                                                   double s_max, double *s_in,
                                                                   double *s_out)
 {
+    if (w->leaves) {
+        __m256d t_rel = _mm256_sub_pd(_mm256_set1_pd(ray->t_r), _mm256_load_pd(w->t_anchor));
+        return leaf_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out);
+    }
     __m256d lo = _mm256_set1_pd(ray->s_min), hi = _mm256_set1_pd(s_max);
     for (int k = 0; k < 3; k++) {
         __m256d x = _mm256_set1_pd(ray->x[k]), inv = _mm256_set1_pd(ray->inv_d[k]);
@@ -504,8 +520,15 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     }
     st->seen_count = build_node(st->seen, items, 0, 1, 0, n);
     free(items);
-    st->wide = collapse_all(st->nodes, st->node_count, &st->wide_count);
-    st->wide_seen = collapse_all(st->seen, st->seen_count, &st->wide_seen_count);
+    const rel_st_node **exact = malloc((size_t)n * sizeof *exact);
+    if (exact) {
+        for (uint32_t i = 0; i < st->node_count; i++)
+            if (st->nodes[i].leaf)
+                exact[st->nodes[i].first] = &st->nodes[i];
+        st->wide = collapse_all(st->nodes, st->node_count, &st->wide_count, NULL);
+        st->wide_seen = collapse_all(st->seen, st->seen_count, &st->wide_seen_count, exact);
+        free(exact);
+    }
     if (!st->wide || !st->wide_seen) {
         rel_spacetime_release(st);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
