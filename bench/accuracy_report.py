@@ -215,7 +215,7 @@ def main():
            "The engine computes every boost, event and frame map in double precision and "
            "traverses in single precision after re-centring (docs/stability.md); there is no "
            "cheaper precision to choose. Spacetime culling (`spacetime_culling`) changes no "
-           "pixel (tested bit for bit); its time is in docs/performance.md (only scenes of 160 "
+           "pixel (tested bit for bit); its time is in docs/performance.md (only scenes of 48 "
            "or more motion groups use it; the seed's scenes have at most 3).", "",
            "## Guide", "",
            f"- **Samples** are the main knob: between 16 and 256 samples the error falls as "

@@ -23,7 +23,7 @@ enum { TILE = 16, MAX_THREADS = 256 };
 
 /* From this many motion groups on, rays find the groups they can meet through the spacetime
  * hierarchy instead of trying every group (measured in bench/bench_groups.c). */
-enum { CULLING_MIN_GROUPS = 160 };
+enum { CULLING_MIN_GROUPS = 48 };
 
 typedef struct render_job {
     rel_integrator_ctx ic;
