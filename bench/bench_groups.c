@@ -52,6 +52,27 @@ static int by_morton(const void *a, const void *b)
 /* The field: 1000 asteroids at fixed places with sizes 0.3 .. 0.8. The K groups are fleets of
  * neighbours (contiguous runs along a Morton curve through the field), each fleet moving at the
  * velocity drawn for it. */
+/* One timed render of the benchmark; returns its seconds, or a negative value on failure. */
+static double render_once(rel_scene_t scene, const rel_camera_desc *cam, rel_film *film,
+                          int culling, double *traversals)
+{
+    rel_render_desc rd;
+    rel_render_desc_default(&rd);
+    rd.width = WIDTH;
+    rd.height = HEIGHT;
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = SAMPLES;
+    rd.max_bounces = BOUNCES;
+    rd.film_transparent = 0;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.8f;
+    rd.spacetime_culling = culling;
+    rel_render_stats st;
+    if (rel_render(scene, cam, &rd, film, &st) != REL_OK)
+        return -1.0;
+    *traversals = (double)st.group_traversals / (double)st.camera_rays;
+    return st.seconds;
+}
+
 static rel_scene_t build_scene(rel_context_t ctx, int groups)
 {
     rel_scene_t scene;
@@ -149,23 +170,13 @@ int main(int argc, char **argv)
         double best[2] = {1e30, 1e30}, trav[2] = {0.0, 0.0};
         for (int rep = 0; rep <= repeats; rep++)
             for (int culling = 1; culling >= (only > 0 ? 1 : 0); culling--) {
-                rel_render_desc rd;
-                rel_render_desc_default(&rd);
-                rd.width = WIDTH;
-                rd.height = HEIGHT;
-                rd.integrator = REL_INTEGRATOR_PATH;
-                rd.samples = SAMPLES;
-                rd.max_bounces = BOUNCES;
-                rd.film_transparent = 0;
-                rd.background[0] = rd.background[1] = rd.background[2] = 0.8f;
-                rd.spacetime_culling = culling;
-                rel_render_stats st;
-                if (rel_render(scene, &cam, &rd, &film, &st) != REL_OK)
+                double tr = 0.0, sec = render_once(scene, &cam, &film, culling, &tr);
+                if (sec < 0.0)
                     return 1;
                 /* The first pass builds the groups' acceleration structures: not timed. */
-                if (rep > 0 && st.seconds < best[culling]) {
-                    best[culling] = st.seconds;
-                    trav[culling] = (double)st.group_traversals / (double)st.camera_rays;
+                if (rep > 0 && sec < best[culling]) {
+                    best[culling] = sec;
+                    trav[culling] = tr;
                 }
             }
         double per = 1e6 / ((double)WIDTH * HEIGHT * SAMPLES);
@@ -179,7 +190,32 @@ int main(int argc, char **argv)
         rel_scene_destroy(scene);
         fflush(stdout);
     }
-    printf("\nWith culling, K = %d costs %.2f times K = 1.\n", ks[NK - 1], last / base);
+    if (only == 0) {
+        printf("\nWith culling, K = %d costs %.2f times K = 1 (best of each run above).\n",
+               ks[NK - 1], last / base);
+        /* The ratio again, with the two scenes' renders alternating so that a drift in the
+         * machine's speed falls on both alike. */
+        rel_scene_t one = build_scene(ctx, 1), many = build_scene(ctx, ks[NK - 1]);
+        if (!one || !many)
+            return 1;
+        double b1 = 1e30, bk = 1e30, tr = 0.0;
+        for (int rep = 0; rep <= 2 * repeats; rep++) {
+            double s1 = render_once(one, &cam, &film, 1, &tr);
+            double sk = render_once(many, &cam, &film, 1, &tr);
+            if (s1 < 0.0 || sk < 0.0)
+                return 1;
+            if (rep > 0) {
+                b1 = s1 < b1 ? s1 : b1;
+                bk = sk < bk ? sk : bk;
+            }
+        }
+        double per = 1e6 / ((double)WIDTH * HEIGHT * SAMPLES);
+        printf("Alternating the two scenes, best of %d renders each: K = 1 %.2f us, K = %d "
+               "%.2f us per sample: %.2f times.\n",
+               2 * repeats, b1 * per, ks[NK - 1], bk * per, bk / b1);
+        rel_scene_destroy(one);
+        rel_scene_destroy(many);
+    }
     if (tsv)
         fclose(tsv);
     free(rgba);
