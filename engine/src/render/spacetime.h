@@ -93,7 +93,8 @@ void rel_st_ray_prepare(rel_st_ray *ray);
 
 /* The four child tests of a wide node (for tests): bit i of the result is set when child i can
  * be met, with its range in s_in[i], s_out[i]. `simd` 0 forces the scalar code; `is_static` uses
- * the slab test of the apparent-sphere hierarchy (zero velocities, anchors 0). */
+ * the tests of the apparent-sphere hierarchy (slabs of zero velocity at anchor 0, except in nodes
+ * of single groups, which hold the groups' moving boxes). */
 unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max,
                           int is_static, int simd, double s_in[REL_ST_LANES],
                           double s_out[REL_ST_LANES]);
