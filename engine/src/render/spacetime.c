@@ -458,11 +458,16 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     uint32_t n = scene->group_count;
     if (n == 0)
         return REL_OK;
+    /* Both hierarchies are built as binary trees, then collapsed into wide nodes. */
     item *items = malloc((size_t)n * sizeof *items);
-    st->nodes = malloc((size_t)2 * n * sizeof *st->nodes);
-    if (!items || !st->nodes) {
+    rel_st_node *nodes = malloc((size_t)2 * n * sizeof *nodes);
+    rel_st_node *seen_nodes = malloc((size_t)2 * n * sizeof *seen_nodes);
+    const rel_st_node **exact = malloc((size_t)n * sizeof *exact);
+    if (!items || !nodes || !seen_nodes || !exact) {
         free(items);
-        rel_spacetime_release(st);
+        free(nodes);
+        free(seen_nodes);
+        free(exact);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
                           "out of memory building the spacetime hierarchy");
     }
@@ -494,17 +499,10 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     for (uint32_t gi = 0; gi < n; gi++)
         for (int k = 0; k < 3; k++)
             items[gi].key[3 + k] = items[gi].u[k] * scale;
-    st->node_count = build_node(st->nodes, items, 0, 1, 0, n);
+    uint32_t node_count = build_node(nodes, items, 0, 1, 0, n);
     /* The hierarchy of apparent spheres: each group at the position the observer sees its
      * centre, standing still, widened to r / (1 - beta) and padded for rounding of the ray's
      * origin. */
-    st->seen = malloc((size_t)2 * n * sizeof *st->seen);
-    if (!st->seen) {
-        free(items);
-        rel_spacetime_release(st);
-        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
-                          "out of memory building the spacetime hierarchy");
-    }
     for (uint32_t i = 0; i < n; i++) {
         item *it = &items[i];
         const rel_boost *b = &scene->groups[it->group].frame.boost;
@@ -518,17 +516,16 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         }
         it->t_seen = 0.0;
     }
-    st->seen_count = build_node(st->seen, items, 0, 1, 0, n);
+    uint32_t seen_count = build_node(seen_nodes, items, 0, 1, 0, n);
     free(items);
-    const rel_st_node **exact = malloc((size_t)n * sizeof *exact);
-    if (exact) {
-        for (uint32_t i = 0; i < st->node_count; i++)
-            if (st->nodes[i].leaf)
-                exact[st->nodes[i].first] = &st->nodes[i];
-        st->wide = collapse_all(st->nodes, st->node_count, &st->wide_count, NULL);
-        st->wide_seen = collapse_all(st->seen, st->seen_count, &st->wide_seen_count, exact);
-        free(exact);
-    }
+    for (uint32_t i = 0; i < node_count; i++)
+        if (nodes[i].leaf)
+            exact[nodes[i].first] = &nodes[i];
+    st->wide = collapse_all(nodes, node_count, &st->wide_count, NULL);
+    st->wide_seen = collapse_all(seen_nodes, seen_count, &st->wide_seen_count, exact);
+    free(nodes);
+    free(seen_nodes);
+    free(exact);
     if (!st->wide || !st->wide_seen) {
         rel_spacetime_release(st);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
@@ -541,11 +538,8 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
 
 void rel_spacetime_release(rel_spacetime *st)
 {
-    free(st->nodes);
-    free(st->seen);
     free(st->wide);
     free(st->wide_seen);
-    st->nodes = st->seen = NULL;
     st->wide = st->wide_seen = NULL;
-    st->node_count = st->seen_count = st->wide_count = st->wide_seen_count = 0;
+    st->wide_count = st->wide_seen_count = 0;
 }

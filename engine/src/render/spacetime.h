@@ -60,20 +60,16 @@ typedef struct rel_st_ray {
 } rel_st_ray;
 
 typedef struct rel_spacetime {
-    rel_st_node *nodes;
-    uint32_t node_count;
-    rel_st_wide *wide;      /* `nodes` collapsed; wide[0] is the root */
-    rel_st_wide *wide_seen; /* `seen` collapsed */
-    uint32_t wide_count, wide_seen_count;
-    int simd;               /* the processor has AVX2: four lanes at once */
-    rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
+    rel_st_wide *wide;      /* the six-dimensional hierarchy; wide[0] is the root */
     /* For rays from the observation event itself (camera rays of a pinhole camera): every group
      * as the observer sees it. Light reaching the observer left group points x with
      * |x - c(t)| <= r at t = t0 - |x - x0|; the centre is seen at p = c(t_c), and since
      * |c(t) - p| = beta |t - t_c| <= beta |x - p|, every such x lies within r / (1 - beta) of p.
      * Nodes of the same kind with zero velocities: a plain 3D hierarchy of those spheres. */
-    rel_st_node *seen;
-    uint32_t seen_count;
+    rel_st_wide *wide_seen;
+    uint32_t wide_count, wide_seen_count;
+    int simd;               /* the processor has AVX2: four lanes at once */
+    rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
 } rel_spacetime;
 
 /* Called for each group the ray can meet, nearest range first, with the lab ray parameters

@@ -85,7 +85,7 @@ void rel_tracer_release(rel_tracer *tr)
 
 void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st)
 {
-    if (tr->classical || !st || st->node_count == 0)
+    if (tr->classical || !st || st->wide_count == 0)
         return;
     tr->culling = st;
     tr->culling_offset[0] = tr->source.origin.x.x - st->origin.x.x;
