@@ -17,6 +17,7 @@ add_library(relativistic_objects OBJECT
   src/render/lights.c
   src/render/shading.c
   src/render/spacetime.c
+  src/render/seen_grid.c
   src/render/render.c
   src/render/trace.c
   src/scene/scene.c

@@ -4,7 +4,7 @@
 #include "test.h"
 #include "render_util.h"
 #include "scene_kit.h"
-#include "render/spacetime.h"
+#include "render/seen_grid.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -217,4 +217,147 @@ REL_TEST(culling, wide_lanes_match_scalar)
     }
     fprintf(stderr, "culling: %d lanes met and %d missed, alike in both\n", met, missed);
     CHECK(met > 1000 && missed > 1000);
+}
+
+/* What the direction grid's leaf callback saw. */
+typedef struct grid_visits {
+    double *s_in, *s_out; /* per group; s_in NaN when not visited */
+} grid_visits;
+
+static double record_visit(void *user, uint32_t group, double s_in, double s_out)
+{
+    grid_visits *v = user;
+    v->s_in[group] = s_in;
+    v->s_out[group] = s_out;
+    return INFINITY;
+}
+
+/* The direction grid against brute force: for rays from the origin, every group whose apparent
+ * sphere and moving box the ray meets is visited, over a range holding the exact one. Half the
+ * rays graze a sphere just inside its edge; a few groups sit close to or around the origin. */
+REL_TEST(culling, seen_grid_is_conservative)
+{
+    enum { GROUPS = 1500, RAYS = 40000 };
+    uint64_t s = 41;
+    rel_seen_group *groups = malloc(GROUPS * sizeof *groups);
+    rel_seen_group *truth = malloc(GROUPS * sizeof *truth);
+    double *s_in = malloc(GROUPS * sizeof *s_in), *s_out = malloc(GROUPS * sizeof *s_out);
+    for (uint32_t i = 0; i < GROUPS; i++) {
+        rel_seen_group *g = &groups[i];
+        double dir[3], n2;
+        do {
+            for (int k = 0; k < 3; k++)
+                dir[k] = 2.0 * unit(&s) - 1.0;
+            n2 = dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2];
+        } while (n2 > 1.0 || n2 < 1e-6);
+        /* Mostly in one half of the sky, as in front of a camera, some close by. */
+        if (i % 3)
+            dir[2] = -fabs(dir[2]);
+        double dist = i < 4 ? 0.5 + 2.0 * unit(&s) : 5.0 + 95.0 * unit(&s);
+        g->r = i == 0 ? 3.0 : 0.2 + 2.8 * unit(&s);
+        for (int k = 0; k < 3; k++)
+            g->p[k] = dir[k] / sqrt(n2) * dist;
+        g->near = dist - g->r;
+        /* A moving box about the sphere, cutting it on some axes. */
+        g->t_anchor = -dist;
+        for (int k = 0; k < 3; k++) {
+            double u = 0.9 * (unit(&s) - 0.5), half = g->r * (0.6 + 0.6 * unit(&s));
+            double c = g->p[k] - u * g->t_anchor;
+            g->box.a_lo[k] = c + u * g->t_anchor - half;
+            g->box.a_hi[k] = c + u * g->t_anchor + half;
+            g->box.u_lo[k] = g->box.u_hi[k] = u;
+        }
+        g->group = i;
+    }
+    memcpy(truth, groups, GROUPS * sizeof *truth);
+    rel_seen_grid grid;
+    CHECK(rel_seen_grid_build(&grid, groups, GROUPS) == REL_OK);
+    CHECK(grid.n >= 16);
+    if (grid.n == 0) {
+        rel_seen_grid_release(&grid);
+        free(truth);
+        free(s_in);
+        free(s_out);
+        return;
+    }
+    int served = 0, expected = 0, visited = 0, missing = 0, narrow = 0;
+    for (int r = 0; r < RAYS; r++) {
+        rel_st_ray ray = {.t_r = 0.0, .s_min = 0.0};
+        if (r % 2) {
+            /* Just inside the edge of a sphere seen from the origin. */
+            const rel_seen_group *g = &truth[4 + r / 2 % (GROUPS - 4)];
+            double dist = g->near + g->r, axis[3], side[3], n2;
+            for (int k = 0; k < 3; k++)
+                axis[k] = g->p[k] / dist;
+            do {
+                for (int k = 0; k < 3; k++)
+                    side[k] = 2.0 * unit(&s) - 1.0;
+                double along = side[0] * axis[0] + side[1] * axis[1] + side[2] * axis[2];
+                for (int k = 0; k < 3; k++)
+                    side[k] -= along * axis[k];
+                n2 = side[0] * side[0] + side[1] * side[1] + side[2] * side[2];
+            } while (n2 < 1e-6);
+            double theta = asin(g->r / dist) * (1.0 - 1e-7);
+            for (int k = 0; k < 3; k++)
+                ray.d[k] = cos(theta) * axis[k] + sin(theta) * side[k] / sqrt(n2);
+        } else {
+            double n2;
+            do {
+                for (int k = 0; k < 3; k++)
+                    ray.d[k] = 2.0 * unit(&s) - 1.0;
+                n2 = ray.d[0] * ray.d[0] + ray.d[1] * ray.d[1] + ray.d[2] * ray.d[2];
+            } while (n2 > 1.0 || n2 < 1e-6);
+            for (int k = 0; k < 3; k++)
+                ray.d[k] /= sqrt(n2);
+        }
+        rel_st_ray_prepare(&ray);
+        for (uint32_t i = 0; i < GROUPS; i++)
+            s_in[i] = NAN;
+        grid_visits v = {s_in, s_out};
+        if (!rel_seen_grid_trace(&grid, &ray, INFINITY, record_visit, &v))
+            continue;
+        served++;
+        for (uint32_t i = 0; i < GROUPS; i++) {
+            visited += !isnan(s_in[i]);
+            /* The exact range: sphere, then box (in long double for the sphere). */
+            const rel_seen_group *g = &truth[i];
+            long double b = 0.0L, q2 = 0.0L;
+            for (int k = 0; k < 3; k++)
+                b += (long double)g->p[k] * ray.d[k];
+            for (int k = 0; k < 3; k++) {
+                long double q = g->p[k] - b * ray.d[k];
+                q2 += q * q;
+            }
+            long double disc = (long double)g->r * g->r - q2;
+            if (disc < 0.0L)
+                continue;
+            double lo = (double)(b - sqrtl(disc)), hi = (double)(b + sqrtl(disc));
+            lo = lo > 0.0 ? lo : 0.0;
+            double in, out;
+            if (!(lo <= hi) ||
+                !rel_st_box_range(&g->box, g->t_anchor, ray.x, ray.t_r, ray.d, lo, hi, &in, &out))
+                continue;
+            expected++;
+            double tol = 1e-9 * (1.0 + fabs(in) + fabs(out));
+            if (isnan(s_in[i])) {
+                missing++;
+                continue;
+            }
+            narrow += !(s_in[i] <= in + tol && s_out[i] >= out - tol);
+        }
+    }
+    fprintf(stderr, "seen grid: %d x %d cells per face, %u groups everywhere; %d of %d rays "
+            "served; %d ranges expected, %d missing, %d too narrow; %.2f groups visited per ray\n",
+            grid.n, grid.n, grid.everywhere_count, served, RAYS, expected, missing, narrow,
+            (double)visited / (served ? served : 1));
+    CHECK(served > RAYS * 9 / 10);
+    CHECK(expected > RAYS / 2);
+    CHECK(missing == 0);
+    CHECK(narrow == 0);
+    /* It culls: far fewer groups than all are tried. */
+    CHECK(visited < served * 20);
+    rel_seen_grid_release(&grid);
+    free(truth);
+    free(s_in);
+    free(s_out);
 }

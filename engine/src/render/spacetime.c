@@ -1,6 +1,7 @@
 /* The spacetime hierarchy over motion groups: one leaf per group, median splits in the
  * six-dimensional space of centres and velocities. */
 #include "spacetime.h"
+#include "seen_grid.h"
 #include "../api/context.h"
 
 #include <immintrin.h>
@@ -443,6 +444,8 @@ REL_ST_TRAVERSE(traverse_static_avx2, static_test_avx2, __attribute__((target("a
 int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
                         rel_st_leaf_fn leaf, void *user)
 {
+    if (seen && st->grid && rel_seen_grid_trace(st->grid, ray, s_max, leaf, user))
+        return 0;
     if (seen)
         return st->simd ? traverse_static_avx2(st->wide_seen, ray, s_max, leaf, user)
                         : traverse_static_scalar(st->wide_seen, ray, s_max, leaf, user);
@@ -517,16 +520,40 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         it->t_seen = 0.0;
     }
     uint32_t seen_count = build_node(seen_nodes, items, 0, 1, 0, n);
-    free(items);
     for (uint32_t i = 0; i < node_count; i++)
         if (nodes[i].leaf)
             exact[nodes[i].first] = &nodes[i];
+    /* The grid of the same spheres, each with its group's moving box. */
+    rel_seen_group *seen_groups = malloc((size_t)n * sizeof *seen_groups);
+    st->grid = calloc(1, sizeof *st->grid);
+    rel_result grid_result = REL_ERROR_OUT_OF_MEMORY;
+    if (seen_groups && st->grid) {
+        for (uint32_t i = 0; i < n; i++) {
+            const item *it = &items[i];
+            rel_seen_group *sg = &seen_groups[i];
+            const rel_st_node *leaf = exact[it->group];
+            double dist2 = 0.0;
+            for (int k = 0; k < 3; k++) {
+                sg->p[k] = it->a[k];
+                dist2 += it->a[k] * it->a[k];
+            }
+            sg->r = it->r;
+            sg->near = sqrt(dist2) - it->r;
+            sg->box = leaf->box;
+            sg->t_anchor = leaf->t_anchor;
+            sg->group = it->group;
+        }
+        grid_result = rel_seen_grid_build(st->grid, seen_groups, n);
+        seen_groups = NULL;
+    }
+    free(seen_groups);
+    free(items);
     st->wide = collapse_all(nodes, node_count, &st->wide_count, NULL);
     st->wide_seen = collapse_all(seen_nodes, seen_count, &st->wide_seen_count, exact);
     free(nodes);
     free(seen_nodes);
     free(exact);
-    if (!st->wide || !st->wide_seen) {
+    if (!st->wide || !st->wide_seen || grid_result != REL_OK) {
         rel_spacetime_release(st);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
                           "out of memory building the spacetime hierarchy");
@@ -540,6 +567,10 @@ void rel_spacetime_release(rel_spacetime *st)
 {
     free(st->wide);
     free(st->wide_seen);
+    if (st->grid)
+        rel_seen_grid_release(st->grid);
+    free(st->grid);
+    st->grid = NULL;
     st->wide = st->wide_seen = NULL;
     st->wide_count = st->wide_seen_count = 0;
 }

@@ -67,6 +67,9 @@ typedef struct rel_spacetime {
      * |c(t) - p| = beta |t - t_c| <= beta |x - p|, every such x lies within r / (1 - beta) of p.
      * Nodes of the same kind with zero velocities: a plain 3D hierarchy of those spheres. */
     rel_st_wide *wide_seen;
+    /* The same apparent spheres binned by direction (seen_grid.h): most camera rays look up a
+     * short list there instead of descending the hierarchy. */
+    struct rel_seen_grid *grid;
     uint32_t wide_count, wide_seen_count;
     int simd;               /* the processor has AVX2: four lanes at once */
     rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
