@@ -146,10 +146,26 @@ REL_TEST(culling, node_range_is_conservative)
     CHECK(inside > 50);
 }
 
-/* The four-lane node tests against the scalar range, lane by lane: the same lanes met and the
- * same ranges to rounding, for moving boxes on both sides of the lever's sign change, slopes of
- * zero, nodes of single groups, and the static slab test of the apparent-sphere hierarchy (with
- * axis-parallel rays). */
+/* A random ray for the lane tests: some parallel to an axis. */
+static void random_ray(uint64_t *s, int trial, double scale, rel_st_ray *ray)
+{
+    for (int k = 0; k < 3; k++) {
+        ray->x[k] = scale * 4.0 * (unit(s) - 0.5);
+        ray->d[k] = unit(s) - 0.5;
+    }
+    if (trial % 7 == 0)
+        ray->d[trial % 3] = 0.0;
+    double n = sqrt(ray->d[0] * ray->d[0] + ray->d[1] * ray->d[1] + ray->d[2] * ray->d[2]);
+    for (int k = 0; k < 3; k++)
+        ray->d[k] /= n;
+    ray->t_r = -scale * 10.0 * unit(s);
+    ray->s_min = unit(s) < 0.5 ? 0.0 : scale * 5.0 * unit(s);
+    rel_st_ray_prepare(ray);
+}
+
+/* The four-lane node tests of the apparent-sphere hierarchy against the scalar code, lane by
+ * lane: the same lanes met and the same ranges to rounding, for the static slab test (with
+ * axis-parallel rays) and nodes of single groups' moving boxes (with slopes of zero). */
 REL_TEST(culling, wide_lanes_match_scalar)
 {
     if (!__builtin_cpu_supports("avx2")) {
@@ -159,45 +175,29 @@ REL_TEST(culling, wide_lanes_match_scalar)
     uint64_t s = 23;
     int met = 0, missed = 0;
     for (int trial = 0; trial < 20000; trial++) {
-        int is_static = trial % 3 == 0;
+        int is_static = trial % 2 == 0;
         rel_st_wide w;
         memset(&w, 0, sizeof w);
         w.lanes = 1 + trial % 4;
-        /* A third of the moving nodes hold single groups (one velocity per lane). */
-        w.leaves = !is_static && trial % 9 == 1;
+        w.leaves = !is_static;
         rel_st_ray ray;
-        for (int k = 0; k < 3; k++) {
-            ray.x[k] = 4.0 * (unit(&s) - 0.5);
-            ray.d[k] = unit(&s) - 0.5;
-        }
-        /* Some rays run parallel to an axis, some slopes d + u vanish. */
-        if (trial % 7 == 0)
-            ray.d[trial % 3] = 0.0;
-        double n = sqrt(ray.d[0] * ray.d[0] + ray.d[1] * ray.d[1] + ray.d[2] * ray.d[2]);
-        for (int k = 0; k < 3; k++)
-            ray.d[k] /= n;
-        ray.t_r = -10.0 * unit(&s);
-        ray.s_min = unit(&s) < 0.5 ? 0.0 : 5.0 * unit(&s);
-        rel_st_ray_prepare(&ray);
+        random_ray(&s, trial, 1.0, &ray);
         for (uint32_t i = 0; i < w.lanes; i++) {
             for (int k = 0; k < 3; k++) {
                 double c = 20.0 * (unit(&s) - 0.5), hw = 3.0 * unit(&s);
                 w.a_lo[k][i] = c - hw;
                 w.a_hi[k][i] = c + hw;
-                double u = 1.2 * (unit(&s) - 0.5), du = 0.3 * unit(&s);
-                if (w.leaves)
-                    du = 0.0;
+                double u = 1.2 * (unit(&s) - 0.5);
                 if (trial % 5 == 1)
-                    u = -ray.d[k] + du; /* u_lo + d = 0 */
-                w.u_lo[k][i] = is_static ? 0.0 : u - du;
-                w.u_hi[k][i] = is_static ? 0.0 : u + du;
+                    u = -ray.d[k]; /* u + d = 0 */
+                w.u_lo[k][i] = w.u_hi[k][i] = is_static ? 0.0 : u;
             }
             w.t_anchor[i] = is_static ? 0.0 : -30.0 * unit(&s);
         }
         double s_max = unit(&s) < 0.3 ? INFINITY : 100.0 * unit(&s);
         double in_a[4], out_a[4], in_b[4], out_b[4];
-        unsigned a = rel_st_wide_test(&w, &ray, s_max, is_static, 0, in_a, out_a);
-        unsigned b = rel_st_wide_test(&w, &ray, s_max, is_static, 1, in_b, out_b);
+        unsigned a = rel_st_wide_test(&w, &ray, s_max, 0, in_a, out_a);
+        unsigned b = rel_st_wide_test(&w, &ray, s_max, 1, in_b, out_b);
         CHECK(a == b);
         if (a != b) {
             fprintf(stderr, "trial %d static %d lanes %u: scalar %x simd %x\n", trial, is_static,
@@ -216,7 +216,102 @@ REL_TEST(culling, wide_lanes_match_scalar)
         }
     }
     fprintf(stderr, "culling: %d lanes met and %d missed, alike in both\n", met, missed);
-    CHECK(met > 1000 && missed > 1000);
+    CHECK(met > 500 && missed > 1000);
+}
+
+/* The eight-lane single-precision tests of the six-dimensional hierarchy against the exact
+ * scalar range of the same stored boxes: every lane the exact range meets is met, over a range
+ * holding it, and the widening stays small. Moving boxes on both sides of the lever's sign
+ * change, nodes of single groups (whose two velocity bounds differ by rounding), slopes d + u
+ * of zero and near it, axis-parallel rays, and scenes a thousand times larger. */
+REL_TEST(culling, wide8_lanes_hold_exact)
+{
+    if (!__builtin_cpu_supports("avx2")) {
+        fprintf(stderr, "culling: no AVX2 on this processor; the scalar lanes alone are used\n");
+        return;
+    }
+    uint64_t s = 29;
+    int met = 0, missed = 0, extra = 0, lost = 0, narrow = 0, loose = 0;
+    double widest = 0.0;
+    for (int trial = 0; trial < 30000; trial++) {
+        double scale = trial % 10 == 3 ? 1000.0 : 1.0;
+        int generic = trial % 5 != 1 && trial % 5 != 2;
+        rel_st_wide8 w;
+        memset(&w, 0, sizeof w);
+        w.lanes = 1 + trial % 8;
+        w.leaves = trial % 3 == 1;
+        rel_st_ray ray;
+        random_ray(&s, trial, scale, &ray);
+        /* Far from the origin, boxes near the ray with shallow slopes: absolute errors. */
+        int far = trial % 10 == 7;
+        if (far) {
+            for (int k = 0; k < 3; k++)
+                ray.x[k] += 3000.0 * (unit(&s) - 0.5);
+            ray.t_r -= 2000.0;
+        }
+        for (uint32_t i = 0; i < w.lanes; i++) {
+            for (int k = 0; k < 3; k++) {
+                double c = scale * 20.0 * (unit(&s) - 0.5), hw = scale * 3.0 * unit(&s);
+                if (far)
+                    c += ray.x[k];
+                w.a_lo[k][i] = (float)(c - hw);
+                w.a_hi[k][i] = (float)(c + hw);
+                double u = 1.2 * (unit(&s) - 0.5), du = w.leaves ? 0.0 : 0.3 * unit(&s);
+                if (trial % 5 == 1)
+                    u = -ray.d[k] + du; /* u_lo + d = 0 */
+                else if (trial % 5 == 2)
+                    u = -ray.d[k] + du + 0.02 * (unit(&s) - 0.5); /* near the flat limit */
+                else if (far)
+                    u = -ray.d[k] + du + copysign(0.004 + 0.02 * unit(&s), unit(&s) - 0.5);
+                w.u_lo[k][i] = (float)(u - du);
+                w.u_hi[k][i] = w.leaves && unit(&s) < 0.5 ? nextafterf(w.u_lo[k][i], 1.0f)
+                                                         : (float)(u + du);
+            }
+            w.t_anchor[i] = (float)(-scale * 30.0 * unit(&s) + (far ? ray.t_r : 0.0));
+        }
+        double magnitude = 0.0, t_max = 0.0;
+        for (uint32_t i = 0; i < w.lanes; i++) {
+            for (int k = 0; k < 3; k++)
+                magnitude = fmax(magnitude, fmax(fabs(w.a_lo[k][i]), fabs(w.a_hi[k][i])));
+            t_max = fmax(t_max, fabs(w.t_anchor[i]));
+        }
+        double s_max = unit(&s) < 0.3 ? INFINITY : scale * 100.0 * unit(&s);
+        double in_a[8], out_a[8], in_b[8], out_b[8];
+        unsigned a = rel_st_wide8_test(&w, &ray, s_max, magnitude + t_max, 0, in_a, out_a);
+        unsigned b = rel_st_wide8_test(&w, &ray, s_max, magnitude + t_max, 1, in_b, out_b);
+        for (uint32_t i = 0; i < w.lanes; i++) {
+            int ea = (a >> i) & 1, eb = (b >> i) & 1;
+            if (!ea) {
+                missed++;
+                /* Slopes at the flat limit drop their constraints: not counted as loose. */
+                extra += eb && generic;
+                continue;
+            }
+            met++;
+            if (!eb) {
+                lost++;
+                continue;
+            }
+            narrow += !(in_b[i] <= in_a[i] && out_b[i] >= out_a[i]);
+            double width = fmax(in_a[i] - in_b[i], out_b[i] - out_a[i]);
+            /* Relative to the magnitudes the single-precision values carry. */
+            double size = magnitude + t_max + fabs(ray.t_r) + fabs(in_a[i]);
+            /* Beyond rounding where a slope under the flat limit lost its constraint. */
+            if (generic && !(width <= 2e-3 * size))
+                loose++;
+            else if (generic)
+                widest = fmax(widest, width / size);
+        }
+    }
+    fprintf(stderr, "culling: eight lanes: %d met exactly (%d lost, %d narrower), %d missed (%d "
+            "of them met in single precision); %d widened beyond 2e-3 of the magnitudes, the others "
+            "by %.2e at most\n", met, lost, narrow, missed, extra, loose, widest);
+    CHECK(met > 10000 && missed > 10000);
+    CHECK(lost == 0);
+    CHECK(narrow == 0);
+    /* Still a culling test: few lanes accepted that the exact range rejects. */
+    CHECK(extra < missed / 50);
+    CHECK(loose < met / 200);
 }
 
 /* What the direction grid's leaf callback saw. */

@@ -94,6 +94,7 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
     for (uint32_t i = lo; i < hi; i++)
         t += items[i].t_seen / (hi - lo);
     node->t_anchor = t;
+    node->count = hi - lo;
     node_box(items, lo, hi, t, &node->box);
     if (hi - lo == 1) {
         node->first = items[lo].group;
@@ -209,72 +210,6 @@ static unsigned wide_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, do
     return mask;
 }
 
-/* The same ranges four lanes at once: both signs of the velocity's lever are bounded without
- * branches (the early part s <= t_rel takes the velocities' opposite ends), and the products
- * with reciprocal slopes stand in for the quotients (a few ulps, inside the boxes' padding).
- * Slopes below 1e-150 in size count as zero, so that the product of two cannot underflow: such a
- * slope moves the ray across a box side only at parameters beyond 1e100. With `early` 0 the
- * caller knows that no lane has parameters before its sign change. */
-__attribute__((target("avx2"), always_inline)) static inline unsigned
-wide_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, double s_max,
-                double *s_in, double *s_out, int early)
-{
-    const __m256d tiny = _mm256_set1_pd(1e-150), ntiny = _mm256_set1_pd(-1e-150);
-    const __m256d inf = _mm256_set1_pd(INFINITY), ninf = _mm256_set1_pd(-INFINITY);
-    const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
-    const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-    __m256d s_lo = _mm256_set1_pd(ray->s_min), s_hi = _mm256_set1_pd(s_max);
-    __m256d lo_l = _mm256_max_pd(s_lo, t_rel), hi_l = s_hi; /* late: s >= t_rel */
-    __m256d lo_e = s_lo, hi_e = _mm256_min_pd(s_hi, t_rel); /* early: s <= t_rel */
-    __m256d fail_l = zero, fail_e = zero;
-    for (int k = 0; k < 3; k++) {
-        __m256d x = _mm256_set1_pd(ray->x[k]), d = _mm256_set1_pd(ray->d[k]);
-        __m256d u_lo = _mm256_load_pd(w->u_lo[k]), u_hi = _mm256_load_pd(w->u_hi[k]);
-        __m256d lo_gap = _mm256_sub_pd(_mm256_load_pd(w->a_lo[k]), x);
-        __m256d hi_gap = _mm256_sub_pd(_mm256_load_pd(w->a_hi[k]), x);
-        __m256d p_lo = _mm256_add_pd(d, u_lo), p_hi = _mm256_add_pd(d, u_hi);
-        __m256d pos_lo = _mm256_cmp_pd(p_lo, tiny, _CMP_GT_OQ);
-        __m256d neg_lo = _mm256_cmp_pd(p_lo, ntiny, _CMP_LT_OQ);
-        __m256d pos_hi = _mm256_cmp_pd(p_hi, tiny, _CMP_GT_OQ);
-        __m256d neg_hi = _mm256_cmp_pd(p_hi, ntiny, _CMP_LT_OQ);
-        __m256d flat_lo = _mm256_andnot_pd(_mm256_or_pd(pos_lo, neg_lo), all);
-        __m256d flat_hi = _mm256_andnot_pd(_mm256_or_pd(pos_hi, neg_hi), all);
-        /* One division for both reciprocals (flat slopes stand in as 1, their lanes unused). */
-        __m256d q_lo = _mm256_blendv_pd(p_lo, one, flat_lo);
-        __m256d q_hi = _mm256_blendv_pd(p_hi, one, flat_hi);
-        __m256d inv = _mm256_div_pd(one, _mm256_mul_pd(q_lo, q_hi));
-        __m256d r_lo = _mm256_mul_pd(q_hi, inv), r_hi = _mm256_mul_pd(q_lo, inv);
-        /* A constraint p s >= g (lower side: a_lo) or p s <= g (upper side: a_hi). */
-#define REL_ST_BOUND(gap, u, p, r, pos, neg, flat, lo, hi, fail, upper)                          \
-    do {                                                                                    \
-        __m256d g = _mm256_add_pd(gap, _mm256_mul_pd(u, t_rel));                            \
-        __m256d q = _mm256_mul_pd(g, r);                                                    \
-        __m256d raise = upper ? neg : pos, cut = upper ? pos : neg;                         \
-        lo = _mm256_max_pd(lo, _mm256_blendv_pd(ninf, q, raise));                           \
-        hi = _mm256_min_pd(hi, _mm256_blendv_pd(inf, q, cut));                              \
-        fail = _mm256_or_pd(fail, _mm256_and_pd(flat, _mm256_cmp_pd(g, zero,                \
-                                                upper ? _CMP_LT_OQ : _CMP_GT_OQ)));         \
-    } while (0)
-        /* Late: the upper end of the interval moves with u_hi, the lower with u_lo. */
-        REL_ST_BOUND(lo_gap, u_hi, p_hi, r_hi, pos_hi, neg_hi, flat_hi, lo_l, hi_l, fail_l, 0);
-        REL_ST_BOUND(hi_gap, u_lo, p_lo, r_lo, pos_lo, neg_lo, flat_lo, lo_l, hi_l, fail_l, 1);
-        /* Early: the other way round. */
-        if (early) {
-            REL_ST_BOUND(lo_gap, u_lo, p_lo, r_lo, pos_lo, neg_lo, flat_lo, lo_e, hi_e, fail_e,
-                         0);
-            REL_ST_BOUND(hi_gap, u_hi, p_hi, r_hi, pos_hi, neg_hi, flat_hi, lo_e, hi_e, fail_e,
-                         1);
-        }
-#undef REL_ST_BOUND
-    }
-    __m256d ok_l = _mm256_andnot_pd(fail_l, _mm256_cmp_pd(lo_l, hi_l, _CMP_LE_OQ));
-    __m256d ok_e = early ? _mm256_andnot_pd(fail_e, _mm256_cmp_pd(lo_e, hi_e, _CMP_LE_OQ)) : zero;
-    _mm256_storeu_pd(s_in, _mm256_blendv_pd(lo_l, lo_e, ok_e));
-    _mm256_storeu_pd(s_out, _mm256_blendv_pd(hi_e, hi_l, ok_l));
-    unsigned mask = (unsigned)_mm256_movemask_pd(_mm256_or_pd(ok_l, ok_e));
-    return mask & ((1u << w->lanes) - 1u);
-}
-
 /* A node whose children are single groups: each lane's interval moves with one velocity, so
  * both signs of the lever give the same constraints, and each axis is a slab for the direction
  * d + u. The three reciprocals come from one division (slopes under 1e-100 count as zero). */
@@ -314,21 +249,6 @@ leaf_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, doub
     _mm256_storeu_pd(s_out, hi);
     __m256d ok = _mm256_andnot_pd(fail, _mm256_cmp_pd(lo, hi, _CMP_LE_OQ));
     return (unsigned)_mm256_movemask_pd(ok) & ((1u << w->lanes) - 1u);
-}
-
-__attribute__((target("avx2"))) static unsigned wide_test_avx2(const rel_st_wide *w,
-                                                                const rel_st_ray *ray,
-                                                                double s_max, double *s_in,
-                                                                double *s_out)
-{
-    __m256d t_rel = _mm256_sub_pd(_mm256_set1_pd(ray->t_r), _mm256_load_pd(w->t_anchor));
-    if (w->leaves)
-        return leaf_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out);
-    /* Rays from the observer's past mostly meet a node after its anchor (the mean time its
-     * groups are seen at): the early part is then empty in every lane. */
-    if (_mm256_movemask_pd(_mm256_cmp_pd(t_rel, _mm256_set1_pd(ray->s_min), _CMP_GT_OQ)) == 0)
-        return wide_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out, 0);
-    return wide_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out, 1);
 }
 
 /* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests, except in
@@ -379,26 +299,289 @@ __attribute__((target("avx2"))) static unsigned static_test_avx2(const rel_st_wi
     return mask & ((1u << w->lanes) - 1u);
 }
 
-unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max,
-                          int is_static, int simd, double s_in[REL_ST_LANES],
-                          double s_out[REL_ST_LANES])
+unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max, int simd,
+                          double s_in[REL_ST_LANES], double s_out[REL_ST_LANES])
 {
-    if (is_static)
-        return simd ? static_test_avx2(node, ray, s_max, s_in, s_out)
-                    : static_test_scalar(node, ray, s_max, s_in, s_out);
-    return simd ? wide_test_avx2(node, ray, s_max, s_in, s_out)
-                : wide_test_scalar(node, ray, s_max, s_in, s_out);
+    return simd ? static_test_avx2(node, ray, s_max, s_in, s_out)
+                : static_test_scalar(node, ray, s_max, s_in, s_out);
 }
 
-/* The traversal, nearest first, for one kind of node test. */
-#define REL_ST_TRAVERSE(name, test, attr)                                                     \
-    attr static int name(const rel_st_wide *nodes, const rel_st_ray *ray, double best,     \
+/* Single-precision values that hold a double: rounded down or up. */
+static float float_down(double v)
+{
+    float f = (float)v;
+    return (double)f > v ? nextafterf(f, -INFINITY) : f;
+}
+
+static float float_up(double v)
+{
+    float f = (float)v;
+    return (double)f < v ? nextafterf(f, INFINITY) : f;
+}
+
+/* The largest power of eight below n, or 1: a node of n groups has children of at most this
+ * many. */
+static uint32_t child_cap(uint32_t n)
+{
+    uint32_t cap = 1;
+    while ((uint64_t)cap * 8 < n)
+        cap *= 8;
+    return cap;
+}
+
+/* Collapses the binary subtree at `bi` into eight-lane node `*count`: binary nodes of more
+ * groups than the cap are replaced by their children (median splits reach the cap within three
+ * levels, so there are at most eight). Returns its index; `magnitude` gathers the largest
+ * |coordinate| and |anchor|. */
+static uint32_t collapse8(const rel_st_node *bin, uint32_t bi, rel_st_wide8 *out,
+                          uint32_t *count, double magnitude[2])
+{
+    uint32_t index = (*count)++;
+    uint32_t child[REL_ST_LANES8], n = 1;
+    child[0] = bi;
+    uint32_t cap = child_cap(bin[bi].count);
+    for (int expanded = 1; expanded;) {
+        expanded = 0;
+        for (uint32_t i = 0; i < n && n < REL_ST_LANES8; i++) {
+            const rel_st_node *c = &bin[child[i]];
+            if (c->leaf || c->count <= cap)
+                continue;
+            child[i] = c->first;
+            child[n++] = c->first + 1;
+            expanded = 1;
+        }
+    }
+    rel_st_wide8 *w = &out[index];
+    memset(w, 0, sizeof *w);
+    w->lanes = n;
+    w->leaves = 1;
+    for (uint32_t i = 0; i < n; i++) {
+        const rel_st_node *c = &bin[child[i]];
+        w->leaves &= c->leaf;
+        /* The anchor rounded; the box moved to it and widened by its velocities. */
+        float t = (float)c->t_anchor;
+        double dt = (double)t - c->t_anchor;
+        w->t_anchor[i] = t;
+        magnitude[1] = fmax(magnitude[1], fabs((double)t));
+        for (int k = 0; k < 3; k++) {
+            double s1 = c->box.u_lo[k] * dt, s2 = c->box.u_hi[k] * dt;
+            w->a_lo[k][i] = float_down(c->box.a_lo[k] + fmin(s1, s2));
+            w->a_hi[k][i] = float_up(c->box.a_hi[k] + fmax(s1, s2));
+            w->u_lo[k][i] = float_down(c->box.u_lo[k]);
+            w->u_hi[k][i] = float_up(c->box.u_hi[k]);
+            magnitude[0] = fmax(magnitude[0], fmax(fabs((double)w->a_lo[k][i]),
+                                                   fabs((double)w->a_hi[k][i])));
+        }
+    }
+    for (uint32_t i = 0; i < n; i++) {
+        const rel_st_node *c = &bin[child[i]];
+        uint32_t ref = c->leaf ? c->first | REL_ST_LEAF
+                               : collapse8(bin, child[i], out, count, magnitude);
+        out[index].ref[i] = ref;
+    }
+    return index;
+}
+
+/* The exact ranges of the stored (single-precision) boxes, lane by lane. */
+static unsigned wide8_test_scalar(const rel_st_wide8 *w, const rel_st_ray *ray, double s_max,
+                                  double *s_in, double *s_out)
+{
+    unsigned mask = 0;
+    for (uint32_t i = 0; i < w->lanes; i++) {
+        rel_st_box b;
+        for (int k = 0; k < 3; k++) {
+            b.a_lo[k] = w->a_lo[k][i];
+            b.a_hi[k] = w->a_hi[k][i];
+            b.u_lo[k] = w->u_lo[k][i];
+            b.u_hi[k] = w->u_hi[k][i];
+        }
+        if (rel_st_box_range(&b, w->t_anchor[i], ray->x, ray->t_r, ray->d, ray->s_min, s_max,
+                             &s_in[i], &s_out[i]))
+            mask |= 1u << i;
+    }
+    return mask;
+}
+
+/* A ray for the single-precision lanes, and how far their ranges may be off.
+ *
+ * Slopes d + u under 1/256 in size drop their constraint (the range only widens), so each
+ * quotient gap / slope errs by at most 256 times the gap's error plus a relative part. The gap
+ * a - x + u (t_r - t_anchor) errs by a few units in the last place of the magnitudes involved
+ * (e_gap below, with a margin of four); the slope by under 2e-7 (rounding d and the sum), which
+ * costs 2 * 256 * 2e-7 |s| for a quotient s; the reciprocals and products a few units of 6e-8
+ * more; and a node of single groups, tested with the lower of the two velocity bounds that
+ * rounding may have split, 1.2e-7 times the lever |s - t_rel| over the slope. */
+typedef struct st_ray8 {
+    float x[3], d[3], t_r;
+    float e_abs, e_rel;   /* a range [lo, hi] is widened by e_abs + e_rel |end| at both ends */
+    double s_min;
+} st_ray8;
+
+#define REL_ST8_FLAT (1.0f / 256.0f)
+#define REL_ST8_REL_ERROR 1.5e-4f
+
+static void ray8_prepare(st_ray8 *r8, const rel_st_ray *ray, double magnitude)
+{
+    double x_max = 0.0;
+    for (int k = 0; k < 3; k++) {
+        r8->x[k] = (float)ray->x[k];
+        r8->d[k] = (float)ray->d[k];
+        x_max = fmax(x_max, fabs(ray->x[k]));
+    }
+    r8->t_r = (float)ray->t_r;
+    double e_gap = 1e-6 * (magnitude + x_max + fabs(ray->t_r) + 1.0);
+    r8->e_abs = float_up(1.1 * e_gap / REL_ST8_FLAT);
+    r8->e_rel = REL_ST8_REL_ERROR;
+    r8->s_min = ray->s_min;
+}
+
+/* A node's ranges from its lanes' bounds: widened by the error bound, met where they hold a
+ * point; as doubles. */
+__attribute__((target("avx2"), always_inline)) static inline __m256
+widen8(const st_ray8 *r, __m256 lo, __m256 hi, __m256 *wlo, __m256 *whi)
+{
+    const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+    __m256 e_abs = _mm256_set1_ps(r->e_abs), e_rel = _mm256_set1_ps(r->e_rel);
+    *wlo = _mm256_sub_ps(lo, _mm256_add_ps(e_abs, _mm256_mul_ps(e_rel, _mm256_and_ps(lo, abs_mask))));
+    *whi = _mm256_add_ps(hi, _mm256_add_ps(e_abs, _mm256_mul_ps(e_rel, _mm256_and_ps(hi, abs_mask))));
+    return _mm256_cmp_ps(*wlo, *whi, _CMP_LE_OQ);
+}
+
+__attribute__((target("avx2"), always_inline)) static inline void store8(double *out, __m256 v)
+{
+    _mm256_storeu_pd(out, _mm256_cvtps_pd(_mm256_castps256_ps128(v)));
+    _mm256_storeu_pd(out + 4, _mm256_cvtps_pd(_mm256_extractf128_ps(v, 1)));
+}
+
+/* A node of inner lanes: both signs of the velocity's lever, as in the scalar range, eight lanes
+ * at once; the early part (s <= t_rel) only when some lane has one. */
+__attribute__((target("avx2"), always_inline)) static inline unsigned
+inner_lanes8(const rel_st_wide8 *w, const st_ray8 *r, __m256 t_rel, __m256 s_lo, __m256 s_hi,
+             int early, double *s_in, double *s_out)
+{
+    const __m256 flat = _mm256_set1_ps(REL_ST8_FLAT), nflat = _mm256_set1_ps(-REL_ST8_FLAT);
+    const __m256 inf = _mm256_set1_ps(INFINITY), ninf = _mm256_set1_ps(-INFINITY);
+    const __m256 one = _mm256_set1_ps(1.0f);
+    __m256 lo_l = _mm256_max_ps(s_lo, t_rel), hi_l = s_hi; /* late: s >= t_rel */
+    __m256 lo_e = s_lo, hi_e = _mm256_min_ps(s_hi, t_rel); /* early: s <= t_rel */
+    for (int k = 0; k < 3; k++) {
+        __m256 x = _mm256_set1_ps(r->x[k]), d = _mm256_set1_ps(r->d[k]);
+        __m256 u_lo = _mm256_load_ps(w->u_lo[k]), u_hi = _mm256_load_ps(w->u_hi[k]);
+        __m256 lo_gap = _mm256_sub_ps(_mm256_load_ps(w->a_lo[k]), x);
+        __m256 hi_gap = _mm256_sub_ps(_mm256_load_ps(w->a_hi[k]), x);
+        __m256 p_lo = _mm256_add_ps(d, u_lo), p_hi = _mm256_add_ps(d, u_hi);
+        __m256 pos_lo = _mm256_cmp_ps(p_lo, flat, _CMP_GT_OQ);
+        __m256 neg_lo = _mm256_cmp_ps(p_lo, nflat, _CMP_LT_OQ);
+        __m256 pos_hi = _mm256_cmp_ps(p_hi, flat, _CMP_GT_OQ);
+        __m256 neg_hi = _mm256_cmp_ps(p_hi, nflat, _CMP_LT_OQ);
+        /* One division for both reciprocals (flat slopes stand in as 1, their lanes unused). */
+        __m256 q_lo = _mm256_blendv_ps(one, p_lo, _mm256_or_ps(pos_lo, neg_lo));
+        __m256 q_hi = _mm256_blendv_ps(one, p_hi, _mm256_or_ps(pos_hi, neg_hi));
+        __m256 inv = _mm256_div_ps(one, _mm256_mul_ps(q_lo, q_hi));
+        __m256 r_lo = _mm256_mul_ps(q_hi, inv), r_hi = _mm256_mul_ps(q_lo, inv);
+        /* A constraint p s >= g (lower side: a_lo) or p s <= g (upper side: a_hi). */
+#define REL_ST8_BOUND(gap, u, r, pos, neg, lo, hi, upper)                                     \
+    do {                                                                                    \
+        __m256 q = _mm256_mul_ps(_mm256_add_ps(gap, _mm256_mul_ps(u, t_rel)), r);            \
+        lo = _mm256_max_ps(lo, _mm256_blendv_ps(ninf, q, upper ? neg : pos));                \
+        hi = _mm256_min_ps(hi, _mm256_blendv_ps(inf, q, upper ? pos : neg));                 \
+    } while (0)
+        /* Late: the upper end of the interval moves with u_hi, the lower with u_lo. */
+        REL_ST8_BOUND(lo_gap, u_hi, r_hi, pos_hi, neg_hi, lo_l, hi_l, 0);
+        REL_ST8_BOUND(hi_gap, u_lo, r_lo, pos_lo, neg_lo, lo_l, hi_l, 1);
+        /* Early: the other way round. */
+        if (early) {
+            REL_ST8_BOUND(lo_gap, u_lo, r_lo, pos_lo, neg_lo, lo_e, hi_e, 0);
+            REL_ST8_BOUND(hi_gap, u_hi, r_hi, pos_hi, neg_hi, lo_e, hi_e, 1);
+        }
+#undef REL_ST8_BOUND
+    }
+    __m256 wlo_l, whi_l, wlo_e, whi_e;
+    __m256 ok_l = widen8(r, lo_l, hi_l, &wlo_l, &whi_l), ok_e = _mm256_setzero_ps();
+    if (early) {
+        /* Widened, the early part may reach past the late part's start: the union's ends. */
+        ok_e = widen8(r, lo_e, hi_e, &wlo_e, &whi_e);
+        wlo_l = _mm256_min_ps(_mm256_blendv_ps(inf, wlo_l, ok_l), _mm256_blendv_ps(inf, wlo_e, ok_e));
+        whi_l = _mm256_max_ps(_mm256_blendv_ps(ninf, whi_l, ok_l), _mm256_blendv_ps(ninf, whi_e, ok_e));
+    }
+    store8(s_in, wlo_l);
+    store8(s_out, whi_l);
+    return (unsigned)_mm256_movemask_ps(_mm256_or_ps(ok_l, ok_e)) & ((1u << w->lanes) - 1u);
+}
+
+/* A node whose children are single groups: each lane's interval moves with one velocity, so
+ * each axis is a slab for the direction d + u; three reciprocals from one division. */
+__attribute__((target("avx2"), always_inline)) static inline unsigned
+leaf_lanes8(const rel_st_wide8 *w, const st_ray8 *r, __m256 t_rel, __m256 s_lo, __m256 s_hi,
+            double *s_in, double *s_out)
+{
+    const __m256 flat_max = _mm256_set1_ps(REL_ST8_FLAT), one = _mm256_set1_ps(1.0f);
+    const __m256 inf = _mm256_set1_ps(INFINITY), ninf = _mm256_set1_ps(-INFINITY);
+    const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+    __m256 p[3], flat[3], lo_gap[3], hi_gap[3];
+    for (int k = 0; k < 3; k++) {
+        __m256 u = _mm256_load_ps(w->u_lo[k]), x = _mm256_set1_ps(r->x[k]);
+        __m256 ut = _mm256_sub_ps(_mm256_mul_ps(u, t_rel), x);
+        lo_gap[k] = _mm256_add_ps(_mm256_load_ps(w->a_lo[k]), ut);
+        hi_gap[k] = _mm256_add_ps(_mm256_load_ps(w->a_hi[k]), ut);
+        __m256 slope = _mm256_add_ps(_mm256_set1_ps(r->d[k]), u);
+        /* Not above the flat limit: the axis constrains nothing (NaN-free: d and u finite). */
+        flat[k] = _mm256_cmp_ps(_mm256_and_ps(slope, abs_mask), flat_max, _CMP_LE_OQ);
+        p[k] = _mm256_blendv_ps(slope, one, flat[k]);
+    }
+    __m256 p01 = _mm256_mul_ps(p[0], p[1]);
+    __m256 inv = _mm256_div_ps(one, _mm256_mul_ps(p01, p[2]));
+    __m256 inv2 = _mm256_mul_ps(inv, p[2]);
+    __m256 rcp[3] = {_mm256_mul_ps(inv2, p[1]), _mm256_mul_ps(inv2, p[0]),
+                     _mm256_mul_ps(inv, p01)};
+    __m256 lo = s_lo, hi = s_hi;
+    for (int k = 0; k < 3; k++) {
+        __m256 t1 = _mm256_mul_ps(lo_gap[k], rcp[k]), t2 = _mm256_mul_ps(hi_gap[k], rcp[k]);
+        lo = _mm256_max_ps(lo, _mm256_blendv_ps(_mm256_min_ps(t1, t2), ninf, flat[k]));
+        hi = _mm256_min_ps(hi, _mm256_blendv_ps(_mm256_max_ps(t1, t2), inf, flat[k]));
+    }
+    __m256 wlo, whi;
+    unsigned ok = (unsigned)_mm256_movemask_ps(widen8(r, lo, hi, &wlo, &whi));
+    store8(s_in, wlo);
+    store8(s_out, whi);
+    return ok & ((1u << w->lanes) - 1u);
+}
+
+__attribute__((target("avx2"))) static unsigned wide8_test_avx2(const rel_st_wide8 *w,
+                                                                 const st_ray8 *r, double s_max,
+                                                                 double *s_in, double *s_out)
+{
+    __m256 t_rel = _mm256_sub_ps(_mm256_set1_ps(r->t_r), _mm256_load_ps(w->t_anchor));
+    __m256 s_lo = _mm256_set1_ps(float_down(r->s_min)), s_hi = _mm256_set1_ps(float_up(s_max));
+    if (w->leaves)
+        return leaf_lanes8(w, r, t_rel, s_lo, s_hi, s_in, s_out);
+    /* Rays from the observer's past mostly meet a node after its anchor (the mean time its
+     * groups are seen at): the early part is then empty in every lane. */
+    if (_mm256_movemask_ps(_mm256_cmp_ps(t_rel, s_lo, _CMP_GT_OQ)) == 0)
+        return inner_lanes8(w, r, t_rel, s_lo, s_hi, 0, s_in, s_out);
+    return inner_lanes8(w, r, t_rel, s_lo, s_hi, 1, s_in, s_out);
+}
+
+unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, double s_max,
+                           double magnitude, int simd, double s_in[REL_ST_LANES8],
+                           double s_out[REL_ST_LANES8])
+{
+    if (!simd)
+        return wide8_test_scalar(node, ray, s_max, s_in, s_out);
+    st_ray8 r8;
+    ray8_prepare(&r8, ray, magnitude);
+    return wide8_test_avx2(node, &r8, s_max, s_in, s_out);
+}
+
+/* The traversal, nearest first, for one kind of node and node test. */
+#define REL_ST_TRAVERSE(name, node_t, lanes, ray_t, test, attr)                              \
+    attr static int name(const node_t *nodes, const ray_t *ray, double best,                \
                          rel_st_leaf_fn leaf, void *user)                                  \
     {                                                                                      \
         struct {                                                                           \
             uint32_t ref;                                                                  \
             double s_in, s_out;                                                            \
-        } stack[192];                                                                      \
+        } stack[256];                                                                      \
         int sp = 0;                                                                        \
         stack[sp].ref = 0;                                                                 \
         stack[sp].s_in = ray->s_min;                                                       \
@@ -412,16 +595,15 @@ unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double
                 best = leaf(user, ref & ~REL_ST_LEAF, stack[sp].s_in, stack[sp].s_out);    \
                 continue;                                                                  \
             }                                                                              \
-            if (sp + REL_ST_LANES > (int)(sizeof stack / sizeof stack[0]))                 \
+            if (sp + (lanes) > (int)(sizeof stack / sizeof stack[0]))                      \
                 return -1;                                                                 \
-            const rel_st_wide *w = &nodes[ref];                                            \
-            double s_in[REL_ST_LANES], s_out[REL_ST_LANES];                                \
+            const node_t *w = &nodes[ref];                                                 \
+            double s_in[lanes], s_out[lanes];                                              \
             unsigned mask = test(w, ray, best, s_in, s_out);                               \
             /* Lanes met, farthest first onto the stack (insertion by entry). */           \
             int base = sp;                                                                 \
-            for (int i = 0; i < REL_ST_LANES; i++) {                                       \
-                if (!(mask & (1u << i)))                                                   \
-                    continue;                                                              \
+            for (; mask; mask &= mask - 1) {                                               \
+                int i = __builtin_ctz(mask);                                               \
                 int j = sp++;                                                              \
                 while (j > base && stack[j - 1].s_in < s_in[i]) {                          \
                     stack[j] = stack[j - 1];                                               \
@@ -435,10 +617,13 @@ unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double
         return 0;                                                                          \
     }
 
-REL_ST_TRAVERSE(traverse_scalar, wide_test_scalar, )
-REL_ST_TRAVERSE(traverse_avx2, wide_test_avx2, __attribute__((target("avx2"))))
-REL_ST_TRAVERSE(traverse_static_scalar, static_test_scalar, )
-REL_ST_TRAVERSE(traverse_static_avx2, static_test_avx2, __attribute__((target("avx2"))))
+REL_ST_TRAVERSE(traverse_scalar, rel_st_wide8, REL_ST_LANES8, rel_st_ray, wide8_test_scalar, )
+REL_ST_TRAVERSE(traverse_avx2, rel_st_wide8, REL_ST_LANES8, st_ray8, wide8_test_avx2,
+                __attribute__((target("avx2"))))
+REL_ST_TRAVERSE(traverse_static_scalar, rel_st_wide, REL_ST_LANES, rel_st_ray,
+                static_test_scalar, )
+REL_ST_TRAVERSE(traverse_static_avx2, rel_st_wide, REL_ST_LANES, rel_st_ray, static_test_avx2,
+                __attribute__((target("avx2"))))
 #undef REL_ST_TRAVERSE
 
 int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
@@ -449,8 +634,11 @@ int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray
     if (seen)
         return st->simd ? traverse_static_avx2(st->wide_seen, ray, s_max, leaf, user)
                         : traverse_static_scalar(st->wide_seen, ray, s_max, leaf, user);
-    return st->simd ? traverse_avx2(st->wide, ray, s_max, leaf, user)
-                    : traverse_scalar(st->wide, ray, s_max, leaf, user);
+    if (!st->simd)
+        return traverse_scalar(st->wide, ray, s_max, leaf, user);
+    st_ray8 r8;
+    ray8_prepare(&r8, ray, st->magnitude);
+    return traverse_avx2(st->wide, &r8, s_max, leaf, user);
 }
 
 rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scene,
@@ -548,7 +736,13 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     }
     free(seen_groups);
     free(items);
-    st->wide = collapse_all(nodes, node_count, &st->wide_count, NULL);
+    /* An eight-lane node per inner binary node at most, and one for a root that is a leaf. */
+    st->wide = aligned_alloc(32, ((size_t)node_count / 2 + 1) * sizeof(rel_st_wide8));
+    if (st->wide) {
+        double magnitude[2] = {0.0, 0.0};
+        collapse8(nodes, 0, st->wide, &st->wide_count, magnitude);
+        st->magnitude = magnitude[0] + magnitude[1];
+    }
     st->wide_seen = collapse_all(seen_nodes, seen_count, &st->wide_seen_count, exact);
     free(nodes);
     free(seen_nodes);
@@ -571,6 +765,7 @@ void rel_spacetime_release(rel_spacetime *st)
         rel_seen_grid_release(st->grid);
     free(st->grid);
     st->grid = NULL;
-    st->wide = st->wide_seen = NULL;
+    st->wide = NULL;
+    st->wide_seen = NULL;
     st->wide_count = st->wide_seen_count = 0;
 }

@@ -33,11 +33,12 @@ typedef struct rel_st_node {
     double t_anchor;      /* about when rays from the observer meet the node's groups */
     uint32_t first; /* leaf: its group; inner: left child (the right one follows it) */
     uint32_t leaf;  /* 1 for a leaf */
+    uint32_t count; /* the groups below it */
 } rel_st_node;
 
-/* The hierarchies as traversed: binary nodes collapsed two levels at a time into nodes of four
- * children, each child's box and anchor stored lane by lane so that one node's four tests run
- * side by side (four doubles per vector). */
+/* The hierarchies as traversed: binary nodes collapsed into nodes of several children, each
+ * child's box and anchor stored lane by lane so that one node's tests run side by side. The
+ * apparent-sphere hierarchy has nodes of four children in double precision (four per vector). */
 enum { REL_ST_LANES = 4 };
 #define REL_ST_LEAF 0x80000000u /* in a child reference: a group, not a node */
 
@@ -52,6 +53,24 @@ typedef struct rel_st_wide {
     uint32_t leaves;            /* 1: every child is one group (u_lo == u_hi in every lane) */
 } rel_st_wide;
 
+/* The six-dimensional hierarchy has nodes of up to eight children in single precision (eight per
+ * vector): boxes rounded outwards, anchors rounded with the boxes widened for the change, so each
+ * lane holds its children. Subtrees of at most eight groups are single nodes of their groups, and
+ * a node of more than 8^k groups has children of at most 8^k, so only nodes near the root are
+ * less than full. */
+enum { REL_ST_LANES8 = 8 };
+
+typedef struct rel_st_wide8 {
+    _Alignas(32) float a_lo[3][REL_ST_LANES8];
+    float a_hi[3][REL_ST_LANES8];
+    float u_lo[3][REL_ST_LANES8];
+    float u_hi[3][REL_ST_LANES8];
+    float t_anchor[REL_ST_LANES8];
+    uint32_t ref[REL_ST_LANES8];
+    uint32_t lanes;
+    uint32_t leaves;
+} rel_st_wide8;
+
 /* One backward lab ray as the hierarchy sees it (coordinates relative to its origin event). */
 typedef struct rel_st_ray {
     double x[3], d[3];
@@ -60,7 +79,8 @@ typedef struct rel_st_ray {
 } rel_st_ray;
 
 typedef struct rel_spacetime {
-    rel_st_wide *wide;      /* the six-dimensional hierarchy; wide[0] is the root */
+    rel_st_wide8 *wide;     /* the six-dimensional hierarchy; wide[0] is the root */
+    double magnitude;       /* the largest |coordinate| and |anchor| of its boxes, summed */
     /* For rays from the observation event itself (camera rays of a pinhole camera): every group
      * as the observer sees it. Light reaching the observer left group points x with
      * |x - c(t)| <= r at t = t0 - |x - x0|; the centre is seen at p = c(t_c), and since
@@ -90,13 +110,19 @@ int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray
 /* Fills ray->inv_d from ray->d. */
 void rel_st_ray_prepare(rel_st_ray *ray);
 
-/* The four child tests of a wide node (for tests): bit i of the result is set when child i can
- * be met, with its range in s_in[i], s_out[i]. `simd` 0 forces the scalar code; `is_static` uses
- * the tests of the apparent-sphere hierarchy (slabs of zero velocity at anchor 0, except in nodes
- * of single groups, which hold the groups' moving boxes). */
-unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max,
-                          int is_static, int simd, double s_in[REL_ST_LANES],
-                          double s_out[REL_ST_LANES]);
+/* The four child tests of a node of the apparent-sphere hierarchy (for tests): bit i of the
+ * result is set when child i can be met, with its range in s_in[i], s_out[i]. `simd` 0 forces
+ * the scalar code. Slabs of zero velocity at anchor 0, except in nodes of single groups, which
+ * hold the groups' moving boxes. */
+unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max, int simd,
+                          double s_in[REL_ST_LANES], double s_out[REL_ST_LANES]);
+
+/* The eight child tests of a six-dimensional node (for tests), `magnitude` as in
+ * rel_spacetime. The scalar code (`simd` 0) gives the exact ranges of the stored boxes; the
+ * vector code in single precision gives ranges that hold them. */
+unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, double s_max,
+                           double magnitude, int simd, double s_in[REL_ST_LANES8],
+                           double s_out[REL_ST_LANES8]);
 
 /* Builds the hierarchy for a prepared scene, in lab coordinates relative to `origin`, the
  * observation event (anchors are the retarded times as seen from it). Requires the rest-frame
