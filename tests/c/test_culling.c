@@ -16,8 +16,9 @@ static double unit(uint64_t *s)
     return (double)(*s >> 11) * (1.0 / 9007199254740992.0);
 }
 
-/* `count` cubes in a field, each its own motion group; one of them a lamp. */
-static rel_scene_t swarm(rel_context_t ctx, int count, double max_speed)
+/* `count` cubes in a field, in fleets of `fleet` scattered cubes sharing a velocity (each fleet
+ * a motion group); one of them a lamp. */
+static rel_scene_t swarm(rel_context_t ctx, int count, int fleet, double max_speed)
 {
     rel_scene_t scene;
     rel_scene_create(ctx, &scene);
@@ -27,32 +28,38 @@ static rel_scene_t swarm(rel_context_t ctx, int count, double max_speed)
     rel_scene_add_material(scene, &a, &rock);
     rel_scene_add_material(scene, &l, &lamp);
     uint64_t s = 5;
+    double v[3] = {0.0, 0.0, 0.0};
     for (int i = 0; i < count; i++) {
         double c[3] = {30.0 * (unit(&s) - 0.5), 20.0 * (unit(&s) - 0.5), -8.0 - 30.0 * unit(&s)};
         rel_mesh_desc m;
         scene_kit_checkered_cube(&m, c, 0.4 + 0.6 * unit(&s), 1, i == 0 ? lamp : rock,
                                  i == 0 ? lamp : rock);
         m.name = "Rock";
-        double v[3], n2;
-        do {
+        if (i % fleet == 0) {
+            double n2;
+            do {
+                for (int k = 0; k < 3; k++)
+                    v[k] = 2.0 * unit(&s) - 1.0;
+                n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+            } while (n2 > 1.0 || n2 < 1e-6);
+            double speed = max_speed * unit(&s) / sqrt(n2);
             for (int k = 0; k < 3; k++)
-                v[k] = 2.0 * unit(&s) - 1.0;
-            n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-        } while (n2 > 1.0 || n2 < 1e-6);
-        double speed = max_speed * unit(&s) / sqrt(n2);
+                v[k] *= speed;
+        }
         for (int k = 0; k < 3; k++)
-            m.velocity[k] = v[k] * speed;
+            m.velocity[k] = v[k];
         rel_scene_add_mesh(scene, &m, NULL);
         scene_kit_mesh_free(&m);
     }
     return scene;
 }
 
-static void check_identical(rel_test_state *ts, rel_integrator integrator, double camera_speed)
+static void check_identical(rel_test_state *ts, rel_integrator integrator, double camera_speed,
+                            int fleet)
 {
     rel_context_t ctx;
     rel_context_create(NULL, NULL, &ctx);
-    rel_scene_t scene = swarm(ctx, 300, 0.9);
+    rel_scene_t scene = swarm(ctx, 300, fleet, 0.9);
     rel_camera_desc cam;
     test_camera_desc(&cam, 0.8);
     cam.velocity[0] = camera_speed;
@@ -91,12 +98,19 @@ static void check_identical(rel_test_state *ts, rel_integrator integrator, doubl
 
 REL_TEST(culling, albedo_identical)
 {
-    check_identical(ts, REL_INTEGRATOR_ALBEDO, 0.0);
+    check_identical(ts, REL_INTEGRATOR_ALBEDO, 0.0, 1);
 }
 
 REL_TEST(culling, path_identical_moving_camera)
 {
-    check_identical(ts, REL_INTEGRATOR_PATH, 0.6);
+    check_identical(ts, REL_INTEGRATOR_PATH, 0.6, 1);
+}
+
+/* Fleets of five scattered cubes per motion group: the hierarchy holds every mesh, and a group
+ * is traced once per ray whichever of its meshes is met first. */
+REL_TEST(culling, path_identical_fleets)
+{
+    check_identical(ts, REL_INTEGRATOR_PATH, 0.3, 5);
 }
 
 /* The node test against brute force: for random boxes and rays, every parameter s at which
@@ -334,11 +348,11 @@ REL_TEST(culling, seen_grid_is_conservative)
 {
     enum { GROUPS = 1500, RAYS = 40000 };
     uint64_t s = 41;
-    rel_seen_group *groups = malloc(GROUPS * sizeof *groups);
-    rel_seen_group *truth = malloc(GROUPS * sizeof *truth);
+    rel_seen_item *groups = malloc(GROUPS * sizeof *groups);
+    rel_seen_item *truth = malloc(GROUPS * sizeof *truth);
     double *s_in = malloc(GROUPS * sizeof *s_in), *s_out = malloc(GROUPS * sizeof *s_out);
     for (uint32_t i = 0; i < GROUPS; i++) {
-        rel_seen_group *g = &groups[i];
+        rel_seen_item *g = &groups[i];
         double dir[3], n2;
         do {
             for (int k = 0; k < 3; k++)
@@ -380,7 +394,7 @@ REL_TEST(culling, seen_grid_is_conservative)
         rel_st_ray ray = {.t_r = 0.0, .s_min = 0.0};
         if (r % 2) {
             /* Just inside the edge of a sphere seen from the origin. */
-            const rel_seen_group *g = &truth[4 + r / 2 % (GROUPS - 4)];
+            const rel_seen_item *g = &truth[4 + r / 2 % (GROUPS - 4)];
             double dist = g->near + g->r, axis[3], side[3], n2;
             for (int k = 0; k < 3; k++)
                 axis[k] = g->p[k] / dist;
@@ -415,7 +429,7 @@ REL_TEST(culling, seen_grid_is_conservative)
         for (uint32_t i = 0; i < GROUPS; i++) {
             visited += !isnan(s_in[i]);
             /* The exact range: sphere, then box (in long double for the sphere). */
-            const rel_seen_group *g = &truth[i];
+            const rel_seen_item *g = &truth[i];
             long double b = 0.0L, q2 = 0.0L;
             for (int k = 0; k < 3; k++)
                 b += (long double)g->p[k] * ray.d[k];

@@ -21,9 +21,10 @@
 
 enum { TILE = 16, MAX_THREADS = 256 };
 
-/* From this many motion groups on, rays find the groups they can meet through the spacetime
- * hierarchy instead of trying every group (measured in bench/bench_groups.c). */
-enum { CULLING_MIN_GROUPS = 48 };
+/* From this many motion groups on, rays find the meshes they can meet through the spacetime
+ * hierarchy instead of trying every group (bench/bench_groups.c, 1000 meshes: 3 groups 0.43
+ * against 0.39 us per sample trying every group, 10 groups 0.48 against 0.75). */
+enum { CULLING_MIN_GROUPS = 8 };
 
 typedef struct render_job {
     rel_integrator_ctx ic;

@@ -5,13 +5,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Cells listing more groups than this send their rays to the hierarchy; more groups than
- * EVERYWHERE_MAX with wide cones, or more than PAIRS_PER_GROUP cells per group on average,
- * leave the grid unbuilt. A list entry costs about one sphere test, a hierarchy descent through
- * 1000 groups about twenty four-lane node tests. */
-enum { CELL_MAX = 32, EVERYWHERE_MAX = 8, PAIRS_PER_GROUP = 256 };
+/* Cells listing more items than this send their rays to the hierarchy; more items than
+ * EVERYWHERE_MAX with wide cones, or more than PAIRS_PER_ITEM cells per item on average, leave
+ * the grid unbuilt. A list entry costs about one sphere test, a hierarchy descent through 1000
+ * items about twenty four-lane node tests. */
+enum { CELL_MAX = 32, EVERYWHERE_MAX = 8, PAIRS_PER_ITEM = 256 };
 /* Cones wider than this (radians), and spheres around the observer, are not binned: every ray
- * tries the group. */
+ * tries the item. */
 #define WIDE_CONE 1.0
 /* Rounding margin of the cone tests (their operands are unit vectors). */
 #define CONE_MARGIN 1e-9
@@ -46,7 +46,7 @@ static void face_dir(int face, double u, double v, double out[3])
         out[k] = w[k] * inv;
 }
 
-/* Whether a group's cone (unit axis a, half-angle with cosine ct and sine st) overlaps cell
+/* Whether an item's cone (unit axis a, half-angle with cosine ct and sine st) overlaps cell
  * (face, i, j), whose directions lie within the angle rho (cosine cr, sine sr) of its centre's:
  * the direction through (u, v) moves by at most |d(u, v)|, so no corner is farther than half
  * the cell's diagonal in (u, v). */
@@ -61,9 +61,9 @@ static int cell_overlaps(uint32_t n, int face, uint32_t i, uint32_t j, const dou
     return ac >= ct * cr - st * sr - CONE_MARGIN;
 }
 
-/* The cells each group's cone overlaps, as (cell, group) pairs. */
+/* The cells each item's cone overlaps, as (cell, item) pairs. */
 typedef struct pair_list {
-    uint64_t *pairs; /* cell << 32 | group index */
+    uint64_t *pairs; /* cell << 32 | item index */
     size_t count, cap;
 } pair_list;
 
@@ -124,7 +124,7 @@ static int bin_cone(uint32_t n, const double a[3], double theta, uint32_t index,
 
 static int by_near(const void *x, const void *y)
 {
-    double a = ((const rel_seen_group *)x)->near, b = ((const rel_seen_group *)y)->near;
+    double a = ((const rel_seen_item *)x)->near, b = ((const rel_seen_item *)y)->near;
     return a < b ? -1 : a > b;
 }
 
@@ -140,23 +140,23 @@ void rel_seen_grid_release(rel_seen_grid *g)
     free(g->list);
     free(g->overflow);
     free(g->everywhere);
-    free(g->groups);
+    free(g->items);
     memset(g, 0, sizeof *g);
 }
 
-rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_group *groups, uint32_t count)
+rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_item *items, uint32_t count)
 {
     memset(g, 0, sizeof *g);
-    g->groups = groups;
-    g->group_count = count;
+    g->items = items;
+    g->item_count = count;
     if (count == 0)
         return REL_OK;
     /* Nearest first: a stable binning keeps every cell's list in this order. */
-    qsort(groups, count, sizeof *groups, by_near);
+    qsort(items, count, sizeof *items, by_near);
     double scale = 0.0;
     for (uint32_t i = 0; i < count; i++)
         for (int k = 0; k < 3; k++)
-            scale = fmax(scale, fabs(groups[i].p[k]) + groups[i].r);
+            scale = fmax(scale, fabs(items[i].p[k]) + items[i].r);
     /* Camera rays start at the origin up to the rounding of the camera's frame map. */
     g->origin_tol = 1e-9 * (1.0 + scale);
     double *theta = malloc((size_t)count * sizeof *theta);
@@ -168,14 +168,14 @@ rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_group *groups, uint32_
         return REL_ERROR_OUT_OF_MEMORY;
     }
     for (uint32_t i = 0; i < count; i++) {
-        const rel_seen_group *sg = &groups[i];
+        const rel_seen_item *sg = &items[i];
         double dist = sqrt(sg->p[0] * sg->p[0] + sg->p[1] * sg->p[1] + sg->p[2] * sg->p[2]);
         double r = sg->r + g->origin_tol;
         theta[i] = dist > r ? asin(r / dist) : INFINITY;
         sorted[i] = theta[i];
     }
     /* Cells a few times narrower than the typical cone: lists near the depth complexity of the
-     * view, a few dozen cells per group. */
+     * view, a few dozen cells per item. */
     qsort(sorted, count, sizeof *sorted, by_double);
     double median = sorted[count / 2];
     free(sorted);
@@ -187,20 +187,20 @@ rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_group *groups, uint32_
     for (uint32_t i = 0; i < count; i++) {
         if (theta[i] >= WIDE_CONE) {
             if (g->everywhere_count == EVERYWHERE_MAX) {
-                g->n = 0; /* too many groups close to the observer: the hierarchy serves */
+                g->n = 0; /* too many items close to the observer: the hierarchy serves */
                 goto out;
             }
             g->everywhere[g->everywhere_count++] = i;
             continue;
         }
-        const rel_seen_group *sg = &groups[i];
+        const rel_seen_item *sg = &items[i];
         double inv = 1.0 / sqrt(sg->p[0] * sg->p[0] + sg->p[1] * sg->p[1] + sg->p[2] * sg->p[2]);
         double a[3] = {sg->p[0] * inv, sg->p[1] * inv, sg->p[2] * inv};
         if (bin_cone(g->n, a, theta[i], i, &pl)) {
             result = REL_ERROR_OUT_OF_MEMORY;
             goto out;
         }
-        if (pl.count > (size_t)PAIRS_PER_GROUP * count + 65536) {
+        if (pl.count > (size_t)PAIRS_PER_ITEM * count + 65536) {
             g->n = 0; /* cones too wide for the cells: the hierarchy serves */
             goto out;
         }
@@ -212,7 +212,7 @@ rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_group *groups, uint32_
         result = REL_ERROR_OUT_OF_MEMORY;
         goto out;
     }
-    /* A counting sort by cell, stable (pairs come nearest group first). */
+    /* A counting sort by cell, stable (pairs come nearest item first). */
     for (size_t p = 0; p < pl.count; p++)
         g->first[(pl.pairs[p] >> 32) + 1]++;
     for (uint32_t c = 0; c < cells; c++)
@@ -248,7 +248,7 @@ out:
     return result;
 }
 
-/* Tries the listed groups until the next starts beyond the nearest hit so far. */
+/* Tries the listed items until the next starts beyond the nearest hit so far. */
 static inline double try_list(const rel_seen_grid *g, const uint32_t *list, uint32_t count,
                               const rel_st_ray *ray, double len, double best,
                               rel_st_leaf_fn leaf, void *user)
@@ -256,7 +256,7 @@ static inline double try_list(const rel_seen_grid *g, const uint32_t *list, uint
     const double *x = ray->x, *d = ray->d;
     double len2 = len * len;
     for (uint32_t e = 0; e < count; e++) {
-        const rel_seen_group *sg = &g->groups[list[e]];
+        const rel_seen_item *sg = &g->items[list[e]];
         if (sg->near - g->origin_tol > best * len)
             break;
         /* The ray's parameters inside the apparent sphere, from its closest approach. */

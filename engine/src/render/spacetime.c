@@ -1,5 +1,5 @@
-/* The spacetime hierarchy over motion groups: one leaf per group, median splits in the
- * six-dimensional space of centres and velocities. */
+/* The spacetime hierarchy over the meshes of motion groups: one leaf per mesh, median splits
+ * in the six-dimensional space of centres and velocities. */
 #include "spacetime.h"
 #include "seen_grid.h"
 #include "../api/context.h"
@@ -19,7 +19,8 @@ typedef struct item {
     double r;         /* the padded radius */
     double t_seen;    /* the retarded time: light from the centre then reaches the observer */
     double key[6];    /* where the observer sees it, and the velocity scaled to a length */
-    uint32_t group;
+    uint32_t group;   /* its motion group */
+    uint32_t id;      /* the item's index: a group's mesh */
 } item;
 
 /* The lab time, relative to the observer's, at which light from the centre's worldline
@@ -89,7 +90,7 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
                            uint32_t lo, uint32_t hi)
 {
     rel_st_node *node = &nodes[index];
-    /* Anchored at the mean time its groups are seen at. */
+    /* Anchored at the mean time its meshes are seen at. */
     double t = 0.0;
     for (uint32_t i = lo; i < hi; i++)
         t += items[i].t_seen / (hi - lo);
@@ -98,6 +99,7 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
     node_box(items, lo, hi, t, &node->box);
     if (hi - lo == 1) {
         node->first = items[lo].group;
+        node->item = items[lo].id;
         node->leaf = 1;
         return next;
     }
@@ -125,8 +127,8 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
 
 /* Collapses binary node `bi` and the next level below it into wide node `*count` (children
  * that are leaves stay leaves); returns its index. `out` holds room for every inner node. With
- * `exact` (each group's leaf in the six-dimensional hierarchy), a node whose children are all
- * groups takes their moving boxes instead of the apparent spheres: a bound for every ray, and
+ * `exact` (each mesh's leaf in the six-dimensional hierarchy), a node whose children are all
+ * meshes takes their moving boxes instead of the apparent spheres: a bound for every ray, and
  * tighter. */
 static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, uint32_t *count,
                          const rel_st_node *const *exact)
@@ -154,7 +156,7 @@ static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, 
     if (exact && !w->leaves)
         exact = NULL;
     for (uint32_t i = 0; i < n; i++) {
-        const rel_st_node *c = exact ? exact[bin[child[i]].first] : &bin[child[i]];
+        const rel_st_node *c = exact ? exact[bin[child[i]].item] : &bin[child[i]];
         for (int k = 0; k < 3; k++) {
             w->a_lo[k][i] = c->box.a_lo[k];
             w->a_hi[k][i] = c->box.a_hi[k];
@@ -210,7 +212,7 @@ static unsigned wide_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, do
     return mask;
 }
 
-/* A node whose children are single groups: each lane's interval moves with one velocity, so
+/* A node whose children are single meshes: each lane's interval moves with one velocity, so
  * both signs of the lever give the same constraints, and each axis is a slab for the direction
  * d + u. The three reciprocals come from one division (slopes under 1e-100 count as zero). */
 __attribute__((target("avx2"))) static inline unsigned
@@ -252,7 +254,7 @@ leaf_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, doub
 }
 
 /* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests, except in
- * nodes of groups' moving boxes. */
+ * nodes of meshes' moving boxes. */
 static unsigned static_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, double s_max,
                                    double *s_in, double *s_out)
 {
@@ -319,7 +321,7 @@ static float float_up(double v)
     return (double)f < v ? nextafterf(f, INFINITY) : f;
 }
 
-/* The largest power of eight below n, or 1: a node of n groups has children of at most this
+/* The largest power of eight below n, or 1: a node of n meshes has children of at most this
  * many. */
 static uint32_t child_cap(uint32_t n)
 {
@@ -330,7 +332,7 @@ static uint32_t child_cap(uint32_t n)
 }
 
 /* Collapses the binary subtree at `bi` into eight-lane node `*count`: binary nodes of more
- * groups than the cap are replaced by their children (median splits reach the cap within three
+ * meshes than the cap are replaced by their children (median splits reach the cap within three
  * levels, so there are at most eight). Returns its index; `magnitude` gathers the largest
  * |coordinate| and |anchor|. */
 static uint32_t collapse8(const rel_st_node *bin, uint32_t bi, rel_st_wide8 *out,
@@ -409,7 +411,7 @@ static unsigned wide8_test_scalar(const rel_st_wide8 *w, const rel_st_ray *ray, 
  * a - x + u (t_r - t_anchor) errs by a few units in the last place of the magnitudes involved
  * (e_gap below, with a margin of four); the slope by under 2e-7 (rounding d and the sum), which
  * costs 2 * 256 * 2e-7 |s| for a quotient s; the reciprocals and products a few units of 6e-8
- * more; and a node of single groups, tested with the lower of the two velocity bounds that
+ * more; and a node of single meshes, tested with the lower of the two velocity bounds that
  * rounding may have split, 1.2e-7 times the lever |s - t_rel| over the slope. */
 typedef struct st_ray8 {
     float x[3], d[3], t_r;
@@ -442,8 +444,10 @@ widen8(const st_ray8 *r, __m256 lo, __m256 hi, __m256 *wlo, __m256 *whi)
 {
     const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
     __m256 e_abs = _mm256_set1_ps(r->e_abs), e_rel = _mm256_set1_ps(r->e_rel);
-    *wlo = _mm256_sub_ps(lo, _mm256_add_ps(e_abs, _mm256_mul_ps(e_rel, _mm256_and_ps(lo, abs_mask))));
-    *whi = _mm256_add_ps(hi, _mm256_add_ps(e_abs, _mm256_mul_ps(e_rel, _mm256_and_ps(hi, abs_mask))));
+    __m256 e_lo = _mm256_add_ps(e_abs, _mm256_mul_ps(e_rel, _mm256_and_ps(lo, abs_mask)));
+    __m256 e_hi = _mm256_add_ps(e_abs, _mm256_mul_ps(e_rel, _mm256_and_ps(hi, abs_mask)));
+    *wlo = _mm256_sub_ps(lo, e_lo);
+    *whi = _mm256_add_ps(hi, e_hi);
     return _mm256_cmp_ps(*wlo, *whi, _CMP_LE_OQ);
 }
 
@@ -501,15 +505,17 @@ inner_lanes8(const rel_st_wide8 *w, const st_ray8 *r, __m256 t_rel, __m256 s_lo,
     if (early) {
         /* Widened, the early part may reach past the late part's start: the union's ends. */
         ok_e = widen8(r, lo_e, hi_e, &wlo_e, &whi_e);
-        wlo_l = _mm256_min_ps(_mm256_blendv_ps(inf, wlo_l, ok_l), _mm256_blendv_ps(inf, wlo_e, ok_e));
-        whi_l = _mm256_max_ps(_mm256_blendv_ps(ninf, whi_l, ok_l), _mm256_blendv_ps(ninf, whi_e, ok_e));
+        wlo_l = _mm256_min_ps(_mm256_blendv_ps(inf, wlo_l, ok_l),
+                              _mm256_blendv_ps(inf, wlo_e, ok_e));
+        whi_l = _mm256_max_ps(_mm256_blendv_ps(ninf, whi_l, ok_l),
+                              _mm256_blendv_ps(ninf, whi_e, ok_e));
     }
     store8(s_in, wlo_l);
     store8(s_out, whi_l);
     return (unsigned)_mm256_movemask_ps(_mm256_or_ps(ok_l, ok_e)) & ((1u << w->lanes) - 1u);
 }
 
-/* A node whose children are single groups: each lane's interval moves with one velocity, so
+/* A node whose children are single meshes: each lane's interval moves with one velocity, so
  * each axis is a slab for the direction d + u; three reciprocals from one division. */
 __attribute__((target("avx2"), always_inline)) static inline unsigned
 leaf_lanes8(const rel_st_wide8 *w, const st_ray8 *r, __m256 t_rel, __m256 s_lo, __m256 s_hi,
@@ -556,7 +562,7 @@ __attribute__((target("avx2"))) static unsigned wide8_test_avx2(const rel_st_wid
     if (w->leaves)
         return leaf_lanes8(w, r, t_rel, s_lo, s_hi, s_in, s_out);
     /* Rays from the observer's past mostly meet a node after its anchor (the mean time its
-     * groups are seen at): the early part is then empty in every lane. */
+     * meshes are seen at): the early part is then empty in every lane. */
     if (_mm256_movemask_ps(_mm256_cmp_ps(t_rel, s_lo, _CMP_GT_OQ)) == 0)
         return inner_lanes8(w, r, t_rel, s_lo, s_hi, 0, s_in, s_out);
     return inner_lanes8(w, r, t_rel, s_lo, s_hi, 1, s_in, s_out);
@@ -574,7 +580,7 @@ unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, doub
 }
 
 /* The traversal, nearest first, for one kind of node and node test. */
-#define REL_ST_TRAVERSE(name, node_t, lanes, ray_t, test, attr)                              \
+#define REL_ST_TRAVERSE(name, node_t, width, ray_t, test, attr)                              \
     attr static int name(const node_t *nodes, const ray_t *ray, double best,                \
                          rel_st_leaf_fn leaf, void *user)                                  \
     {                                                                                      \
@@ -595,10 +601,10 @@ unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, doub
                 best = leaf(user, ref & ~REL_ST_LEAF, stack[sp].s_in, stack[sp].s_out);    \
                 continue;                                                                  \
             }                                                                              \
-            if (sp + (lanes) > (int)(sizeof stack / sizeof stack[0]))                      \
+            if (sp + (width) > (int)(sizeof stack / sizeof stack[0]))                      \
                 return -1;                                                                 \
             const node_t *w = &nodes[ref];                                                 \
-            double s_in[lanes], s_out[lanes];                                              \
+            double s_in[width], s_out[width];                                              \
             unsigned mask = test(w, ray, best, s_in, s_out);                               \
             /* Lanes met, farthest first onto the stack (insertion by entry). */           \
             int base = sp;                                                                 \
@@ -646,7 +652,10 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
 {
     memset(st, 0, sizeof *st);
     st->origin = origin;
-    uint32_t n = scene->group_count;
+    /* One item per mesh: a group of scattered objects is met only near one of them. */
+    uint32_t n = 0;
+    for (uint32_t gi = 0; gi < scene->group_count; gi++)
+        n += scene->groups[gi].mesh_count;
     if (n == 0)
         return REL_OK;
     /* Both hierarchies are built as binary trees, then collapsed into wide nodes. */
@@ -663,35 +672,40 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
                           "out of memory building the spacetime hierarchy");
     }
     double spread = 0.0;
-    for (uint32_t gi = 0; gi < n; gi++) {
+    uint32_t count = 0;
+    for (uint32_t gi = 0; gi < scene->group_count; gi++) {
         const rel_group *g = &scene->groups[gi];
-        rel_event centre = {g->rest.centre, 0.0};
-        rel_event e = rel_frame_to_lab(&g->frame, centre);
         const rel_boost *b = &g->frame.boost;
-        /* The centre at the origin's lab time, relative to the origin. */
-        rel_vec3 a = rel_v3_madd(rel_v3_sub(e.x, origin.x), b->u, origin.t - e.t);
-        item *it = &items[gi];
-        it->group = gi;
-        it->r = g->rest.radius;
-        it->t_seen = retarded_time(a, b->u, b->one_minus_beta * (1.0 + b->beta));
-        rel_vec3 seen = rel_v3_madd(a, b->u, it->t_seen);
-        double pa[3] = {a.x, a.y, a.z}, pu[3] = {b->u.x, b->u.y, b->u.z};
-        double ps[3] = {seen.x, seen.y, seen.z};
-        for (int k = 0; k < 3; k++) {
-            it->a[k] = pa[k];
-            it->u[k] = pu[k];
-            it->key[k] = ps[k];
+        for (uint32_t mi = 0; mi < g->mesh_count; mi++) {
+            const double *sphere = g->rest.mesh_spheres[mi];
+            rel_event centre = {rel_v3(sphere[0], sphere[1], sphere[2]), 0.0};
+            rel_event e = rel_frame_to_lab(&g->frame, centre);
+            /* The centre at the origin's lab time, relative to the origin. */
+            rel_vec3 a = rel_v3_madd(rel_v3_sub(e.x, origin.x), b->u, origin.t - e.t);
+            item *it = &items[count];
+            it->group = gi;
+            it->id = count++;
+            it->r = sphere[3];
+            it->t_seen = retarded_time(a, b->u, b->one_minus_beta * (1.0 + b->beta));
+            rel_vec3 seen = rel_v3_madd(a, b->u, it->t_seen);
+            double pa[3] = {a.x, a.y, a.z}, pu[3] = {b->u.x, b->u.y, b->u.z};
+            double ps[3] = {seen.x, seen.y, seen.z};
+            for (int k = 0; k < 3; k++) {
+                it->a[k] = pa[k];
+                it->u[k] = pu[k];
+                it->key[k] = ps[k];
+            }
+            spread += it->t_seen * it->t_seen;
         }
-        spread += it->t_seen * it->t_seen;
     }
     /* Velocities become lengths over a fraction of the time light takes to cross the scene:
-     * what a velocity difference moves groups apart by between the rays of one path. */
+     * what a velocity difference moves meshes apart by between the rays of one path. */
     double scale = REL_ST_VELOCITY_SCALE * sqrt(spread / n) + 1e-9;
-    for (uint32_t gi = 0; gi < n; gi++)
+    for (uint32_t i = 0; i < n; i++)
         for (int k = 0; k < 3; k++)
-            items[gi].key[3 + k] = items[gi].u[k] * scale;
+            items[i].key[3 + k] = items[i].u[k] * scale;
     uint32_t node_count = build_node(nodes, items, 0, 1, 0, n);
-    /* The hierarchy of apparent spheres: each group at the position the observer sees its
+    /* The hierarchy of apparent spheres: each mesh at the position the observer sees its
      * centre, standing still, widened to r / (1 - beta) and padded for rounding of the ray's
      * origin. */
     for (uint32_t i = 0; i < n; i++) {
@@ -710,16 +724,16 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     uint32_t seen_count = build_node(seen_nodes, items, 0, 1, 0, n);
     for (uint32_t i = 0; i < node_count; i++)
         if (nodes[i].leaf)
-            exact[nodes[i].first] = &nodes[i];
-    /* The grid of the same spheres, each with its group's moving box. */
-    rel_seen_group *seen_groups = malloc((size_t)n * sizeof *seen_groups);
+            exact[nodes[i].item] = &nodes[i];
+    /* The grid of the same spheres, each with its mesh's moving box. */
+    rel_seen_item *seen_items = malloc((size_t)n * sizeof *seen_items);
     st->grid = calloc(1, sizeof *st->grid);
     rel_result grid_result = REL_ERROR_OUT_OF_MEMORY;
-    if (seen_groups && st->grid) {
+    if (seen_items && st->grid) {
         for (uint32_t i = 0; i < n; i++) {
             const item *it = &items[i];
-            rel_seen_group *sg = &seen_groups[i];
-            const rel_st_node *leaf = exact[it->group];
+            rel_seen_item *sg = &seen_items[i];
+            const rel_st_node *leaf = exact[it->id];
             double dist2 = 0.0;
             for (int k = 0; k < 3; k++) {
                 sg->p[k] = it->a[k];
@@ -731,10 +745,10 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
             sg->t_anchor = leaf->t_anchor;
             sg->group = it->group;
         }
-        grid_result = rel_seen_grid_build(st->grid, seen_groups, n);
-        seen_groups = NULL;
+        grid_result = rel_seen_grid_build(st->grid, seen_items, n);
+        seen_items = NULL;
     }
-    free(seen_groups);
+    free(seen_items);
     free(items);
     /* An eight-lane node per inner binary node at most, and one for a root that is a leaf. */
     st->wide = aligned_alloc(32, ((size_t)node_count / 2 + 1) * sizeof(rel_st_wide8));

@@ -1,23 +1,25 @@
-/* Spacetime culling: a bounding volume hierarchy over the motion groups by where they are and
- * how they move.
+/* Spacetime culling: a bounding volume hierarchy over the meshes of the motion groups by where
+ * they are and how they move.
  *
- * A group's geometry lies, in its rest frame, inside a sphere of radius r about a centre whose
- * lab worldline is a + u t (a: the centre at the lab time t = 0 of the hierarchy's origin event).
- * At every lab time all of the group lies within r of its centre, since Lorentz contraction only
- * shrinks the sphere. A backward ray of the lab, events (x + s d, t_r - s), meets the group only
+ * A mesh lies, in its group's rest frame, inside a sphere of radius r about a centre whose lab
+ * worldline is a + u t (a: the centre at the lab time t = 0 of the hierarchy's origin event).
+ * At every lab time all of the mesh lies within r of its centre, since Lorentz contraction only
+ * shrinks the sphere. A backward ray of the lab, events (x + s d, t_r - s), meets the mesh only
  * where
  *     a = x + s d + u (s - t_r) + e,   |e| <= r,
- * so a group is a point (a, u) of a six-dimensional space (a widened by r), and a node of the
+ * so a mesh is a point (a, u) of a six-dimensional space (a widened by r), and a node of the
  * hierarchy is a box [a_lo, a_hi] x [u_lo, u_hi]. On each axis the condition is that the
  * interval of x + s d + u (s - t_r) over the node's velocities meets [a_lo, a_hi]: two linear
  * inequalities in s on each side of s = t_r. Their intersection over three axes is the range of
- * ray parameters at which the ray can meet anything in the node, exact for a single group and
- * conservative for a node; no time window or horizon is needed, and every group is one leaf.
+ * ray parameters at which the ray can meet anything in the node, exact for a single mesh and
+ * conservative for a node; no time window or horizon is needed, and every mesh is one leaf.
+ * Meshes rather than groups are the items, so that a group of scattered objects (a fleet) costs
+ * a ray only when it passes near one of them.
  *
- * A node is anchored at its own lab time: its box holds its groups' centres at the time light
+ * A node is anchored at its own lab time: its box holds its meshes' centres at the time light
  * from them left for the observer (their retarded time), so that for rays from near the observer
- * the velocity's lever (the ray's time minus the anchor) is small and the box is tight. Groups are
- * split by where the observer sees them and by velocity. */
+ * the velocity's lever (the ray's time minus the anchor) is small and the box is tight. Meshes
+ * are split by where the observer sees them and by velocity. */
 #ifndef REL_RENDER_SPACETIME_H
 #define REL_RENDER_SPACETIME_H
 
@@ -30,17 +32,18 @@ typedef struct rel_st_box {
 
 typedef struct rel_st_node {
     rel_st_box box;       /* centres at lab time t_anchor */
-    double t_anchor;      /* about when rays from the observer meet the node's groups */
-    uint32_t first; /* leaf: its group; inner: left child (the right one follows it) */
+    double t_anchor;      /* about when rays from the observer meet the node's meshes */
+    uint32_t first; /* leaf: its mesh's group; inner: left child (the right one follows it) */
     uint32_t leaf;  /* 1 for a leaf */
-    uint32_t count; /* the groups below it */
+    uint32_t count; /* the items below it */
+    uint32_t item;  /* leaf: its item (one mesh of the group) */
 } rel_st_node;
 
 /* The hierarchies as traversed: binary nodes collapsed into nodes of several children, each
  * child's box and anchor stored lane by lane so that one node's tests run side by side. The
  * apparent-sphere hierarchy has nodes of four children in double precision (four per vector). */
 enum { REL_ST_LANES = 4 };
-#define REL_ST_LEAF 0x80000000u /* in a child reference: a group, not a node */
+#define REL_ST_LEAF 0x80000000u /* in a child reference: a mesh (its group), not a node */
 
 typedef struct rel_st_wide {
     _Alignas(32) double a_lo[3][REL_ST_LANES];
@@ -48,15 +51,15 @@ typedef struct rel_st_wide {
     double u_lo[3][REL_ST_LANES];
     double u_hi[3][REL_ST_LANES];
     double t_anchor[REL_ST_LANES];
-    uint32_t ref[REL_ST_LANES]; /* a wide node's index, or a group | REL_ST_LEAF */
+    uint32_t ref[REL_ST_LANES]; /* a wide node's index, or a mesh's group | REL_ST_LEAF */
     uint32_t lanes;             /* children 0 .. lanes - 1 are used */
-    uint32_t leaves;            /* 1: every child is one group (u_lo == u_hi in every lane) */
+    uint32_t leaves;            /* 1: every child is one mesh (u_lo == u_hi in every lane) */
 } rel_st_wide;
 
 /* The six-dimensional hierarchy has nodes of up to eight children in single precision (eight per
  * vector): boxes rounded outwards, anchors rounded with the boxes widened for the change, so each
- * lane holds its children. Subtrees of at most eight groups are single nodes of their groups, and
- * a node of more than 8^k groups has children of at most 8^k, so only nodes near the root are
+ * lane holds its children. Subtrees of at most eight meshes are single nodes of their meshes, and
+ * a node of more than 8^k meshes has children of at most 8^k, so only nodes near the root are
  * less than full. */
 enum { REL_ST_LANES8 = 8 };
 
@@ -81,8 +84,8 @@ typedef struct rel_st_ray {
 typedef struct rel_spacetime {
     rel_st_wide8 *wide;     /* the six-dimensional hierarchy; wide[0] is the root */
     double magnitude;       /* the largest |coordinate| and |anchor| of its boxes, summed */
-    /* For rays from the observation event itself (camera rays of a pinhole camera): every group
-     * as the observer sees it. Light reaching the observer left group points x with
+    /* For rays from the observation event itself (camera rays of a pinhole camera): every mesh
+     * as the observer sees it. Light reaching the observer left mesh points x with
      * |x - c(t)| <= r at t = t0 - |x - x0|; the centre is seen at p = c(t_c), and since
      * |c(t) - p| = beta |t - t_c| <= beta |x - p|, every such x lies within r / (1 - beta) of p.
      * Nodes of the same kind with zero velocities: a plain 3D hierarchy of those spheres. */
@@ -91,18 +94,19 @@ typedef struct rel_spacetime {
      * short list there instead of descending the hierarchy. */
     struct rel_seen_grid *grid;
     uint32_t wide_count, wide_seen_count;
-    int simd;               /* the processor has AVX2: four lanes at once */
+    int simd;               /* the processor has AVX2: lanes at once */
     rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
 } rel_spacetime;
 
-/* Called for each group the ray can meet, nearest range first, with the lab ray parameters
- * [s_in, s_out] at which it can; returns the lab parameter of the nearest hit found so far
- * (the traversal's far limit from then on). */
+/* Called for each mesh the ray can meet, nearest range first, with its group and the lab ray
+ * parameters [s_in, s_out] at which it can (a group of several meshes may be called more than
+ * once); returns the lab parameter of the nearest hit found so far (the traversal's far limit
+ * from then on). */
 typedef double (*rel_st_leaf_fn)(void *user, uint32_t group, double s_in, double s_out);
 
-/* Visits the groups the ray can meet within [ray->s_min, s_max], nearest first; `seen` selects
+/* Visits the meshes the ray can meet within [ray->s_min, s_max], nearest first; `seen` selects
  * the hierarchy of apparent spheres (rays from the origin event only). Returns 0, or -1 when
- * the hierarchy is deeper than the traversal stack holds (no group visited: the caller tries
+ * the hierarchy is deeper than the traversal stack holds (no mesh visited: the caller tries
  * every group). */
 int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
                         rel_st_leaf_fn leaf, void *user);
@@ -112,8 +116,8 @@ void rel_st_ray_prepare(rel_st_ray *ray);
 
 /* The four child tests of a node of the apparent-sphere hierarchy (for tests): bit i of the
  * result is set when child i can be met, with its range in s_in[i], s_out[i]. `simd` 0 forces
- * the scalar code. Slabs of zero velocity at anchor 0, except in nodes of single groups, which
- * hold the groups' moving boxes. */
+ * the scalar code. Slabs of zero velocity at anchor 0, except in nodes of single meshes, which
+ * hold the meshes' moving boxes. */
 unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max, int simd,
                           double s_in[REL_ST_LANES], double s_out[REL_ST_LANES]);
 

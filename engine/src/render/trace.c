@@ -188,19 +188,35 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     hit->stretch = stretch;
 }
 
+enum { TRACED_MAX = 16 };
+
 typedef struct culled_state {
     const rel_tracer *tr;
     trace_state *ts;
     double to_lab;
+    uint32_t traced[TRACED_MAX]; /* groups of several meshes already traced over the whole ray */
+    uint32_t traced_count;
 } culled_state;
 
-/* A group the hierarchy found: intersected over the lab parameters its leaf allows, padded so
- * that rounding never loses a hit at the range's ends. */
+/* A mesh the hierarchy found. A group of one mesh is intersected over the lab parameters its
+ * leaf allows, padded so that rounding never loses a hit at the range's ends. A group of
+ * several is intersected once, over the whole ray, when the first of its meshes is met (its
+ * other meshes may be met again in the hierarchy). */
 static double trace_leaf(void *user, uint32_t group, double s_in, double s_out)
 {
     culled_state *cs = user;
-    double pad = 1e-9 * (1.0 + fabs(s_in) + fabs(s_out));
-    trace_group(cs->tr, group, cs->ts, (s_in - pad) / cs->to_lab, (s_out + pad) / cs->to_lab);
+    const rel_tracer *tr = cs->tr;
+    if (tr->scene->groups[group].mesh_count == 1) {
+        double pad = 1e-9 * (1.0 + fabs(s_in) + fabs(s_out));
+        trace_group(tr, group, cs->ts, (s_in - pad) / cs->to_lab, (s_out + pad) / cs->to_lab);
+        return cs->ts->best * cs->to_lab;
+    }
+    for (uint32_t i = 0; i < cs->traced_count; i++)
+        if (cs->traced[i] == group)
+            return cs->ts->best * cs->to_lab;
+    if (cs->traced_count < TRACED_MAX)
+        cs->traced[cs->traced_count++] = group;
+    trace_group(tr, group, cs->ts, cs->ts->ray->s_min, cs->ts->best);
     return cs->ts->best * cs->to_lab;
 }
 
@@ -215,7 +231,7 @@ static void trace_culled(const rel_tracer *tr, trace_state *ts)
         .t_r = ts->lab.t + off[3],
     };
     /* Lab parameters are source parameters times the stretch to the lab. */
-    culled_state cs = {tr, ts, ts->stretch_lab};
+    culled_state cs = {tr, ts, ts->stretch_lab, {0}, 0};
     ray.s_min = ts->ray->s_min * cs.to_lab;
     rel_st_ray_prepare(&ray);
     if (rel_spacetime_trace(tr->culling, tr->from_observer, &ray, ts->best * cs.to_lab,

@@ -47,6 +47,8 @@ static void geometry_release(rel_group_geometry *g)
 {
     rel_bvh_destroy(g->bvh);
     g->bvh = NULL;
+    free(g->mesh_spheres);
+    g->mesh_spheres = NULL;
 }
 
 static void groups_release(rel_scene_t scene)
@@ -419,24 +421,44 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     char err[256];
     rel_vec3 lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX), hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
     size_t max_vertices = 0;
+    out->mesh_spheres = malloc(g->mesh_count * sizeof *out->mesh_spheres);
+    if (!out->mesh_spheres)
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building a motion group");
     for (uint32_t k = 0; k < g->mesh_count; k++) {
         const rel_mesh *m = &scene->meshes[g->meshes[k]];
         rel_vec3 a = anchor_in_group(g, m, classical);
         if (m->vertex_count > max_vertices)
             max_vertices = m->vertex_count;
+        rel_vec3 m_lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX);
+        rel_vec3 m_hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
         for (size_t i = 0; i < m->vertex_count; i++) {
             rel_vec3 v = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
-            lo = rel_v3(fmin(lo.x, v.x), fmin(lo.y, v.y), fmin(lo.z, v.z));
-            hi = rel_v3(fmax(hi.x, v.x), fmax(hi.y, v.y), fmax(hi.z, v.z));
+            m_lo = rel_v3(fmin(m_lo.x, v.x), fmin(m_lo.y, v.y), fmin(m_lo.z, v.z));
+            m_hi = rel_v3(fmax(m_hi.x, v.x), fmax(m_hi.y, v.y), fmax(m_hi.z, v.z));
         }
+        if (m->vertex_count == 0)
+            m_lo = m_hi = a;
+        rel_vec3 c = rel_v3_scale(rel_v3_add(m_lo, m_hi), 0.5);
+        double *sphere = out->mesh_spheres[k];
+        sphere[0] = c.x;
+        sphere[1] = c.y;
+        sphere[2] = c.z;
+        sphere[3] = 0.5 * rel_v3_length(rel_v3_sub(m_hi, m_lo));
+        lo = rel_v3(fmin(lo.x, m_lo.x), fmin(lo.y, m_lo.y), fmin(lo.z, m_lo.z));
+        hi = rel_v3(fmax(hi.x, m_hi.x), fmax(hi.y, m_hi.y), fmax(hi.z, m_hi.z));
     }
     out->centre = rel_v3_scale(rel_v3_add(lo, hi), 0.5);
     out->radius = 0.5 * rel_v3_length(rel_v3_sub(hi, lo));
     float *buf = malloc(max_vertices * 3 * sizeof(float));
-    if (!buf)
+    if (!buf) {
+        free(out->mesh_spheres);
+        out->mesh_spheres = NULL;
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building a motion group");
+    }
     if (rel_bvh_create(ctx->bvh_device, &out->bvh, err, sizeof err)) {
         free(buf);
+        free(out->mesh_spheres);
+        out->mesh_spheres = NULL;
         return rel_report(ctx, REL_ERROR_BACKEND, "%s", err);
     }
     double max_dev = 0.0;
@@ -465,6 +487,10 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     /* Pad the sphere by the largest single-precision rounding of any vertex, and a little more
      * for the rounding of the sphere test itself, so that no stored triangle pokes out. */
     out->radius += 2.0 * max_dev * sqrt(3.0) + out->radius * 1e-9 + 1e-30;
+    for (uint32_t k = 0; k < g->mesh_count; k++) {
+        double *sphere = out->mesh_spheres[k];
+        sphere[3] += 2.0 * max_dev * sqrt(3.0) + sphere[3] * 1e-9 + 1e-30;
+    }
     if (rel_bvh_commit(out->bvh, err, sizeof err)) {
         geometry_release(out);
         return rel_report(ctx, REL_ERROR_BACKEND, "%s", err);

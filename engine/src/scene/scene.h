@@ -59,6 +59,7 @@ typedef struct rel_group_geometry {
     rel_bvh *bvh;        /* set i of the bvh is the group's i-th mesh */
     rel_vec3 centre;     /* centre of the bounding sphere, in the group's coordinates */
     double radius;       /* bounding-sphere radius, padded to cover single-precision rounding */
+    double (*mesh_spheres)[4]; /* per mesh of the group: centre and radius padded alike */
 } rel_group_geometry;
 
 typedef struct rel_group {
