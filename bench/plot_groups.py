@@ -15,7 +15,7 @@ def main():
     culled = [float(r[1]) for r in rows]
     linear = [float(r[2]) for r in rows]
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
-    ax.loglog(k, culled, "o-", label="spacetime culling (on from 48 groups)")
+    ax.loglog(k, culled, "o-", label="spacetime culling (on from 8 groups)")
     ax.loglog(k, linear, "s--", label="every ray tries every group")
     ax.axhline(3.0 * culled[0], color="grey", lw=0.8, ls=":",
                label="target: 3x the time with one group")
