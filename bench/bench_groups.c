@@ -3,7 +3,8 @@
  * at its own velocity (up to 0.5c): K motion groups. Path traced under a lit sky,
  * with spacetime culling and without. Prints Markdown rows; with a second argument, also a
  * tab-separated file for the plot; with a third, only that K and only with culling (for
- * profiling).
+ * profiling). Without it, also the ratio of K = 1000 to K = 1 with the renders alternating, and
+ * the classical snapshot (light delay off) of K = 1000.
  * Usage: bench_groups [repeats] [data.tsv | -] [K] */
 #include "relativistic.h"
 #include "scene_kit.h"
@@ -54,10 +55,11 @@ static int by_morton(const void *a, const void *b)
  * velocity drawn for it. */
 /* One timed render of the benchmark; returns its seconds, or a negative value on failure. */
 static double render_once(rel_scene_t scene, const rel_camera_desc *cam, rel_film *film,
-                          int culling, double *traversals)
+                          int culling, int light_delay, double *traversals)
 {
     rel_render_desc rd;
     rel_render_desc_default(&rd);
+    rd.light_delay = light_delay;
     rd.width = WIDTH;
     rd.height = HEIGHT;
     rd.integrator = REL_INTEGRATOR_PATH;
@@ -170,7 +172,7 @@ int main(int argc, char **argv)
         double best[2] = {1e30, 1e30}, trav[2] = {0.0, 0.0};
         for (int rep = 0; rep <= repeats; rep++)
             for (int culling = 1; culling >= (only > 0 ? 1 : 0); culling--) {
-                double tr = 0.0, sec = render_once(scene, &cam, &film, culling, &tr);
+                double tr = 0.0, sec = render_once(scene, &cam, &film, culling, 1, &tr);
                 if (sec < 0.0)
                     return 1;
                 /* The first pass builds the groups' acceleration structures: not timed. */
@@ -200,8 +202,8 @@ int main(int argc, char **argv)
             return 1;
         double b1 = 1e30, bk = 1e30, tr = 0.0;
         for (int rep = 0; rep <= 2 * repeats; rep++) {
-            double s1 = render_once(one, &cam, &film, 1, &tr);
-            double sk = render_once(many, &cam, &film, 1, &tr);
+            double s1 = render_once(one, &cam, &film, 1, 1, &tr);
+            double sk = render_once(many, &cam, &film, 1, 1, &tr);
             if (s1 < 0.0 || sk < 0.0)
                 return 1;
             if (rep > 0) {
@@ -213,6 +215,22 @@ int main(int argc, char **argv)
         printf("Alternating the two scenes, best of %d renders each: K = 1 %.2f us, K = %d "
                "%.2f us per sample: %.2f times.\n",
                2 * repeats, b1 * per, ks[NK - 1], bk * per, bk / b1);
+        /* The classical snapshot (light delay off) of the same 1000 groups. */
+        double snap[2] = {1e30, 1e30}, snap_tr[2] = {0.0, 0.0};
+        /* Trying every group is slow and steady: one timed render of it. */
+        for (int rep = 0; rep <= repeats; rep++)
+            for (int culling = 1; culling >= (rep > 1 ? 1 : 0); culling--) {
+                double t = 0.0, sec = render_once(many, &cam, &film, culling, 0, &t);
+                if (sec < 0.0)
+                    return 1;
+                if (rep > 0 && sec < snap[culling]) {
+                    snap[culling] = sec;
+                    snap_tr[culling] = t;
+                }
+            }
+        printf("Light delay off (the classical snapshot), K = %d: %.2f us per sample with culling "
+               "(%.2f traversals per ray), %.2f trying every group (%.2f).\n",
+               ks[NK - 1], snap[1] * per, snap_tr[1], snap[0] * per, snap_tr[0]);
         rel_scene_destroy(one);
         rel_scene_destroy(many);
     }

@@ -55,7 +55,7 @@ static rel_scene_t swarm(rel_context_t ctx, int count, int fleet, double max_spe
 }
 
 static void check_identical(rel_test_state *ts, rel_integrator integrator, double camera_speed,
-                            int fleet)
+                            int fleet, int light_delay)
 {
     rel_context_t ctx;
     rel_context_create(NULL, NULL, &ctx);
@@ -71,6 +71,7 @@ static void check_identical(rel_test_state *ts, rel_integrator integrator, doubl
     rd.max_bounces = 3;
     rd.film_transparent = 0;
     rd.background[0] = rd.background[1] = rd.background[2] = 0.3f;
+    rd.light_delay = light_delay;
     test_film a, b;
     test_film_alloc(&a, 64, 48);
     test_film_alloc(&b, 64, 48);
@@ -98,19 +99,26 @@ static void check_identical(rel_test_state *ts, rel_integrator integrator, doubl
 
 REL_TEST(culling, albedo_identical)
 {
-    check_identical(ts, REL_INTEGRATOR_ALBEDO, 0.0, 1);
+    check_identical(ts, REL_INTEGRATOR_ALBEDO, 0.0, 1, 1);
 }
 
 REL_TEST(culling, path_identical_moving_camera)
 {
-    check_identical(ts, REL_INTEGRATOR_PATH, 0.6, 1);
+    check_identical(ts, REL_INTEGRATOR_PATH, 0.6, 1, 1);
 }
 
 /* Fleets of five scattered cubes per motion group: the hierarchy holds every mesh, and a group
  * is traced once per ray whichever of its meshes is met first. */
 REL_TEST(culling, path_identical_fleets)
 {
-    check_identical(ts, REL_INTEGRATOR_PATH, 0.3, 5);
+    check_identical(ts, REL_INTEGRATOR_PATH, 0.3, 5, 1);
+}
+
+/* The classical snapshot (light delay off) through the hierarchy of the meshes where it has them,
+ * from a moving camera, with fleets of three. */
+REL_TEST(culling, classical_identical)
+{
+    check_identical(ts, REL_INTEGRATOR_PATH, 0.5, 3, 0);
 }
 
 /* The node test against brute force: for random boxes and rays, every parameter s at which

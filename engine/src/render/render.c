@@ -350,12 +350,19 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     if (r != REL_OK)
         return r;
     job.ic.tracer.delay_times = delay_times;
-    if (desc->spacetime_culling && desc->light_delay &&
-        scene->group_count >= CULLING_MIN_GROUPS) {
-        /* Built around the observation event: the lab event of the camera at t0. */
+    if (desc->spacetime_culling && scene->group_count >= CULLING_MIN_GROUPS) {
+        /* Built around the observation event: the lab event of the camera at t0 (in the
+         * classical snapshot, its Galilean lab event). */
+        const rel_frame *cam = &job.ic.camera.frame;
         rel_event eye = {{0.0, 0.0, 0.0}, job.ic.camera.tau};
-        rel_event observer = rel_frame_to_lab(&job.ic.camera.frame, eye);
-        r = rel_spacetime_build(&job.ic.culling, scene, observer);
+        rel_event observer = rel_frame_to_lab(cam, eye);
+        if (!desc->light_delay) {
+            /* The snapshot's camera rays start at the observation time itself (shading.c). */
+            eye.t = job.ic.camera.observation_time - cam->origin.t;
+            observer.x = rel_v3_madd(cam->origin.x, cam->boost.u, eye.t);
+            observer.t = eye.t + cam->origin.t;
+        }
+        r = rel_spacetime_build(&job.ic.culling, scene, observer, !desc->light_delay);
         if (r != REL_OK) {
             rel_tracer_release(&job.ic.tracer);
             return r;

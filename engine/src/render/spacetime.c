@@ -635,6 +635,7 @@ REL_ST_TRAVERSE(traverse_static_avx2, rel_st_wide, REL_ST_LANES, rel_st_ray, sta
 int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
                         rel_st_leaf_fn leaf, void *user)
 {
+    seen |= st->classical;
     if (seen && st->grid && rel_seen_grid_trace(st->grid, ray, s_max, leaf, user))
         return 0;
     if (seen)
@@ -648,10 +649,11 @@ int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray
 }
 
 rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scene,
-                               rel_event origin)
+                               rel_event origin, int classical)
 {
     memset(st, 0, sizeof *st);
     st->origin = origin;
+    st->classical = classical;
     /* One item per mesh: a group of scattered objects is met only near one of them. */
     uint32_t n = 0;
     for (uint32_t gi = 0; gi < scene->group_count; gi++)
@@ -677,18 +679,33 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         const rel_group *g = &scene->groups[gi];
         const rel_boost *b = &g->frame.boost;
         for (uint32_t mi = 0; mi < g->mesh_count; mi++) {
-            const double *sphere = g->rest.mesh_spheres[mi];
-            rel_event centre = {rel_v3(sphere[0], sphere[1], sphere[2]), 0.0};
-            rel_event e = rel_frame_to_lab(&g->frame, centre);
-            /* The centre at the origin's lab time, relative to the origin. */
-            rel_vec3 a = rel_v3_madd(rel_v3_sub(e.x, origin.x), b->u, origin.t - e.t);
             item *it = &items[count];
             it->group = gi;
             it->id = count++;
-            it->r = sphere[3];
-            it->t_seen = retarded_time(a, b->u, b->one_minus_beta * (1.0 + b->beta));
-            rel_vec3 seen = rel_v3_madd(a, b->u, it->t_seen);
-            double pa[3] = {a.x, a.y, a.z}, pu[3] = {b->u.x, b->u.y, b->u.z};
+            rel_vec3 a, u = b->u;
+            if (classical) {
+                /* Where the snapshot has the mesh at the origin's time (a point c of the
+                 * group's Galilean coordinates is at c + o + u (t - t_o) in the lab), standing
+                 * still: light is instantaneous. */
+                const double *sphere = g->classical.mesh_spheres[mi];
+                rel_vec3 c = rel_v3(sphere[0], sphere[1], sphere[2]);
+                a = rel_v3_sub(rel_v3_madd(rel_v3_add(c, g->frame.origin.x), b->u,
+                                           origin.t - g->frame.origin.t),
+                               origin.x);
+                u = rel_v3(0.0, 0.0, 0.0);
+                it->r = sphere[3];
+                it->t_seen = 0.0;
+            } else {
+                const double *sphere = g->rest.mesh_spheres[mi];
+                rel_event centre = {rel_v3(sphere[0], sphere[1], sphere[2]), 0.0};
+                rel_event e = rel_frame_to_lab(&g->frame, centre);
+                /* The centre at the origin's lab time, relative to the origin. */
+                a = rel_v3_madd(rel_v3_sub(e.x, origin.x), b->u, origin.t - e.t);
+                it->r = sphere[3];
+                it->t_seen = retarded_time(a, b->u, b->one_minus_beta * (1.0 + b->beta));
+            }
+            rel_vec3 seen = rel_v3_madd(a, u, it->t_seen);
+            double pa[3] = {a.x, a.y, a.z}, pu[3] = {u.x, u.y, u.z};
             double ps[3] = {seen.x, seen.y, seen.z};
             for (int k = 0; k < 3; k++) {
                 it->a[k] = pa[k];
@@ -714,7 +731,8 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         double seen[3];
         for (int k = 0; k < 3; k++)
             seen[k] = it->a[k] + it->u[k] * it->t_seen;
-        it->r = it->r / b->one_minus_beta + 1e-6 * (1.0 + fabs(it->t_seen));
+        double one_minus_beta = classical ? 1.0 : b->one_minus_beta;
+        it->r = it->r / one_minus_beta + 1e-6 * (1.0 + fabs(it->t_seen));
         for (int k = 0; k < 3; k++) {
             it->a[k] = it->key[k] = seen[k];
             it->u[k] = it->key[3 + k] = 0.0;

@@ -95,6 +95,7 @@ typedef struct rel_spacetime {
     struct rel_seen_grid *grid;
     uint32_t wide_count, wide_seen_count;
     int simd;               /* the processor has AVX2: lanes at once */
+    int classical;          /* built for the classical snapshot: every mesh stands still */
     rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
 } rel_spacetime;
 
@@ -130,9 +131,12 @@ unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, doub
 
 /* Builds the hierarchy for a prepared scene, in lab coordinates relative to `origin`, the
  * observation event (anchors are the retarded times as seen from it). Requires the rest-frame
- * geometry. */
+ * geometry; with `classical`, the classical geometry instead, for the classical snapshot
+ * (light delay off): every ray then lives at the origin's lab time, each mesh stands where the
+ * snapshot has it at that time, and the apparent spheres are the meshes' spheres, which serve
+ * every ray. */
 rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scene,
-                               rel_event origin);
+                               rel_event origin, int classical);
 void rel_spacetime_release(rel_spacetime *st);
 
 /* The range of s within [s_lo, s_hi] where, on every axis, the interval of

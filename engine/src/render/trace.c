@@ -85,7 +85,7 @@ void rel_tracer_release(rel_tracer *tr)
 
 void rel_tracer_use_culling(rel_tracer *tr, const rel_spacetime *st)
 {
-    if (tr->classical || !st || st->wide_count == 0)
+    if (!st || st->wide_count == 0 || st->classical != tr->classical)
         return;
     tr->culling = st;
     tr->culling_offset[0] = tr->source.origin.x.x - st->origin.x.x;
@@ -230,6 +230,21 @@ static void trace_culled(const rel_tracer *tr, trace_state *ts)
         .d = {ts->d_lab.x, ts->d_lab.y, ts->d_lab.z},
         .t_r = ts->lab.t + off[3],
     };
+    if (tr->classical) {
+        /* The snapshot's Galilean lab: the source point x is at x + o + u t at lab time
+         * t + t_o, which must be the hierarchy's (every ray of a snapshot shares it). */
+        rel_vec3 u = tr->source.boost.u;
+        double t = ts->ray->origin.t;
+        ray.x[0] += u.x * t;
+        ray.x[1] += u.y * t;
+        ray.x[2] += u.z * t;
+        if (!(fabs(ray.t_r) <= 1e-9 * (1.0 + fabs(t) + fabs(tr->culling->origin.t)))) {
+            for (uint32_t gi = 0; gi < tr->group_count; gi++)
+                trace_group(tr, gi, ts, ts->ray->s_min, ts->best);
+            return;
+        }
+        ray.t_r = 0.0;
+    }
     /* Lab parameters are source parameters times the stretch to the lab. */
     culled_state cs = {tr, ts, ts->stretch_lab, {0}, 0};
     ray.s_min = ts->ray->s_min * cs.to_lab;
