@@ -478,3 +478,88 @@ REL_TEST(culling, seen_grid_is_conservative)
     free(s_in);
     free(s_out);
 }
+
+/* The ranges a traversal visited, per group (the union over its meshes). */
+typedef struct visit_log {
+    double *s_in, *s_out; /* NaN s_in: not visited */
+    int visits;
+} visit_log;
+
+static double log_visit(void *user, uint32_t group, double s_in, double s_out)
+{
+    visit_log *v = user;
+    if (isnan(v->s_in[group]) || s_in < v->s_in[group])
+        v->s_in[group] = s_in;
+    if (isnan(v->s_out[group]) || s_out > v->s_out[group])
+        v->s_out[group] = s_out;
+    v->visits++;
+    return INFINITY;
+}
+
+/* The scalar traversal (processors without AVX2) against the vector one on the hierarchies of a
+ * real scene: with no hit to stop them, both visit every mesh their node tests let through. The
+ * scalar ranges are exact for the stored boxes, so every group it visits the vector traversal
+ * visits too, over a range holding the scalar one (to rounding, in the double-precision lanes of
+ * the apparent spheres), and the vector one visits few more. Rays of both hierarchies, some from
+ * the observation event. */
+REL_TEST(culling, scalar_traversal_agrees)
+{
+    if (!__builtin_cpu_supports("avx2")) {
+        fprintf(stderr, "culling: no AVX2 on this processor; the scalar traversal alone is used\n");
+        return;
+    }
+    rel_context_t ctx;
+    rel_context_create(NULL, NULL, &ctx);
+    rel_scene_t scene = swarm(ctx, 400, 2, 0.9);
+    CHECK(rel_scene_prepare(scene) == REL_OK);
+    rel_event origin = {{0.3, -0.2, 0.5}, 3.0};
+    rel_spacetime st;
+    CHECK(rel_spacetime_build(&st, scene, origin, 0) == REL_OK);
+    uint32_t n = scene->group_count;
+    double *buf = malloc(4 * n * sizeof *buf);
+    visit_log a = {buf, buf + n, 0}, b = {buf + 2 * n, buf + 3 * n, 0};
+    uint64_t s = 77;
+    int missing = 0, narrower = 0, visits_a = 0, visits_b = 0, rays = 0;
+    for (int r = 0; r < 4000; r++) {
+        int seen = r % 2;
+        rel_st_ray ray;
+        random_ray(&s, r, 1.0, &ray);
+        if (seen && r % 4 == 1)
+            ray.x[0] = ray.x[1] = ray.x[2] = 0.0; /* from the observer: the grid serves */
+        ray.t_r = seen ? 0.0 : -20.0 * unit(&s);
+        ray.s_min = 0.0;
+        for (uint32_t i = 0; i < 4 * n; i++)
+            buf[i] = NAN;
+        a.visits = b.visits = 0;
+        st.simd = 0;
+        CHECK(rel_spacetime_trace(&st, seen, &ray, INFINITY, log_visit, &a) == 0);
+        st.simd = 1;
+        CHECK(rel_spacetime_trace(&st, seen, &ray, INFINITY, log_visit, &b) == 0);
+        rays++;
+        for (uint32_t g = 0; g < n; g++) {
+            if (isnan(a.s_in[g]))
+                continue;
+            visits_a++;
+            if (isnan(b.s_in[g])) {
+                missing++;
+                continue;
+            }
+            /* The apparent-sphere lanes are double precision in both: equal to rounding. */
+            double tol = seen ? 1e-12 * (1.0 + fabs(a.s_in[g]) + fabs(a.s_out[g])) : 0.0;
+            narrower += !(b.s_in[g] <= a.s_in[g] + tol && b.s_out[g] >= a.s_out[g] - tol);
+        }
+        for (uint32_t g = 0; g < n; g++)
+            visits_b += !isnan(b.s_in[g]);
+    }
+    fprintf(stderr, "culling: %d rays through %u groups: scalar traversal %.2f groups per ray, "
+            "vector %.2f; %d missing from the vector one, %d over a narrower range\n", rays, n,
+            (double)visits_a / rays, (double)visits_b / rays, missing, narrower);
+    CHECK(visits_a > rays);
+    CHECK(missing == 0);
+    CHECK(narrower == 0);
+    CHECK(visits_b <= visits_a + visits_a / 10);
+    free(buf);
+    rel_spacetime_release(&st);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
