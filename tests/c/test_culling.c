@@ -85,12 +85,19 @@ static void check_identical(rel_test_state *ts, rel_integrator integrator, doubl
         differ += memcmp(&a.film.rgba[4 * i], &b.film.rgba[4 * i], 4 * sizeof(float)) != 0;
         hits += a.film.depth[i] < 1e9f;
     }
+    fprintf(stderr, "culling: %s\n", sa.effects_summary);
     fprintf(stderr, "culling: %zu of %d pixels differ; %zu pixels see a rock; traversals per "
             "ray %.2f with culling, %.2f without\n", differ, 64 * 48, hits,
             (double)sa.group_traversals / sa.camera_rays,
             (double)sb.group_traversals / sb.camera_rays);
     CHECK(hits > 200);
     CHECK(differ == 0);
+    /* The log says so, with what it culls over. */
+    char expect[96];
+    snprintf(expect, sizeof expect, "spacetime culling over 300 meshes (%d groups)",
+             (300 + fleet - 1) / fleet);
+    CHECK(strstr(sa.effects_summary, expect) != NULL);
+    CHECK(strstr(sb.effects_summary, "spacetime culling") == NULL);
     test_film_free(&a);
     test_film_free(&b);
     rel_scene_destroy(scene);

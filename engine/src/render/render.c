@@ -350,6 +350,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     if (r != REL_OK)
         return r;
     job.ic.tracer.delay_times = delay_times;
+    uint32_t culled_meshes = 0;
     if (desc->spacetime_culling && scene->group_count >= CULLING_MIN_GROUPS) {
         /* Built around the observation event: the lab event of the camera at t0 (in the
          * classical snapshot, its Galilean lab event). */
@@ -372,6 +373,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         if (camera_desc->type == REL_CAMERA_PERSPECTIVE)
             rel_tracer_rays_from_observer(&job.ic.tracer);
         effects |= REL_EFFECT_SPACETIME_CULLING;
+        culled_meshes = job.ic.culling.item_count;
     }
     job.sample = rel_albedo_sample;
     if (desc->integrator == REL_INTEGRATOR_PATH) {
@@ -445,8 +447,11 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         stats->group_traversals = atomic_load(&job.traversals);
         stats->seconds = now_seconds() - t_start;
         stats->effects = effects;
-        snprintf(stats->effects_summary, sizeof stats->effects_summary, "%s%s", summary,
-                 effects & REL_EFFECT_SPACETIME_CULLING ? "; spacetime culling" : "");
+        char culling[96] = "";
+        if (effects & REL_EFFECT_SPACETIME_CULLING)
+            snprintf(culling, sizeof culling, "; spacetime culling over %u meshes (%u groups)",
+                     culled_meshes, scene->group_count);
+        snprintf(stats->effects_summary, sizeof stats->effects_summary, "%s%s", summary, culling);
     }
     if (cancelled)
         return rel_report(ctx, REL_ERROR_CANCELLED, "render cancelled");

@@ -660,6 +660,7 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         n += scene->groups[gi].mesh_count;
     if (n == 0)
         return REL_OK;
+    st->item_count = n;
     /* Both hierarchies are built as binary trees, then collapsed into wide nodes. */
     item *items = malloc((size_t)n * sizeof *items);
     rel_st_node *nodes = malloc((size_t)2 * n * sizeof *nodes);

@@ -96,6 +96,7 @@ typedef struct rel_spacetime {
     uint32_t wide_count, wide_seen_count;
     int simd;               /* the processor has AVX2: lanes at once */
     int classical;          /* built for the classical snapshot: every mesh stands still */
+    uint32_t item_count;    /* the meshes it holds */
     rel_event origin;     /* the lab event at the hierarchy's coordinate origin */
 } rel_spacetime;
 
