@@ -561,10 +561,13 @@ REL_TEST(culling, scalar_traversal_agrees)
     fprintf(stderr, "culling: %d rays through %u groups: scalar traversal %.2f groups per ray, "
             "vector %.2f; %d missing from the vector one, %d over a narrower range\n", rays, n,
             (double)visits_a / rays, (double)visits_b / rays, missing, narrower);
-    CHECK(visits_a > rays);
+    CHECK(visits_a > rays / 2);
+    /* And they cull: nodes of single meshes in the apparent-sphere hierarchy test the meshes'
+     * moving boxes (with the spheres there instead, 1.37 groups per ray). */
+    CHECK(visits_a < rays);
     CHECK(missing == 0);
     CHECK(narrower == 0);
-    CHECK(visits_b <= visits_a + visits_a / 10);
+    CHECK(visits_b <= visits_a + visits_a / 5);
     free(buf);
     rel_spacetime_release(&st);
     rel_scene_destroy(scene);

@@ -6,10 +6,11 @@
 #include <string.h>
 
 /* Cells listing more items than this send their rays to the hierarchy; more items than
- * EVERYWHERE_MAX with wide cones, or more than PAIRS_PER_ITEM cells per item on average, leave
- * the grid unbuilt. A list entry costs about one sphere test, a hierarchy descent through 1000
- * items about twenty four-lane node tests. */
-enum { CELL_MAX = 32, EVERYWHERE_MAX = 8, PAIRS_PER_ITEM = 256 };
+ * EVERYWHERE_MAX with wide cones, or more than PAIRS_PER_ITEM cells per item on average (beyond
+ * a first million, which a few wide cones may take), leave the grid unbuilt: its memory stays
+ * within about a kilobyte per item. A list entry costs about one sphere test, a hierarchy
+ * descent through 1000 items about twenty four-lane node tests. */
+enum { CELL_MAX = 32, EVERYWHERE_MAX = 8, PAIRS_PER_ITEM = 128 };
 /* Cones wider than this (radians), and spheres around the observer, are not binned: every ray
  * tries the item. */
 #define WIDE_CONE 1.0
@@ -200,7 +201,7 @@ rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_item *items, uint32_t 
             result = REL_ERROR_OUT_OF_MEMORY;
             goto out;
         }
-        if (pl.count > (size_t)PAIRS_PER_ITEM * count + 65536) {
+        if (pl.count > (size_t)PAIRS_PER_ITEM * count + ((size_t)1 << 20)) {
             g->n = 0; /* cones too wide for the cells: the hierarchy serves */
             goto out;
         }
@@ -244,6 +245,12 @@ out:
         g->first = g->list = NULL;
         g->overflow = NULL;
         g->n = 0;
+        /* Nothing is served: the items are not needed either. */
+        free(g->items);
+        free(g->everywhere);
+        g->items = NULL;
+        g->everywhere = NULL;
+        g->everywhere_count = g->item_count = 0;
     }
     return result;
 }
@@ -280,8 +287,11 @@ static inline double try_list(const rel_seen_grid *g, const uint32_t *list, uint
 int rel_seen_grid_trace(const rel_seen_grid *g, const rel_st_ray *ray, double s_max,
                         rel_st_leaf_fn leaf, void *user)
 {
+    /* Only rays from the origin (NaN origins included in the refusal). Their time is the
+     * origin's by the caller's choice of hierarchy: camera rays of a pinhole camera, or any ray
+     * of the classical snapshot. */
     if (g->n == 0 ||
-        fabs(ray->x[0]) + fabs(ray->x[1]) + fabs(ray->x[2]) > g->origin_tol)
+        !(fabs(ray->x[0]) + fabs(ray->x[1]) + fabs(ray->x[2]) <= g->origin_tol))
         return 0;
     int cell = rel_seen_grid_cell(g->n, ray->d);
     if (cell < 0 || g->overflow[cell])

@@ -47,7 +47,8 @@ int rel_seen_grid_trace(const rel_seen_grid *g, const rel_st_ray *ray, double s_
                         rel_st_leaf_fn leaf, void *user);
 
 /* The cell a direction falls in (for tests): face * n * n + row * n + column, or -1 for a
- * direction that is zero or not finite. */
+ * direction that is zero or not finite. n is at most 256 (the grid's largest), so the index
+ * fits an int. */
 int rel_seen_grid_cell(uint32_t n, const double d[3]);
 
 #endif

@@ -153,10 +153,11 @@ static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, 
     w->leaves = 1;
     for (uint32_t i = 0; i < n; i++)
         w->leaves &= bin[child[i]].leaf;
-    if (exact && !w->leaves)
-        exact = NULL;
+    /* Only here: the static lanes of a mixed node keep the spheres; its subtrees may still
+     * hold nodes of meshes. */
+    const rel_st_node *const *boxes = w->leaves ? exact : NULL;
     for (uint32_t i = 0; i < n; i++) {
-        const rel_st_node *c = exact ? exact[bin[child[i]].item] : &bin[child[i]];
+        const rel_st_node *c = boxes ? boxes[bin[child[i]].item] : &bin[child[i]];
         for (int k = 0; k < 3; k++) {
             w->a_lo[k][i] = c->box.a_lo[k];
             w->a_hi[k][i] = c->box.a_hi[k];
@@ -770,11 +771,19 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     free(seen_items);
     free(items);
     /* An eight-lane node per inner binary node at most, and one for a root that is a leaf. */
-    st->wide = aligned_alloc(32, ((size_t)node_count / 2 + 1) * sizeof(rel_st_wide8));
-    if (st->wide) {
+    rel_st_wide8 *wide = aligned_alloc(32, ((size_t)node_count / 2 + 1) * sizeof *wide);
+    if (wide) {
         double magnitude[2] = {0.0, 0.0};
-        collapse8(nodes, 0, st->wide, &st->wide_count, magnitude);
+        uint32_t used = 0;
+        collapse8(nodes, 0, wide, &used, magnitude);
         st->magnitude = magnitude[0] + magnitude[1];
+        /* About one node in seven of that room is used: keep just those. */
+        st->wide = aligned_alloc(32, (size_t)used * sizeof *wide);
+        if (st->wide) {
+            memcpy(st->wide, wide, (size_t)used * sizeof *wide);
+            st->wide_count = used;
+        }
+        free(wide);
     }
     st->wide_seen = collapse_all(seen_nodes, seen_count, &st->wide_seen_count, exact);
     free(nodes);

@@ -108,8 +108,8 @@ typedef double (*rel_st_leaf_fn)(void *user, uint32_t group, double s_in, double
 
 /* Visits the meshes the ray can meet within [ray->s_min, s_max], nearest first; `seen` selects
  * the hierarchy of apparent spheres (rays from the origin event only). Returns 0, or -1 when
- * the hierarchy is deeper than the traversal stack holds (no mesh visited: the caller tries
- * every group). */
+ * the hierarchy is deeper than the traversal stack holds (the traversal stopped, perhaps after
+ * some meshes: the caller then tries every group). */
 int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
                         rel_st_leaf_fn leaf, void *user);
 

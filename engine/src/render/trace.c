@@ -200,8 +200,9 @@ typedef struct culled_state {
 
 /* A mesh the hierarchy found. A group of one mesh is intersected over the lab parameters its
  * leaf allows, padded so that rounding never loses a hit at the range's ends. A group of
- * several is intersected once, over the whole ray, when the first of its meshes is met (its
- * other meshes may be met again in the hierarchy). */
+ * several is intersected over the whole ray when the first of its meshes is met, and not again
+ * for its other meshes (for the first TRACED_MAX such groups of a ray; beyond them a group may
+ * be intersected again, which finds nothing new). */
 static double trace_leaf(void *user, uint32_t group, double s_in, double s_out)
 {
     culled_state *cs = user;

@@ -436,8 +436,6 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
             m_lo = rel_v3(fmin(m_lo.x, v.x), fmin(m_lo.y, v.y), fmin(m_lo.z, v.z));
             m_hi = rel_v3(fmax(m_hi.x, v.x), fmax(m_hi.y, v.y), fmax(m_hi.z, v.z));
         }
-        if (m->vertex_count == 0)
-            m_lo = m_hi = a;
         rel_vec3 c = rel_v3_scale(rel_v3_add(m_lo, m_hi), 0.5);
         double *sphere = out->mesh_spheres[k];
         sphere[0] = c.x;
