@@ -193,25 +193,31 @@ void rel_st_ray_prepare(rel_st_ray *ray)
         ray->inv_d[k] = fabs(ray->d[k]) > 1e-300 ? 1.0 / ray->d[k] : copysign(1e300, ray->d[k]);
 }
 
-/* One lane at a time with the exact scalar range. */
-static unsigned wide_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, double s_max,
-                                 double *s_in, double *s_out)
-{
-    unsigned mask = 0;
-    for (uint32_t i = 0; i < w->lanes; i++) {
-        rel_st_box b;
-        for (int k = 0; k < 3; k++) {
-            b.a_lo[k] = w->a_lo[k][i];
-            b.a_hi[k] = w->a_hi[k][i];
-            b.u_lo[k] = w->u_lo[k][i];
-            b.u_hi[k] = w->u_hi[k][i];
-        }
-        if (rel_st_box_range(&b, w->t_anchor[i], ray->x, ray->t_r, ray->d, ray->s_min, s_max,
-                             &s_in[i], &s_out[i]))
-            mask |= 1u << i;
+/* One lane at a time with the exact scalar range of the stored boxes (for either kind of
+ * node: four double lanes, or eight single-precision ones). */
+#define REL_ST_SCALAR_TEST(name, node_t)                                                      \
+    static unsigned name(const node_t *w, const rel_st_ray *ray, double s_max, double *s_in,  \
+                         double *s_out)                                                      \
+    {                                                                                        \
+        unsigned mask = 0;                                                                   \
+        for (uint32_t i = 0; i < w->lanes; i++) {                                            \
+            rel_st_box b;                                                                    \
+            for (int k = 0; k < 3; k++) {                                                    \
+                b.a_lo[k] = w->a_lo[k][i];                                                   \
+                b.a_hi[k] = w->a_hi[k][i];                                                   \
+                b.u_lo[k] = w->u_lo[k][i];                                                   \
+                b.u_hi[k] = w->u_hi[k][i];                                                   \
+            }                                                                                \
+            if (rel_st_box_range(&b, w->t_anchor[i], ray->x, ray->t_r, ray->d, ray->s_min,   \
+                                 s_max, &s_in[i], &s_out[i]))                                \
+                mask |= 1u << i;                                                             \
+        }                                                                                    \
+        return mask;                                                                         \
     }
-    return mask;
-}
+
+REL_ST_SCALAR_TEST(wide_test_scalar, rel_st_wide)
+REL_ST_SCALAR_TEST(wide8_test_scalar, rel_st_wide8)
+#undef REL_ST_SCALAR_TEST
 
 /* A node whose children are single meshes: each lane's interval moves with one velocity, so
  * both signs of the lever give the same constraints, and each axis is a slab for the direction
@@ -383,26 +389,6 @@ static uint32_t collapse8(const rel_st_node *bin, uint32_t bi, rel_st_wide8 *out
         out[index].ref[i] = ref;
     }
     return index;
-}
-
-/* The exact ranges of the stored (single-precision) boxes, lane by lane. */
-static unsigned wide8_test_scalar(const rel_st_wide8 *w, const rel_st_ray *ray, double s_max,
-                                  double *s_in, double *s_out)
-{
-    unsigned mask = 0;
-    for (uint32_t i = 0; i < w->lanes; i++) {
-        rel_st_box b;
-        for (int k = 0; k < 3; k++) {
-            b.a_lo[k] = w->a_lo[k][i];
-            b.a_hi[k] = w->a_hi[k][i];
-            b.u_lo[k] = w->u_lo[k][i];
-            b.u_hi[k] = w->u_hi[k][i];
-        }
-        if (rel_st_box_range(&b, w->t_anchor[i], ray->x, ray->t_r, ray->d, ray->s_min, s_max,
-                             &s_in[i], &s_out[i]))
-            mask |= 1u << i;
-    }
-    return mask;
 }
 
 /* A ray for the single-precision lanes, and how far their ranges may be off.
