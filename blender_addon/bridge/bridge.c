@@ -142,18 +142,21 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
 {
     static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior",
                              "roughness", "checker_color", "checker_scale", "base_image",
-                             "transparent", "emission_temperature", NULL};
+                             "transparent", "emission_temperature", "mirror_ior",
+                             "mirror_grazing", "principled_diffuse", NULL};
     const char *name;
     PyObject *color, *emission = Py_None, *mirror = Py_None, *glass = Py_None;
     double ior = 1.45, roughness = 0.0, checker_scale = 0.0;
     PyObject *checker = Py_None;
     unsigned int base_image = 0;
     PyObject *transparent = Py_None;
-    double kelvin = 0.0;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdIOd:add_material", kwlist, &name,
-                                     &color, &emission, &mirror, &glass, &ior, &roughness,
-                                     &checker, &checker_scale, &base_image, &transparent,
-                                     &kelvin))
+    double kelvin = 0.0, mirror_ior = 0.0, mirror_grazing = 0.0;
+    int principled = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdIOdddp:add_material", kwlist,
+                                     &name, &color, &emission, &mirror, &glass, &ior,
+                                     &roughness, &checker, &checker_scale, &base_image,
+                                     &transparent, &kelvin, &mirror_ior, &mirror_grazing,
+                                     &principled))
         return NULL;
     double c[3], e[3] = {0, 0, 0}, mr[3] = {0, 0, 0}, gl[3] = {0, 0, 0}, ck[3] = {0, 0, 0};
     double tr[3] = {0, 0, 0};
@@ -175,7 +178,10 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
                            .checker_scale = (float)checker_scale,
                            .base_image = base_image,
                            .transparent = {(float)tr[0], (float)tr[1], (float)tr[2]},
-                           .emission_temperature = (float)kelvin};
+                           .emission_temperature = (float)kelvin,
+                           .mirror_ior = (float)mirror_ior,
+                           .mirror_grazing = (float)mirror_grazing,
+                           .principled_diffuse = principled};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
@@ -743,9 +749,12 @@ static PyMethodDef scene_methods[] = {
     {"add_material", (PyCFunction)(void (*)(void))scene_add_material, METH_VARARGS | METH_KEYWORDS,
      "add_material(name, base_color, emission=None, mirror=None, glass=None, ior=1.45, "
      "roughness=0, checker_color=None, checker_scale=0, base_image=0, transparent=None, "
-     "emission_temperature=0) -> index\n"
+     "emission_temperature=0, mirror_ior=0, mirror_grazing=0, principled_diffuse=False) -> "
+     "index\n"
      "Adds a material: diffuse colour, emitted radiance (a blackbody's strength when "
-     "emission_temperature > 0), mirror, glass and transparent lobes."},
+     "emission_temperature > 0), mirror, glass and transparent lobes; mirror_ior >= 1 blends "
+     "the mirror colour to mirror_grazing by Fresnel, principled_diffuse selects Burley's "
+     "diffuse (the Principled BSDF's)."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"

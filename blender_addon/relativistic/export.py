@@ -54,10 +54,13 @@ BLACK = (0.0, 0.0, 0.0)
 
 
 def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0,
-           checker=BLACK, checker_scale=0.0, image=None, transparent=BLACK, kelvin=0.0):
+           checker=BLACK, checker_scale=0.0, image=None, transparent=BLACK, kelvin=0.0,
+           mirror_ior=0.0, mirror_grazing=0.0, principled=False):
     return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior,
             "roughness": roughness, "checker": checker, "checker_scale": checker_scale,
-            "image": image, "transparent": transparent, "kelvin": kelvin}
+            "image": image, "transparent": transparent, "kelvin": kelvin,
+            "mirror_ior": mirror_ior, "mirror_grazing": mirror_grazing,
+            "principled": principled}
 
 
 def _emission_source(node, name):
@@ -84,7 +87,9 @@ def _scaled(lobes, f):
                   ior=lobes["ior"], roughness=lobes["roughness"],
                   checker=tuple(c * f for c in lobes["checker"]),
                   checker_scale=lobes["checker_scale"],
-                  transparent=tuple(c * f for c in lobes["transparent"]), kelvin=lobes["kelvin"])
+                  transparent=tuple(c * f for c in lobes["transparent"]), kelvin=lobes["kelvin"],
+                  mirror_ior=lobes["mirror_ior"], mirror_grazing=lobes["mirror_grazing"] * f,
+                  principled=lobes["principled"])
 
 
 def _summed(a, b):
@@ -97,8 +102,10 @@ def _summed(a, b):
         return None  # one emission spectrum per material
     kelvin = a["kelvin"] if emits_a else b["kelvin"]
     ior = b["ior"] if any(b["glass"]) else a["ior"]
-    # One mirror lobe: a mix of two keeps the roughness of the stronger one.
-    roughness = b["roughness"] if max(b["mirror"]) > max(a["mirror"]) else a["roughness"]
+    # One mirror lobe: a mix of two keeps the roughness and Fresnel of the stronger one.
+    stronger = b if max(b["mirror"]) + b["mirror_grazing"] > \
+        max(a["mirror"]) + a["mirror_grazing"] else a
+    roughness = stronger["roughness"]
     # With a checker on one side, the other side's diffuse colour adds to both checker colours.
     checked, other = (a, b) if a["checker_scale"] > 0.0 else (b, a)
     checker = tuple(x + y for x, y in zip(checked["checker"], other["base"])) \
@@ -108,7 +115,9 @@ def _summed(a, b):
                   roughness=roughness, checker=checker,
                   checker_scale=checked["checker_scale"],
                   transparent=tuple(x + y for x, y in zip(a["transparent"], b["transparent"])),
-                  kelvin=kelvin)
+                  kelvin=kelvin, mirror_ior=stronger["mirror_ior"],
+                  mirror_grazing=a["mirror_grazing"] + b["mirror_grazing"],
+                  principled=a["principled"] or b["principled"])
 
 
 def _color_source(node, name):
@@ -160,15 +169,33 @@ def _principled(node, notes):
     if scale != 0.0 and (m > 0.0 or t > 0.0):
         return None  # a texture only on the diffuse lobe
     emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
-    if scale < 0.0:
-        return _lobes(base=c, image=checker, emission=emitted, kelvin=kelvin)
     roughness = float(_input(node, 'Roughness') or 0.0)
     if t > 0.0 and roughness > 0.0:
         notes.append("rough glass is rendered smooth")
+    # One specular lobe, as Cycles' Principled BSDF has it: its colour at normal incidence runs
+    # from 0.08 x Specular (tinted towards the base colour by Specular Tint) for a dielectric to
+    # the base colour for a metal, and blends towards white at grazing by the Fresnel of the
+    # index whose normal reflectance is 0.08 x Specular; all of it outside the transmission.
+    # (With an image for the base colour, metallic and transmission are 0, and the tint is
+    # not applied.)
+    spec = max(float(_input(node, 'Specular') or 0.0), 0.0)
+    tint = min(max(float(_input(node, 'Specular Tint') or 0.0), 0.0), 1.0)
+    lum = 0.3 * c[0] + 0.6 * c[1] + 0.1 * c[2]
+    ctint = tuple(x / lum for x in c) if lum > 0.0 else (1.0, 1.0, 1.0)
+    weight = 1.0 - t * (1.0 - m)
+    spec0 = tuple(weight * (0.08 * spec * (1.0 - tint + k * tint) * (1.0 - m) + x * m)
+                  for k, x in zip(ctint, c))
+    has_spec = spec > 0.0 or m > 0.0
+    sqrt_f0 = min((0.08 * spec) ** 0.5, 0.999)
+    specular = dict(mirror=spec0 if has_spec else BLACK, roughness=roughness,
+                    mirror_ior=2.0 / (1.0 - sqrt_f0) - 1.0 if has_spec else 0.0,
+                    mirror_grazing=weight if has_spec else 0.0, principled=True)
+    if scale < 0.0:
+        return _lobes(base=c, image=checker, emission=emitted, kelvin=kelvin, **specular)
     return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
-                  mirror=tuple(x * m for x in c), glass=tuple(x * (1 - m) * t for x in c),
-                  ior=float(_input(node, 'IOR') or 1.45), roughness=roughness,
-                  checker=checker, checker_scale=scale, kelvin=kelvin)
+                  glass=tuple(x * (1 - m) * t for x in c),
+                  ior=float(_input(node, 'IOR') or 1.45),
+                  checker=checker, checker_scale=scale, kelvin=kelvin, **specular)
 
 
 def _other_shader(node, notes, depth):
@@ -502,7 +529,10 @@ class Export:
                                              min(max(lobes["roughness"], 0.0), 1.0),
                                              lobes["checker"], lobes["checker_scale"], image,
                                              lobes["transparent"],
-                                             lobes["kelvin"] if any(lobes["emission"]) else 0.0)
+                                             lobes["kelvin"] if any(lobes["emission"]) else 0.0,
+                                             lobes["mirror_ior"],
+                                             min(max(lobes["mirror_grazing"], 0.0), 1.0),
+                                             lobes["principled"])
             self._materials[key] = index
         return index
 

@@ -87,6 +87,13 @@ typedef struct rel_material_desc {
                                    kelvin: a blackbody (Blender's Blackbody node) of luminance 1
                                    times `emission` -- an exact Planck spectrum with spectral
                                    Doppler, its colour otherwise */
+    float mirror_ior;     /* 0: the mirror lobe's colour is `mirror` at every angle (Blender's
+                             Glossy BSDF); >= 1: it blends from `mirror` at normal incidence to
+                             `mirror_grazing` at grazing by the dielectric Fresnel of this index
+                             (the Principled BSDF's specular lobe) */
+    float mirror_grazing; /* with mirror_ior: the mirror lobe's colour at grazing, in [0, 1] */
+    int principled_diffuse; /* 1: the diffuse lobe is the Principled BSDF's (Burley's, with
+                               retro-reflection growing with `roughness`); 0: Lambertian */
 } rel_material_desc;
 
 /* Adds an image (copied): width * height RGBA floats, rows from the bottom (as Blender's pixels

@@ -382,4 +382,60 @@ def test_sun_converges_to_cycles():
     compare_with_cycles(scene, 1024, "sun")
 
 
+def test_principled_converges_to_cycles():
+    """Three Principled BSDF spheres under a sun and a grey sky, against Cycles: the default
+    material (roughness 0.5, Specular 0.5), a shiny dielectric (roughness 0.2, Specular 1) and
+    a metal (roughness 0.35). The specular lobe blends towards white at grazing by Fresnel, as
+    Cycles' does, and the diffuse lobe is Burley's: with a Lambertian diffuse and no dielectric
+    specular (as before) the spheres came out 4-14% darker than Cycles'."""
+    import math
+    scene = clear_scene(64, 48)
+    scene.render.film_transparent = False
+    world = bpy.data.worlds.new("Grey Sky")
+    scene.world = world
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.8, 0.8, 0.8, 1.0)
+    spheres = (("Default", -2.3, {"Base Color": (0.5, 0.2, 0.1, 1.0)}),
+               ("Shiny", 0.0, {"Base Color": (0.1, 0.3, 0.6, 1.0), "Roughness": 0.2,
+                               "Specular": 1.0}),
+               ("Metal", 2.3, {"Base Color": (0.9, 0.6, 0.3, 1.0), "Metallic": 1.0,
+                               "Roughness": 0.35}))
+    for name, x, inputs in spheres:
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, location=(x, 0.0, 0.0), segments=48,
+                                             ring_count=24)
+        bpy.ops.object.shade_smooth()
+        mat = bpy.data.materials.new(name)
+        mat.use_nodes = True
+        for key, value in inputs.items():
+            mat.node_tree.nodes["Principled BSDF"].inputs[key].default_value = value
+        bpy.context.object.data.materials.append(mat)
+    quad("Floor", [(-20, -20, -1), (20, -20, -1), (20, 20, -1), (-20, 20, -1)],
+         diffuse("Floor", (0.5, 0.5, 0.5)))
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    sun.data.energy = 3.0
+    sun.rotation_euler = (0.6, 0.3, 0.0)
+    scene.collection.objects.link(sun)
+    add_camera(location=(0.0, -8.0, 1.5), rotation=(math.radians(82.0), 0.0, 0.0), lens=30.0)
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', 384, 6
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
+    scene.render.engine = 'CYCLES'
+    c = scene.cycles
+    c.samples = 384
+    c.use_denoising = c.use_adaptive_sampling = False
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = 6
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.blur_glossy = 0.0
+    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    # Squares inside each sphere's image (centres 15 pixels apart on the middle rows).
+    for (name, _, _), x0 in zip(spheres, (13, 28, 43)):
+        a, b = ours[20:28, x0:x0 + 8].mean(axis=(0, 1)), theirs[20:28, x0:x0 + 8].mean(axis=(0, 1))
+        print(f"principled {name}: ours {a}, Cycles {b}")
+        assert np.all(np.abs(a - b) <= 0.03 * b), (name, a, b)
+    mean_ours, mean_theirs = ours.mean(axis=(0, 1)), theirs.mean(axis=(0, 1))
+    print(f"principled: mean ours {mean_ours}, Cycles {mean_theirs}")
+    assert np.all(np.abs(mean_ours - mean_theirs) <= 0.02 * mean_theirs), (mean_ours, mean_theirs)
+
+
 harness.run(globals())

@@ -79,6 +79,14 @@ REL_TEST(api, mesh_errors_name_the_object)
     rel_material_desc bad = {.name = "Glow", .base_color = {NAN, 0, 0}, .ior = 1.45f};
     CHECK(rel_scene_add_material(scene, &bad, &mat) == REL_ERROR_NOT_FINITE);
     CHECK(strstr(e.last, "Glow") != NULL);
+    rel_material_desc coat = {.name = "Coat", .base_color = {0.5f, 0.5f, 0.5f}, .ior = 1.45f,
+                              .mirror_ior = 0.5f, .mirror_grazing = 1.0f};
+    CHECK(rel_scene_add_material(scene, &coat, &mat) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Coat") != NULL && strstr(e.last, "Fresnel index") != NULL);
+    coat.mirror_ior = 1.5f;
+    coat.mirror_grazing = 1.5f;
+    CHECK(rel_scene_add_material(scene, &coat, &mat) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Coat") != NULL && strstr(e.last, "grazing") != NULL);
 
     /* None of the failures added anything: the scene renders empty. */
     triangle_desc(&m, "Good");

@@ -2,6 +2,8 @@
  * colour of the surface the backward light cone of the observation event meets first. */
 #include "integrator.h"
 
+#include <math.h>
+
 #include <string.h>
 
 /* The colour `rgb` as light of the frame seen with Doppler factor `doppler`: the surface's colour
@@ -46,12 +48,21 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     const rel_mesh *m = &ic->scene->meshes[hit.mesh];
     const rel_material *mat = &ic->scene->materials[m->material_indices[hit.prim]];
     /* The surface colour is what its lobes reflect in all (diffuse, mirror and glass tints);
-     * a pure emitter reflects nothing and shows its emission, clipped to 1. */
+     * a pure emitter reflects nothing and shows its emission, clipped to 1. A mirror lobe
+     * blended by Fresnel (the Principled BSDF's specular) counts with what it reflects beyond
+     * a dielectric of its index: a plain Principled surface shows its base colour. */
     float reflect[3], base[3];
     int reflects = 0;
     rel_surface_color(ic->scene, m, mat, &hit, base);
+    double dielectric = 0.0;
+    if (mat->mirror_ior > 0.0f) {
+        /* (less the single-precision rounding of the exported colour) */
+        double f0 = (mat->mirror_ior - 1.0) / (mat->mirror_ior + 1.0);
+        dielectric = f0 * f0 * mat->mirror_grazing + 1e-6;
+    }
     for (int c = 0; c < 3; c++) {
-        reflect[c] = base[c] + mat->mirror[c] + mat->glass[c];
+        float mirror = (float)fmax(0.0, mat->mirror[c] - dielectric);
+        reflect[c] = base[c] + mirror + mat->glass[c];
         reflects |= reflect[c] > 0.0f;
     }
     float colour[3];

@@ -79,6 +79,38 @@ static double ggx_g1(double cos_w, double a2)
     return 2.0 / (1.0 + sqrt(1.0 + a2 * tan2));
 }
 
+/* The unpolarised Fresnel reflectance of a dielectric of relative index eta for the cosine c
+ * of the angle of incidence (1 under total internal reflection). */
+static double fresnel_dielectric(double c, double eta)
+{
+    c = fabs(c);
+    double g2 = eta * eta - 1.0 + c * c;
+    if (g2 < 0.0)
+        return 1.0;
+    double g = sqrt(g2), a = (g - c) / (g + c), b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0);
+    return 0.5 * a * a * (1.0 + b * b);
+}
+
+/* How far the Principled BSDF's specular colour has moved from its normal-incidence value
+ * towards its grazing one at the cosine c between light and half vector: the dielectric
+ * Fresnel of index eta, rescaled to run from 0 at normal incidence to 1 at grazing. */
+static double fresnel_blend(double c, double eta)
+{
+    double f0 = (eta - 1.0) / (eta + 1.0);
+    f0 *= f0;
+    return f0 < 1.0 ? (fresnel_dielectric(c, eta) - f0) / (1.0 - f0) : 0.0;
+}
+
+/* Burley's diffuse (the Principled BSDF's) relative to Lambert's, for the cosines of the two
+ * directions with the normal and with each other: Fresnel-like darkening towards grazing,
+ * and retro-reflection growing with roughness (Burley 2015, section 2.3). */
+static double burley_factor(double ci, double co, double io, double roughness)
+{
+    double fi = pow(1.0 - ci, 5.0), fo = pow(1.0 - co, 5.0);
+    double r = roughness * (io + 1.0);
+    return (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo) + r * (fi + fo + fi * fo * (r - 1.0));
+}
+
 /* The non-specular part of a surface: BSDF value (per channel, without the cosine) and sampling
  * density for the pair of directions wi (towards the viewer) and wo (towards the light). */
 typedef struct rough_lobes {
@@ -87,6 +119,9 @@ typedef struct rough_lobes {
     double pd, pg;   /* selection probabilities of the diffuse and glossy lobes */
     double a2;       /* GGX alpha squared; glossy present when pg > 0 */
     rel_vec3 n;
+    double burley;   /* 0: Lambert's diffuse; else Burley's, with this roughness (or 1e-300) */
+    double eta;      /* 0: the glossy colour is km; else it blends to `grazing` by this index */
+    double grazing;
 } rough_lobes;
 
 static double rough_eval(const rough_lobes *rl, rel_vec3 wi, rel_vec3 wo,
@@ -100,8 +135,11 @@ static double rough_eval(const rough_lobes *rl, rel_vec3 wi, rel_vec3 wo,
     if (!(co > 0.0) || !(ci > 0.0))
         return 0.0;
     if (rl->pd > 0.0) {
+        double k = 1.0 / REL_PI;
+        if (rl->burley > 0.0)
+            k *= burley_factor(ci, co, rel_v3_dot(wi, wo), rl->burley);
         for (uint32_t c = 0; c < n; c++)
-            f[c] += rl->kd[c] / REL_PI;
+            f[c] += rl->kd[c] * k;
         pdf += rl->pd * co / REL_PI;
     }
     if (rl->pg > 0.0) {
@@ -110,8 +148,10 @@ static double rough_eval(const rough_lobes *rl, rel_vec3 wi, rel_vec3 wo,
         if (ch > 0.0 && oh > 0.0) {
             double dval = ggx_d(ch, rl->a2);
             double g = ggx_g1(ci, rl->a2) * ggx_g1(co, rl->a2);
+            double blend = rl->eta > 0.0 ? fresnel_blend(oh, rl->eta) : 0.0;
             for (uint32_t c = 0; c < n; c++)
-                f[c] += rl->km[c] * dval * g / (4.0 * ci * co);
+                f[c] += (rl->km[c] + (rl->grazing - rl->km[c]) * blend) * dval * g /
+                        (4.0 * ci * co);
             pdf += rl->pg * dval * ch / (4.0 * oh);
         }
     }
@@ -326,6 +366,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         /* Lobes are chosen by their RGB colours, the same for every wavelength, so one path
          * serves all channels. */
         double wd = fmax(kd[0], fmax(kd[1], kd[2])), wm = fmax(km[0], fmax(km[1], km[2]));
+        /* A Fresnel-blended mirror reflects up to its grazing colour: chosen often enough for
+         * its highlights. */
+        if (mat->mirror_ior > 0.0f)
+            wm = fmax(wm, 0.25 * mat->mirror_grazing);
         double wg = fmax(kg[0], fmax(kg[1], kg[2])), wt = fmax(kt[0], fmax(kt[1], kt[2]));
         double wsum = wd + wm + wg + wt;
         /* A rough mirror is a GGX lobe (sampled and light-sampled like the diffuse one); a
@@ -349,7 +393,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         rel_colour_reflectance(mode, &cf, kd, kd_ch);
         rel_colour_reflectance(mode, &cf, km, km_ch);
         rough_lobes rl = {kd_ch, km_ch, nch, wd / wsum, glossy ? wm / wsum : 0.0,
-                          ggx_alpha * ggx_alpha, ns};
+                          ggx_alpha * ggx_alpha, ns,
+                          mat->principled_diffuse ? fmax((double)mat->roughness, 1e-300) : 0.0,
+                          mat->mirror_ior, mat->mirror_grazing};
         rel_vec3 wi = rel_v3_scale(hit.dir_group, -1.0);
         int rough = wd > 0.0 || glossy;
         if (nee && rough) {
@@ -425,6 +471,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         double pick = rel_rng_unit(rng) * wsum;
         rel_vec3 dir, din = hit.dir_group;
         const float *tint;
+        float mirror_tint[3];
         double lobe_prob;
         int specular = 1;
         double rough_weight[REL_MAX_CHANNELS] = {0.0}, rough_pdf = 0.0;
@@ -459,6 +506,12 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         } else if (pick < wd + wm) {
             dir = rel_v3_madd(din, ns, -2.0 * rel_v3_dot(din, ns));
             tint = km;
+            if (mat->mirror_ior > 0.0f) {
+                double blend = fresnel_blend(rel_v3_dot(din, ns), mat->mirror_ior);
+                for (int c = 0; c < 3; c++)
+                    mirror_tint[c] = (float)(km[c] + (mat->mirror_grazing - km[c]) * blend);
+                tint = mirror_tint;
+            }
             lobe_prob = wm / wsum;
         } else if (pick >= wd + wm + wg) {
             /* Transparent: straight on, through the surface. */

@@ -134,6 +134,15 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
     if (!(desc->checker_scale >= 0.0f) || !isfinite(desc->checker_scale))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': checker scale must be finite and >= 0", name);
+    if (!(desc->mirror_ior == 0.0f || (desc->mirror_ior >= 1.0f && isfinite(desc->mirror_ior))))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': the mirror's Fresnel index must be 0 (none) or a "
+                          "finite index >= 1 (got %g)",
+                          name, (double)desc->mirror_ior);
+    if (!(desc->mirror_grazing >= 0.0f && desc->mirror_grazing <= 1.0f))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': the mirror's grazing colour must be in [0, 1] (got %g)",
+                          name, (double)desc->mirror_grazing);
     if (!(desc->roughness >= 0.0f && desc->roughness <= 1.0f))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': roughness must be in [0, 1] (got %g)", name,
@@ -180,6 +189,9 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
     memcpy(m->glass, desc->glass, sizeof m->glass);
     m->ior = desc->ior;
     m->roughness = desc->roughness;
+    m->mirror_ior = desc->mirror_ior;
+    m->mirror_grazing = desc->mirror_ior > 0.0f ? desc->mirror_grazing : 0.0f;
+    m->principled_diffuse = desc->principled_diffuse != 0;
     memcpy(m->checker_color, desc->checker_color, sizeof m->checker_color);
     m->checker_scale = desc->checker_scale;
     m->base_image = desc->base_image;

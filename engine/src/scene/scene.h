@@ -14,6 +14,9 @@ typedef struct rel_material {
     float glass[3];
     float ior;
     float roughness;
+    float mirror_ior;          /* 0, or the Fresnel index blending mirror to mirror_grazing */
+    float mirror_grazing;
+    int principled_diffuse;    /* Burley's diffuse instead of Lambert's */
     float checker_color[3];
     float checker_scale;
     uint32_t base_image;       /* 0 none, else image index + 1 */
