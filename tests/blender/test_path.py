@@ -317,8 +317,8 @@ def test_transparent_film_alpha_matches_cycles():
     """On a transparent film, a tinted Transparent BSDF pane and a plate that mixes Diffuse 0.4
     with Transparent 0.6, in front of an empty sky and lit by a sun through the pane, leave the
     pixels behind them partly uncovered, and light reaches the plate through the pane: alpha and
-    colour against Cycles. (A Mix rather than the Principled BSDF's alpha: the engine's
-    Principled diffuse is Lambertian, Cycles' is not.)"""
+    colour against Cycles. (A Mix of a Diffuse BSDF, so that only transparency is under test
+    here; the Principled BSDF has its own test.)"""
     scene = clear_scene(48, 36)
     scene.render.film_transparent = True
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
