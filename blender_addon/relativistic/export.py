@@ -102,9 +102,10 @@ def _summed(a, b):
         return None  # one emission spectrum per material
     kelvin = a["kelvin"] if emits_a else b["kelvin"]
     ior = b["ior"] if any(b["glass"]) else a["ior"]
-    # One mirror lobe: a mix of two keeps the roughness and Fresnel of the stronger one.
-    stronger = b if max(b["mirror"]) + b["mirror_grazing"] > \
-        max(a["mirror"]) + a["mirror_grazing"] else a
+    # One roughness for the mirror and glass lobes, and one Fresnel blend: a mix of two keeps
+    # those of the stronger.
+    stronger = b if max(b["mirror"]) + b["mirror_grazing"] + max(b["glass"]) > \
+        max(a["mirror"]) + a["mirror_grazing"] + max(a["glass"]) else a
     roughness = stronger["roughness"]
     # With a checker on one side, the other side's diffuse colour adds to both checker colours.
     checked, other = (a, b) if a["checker_scale"] > 0.0 else (b, a)
@@ -170,8 +171,6 @@ def _principled(node, notes):
         return None  # a texture only on the diffuse lobe
     emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
     roughness = float(_input(node, 'Roughness') or 0.0)
-    if t > 0.0 and roughness > 0.0:
-        notes.append("rough glass is rendered smooth")
     # One specular lobe, as Cycles' Principled BSDF has it: its colour at normal incidence runs
     # from 0.08 x Specular (tinted towards the base colour by Specular Tint) for a dielectric to
     # the base colour for a metal, and blends towards white at grazing by the Fresnel of the
@@ -219,9 +218,10 @@ def _other_shader(node, notes, depth):
         color, ior = _input(node, 'Color'), _input(node, 'IOR')
         if color is None or ior is None:
             return None
-        if (_input(node, 'Roughness') or 0.0) > 0.0:
-            notes.append("rough glass is rendered smooth")
-        return _lobes(glass=tuple(color)[:3], ior=float(ior))
+        roughness = float(_input(node, 'Roughness') or 0.0)
+        if roughness > 0.0 and node.distribution not in ('GGX', 'SHARP'):
+            notes.append(f"the {node.distribution} distribution is rendered as GGX")
+        return _lobes(glass=tuple(color)[:3], ior=float(ior), roughness=roughness)
     if kind == 'BSDF_TRANSPARENT':
         color = _input(node, 'Color')
         return None if color is None else _lobes(transparent=tuple(color)[:3])

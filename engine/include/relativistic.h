@@ -71,11 +71,12 @@ typedef struct rel_material_desc {
     float emission[3];    /* emitted radiance in the surface's rest frame (Blender's emission
                              colour times strength), each >= 0 */
     float mirror[3];      /* reflectance of an ideal mirror lobe, each in [0, 1]; 0 = none */
-    float glass[3];       /* tint of an ideal dielectric (reflection and refraction by Fresnel),
-                             each in [0, 1]; 0 = none */
+    float glass[3];       /* tint of a dielectric (reflection and refraction by Fresnel), each
+                             in [0, 1]; 0 = none */
     float ior;            /* the dielectric's index of refraction, > 0 (used with glass) */
-    float roughness;      /* the mirror lobe's roughness in [0, 1], as Blender's: a GGX
-                             microfacet lobe of alpha = roughness^2; 0 is an ideal mirror */
+    float roughness;      /* the mirror's and the dielectric's roughness in [0, 1], as Blender's:
+                             GGX microfacets of alpha = roughness^2; 0 is an ideal mirror and a
+                             smooth dielectric */
     float checker_color[3]; /* with checker_scale > 0, the diffuse colour alternates between
                                base_color and this in Blender's Checker Texture pattern */
     float checker_scale;  /* cells per unit of the mesh's generated coordinates (0 = none) */

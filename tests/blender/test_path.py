@@ -438,4 +438,57 @@ def test_principled_converges_to_cycles():
     assert np.all(np.abs(mean_ours - mean_theirs) <= 0.02 * mean_theirs), (mean_ours, mean_theirs)
 
 
+def test_rough_glass_converges_to_cycles():
+    """A rough glass ball (GGX, roughness 0.3) in front of a diffuse checker wall under a grey
+    sky, against Cycles: what shows through it is the wall blurred by the microfacets, so blocks
+    of its image match Cycles' where a smooth ball's sharp, inverted checkers would not (median
+    block difference 55% when the ball is rendered smooth). The wall is flat along y with an
+    even checker scale: its generated y coordinate must be Blender's 0.5, or every cell's
+    colour flips."""
+    import math
+    scene = clear_scene(64, 48)
+    scene.render.film_transparent = False
+    world = bpy.data.worlds.new("Grey Sky")
+    scene.world = world
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+    wall = diffuse("Checker Wall", (0.8, 0.8, 0.8))
+    tex = wall.node_tree.nodes.new("ShaderNodeTexChecker")
+    tex.inputs["Color1"].default_value = (0.9, 0.85, 0.8, 1.0)
+    tex.inputs["Color2"].default_value = (0.05, 0.1, 0.2, 1.0)
+    tex.inputs["Scale"].default_value = 4.0
+    wall.node_tree.links.new(tex.outputs["Color"], wall.node_tree.nodes["Diffuse BSDF"].inputs["Color"])
+    quad("Wall", [(-6, 3, -4), (6, 3, -4), (6, 3, 4), (-6, 3, 4)], wall)
+    from harness import add_uv_sphere
+    ball = add_uv_sphere("Rough Glass Ball", 1.6, (0.0, 0.0, 0.0), segments=48)
+    ball.data.materials[0] = shader("Rough Glass", "ShaderNodeBsdfGlass", (1.0, 1.0, 1.0),
+                                    Roughness=0.3, IOR=1.45)
+    ball.data.materials[0].node_tree.nodes["Glass BSDF"].distribution = 'GGX'
+    for poly in ball.data.polygons:
+        poly.use_smooth = True
+    add_camera(location=(0.0, -7.0, 0.0), rotation=(math.radians(90.0), 0.0, 0.0), lens=40.0)
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', 512, 12
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
+    scene.render.engine = 'CYCLES'
+    c = scene.cycles
+    c.samples = 512
+    c.use_denoising = c.use_adaptive_sampling = False
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = 12
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.caustics_reflective = c.caustics_refractive = True
+    c.blur_glossy = 0.0
+    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    # The ball's image: 4 x 4 blocks of its middle (the ball spans about 30 pixels).
+    def blocks(img):
+        return img[12:36, 20:44].reshape(6, 4, 6, 4, 3).mean(axis=(1, 3))
+    rel = np.abs(blocks(ours) - blocks(theirs)) / np.maximum(blocks(theirs), 2e-2)
+    mean_ours, mean_theirs = blocks(ours).mean(axis=(0, 1)), blocks(theirs).mean(axis=(0, 1))
+    print(f"rough glass: mean ours {mean_ours}, Cycles {mean_theirs}; block relative difference "
+          f"median {np.median(rel):.3f}, 90th percentile {np.percentile(rel, 90):.3f}")
+    assert np.all(np.abs(mean_ours - mean_theirs) <= 0.04 * mean_theirs), (mean_ours, mean_theirs)
+    assert np.median(rel) < 0.06 and np.percentile(rel, 90) < 0.15, rel
+
+
 harness.run(globals())

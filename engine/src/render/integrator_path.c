@@ -79,6 +79,20 @@ static double ggx_g1(double cos_w, double a2)
     return 2.0 / (1.0 + sqrt(1.0 + a2 * tan2));
 }
 
+/* A microfacet normal about n drawn from the GGX distribution of alpha squared a2, with density
+ * D(h) (n . h). */
+static rel_vec3 ggx_sample_normal(rel_vec3 n, double a2, double u1, double u2)
+{
+    double tan2 = a2 * u1 / (1.0 - u1 > 1e-12 ? 1.0 - u1 : 1e-12);
+    double ch = 1.0 / sqrt(1.0 + tan2), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
+    rel_vec3 t = fabs(n.x) < 0.9 ? rel_v3(1, 0, 0) : rel_v3(0, 1, 0);
+    rel_vec3 b1 = rel_v3_normalize(rel_v3_cross(n, t)), b2 = rel_v3_cross(n, b1);
+    double phi = 2.0 * REL_PI * u2;
+    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
+                                       rel_v3_add(rel_v3_scale(b1, sh * cos(phi)),
+                                                  rel_v3_scale(b2, sh * sin(phi)))));
+}
+
 /* The unpolarised Fresnel reflectance of a dielectric of relative index eta for the cosine c
  * of the angle of incidence (1 under total internal reflection). */
 static double fresnel_dielectric(double c, double eta)
@@ -482,15 +496,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             if (pick < wd) {
                 dir = cosine_direction(ns, u1, u2);
             } else {
-                double tan2 = rl.a2 * u1 / (1.0 - u1 > 1e-12 ? 1.0 - u1 : 1e-12);
-                double ch = 1.0 / sqrt(1.0 + tan2), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
-                rel_vec3 h;
-                rel_vec3 t = fabs(ns.x) < 0.9 ? rel_v3(1, 0, 0) : rel_v3(0, 1, 0);
-                rel_vec3 b1 = rel_v3_normalize(rel_v3_cross(ns, t)), b2 = rel_v3_cross(ns, b1);
-                double phi = 2.0 * REL_PI * u2;
-                h = rel_v3_normalize(rel_v3_add(rel_v3_scale(ns, ch),
-                                                rel_v3_add(rel_v3_scale(b1, sh * cos(phi)),
-                                                           rel_v3_scale(b2, sh * sin(phi)))));
+                rel_vec3 h = ggx_sample_normal(ns, rl.a2, u1, u2);
                 dir = rel_v3_madd(rel_v3_scale(wi, -1.0), h, 2.0 * rel_v3_dot(wi, h));
             }
             double f[REL_MAX_CHANNELS];
@@ -521,9 +527,19 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             lobe_prob = wt / wsum;
             transmitted *= (kt[0] + kt[1] + kt[2]) / (3.0 * lobe_prob);
         } else {
-            /* A smooth dielectric: reflect with the Fresnel probability, else refract. */
+            /* A dielectric: reflect with the Fresnel probability, else refract, at the surface
+             * normal, or for a rough one at a microfacet normal drawn from GGX (Walter et al.
+             * 2007: the sample's weight is then G(i, o) |i.h| / (|i.n| |h.n|), whichever way
+             * it goes). */
             double eta = rel_hit_front(m, &hit) ? 1.0 / mat->ior : mat->ior;
-            double cosi = -rel_v3_dot(din, ns);
+            rel_vec3 mn = ns;
+            int rough_glass = ggx_alpha > 1e-3;
+            if (rough_glass)
+                mn = ggx_sample_normal(ns, ggx_alpha * ggx_alpha, rel_rng_unit(rng),
+                                       rel_rng_unit(rng));
+            double cosi = -rel_v3_dot(din, mn);
+            if (!(cosi > 0.0))
+                break; /* the microfacet faces away: no contribution */
             double sin2t = eta * eta * (1.0 - cosi * cosi);
             double fresnel = 1.0, cost = 0.0;
             if (sin2t < 1.0) {
@@ -533,13 +549,25 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 fresnel = 0.5 * (rs * rs + rp * rp);
             }
             if (rel_rng_unit(rng) < fresnel) {
-                dir = rel_v3_madd(din, ns, 2.0 * cosi);
+                dir = rel_v3_madd(din, mn, 2.0 * cosi);
             } else {
-                dir = rel_v3_normalize(rel_v3_madd(rel_v3_scale(din, eta), ns, eta * cosi - cost));
+                dir = rel_v3_normalize(rel_v3_madd(rel_v3_scale(din, eta), mn, eta * cosi - cost));
                 origin.x = rel_v3_madd(hit.event_group.x, ng, -eps); /* through the surface */
             }
             tint = kg;
             lobe_prob = wg / wsum;
+            if (rough_glass) {
+                /* Smith shadowing of both directions, each on its side of the microfacet. */
+                double a2 = ggx_alpha * ggx_alpha, ci = -rel_v3_dot(din, ns);
+                double co = rel_v3_dot(dir, ns), hn = rel_v3_dot(mn, ns);
+                double oh = rel_v3_dot(dir, mn);
+                if (!(ci > 0.0) || !(hn > 0.0) || !(oh * co > 0.0))
+                    break;
+                double micro = ggx_g1(ci, a2) * ggx_g1(fabs(co), a2) * cosi / (ci * hn);
+                if (!(micro > 0.0))
+                    break;
+                lobe_prob /= micro; /* the weight divides by the lobe's probability */
+            }
         }
         /* A reflection must leave on the incoming side, a refraction on the other. */
         double side = rel_v3_dot(dir, ng);

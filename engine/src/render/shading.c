@@ -146,7 +146,9 @@ void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
     for (int k = 0; k < 3; k++) {
         double p = w0 * m->positions[3 * ix[0] + k] + w1 * m->positions[3 * ix[1] + k] +
                    w2 * m->positions[3 * ix[2] + k];
-        double g = m->bounds_size[k] > 0.0f ? (p - m->bounds_lo[k]) / m->bounds_size[k] : 0.0;
+        /* (Along an axis the mesh is flat in, Blender's texture space keeps a size of 1 about
+         * the mesh: the coordinate is its middle, 0.5.) */
+        double g = m->bounds_size[k] > 0.0f ? (p - m->bounds_lo[k]) / m->bounds_size[k] : 0.5;
         double s = (g * mat->checker_scale + 0.000001) * 0.999999;
         cell[k] = abs((int)floor(s));
     }
