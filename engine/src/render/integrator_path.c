@@ -1,8 +1,9 @@
 /* The relativistic path tracer (the seed's path integrator, recursive multiple-frame
  * intersection): each hit event becomes, in the rest frame of the surface hit, the origin of the
  * next backward ray, which is traced across all motion groups again. Surfaces combine a
- * Lambertian lobe, an ideal mirror and an ideal dielectric, and emit their emission radiance;
- * the background lights the scene.
+ * diffuse lobe (Lambert's, or Burley's for the Principled BSDF), a mirror (ideal or GGX, its
+ * colour blended by Fresnel for the Principled BSDF), a dielectric (smooth or GGX) and a
+ * transparent lobe, and emit their emission radiance; the background lights the scene.
  *
  * Colour travels as channels (RGB, or hero wavelengths) that cross frames at every change of
  * frame: the Doppler shift and the searchlight effect as the colour mode says (colour.h). */
