@@ -102,11 +102,17 @@ def _summed(a, b):
         return None  # one emission spectrum per material
     kelvin = a["kelvin"] if emits_a else b["kelvin"]
     ior = b["ior"] if any(b["glass"]) else a["ior"]
-    # One roughness for the mirror and glass lobes, and one Fresnel blend: a mix of two keeps
-    # those of the stronger.
+    # One roughness for the mirror and glass lobes: a mix of two keeps that of the stronger.
     stronger = b if max(b["mirror"]) + b["mirror_grazing"] + max(b["glass"]) > \
         max(a["mirror"]) + a["mirror_grazing"] + max(a["glass"]) else a
     roughness = stronger["roughness"]
+    # One Fresnel blend, that of the side which has one; a side without reflects its mirror
+    # colour at grazing too (its largest channel: the grazing colour is grey).
+    fresnel = a if a["mirror_ior"] > 0.0 else b
+    grazing = sum(x["mirror_grazing"] if x["mirror_ior"] > 0.0 else max(x["mirror"])
+                  for x in (a, b))
+    # One diffuse model, that of the side with the more diffuse light.
+    diffuse = a if max(a["base"]) + max(a["checker"]) >= max(b["base"]) + max(b["checker"]) else b
     # With a checker on one side, the other side's diffuse colour adds to both checker colours.
     checked, other = (a, b) if a["checker_scale"] > 0.0 else (b, a)
     checker = tuple(x + y for x, y in zip(checked["checker"], other["base"])) \
@@ -116,9 +122,9 @@ def _summed(a, b):
                   roughness=roughness, checker=checker,
                   checker_scale=checked["checker_scale"],
                   transparent=tuple(x + y for x, y in zip(a["transparent"], b["transparent"])),
-                  kelvin=kelvin, mirror_ior=stronger["mirror_ior"],
-                  mirror_grazing=a["mirror_grazing"] + b["mirror_grazing"],
-                  principled=a["principled"] or b["principled"])
+                  kelvin=kelvin, mirror_ior=fresnel["mirror_ior"],
+                  mirror_grazing=grazing if fresnel["mirror_ior"] > 0.0 else 0.0,
+                  principled=diffuse["principled"])
 
 
 def _color_source(node, name):
@@ -171,6 +177,12 @@ def _principled(node, notes):
         return None  # a texture only on the diffuse lobe
     emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
     roughness = float(_input(node, 'Roughness') or 0.0)
+    # What the engine's Principled BSDF leaves out, said in the log.
+    for layer in ('Subsurface', 'Sheen', 'Clearcoat', 'Anisotropic', 'Transmission Roughness'):
+        if (_input(node, layer) or 0.0) > 0.0:
+            notes.append(f"the Principled BSDF's {layer} is not rendered")
+    if t > 0.0 and any(x != 1.0 for x in c[:3]):
+        notes.append("the Principled BSDF's transmission reflects tinted by its base colour")
     # One specular lobe, as Cycles' Principled BSDF has it: its colour at normal incidence runs
     # from 0.08 x Specular (tinted towards the base colour by Specular Tint) for a dielectric to
     # the base colour for a metal, and blends towards white at grazing by the Fresnel of the
@@ -213,13 +225,14 @@ def _other_shader(node, notes, depth):
             return None
         if node.distribution not in ('GGX', 'SHARP'):
             notes.append(f"the {node.distribution} distribution is rendered as GGX")
-        return _lobes(mirror=tuple(color)[:3], roughness=float(_input(node, 'Roughness') or 0.0))
+        roughness = 0.0 if node.distribution == 'SHARP' else float(_input(node, 'Roughness') or 0.0)
+        return _lobes(mirror=tuple(color)[:3], roughness=roughness)
     if kind == 'BSDF_GLASS':
         color, ior = _input(node, 'Color'), _input(node, 'IOR')
         if color is None or ior is None:
             return None
-        roughness = float(_input(node, 'Roughness') or 0.0)
-        if roughness > 0.0 and node.distribution not in ('GGX', 'SHARP'):
+        roughness = 0.0 if node.distribution == 'SHARP' else float(_input(node, 'Roughness') or 0.0)
+        if roughness > 0.0 and node.distribution != 'GGX':
             notes.append(f"the {node.distribution} distribution is rendered as GGX")
         return _lobes(glass=tuple(color)[:3], ior=float(ior), roughness=roughness)
     if kind == 'BSDF_TRANSPARENT':

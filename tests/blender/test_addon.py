@@ -86,6 +86,60 @@ def test_colors_and_several_materials():
     assert abs(covered - 48 * 16) <= 64, covered  # 6 x 2 units = 48 x 16 pixels
 
 
+def test_principled_and_mixed_materials_export():
+    """What the export makes of Principled BSDFs and their mixes: the specular lobe's colour at
+    normal incidence and at grazing, its Fresnel index, the diffuse model, and notes for what
+    is not rendered."""
+    default = bpy.data.materials.new("Default Principled")
+    default.use_nodes = True
+    lobes, warning = export.material_params(default)
+    assert warning is None, warning
+    assert np.allclose(lobes["base"], (0.8, 0.8, 0.8), atol=1e-6), lobes["base"]
+    # Specular 0.5: normal reflectance 0.04, the index 1.5 with that reflectance, white at grazing.
+    assert np.allclose(lobes["mirror"], (0.04,) * 3, atol=1e-6), lobes["mirror"]
+    assert abs(lobes["mirror_ior"] - 1.5) < 1e-6 and lobes["mirror_grazing"] == 1.0, lobes
+    assert lobes["principled"] and abs(lobes["roughness"] - 0.5) < 1e-6
+
+    def mix(name, first, second, fac=0.5):
+        mat = bpy.data.materials.new(name)
+        mat.use_nodes = True
+        nodes = mat.node_tree.nodes
+        out, mixer = nodes["Material Output"], nodes.new("ShaderNodeMixShader")
+        mixer.inputs["Fac"].default_value = fac
+        for socket, kind, inputs in ((1, *first), (2, *second)):
+            node = nodes["Principled BSDF"] if kind == "Principled" else nodes.new(kind)
+            for key, value in inputs.items():
+                node.inputs[key].default_value = value
+            mat.node_tree.links.new(node.outputs[0], mixer.inputs[socket])
+        mat.node_tree.links.new(mixer.outputs[0], out.inputs["Surface"])
+        return export.material_params(mat)[0]
+
+    # Half Principled, half a white Glossy: the Glossy's colour counts at grazing too.
+    glossy = mix("Half Glossy", ("Principled", {}),
+                 ("ShaderNodeBsdfGlossy", {"Color": (1, 1, 1, 1), "Roughness": 0.2}))
+    assert np.allclose(glossy["mirror"], (0.52,) * 3, atol=1e-6), glossy["mirror"]
+    assert abs(glossy["mirror_grazing"] - 1.0) < 1e-6 and abs(glossy["mirror_ior"] - 1.5) < 1e-6
+    assert glossy["principled"]
+    # A Diffuse BSDF with more diffuse light than the Principled one keeps Lambert's model.
+    lambert = mix("Mostly Diffuse", ("ShaderNodeBsdfDiffuse", {"Color": (0.9, 0.9, 0.9, 1)}),
+                  ("Principled", {}), fac=0.3)
+    assert not lambert["principled"], lambert
+    # A Sharp Glossy is a mirror whatever its roughness input says.
+    sharp = bpy.data.materials.new("Sharp")
+    sharp.use_nodes = True
+    node = sharp.node_tree.nodes.new("ShaderNodeBsdfGlossy")
+    node.distribution = 'SHARP'
+    node.inputs["Roughness"].default_value = 0.5
+    sharp.node_tree.links.new(node.outputs[0], sharp.node_tree.nodes["Material Output"].inputs["Surface"])
+    assert export.material_params(sharp)[0]["roughness"] == 0.0
+    # Layers the engine leaves out are named.
+    coated = bpy.data.materials.new("Coated")
+    coated.use_nodes = True
+    coated.node_tree.nodes["Principled BSDF"].inputs["Clearcoat"].default_value = 0.5
+    warning = export.material_params(coated)[1]
+    assert warning is not None and "Clearcoat" in warning, warning
+
+
 def test_instances_and_instancer_velocity():
     scene = clear_scene(96, 32)
     coll = bpy.data.collections.new("Parts")

@@ -146,9 +146,11 @@ void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
     for (int k = 0; k < 3; k++) {
         double p = w0 * m->positions[3 * ix[0] + k] + w1 * m->positions[3 * ix[1] + k] +
                    w2 * m->positions[3 * ix[2] + k];
-        /* (Along an axis the mesh is flat in, Blender's texture space keeps a size of 1 about
-         * the mesh: the coordinate is its middle, 0.5.) */
-        double g = m->bounds_size[k] > 0.0f ? (p - m->bounds_lo[k]) / m->bounds_size[k] : 0.5;
+        /* Blender's texture space: the box about the mesh's middle, its half-size raised to
+         * 1e-5 where smaller, and 1 along an axis the mesh is flat in. */
+        double half = 0.5 * (double)m->bounds_size[k];
+        half = half == 0.0 ? 1.0 : (half < 1e-5 ? 1e-5 : half);
+        double g = (p - (m->bounds_lo[k] + 0.5 * (double)m->bounds_size[k])) / (2.0 * half) + 0.5;
         double s = (g * mat->checker_scale + 0.000001) * 0.999999;
         cell[k] = abs((int)floor(s));
     }
