@@ -94,6 +94,33 @@ static rel_vec3 ggx_sample_normal(rel_vec3 n, double a2, double u1, double u2)
                                                   rel_v3_scale(b2, sh * sin(phi)))));
 }
 
+/* A microfacet normal about n visible from the direction v (unit, on n's side), drawn from
+ * GGX's distribution of visible normals for alpha (Heitz 2018): density
+ * G1(v) max(0, v.h) D(h) / (v.n). In the hemisphere stretched by alpha, the visible normals are
+ * uniform over the projected disc, half of which is folded to follow the view. */
+static rel_vec3 ggx_sample_visible_normal(rel_vec3 n, rel_vec3 v, double alpha, double u1,
+                                          double u2)
+{
+    rel_vec3 t = fabs(n.x) < 0.9 ? rel_v3(1, 0, 0) : rel_v3(0, 1, 0);
+    rel_vec3 b1 = rel_v3_normalize(rel_v3_cross(n, t)), b2 = rel_v3_cross(n, b1);
+    rel_vec3 vh = rel_v3_normalize(rel_v3(alpha * rel_v3_dot(v, b1), alpha * rel_v3_dot(v, b2),
+                                          rel_v3_dot(v, n)));
+    double len2 = vh.x * vh.x + vh.y * vh.y;
+    rel_vec3 t1 = len2 > 0.0 ? rel_v3_scale(rel_v3(-vh.y, vh.x, 0.0), 1.0 / sqrt(len2))
+                             : rel_v3(1.0, 0.0, 0.0);
+    rel_vec3 t2 = rel_v3_cross(vh, t1);
+    double r = sqrt(u1), phi = 2.0 * REL_PI * u2;
+    double p1 = r * cos(phi), p2 = r * sin(phi), s = 0.5 * (1.0 + vh.z);
+    p2 = (1.0 - s) * sqrt(fmax(0.0, 1.0 - p1 * p1)) + s * p2;
+    double p3 = sqrt(fmax(0.0, 1.0 - p1 * p1 - p2 * p2));
+    rel_vec3 nh = rel_v3_add(rel_v3_add(rel_v3_scale(t1, p1), rel_v3_scale(t2, p2)),
+                             rel_v3_scale(vh, p3));
+    /* Unstretched, back in the surface's axes. */
+    rel_vec3 local = rel_v3_normalize(rel_v3(alpha * nh.x, alpha * nh.y, fmax(1e-12, nh.z)));
+    return rel_v3_add(rel_v3_add(rel_v3_scale(b1, local.x), rel_v3_scale(b2, local.y)),
+                      rel_v3_scale(n, local.z));
+}
+
 /* The unpolarised Fresnel reflectance of a dielectric of relative index eta for the cosine c
  * of the angle of incidence (1 under total internal reflection). */
 static double fresnel_dielectric(double c, double eta)
@@ -529,15 +556,15 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             transmitted *= (kt[0] + kt[1] + kt[2]) / (3.0 * lobe_prob);
         } else {
             /* A dielectric: reflect with the Fresnel probability, else refract, at the surface
-             * normal, or for a rough one at a microfacet normal drawn from GGX (Walter et al.
-             * 2007: the sample's weight is then G(i, o) |i.h| / (|i.n| |h.n|), whichever way
-             * it goes). */
+             * normal, or for a rough one at a microfacet normal drawn from GGX's visible
+             * normals (Walter et al. 2007 for the microfacet dielectric, Heitz 2018 for the
+             * sampling: the sample's weight is then G1(o), whichever way it goes). */
             double eta = rel_hit_front(m, &hit) ? 1.0 / mat->ior : mat->ior;
             rel_vec3 mn = ns;
             int rough_glass = ggx_alpha > 1e-3;
             if (rough_glass)
-                mn = ggx_sample_normal(ns, ggx_alpha * ggx_alpha, rel_rng_unit(rng),
-                                       rel_rng_unit(rng));
+                mn = ggx_sample_visible_normal(ns, rel_v3_scale(din, -1.0), ggx_alpha,
+                                               rel_rng_unit(rng), rel_rng_unit(rng));
             double cosi = -rel_v3_dot(din, mn);
             if (!(cosi > 0.0))
                 break; /* the microfacet faces away: no contribution */
@@ -558,13 +585,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             tint = kg;
             lobe_prob = wg / wsum;
             if (rough_glass) {
-                /* Smith shadowing of both directions, each on its side of the microfacet. */
-                double a2 = ggx_alpha * ggx_alpha, ci = -rel_v3_dot(din, ns);
-                double co = rel_v3_dot(dir, ns), hn = rel_v3_dot(mn, ns);
-                double oh = rel_v3_dot(dir, mn);
-                if (!(ci > 0.0) || !(hn > 0.0) || !(oh * co > 0.0))
+                /* The outgoing direction's Smith shadowing, on its side of the microfacet. */
+                double co = rel_v3_dot(dir, ns), oh = rel_v3_dot(dir, mn);
+                if (!(-rel_v3_dot(din, ns) > 0.0) || !(oh * co > 0.0))
                     break;
-                double micro = ggx_g1(ci, a2) * ggx_g1(fabs(co), a2) * cosi / (ci * hn);
+                double micro = ggx_g1(fabs(co), ggx_alpha * ggx_alpha);
                 if (!(micro > 0.0))
                     break;
                 lobe_prob /= micro; /* the weight divides by the lobe's probability */
