@@ -50,9 +50,6 @@ static int by_morton(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-/* The field: 1000 asteroids at fixed places with sizes 0.3 .. 0.8. The K groups are fleets of
- * neighbours (contiguous runs along a Morton curve through the field), each fleet moving at the
- * velocity drawn for it. */
 /* One timed render of the benchmark; returns its seconds, or a negative value on failure. */
 static double render_once(rel_scene_t scene, const rel_camera_desc *cam, rel_film *film,
                           int culling, int light_delay, double *traversals)
@@ -75,6 +72,31 @@ static double render_once(rel_scene_t scene, const rel_camera_desc *cam, rel_fil
     return st.seconds;
 }
 
+/* The best of `repeats` timed renders with culling, and of the renders up to pass `unculled`
+ * without it (0: none), in best[culling] with their traversals per ray in trav[culling]. The
+ * first pass builds the groups' acceleration structures: not timed. Returns -1 on failure. */
+static int best_renders(rel_scene_t scene, const rel_camera_desc *cam, rel_film *film,
+                        int repeats, int unculled, int light_delay, double best[2],
+                        double trav[2])
+{
+    best[0] = best[1] = 1e30;
+    trav[0] = trav[1] = 0.0;
+    for (int rep = 0; rep <= repeats; rep++)
+        for (int culling = 1; culling >= (rep <= unculled && unculled > 0 ? 0 : 1); culling--) {
+            double tr = 0.0, sec = render_once(scene, cam, film, culling, light_delay, &tr);
+            if (sec < 0.0)
+                return -1;
+            if (rep > 0 && sec < best[culling]) {
+                best[culling] = sec;
+                trav[culling] = tr;
+            }
+        }
+    return 0;
+}
+
+/* The field: 1000 asteroids at fixed places with sizes 0.3 .. 0.8. The K groups are fleets of
+ * neighbours (contiguous runs along a Morton curve through the field), each fleet moving at the
+ * velocity drawn for it. */
 static rel_scene_t build_scene(rel_context_t ctx, int groups)
 {
     rel_scene_t scene;
@@ -169,18 +191,9 @@ int main(int argc, char **argv)
         rel_scene_t scene = build_scene(ctx, ks[ki]);
         if (!scene)
             return 1;
-        double best[2] = {1e30, 1e30}, trav[2] = {0.0, 0.0};
-        for (int rep = 0; rep <= repeats; rep++)
-            for (int culling = 1; culling >= (only > 0 ? 1 : 0); culling--) {
-                double tr = 0.0, sec = render_once(scene, &cam, &film, culling, 1, &tr);
-                if (sec < 0.0)
-                    return 1;
-                /* The first pass builds the groups' acceleration structures: not timed. */
-                if (rep > 0 && sec < best[culling]) {
-                    best[culling] = sec;
-                    trav[culling] = tr;
-                }
-            }
+        double best[2], trav[2];
+        if (best_renders(scene, &cam, &film, repeats, only > 0 ? 0 : repeats, 1, best, trav))
+            return 1;
         double per = 1e6 / ((double)WIDTH * HEIGHT * SAMPLES);
         if (ki == 0)
             base = best[1];
@@ -216,18 +229,10 @@ int main(int argc, char **argv)
                "%.2f us per sample: %.2f times.\n",
                2 * repeats, b1 * per, ks[NK - 1], bk * per, bk / b1);
         /* The classical snapshot (light delay off) of the same 1000 groups. */
-        double snap[2] = {1e30, 1e30}, snap_tr[2] = {0.0, 0.0};
         /* Trying every group is slow and steady: one timed render of it. */
-        for (int rep = 0; rep <= repeats; rep++)
-            for (int culling = 1; culling >= (rep > 1 ? 1 : 0); culling--) {
-                double t = 0.0, sec = render_once(many, &cam, &film, culling, 0, &t);
-                if (sec < 0.0)
-                    return 1;
-                if (rep > 0 && sec < snap[culling]) {
-                    snap[culling] = sec;
-                    snap_tr[culling] = t;
-                }
-            }
+        double snap[2], snap_tr[2];
+        if (best_renders(many, &cam, &film, repeats, 1, 0, snap, snap_tr))
+            return 1;
         printf("Light delay off (the classical snapshot), K = %d: %.2f us per sample with culling "
                "(%.2f traversals per ray), %.2f trying every group (%.2f).\n",
                ks[NK - 1], snap[1] * per, snap_tr[1], snap[0] * per, snap_tr[0]);
