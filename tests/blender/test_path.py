@@ -107,19 +107,7 @@ def test_mirror_and_glass_converge_to_cycles():
     for obj in (mirror, glass):
         for poly in obj.data.polygons:
             poly.use_smooth = True
-    s = scene.relativistic
-    s.integrator, s.samples, s.max_bounces = 'PATH', 2048, 12
-    d = tmpdir()
-    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
-    scene.render.engine = 'CYCLES'
-    c = scene.cycles
-    c.samples = 2048
-    c.use_denoising = c.use_adaptive_sampling = False
-    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = 12
-    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
-    c.caustics_reflective = c.caustics_refractive = True
-    c.blur_glossy = 0.0
-    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    ours, theirs = render_ours_and_cycles(scene, 2048, 12)
 
     def blocks(img):
         return img.reshape(6, 6, 8, 6, 3).mean(axis=(1, 3))
@@ -158,20 +146,27 @@ def lamp_box(light_type, height=4.5):
     return scene
 
 
-def compare_with_cycles(scene, samples, label, block=6):
+def render_ours_and_cycles(scene, samples, bounces):
+    """The scene path traced by us and by Cycles with the same samples and bounces, Cycles
+    unbiased (no denoising, adaptive sampling, clamping or glossy blur; caustics on): RGB of
+    both."""
     s = scene.relativistic
-    s.integrator, s.samples, s.max_bounces = 'PATH', samples, 12
+    s.integrator, s.samples, s.max_bounces = 'PATH', samples, bounces
     d = tmpdir()
     ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
     scene.render.engine = 'CYCLES'
     c = scene.cycles
     c.samples = samples
     c.use_denoising = c.use_adaptive_sampling = False
-    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = 12
+    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = bounces
     c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
     c.blur_glossy = 0.0  # no glossy regularisation: the unbiased result
     c.caustics_reflective = c.caustics_refractive = True
-    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    return ours, render_to(os.path.join(d, "cycles.exr"))[..., :3]
+
+
+def compare_with_cycles(scene, samples, label, block=6):
+    ours, theirs = render_ours_and_cycles(scene, samples, 12)
 
     def blocks(img):
         h, w = img.shape[0] // block, img.shape[1] // block
@@ -416,18 +411,7 @@ def test_principled_converges_to_cycles():
     sun.rotation_euler = (0.6, 0.3, 0.0)
     scene.collection.objects.link(sun)
     add_camera(location=(0.0, -8.0, 1.5), rotation=(math.radians(82.0), 0.0, 0.0), lens=30.0)
-    s = scene.relativistic
-    s.integrator, s.samples, s.max_bounces = 'PATH', 384, 6
-    d = tmpdir()
-    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
-    scene.render.engine = 'CYCLES'
-    c = scene.cycles
-    c.samples = 384
-    c.use_denoising = c.use_adaptive_sampling = False
-    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = 6
-    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
-    c.blur_glossy = 0.0
-    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    ours, theirs = render_ours_and_cycles(scene, 384, 6)
     # Squares inside each sphere's image (centres 15 pixels apart on the middle rows).
     for (name, _, _), x0 in zip(spheres, (13, 28, 43)):
         a, b = ours[20:28, x0:x0 + 8].mean(axis=(0, 1)), theirs[20:28, x0:x0 + 8].mean(axis=(0, 1))
@@ -467,19 +451,7 @@ def test_rough_glass_converges_to_cycles():
     for poly in ball.data.polygons:
         poly.use_smooth = True
     add_camera(location=(0.0, -7.0, 0.0), rotation=(math.radians(90.0), 0.0, 0.0), lens=40.0)
-    s = scene.relativistic
-    s.integrator, s.samples, s.max_bounces = 'PATH', 512, 12
-    d = tmpdir()
-    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
-    scene.render.engine = 'CYCLES'
-    c = scene.cycles
-    c.samples = 512
-    c.use_denoising = c.use_adaptive_sampling = False
-    c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = 12
-    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
-    c.caustics_reflective = c.caustics_refractive = True
-    c.blur_glossy = 0.0
-    theirs = render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    ours, theirs = render_ours_and_cycles(scene, 512, 12)
     # The ball's image: 4 x 4 blocks of its middle (the ball spans about 30 pixels).
     def blocks(img):
         return img[12:36, 20:44].reshape(6, 4, 6, 4, 3).mean(axis=(1, 3))
