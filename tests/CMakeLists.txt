@@ -35,8 +35,10 @@ set(REL_CAMERA_REFERENCE ${CMAKE_CURRENT_BINARY_DIR}/camera_framing)
 add_test(NAME blender.camera_framing_reference
   COMMAND ${BLENDER_EXECUTABLE} -b --factory-startup --python-exit-code 1
           --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/camera_framing.py -- ${REL_CAMERA_REFERENCE})
+# (Blender's folder first on PATH, as the launcher does, so that Blender takes its own Python.)
+get_filename_component(REL_BLENDER_DIR ${BLENDER_EXECUTABLE} DIRECTORY)
 set_tests_properties(blender.camera_framing_reference PROPERTIES FIXTURES_SETUP camera_reference
-  TIMEOUT 600)
+  TIMEOUT 600 ENVIRONMENT "PATH=${REL_BLENDER_DIR}:$ENV{PATH}")
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)
 set_tests_properties(camera.blender_projection camera.cycles_masks PROPERTIES
   FIXTURES_REQUIRED camera_reference ENVIRONMENT REL_CAMERA_REFERENCE=${REL_CAMERA_REFERENCE})
