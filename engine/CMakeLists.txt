@@ -1,26 +1,30 @@
-# librelativistic: the physics, scene, backend, render and api modules. The objects are built
+# librelativistic, in layers (docs/architecture.md): physics, scene, backend and io at the bottom,
+# then accel, shade, light, the render interface, the integrators, and the api. The objects are built
 # once and linked both into the shared library (public symbols only) and into the white-box
 # tests, which call internal functions such as the boosts directly.
 add_library(relativistic_objects OBJECT
+  src/accel/groups.c
+  src/accel/seen_grid.c
+  src/accel/spacetime.c
+  src/accel/trace.c
   src/api/api.c
-  src/api/context.c
   src/backend/bvh.c
-  src/backend/image_io.c
   src/backend/subdiv.cpp
+  src/integrator/albedo.c
+  src/integrator/common.c
+  src/integrator/path.c
+  src/io/image_io.c
+  src/light/background.c
+  src/light/emitters.c
+  src/physics/colour.c
   src/physics/lorentz.c
   src/physics/spectrum.c
   src/render/camera.c
-  src/render/colour.c
   src/render/filter.c
-  src/render/integrator_albedo.c
-  src/render/integrator_path.c
-  src/render/lights.c
-  src/render/shading.c
-  src/render/spacetime.c
-  src/render/seen_grid.c
   src/render/render.c
-  src/render/trace.c
+  src/scene/context.c
   src/scene/scene.c
+  src/shade/surface.c
 )
 # Link-time optimisation lets the small physics functions inline into the tracer's per-group
 # loop across translation units.

@@ -1,4 +1,5 @@
-# C tests: one executable; every REL_TEST(suite, name) found in the sources is its own ctest case.
+# C tests: one executable; every REL_TEST(suite, name) found in the sources is its own ctest case,
+# labelled `fast` (ctest -L fast); the tests that run Blender are labelled `blender`.
 set(REL_TEST_SOURCES
   c/test_main.c
   c/test_physics.c
@@ -25,6 +26,7 @@ foreach(src ${REL_TEST_SOURCES})
   foreach(line ${lines})
     string(REGEX REPLACE "^REL_TEST\\(([a-z_0-9]+), *([a-z_0-9]+)\\).*" "\\1.\\2" name "${line}")
     add_test(NAME ${name} COMMAND rel_tests ${name})
+    set_tests_properties(${name} PROPERTIES LABELS fast)
   endforeach()
 endforeach()
 
@@ -38,10 +40,10 @@ add_test(NAME blender.camera_framing_reference
 # (Blender's folder first on PATH, as the launcher does, so that Blender takes its own Python.)
 get_filename_component(REL_BLENDER_DIR ${BLENDER_EXECUTABLE} DIRECTORY)
 set_tests_properties(blender.camera_framing_reference PROPERTIES FIXTURES_SETUP camera_reference
-  TIMEOUT 600 ENVIRONMENT "PATH=${REL_BLENDER_DIR}:$ENV{PATH}")
+  TIMEOUT 600 LABELS blender ENVIRONMENT "PATH=${REL_BLENDER_DIR}:$ENV{PATH}")
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)
 set_tests_properties(camera.blender_projection camera.cycles_masks PROPERTIES
-  FIXTURES_REQUIRED camera_reference ENVIRONMENT REL_CAMERA_REFERENCE=${REL_CAMERA_REFERENCE})
+  FIXTURES_REQUIRED camera_reference LABELS blender ENVIRONMENT REL_CAMERA_REFERENCE=${REL_CAMERA_REFERENCE})
 endif()
 
 # Blender tests: every `def test_NAME` in tests/blender/test_SUITE.py runs as SUITE.NAME inside
@@ -54,7 +56,7 @@ foreach(suite addon subdiv path doppler stability)
     string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
     add_test(NAME ${suite}.${name}
       COMMAND ${REL_LAUNCHER} -b --factory-startup --python-exit-code 1 --python ${script} -- ${name})
-    set_tests_properties(${suite}.${name} PROPERTIES TIMEOUT 300 ENVIRONMENT
+    set_tests_properties(${suite}.${name} PROPERTIES TIMEOUT 300 LABELS blender ENVIRONMENT
       "REL_LAUNCHER=${REL_LAUNCHER};REL_ADDON_ZIP=${CMAKE_BINARY_DIR}/relativistic-addon.zip")
   endforeach()
 endforeach()

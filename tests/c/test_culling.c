@@ -4,7 +4,8 @@
 #include "test.h"
 #include "render_util.h"
 #include "scene_kit.h"
-#include "render/seen_grid.h"
+#include "accel/seen_grid.h"
+#include "accel/spacetime.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -518,11 +519,11 @@ REL_TEST(culling, scalar_traversal_agrees)
     rel_context_t ctx;
     rel_context_create(NULL, NULL, &ctx);
     rel_scene_t scene = swarm(ctx, 400, 2, 0.9);
-    CHECK(rel_scene_prepare(scene) == REL_OK);
+    CHECK(rel_accel_prepare(scene) == REL_OK);
     rel_event origin = {{0.3, -0.2, 0.5}, 3.0};
     rel_spacetime st;
     CHECK(rel_spacetime_build(&st, scene, origin, 0) == REL_OK);
-    uint32_t n = scene->group_count;
+    uint32_t n = scene->accel->group_count;
     double *buf = malloc(4 * n * sizeof *buf);
     visit_log a = {buf, buf + n, 0}, b = {buf + 2 * n, buf + 3 * n, 0};
     uint64_t s = 77;

@@ -7,10 +7,11 @@
  * tries the items listed until the next one starts beyond the nearest hit so far: a few sphere
  * tests instead of a descent through a tree. Items so close that their cones are wide are tried
  * by every ray; cells that would list too many items send their rays to the hierarchy. */
-#ifndef REL_RENDER_SEEN_GRID_H
-#define REL_RENDER_SEEN_GRID_H
+#ifndef REL_ACCEL_SEEN_GRID_H
+#define REL_ACCEL_SEEN_GRID_H
 
-#include "spacetime.h"
+#include "st_types.h"
+#include "relativistic.h"
 
 /* One item as the observer sees it. */
 typedef struct rel_seen_item {

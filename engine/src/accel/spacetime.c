@@ -2,7 +2,7 @@
  * in the six-dimensional space of centres and velocities. */
 #include "spacetime.h"
 #include "seen_grid.h"
-#include "../api/context.h"
+#include "../scene/context.h"
 
 #include <immintrin.h>
 #include <math.h>
@@ -643,8 +643,8 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     st->classical = classical;
     /* One item per mesh: a group of scattered objects is met only near one of them. */
     uint32_t n = 0;
-    for (uint32_t gi = 0; gi < scene->group_count; gi++)
-        n += scene->groups[gi].mesh_count;
+    for (uint32_t gi = 0; gi < scene->accel->group_count; gi++)
+        n += scene->accel->groups[gi].mesh_count;
     if (n == 0)
         return REL_OK;
     st->item_count = n;
@@ -663,8 +663,8 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
     }
     double spread = 0.0;
     uint32_t count = 0;
-    for (uint32_t gi = 0; gi < scene->group_count; gi++) {
-        const rel_group *g = &scene->groups[gi];
+    for (uint32_t gi = 0; gi < scene->accel->group_count; gi++) {
+        const rel_group *g = &scene->accel->groups[gi];
         const rel_boost *b = &g->frame.boost;
         for (uint32_t mi = 0; mi < g->mesh_count; mi++) {
             item *it = &items[count];
@@ -715,7 +715,7 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
      * origin. */
     for (uint32_t i = 0; i < n; i++) {
         item *it = &items[i];
-        const rel_boost *b = &scene->groups[it->group].frame.boost;
+        const rel_boost *b = &scene->accel->groups[it->group].frame.boost;
         double seen[3];
         for (int k = 0; k < 3; k++)
             seen[k] = it->a[k] + it->u[k] * it->t_seen;

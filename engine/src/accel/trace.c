@@ -1,6 +1,6 @@
 /* Multiple-frame intersection with double-precision re-centring. */
 #include "trace.h"
-#include "../api/context.h"
+#include "../scene/context.h"
 
 #include <float.h>
 #include <math.h>
@@ -12,7 +12,7 @@ rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, cons
     tr->scene = scene;
     tr->classical = classical;
     tr->source = *source;
-    tr->group_count = scene->group_count;
+    tr->group_count = scene->accel->group_count;
     tr->source_group = source_group;
     tr->culling = NULL;
     tr->from_observer = 0;
@@ -32,14 +32,14 @@ static inline int same_frame(const rel_tracer *tr, uint32_t gi)
  * boost, so coordinates differ by the boosted difference of the origins. */
 static inline int comoving(const rel_tracer *tr, uint32_t gi)
 {
-    return rel_v3_equal(tr->source.boost.u, tr->scene->groups[gi].frame.boost.u);
+    return rel_v3_equal(tr->source.boost.u, tr->scene->accel->groups[gi].frame.boost.u);
 }
 
 rel_event rel_tracer_event_in_group(const rel_tracer *tr, uint32_t group, rel_event e)
 {
     if (same_frame(tr, group))
         return e;
-    const rel_frame *g = &tr->scene->groups[group].frame;
+    const rel_frame *g = &tr->scene->accel->groups[group].frame;
     rel_vec3 shift_x = rel_v3_sub(tr->source.origin.x, g->origin.x);
     double shift_t = tr->source.origin.t - g->origin.t;
     if (!tr->classical) {
@@ -73,7 +73,7 @@ rel_vec3 rel_tracer_dir_in_group(const rel_tracer *tr, uint32_t group, rel_vec3 
     }
     double s1, s2;
     rel_vec3 d_lab = rel_boost_backward_dir(&tr->lab_from_source, d, &s1);
-    rel_vec3 out = rel_boost_backward_dir(&tr->scene->groups[group].frame.boost, d_lab, &s2);
+    rel_vec3 out = rel_boost_backward_dir(&tr->scene->accel->groups[group].frame.boost, d_lab, &s2);
     *stretch = s1 * s2;
     return out;
 }
@@ -116,7 +116,7 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
                         double s_hi_src)
 {
     const rel_ray *ray = ts->ray;
-    const rel_group *grp = &tr->scene->groups[gi];
+    const rel_group *grp = &tr->scene->accel->groups[gi];
     rel_event og;
     rel_vec3 d;
     double stretch;
@@ -207,7 +207,7 @@ static double trace_leaf(void *user, uint32_t group, double s_in, double s_out)
 {
     culled_state *cs = user;
     const rel_tracer *tr = cs->tr;
-    if (tr->scene->groups[group].mesh_count == 1) {
+    if (tr->scene->accel->groups[group].mesh_count == 1) {
         double pad = 1e-9 * (1.0 + fabs(s_in) + fabs(s_out));
         trace_group(tr, group, cs->ts, (s_in - pad) / cs->to_lab, (s_out + pad) / cs->to_lab);
         return cs->ts->best * cs->to_lab;

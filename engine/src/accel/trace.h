@@ -1,10 +1,10 @@
 /* Relativistic intersection across motion groups (Hsiung and Thibadeau's multiple-frame
  * intersection, with frames composed through the lab). A backward ray given in a source frame is
  * mapped into every group's coordinates, intersected there, and the nearest hit wins. */
-#ifndef REL_RENDER_TRACE_H
-#define REL_RENDER_TRACE_H
+#ifndef REL_ACCEL_TRACE_H
+#define REL_ACCEL_TRACE_H
 
-#include "../scene/scene.h"
+#include "groups.h"
 #include "spacetime.h"
 
 /* How rays given in one frame (the source) reach every motion group. What a group needs of

@@ -1,6 +1,7 @@
-/* Defaults and film output. */
-#include "context.h"
-#include "../backend/image_io.h"
+/* Defaults, scene destruction and film output. */
+#include "../accel/groups.h"
+#include "../io/image_io.h"
+#include "../scene/context.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -114,4 +115,12 @@ rel_result rel_film_write_png(rel_context_t ctx, const char *path, uint32_t widt
         r = rel_report(ctx, REL_ERROR_IO, "%s", err);
     free(straight);
     return r;
+}
+
+void rel_scene_destroy(rel_scene_t scene)
+{
+    if (!scene)
+        return;
+    rel_accel_destroy(scene->accel);
+    rel_scene_free_description(scene);
 }

@@ -1,6 +1,8 @@
 /* The albedo integrator (the seed's first-hit integrator), relativistic: the colour is the base
  * colour of the surface the backward light cone of the observation event meets first. */
-#include "integrator.h"
+#include "../render/integrator.h"
+#include "../light/background.h"
+#include "../shade/surface.h"
 
 #include <math.h>
 
@@ -39,7 +41,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
             rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
         } else {
             float bg[3];
-            rel_background(ic, &ic->tracer, ray.dir, bg);
+            rel_background(ic->scene, ic->desc, &ic->tracer, ray.dir, bg);
             seen_colour(ic, 1.0 / lab_stretch, bg, rng, rgba);
             rgba[3] = 1.0f;
         }

@@ -1,9 +1,8 @@
-/* What integrators share: camera rays as backward light cones, and surface normals at hits. */
-#include "integrator.h"
+/* What integrators share: camera rays as backward light cones, and the passes of first hits. */
+#include "../render/integrator.h"
+#include "../shade/surface.h"
 
 #include <math.h>
-#include <stdlib.h>
-#include <string.h>
 
 int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
                      rel_hit *hit, double *lab_stretch, uint64_t *traversals)
@@ -35,44 +34,6 @@ rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double 
     return ray;
 }
 
-/* Interpolates three per-vertex or per-corner normals with the hit's barycentrics. */
-static rel_vec3 interpolate(const float *n0, const float *n1, const float *n2, const rel_hit *hit)
-{
-    double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
-    return rel_v3(w0 * n0[0] + w1 * n1[0] + w2 * n2[0], w0 * n0[1] + w1 * n1[1] + w2 * n2[1],
-                  w0 * n0[2] + w1 * n1[2] + w2 * n2[2]);
-}
-
-void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
-                     rel_vec3 *shading)
-{
-    const uint32_t *ix = &m->indices[3 * hit->prim];
-    const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
-                *p2 = &m->positions[3 * ix[2]];
-    rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
-    rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
-    rel_vec3 ng = rel_v3_normalize(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)));
-    rel_vec3 ns = ng;
-    rel_vec3 s = rel_v3(0.0, 0.0, 0.0);
-    if (m->corner_normals) {
-        const float *n = &m->corner_normals[9 * hit->prim];
-        s = interpolate(n, n + 3, n + 6, hit);
-    } else if (m->vertex_normals) {
-        s = interpolate(&m->vertex_normals[3 * ix[0]], &m->vertex_normals[3 * ix[1]],
-                        &m->vertex_normals[3 * ix[2]], hit);
-    }
-    s = rel_mesh_normal_to_world(m, s);
-    if (rel_v3_length(s) > 0.0)
-        ns = rel_v3_normalize(s);
-    /* Like Cycles, a back-facing hit reports flipped normals: both face the incoming ray. */
-    if (rel_v3_dot(ng, hit->dir_group) > 0.0) {
-        ng = rel_v3_scale(ng, -1.0);
-        ns = rel_v3_scale(ns, -1.0);
-    }
-    *geometric = ng;
-    *shading = ns;
-}
-
 void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,
                       double lab_stretch, rel_sample_passes *passes)
 {
@@ -94,88 +55,3 @@ void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, co
     passes->emission_time = (float)hit->t_lab;
 }
 
-int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
-{
-    const uint32_t *ix = &m->indices[3 * hit->prim];
-    const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
-                *p2 = &m->positions[3 * ix[2]];
-    rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
-    rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
-    return rel_v3_dot(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)), hit->dir_group) < 0.0;
-}
-
-/* Bilinear lookup with repeat, texel centres at (i + 0.5) / size, as Cycles' linear
- * interpolation. */
-static void image_lookup(const rel_image *im, double u, double v, float out[3])
-{
-    double x = u * im->width - 0.5, y = v * im->height - 0.5;
-    double fx = floor(x), fy = floor(y), tx = x - fx, ty = y - fy;
-    long ix = (long)fx, iy = (long)fy, w = (long)im->width, h = (long)im->height;
-    long x0 = ((ix % w) + w) % w, x1 = (x0 + 1) % w, y0 = ((iy % h) + h) % h, y1 = (y0 + 1) % h;
-    const float *p00 = &im->rgba[4 * (y0 * w + x0)], *p10 = &im->rgba[4 * (y0 * w + x1)],
-                *p01 = &im->rgba[4 * (y1 * w + x0)], *p11 = &im->rgba[4 * (y1 * w + x1)];
-    for (int c = 0; c < 3; c++) {
-        double val = (1 - ty) * ((1 - tx) * p00[c] + tx * p10[c]) +
-                     ty * ((1 - tx) * p01[c] + tx * p11[c]);
-        if (im->srgb)
-            val = val <= 0.04045 ? val / 12.92 : pow((val + 0.055) / 1.055, 2.4);
-        out[c] = (float)val;
-    }
-}
-
-void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
-                       const rel_material *mat, const rel_hit *hit, float out[3])
-{
-    if (mat->base_image && m->corner_uvs) {
-        const float *uv = &m->corner_uvs[6 * hit->prim];
-        double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
-        image_lookup(&scene->images[mat->base_image - 1], w0 * uv[0] + w1 * uv[2] + w2 * uv[4],
-                     w0 * uv[1] + w1 * uv[3] + w2 * uv[5], out);
-        return;
-    }
-    if (!(mat->checker_scale > 0.0f)) {
-        memcpy(out, mat->base_color, 3 * sizeof(float));
-        return;
-    }
-    /* Generated coordinates of the hit: its object-space position within the mesh's bounding
-     * box, then Blender's checker: the parity of the cells, with its nudge off exact cell
-     * boundaries. */
-    const uint32_t *ix = &m->indices[3 * hit->prim];
-    double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
-    int cell[3];
-    for (int k = 0; k < 3; k++) {
-        double p = w0 * m->positions[3 * ix[0] + k] + w1 * m->positions[3 * ix[1] + k] +
-                   w2 * m->positions[3 * ix[2] + k];
-        /* Blender's texture space: the box about the mesh's middle, its half-size raised to
-         * 1e-5 where smaller, and 1 along an axis the mesh is flat in. */
-        double half = 0.5 * (double)m->bounds_size[k];
-        half = half == 0.0 ? 1.0 : (half < 1e-5 ? 1e-5 : half);
-        double g = (p - (m->bounds_lo[k] + 0.5 * (double)m->bounds_size[k])) / (2.0 * half) + 0.5;
-        double s = (g * mat->checker_scale + 0.000001) * 0.999999;
-        cell[k] = abs((int)floor(s));
-    }
-    int first = ((cell[0] % 2) == (cell[1] % 2)) == (cell[2] % 2);
-    memcpy(out, first ? mat->base_color : mat->checker_color, 3 * sizeof(float));
-}
-
-void rel_background(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_vec3 dir,
-                    float out[3])
-{
-    const rel_render_desc *d = ic->desc;
-    memcpy(out, d->background, 3 * sizeof(float));
-    if (!d->background_image)
-        return;
-    /* The background is at rest in the lab: look it up along the lab direction, with Blender's
-     * equirectangular mapping (u from the azimuth, v = 1/2 + asin(z) / pi). */
-    rel_vec3 lab = dir;
-    if (!tracer->classical) {
-        double stretch;
-        lab = rel_boost_backward_dir(&tracer->lab_from_source, dir, &stretch);
-    }
-    double u = 0.5 - atan2(lab.y, lab.x) / (2.0 * REL_PI);
-    double v = 0.5 + asin(lab.z < -1.0 ? -1.0 : (lab.z > 1.0 ? 1.0 : lab.z)) / REL_PI;
-    float texel[3];
-    image_lookup(&ic->scene->images[d->background_image - 1], u, v, texel);
-    for (int c = 0; c < 3; c++)
-        out[c] *= texel[c];
-}

@@ -7,8 +7,10 @@
  *
  * Colour travels as channels (RGB, or hero wavelengths) that cross frames at every change of
  * frame: the Doppler shift and the searchlight effect as the colour mode says (colour.h). */
-#include "integrator.h"
-#include "lights.h"
+#include "../render/integrator.h"
+#include "../light/background.h"
+#include "../shade/surface.h"
+#include "../light/emitters.h"
 
 #include <math.h>
 #include <string.h>
@@ -286,7 +288,7 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
     for (uint32_t c = 0; c < mode->channels; c++)
         trans[c] = 1.0;
     rel_ray ray = {origin, dir, 0.0, INFINITY};
-    double tol = target ? 1e-4 * (scene->groups[target->group].rest.radius + 1.0) : 0.0;
+    double tol = target ? 1e-4 * (scene->accel->groups[target->group].rest.radius + 1.0) : 0.0;
     for (int pass = 0; pass < 16; pass++) {
         rel_hit sh;
         double unused;
@@ -366,7 +368,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 break;
             }
             float bg[3];
-            rel_background(ic, tracer, ray.dir, bg);
+            rel_background(ic->scene, ic->desc, tracer, ray.dir, bg);
             rel_emitter_colour e = rel_emitter_rgb(bg);
             rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, 1.0, L);
             /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
@@ -426,7 +428,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         /* The next rays leave the hit event, offset along the geometric normal (to the side they
          * leave by) by a margin far above single-precision rounding at the group's scale, so they
          * cannot hit their own triangle again. */
-        const rel_group *g = &scene->groups[hit.group];
+        const rel_group *g = &scene->accel->groups[hit.group];
         double eps = 1e-5 * g->rest.radius + 1e-9;
         rel_event origin = {rel_v3_madd(hit.event_group.x, ng, eps), hit.event_group.t};
 
@@ -490,7 +492,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             rel_vec3 d_s = dl;
             if (!classical) {
                 rel_vec3 d_lab = rel_boost_backward_dir(&l->lab_from, dl, &s1);
-                d_s = rel_boost_backward_dir(&scene->groups[hit.group].frame.boost, d_lab, &s2);
+                d_s = rel_boost_backward_dir(&scene->accel->groups[hit.group].frame.boost, d_lab, &s2);
             }
             double cos_s = rel_v3_dot(ns, d_s);
             if (cos_s > 0.0 && rel_v3_dot(ng, d_s) > 0.0) {

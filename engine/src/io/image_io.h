@@ -1,8 +1,8 @@
-/* Image files: the only part of the engine that includes OpenEXR or libpng headers.
+/* Writing image files: the only part of the engine that includes OpenEXR or libpng headers.
  *
  * Buffers are float, row-major, row 0 at the TOP of the image, channels interleaved. */
-#ifndef REL_BACKEND_IMAGE_IO_H
-#define REL_BACKEND_IMAGE_IO_H
+#ifndef REL_IO_IMAGE_IO_H
+#define REL_IO_IMAGE_IO_H
 
 #include <stddef.h>
 #include <stdint.h>
@@ -20,12 +20,6 @@ typedef struct rel_exr_layer {
  * layer. Returns 0 on success; on failure returns non-zero and writes a message into err. */
 int rel_exr_write(const char *path, uint32_t width, uint32_t height, const rel_exr_layer *layers,
                   size_t layer_count, char *err, size_t err_size);
-
-/* Reads the named channel of a float/half EXR written by any OpenEXR writer into a newly
- * malloc'ed width*height float buffer (row 0 at the top). Used by tests and tools. Returns 0 on
- * success; the caller frees *out. */
-int rel_exr_read_channel(const char *path, const char *channel_name, uint32_t *width,
-                         uint32_t *height, float **out, char *err, size_t err_size);
 
 /* Writes an 8-bit RGBA PNG from scene-linear Rec.709 RGBA: colour channels are clamped to [0,1]
  * and encoded with the sRGB transfer function; alpha is stored linearly. Returns 0 on success. */

@@ -1,6 +1,6 @@
 /* The emitter table for light sampling. */
-#include "lights.h"
-#include "../api/context.h"
+#include "emitters.h"
+#include "../scene/context.h"
 
 #include <stdlib.h>
 
@@ -54,7 +54,7 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
             rel_light_tri *lt = &lights->tris[lights->count];
             lt->mesh = mi;
             lt->prim = (uint32_t)t;
-            lt->group = m->group;
+            lt->group = rel_mesh_group(scene, m);
             triangle_in_group(scene, m, (uint32_t)t, classical, lt);
             lt->weight = w * lt->area;
             lights->total += lt->weight;

@@ -1,9 +1,9 @@
 /* Emitters for next-event estimation: every emissive triangle, in its group's rest frame, chosen
  * with probability proportional to proper area times emitted power. */
-#ifndef REL_RENDER_LIGHTS_H
-#define REL_RENDER_LIGHTS_H
+#ifndef REL_LIGHT_EMITTERS_H
+#define REL_LIGHT_EMITTERS_H
 
-#include "../scene/scene.h"
+#include "../accel/groups.h"
 
 typedef struct rel_light_tri {
     uint32_t mesh, prim, group;

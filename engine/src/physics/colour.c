@@ -1,6 +1,6 @@
 /* Colour transport: channels, lifting to spectra, crossing frames, the film's colour. */
 #include "colour.h"
-#include "../physics/spectrum.h"
+#include "spectrum.h"
 
 #include <math.h>
 #include <stdlib.h>

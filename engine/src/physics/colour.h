@@ -12,11 +12,11 @@
  * The path's throughput is kept as such weights, so every contribution is weights . radiance:
  * one weight per channel, or with the hue shift (which mixes channels) a 3x3 matrix from the
  * channels where the path is to the camera's. */
-#ifndef REL_RENDER_COLOUR_H
-#define REL_RENDER_COLOUR_H
+#ifndef REL_PHYSICS_COLOUR_H
+#define REL_PHYSICS_COLOUR_H
 
 #include "relativistic.h"
-#include "../physics/spectrum.h"
+#include "spectrum.h"
 
 #include <stdint.h>
 

@@ -1,12 +1,13 @@
-/* Integrators: what one camera sample returns. */
+/* The integrators' interface: what one camera sample returns, and what every integrator reads.
+ * The render job (render.c) calls them through it; they live in integrator/. */
 #ifndef REL_RENDER_INTEGRATOR_H
 #define REL_RENDER_INTEGRATOR_H
 
 #include "camera.h"
-#include "colour.h"
-#include "lights.h"
+#include "../physics/colour.h"
+#include "../light/emitters.h"
 #include "sampler.h"
-#include "trace.h"
+#include "../accel/trace.h"
 
 /* Everything an integrator reads; shared read-only by all worker threads. */
 typedef struct rel_integrator_ctx {
@@ -46,28 +47,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
 rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
                                 rel_camera_ray *cr);
 
-/* The diffuse colour of a surface at a hit: the base colour, the checker pattern, or the image
- * at the hit's UVs. */
-void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
-                       const rel_material *mat, const rel_hit *hit, float out[3]);
-
-/* The background's radiance along a ray escaping with direction dir (of the tracer's source
- * frame): its colour, times the environment image looked up in the lab. */
-void rel_background(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_vec3 dir,
-                    float out[3]);
-
 /* Traces a camera ray (or one that went on straight through transparent surfaces, with the
  * tracer of the frame it is in), passing through meshes invisible to the camera. */
 int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
                      rel_hit *hit, double *lab_stretch, uint64_t *traversals);
-
-/* Unit geometric and shading normals at a hit, in the surface's rest frame (world axes), both
- * facing the incoming ray. */
-void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
-                     rel_vec3 *shading);
-
-/* 1 when the ray hit the triangle's front (the side its winding's normal points to). */
-int rel_hit_front(const rel_mesh *m, const rel_hit *hit);
 
 /* Writes the passes of a camera ray's first hit, or of a miss when hit is NULL. */
 void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,

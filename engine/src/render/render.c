@@ -6,8 +6,8 @@
 #include "filter.h"
 #include "integrator.h"
 #include "sampler.h"
-#include "trace.h"
-#include "../api/context.h"
+#include "../accel/trace.h"
+#include "../scene/context.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -130,13 +130,13 @@ out:
 static rel_result init_group_tracers(rel_integrator_ctx *ic, rel_scene_t scene, int classical)
 {
     ic->group_tracers = NULL;
-    if (scene->group_count == 0)
+    if (scene->accel->group_count == 0)
         return REL_OK;
-    ic->group_tracers = calloc(scene->group_count, sizeof(rel_tracer));
+    ic->group_tracers = calloc(scene->accel->group_count, sizeof(rel_tracer));
     if (!ic->group_tracers)
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
-    for (uint32_t g = 0; g < scene->group_count; g++) {
-        rel_result r = rel_tracer_init(&ic->group_tracers[g], scene, &scene->groups[g].frame,
+    for (uint32_t g = 0; g < scene->accel->group_count; g++) {
+        rel_result r = rel_tracer_init(&ic->group_tracers[g], scene, &scene->accel->groups[g].frame,
                                        classical, (int)g);
         if (r != REL_OK) {
             for (uint32_t k = 0; k < g; k++)
@@ -207,8 +207,8 @@ static uint32_t analyse(const struct rel_scene_s *scene, const rel_camera *cam,
 {
     const rel_vec3 zero = rel_v3(0.0, 0.0, 0.0), u0 = cam->velocity;
     int at_rest = rel_v3_equal(u0, zero), relative = 0;
-    for (uint32_t g = 0; g < scene->group_count; g++) {
-        rel_vec3 u = scene->groups[g].frame.boost.u;
+    for (uint32_t g = 0; g < scene->accel->group_count; g++) {
+        rel_vec3 u = scene->accel->groups[g].frame.boost.u;
         at_rest &= rel_v3_equal(u, zero);
         relative |= !rel_v3_equal(u, u0);
     }
@@ -332,7 +332,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
                         desc->pixel_aspect_x, desc->pixel_aspect_y, err, sizeof err);
     if (r != REL_OK)
         return rel_report(ctx, r, "%s", err);
-    r = rel_scene_prepare(scene);
+    r = rel_accel_prepare(scene);
     if (r != REL_OK)
         return r;
     /* From here on the effective settings: what this scene needs of what was asked. */
@@ -343,7 +343,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
                                sizeof summary);
     desc = &effective;
     if (r == REL_OK && !desc->light_delay)
-        r = rel_scene_prepare_classical(scene);
+        r = rel_accel_prepare_classical(scene);
     if (r != REL_OK)
         return r;
     r = rel_tracer_init(&job.ic.tracer, scene, &job.ic.camera.frame, !desc->light_delay, -1);
@@ -351,7 +351,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         return r;
     job.ic.tracer.delay_times = delay_times;
     uint32_t culled_meshes = 0;
-    if (desc->spacetime_culling && scene->group_count >= CULLING_MIN_GROUPS) {
+    if (desc->spacetime_culling && scene->accel->group_count >= CULLING_MIN_GROUPS) {
         /* Built around the observation event: the lab event of the camera at t0 (in the
          * classical snapshot, its Galilean lab event). */
         const rel_frame *cam = &job.ic.camera.frame;
@@ -382,18 +382,18 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         if (r == REL_OK && desc->light_sampling)
             r = rel_lights_build(&job.ic.lights, scene, !desc->light_delay);
         if (r != REL_OK) {
-            release_group_tracers(&job.ic, scene->group_count);
+            release_group_tracers(&job.ic, scene->accel->group_count);
             rel_tracer_release(&job.ic.tracer);
             rel_spacetime_release(&job.ic.culling);
             return r;
         }
-        for (uint32_t g = 0; g < scene->group_count; g++)
+        for (uint32_t g = 0; g < scene->accel->group_count; g++)
             rel_tracer_use_culling(&job.ic.group_tracers[g], &job.ic.culling);
     }
     job.ic.scene = scene;
     job.ic.desc = desc;
     if (rel_colour_mode_init(&job.ic.colour, desc) != 0) {
-        release_group_tracers(&job.ic, scene->group_count);
+        release_group_tracers(&job.ic, scene->accel->group_count);
         rel_tracer_release(&job.ic.tracer);
         rel_lights_release(&job.ic.lights);
         rel_spacetime_release(&job.ic.culling);
@@ -436,12 +436,12 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
     pthread_cond_destroy(&job.finished);
     pthread_mutex_destroy(&job.lock);
     rel_tracer_release(&job.ic.tracer);
-    release_group_tracers(&job.ic, scene->group_count);
+    release_group_tracers(&job.ic, scene->accel->group_count);
     rel_lights_release(&job.ic.lights);
     rel_colour_mode_release(&job.ic.colour);
     rel_spacetime_release(&job.ic.culling);
     if (stats) {
-        stats->motion_groups = scene->group_count;
+        stats->motion_groups = scene->accel->group_count;
         stats->threads = started ? started : 1;
         stats->camera_rays = atomic_load(&job.camera_rays);
         stats->group_traversals = atomic_load(&job.traversals);
@@ -450,7 +450,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
         char culling[96] = "";
         if (effects & REL_EFFECT_SPACETIME_CULLING)
             snprintf(culling, sizeof culling, "; spacetime culling over %u meshes (%u groups)",
-                     culled_meshes, scene->group_count);
+                     culled_meshes, scene->accel->group_count);
         snprintf(stats->effects_summary, sizeof stats->effects_summary, "%s%s", summary, culling);
     }
     if (cancelled)

@@ -1,7 +1,7 @@
-/* Scene construction with full argument checks, and the motion-group build. */
+/* Scene construction with full argument checks. */
 #include "scene.h"
 #include "../physics/spectrum.h"
-#include "../api/context.h"
+#include "context.h"
 #include "../backend/subdiv.h"
 
 #include <float.h>
@@ -43,29 +43,6 @@ static void mesh_release(rel_mesh *m)
     free(m->material_indices);
 }
 
-static void geometry_release(rel_group_geometry *g)
-{
-    rel_bvh_destroy(g->bvh);
-    g->bvh = NULL;
-    free(g->mesh_spheres);
-    g->mesh_spheres = NULL;
-}
-
-static void groups_release(rel_scene_t scene)
-{
-    for (uint32_t i = 0; i < scene->group_count; i++) {
-        rel_group *g = &scene->groups[i];
-        if (g->classical_built && !g->at_rest)
-            geometry_release(&g->classical);
-        geometry_release(&g->rest);
-        free(g->meshes);
-    }
-    free(scene->groups);
-    scene->groups = NULL;
-    scene->group_count = 0;
-    scene->prepared = 0;
-}
-
 rel_result rel_scene_create(rel_context_t ctx, rel_scene_t *out)
 {
     if (!out)
@@ -81,11 +58,8 @@ rel_result rel_scene_create(rel_context_t ctx, rel_scene_t *out)
     return REL_OK;
 }
 
-void rel_scene_destroy(rel_scene_t scene)
+void rel_scene_free_description(rel_scene_t scene)
 {
-    if (!scene)
-        return;
-    groups_release(scene);
     for (uint32_t i = 0; i < scene->material_count; i++)
         free(scene->materials[i].name);
     free(scene->materials);
@@ -333,7 +307,7 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
     if (out_index)
         *out_index = scene->mesh_count;
     scene->mesh_count++;
-    groups_release(scene);
+    scene->revision++;
     return REL_OK;
 }
 
@@ -403,176 +377,6 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
         m.spot_smooth = d->spot_smooth;
     }
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
-}
-
-/* Position of mesh m's anchor in coordinates where the group origin sits at 0: in the rest frame
- * (classical = 0) the boosted anchor event; in Galilean coordinates at the group's reference time
- * the anchor moved back by u (t_mesh - t_group). */
-static rel_vec3 anchor_in_group(const rel_group *g, const rel_mesh *m, int classical)
-{
-    rel_event a = {m->anchor, m->reference_time};
-    if (!classical)
-        return rel_frame_from_lab(&g->frame, a).x;
-    rel_vec3 rel = rel_v3_sub(m->anchor, g->frame.origin.x);
-    return rel_v3_madd(rel, g->frame.boost.u, -(m->reference_time - g->frame.origin.t));
-}
-
-rel_vec3 rel_mesh_vertex_in_group(const struct rel_scene_s *scene, const rel_mesh *m,
-                                  uint32_t vertex, int classical)
-{
-    const rel_group *g = &scene->groups[m->group];
-    return rel_v3_add(anchor_in_group(g, m, classical), rel_mesh_offset(m, &m->positions[3 * vertex]));
-}
-
-/* Builds one geometry of a group: vertex = anchor_in_group + linear * p, in double, then stored
- * in single precision relative to the bounding-sphere centre. */
-static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
-                                 rel_group_geometry *out)
-{
-    rel_context_t ctx = scene->ctx;
-    char err[256];
-    rel_vec3 lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX), hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
-    size_t max_vertices = 0;
-    out->mesh_spheres = malloc(g->mesh_count * sizeof *out->mesh_spheres);
-    if (!out->mesh_spheres)
-        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building a motion group");
-    for (uint32_t k = 0; k < g->mesh_count; k++) {
-        const rel_mesh *m = &scene->meshes[g->meshes[k]];
-        rel_vec3 a = anchor_in_group(g, m, classical);
-        if (m->vertex_count > max_vertices)
-            max_vertices = m->vertex_count;
-        rel_vec3 m_lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX);
-        rel_vec3 m_hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
-        for (size_t i = 0; i < m->vertex_count; i++) {
-            rel_vec3 v = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
-            m_lo = rel_v3(fmin(m_lo.x, v.x), fmin(m_lo.y, v.y), fmin(m_lo.z, v.z));
-            m_hi = rel_v3(fmax(m_hi.x, v.x), fmax(m_hi.y, v.y), fmax(m_hi.z, v.z));
-        }
-        rel_vec3 c = rel_v3_scale(rel_v3_add(m_lo, m_hi), 0.5);
-        double *sphere = out->mesh_spheres[k];
-        sphere[0] = c.x;
-        sphere[1] = c.y;
-        sphere[2] = c.z;
-        sphere[3] = 0.5 * rel_v3_length(rel_v3_sub(m_hi, m_lo));
-        lo = rel_v3(fmin(lo.x, m_lo.x), fmin(lo.y, m_lo.y), fmin(lo.z, m_lo.z));
-        hi = rel_v3(fmax(hi.x, m_hi.x), fmax(hi.y, m_hi.y), fmax(hi.z, m_hi.z));
-    }
-    out->centre = rel_v3_scale(rel_v3_add(lo, hi), 0.5);
-    out->radius = 0.5 * rel_v3_length(rel_v3_sub(hi, lo));
-    float *buf = malloc(max_vertices * 3 * sizeof(float));
-    if (!buf) {
-        free(out->mesh_spheres);
-        out->mesh_spheres = NULL;
-        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building a motion group");
-    }
-    if (rel_bvh_create(ctx->bvh_device, &out->bvh, err, sizeof err)) {
-        free(buf);
-        free(out->mesh_spheres);
-        out->mesh_spheres = NULL;
-        return rel_report(ctx, REL_ERROR_BACKEND, "%s", err);
-    }
-    double max_dev = 0.0;
-    for (uint32_t k = 0; k < g->mesh_count; k++) {
-        const rel_mesh *m = &scene->meshes[g->meshes[k]];
-        rel_vec3 a = anchor_in_group(g, m, classical);
-        for (size_t i = 0; i < m->vertex_count; i++) {
-            rel_vec3 vv = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
-            double v[3] = {vv.x, vv.y, vv.z};
-            double c[3] = {out->centre.x, out->centre.y, out->centre.z};
-            for (int j = 0; j < 3; j++) {
-                buf[3 * i + j] = (float)(v[j] - c[j]);
-                double dev = fabs((double)buf[3 * i + j] - (v[j] - c[j]));
-                if (dev > max_dev)
-                    max_dev = dev;
-            }
-        }
-        if (rel_bvh_add_triangles(out->bvh, buf, m->vertex_count, m->indices, m->triangle_count,
-                                  err, sizeof err)) {
-            free(buf);
-            geometry_release(out);
-            return rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", m->name, err);
-        }
-    }
-    free(buf);
-    /* Pad the sphere by the largest single-precision rounding of any vertex, and a little more
-     * for the rounding of the sphere test itself, so that no stored triangle pokes out. */
-    out->radius += 2.0 * max_dev * sqrt(3.0) + out->radius * 1e-9 + 1e-30;
-    for (uint32_t k = 0; k < g->mesh_count; k++) {
-        double *sphere = out->mesh_spheres[k];
-        sphere[3] += 2.0 * max_dev * sqrt(3.0) + sphere[3] * 1e-9 + 1e-30;
-    }
-    if (rel_bvh_commit(out->bvh, err, sizeof err)) {
-        geometry_release(out);
-        return rel_report(ctx, REL_ERROR_BACKEND, "%s", err);
-    }
-    return REL_OK;
-}
-
-rel_result rel_scene_prepare(rel_scene_t scene)
-{
-    if (scene->prepared)
-        return REL_OK;
-    groups_release(scene);
-    rel_context_t ctx = scene->ctx;
-    if (scene->mesh_count == 0) {
-        scene->prepared = 1;
-        return REL_OK;
-    }
-    scene->groups = calloc(scene->mesh_count, sizeof(rel_group));
-    if (!scene->groups)
-        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory grouping meshes");
-    /* Group by exact velocity. Quadratic in the number of groups, which is small next to the
-     * geometry build it precedes. */
-    for (uint32_t i = 0; i < scene->mesh_count; i++) {
-        rel_mesh *m = &scene->meshes[i];
-        uint32_t gi = 0;
-        while (gi < scene->group_count && !rel_v3_equal(scene->groups[gi].frame.boost.u, m->velocity))
-            gi++;
-        rel_group *g = &scene->groups[gi];
-        if (gi == scene->group_count) {
-            scene->group_count++;
-            rel_boost_init(&g->frame.boost, m->velocity);
-            g->frame.origin.x = m->anchor;
-            g->frame.origin.t = m->reference_time;
-            g->at_rest = m->velocity.x == 0.0 && m->velocity.y == 0.0 && m->velocity.z == 0.0;
-            g->meshes = malloc(scene->mesh_count * sizeof(uint32_t));
-            if (!g->meshes) {
-                groups_release(scene);
-                return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory grouping meshes");
-            }
-        }
-        m->group = gi;
-        g->meshes[g->mesh_count++] = i;
-    }
-    for (uint32_t gi = 0; gi < scene->group_count; gi++) {
-        rel_group *g = &scene->groups[gi];
-        rel_result r = build_geometry(scene, g, 0, &g->rest);
-        if (r != REL_OK) {
-            groups_release(scene);
-            return r;
-        }
-        if (g->at_rest) {
-            /* At rest the rest frame and Galilean coordinates coincide exactly. */
-            g->classical = g->rest;
-            g->classical_built = 1;
-        }
-    }
-    scene->prepared = 1;
-    return REL_OK;
-}
-
-rel_result rel_scene_prepare_classical(rel_scene_t scene)
-{
-    for (uint32_t gi = 0; gi < scene->group_count; gi++) {
-        rel_group *g = &scene->groups[gi];
-        if (g->classical_built)
-            continue;
-        rel_result r = build_geometry(scene, g, 1, &g->classical);
-        if (r != REL_OK)
-            return r;
-        g->classical_built = 1;
-    }
-    return REL_OK;
 }
 
 rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *d,

@@ -1,9 +1,9 @@
-/* Scenes: materials, meshes, and the motion groups built from them before rendering. */
+/* The scene as described: materials, images, meshes and lights, checked as they are added.
+ * What rendering builds from it (motion groups, BVHs) lives in accel/. */
 #ifndef REL_SCENE_SCENE_H
 #define REL_SCENE_SCENE_H
 
 #include "relativistic.h"
-#include "../backend/bvh.h"
 #include "../physics/lorentz.h"
 
 typedef struct rel_material {
@@ -53,28 +53,7 @@ typedef struct rel_mesh {
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */
     double spot_cos_half, spot_smooth;
-    uint32_t group;            /* assigned by rel_scene_prepare */
 } rel_mesh;
-
-/* The triangles of one motion group in one set of coordinates, stored in single precision
- * relative to `centre` so that traversal happens near the origin whatever the coordinates. */
-typedef struct rel_group_geometry {
-    rel_bvh *bvh;        /* set i of the bvh is the group's i-th mesh */
-    rel_vec3 centre;     /* centre of the bounding sphere, in the group's coordinates */
-    double radius;       /* bounding-sphere radius, padded to cover single-precision rounding */
-    double (*mesh_spheres)[4]; /* per mesh of the group: centre and radius padded alike */
-} rel_group_geometry;
-
-typedef struct rel_group {
-    rel_frame frame;          /* rest frame: boost by the velocity, origin at the first anchor */
-    uint32_t *meshes;         /* scene mesh indices */
-    uint32_t mesh_count;
-    int at_rest;              /* velocity exactly zero: the rest frame is the lab, translated */
-    rel_group_geometry rest;  /* coordinates of the rest frame */
-    rel_group_geometry classical; /* Galilean coordinates (proper shape moved rigidly); built on
-                                     first use; equal to `rest` for a group at rest */
-    int classical_built;
-} rel_group;
 
 typedef struct rel_distant_light {
     char *name;
@@ -95,23 +74,14 @@ struct rel_scene_s {
     uint32_t material_count, material_capacity;
     rel_mesh *meshes;
     uint32_t mesh_count, mesh_capacity;
-    rel_group *groups;
-    uint32_t group_count;
-    int prepared;             /* groups and rest geometry match the meshes */
+    uint64_t revision;        /* counts changes to the geometry: render-time structures
+                                 built for an older revision are rebuilt */
+    struct rel_accel *accel;  /* the render-time structures (accel/groups.h), owned by that
+                                 layer; the description never looks inside */
 };
 
-/* Groups the meshes by velocity and builds every group's rest-frame geometry, if not done since
- * the last change. */
-rel_result rel_scene_prepare(rel_scene_t scene);
-
-/* Builds the classical geometry of every group, if not yet built. Requires a prepared scene. */
-rel_result rel_scene_prepare_classical(rel_scene_t scene);
-
-/* A mesh vertex in its motion group's coordinates (rest frame, or Galilean for classical), in
- * double precision, exactly as the group's geometry stores it before rounding. Requires a
- * prepared scene. */
-rel_vec3 rel_mesh_vertex_in_group(const struct rel_scene_s *scene, const rel_mesh *m,
-                                  uint32_t vertex, int classical);
+/* Frees everything the description owns (not the render-time structures) and the scene. */
+void rel_scene_free_description(rel_scene_t scene);
 
 /* World-axes offset of an object-space point from the object's origin: linear * p. */
 static inline rel_vec3 rel_mesh_offset(const rel_mesh *m, const float *p)

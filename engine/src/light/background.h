@@ -1,0 +1,12 @@
+/* The World's background as a light: at rest in the lab, seen along every escaping ray. */
+#ifndef REL_LIGHT_BACKGROUND_H
+#define REL_LIGHT_BACKGROUND_H
+
+#include "../accel/trace.h"
+
+/* The background's radiance along a ray escaping with direction dir (of the tracer's source
+ * frame): its colour, times the environment image looked up in the lab. */
+void rel_background(const struct rel_scene_s *scene, const rel_render_desc *desc,
+                    const rel_tracer *tracer, rel_vec3 dir, float out[3]);
+
+#endif

@@ -1,0 +1,25 @@
+/* Surface points: the normals of a hit, its side, and texture lookups, in the surface's rest
+ * frame. */
+#ifndef REL_SHADE_SURFACE_H
+#define REL_SHADE_SURFACE_H
+
+#include "../accel/trace.h"
+
+/* Unit geometric and shading normals at a hit, in the surface's rest frame (world axes), both
+ * facing the incoming ray. */
+void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
+                     rel_vec3 *shading);
+
+/* 1 when the ray hit the triangle's front (the side its winding's normal points to). */
+int rel_hit_front(const rel_mesh *m, const rel_hit *hit);
+
+/* Bilinear lookup with repeat, texel centres at (i + 0.5) / size (Cycles' linear interpolation);
+ * sRGB images are decoded after filtering. */
+void rel_image_lookup(const rel_image *im, double u, double v, float out[3]);
+
+/* The diffuse colour of a surface at a hit: the base colour, the checker pattern, or the image
+ * at the hit's UVs. */
+void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
+                       const rel_material *mat, const rel_hit *hit, float out[3]);
+
+#endif
