@@ -15,6 +15,7 @@ add_library(relativistic_objects OBJECT
   src/integrator/path.c
   src/io/image_io.c
   src/light/background.c
+  src/light/distant.c
   src/light/emitters.c
   src/physics/colour.c
   src/physics/lorentz.c
@@ -24,6 +25,8 @@ add_library(relativistic_objects OBJECT
   src/render/render.c
   src/scene/context.c
   src/scene/scene.c
+  src/shade/bsdf.c
+  src/shade/material.c
   src/shade/surface.c
 )
 # Link-time optimisation lets the small physics functions inline into the tracer's per-group

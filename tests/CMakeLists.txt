@@ -5,6 +5,7 @@ set(REL_TEST_SOURCES
   c/test_physics.c
   c/test_render.c
   c/test_api.c
+  c/test_bsdf.c
   c/test_path.c
   c/test_spectrum.c
   c/test_doppler.c

@@ -64,7 +64,55 @@ REL_API rel_result rel_scene_create(rel_context_t ctx, rel_scene_t *out);
 /* Destroys a scene and everything it owns. */
 REL_API void rel_scene_destroy(rel_scene_t scene);
 
-/* A material. Textures and BSDFs come later; today a material is its base colour. */
+/* The kinds of scattering a surface can have: each is one closure, with its own colour, roughness
+ * and index, evaluated and sampled on its own in the surface's rest frame. */
+typedef enum rel_closure_type {
+    REL_CLOSURE_DIFFUSE = 0,            /* Lambert's diffuse reflection (Blender's Diffuse BSDF) */
+    REL_CLOSURE_PRINCIPLED_DIFFUSE = 1, /* Burley's diffuse (the Principled BSDF's): darker at
+                                           grazing, retro-reflection growing with roughness */
+    REL_CLOSURE_GLOSSY = 2,             /* GGX microfacet reflection of alpha = roughness^2, an
+                                           ideal mirror at roughness 0 (Blender's Glossy BSDF);
+                                           with fresnel_ior its colour blends towards `grazing`
+                                           by Fresnel (the Principled BSDF's specular) */
+    REL_CLOSURE_GLASS = 3,              /* a dielectric of index `ior`: reflection and refraction
+                                           by Fresnel, smooth or GGX (Blender's Glass BSDF) */
+    REL_CLOSURE_TRANSPARENT = 4         /* light passes straight through, tinted (Blender's
+                                           Transparent BSDF) */
+} rel_closure_type;
+
+/* Where a closure's colour comes from. */
+typedef enum rel_texture_type {
+    REL_TEXTURE_NONE = 0,    /* the constant `color` */
+    REL_TEXTURE_CHECKER = 1, /* Blender's Checker Texture on the mesh's generated coordinates,
+                                alternating between `color` and `checker_color` */
+    REL_TEXTURE_IMAGE = 2    /* `color` times image `image` of the scene at the mesh's UVs
+                                (bilinear, repeating; a mesh without UVs gets `color`) */
+} rel_texture_type;
+
+/* One closure of a material. A material's closures add: a Mix shader of two closures is both of
+ * them, each weighted (its colour scaled) by its share. */
+typedef struct rel_closure_desc {
+    rel_closure_type type;
+    float color[3];          /* the closure's colour (weight included), each in [0, 1] */
+    float roughness;         /* in [0, 1], as Blender's (GGX alpha = roughness^2; Burley's
+                                retro-reflection) */
+    float ior;               /* GLASS: index of refraction, > 0 */
+    float fresnel_ior;       /* GLOSSY: 0, or a Fresnel index >= 1 blending `color` at normal
+                                incidence to `grazing` at grazing */
+    float grazing;           /* GLOSSY with fresnel_ior: the colour at grazing, in [0, 1] */
+    rel_texture_type texture;
+    float checker_color[3];  /* CHECKER: the second colour, each in [0, 1] */
+    float checker_scale;     /* CHECKER: cells per unit of generated coordinates, > 0 */
+    uint32_t image;          /* IMAGE: the scene image's index (rel_scene_add_image) */
+} rel_closure_desc;
+
+/* The most closures one material may have. */
+#define REL_MAX_MATERIAL_CLOSURES 8
+
+/* A material: closures and emission. The closures are given either as the list `closures`, or
+ * by the shorthand fields from base_color to principled_diffuse, which describe at most one
+ * closure of each kind (a diffuse one of base_color, glossy of mirror, glass, transparent); with
+ * a list, the shorthand's colours, checker, image and flags must be left zero. */
 typedef struct rel_material_desc {
     const char *name;     /* used in messages; copied */
     float base_color[3];  /* scene-linear Rec.709 diffuse reflectance, each in [0, 1] */
@@ -95,6 +143,8 @@ typedef struct rel_material_desc {
     float mirror_grazing; /* with mirror_ior: the mirror lobe's colour at grazing, in [0, 1] */
     int principled_diffuse; /* 1: the diffuse lobe is the Principled BSDF's (Burley's, with
                                retro-reflection growing with `roughness`); 0: Lambertian */
+    const rel_closure_desc *closures; /* optional: the surface as closures (copied) */
+    uint32_t closure_count;           /* 0..REL_MAX_MATERIAL_CLOSURES */
 } rel_material_desc;
 
 /* Adds an image (copied): width * height RGBA floats, rows from the bottom (as Blender's pixels
@@ -105,8 +155,8 @@ REL_API rel_result rel_scene_add_image(rel_scene_t scene, const char *name, cons
                                        uint32_t width, uint32_t height, int srgb,
                                        uint32_t *out_index);
 
-/* The lobes are added: a surface reflects base_color diffusely plus mirror specularly plus glass
- * as a dielectric, so each channel's sum should stay at most 1. */
+/* The closures add: a surface reflects base_color diffusely plus mirror specularly plus glass as a
+ * dielectric, so each channel's sum should stay at most 1. */
 
 /* Adds a material; *out_index receives its index for rel_mesh_desc.material_indices. */
 REL_API rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *desc,

@@ -2,7 +2,7 @@
  * colour of the surface the backward light cone of the observation event meets first. */
 #include "../render/integrator.h"
 #include "../light/background.h"
-#include "../shade/surface.h"
+#include "../shade/material.h"
 
 #include <math.h>
 
@@ -48,25 +48,21 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         return;
     }
     const rel_mesh *m = &ic->scene->meshes[hit.mesh];
-    const rel_material *mat = &ic->scene->materials[m->material_indices[hit.prim]];
-    /* The surface colour is what its lobes reflect in all (diffuse, mirror and glass tints);
-     * a pure emitter reflects nothing and shows its emission, clipped to 1. A mirror lobe
-     * blended by Fresnel (the Principled BSDF's specular) counts with what it reflects beyond
-     * a dielectric of its index: a plain Principled surface shows its base colour. */
-    float reflect[3], base[3];
-    int reflects = 0;
-    rel_surface_color(ic->scene, m, mat, &hit, base);
-    double dielectric = 0.0;
-    if (mat->mirror_ior > 0.0f) {
-        /* (less the single-precision rounding of the exported colour) */
-        double f0 = (mat->mirror_ior - 1.0) / (mat->mirror_ior + 1.0);
-        dielectric = f0 * f0 * mat->mirror_grazing + 1e-6;
+    const rel_material *mat = rel_hit_material(ic->scene, m, &hit);
+    /* The surface colour is what its closures reflect and transmit in all (their albedos:
+     * a Fresnel-blended mirror counts with what it reflects beyond a dielectric coat of its
+     * index, so a plain Principled surface shows its base colour); a pure emitter reflects
+     * nothing and shows its emission, clipped to 1. */
+    rel_closure_list closures;
+    rel_material_closures(ic->scene, m, &hit, NULL, NULL, &closures);
+    float reflect[3] = {0.0f, 0.0f, 0.0f};
+    for (uint32_t i = 0; i < closures.count; i++) {
+        float a[3];
+        rel_closure_albedo(&closures.c[i], a);
+        for (int c = 0; c < 3; c++)
+            reflect[c] += a[c];
     }
-    for (int c = 0; c < 3; c++) {
-        float mirror = (float)fmax(0.0, mat->mirror[c] - dielectric);
-        reflect[c] = base[c] + mirror + mat->glass[c];
-        reflects |= reflect[c] > 0.0f;
-    }
+    int reflects = reflect[0] > 0.0f || reflect[1] > 0.0f || reflect[2] > 0.0f;
     float colour[3];
     for (int c = 0; c < 3; c++) {
         float v = reflects ? reflect[c] : mat->emission[c];

@@ -2,6 +2,7 @@
 #include "emitters.h"
 #include "../scene/context.h"
 
+#include <math.h>
 #include <stdlib.h>
 
 static double emission_weight(const float e[3])
@@ -100,4 +101,30 @@ double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene
     if (!(lights->total > 0.0) || !(w > 0.0))
         return 0.0;
     return w * tri->area / lights->total;
+}
+
+double rel_light_tri_pdf(double select_prob, double area, rel_vec3 light_normal, rel_vec3 x_e,
+                         rel_vec3 y, double stretch_es)
+{
+    rel_vec3 d = rel_v3_sub(y, x_e);
+    double r2 = rel_v3_dot(d, d);
+    double cos_y = fabs(rel_v3_dot(light_normal, d)) / sqrt(r2);
+    if (!(cos_y > 1e-12) || !(area > 0.0))
+        return 0.0;
+    return select_prob * r2 / (area * cos_y) * stretch_es * stretch_es;
+}
+
+double rel_emission_factor(const rel_mesh *m, rel_vec3 emitted)
+{
+    if (!m->spot)
+        return 1.0;
+    double att = rel_v3_dot(emitted, m->spot_axis);
+    if (att <= m->spot_cos_half)
+        return 0.0;
+    double t = att - m->spot_cos_half;
+    if (t < m->spot_smooth && m->spot_smooth > 0.0) {
+        double x = t / m->spot_smooth;
+        att *= x * x * (3.0 - 2.0 * x);
+    }
+    return att;
 }

@@ -77,6 +77,145 @@ void rel_scene_free_description(rel_scene_t scene)
     free(scene);
 }
 
+static int colour_in_unit(const float c[3])
+{
+    return c[0] >= 0.0f && c[0] <= 1.0f && c[1] >= 0.0f && c[1] <= 1.0f && c[2] >= 0.0f &&
+           c[2] <= 1.0f;
+}
+
+static int colour_nonzero(const float c[3])
+{
+    return c[0] != 0.0f || c[1] != 0.0f || c[2] != 0.0f;
+}
+
+static const char *closure_type_name(rel_closure_type t)
+{
+    switch (t) {
+    case REL_CLOSURE_DIFFUSE: return "diffuse";
+    case REL_CLOSURE_PRINCIPLED_DIFFUSE: return "principled diffuse";
+    case REL_CLOSURE_GLOSSY: return "glossy";
+    case REL_CLOSURE_GLASS: return "glass";
+    case REL_CLOSURE_TRANSPARENT: return "transparent";
+    }
+    return "unknown";
+}
+
+/* Checks closure i of a material. */
+static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
+                                const rel_closure_desc *c)
+{
+    rel_context_t ctx = scene->ctx;
+    if ((unsigned)c->type > REL_CLOSURE_TRANSPARENT)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': closure %u has an unknown type (%d)", name, i,
+                          (int)c->type);
+    const char *kind = closure_type_name(c->type);
+    for (int k = 0; k < 3; k++)
+        if (!isfinite(c->color[k]))
+            return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                              "material '%s': the %s closure's colour component %d is not "
+                              "finite", name, kind, k);
+    /* (A diffuse colour may exceed 1, as an over-bright albedo always could; the others are
+     * reflectances.) */
+    int diffuse = c->type == REL_CLOSURE_DIFFUSE || c->type == REL_CLOSURE_PRINCIPLED_DIFFUSE;
+    if (diffuse ? !(c->color[0] >= 0.0f && c->color[1] >= 0.0f && c->color[2] >= 0.0f)
+                : !colour_in_unit(c->color))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': the %s closure's colour must be %s (got %g, %g, %g)",
+                          name, kind, diffuse ? ">= 0" : "in [0, 1]", (double)c->color[0],
+                          (double)c->color[1], (double)c->color[2]);
+    if (!(c->roughness >= 0.0f && c->roughness <= 1.0f))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': the %s closure's roughness must be in [0, 1] (got %g)",
+                          name, kind, (double)c->roughness);
+    if (c->type == REL_CLOSURE_GLASS && !(c->ior > 0.0f && isfinite(c->ior)))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': glass needs a positive index of refraction (got %g)",
+                          name, (double)c->ior);
+    if (c->type == REL_CLOSURE_GLOSSY) {
+        if (!(c->fresnel_ior == 0.0f || (c->fresnel_ior >= 1.0f && isfinite(c->fresnel_ior))))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': the mirror's Fresnel index must be 0 (none) or a "
+                              "finite index >= 1 (got %g)", name, (double)c->fresnel_ior);
+        if (!(c->grazing >= 0.0f && c->grazing <= 1.0f))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': the mirror's grazing colour must be in [0, 1] "
+                              "(got %g)", name, (double)c->grazing);
+    }
+    switch (c->texture) {
+    case REL_TEXTURE_NONE:
+        break;
+    case REL_TEXTURE_CHECKER:
+        if (!(c->checker_scale > 0.0f) || !isfinite(c->checker_scale))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': checker scale must be finite and > 0", name);
+        if (diffuse ? !(c->checker_color[0] >= 0.0f && c->checker_color[1] >= 0.0f &&
+                        c->checker_color[2] >= 0.0f && isfinite(c->checker_color[0]) &&
+                        isfinite(c->checker_color[1]) && isfinite(c->checker_color[2]))
+                    : !colour_in_unit(c->checker_color))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': the checker's second colour must be finite, >= 0 "
+                              "and for other than diffuse closures <= 1", name);
+        break;
+    case REL_TEXTURE_IMAGE:
+        if (c->image >= scene->image_count)
+            return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                              "material '%s': image %u does not exist (the scene has %u)", name,
+                              c->image, scene->image_count);
+        break;
+    default:
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': the %s closure has an unknown texture type (%d)", name,
+                          kind, (int)c->texture);
+    }
+    return REL_OK;
+}
+
+/* The shorthand's closures: at most one of each kind, in the order diffuse, glossy, glass,
+ * transparent. Its values are those the shorthand's checks accepted. */
+static uint32_t shorthand_closures(const rel_material_desc *d, rel_closure_desc out[4])
+{
+    uint32_t n = 0;
+    memset(out, 0, 4 * sizeof *out);
+    if (colour_nonzero(d->base_color) || d->base_image || d->checker_scale > 0.0f) {
+        rel_closure_desc *c = &out[n++];
+        c->type = d->principled_diffuse ? REL_CLOSURE_PRINCIPLED_DIFFUSE : REL_CLOSURE_DIFFUSE;
+        memcpy(c->color, d->base_color, sizeof c->color);
+        c->roughness = d->roughness;
+        if (d->base_image) {
+            c->texture = REL_TEXTURE_IMAGE;
+            c->image = d->base_image - 1;
+            /* (the shorthand's image replaces the base colour) */
+            c->color[0] = c->color[1] = c->color[2] = 1.0f;
+        } else if (d->checker_scale > 0.0f) {
+            c->texture = REL_TEXTURE_CHECKER;
+            memcpy(c->checker_color, d->checker_color, sizeof c->checker_color);
+            c->checker_scale = d->checker_scale;
+        }
+    }
+    if (colour_nonzero(d->mirror) || (d->mirror_ior > 0.0f && d->mirror_grazing > 0.0f)) {
+        rel_closure_desc *c = &out[n++];
+        c->type = REL_CLOSURE_GLOSSY;
+        memcpy(c->color, d->mirror, sizeof c->color);
+        c->roughness = d->roughness;
+        c->fresnel_ior = d->mirror_ior;
+        c->grazing = d->mirror_ior > 0.0f ? d->mirror_grazing : 0.0f;
+    }
+    if (colour_nonzero(d->glass)) {
+        rel_closure_desc *c = &out[n++];
+        c->type = REL_CLOSURE_GLASS;
+        memcpy(c->color, d->glass, sizeof c->color);
+        c->roughness = d->roughness;
+        c->ior = d->ior;
+    }
+    if (colour_nonzero(d->transparent)) {
+        rel_closure_desc *c = &out[n++];
+        c->type = REL_CLOSURE_TRANSPARENT;
+        memcpy(c->color, d->transparent, sizeof c->color);
+    }
+    return n;
+}
+
 rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *desc,
                                   uint32_t *out_index)
 {
@@ -87,67 +226,97 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "rel_scene_add_material: desc and out_index must not be NULL");
     const char *name = desc->name ? desc->name : "(unnamed)";
-    const float *lobes[4] = {desc->base_color, desc->mirror, desc->glass, desc->transparent};
-    static const char *const lobe_names[4] = {"base colour", "mirror colour", "glass colour",
-                                              "transparent colour"};
-    for (int l = 1; l < 4; l++)
-        for (int c = 0; c < 3; c++)
-            if (!(lobes[l][c] >= 0.0f && lobes[l][c] <= 1.0f))
-                return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                                  "material '%s': %s component %d must be in [0, 1] (got %g)",
-                                  name, lobe_names[l], c, (double)lobes[l][c]);
-    if ((desc->glass[0] > 0.0f || desc->glass[1] > 0.0f || desc->glass[2] > 0.0f) &&
-        !(desc->ior > 0.0f && isfinite(desc->ior)))
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': glass needs a positive index of refraction (got %g)",
-                          name, (double)desc->ior);
-    if (desc->base_image > scene->image_count)
-        return rel_report(ctx, REL_ERROR_BAD_INDEX,
-                          "material '%s': image %u does not exist (the scene has %u)", name,
-                          desc->base_image - 1, scene->image_count);
-    if (!(desc->checker_scale >= 0.0f) || !isfinite(desc->checker_scale))
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': checker scale must be finite and >= 0", name);
-    if (!(desc->mirror_ior == 0.0f || (desc->mirror_ior >= 1.0f && isfinite(desc->mirror_ior))))
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': the mirror's Fresnel index must be 0 (none) or a "
-                          "finite index >= 1 (got %g)",
-                          name, (double)desc->mirror_ior);
-    if (!(desc->mirror_grazing >= 0.0f && desc->mirror_grazing <= 1.0f))
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': the mirror's grazing colour must be in [0, 1] (got %g)",
-                          name, (double)desc->mirror_grazing);
-    if (!(desc->roughness >= 0.0f && desc->roughness <= 1.0f))
-        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': roughness must be in [0, 1] (got %g)", name,
-                          (double)desc->roughness);
-    for (int c = 0; c < 3; c++) {
+    for (int c = 0; c < 3; c++)
         if (!isfinite(desc->emission[c]) || desc->emission[c] < 0.0f)
             return rel_report(ctx, REL_ERROR_NOT_FINITE,
                               "material '%s': emission component %d must be finite and >= 0",
                               name, c);
-        if (!isfinite(desc->base_color[c]))
-            return rel_report(ctx, REL_ERROR_NOT_FINITE,
-                              "material '%s': base colour component %d is not finite", name, c);
-        if (desc->base_color[c] < 0.0f)
-            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                              "material '%s': base colour component %d is negative (%g)", name,
-                              c, (double)desc->base_color[c]);
-    }
     double kelvin = desc->emission_temperature;
     if (!(kelvin == 0.0 || (kelvin >= 100.0 && kelvin <= 1e7)))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': blackbody temperature must be 0 (none) or in "
                           "[100, 1e7] K (got %g)",
                           name, kelvin);
+    rel_closure_desc shorthand[4];
+    const rel_closure_desc *closures = desc->closures;
+    uint32_t count = desc->closure_count;
+    if (count > REL_MAX_MATERIAL_CLOSURES || (count > 0 && !closures))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': %u closures given; at most %d, and a list is needed",
+                          name, count, REL_MAX_MATERIAL_CLOSURES);
+    if (count > 0) {
+        if (colour_nonzero(desc->base_color) || colour_nonzero(desc->mirror) ||
+            colour_nonzero(desc->glass) || colour_nonzero(desc->transparent) ||
+            desc->base_image || desc->checker_scale != 0.0f || desc->mirror_ior != 0.0f ||
+            desc->principled_diffuse)
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': give its closures either as a list or by the "
+                              "shorthand fields, not both", name);
+    } else {
+        /* The shorthand, checked field by field so that messages name what is wrong. */
+        const float *lobes[4] = {desc->base_color, desc->mirror, desc->glass, desc->transparent};
+        static const char *const lobe_names[4] = {"base colour", "mirror colour", "glass colour",
+                                                  "transparent colour"};
+        for (int c = 0; c < 3; c++) {
+            if (!isfinite(desc->base_color[c]))
+                return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                                  "material '%s': base colour component %d is not finite", name,
+                                  c);
+            if (desc->base_color[c] < 0.0f)
+                return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                                  "material '%s': base colour component %d is negative (%g)",
+                                  name, c, (double)desc->base_color[c]);
+        }
+        for (int l = 1; l < 4; l++)
+            for (int c = 0; c < 3; c++)
+                if (!(lobes[l][c] >= 0.0f && lobes[l][c] <= 1.0f))
+                    return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                                      "material '%s': %s component %d must be in [0, 1] (got "
+                                      "%g)", name, lobe_names[l], c, (double)lobes[l][c]);
+        if (colour_nonzero(desc->glass) && !(desc->ior > 0.0f && isfinite(desc->ior)))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': glass needs a positive index of refraction (got "
+                              "%g)", name, (double)desc->ior);
+        if (desc->base_image > scene->image_count)
+            return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                              "material '%s': image %u does not exist (the scene has %u)", name,
+                              desc->base_image - 1, scene->image_count);
+        if (!(desc->checker_scale >= 0.0f) || !isfinite(desc->checker_scale))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': checker scale must be finite and >= 0", name);
+        if (!(desc->roughness >= 0.0f && desc->roughness <= 1.0f))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': roughness must be in [0, 1] (got %g)", name,
+                              (double)desc->roughness);
+        if (!(desc->mirror_ior == 0.0f ||
+              (desc->mirror_ior >= 1.0f && isfinite(desc->mirror_ior))))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': the mirror's Fresnel index must be 0 (none) or a "
+                              "finite index >= 1 (got %g)",
+                              name, (double)desc->mirror_ior);
+        if (desc->mirror_ior > 0.0f &&
+            !(desc->mirror_grazing >= 0.0f && desc->mirror_grazing <= 1.0f))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': the mirror's grazing colour must be in [0, 1] "
+                              "(got %g)", name, (double)desc->mirror_grazing);
+        count = shorthand_closures(desc, shorthand);
+        closures = shorthand;
+    }
+    for (uint32_t i = 0; i < count; i++) {
+        rel_result r = check_closure(scene, name, i, &closures[i]);
+        if (r != REL_OK)
+            return r;
+    }
     if (grow((void **)&scene->materials, &scene->material_capacity, scene->material_count,
              sizeof(rel_material)))
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
     rel_material *m = &scene->materials[scene->material_count];
+    memset(m, 0, sizeof *m);
     m->name = dup_name(desc->name);
     if (!m->name)
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
-    memcpy(m->base_color, desc->base_color, sizeof m->base_color);
+    memcpy(m->closures, closures, count * sizeof *closures);
+    m->closure_count = count;
     memcpy(m->emission, desc->emission, sizeof m->emission);
     memcpy(m->emission_filter, desc->emission, sizeof m->emission_filter);
     m->emission_kelvin = kelvin;
@@ -159,17 +328,6 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *de
             m->emission[c] = desc->emission[c] * bb[c];
         m->emission_scale = rel_blackbody_normalization(kelvin);
     }
-    memcpy(m->mirror, desc->mirror, sizeof m->mirror);
-    memcpy(m->glass, desc->glass, sizeof m->glass);
-    m->ior = desc->ior;
-    m->roughness = desc->roughness;
-    m->mirror_ior = desc->mirror_ior;
-    m->mirror_grazing = desc->mirror_ior > 0.0f ? desc->mirror_grazing : 0.0f;
-    m->principled_diffuse = desc->principled_diffuse != 0;
-    memcpy(m->checker_color, desc->checker_color, sizeof m->checker_color);
-    m->checker_scale = desc->checker_scale;
-    m->base_image = desc->base_image;
-    memcpy(m->transparent, desc->transparent, sizeof m->transparent);
     *out_index = scene->material_count++;
     return REL_OK;
 }

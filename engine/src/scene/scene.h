@@ -8,19 +8,10 @@
 
 typedef struct rel_material {
     char *name;
-    float base_color[3];
+    rel_closure_desc closures[REL_MAX_MATERIAL_CLOSURES]; /* checked; shade/ turns them into
+                                                             BSDFs at each hit */
+    uint32_t closure_count;
     float emission[3];         /* scene-linear colour emitted (a blackbody's colour included) */
-    float mirror[3];
-    float glass[3];
-    float ior;
-    float roughness;
-    float mirror_ior;          /* 0, or the Fresnel index blending mirror to mirror_grazing */
-    float mirror_grazing;
-    int principled_diffuse;    /* Burley's diffuse instead of Lambert's */
-    float checker_color[3];
-    float checker_scale;
-    uint32_t base_image;       /* 0 none, else image index + 1 */
-    float transparent[3];
     float emission_filter[3];  /* the description's emission: a blackbody's strength per channel */
     double emission_kelvin;    /* 0, or the blackbody temperature */
     double emission_scale;     /* the blackbody's normalisation to luminance 1 */

@@ -72,20 +72,24 @@ void rel_image_lookup(const rel_image *im, double u, double v, float out[3])
     }
 }
 
-void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
-                       const rel_material *mat, const rel_hit *hit, float out[3])
+void rel_texture_color(const struct rel_scene_s *scene, const rel_mesh *m,
+                       const rel_closure_desc *c, const rel_hit *hit, float out[3])
 {
-    if (mat->base_image && m->corner_uvs) {
+    memcpy(out, c->color, 3 * sizeof(float));
+    if (c->texture == REL_TEXTURE_IMAGE) {
+        if (!m->corner_uvs)
+            return;
         const float *uv = &m->corner_uvs[6 * hit->prim];
         double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
-        rel_image_lookup(&scene->images[mat->base_image - 1], w0 * uv[0] + w1 * uv[2] + w2 * uv[4],
-                     w0 * uv[1] + w1 * uv[3] + w2 * uv[5], out);
+        float texel[3];
+        rel_image_lookup(&scene->images[c->image], w0 * uv[0] + w1 * uv[2] + w2 * uv[4],
+                         w0 * uv[1] + w1 * uv[3] + w2 * uv[5], texel);
+        for (int k = 0; k < 3; k++)
+            out[k] *= texel[k];
         return;
     }
-    if (!(mat->checker_scale > 0.0f)) {
-        memcpy(out, mat->base_color, 3 * sizeof(float));
+    if (c->texture != REL_TEXTURE_CHECKER)
         return;
-    }
     /* Generated coordinates of the hit: its object-space position within the mesh's bounding
      * box, then Blender's checker: the parity of the cells, with its nudge off exact cell
      * boundaries. */
@@ -100,10 +104,10 @@ void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
         double half = 0.5 * (double)m->bounds_size[k];
         half = half == 0.0 ? 1.0 : (half < 1e-5 ? 1e-5 : half);
         double g = (p - (m->bounds_lo[k] + 0.5 * (double)m->bounds_size[k])) / (2.0 * half) + 0.5;
-        double s = (g * mat->checker_scale + 0.000001) * 0.999999;
-        cell[k] = abs((int)floor(s));
+        double sc = (g * c->checker_scale + 0.000001) * 0.999999;
+        cell[k] = abs((int)floor(sc));
     }
     int first = ((cell[0] % 2) == (cell[1] % 2)) == (cell[2] % 2);
-    memcpy(out, first ? mat->base_color : mat->checker_color, 3 * sizeof(float));
+    if (!first)
+        memcpy(out, c->checker_color, 3 * sizeof(float));
 }
-

@@ -17,9 +17,9 @@ int rel_hit_front(const rel_mesh *m, const rel_hit *hit);
  * sRGB images are decoded after filtering. */
 void rel_image_lookup(const rel_image *im, double u, double v, float out[3]);
 
-/* The diffuse colour of a surface at a hit: the base colour, the checker pattern, or the image
- * at the hit's UVs. */
-void rel_surface_color(const struct rel_scene_s *scene, const rel_mesh *m,
-                       const rel_material *mat, const rel_hit *hit, float out[3]);
+/* A closure's colour at a hit: its constant colour, the checker pattern on the mesh's generated
+ * coordinates, or its colour times the image at the hit's UVs. */
+void rel_texture_color(const struct rel_scene_s *scene, const rel_mesh *m,
+                       const rel_closure_desc *c, const rel_hit *hit, float out[3]);
 
 #endif

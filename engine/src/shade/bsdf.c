@@ -1,0 +1,415 @@
+/* Every closure's BSDF in one place: value, density and sampling, and the list's mixture.
+ *
+ * The GGX (Trowbridge-Reitz) lobes follow Cycles' Glossy and Glass BSDFs: distribution D,
+ * separable Smith shadowing G1(i) G1(o), no Fresnel on the glossy lobe unless it is the
+ * Principled BSDF's blend. Rough glass is Walter et al. 2007's microfacet dielectric, sampled
+ * through GGX's distribution of visible normals (Heitz 2018), so that a sample's weight is its
+ * colour times G1(o) whichever way it goes. Refraction carries no (n_t / n_i)^2 radiance factor,
+ * as in Cycles: what a path gains entering glass it loses leaving it. */
+#include "closure.h"
+
+#include <math.h>
+
+/* An orthonormal basis b1, b2 about the unit vector n. */
+static void basis(rel_vec3 n, rel_vec3 *b1, rel_vec3 *b2)
+{
+    rel_vec3 t = fabs(n.x) < 0.9 ? rel_v3(1.0, 0.0, 0.0) : rel_v3(0.0, 1.0, 0.0);
+    *b1 = rel_v3_normalize(rel_v3_cross(n, t));
+    *b2 = rel_v3_cross(n, *b1);
+}
+
+/* A cosine-distributed direction about n (density cos(theta) / pi). */
+static rel_vec3 cosine_direction(rel_vec3 n, double u1, double u2)
+{
+    rel_vec3 b1, b2;
+    basis(n, &b1, &b2);
+    double r = sqrt(u1), phi = 2.0 * REL_PI * u2;
+    double z = sqrt(1.0 - u1 > 0.0 ? 1.0 - u1 : 0.0);
+    return rel_v3_normalize(rel_v3_add(rel_v3_add(rel_v3_scale(b1, r * cos(phi)),
+                                                  rel_v3_scale(b2, r * sin(phi))),
+                                       rel_v3_scale(n, z)));
+}
+
+static double ggx_d(double cos_h, double a2)
+{
+    double c2 = cos_h * cos_h, t = c2 * (a2 - 1.0) + 1.0;
+    return a2 / (REL_PI * t * t);
+}
+
+static double ggx_g1(double cos_w, double a2)
+{
+    double c2 = cos_w * cos_w;
+    double tan2 = (1.0 - c2) / c2;
+    return 2.0 / (1.0 + sqrt(1.0 + a2 * tan2));
+}
+
+/* A microfacet normal about n drawn from GGX of alpha squared a2, with density D(h) (n . h). */
+static rel_vec3 ggx_sample_normal(rel_vec3 n, double a2, double u1, double u2)
+{
+    double tan2 = a2 * u1 / (1.0 - u1 > 1e-12 ? 1.0 - u1 : 1e-12);
+    double ch = 1.0 / sqrt(1.0 + tan2), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
+    rel_vec3 b1, b2;
+    basis(n, &b1, &b2);
+    double phi = 2.0 * REL_PI * u2;
+    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
+                                       rel_v3_add(rel_v3_scale(b1, sh * cos(phi)),
+                                                  rel_v3_scale(b2, sh * sin(phi)))));
+}
+
+/* A microfacet normal about n visible from v (unit, on n's side), drawn from GGX's distribution
+ * of visible normals for alpha: density G1(v) max(0, v.h) D(h) / (v.n). In the hemisphere
+ * stretched by alpha, the visible normals are uniform over the projected disc, half of which is
+ * folded to follow the view. */
+static rel_vec3 ggx_sample_visible_normal(rel_vec3 n, rel_vec3 v, double alpha, double u1,
+                                          double u2)
+{
+    rel_vec3 b1, b2;
+    basis(n, &b1, &b2);
+    rel_vec3 vh = rel_v3_normalize(rel_v3(alpha * rel_v3_dot(v, b1), alpha * rel_v3_dot(v, b2),
+                                          rel_v3_dot(v, n)));
+    double len2 = vh.x * vh.x + vh.y * vh.y;
+    rel_vec3 t1 = len2 > 0.0 ? rel_v3_scale(rel_v3(-vh.y, vh.x, 0.0), 1.0 / sqrt(len2))
+                             : rel_v3(1.0, 0.0, 0.0);
+    rel_vec3 t2 = rel_v3_cross(vh, t1);
+    double r = sqrt(u1), phi = 2.0 * REL_PI * u2;
+    double p1 = r * cos(phi), p2 = r * sin(phi), s = 0.5 * (1.0 + vh.z);
+    p2 = (1.0 - s) * sqrt(fmax(0.0, 1.0 - p1 * p1)) + s * p2;
+    double p3 = sqrt(fmax(0.0, 1.0 - p1 * p1 - p2 * p2));
+    rel_vec3 nh = rel_v3_add(rel_v3_add(rel_v3_scale(t1, p1), rel_v3_scale(t2, p2)),
+                             rel_v3_scale(vh, p3));
+    /* Unstretched, back in the surface's axes. */
+    rel_vec3 local = rel_v3_normalize(rel_v3(alpha * nh.x, alpha * nh.y, fmax(1e-12, nh.z)));
+    return rel_v3_add(rel_v3_add(rel_v3_scale(b1, local.x), rel_v3_scale(b2, local.y)),
+                      rel_v3_scale(n, local.z));
+}
+
+/* The unpolarised Fresnel reflectance of a dielectric of relative index eta (outside over
+ * inside, as Cycles' fresnel_dielectric_cos takes it) for the cosine c of the angle of
+ * incidence (1 under total internal reflection). */
+static double fresnel_dielectric(double c, double eta)
+{
+    c = fabs(c);
+    double g2 = eta * eta - 1.0 + c * c;
+    if (g2 < 0.0)
+        return 1.0;
+    double g = sqrt(g2), a = (g - c) / (g + c), b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0);
+    return 0.5 * a * a * (1.0 + b * b);
+}
+
+/* The Fresnel reflectance at an interface for light on the side of index ratio eta = n_i / n_t,
+ * and the cosine of the refracted ray (0 under total internal reflection). */
+static double fresnel_interface(double cosi, double eta, double *cost)
+{
+    double sin2t = eta * eta * (1.0 - cosi * cosi);
+    *cost = 0.0;
+    if (sin2t >= 1.0)
+        return 1.0;
+    *cost = sqrt(1.0 - sin2t);
+    double rs = (eta * cosi - *cost) / (eta * cosi + *cost);
+    double rp = (cosi - eta * *cost) / (cosi + eta * *cost);
+    return 0.5 * (rs * rs + rp * rp);
+}
+
+/* How far the Principled BSDF's specular colour has moved from its normal-incidence value
+ * towards its grazing one at the cosine c between light and half vector: the dielectric
+ * Fresnel of index eta, rescaled to run from 0 at normal incidence to 1 at grazing. */
+static double fresnel_blend(double c, double eta)
+{
+    double f0 = (eta - 1.0) / (eta + 1.0);
+    f0 *= f0;
+    return f0 < 1.0 ? (fresnel_dielectric(c, eta) - f0) / (1.0 - f0) : 0.0;
+}
+
+/* Burley's diffuse relative to Lambert's, for the cosines of the two directions with the normal
+ * and with each other: darkening towards grazing, and retro-reflection growing with roughness
+ * (Burley 2015, section 2.3). */
+static double burley_factor(double ci, double co, double io, double roughness)
+{
+    double fi = pow(1.0 - ci, 5.0), fo = pow(1.0 - co, 5.0);
+    double r = roughness * (io + 1.0);
+    return (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo) + r * (fi + fo + fi * fo * (r - 1.0));
+}
+
+/* The reflection tint of a glossy closure for the cosine c of light and half vector. */
+static void glossy_tint(const rel_closure *c, uint32_t channels, double cos_oh, double *out)
+{
+    double blend = c->eta > 0.0 ? fresnel_blend(cos_oh, c->eta) : 0.0;
+    for (uint32_t k = 0; k < channels; k++)
+        out[k] = c->color[k] + (c->grazing - c->color[k]) * blend;
+}
+
+/* The microfacet normal of a rough dielectric for the pair wi, wo on n's side (oriented to n),
+ * and whether wo is a refraction. Returns 0 when the pair has none. */
+static int dielectric_half(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel_vec3 wo,
+                           rel_vec3 *h, int *refracts)
+{
+    double ci = rel_v3_dot(n, wi), co = rel_v3_dot(n, wo);
+    if (!(ci > 0.0) || co == 0.0)
+        return 0;
+    *refracts = co < 0.0;
+    /* Reflection: the half vector; refraction: the generalised one, eta wi + wo. */
+    rel_vec3 v = *refracts ? rel_v3_add(rel_v3_scale(wi, c->eta), wo) : rel_v3_add(wi, wo);
+    double len = rel_v3_length(v);
+    if (!(len > 0.0))
+        return 0;
+    *h = rel_v3_scale(v, 1.0 / len);
+    if (rel_v3_dot(*h, n) < 0.0)
+        *h = rel_v3_scale(*h, -1.0);
+    /* wi must see the microfacet's front, and wo leave on its side (reflection) or beyond it. */
+    double ih = rel_v3_dot(wi, *h), oh = rel_v3_dot(wo, *h);
+    return ih > 0.0 && (*refracts ? oh < 0.0 : oh > 0.0);
+}
+
+/* Value (over the colour) and density of a rough dielectric. */
+static double dielectric_eval(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel_vec3 wo,
+                              double *f_over_color)
+{
+    rel_vec3 h;
+    int refracts;
+    *f_over_color = 0.0;
+    if (!dielectric_half(c, n, wi, wo, &h, &refracts))
+        return 0.0;
+    double a2 = c->alpha * c->alpha;
+    double ci = rel_v3_dot(n, wi), co = fabs(rel_v3_dot(n, wo));
+    double ih = rel_v3_dot(wi, h), oh = fabs(rel_v3_dot(wo, h));
+    double cost;
+    double fr = fresnel_interface(ih, c->eta, &cost);
+    double d = ggx_d(rel_v3_dot(n, h), a2);
+    double g1i = ggx_g1(ci, a2), g1o = ggx_g1(co, a2);
+    /* The visible-normal density of h, then the Jacobian of h -> wo. */
+    double ph = g1i * ih * d / ci;
+    if (!refracts) {
+        *f_over_color = fr * d * g1i * g1o / (4.0 * ci * co);
+        return ph * fr / (4.0 * oh);
+    }
+    double denom = c->eta * ih - oh; /* (eta wi + wo) . h with wo . h = -oh */
+    denom *= denom;
+    if (!(denom > 0.0))
+        return 0.0;
+    *f_over_color = (1.0 - fr) * d * g1i * g1o * ih * oh / (ci * co * denom);
+    return ph * (1.0 - fr) * oh / denom;
+}
+
+int rel_bsdf_has_density(rel_bsdf_kind kind)
+{
+    return kind == REL_BSDF_LAMBERT || kind == REL_BSDF_BURLEY || kind == REL_BSDF_GGX;
+}
+
+uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
+{
+    switch (kind) {
+    case REL_BSDF_LAMBERT:
+    case REL_BSDF_BURLEY:
+    case REL_BSDF_GGX:
+        return 2;
+    case REL_BSDF_DIELECTRIC:
+        return 1;
+    case REL_BSDF_GGX_DIELECTRIC:
+        return 3;
+    case REL_BSDF_MIRROR:
+    case REL_BSDF_TRANSPARENT:
+        return 0;
+    }
+    return 0;
+}
+
+double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
+                     rel_vec3 wo, double f[REL_MAX_CHANNELS])
+{
+    for (uint32_t k = 0; k < channels; k++)
+        f[k] = 0.0;
+    double ci = rel_v3_dot(n, wi), co = rel_v3_dot(n, wo);
+    switch (c->kind) {
+    case REL_BSDF_LAMBERT:
+    case REL_BSDF_BURLEY: {
+        if (!(co > 0.0) || !(ci > 0.0))
+            return 0.0;
+        double k = 1.0 / REL_PI;
+        if (c->kind == REL_BSDF_BURLEY)
+            k *= burley_factor(ci, co, rel_v3_dot(wi, wo), c->roughness);
+        for (uint32_t j = 0; j < channels; j++)
+            f[j] = c->color[j] * k;
+        return co / REL_PI;
+    }
+    case REL_BSDF_GGX: {
+        if (!(co > 0.0) || !(ci > 0.0))
+            return 0.0;
+        rel_vec3 h = rel_v3_normalize(rel_v3_add(wi, wo));
+        double ch = rel_v3_dot(n, h), oh = rel_v3_dot(wo, h);
+        if (!(ch > 0.0 && oh > 0.0))
+            return 0.0;
+        double a2 = c->alpha * c->alpha;
+        double d = ggx_d(ch, a2);
+        double g = ggx_g1(ci, a2) * ggx_g1(co, a2);
+        double tint[REL_MAX_CHANNELS];
+        glossy_tint(c, channels, oh, tint);
+        for (uint32_t j = 0; j < channels; j++)
+            f[j] = tint[j] * d * g / (4.0 * ci * co);
+        return d * ch / (4.0 * oh);
+    }
+    case REL_BSDF_GGX_DIELECTRIC: {
+        double k;
+        double pdf = dielectric_eval(c, n, wi, wo, &k);
+        for (uint32_t j = 0; j < channels; j++)
+            f[j] = c->color[j] * k;
+        return pdf;
+    }
+    case REL_BSDF_MIRROR:
+    case REL_BSDF_DIELECTRIC:
+    case REL_BSDF_TRANSPARENT:
+        return 0.0;
+    }
+    return 0.0;
+}
+
+double rel_bsdf_pdf(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel_vec3 wo)
+{
+    double f[REL_MAX_CHANNELS];
+    rel_closure grey = *c;
+    grey.color[0] = 1.0;
+    return rel_bsdf_eval(&grey, 1, n, wi, wo, f);
+}
+
+int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
+                    const double *u, rel_scatter *out)
+{
+    out->transmits = 0;
+    out->straight = 0;
+    out->pdf = INFINITY;
+    for (uint32_t k = 0; k < channels; k++)
+        out->weight[k] = c->color[k];
+    double ci = rel_v3_dot(n, wi);
+    switch (c->kind) {
+    case REL_BSDF_LAMBERT:
+    case REL_BSDF_BURLEY:
+    case REL_BSDF_GGX: {
+        if (c->kind == REL_BSDF_GGX) {
+            rel_vec3 h = ggx_sample_normal(n, c->alpha * c->alpha, u[0], u[1]);
+            out->wo = rel_v3_madd(rel_v3_scale(wi, -1.0), h, 2.0 * rel_v3_dot(wi, h));
+        } else {
+            out->wo = cosine_direction(n, u[0], u[1]);
+        }
+        double f[REL_MAX_CHANNELS];
+        out->pdf = rel_bsdf_eval(c, channels, n, wi, out->wo, f);
+        if (!(out->pdf > 0.0))
+            return 0;
+        double co = rel_v3_dot(n, out->wo);
+        for (uint32_t k = 0; k < channels; k++)
+            out->weight[k] = f[k] * co / out->pdf;
+        return 1;
+    }
+    case REL_BSDF_MIRROR: {
+        out->wo = rel_v3_madd(rel_v3_scale(wi, -1.0), n, 2.0 * ci);
+        if (c->eta > 0.0)
+            glossy_tint(c, channels, ci, out->weight);
+        return 1;
+    }
+    case REL_BSDF_TRANSPARENT:
+        out->wo = rel_v3_scale(wi, -1.0);
+        out->transmits = 1;
+        out->straight = 1;
+        return 1;
+    case REL_BSDF_DIELECTRIC:
+    case REL_BSDF_GGX_DIELECTRIC: {
+        /* Reflect with the Fresnel probability, else refract, at the surface normal or at a
+         * microfacet normal visible from wi. */
+        rel_vec3 m = n;
+        int rough = c->kind == REL_BSDF_GGX_DIELECTRIC;
+        if (rough)
+            m = ggx_sample_visible_normal(n, wi, c->alpha, u[0], u[1]);
+        double cosi = rel_v3_dot(wi, m);
+        if (!(cosi > 0.0))
+            return 0; /* the microfacet faces away */
+        double cost;
+        double fr = fresnel_interface(cosi, c->eta, &cost);
+        if (u[rough ? 2 : 0] < fr) {
+            out->wo = rel_v3_madd(rel_v3_scale(wi, -1.0), m, 2.0 * cosi);
+        } else {
+            out->wo = rel_v3_normalize(rel_v3_madd(rel_v3_scale(wi, -c->eta), m,
+                                                   c->eta * cosi - cost));
+            out->transmits = 1;
+        }
+        if (rough) {
+            /* The outgoing direction's Smith shadowing, on its side of the microfacet. */
+            double co = rel_v3_dot(out->wo, n), oh = rel_v3_dot(out->wo, m);
+            if (!(ci > 0.0) || !(oh * co > 0.0))
+                return 0;
+            double g1o = ggx_g1(fabs(co), c->alpha * c->alpha);
+            if (!(g1o > 0.0))
+                return 0;
+            for (uint32_t k = 0; k < channels; k++)
+                out->weight[k] *= g1o;
+            out->pdf = rel_bsdf_pdf(c, n, wi, out->wo);
+        }
+        return 1;
+    }
+    }
+    return 0;
+}
+
+void rel_closure_albedo(const rel_closure *c, float out[3])
+{
+    double coat = 0.0;
+    switch (c->kind) {
+    case REL_BSDF_TRANSPARENT:
+        out[0] = out[1] = out[2] = 0.0f;
+        return;
+    case REL_BSDF_GGX:
+    case REL_BSDF_MIRROR:
+        if (c->eta > 0.0) {
+            /* (less the single-precision rounding of the exported colour) */
+            double f0 = (c->eta - 1.0) / (c->eta + 1.0);
+            coat = f0 * f0 * c->grazing + 1e-6;
+        }
+        break;
+    default:
+        break;
+    }
+    for (int k = 0; k < 3; k++)
+        out[k] = (float)fmax(0.0, c->rgb[k] - coat);
+}
+
+double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, rel_vec3 wo,
+                         double f[REL_MAX_CHANNELS])
+{
+    const uint32_t channels = list->channels;
+    double pdf = 0.0;
+    for (uint32_t k = 0; k < channels; k++)
+        f[k] = 0.0;
+    if (!(rel_v3_dot(n, wo) > 0.0) || !(rel_v3_dot(n, wi) > 0.0))
+        return 0.0;
+    for (uint32_t i = 0; i < list->count; i++) {
+        const rel_closure *c = &list->c[i];
+        if (!rel_bsdf_has_density(c->kind))
+            continue;
+        double fi[REL_MAX_CHANNELS];
+        double p = rel_bsdf_eval(c, channels, n, wi, wo, fi);
+        for (uint32_t k = 0; k < channels; k++)
+            f[k] += fi[k];
+        pdf += c->pick / list->pick_total * p;
+    }
+    return pdf;
+}
+
+int rel_closures_have_density(const rel_closure_list *list)
+{
+    for (uint32_t i = 0; i < list->count; i++)
+        if (rel_bsdf_has_density(list->c[i].kind))
+            return 1;
+    return 0;
+}
+
+const rel_closure *rel_closures_pick(const rel_closure_list *list, double xi, double *prob)
+{
+    if (list->count == 0 || !(list->pick_total > 0.0))
+        return NULL;
+    double target = xi * list->pick_total, acc = 0.0;
+    uint32_t i = 0;
+    for (; i + 1 < list->count; i++) {
+        acc += list->c[i].pick;
+        if (target < acc)
+            break;
+    }
+    *prob = list->c[i].pick / list->pick_total;
+    return &list->c[i];
+}

@@ -1,0 +1,96 @@
+/* Closures: what a surface does to light at one hit, as a short list of weighted BSDFs in the
+ * surface's rest frame. A material yields them (shade/material.c); the integrators only ever
+ * evaluate, sample and ask them (shade/bsdf.c), never the material.
+ *
+ * Directions are unit vectors of the surface's rest frame, world axes: n the shading normal, on
+ * the side the light arrives from (the hit's normals face the incoming ray), wi towards where the
+ * light goes next (the viewer, for a backward path), wo towards where it came from. */
+#ifndef REL_SHADE_CLOSURE_H
+#define REL_SHADE_CLOSURE_H
+
+#include "../physics/colour.h"
+#include "../physics/vec3.h"
+
+#include <stdint.h>
+
+enum { REL_MAX_CLOSURES = 8 };
+
+typedef enum rel_bsdf_kind {
+    REL_BSDF_LAMBERT = 0,        /* colour / pi */
+    REL_BSDF_BURLEY = 1,         /* Lambert times Burley's factor of `roughness` */
+    REL_BSDF_GGX = 2,            /* GGX reflection of alpha, Smith G1(i) G1(o), tinted (by
+                                    Fresnel when eta > 0) */
+    REL_BSDF_MIRROR = 3,         /* ideal reflection (a delta), tinted likewise */
+    REL_BSDF_DIELECTRIC = 4,     /* smooth interface of relative index eta: a delta either way */
+    REL_BSDF_GGX_DIELECTRIC = 5, /* GGX interface of relative index eta (Walter et al. 2007) */
+    REL_BSDF_TRANSPARENT = 6     /* straight through (a delta) */
+} rel_bsdf_kind;
+
+typedef struct rel_closure {
+    rel_bsdf_kind kind;
+    float rgb[3];        /* its colour at the hit (texture applied): what choices and the albedo
+                            integrator read */
+    double color[REL_MAX_CHANNELS]; /* the same colour in the path's channels */
+    double alpha;        /* GGX kinds: roughness squared */
+    double roughness;    /* BURLEY */
+    double eta;          /* dielectrics: the index on wi's side over the index beyond the surface
+                            (1 / ior where light enters the material); GGX and MIRROR: 0, or
+                            the Fresnel index blending the colour towards `grazing` */
+    double grazing;
+    double pick;         /* its share of the choice among the closures, >= 0 */
+} rel_closure;
+
+typedef struct rel_closure_list {
+    rel_closure c[REL_MAX_CLOSURES];
+    uint32_t count;
+    uint32_t channels;   /* channels of every closure's `color` */
+    double pick_total;   /* sum of the picks */
+} rel_closure_list;
+
+/* A direction drawn from one closure. */
+typedef struct rel_scatter {
+    rel_vec3 wo;
+    double weight[REL_MAX_CHANNELS]; /* f cos / pdf of this closure alone (the colour and, for a
+                                        delta, its Fresnel share included) */
+    double pdf;          /* solid-angle density; INFINITY for a delta */
+    int transmits;       /* 1: wo leaves through the surface */
+    int straight;        /* 1: transparent, the ray goes on unchanged */
+} rel_scatter;
+
+/* 1 for closures that have a density (light sampling and MIS can reach them); 0 for deltas and
+ * for rough glass, which is reached by its own sampling only. */
+int rel_bsdf_has_density(rel_bsdf_kind kind);
+
+/* How many uniform numbers rel_bsdf_sample reads for this kind. */
+uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind);
+
+/* BSDF value f (per channel, without the cosine) for the pair wi, wo; returns the density with
+ * which rel_bsdf_sample draws wo. Both 0 for deltas. */
+double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
+                     rel_vec3 wo, double f[REL_MAX_CHANNELS]);
+
+/* The density alone. */
+double rel_bsdf_pdf(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel_vec3 wo);
+
+/* Draws wo given wi from uniform numbers u[0 .. rel_bsdf_sample_dims - 1]. Returns 0 when the
+ * sample carries nothing (a microfacet facing away, a direction below the surface). */
+int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
+                    const double *u, rel_scatter *out);
+
+/* What the closure reflects and transmits in all, per RGB channel, beyond a plain dielectric
+ * coat (the albedo integrator's colour): its colour, less a Fresnel-blended mirror's dielectric
+ * reflectance at normal incidence; 0 for a transparent closure. */
+void rel_closure_albedo(const rel_closure *c, float out[3]);
+
+/* The list's value and density for light sampling and MIS: f summed over the closures with a
+ * density, pdf their densities weighted by their picks. */
+double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, rel_vec3 wo,
+                         double f[REL_MAX_CHANNELS]);
+
+/* 1 when a closure with a density is in the list. */
+int rel_closures_have_density(const rel_closure_list *list);
+
+/* The closure whose share of the choice holds xi in [0, 1): *prob receives its probability. */
+const rel_closure *rel_closures_pick(const rel_closure_list *list, double xi, double *prob);
+
+#endif

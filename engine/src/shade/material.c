@@ -1,0 +1,84 @@
+/* From a material's closure descriptions to the closures of one hit. */
+#include "material.h"
+#include "surface.h"
+
+#include <math.h>
+
+static double max3(const float c[3])
+{
+    return fmax(c[0], fmax(c[1], c[2]));
+}
+
+void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, const rel_hit *hit,
+                           const rel_colour_mode *mode, const rel_colour_frame *frame,
+                           rel_closure_list *out)
+{
+    const rel_material *mat = rel_hit_material(scene, m, hit);
+    out->count = 0;
+    out->channels = mode ? mode->channels : 3;
+    out->pick_total = 0.0;
+    int front = -1; /* computed once, when a dielectric needs it */
+    for (uint32_t i = 0; i < mat->closure_count && out->count < REL_MAX_CLOSURES; i++) {
+        const rel_closure_desc *d = &mat->closures[i];
+        rel_closure *c = &out->c[out->count];
+        rel_texture_color(scene, m, d, hit, c->rgb);
+        c->alpha = (double)d->roughness * (double)d->roughness;
+        c->roughness = d->roughness;
+        c->eta = 0.0;
+        c->grazing = 0.0;
+        c->pick = max3(c->rgb);
+        switch (d->type) {
+        case REL_CLOSURE_DIFFUSE:
+            c->kind = REL_BSDF_LAMBERT;
+            break;
+        case REL_CLOSURE_PRINCIPLED_DIFFUSE:
+            c->kind = REL_BSDF_BURLEY;
+            break;
+        case REL_CLOSURE_GLOSSY:
+            /* A nearly smooth GGX lobe is too sharp to sample by density: a mirror. */
+            c->kind = c->alpha > 1e-3 ? REL_BSDF_GGX : REL_BSDF_MIRROR;
+            if (d->fresnel_ior > 0.0f) {
+                c->eta = d->fresnel_ior;
+                c->grazing = d->grazing;
+                /* It reflects up to its grazing colour: chosen often enough for its
+                 * highlights. */
+                c->pick = fmax(c->pick, 0.25 * c->grazing);
+            }
+            break;
+        case REL_CLOSURE_GLASS:
+            c->kind = c->alpha > 1e-3 ? REL_BSDF_GGX_DIELECTRIC : REL_BSDF_DIELECTRIC;
+            if (front < 0)
+                front = rel_hit_front(m, hit);
+            c->eta = front ? 1.0 / d->ior : d->ior;
+            break;
+        case REL_CLOSURE_TRANSPARENT:
+            c->kind = REL_BSDF_TRANSPARENT;
+            break;
+        }
+        if (!(c->pick > 0.0))
+            continue;
+        if (mode)
+            rel_colour_reflectance(mode, frame, c->rgb, c->color);
+        out->pick_total += c->pick;
+        out->count++;
+    }
+}
+
+int rel_material_transparency(const struct rel_scene_s *scene, const rel_mesh *m,
+                              const rel_hit *hit, float out[3])
+{
+    const rel_material *mat = rel_hit_material(scene, m, hit);
+    int any = 0;
+    out[0] = out[1] = out[2] = 0.0f;
+    for (uint32_t i = 0; i < mat->closure_count; i++) {
+        const rel_closure_desc *d = &mat->closures[i];
+        if (d->type != REL_CLOSURE_TRANSPARENT)
+            continue;
+        float rgb[3];
+        rel_texture_color(scene, m, d, hit, rgb);
+        for (int k = 0; k < 3; k++)
+            out[k] += rgb[k];
+        any |= rgb[0] > 0.0f || rgb[1] > 0.0f || rgb[2] > 0.0f;
+    }
+    return any;
+}

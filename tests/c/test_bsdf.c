@@ -1,0 +1,374 @@
+/* Every closure's BSDF on its own, as pbrt tests them: energy in a white furnace, reciprocity,
+ * agreement of sample, eval and pdf, and a chi-square test of each sampler against its density.
+ * Each integral is computed twice, independently: by quadrature of eval over the sphere and by
+ * averaging the sampler's weights. */
+#include "test.h"
+#include "shade/closure.h"
+
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* A splitmix64 stream of uniform numbers in [0, 1). */
+static double uniform(uint64_t *state)
+{
+    uint64_t z = (*state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    z ^= z >> 31;
+    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static rel_closure make(rel_bsdf_kind kind, double alpha, double eta)
+{
+    rel_closure c;
+    memset(&c, 0, sizeof c);
+    c.kind = kind;
+    c.rgb[0] = c.rgb[1] = c.rgb[2] = 1.0f;
+    c.color[0] = 1.0;
+    c.alpha = alpha;
+    c.roughness = alpha;
+    c.eta = eta;
+    c.grazing = 1.0;
+    c.pick = 1.0;
+    return c;
+}
+
+/* A unit direction at polar cosine ct (about +z) and azimuth phi. */
+static rel_vec3 polar(double ct, double phi)
+{
+    double st = sqrt(fmax(0.0, 1.0 - ct * ct));
+    return rel_v3(st * cos(phi), st * sin(phi), ct);
+}
+
+static const rel_vec3 N = {0.0, 0.0, 1.0};
+
+/* Quadrature over the whole sphere, midpoints of n x 2n cells in (cos theta, phi): of f |cos|
+ * (the albedo) and of the density. */
+static void sphere_integrals(const rel_closure *c, rel_vec3 wi, int n, double *albedo,
+                             double *pdf_total)
+{
+    double a = 0.0, p = 0.0, cell = (2.0 / n) * (REL_PI / n);
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < 2 * n; j++) {
+            rel_vec3 wo = polar(-1.0 + 2.0 * (i + 0.5) / n, REL_PI * (j + 0.5) / n);
+            double f[REL_MAX_CHANNELS];
+            double pdf = rel_bsdf_eval(c, 1, N, wi, wo, f);
+            a += f[0] * fabs(wo.z) * cell;
+            p += pdf * cell;
+        }
+    *albedo = a;
+    *pdf_total = p;
+}
+
+/* The mean sample weight (the albedo again, by the sampler), with its standard error. */
+static double sampled_albedo(const rel_closure *c, rel_vec3 wi, int count, uint64_t seed,
+                             double *std_error)
+{
+    double sum = 0.0, sum2 = 0.0;
+    for (int i = 0; i < count; i++) {
+        double u[3] = {uniform(&seed), uniform(&seed), uniform(&seed)};
+        rel_scatter s;
+        double w = rel_bsdf_sample(c, 1, N, wi, u, &s) ? s.weight[0] : 0.0;
+        sum += w;
+        sum2 += w * w;
+    }
+    double mean = sum / count;
+    *std_error = sqrt(fmax(0.0, sum2 / count - mean * mean) / count);
+    return mean;
+}
+
+/* The configurations tested: every kind with a density, at several roughnesses and sides. */
+typedef struct config {
+    const char *name;
+    rel_closure c;
+} config;
+
+static int configs(config out[16])
+{
+    int n = 0;
+    out[n++] = (config){"lambert", make(REL_BSDF_LAMBERT, 0.0, 0.0)};
+    out[n++] = (config){"burley r=0.2", make(REL_BSDF_BURLEY, 0.2, 0.0)};
+    out[n++] = (config){"burley r=1", make(REL_BSDF_BURLEY, 1.0, 0.0)};
+    out[n++] = (config){"ggx a=0.3", make(REL_BSDF_GGX, 0.3, 0.0)};
+    out[n++] = (config){"ggx a=0.7", make(REL_BSDF_GGX, 0.7, 0.0)};
+    out[n++] = (config){"ggx a=0.5 fresnel 1.5", make(REL_BSDF_GGX, 0.5, 1.5)};
+    out[n++] = (config){"glass a=0.3 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.3, 1.0 / 1.5)};
+    out[n++] = (config){"glass a=0.6 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.6, 1.0 / 1.5)};
+    out[n++] = (config){"glass a=0.4 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.4, 1.5)};
+    /* The Fresnel-blended glossy lobe has colour 0.04 at normal incidence, white at grazing. */
+    out[5].c.color[0] = 0.04;
+    return n;
+}
+
+static const double WI_COS[3] = {0.95, 0.6, 0.2};
+
+/* Energy: white closures reflect (and transmit) at most what arrives; Lambert and a smooth
+ * interface exactly that. The sampler's mean weight equals the quadrature of f |cos|, and the
+ * density integrates to at most 1. */
+REL_TEST(bsdf, white_furnace)
+{
+    config cf[16];
+    int n = configs(cf);
+    for (int k = 0; k < n; k++)
+        for (int w = 0; w < 3; w++) {
+            rel_vec3 wi = polar(WI_COS[w], 0.3);
+            double albedo, pdf_total, err;
+            sphere_integrals(&cf[k].c, wi, 400, &albedo, &pdf_total);
+            double mc = sampled_albedo(&cf[k].c, wi, 200000, 17u + (uint64_t)(k * 3 + w), &err);
+            if (!(fabs(mc - albedo) <= 5.0 * err + 2e-3 * albedo + 1e-4) || !(albedo <= 1.3) ||
+                !(pdf_total <= 1.0 + 3e-3))
+                fprintf(stderr, "%s, cos wi %.2f: quadrature %.5f, sampled %.5f +- %.5f, "
+                        "pdf integral %.5f\n", cf[k].name, WI_COS[w], albedo, mc, err, pdf_total);
+            CHECK(fabs(mc - albedo) <= 5.0 * err + 2e-3 * albedo + 1e-4);
+            /* Burley's diffuse is not energy-conserving: its retro-reflection adds up to about
+             * a quarter at grazing for roughness 1 (as in Cycles 3.4's Principled BSDF, whose
+             * model it is); at roughness 0 it only darkens. */
+            int burley = cf[k].c.kind == REL_BSDF_BURLEY;
+            double bound = burley && cf[k].c.roughness > 0.5 ? 1.3 : 1.0 + 3e-3;
+            CHECK(albedo <= bound);
+            CHECK(pdf_total <= 1.0 + 3e-3);
+            if (cf[k].c.kind == REL_BSDF_LAMBERT) {
+                CHECK_NEAR(albedo, 1.0, 2e-3);
+                CHECK_NEAR(pdf_total, 1.0, 2e-3);
+            }
+        }
+    /* Nearly smooth lobes lose almost nothing to Smith's shadowing: the mirror's limit. */
+    rel_closure smooth[2] = {make(REL_BSDF_GGX, 0.02, 0.0),
+                             make(REL_BSDF_GGX_DIELECTRIC, 0.02, 1.0 / 1.5)};
+    for (int k = 0; k < 2; k++) {
+        double err;
+        double mc = sampled_albedo(&smooth[k], polar(0.9, 0.0), 100000, 23, &err);
+        CHECK_NEAR(mc, 1.0, 2e-3);
+    }
+    /* Deltas: a white mirror and a white smooth interface send on everything. */
+    rel_closure deltas[3] = {make(REL_BSDF_MIRROR, 0.0, 0.0),
+                             make(REL_BSDF_DIELECTRIC, 0.0, 1.0 / 1.5),
+                             make(REL_BSDF_TRANSPARENT, 0.0, 0.0)};
+    for (int k = 0; k < 3; k++)
+        for (int w = 0; w < 3; w++) {
+            double err;
+            double mc = sampled_albedo(&deltas[k], polar(WI_COS[w], 1.0), 20000, 5, &err);
+            CHECK_NEAR(mc, 1.0, 1e-12);
+        }
+}
+
+/* A smooth interface reflects with Fresnel's probability: the fraction of reflected samples. */
+REL_TEST(bsdf, smooth_dielectric_fresnel_share)
+{
+    /* Fresnel at normal incidence for n = 1.5: ((1.5 - 1) / (1.5 + 1))^2 = 0.04. */
+    rel_closure c = make(REL_BSDF_DIELECTRIC, 0.0, 1.0 / 1.5);
+    uint64_t seed = 99;
+    int reflected = 0, count = 200000;
+    for (int i = 0; i < count; i++) {
+        double u[3] = {uniform(&seed), 0.0, 0.0};
+        rel_scatter s;
+        CHECK(rel_bsdf_sample(&c, 1, N, N, u, &s));
+        reflected += !s.transmits;
+        if (s.transmits)
+            CHECK_NEAR(s.wo.z, -1.0, 1e-12);
+    }
+    double share = (double)reflected / count;
+    CHECK_NEAR(share, 0.04, 5.0 * sqrt(0.04 * 0.96 / count));
+    /* Beyond the critical angle (leaving glass at 60 degrees: sin 60 * 1.5 > 1) all reflects. */
+    rel_closure out = make(REL_BSDF_DIELECTRIC, 0.0, 1.5);
+    for (int i = 0; i < 100; i++) {
+        double u[3] = {uniform(&seed), 0.0, 0.0};
+        rel_scatter s;
+        CHECK(rel_bsdf_sample(&out, 1, N, polar(0.5, 0.0), u, &s));
+        CHECK(!s.transmits);
+    }
+}
+
+/* Reflection closures are reciprocal: f(wi, wo) = f(wo, wi). */
+REL_TEST(bsdf, reciprocity)
+{
+    config cf[16];
+    int n = configs(cf);
+    uint64_t seed = 7;
+    for (int k = 0; k < n; k++) {
+        if (cf[k].c.kind == REL_BSDF_GGX_DIELECTRIC)
+            continue; /* refraction of radiance is not reciprocal */
+        for (int i = 0; i < 200; i++) {
+            rel_vec3 a = polar(uniform(&seed), 2.0 * REL_PI * uniform(&seed));
+            rel_vec3 b = polar(uniform(&seed), 2.0 * REL_PI * uniform(&seed));
+            double fab[REL_MAX_CHANNELS], fba[REL_MAX_CHANNELS];
+            rel_bsdf_eval(&cf[k].c, 1, N, a, b, fab);
+            rel_bsdf_eval(&cf[k].c, 1, N, b, a, fba);
+            CHECK_NEAR(fab[0], fba[0], 1e-10 * (fabs(fab[0]) + 1e-300));
+        }
+    }
+    /* The rough dielectric's reflection is reciprocal too (the same Fresnel at the facet). */
+    rel_closure g = make(REL_BSDF_GGX_DIELECTRIC, 0.4, 1.0 / 1.5);
+    for (int i = 0; i < 200; i++) {
+        rel_vec3 a = polar(0.05 + 0.95 * uniform(&seed), 2.0 * REL_PI * uniform(&seed));
+        rel_vec3 b = polar(0.05 + 0.95 * uniform(&seed), 2.0 * REL_PI * uniform(&seed));
+        double fab[REL_MAX_CHANNELS], fba[REL_MAX_CHANNELS];
+        rel_bsdf_eval(&g, 1, N, a, b, fab);
+        rel_bsdf_eval(&g, 1, N, b, a, fba);
+        CHECK_NEAR(fab[0], fba[0], 1e-10 * (fabs(fab[0]) + 1e-300));
+    }
+}
+
+/* What the sampler says of a direction, eval and pdf say too: its density is rel_bsdf_pdf's,
+ * and its weight is f |cos| / pdf. */
+REL_TEST(bsdf, sample_eval_pdf_agree)
+{
+    config cf[16];
+    int n = configs(cf);
+    uint64_t seed = 3;
+    for (int k = 0; k < n; k++)
+        for (int w = 0; w < 3; w++) {
+            rel_vec3 wi = polar(WI_COS[w], 2.0);
+            int checked = 0;
+            for (int i = 0; i < 2000; i++) {
+                double u[3] = {uniform(&seed), uniform(&seed), uniform(&seed)};
+                rel_scatter s;
+                if (!rel_bsdf_sample(&cf[k].c, 1, N, wi, u, &s))
+                    continue;
+                double f[REL_MAX_CHANNELS];
+                double pdf = rel_bsdf_eval(&cf[k].c, 1, N, wi, s.wo, f);
+                CHECK_NEAR(rel_v3_length(s.wo), 1.0, 1e-12);
+                CHECK_REL(s.pdf, pdf, 1e-8);
+                CHECK_REL(rel_bsdf_pdf(&cf[k].c, N, wi, s.wo), pdf, 1e-12);
+                CHECK_REL(s.weight[0], f[0] * fabs(s.wo.z) / pdf, 1e-8);
+                CHECK(s.transmits == (s.wo.z < 0.0));
+                checked++;
+            }
+            CHECK(checked > 1000);
+        }
+}
+
+/* The critical value of chi-square with k degrees of freedom at about 1e-4 significance
+ * (Wilson and Hilferty's approximation, z = 3.72). */
+static double chi2_critical(int k)
+{
+    double z = 3.72, a = 2.0 / (9.0 * k);
+    double c = 1.0 - a + z * sqrt(a);
+    return k * c * c * c;
+}
+
+enum { THETA_BINS = 24, PHI_BINS = 48, SUB = 16 };
+
+/* Pearson's statistic of `count` samples of closure `sampled` against the density of closure
+ * `model`, over bins in (cos theta, phi); bins expecting fewer than 5 samples are pooled. *dof
+ * receives the degrees of freedom. */
+static double chi_square(const rel_closure *sampled, const rel_closure *model, rel_vec3 wi,
+                         int count, uint64_t seed, int *dof)
+{
+    static double observed[THETA_BINS * PHI_BINS], expected[THETA_BINS * PHI_BINS];
+    memset(observed, 0, sizeof observed);
+    for (int i = 0; i < count; i++) {
+        double u[3] = {uniform(&seed), uniform(&seed), uniform(&seed)};
+        rel_scatter s;
+        if (!rel_bsdf_sample(sampled, 1, N, wi, u, &s))
+            continue;
+        int t = (int)((s.wo.z + 1.0) * 0.5 * THETA_BINS);
+        double phi = atan2(s.wo.y, s.wo.x);
+        phi = phi < 0.0 ? phi + 2.0 * REL_PI : phi;
+        int p = (int)(phi / (2.0 * REL_PI) * PHI_BINS);
+        t = t < 0 ? 0 : (t >= THETA_BINS ? THETA_BINS - 1 : t);
+        p = p < 0 ? 0 : (p >= PHI_BINS ? PHI_BINS - 1 : p);
+        observed[t * PHI_BINS + p] += 1.0;
+    }
+    double dz = 2.0 / THETA_BINS, dphi = 2.0 * REL_PI / PHI_BINS;
+    for (int t = 0; t < THETA_BINS; t++)
+        for (int p = 0; p < PHI_BINS; p++) {
+            double sum = 0.0;
+            for (int a = 0; a < SUB; a++)
+                for (int b = 0; b < SUB; b++) {
+                    rel_vec3 wo = polar(-1.0 + dz * (t + (a + 0.5) / SUB),
+                                        dphi * (p + (b + 0.5) / SUB));
+                    sum += rel_bsdf_pdf(model, N, wi, wo);
+                }
+            expected[t * PHI_BINS + p] = sum / (SUB * SUB) * dz * dphi * count;
+        }
+    double chi2 = 0.0, pool_obs = 0.0, pool_exp = 0.0;
+    int bins = 0;
+    for (int i = 0; i < THETA_BINS * PHI_BINS; i++) {
+        if (expected[i] < 5.0) {
+            pool_obs += observed[i];
+            pool_exp += expected[i];
+            continue;
+        }
+        double d = observed[i] - expected[i];
+        chi2 += d * d / expected[i];
+        bins++;
+    }
+    if (pool_exp >= 5.0) {
+        double d = pool_obs - pool_exp;
+        chi2 += d * d / pool_exp;
+        bins++;
+    }
+    *dof = bins - 1;
+    return chi2;
+}
+
+REL_TEST(bsdf, chi_square_samplers_match_densities)
+{
+    config cf[16];
+    int n = configs(cf);
+    for (int k = 0; k < n; k++)
+        for (int w = 0; w < 3; w++) {
+            int dof;
+            rel_vec3 wi = polar(WI_COS[w], 0.7);
+            double chi2 = chi_square(&cf[k].c, &cf[k].c, wi, 400000, 1000u + (uint64_t)k, &dof);
+            double crit = chi2_critical(dof);
+            if (!(chi2 < crit))
+                fprintf(stderr, "%s, cos wi %.2f: chi2 %.1f with %d dof (critical %.1f)\n",
+                        cf[k].name, WI_COS[w], chi2, dof, crit);
+            CHECK(dof > 20);
+            CHECK(chi2 < crit);
+        }
+    /* The test can fail: Burley's sampler (cosine-weighted) against GGX's density, and a
+     * rough dielectric's against the same dielectric of another index, are rejected. */
+    int dof;
+    rel_closure burley = make(REL_BSDF_BURLEY, 0.5, 0.0), ggx = make(REL_BSDF_GGX, 0.9, 0.0);
+    double chi2 = chi_square(&burley, &ggx, polar(0.7, 0.0), 400000, 5, &dof);
+    CHECK(chi2 > 10.0 * chi2_critical(dof));
+    rel_closure g1 = make(REL_BSDF_GGX_DIELECTRIC, 0.4, 1.0 / 1.5);
+    rel_closure g2 = make(REL_BSDF_GGX_DIELECTRIC, 0.4, 1.0 / 1.3);
+    chi2 = chi_square(&g1, &g2, polar(0.7, 0.0), 400000, 6, &dof);
+    CHECK(chi2 > chi2_critical(dof));
+}
+
+/* A list's mixture: its value is the sum of its closures' and its density their densities
+ * weighted by their picks, so the mixture's estimate of the albedo is the sum of theirs. */
+REL_TEST(bsdf, mixture_of_closures)
+{
+    rel_closure_list list;
+    memset(&list, 0, sizeof list);
+    list.channels = 1;
+    list.c[0] = make(REL_BSDF_LAMBERT, 0.0, 0.0);
+    list.c[0].color[0] = 0.5;
+    list.c[0].pick = 0.5;
+    list.c[1] = make(REL_BSDF_GGX, 0.4, 0.0);
+    list.c[1].color[0] = 0.3;
+    list.c[1].pick = 0.3;
+    list.c[2] = make(REL_BSDF_MIRROR, 0.0, 0.0);
+    list.c[2].pick = 0.2;
+    list.count = 3;
+    list.pick_total = 1.0;
+    rel_vec3 wi = polar(0.8, 0.0);
+    uint64_t seed = 11;
+    for (int i = 0; i < 100; i++) {
+        rel_vec3 wo = polar(uniform(&seed), 2.0 * REL_PI * uniform(&seed));
+        double f[REL_MAX_CHANNELS], f0[REL_MAX_CHANNELS], f1[REL_MAX_CHANNELS];
+        double pdf = rel_closures_eval(&list, N, wi, wo, f);
+        double p0 = rel_bsdf_eval(&list.c[0], 1, N, wi, wo, f0);
+        double p1 = rel_bsdf_eval(&list.c[1], 1, N, wi, wo, f1);
+        CHECK_REL(f[0], f0[0] + f1[0], 1e-12);
+        CHECK_REL(pdf, 0.5 * p0 + 0.3 * p1, 1e-12);
+    }
+    /* Picks choose closures in proportion. */
+    int hits[3] = {0, 0, 0};
+    for (int i = 0; i < 100000; i++) {
+        double prob;
+        const rel_closure *c = rel_closures_pick(&list, uniform(&seed), &prob);
+        hits[c - list.c]++;
+        CHECK_NEAR(prob, c->pick, 1e-15);
+    }
+    CHECK_NEAR(hits[0] / 1e5, 0.5, 0.01);
+    CHECK_NEAR(hits[1] / 1e5, 0.3, 0.01);
+    CHECK(rel_closures_have_density(&list));
+}
