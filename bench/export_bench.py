@@ -55,7 +55,7 @@ def main():
 
     def ship():
         s = _bridge.Scene()
-        m = s.add_material("Paint", (0.5, 0.5, 0.5))
+        m = s.add_material("Paint", [{"type": _bridge.CLOSURE_DIFFUSE, "color": (0.5, 0.5, 0.5)}])
         s.add_mesh("Grid", data.positions, data.indices, eye, (0.0, 0.0, 0.0), 0.0,
                    corner_normals=data.normals, corner_uvs=data.uvs,
                    material_indices=np.zeros(data.triangles, np.int32) + m)

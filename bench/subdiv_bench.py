@@ -53,7 +53,7 @@ def main():
     def cage_path():
         cage = export.CageData(obj.data, mod, False)
         s = _bridge.Scene()
-        m = s.add_material("Paint", (0.5, 0.5, 0.5))
+        m = s.add_material("Paint", [{"type": _bridge.CLOSURE_DIFFUSE, "color": (0.5, 0.5, 0.5)}])
         s.add_subdiv_mesh("Sphere", cage.positions, cage.face_sizes, cage.face_vertices, EYE,
                           (0, 0, 0), 0.0, 3, cage.boundary, cage.uv_interpolation, cage.limit,
                           crease_edges=cage.crease_edges, crease_values=cage.crease_values,
@@ -66,7 +66,7 @@ def main():
     def evaluated_path():
         data = export.MeshData(evaluated)
         s = _bridge.Scene()
-        m = s.add_material("Paint", (0.5, 0.5, 0.5))
+        m = s.add_material("Paint", [{"type": _bridge.CLOSURE_DIFFUSE, "color": (0.5, 0.5, 0.5)}])
         s.add_mesh("Sphere", data.positions, data.indices, EYE, (0, 0, 0), 0.0,
                    corner_normals=data.normals, corner_uvs=data.uvs,
                    material_indices=data.material_indices + m)

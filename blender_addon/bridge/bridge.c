@@ -138,50 +138,129 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
     return 0;
 }
 
+/* A float field of a closure dict. */
+static int closure_float(PyObject *value, float *out, const char *key, Py_ssize_t i)
+{
+    double v = PyFloat_AsDouble(value);
+    if (v == -1.0 && PyErr_Occurred()) {
+        PyErr_Format(PyExc_TypeError, "closure %zd: '%s' must be a number", i, key);
+        return -1;
+    }
+    *out = (float)v;
+    return 0;
+}
+
+/* An enumeration or index field of a closure dict, in [0, UINT32_MAX]. */
+static int closure_uint(PyObject *value, uint32_t *out, const char *key, Py_ssize_t i)
+{
+    unsigned long long v = PyLong_Check(value) ? PyLong_AsUnsignedLongLong(value) : 0;
+    if (!PyLong_Check(value) || (v == (unsigned long long)-1 && PyErr_Occurred()) ||
+        v > UINT32_MAX) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_ValueError, "closure %zd: '%s' must be an integer in [0, 2^32)", i,
+                     key);
+        return -1;
+    }
+    *out = (uint32_t)v;
+    return 0;
+}
+
+/* Reads one closure: a dict whose keys are the fields of rel_closure_desc (any may be left
+ * out; they are then zero). Unknown keys are an error, so that a misspelt one is not lost. */
+static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
+{
+    memset(c, 0, sizeof *c);
+    if (!PyDict_Check(item)) {
+        PyErr_Format(PyExc_TypeError, "closure %zd must be a dict, not %s", i,
+                     Py_TYPE(item)->tp_name);
+        return -1;
+    }
+    PyObject *key, *value;
+    Py_ssize_t pos = 0;
+    while (PyDict_Next(item, &pos, &key, &value)) {
+        const char *k = PyUnicode_Check(key) ? PyUnicode_AsUTF8(key) : NULL;
+        if (!k) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_TypeError, "closure %zd: keys must be strings", i);
+            return -1;
+        }
+        uint32_t u = 0;
+        double rgb[3];
+        int r = 0;
+        if (strcmp(k, "type") == 0) {
+            r = closure_uint(value, &u, k, i);
+            c->type = (rel_closure_type)u;
+            if (!r && u > (uint32_t)REL_CLOSURE_TRANSPARENT) {
+                PyErr_Format(PyExc_ValueError, "closure %zd: unknown type %u", i, u);
+                r = -1;
+            }
+        } else if (strcmp(k, "texture") == 0) {
+            r = closure_uint(value, &u, k, i);
+            c->texture = (rel_texture_type)u;
+            if (!r && u > (uint32_t)REL_TEXTURE_IMAGE) {
+                PyErr_Format(PyExc_ValueError, "closure %zd: unknown texture %u", i, u);
+                r = -1;
+            }
+        } else if (strcmp(k, "image") == 0) {
+            r = closure_uint(value, &c->image, k, i);
+        } else if (strcmp(k, "color") == 0 || strcmp(k, "checker_color") == 0) {
+            r = read_doubles(value, rgb, 3, k);
+            float *dst = k[0] == 'c' && k[1] == 'o' ? c->color : c->checker_color;
+            for (int j = 0; j < 3 && !r; j++)
+                dst[j] = (float)rgb[j];
+        } else if (strcmp(k, "roughness") == 0) {
+            r = closure_float(value, &c->roughness, k, i);
+        } else if (strcmp(k, "ior") == 0) {
+            r = closure_float(value, &c->ior, k, i);
+        } else if (strcmp(k, "fresnel_ior") == 0) {
+            r = closure_float(value, &c->fresnel_ior, k, i);
+        } else if (strcmp(k, "grazing") == 0) {
+            r = closure_float(value, &c->grazing, k, i);
+        } else if (strcmp(k, "checker_scale") == 0) {
+            r = closure_float(value, &c->checker_scale, k, i);
+        } else {
+            PyErr_Format(PyExc_KeyError, "closure %zd: unknown key '%s'", i, k);
+            r = -1;
+        }
+        if (r)
+            return -1;
+    }
+    return 0;
+}
+
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
 {
-    static char *kwlist[] = {"name", "base_color", "emission", "mirror", "glass", "ior",
-                             "roughness", "checker_color", "checker_scale", "base_image",
-                             "transparent", "emission_temperature", "mirror_ior",
-                             "mirror_grazing", "principled_diffuse", NULL};
+    static char *kwlist[] = {"name", "closures", "emission", "emission_temperature", NULL};
     const char *name;
-    PyObject *color, *emission = Py_None, *mirror = Py_None, *glass = Py_None;
-    double ior = 1.45, roughness = 0.0, checker_scale = 0.0;
-    PyObject *checker = Py_None;
-    unsigned int base_image = 0;
-    PyObject *transparent = Py_None;
-    double kelvin = 0.0, mirror_ior = 0.0, mirror_grazing = 0.0;
-    int principled = 0;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OOOddOdIOdddp:add_material", kwlist,
-                                     &name, &color, &emission, &mirror, &glass, &ior,
-                                     &roughness, &checker, &checker_scale, &base_image,
-                                     &transparent, &kelvin, &mirror_ior, &mirror_grazing,
-                                     &principled))
+    PyObject *closures, *emission = Py_None;
+    double kelvin = 0.0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|Od:add_material", kwlist, &name,
+                                     &closures, &emission, &kelvin))
         return NULL;
-    double c[3], e[3] = {0, 0, 0}, mr[3] = {0, 0, 0}, gl[3] = {0, 0, 0}, ck[3] = {0, 0, 0};
-    double tr[3] = {0, 0, 0};
-    if ((checker != Py_None && read_doubles(checker, ck, 3, "checker_color") != 0) ||
-        (transparent != Py_None && read_doubles(transparent, tr, 3, "transparent") != 0) ||
-        read_doubles(color, c, 3, "base_color") != 0 ||
-        (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0) ||
-        (mirror != Py_None && read_doubles(mirror, mr, 3, "mirror") != 0) ||
-        (glass != Py_None && read_doubles(glass, gl, 3, "glass") != 0))
+    double e[3] = {0, 0, 0};
+    if (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0)
         return NULL;
+    PyObject *seq = PySequence_Fast(closures, "closures must be a sequence of dicts");
+    if (!seq)
+        return NULL;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
+    if (n > REL_MAX_MATERIAL_CLOSURES) {
+        Py_DECREF(seq);
+        return PyErr_Format(PyExc_ValueError, "material '%s': %zd closures; at most %d", name, n,
+                            REL_MAX_MATERIAL_CLOSURES);
+    }
+    rel_closure_desc list[REL_MAX_MATERIAL_CLOSURES];
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (read_closure(PySequence_Fast_GET_ITEM(seq, i), &list[i], i) != 0) {
+            Py_DECREF(seq);
+            return NULL;
+        }
+    Py_DECREF(seq);
     rel_material_desc d = {.name = name,
-                           .base_color = {(float)c[0], (float)c[1], (float)c[2]},
                            .emission = {(float)e[0], (float)e[1], (float)e[2]},
-                           .mirror = {(float)mr[0], (float)mr[1], (float)mr[2]},
-                           .glass = {(float)gl[0], (float)gl[1], (float)gl[2]},
-                           .ior = (float)ior,
-                           .roughness = (float)roughness,
-                           .checker_color = {(float)ck[0], (float)ck[1], (float)ck[2]},
-                           .checker_scale = (float)checker_scale,
-                           .base_image = base_image,
-                           .transparent = {(float)tr[0], (float)tr[1], (float)tr[2]},
                            .emission_temperature = (float)kelvin,
-                           .mirror_ior = (float)mirror_ior,
-                           .mirror_grazing = (float)mirror_grazing,
-                           .principled_diffuse = principled};
+                           .closures = list,
+                           .closure_count = (uint32_t)n};
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
@@ -747,14 +826,11 @@ out:
 
 static PyMethodDef scene_methods[] = {
     {"add_material", (PyCFunction)(void (*)(void))scene_add_material, METH_VARARGS | METH_KEYWORDS,
-     "add_material(name, base_color, emission=None, mirror=None, glass=None, ior=1.45, "
-     "roughness=0, checker_color=None, checker_scale=0, base_image=0, transparent=None, "
-     "emission_temperature=0, mirror_ior=0, mirror_grazing=0, principled_diffuse=False) -> "
-     "index\n"
-     "Adds a material: diffuse colour, emitted radiance (a blackbody's strength when "
-     "emission_temperature > 0), mirror, glass and transparent lobes; mirror_ior >= 1 blends "
-     "the mirror colour to mirror_grazing by Fresnel, principled_diffuse selects Burley's "
-     "diffuse (the Principled BSDF's)."},
+     "add_material(name, closures, emission=None, emission_temperature=0) -> index\n"
+     "Adds a material: its closures, a sequence of dicts with the fields of rel_closure_desc "
+     "(type, color, roughness, ior, fresnel_ior, grazing, texture, checker_color, "
+     "checker_scale, image; CLOSURE_* and TEXTURE_* give the values of type and texture), and "
+     "its emitted radiance (a blackbody's strength when emission_temperature > 0)."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"
@@ -840,6 +916,15 @@ PyMODINIT_FUNC PyInit__bridge(void)
         {"SUBDIV_UV_LINEAR_CORNERS_PLUS2", REL_SUBDIV_UV_LINEAR_CORNERS_PLUS2},
         {"SUBDIV_UV_LINEAR_BOUNDARIES", REL_SUBDIV_UV_LINEAR_BOUNDARIES},
         {"SUBDIV_UV_LINEAR_ALL", REL_SUBDIV_UV_LINEAR_ALL},
+        {"CLOSURE_DIFFUSE", REL_CLOSURE_DIFFUSE},
+        {"CLOSURE_PRINCIPLED_DIFFUSE", REL_CLOSURE_PRINCIPLED_DIFFUSE},
+        {"CLOSURE_GLOSSY", REL_CLOSURE_GLOSSY},
+        {"CLOSURE_GLASS", REL_CLOSURE_GLASS},
+        {"CLOSURE_TRANSPARENT", REL_CLOSURE_TRANSPARENT},
+        {"TEXTURE_NONE", REL_TEXTURE_NONE},
+        {"TEXTURE_CHECKER", REL_TEXTURE_CHECKER},
+        {"TEXTURE_IMAGE", REL_TEXTURE_IMAGE},
+        {"MAX_MATERIAL_CLOSURES", REL_MAX_MATERIAL_CLOSURES},
         {"VERSION_MAJOR", REL_VERSION_MAJOR},
         {"VERSION_MINOR", REL_VERSION_MINOR},
     };

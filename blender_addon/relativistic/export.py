@@ -9,10 +9,10 @@ import time
 import numpy as np
 
 from . import _bridge
+from .materials import closure, material_surface, surface, TRANSPARENT
 from .properties import VELOCITY_KEY
 
 GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
-DEFAULT_COLOR = (0.8, 0.8, 0.8)
 
 
 class ExportError(Exception):
@@ -40,246 +40,6 @@ def read_velocity(obj):
                           f"light (velocity {tuple(round(x, 6) for x in v)}); every object must "
                           "move slower than light")
     return v
-
-
-def _input(node, name):
-    """An unlinked input's value, or None when a texture or node feeds it."""
-    socket = node.inputs.get(name) if node is not None else None
-    if socket is None or socket.is_linked:
-        return None
-    return socket.default_value
-
-
-BLACK = (0.0, 0.0, 0.0)
-
-
-def _lobes(base=BLACK, emission=BLACK, mirror=BLACK, glass=BLACK, ior=1.45, roughness=0.0,
-           checker=BLACK, checker_scale=0.0, image=None, transparent=BLACK, kelvin=0.0,
-           mirror_ior=0.0, mirror_grazing=0.0, principled=False):
-    return {"base": base, "emission": emission, "mirror": mirror, "glass": glass, "ior": ior,
-            "roughness": roughness, "checker": checker, "checker_scale": checker_scale,
-            "image": image, "transparent": transparent, "kelvin": kelvin,
-            "mirror_ior": mirror_ior, "mirror_grazing": mirror_grazing,
-            "principled": principled}
-
-
-def _emission_source(node, name):
-    """An emission colour input as (colour, blackbody temperature or 0): an unlinked colour, or
-    a Blackbody node with an unlinked temperature (its colour of luminance 1). None otherwise."""
-    socket = node.inputs.get(name)
-    if socket is None:
-        return None
-    if not socket.is_linked:
-        return tuple(socket.default_value)[:3], 0.0
-    src = socket.links[0].from_node
-    if src.type != 'BLACKBODY' or src.inputs['Temperature'].is_linked:
-        return None
-    kelvin = float(src.inputs['Temperature'].default_value)
-    # The engine accepts 100 K to 1e7 K; colder is black to the eye in any case.
-    return ((1.0, 1.0, 1.0), min(max(kelvin, 100.0), 1e7)) if kelvin > 0.0 else (BLACK, 0.0)
-
-
-def _scaled(lobes, f):
-    if lobes["image"] is not None:
-        return None
-    return _lobes(*(tuple(c * f for c in lobes[k]) for k in ("base", "emission", "mirror",
-                                                             "glass")),
-                  ior=lobes["ior"], roughness=lobes["roughness"],
-                  checker=tuple(c * f for c in lobes["checker"]),
-                  checker_scale=lobes["checker_scale"],
-                  transparent=tuple(c * f for c in lobes["transparent"]), kelvin=lobes["kelvin"],
-                  mirror_ior=lobes["mirror_ior"], mirror_grazing=lobes["mirror_grazing"] * f,
-                  principled=lobes["principled"])
-
-
-def _summed(a, b):
-    if a is None or b is None or a["image"] is not None or b["image"] is not None:
-        return None
-    if a["checker_scale"] > 0.0 and b["checker_scale"] > 0.0:
-        return None  # two checker patterns cannot share one diffuse lobe
-    emits_a, emits_b = any(a["emission"]), any(b["emission"])
-    if emits_a and emits_b and a["kelvin"] != b["kelvin"]:
-        return None  # one emission spectrum per material
-    kelvin = a["kelvin"] if emits_a else b["kelvin"]
-    ior = b["ior"] if any(b["glass"]) else a["ior"]
-    # One roughness for the mirror and glass lobes: a mix of two keeps that of the stronger.
-    stronger = b if max(b["mirror"]) + b["mirror_grazing"] + max(b["glass"]) > \
-        max(a["mirror"]) + a["mirror_grazing"] + max(a["glass"]) else a
-    roughness = stronger["roughness"]
-    # One Fresnel blend, that of the side which has one; a side without reflects its mirror
-    # colour at grazing too (its largest channel: the grazing colour is grey).
-    fresnel = a if a["mirror_ior"] > 0.0 else b
-    grazing = sum(x["mirror_grazing"] if x["mirror_ior"] > 0.0 else max(x["mirror"])
-                  for x in (a, b))
-    # One diffuse model, that of the side with the more diffuse light.
-    diffuse = a if max(a["base"]) + max(a["checker"]) >= max(b["base"]) + max(b["checker"]) else b
-    # With a checker on one side, the other side's diffuse colour adds to both checker colours.
-    checked, other = (a, b) if a["checker_scale"] > 0.0 else (b, a)
-    checker = tuple(x + y for x, y in zip(checked["checker"], other["base"])) \
-        if checked["checker_scale"] > 0.0 else BLACK
-    return _lobes(*(tuple(x + y for x, y in zip(a[k], b[k]))
-                    for k in ("base", "emission", "mirror", "glass")), ior=ior,
-                  roughness=roughness, checker=checker,
-                  checker_scale=checked["checker_scale"],
-                  transparent=tuple(x + y for x, y in zip(a["transparent"], b["transparent"])),
-                  kelvin=kelvin, mirror_ior=fresnel["mirror_ior"],
-                  mirror_grazing=grazing if fresnel["mirror_ior"] > 0.0 else 0.0,
-                  principled=diffuse["principled"])
-
-
-def _color_source(node, name):
-    """A colour input as (colour, checker colour, checker scale): an unlinked value, or a Checker
-    Texture on generated coordinates with unlinked inputs. None otherwise."""
-    socket = node.inputs.get(name)
-    if socket is None:
-        return None
-    if not socket.is_linked:
-        return tuple(socket.default_value)[:3], BLACK, 0.0
-    tex = socket.links[0].from_node
-    if tex.type == 'TEX_IMAGE' and tex.image is not None and not tex.inputs['Vector'].is_linked:
-        return (1.0, 1.0, 1.0), tex, -1.0  # an image node: scale -1 marks it
-    if tex.type != 'TEX_CHECKER' or tex.inputs['Vector'].is_linked or \
-            any(tex.inputs[k].is_linked for k in ('Color1', 'Color2', 'Scale')):
-        return None
-    return (tuple(tex.inputs['Color1'].default_value)[:3],
-            tuple(tex.inputs['Color2'].default_value)[:3], float(tex.inputs['Scale'].default_value))
-
-
-def shader_lobes(node, notes, depth=0):
-    """The engine's lobes for a shader node: Principled, Diffuse, Glossy, Glass, Emission, and
-    Mix and Add of these. None when a node (or a texture feeding a colour) is not supported;
-    approximations are described in `notes`."""
-    if node is None or depth > 16:
-        return None
-    kind = node.type
-    if kind == 'BSDF_PRINCIPLED':
-        alpha = _input(node, 'Alpha')
-        if alpha is None:
-            return None
-        opaque = _principled(node, notes)
-        if opaque is None or alpha >= 1.0:
-            return opaque
-        # Alpha below 1 mixes the surface with a transparent one, as Cycles does.
-        return _summed(_scaled(opaque, alpha), _lobes(transparent=(1.0 - alpha,) * 3))
-    return _other_shader(node, notes, depth)
-
-
-def _principled(node, notes):
-    """The lobes of an opaque Principled BSDF."""
-    source = _color_source(node, 'Base Color')
-    metallic, transmission = _input(node, 'Metallic'), _input(node, 'Transmission')
-    emission, strength = _emission_source(node, 'Emission'), _input(node, 'Emission Strength')
-    if None in (source, metallic, transmission, emission, strength):
-        return None
-    c, checker, scale = source
-    m, t = float(metallic), float(transmission)
-    if scale != 0.0 and (m > 0.0 or t > 0.0):
-        return None  # a texture only on the diffuse lobe
-    emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
-    roughness = float(_input(node, 'Roughness') or 0.0)
-    # What the engine's Principled BSDF leaves out, said in the log.
-    for layer in ('Subsurface', 'Sheen', 'Clearcoat', 'Anisotropic', 'Transmission Roughness'):
-        if (_input(node, layer) or 0.0) > 0.0:
-            notes.append(f"the Principled BSDF's {layer} is not rendered")
-    if t > 0.0 and any(x != 1.0 for x in c[:3]):
-        notes.append("the Principled BSDF's transmission reflects tinted by its base colour")
-    # One specular lobe, as Cycles' Principled BSDF has it: its colour at normal incidence runs
-    # from 0.08 x Specular (tinted towards the base colour by Specular Tint) for a dielectric to
-    # the base colour for a metal, and blends towards white at grazing by the Fresnel of the
-    # index whose normal reflectance is 0.08 x Specular; all of it outside the transmission.
-    # (With an image for the base colour, metallic and transmission are 0, and the tint is
-    # not applied.)
-    spec = max(float(_input(node, 'Specular') or 0.0), 0.0)
-    tint = min(max(float(_input(node, 'Specular Tint') or 0.0), 0.0), 1.0)
-    lum = 0.3 * c[0] + 0.6 * c[1] + 0.1 * c[2]
-    ctint = tuple(x / lum for x in c) if lum > 0.0 else (1.0, 1.0, 1.0)
-    weight = 1.0 - t * (1.0 - m)
-    spec0 = tuple(weight * (0.08 * spec * (1.0 - tint + k * tint) * (1.0 - m) + x * m)
-                  for k, x in zip(ctint, c))
-    has_spec = spec > 0.0 or m > 0.0
-    sqrt_f0 = min((0.08 * spec) ** 0.5, 0.999)
-    specular = dict(mirror=spec0 if has_spec else BLACK, roughness=roughness,
-                    mirror_ior=2.0 / (1.0 - sqrt_f0) - 1.0 if has_spec else 0.0,
-                    mirror_grazing=weight if has_spec else 0.0, principled=True)
-    if scale < 0.0:
-        return _lobes(base=c, image=checker, emission=emitted, kelvin=kelvin, **specular)
-    return _lobes(base=tuple(x * (1 - m) * (1 - t) for x in c), emission=emitted,
-                  glass=tuple(x * (1 - m) * t for x in c),
-                  ior=float(_input(node, 'IOR') or 1.45),
-                  checker=checker, checker_scale=scale, kelvin=kelvin, **specular)
-
-
-def _other_shader(node, notes, depth):
-    """The lobes of the shader nodes other than the Principled BSDF."""
-    kind = node.type
-    if kind == 'BSDF_DIFFUSE':
-        source = _color_source(node, 'Color')
-        if source is None:
-            return None
-        if source[2] < 0.0:
-            return _lobes(base=source[0], image=source[1])
-        return _lobes(base=source[0], checker=source[1], checker_scale=source[2])
-    if kind == 'BSDF_GLOSSY':
-        color = _input(node, 'Color')
-        if color is None:
-            return None
-        if node.distribution not in ('GGX', 'SHARP'):
-            notes.append(f"the {node.distribution} distribution is rendered as GGX")
-        roughness = 0.0 if node.distribution == 'SHARP' else float(_input(node, 'Roughness') or 0.0)
-        return _lobes(mirror=tuple(color)[:3], roughness=roughness)
-    if kind == 'BSDF_GLASS':
-        color, ior = _input(node, 'Color'), _input(node, 'IOR')
-        if color is None or ior is None:
-            return None
-        roughness = 0.0 if node.distribution == 'SHARP' else float(_input(node, 'Roughness') or 0.0)
-        if roughness > 0.0 and node.distribution != 'GGX':
-            notes.append(f"the {node.distribution} distribution is rendered as GGX")
-        return _lobes(glass=tuple(color)[:3], ior=float(ior), roughness=roughness)
-    if kind == 'BSDF_TRANSPARENT':
-        color = _input(node, 'Color')
-        return None if color is None else _lobes(transparent=tuple(color)[:3])
-    if kind == 'EMISSION':
-        source, strength = _emission_source(node, 'Color'), _input(node, 'Strength')
-        if source is None or strength is None:
-            return None
-        return _lobes(emission=tuple(x * strength for x in source[0]), kelvin=source[1])
-    if kind in ('MIX_SHADER', 'ADD_SHADER'):  # (textures mixed in are not supported)
-        shaders = [s for s in node.inputs if s.type == 'SHADER']
-        parts = [shader_lobes(s.links[0].from_node, notes, depth + 1) if s.is_linked
-                 else _lobes() for s in shaders[:2]]
-        if any(p is None for p in parts):
-            return None
-        if kind == 'ADD_SHADER':
-            return _summed(parts[0], parts[1])
-        fac = _input(node, 'Fac')
-        if fac is None:
-            return None
-        return _summed(_scaled(parts[0], 1.0 - fac), _scaled(parts[1], fac))
-    return None
-
-
-def material_params(mat):
-    """A material's engine lobes (a dict: base, emission, mirror, glass, ior) and a warning or
-    None. Unsupported node trees fall back to the viewport colour as a diffuse surface."""
-    if mat is None:
-        return _lobes(base=DEFAULT_COLOR), None
-    viewport = _lobes(base=tuple(mat.diffuse_color)[:3])
-    if not mat.use_nodes or mat.node_tree is None:
-        return viewport, None
-    out = next((n for n in mat.node_tree.nodes
-                if n.type == 'OUTPUT_MATERIAL' and n.is_active_output), None)
-    if out is None or not out.inputs['Surface'].is_linked:
-        return viewport, None
-    notes = []
-    lobes = shader_lobes(out.inputs['Surface'].links[0].from_node, notes)
-    if lobes is None:
-        return viewport, (f"Material '{mat.name}': its shader nodes are not supported yet; "
-                          "using the viewport colour")
-    # Lobes are bounded reflectances: keep every channel's mirror and glass within [0, 1].
-    for k in ("mirror", "glass", "transparent"):
-        lobes[k] = tuple(min(max(c, 0.0), 1.0) for c in lobes[k])
-    warning = f"Material '{mat.name}': {'; '.join(sorted(set(notes)))}" if notes else None
-    return lobes, warning
 
 
 def _uv_sphere(radius, segments=32):
@@ -530,24 +290,25 @@ class Export:
         key = mat.name_full if mat is not None else None
         index = self._materials.get(key)
         if index is None:
-            lobes, warning = material_params(mat)
+            surf, warning = material_surface(mat)
             if warning:
                 self.warnings.append(warning)
             name = mat.name if mat is not None else "(no material)"
-            image = 0
-            if lobes["image"] is not None:
-                image = self._image_index(lobes["image"]) + 1
-            index = self.bridge.add_material(name, lobes["base"], lobes["emission"],
-                                             lobes["mirror"], lobes["glass"], lobes["ior"],
-                                             min(max(lobes["roughness"], 0.0), 1.0),
-                                             lobes["checker"], lobes["checker_scale"], image,
-                                             lobes["transparent"],
-                                             lobes["kelvin"] if any(lobes["emission"]) else 0.0,
-                                             lobes["mirror_ior"],
-                                             min(max(lobes["mirror_grazing"], 0.0), 1.0),
-                                             lobes["principled"])
+            index = self._add_surface(name, surf)
             self._materials[key] = index
         return index
+
+    def _add_surface(self, name, surf):
+        """Adds a material made of a surface's closures and emission."""
+        closures = []
+        for c in surf["closures"]:
+            c = dict(c)
+            node = c.pop("image_node")
+            c["image"] = self._image_index(node) if node is not None else 0
+            closures.append(c)
+        emits = any(surf["emission"])
+        return self.bridge.add_material(name, closures, surf["emission"],
+                                        surf["kelvin"] if emits else 0.0)
 
     def _export_world(self, scene):
         """The World's background: (colour times strength, 1 + environment image index or 0).
@@ -657,8 +418,8 @@ class Export:
         velocity = read_velocity(original)
         # As in Cycles, a light is not an object: it emits, but rays pass through it (it casts no
         # shadow and absorbs no light), so its surface is fully transparent.
-        mat = self.bridge.add_material(f"{original.name} (light)", (0.0, 0.0, 0.0), radiance,
-                                       transparent=(1.0, 1.0, 1.0))
+        mat = self._add_surface(f"{original.name} (light)",
+                                surface([closure(TRANSPARENT, (1.0, 1.0, 1.0))], radiance))
         try:
             index = self.bridge.add_mesh(original.name, pos, idx, matrix, velocity,
                                          self.reference_time, material_index=mat,

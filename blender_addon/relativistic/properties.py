@@ -29,7 +29,7 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
                ("PATH", "Path Tracing",
                 "Global illumination: every bounce happens in the rest frame of the surface it "
                 "leaves, so shadows and reflections show other objects where they were when the "
-                "light left them. Diffuse surfaces and emitters for now")],
+                "light left them")],
         default="ALBEDO")
     samples: IntProperty(
         name="Samples",

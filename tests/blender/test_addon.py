@@ -87,18 +87,26 @@ def test_colors_and_several_materials():
 
 
 def test_principled_and_mixed_materials_export():
-    """What the export makes of Principled BSDFs and their mixes: the specular lobe's colour at
-    normal incidence and at grazing, its Fresnel index, the diffuse model, and notes for what
-    is not rendered."""
+    """What the export makes of Principled BSDFs and their mixes: closures with the specular
+    lobe's colour at normal incidence and at grazing, its Fresnel index, the diffuse model, a Mix
+    keeping both sides' closures with their own roughness, and notes for what is not rendered."""
+    from relativistic import materials as mt
+
+    def kinds(surf):
+        return [c["type"] for c in surf["closures"]]
+
     default = bpy.data.materials.new("Default Principled")
     default.use_nodes = True
-    lobes, warning = export.material_params(default)
+    surf, warning = mt.material_surface(default)
     assert warning is None, warning
-    assert np.allclose(lobes["base"], (0.8, 0.8, 0.8), atol=1e-6), lobes["base"]
+    assert kinds(surf) == [mt.PRINCIPLED_DIFFUSE, mt.GLOSSY], surf
+    diffuse, spec = surf["closures"]
+    assert np.allclose(diffuse["color"], (0.8, 0.8, 0.8), atol=1e-6), diffuse
+    assert abs(diffuse["roughness"] - 0.5) < 1e-6
     # Specular 0.5: normal reflectance 0.04, the index 1.5 with that reflectance, white at grazing.
-    assert np.allclose(lobes["mirror"], (0.04,) * 3, atol=1e-6), lobes["mirror"]
-    assert abs(lobes["mirror_ior"] - 1.5) < 1e-6 and lobes["mirror_grazing"] == 1.0, lobes
-    assert lobes["principled"] and abs(lobes["roughness"] - 0.5) < 1e-6
+    assert np.allclose(spec["color"], (0.04,) * 3, atol=1e-6), spec
+    assert abs(spec["fresnel_ior"] - 1.5) < 1e-6 and spec["grazing"] == 1.0, spec
+    assert abs(spec["roughness"] - 0.5) < 1e-6
 
     def mix(name, first, second, fac=0.5):
         mat = bpy.data.materials.new(name)
@@ -112,18 +120,29 @@ def test_principled_and_mixed_materials_export():
                 node.inputs[key].default_value = value
             mat.node_tree.links.new(node.outputs[0], mixer.inputs[socket])
         mat.node_tree.links.new(mixer.outputs[0], out.inputs["Surface"])
-        return export.material_params(mat)[0]
+        return mt.material_surface(mat)[0]
 
-    # Half Principled, half a white Glossy: the Glossy's colour counts at grazing too.
+    # Half Principled, half a white Glossy of roughness 0.2: both specular lobes stay, each
+    # with its own roughness and Fresnel (none for the Glossy BSDF), each at half weight.
     glossy = mix("Half Glossy", ("Principled", {}),
                  ("ShaderNodeBsdfGlossy", {"Color": (1, 1, 1, 1), "Roughness": 0.2}))
-    assert np.allclose(glossy["mirror"], (0.52,) * 3, atol=1e-6), glossy["mirror"]
-    assert abs(glossy["mirror_grazing"] - 1.0) < 1e-6 and abs(glossy["mirror_ior"] - 1.5) < 1e-6
-    assert glossy["principled"]
-    # A Diffuse BSDF with more diffuse light than the Principled one keeps Lambert's model.
-    lambert = mix("Mostly Diffuse", ("ShaderNodeBsdfDiffuse", {"Color": (0.9, 0.9, 0.9, 1)}),
-                  ("Principled", {}), fac=0.3)
-    assert not lambert["principled"], lambert
+    assert kinds(glossy) == [mt.PRINCIPLED_DIFFUSE, mt.GLOSSY, mt.GLOSSY], glossy
+    _, coat, plain = glossy["closures"]
+    assert np.allclose(coat["color"], (0.02,) * 3, atol=1e-6) and abs(coat["grazing"] - 0.5) < 1e-6
+    assert abs(coat["fresnel_ior"] - 1.5) < 1e-6 and abs(coat["roughness"] - 0.5) < 1e-6
+    assert np.allclose(plain["color"], (0.5,) * 3, atol=1e-6) and plain["fresnel_ior"] == 0.0
+    assert abs(plain["roughness"] - 0.2) < 1e-6
+    # A Diffuse BSDF mixed with a Principled one: Lambert's and Burley's diffuse both stay.
+    both = mix("Mostly Diffuse", ("ShaderNodeBsdfDiffuse", {"Color": (0.9, 0.9, 0.9, 1)}),
+               ("Principled", {}), fac=0.3)
+    assert kinds(both)[:2] == [mt.DIFFUSE, mt.PRINCIPLED_DIFFUSE], both
+    assert np.allclose(both["closures"][0]["color"], (0.63,) * 3, atol=1e-6)
+    assert np.allclose(both["closures"][1]["color"], (0.24,) * 3, atol=1e-6)
+    # Two Diffuse BSDFs that differ only in colour are one closure of their sum.
+    same = mix("Two Diffuse", ("ShaderNodeBsdfDiffuse", {"Color": (1, 0, 0, 1)}),
+               ("ShaderNodeBsdfDiffuse", {"Color": (0, 0, 1, 1)}), fac=0.25)
+    assert kinds(same) == [mt.DIFFUSE], same
+    assert np.allclose(same["closures"][0]["color"], (0.75, 0.0, 0.25), atol=1e-6), same
     # A Sharp Glossy is a mirror whatever its roughness input says.
     sharp = bpy.data.materials.new("Sharp")
     sharp.use_nodes = True
@@ -131,13 +150,29 @@ def test_principled_and_mixed_materials_export():
     node.distribution = 'SHARP'
     node.inputs["Roughness"].default_value = 0.5
     sharp.node_tree.links.new(node.outputs[0], sharp.node_tree.nodes["Material Output"].inputs["Surface"])
-    assert export.material_params(sharp)[0]["roughness"] == 0.0
+    assert mt.material_surface(sharp)[0]["closures"][0]["roughness"] == 0.0
     # Layers the engine leaves out are named.
     coated = bpy.data.materials.new("Coated")
     coated.use_nodes = True
     coated.node_tree.nodes["Principled BSDF"].inputs["Clearcoat"].default_value = 0.5
-    warning = export.material_params(coated)[1]
+    warning = mt.material_surface(coated)[1]
     assert warning is not None and "Clearcoat" in warning, warning
+    # The bridge refuses what is not a closure, naming it.
+    s = _bridge.Scene()
+    for bad, kind in (([{"type": 99}], ValueError), ([{"colour": (1, 1, 1)}], KeyError),
+                      ([(1, 1, 1)], TypeError), ([{"type": mt.DIFFUSE}] * 9, ValueError)):
+        try:
+            s.add_material("Bad", bad)
+        except kind as e:
+            assert "closure" in str(e), e
+        else:
+            raise AssertionError(f"{bad!r} was accepted")
+    try:
+        s.add_material("Too Bright", [{"type": mt.GLOSSY, "color": (1.5, 1, 1)}])
+    except _bridge.Error as e:
+        assert "Too Bright" in str(e) and "glossy" in str(e), e
+    else:
+        raise AssertionError("a glossy colour above 1 was accepted")
 
 
 def test_instances_and_instancer_velocity():
@@ -398,7 +433,7 @@ def test_error_superluminal_camera():
 
 def test_bridge_rejects_bad_buffers():
     s = _bridge.Scene()
-    m = s.add_material("Paint", (0.5, 0.5, 0.5))
+    m = s.add_material("Paint", [{"type": _bridge.CLOSURE_DIFFUSE, "color": (0.5, 0.5, 0.5)}])
     pos = np.zeros((3, 3), np.float32)
     idx = np.array([[0, 1, 2]], np.int32)
     eye = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
@@ -427,7 +462,7 @@ def test_bridge_rejects_bad_buffers():
 
 def test_bridge_cancel_is_prompt():
     s = _bridge.Scene()
-    m = s.add_material("Paint", (0.5, 0.5, 0.5))
+    m = s.add_material("Paint", [{"type": _bridge.CLOSURE_DIFFUSE, "color": (0.5, 0.5, 0.5)}])
     pos = np.array([[-50, -50, -5], [50, -50, -5], [0, 50, -5]], np.float32)
     eye = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
     s.add_mesh("Wall", pos, np.array([[0, 1, 2]], np.int32), eye, (0, 0, 0.5), 0.0,

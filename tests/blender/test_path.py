@@ -211,6 +211,75 @@ def test_rough_glossy_converges_to_cycles():
     compare_with_cycles(scene, 1024, "rough glossy", block=4)
 
 
+def mixed(name, first, second, fac=0.5):
+    """A material mixing two shader nodes: (kind, colour, inputs) each."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out, mix = nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeMixShader")
+    mix.inputs["Fac"].default_value = fac
+    made = []
+    for socket, (kind, color, inputs) in ((1, first), (2, second)):
+        node = nodes.new(kind)
+        node.inputs["Color"].default_value = (*color, 1.0)
+        for key, value in inputs.items():
+            node.inputs[key].default_value = value
+        if kind == "ShaderNodeBsdfGlossy":
+            node.distribution = 'GGX'
+        mat.node_tree.links.new(node.outputs[0], mix.inputs[socket])
+        made.append(node)
+    mat.node_tree.links.new(mix.outputs[0], out.inputs["Surface"])
+    return mat, made
+
+
+def test_mix_shader_keeps_both_closures():
+    """A Mix shader keeps both sides' closures: a floor half sharp (GGX roughness 0.1), half
+    broad (roughness 0.6) glossy, and a block mixing a checker-textured Diffuse BSDF with a
+    Glossy one, against Cycles. Merged into one lobe (one roughness, as the export did before:
+    that of the stronger side, here the first) the floor's highlight is wrong, which the same
+    comparison must see; and a texture inside a Mix used to turn the block grey."""
+    scene = lamp_box('AREA')
+    floor, _ = mixed("Two Glossy", ("ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), {"Roughness": 0.1}),
+                     ("ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), {"Roughness": 0.6}))
+    bpy.data.objects["Floor"].data.materials[0] = floor
+    block, (dif, _) = mixed("Checker and Glossy",
+                            ("ShaderNodeBsdfDiffuse", (1.0, 1.0, 1.0), {}),
+                            ("ShaderNodeBsdfGlossy", (0.9, 0.9, 0.9), {"Roughness": 0.3}),
+                            fac=0.3)
+    tex = block.node_tree.nodes.new("ShaderNodeTexChecker")
+    tex.inputs["Color1"].default_value = (0.9, 0.8, 0.2, 1.0)
+    tex.inputs["Color2"].default_value = (0.1, 0.2, 0.7, 1.0)
+    tex.inputs["Scale"].default_value = 3.0
+    block.node_tree.links.new(tex.outputs["Color"], dif.inputs["Color"])
+    bpy.data.objects["Block"].data.materials[0] = block
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, -2.0), (1.45, 0.0, 0.0)
+    ours, theirs = render_ours_and_cycles(scene, 1024, 12)
+    # The same floor as one merged lobe, rendered by us only.
+    merged = shader("Merged Glossy", "ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), Roughness=0.1)
+    merged.node_tree.nodes["Glossy BSDF"].distribution = 'GGX'
+    bpy.data.objects["Floor"].data.materials[0] = merged
+    scene.render.engine = 'RELATIVISTIC'
+    one_lobe = render_to(os.path.join(tmpdir(), "merged.exr"))[..., :3]
+
+    def blocks(img, b=4):
+        h, w = img.shape[0] // b, img.shape[1] // b
+        return img.reshape(h, b, w, b, 3).mean(axis=(1, 3))
+    def difference(img):
+        rel = np.abs(blocks(img) - blocks(theirs)) / np.maximum(blocks(theirs), 1e-2)
+        return np.median(rel), np.percentile(rel, 90)
+    kept, lost = difference(ours), difference(one_lobe)
+    print(f"mix shader: block relative difference to Cycles, closures kept: median {kept[0]:.3f}, "
+          f"90th percentile {kept[1]:.3f}; merged into one lobe: median {lost[0]:.3f}, "
+          f"90th percentile {lost[1]:.3f}")
+    mean_ours, mean_theirs = ours.mean(axis=(0, 1)), theirs.mean(axis=(0, 1))
+    assert np.all(np.abs(mean_ours - mean_theirs) <= 0.03 * mean_theirs), (mean_ours, mean_theirs)
+    assert kept[0] < 0.05 and kept[1] < 0.12, kept
+    assert lost[1] > 2.0 * kept[1], (kept, lost)
+
+
 def test_checker_texture_matches_cycles():
     """A Checker Texture (generated coordinates, scale 5) feeding a Diffuse BSDF on the floor and
     on a rotated, scaled cube: at rest the pattern and its shading equal Cycles'."""
