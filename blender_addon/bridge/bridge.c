@@ -256,11 +256,14 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
             return NULL;
         }
     Py_DECREF(seq);
-    rel_material_desc d = {.name = name,
-                           .emission = {(float)e[0], (float)e[1], (float)e[2]},
-                           .emission_temperature = (float)kelvin,
-                           .closures = list,
-                           .closure_count = (uint32_t)n};
+    rel_material_desc d;
+    rel_material_desc_default(&d);
+    d.name = name;
+    for (int c = 0; c < 3; c++)
+        d.emission[c] = (float)e[c];
+    d.emission_temperature = (float)kelvin;
+    d.closures = list;
+    d.closure_count = (uint32_t)n;
     uint32_t index;
     if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
@@ -517,7 +520,7 @@ static PyObject *scene_add_distant_light(scene_object *self, PyObject *args, PyO
                                      &direction, &angle, &irradiance, &velocity))
         return NULL;
     rel_distant_light_desc d;
-    memset(&d, 0, sizeof d);
+    rel_distant_light_desc_default(&d);
     d.name = name;
     d.angle = angle;
     double e[3];

@@ -27,7 +27,9 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 1
+#define REL_VERSION_MINOR 2
+/* The version this header describes, (major << 16) | minor. */
+#define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
 /* Result codes. */
 typedef enum rel_result {
@@ -43,6 +45,10 @@ typedef enum rel_result {
     REL_ERROR_CANCELLED = 9,        /* the render was cancelled; the film holds a partial image */
     REL_ERROR_UNSUPPORTED = 10      /* a valid request this version does not implement */
 } rel_result;
+
+/* The version of the library loaded, (major << 16) | minor: compare with REL_VERSION. Minor
+ * versions only add (fields at the end of descriptors, functions, enumerators). */
+REL_API uint32_t rel_version(void);
 
 /* Returns static text describing a result code. */
 REL_API const char *rel_result_string(rel_result code);
@@ -114,6 +120,9 @@ typedef struct rel_closure_desc {
  * closure of each kind (a diffuse one of base_color, glossy of mirror, glass, transparent); with
  * a list, the shorthand's colours, checker, image and flags must be left zero. */
 typedef struct rel_material_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's. Fields a caller's
+                              smaller struct lacks take their defaults */
     const char *name;     /* used in messages; copied */
     float base_color[3];  /* scene-linear Rec.709 diffuse reflectance, each in [0, 1] */
     float emission[3];    /* emitted radiance in the surface's rest frame (Blender's emission
@@ -147,6 +156,9 @@ typedef struct rel_material_desc {
     uint32_t closure_count;           /* 0..REL_MAX_MATERIAL_CLOSURES */
 } rel_material_desc;
 
+/* Fills desc with a material of no closures and no emission (glass index 1.45). */
+REL_API void rel_material_desc_default(rel_material_desc *desc);
+
 /* Adds an image (copied): width * height RGBA floats, rows from the bottom (as Blender's pixels
  * and UVs), scene-linear, or sRGB-encoded when srgb is 1 (then decoded after interpolation, as
  * Cycles does for 8-bit sRGB images). *out_index receives its index for
@@ -167,6 +179,9 @@ REL_API rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_
  * origin (the translation of matrix_world) has moved by velocity * (t - reference_time); in the
  * lab the shape is Lorentz-contracted along the velocity about that origin. */
 typedef struct rel_mesh_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's. Fields a caller's
+                              smaller struct lacks take their defaults */
     const char *name;                /* used in messages; copied */
     const float *positions;          /* vertex_count * 3, object coordinates */
     size_t vertex_count;
@@ -220,6 +235,9 @@ typedef enum rel_subdiv_uv {
  * `level` and renders the result like any mesh (refinement happens in the rest frame). The
  * placement, velocity and reference time mean what they mean for rel_mesh_desc. */
 typedef struct rel_subdiv_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's. Fields a caller's
+                              smaller struct lacks take their defaults */
     const char *name;                 /* used in messages; copied */
     const float *positions;           /* vertex_count * 3, object coordinates */
     size_t vertex_count;
@@ -257,12 +275,19 @@ REL_API rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv
  * facing it. The light's frame moves at `velocity` (fraction of c; zero: at rest in the lab), so
  * a moving observer sees it aberrated and a moving light's direction is aberrated in the lab. */
 typedef struct rel_distant_light_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's. Fields a caller's
+                              smaller struct lacks take their defaults */
     const char *name;     /* used in messages; copied */
     double direction[3];  /* towards the light, need not be unit */
     double angle;         /* angular diameter, radians, in (0, pi) */
     float irradiance[3];  /* W/m^2 per channel on a surface facing the light, >= 0 */
     double velocity[3];
 } rel_distant_light_desc;
+
+/* Fills desc with a white sun at rest, straight overhead (+Z), of angular diameter 0.526 degrees
+ * and irradiance 1. */
+REL_API void rel_distant_light_desc_default(rel_distant_light_desc *desc);
 
 /* Adds a distant light (copied). Rendered by the path tracer. */
 REL_API rel_result rel_scene_add_distant_light(rel_scene_t scene,
@@ -289,6 +314,9 @@ typedef enum rel_sensor_fit {
 /* A camera with Blender's projection models. The camera looks along its local -Z with +Y up.
  * Its proper orientation is the rotation part of matrix_world (scale is removed). */
 typedef struct rel_camera_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's. Fields a caller's
+                              smaller struct lacks take their defaults */
     rel_camera_type type;
     double matrix_world[16];   /* row-major 4x4, world from camera, as Blender's matrix_world */
     double focal_length;       /* mm (perspective) */
@@ -308,8 +336,9 @@ REL_API void rel_camera_desc_default(rel_camera_desc *desc);
 
 typedef enum rel_integrator {
     REL_INTEGRATOR_ALBEDO = 0, /* first-hit surface colour */
-    REL_INTEGRATOR_PATH = 1    /* relativistic path tracing: diffuse surfaces and emitters, with
-                                  light sampling of moving emitters */
+    REL_INTEGRATOR_PATH = 1    /* relativistic path tracing of every closure, each bounce in the
+                                  rest frame of its surface, with light sampling of moving
+                                  emitters */
 } rel_integrator;
 
 /* How the Doppler shift changes colours (brief: `doppler`). */
@@ -331,6 +360,9 @@ typedef enum rel_pixel_filter {
 typedef int (*rel_progress_fn)(void *user, double fraction);
 
 typedef struct rel_render_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's. Fields a caller's
+                              smaller struct lacks take their defaults */
     uint32_t width, height;       /* pixels */
     double pixel_aspect_x, pixel_aspect_y;
     rel_integrator integrator;
@@ -354,7 +386,7 @@ typedef struct rel_render_desc {
     int searchlight;              /* 1: radiance transforms between frames as D^5 per wavelength
                                      (spectral) or D^4 (RGB): approaching sources brighten */
     uint32_t wavelengths;         /* SPECTRAL: hero wavelengths per camera sample, 1..8 */
-    int spacetime_culling;        /* 1: with many motion groups (160 or more, where it pays),
+    int spacetime_culling;        /* 1: with many motion groups (8 or more, where it pays),
                                      rays find the groups they can meet through a hierarchy over
                                      the groups' positions and velocities; 0: every ray tries
                                      every group. The image is the same */

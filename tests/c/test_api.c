@@ -3,6 +3,8 @@
 #include "render_util.h"
 
 #include <math.h>
+#include <stddef.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -228,6 +230,69 @@ REL_TEST(api, subdivision_cube_closed_form)
     bad.face_vertices = bad_faces;
     CHECK(rel_scene_add_subdiv_mesh(scene, &bad, NULL) == REL_ERROR_BAD_INDEX);
     CHECK(strstr(e.last, "Sliver") != NULL && strstr(e.last, "vertex 9") != NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
+
+/* Descriptors carry their size: a caller built against an older, smaller header gets defaults
+ * for the fields it lacks (whatever lies past its struct in memory is never read), one built
+ * against a newer, larger header is refused with a message, and 0 means this header's size. */
+REL_TEST(api, descriptor_sizes_and_version)
+{
+    CHECK(rel_version() == REL_VERSION);
+    CHECK(rel_version() >> 16 == REL_VERSION_MAJOR && (rel_version() & 0xffff) == REL_VERSION_MINOR);
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    rel_material_desc md;
+    rel_material_desc_default(&md);
+    CHECK(md.struct_size == sizeof md);
+    md.name = "Paint";
+    md.base_color[0] = md.base_color[1] = md.base_color[2] = 0.5f;
+    uint32_t mat;
+    /* An older caller's material: its struct ends before the closure list, so the garbage
+     * there must not be read (a list pointer of 1 would crash). */
+    md.closures = (const rel_closure_desc *)(uintptr_t)1;
+    md.closure_count = 3;
+    md.struct_size = (uint32_t)offsetof(rel_material_desc, closures);
+    CHECK(rel_scene_add_material(scene, &md, &mat) == REL_OK);
+    md.struct_size = sizeof md + 16;
+    CHECK(rel_scene_add_material(scene, &md, &mat) == REL_ERROR_UNSUPPORTED);
+    CHECK(strstr(e.last, "rel_material_desc") != NULL && strstr(e.last, "newer") != NULL);
+    md.struct_size = 2;
+    CHECK(rel_scene_add_material(scene, &md, &mat) == REL_ERROR_INVALID_ARGUMENT);
+
+    rel_mesh_desc m;
+    triangle_desc(&m, "Tri");
+    m.material_index = mat;
+    m.vertex_count = 3;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_OK);
+    m.struct_size = 0; /* this header's size */
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_OK);
+
+    /* A render description that ends before its progress callback and cancel flag: the
+     * garbage beyond must be ignored (both would crash if used). */
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    rel_render_desc rd;
+    test_render_desc(&rd, 8, 8);
+    rd.progress = (rel_progress_fn)(uintptr_t)1;
+    rd.cancel = (const volatile int *)(uintptr_t)1;
+    rd.struct_size = (uint32_t)offsetof(rel_render_desc, progress);
+    test_film f;
+    CHECK(test_film_alloc(&f, 8, 8) == 0);
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+    CHECK(test_film_finite(&f));
+    rd.struct_size = sizeof rd + 8;
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_ERROR_UNSUPPORTED);
+    CHECK(strstr(e.last, "rel_render_desc") != NULL);
+    cam.struct_size = sizeof cam + 8;
+    rd.struct_size = sizeof rd;
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_ERROR_UNSUPPORTED);
+    CHECK(strstr(e.last, "rel_camera_desc") != NULL);
+    test_film_free(&f);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }

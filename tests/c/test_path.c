@@ -371,7 +371,8 @@ static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
     rel_scene_add_material(scene, &fm, &floor_mat);
     const double floor_v[3] = {0.7, 0.0, 0.0}, floor_c[3] = {0, 0, -10};
     r = add_square(scene, "Floor", floor_c, 40.0, 0, floor_mat, floor_v);
-    rel_distant_light_desc sun = {"Sun", {0.3, 0.2, 1.0}, 0.5, {5.0f, 5.0f, 5.0f}, {0, 0, 0}};
+    rel_distant_light_desc sun = {.name = "Sun", .direction = {0.3, 0.2, 1.0}, .angle = 0.5,
+                                  .irradiance = {5.0f, 5.0f, 5.0f}};
     if (r == REL_OK)
         r = rel_scene_add_distant_light(scene, &sun);
     rel_camera_desc cam;

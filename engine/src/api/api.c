@@ -9,6 +9,7 @@
 void rel_camera_desc_default(rel_camera_desc *d)
 {
     memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
     d->type = REL_CAMERA_PERSPECTIVE;
     for (int i = 0; i < 4; i++)
         d->matrix_world[5 * i] = 1.0;
@@ -22,9 +23,31 @@ void rel_camera_desc_default(rel_camera_desc *d)
     d->clip_end = 100.0;
 }
 
+uint32_t rel_version(void)
+{
+    return REL_VERSION;
+}
+
+void rel_material_desc_default(rel_material_desc *d)
+{
+    memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
+    d->ior = 1.45f;
+}
+
+void rel_distant_light_desc_default(rel_distant_light_desc *d)
+{
+    memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
+    d->direction[2] = 1.0;
+    d->angle = 0.526 * 3.14159265358979323846 / 180.0;
+    d->irradiance[0] = d->irradiance[1] = d->irradiance[2] = 1.0f;
+}
+
 void rel_mesh_desc_default(rel_mesh_desc *d)
 {
     memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
     for (int i = 0; i < 4; i++)
         d->matrix_world[5 * i] = 1.0;
 }
@@ -32,6 +55,7 @@ void rel_mesh_desc_default(rel_mesh_desc *d)
 void rel_subdiv_desc_default(rel_subdiv_desc *d)
 {
     memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
     for (int i = 0; i < 4; i++)
         d->matrix_world[5 * i] = 1.0;
     d->level = 1;
@@ -44,6 +68,7 @@ void rel_subdiv_desc_default(rel_subdiv_desc *d)
 void rel_render_desc_default(rel_render_desc *d)
 {
     memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
     d->width = 64;
     d->height = 64;
     d->pixel_aspect_x = 1.0;

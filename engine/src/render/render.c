@@ -308,17 +308,31 @@ static int monitor(render_job *job, const rel_render_desc *desc, double total)
     return cancelled;
 }
 
-rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_desc,
-                      const rel_render_desc *desc, const rel_film *film, rel_render_stats *stats)
+rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
+                      const rel_render_desc *desc_given, const rel_film *film,
+                      rel_render_stats *stats)
 {
     if (!scene)
         return REL_ERROR_INVALID_ARGUMENT;
     rel_context_t ctx = scene->ctx;
-    if (!camera_desc || !desc)
+    if (!camera_given || !desc_given)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "rel_render: camera and render descriptions must not be NULL");
     double t_start = now_seconds();
-    rel_result r = check_desc(ctx, desc, film);
+    /* The descriptions as this library knows them (callers' older, smaller ones defaulted). */
+    rel_camera_desc camera_local;
+    rel_render_desc desc_local;
+    rel_camera_desc_default(&camera_local);
+    rel_render_desc_default(&desc_local);
+    rel_result r = rel_desc_adopt(ctx, "rel_camera_desc", &camera_local, sizeof camera_local,
+                                  camera_given);
+    if (r == REL_OK)
+        r = rel_desc_adopt(ctx, "rel_render_desc", &desc_local, sizeof desc_local, desc_given);
+    if (r != REL_OK)
+        return r;
+    const rel_camera_desc *camera_desc = &camera_local;
+    const rel_render_desc *desc = &desc_local;
+    r = check_desc(ctx, desc, film);
     if (r != REL_OK)
         return r;
     if (desc->background_image > scene->image_count)

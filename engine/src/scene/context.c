@@ -4,6 +4,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 const char *rel_result_string(rel_result code)
 {
@@ -65,4 +66,23 @@ void rel_context_destroy(rel_context_t ctx)
         return;
     rel_bvh_device_destroy(ctx->bvh_device);
     free(ctx);
+}
+
+rel_result rel_desc_adopt(rel_context_t ctx, const char *what, void *local, size_t local_size,
+                          const void *given)
+{
+    uint32_t size;
+    memcpy(&size, given, sizeof size);
+    if (size == 0)
+        size = (uint32_t)local_size;
+    if (size > local_size)
+        return rel_report(ctx, REL_ERROR_UNSUPPORTED,
+                          "%s: struct_size %u is larger than this library's %zu bytes (a caller "
+                          "built against a newer header than library version %u.%u)",
+                          what, size, local_size, REL_VERSION_MAJOR, REL_VERSION_MINOR);
+    if (size < sizeof size)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "%s: struct_size %u is too small",
+                          what, size);
+    memcpy(local, given, size);
+    return REL_OK;
 }

@@ -216,15 +216,21 @@ static uint32_t shorthand_closures(const rel_material_desc *d, rel_closure_desc 
     return n;
 }
 
-rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *desc,
+rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *given,
                                   uint32_t *out_index)
 {
     if (!scene)
         return REL_ERROR_INVALID_ARGUMENT;
     rel_context_t ctx = scene->ctx;
-    if (!desc || !out_index)
+    if (!given || !out_index)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "rel_scene_add_material: desc and out_index must not be NULL");
+    rel_material_desc local;
+    rel_material_desc_default(&local);
+    rel_result adopted = rel_desc_adopt(ctx, "rel_material_desc", &local, sizeof local, given);
+    if (adopted != REL_OK)
+        return adopted;
+    const rel_material_desc *desc = &local;
     const char *name = desc->name ? desc->name : "(unnamed)";
     for (int c = 0; c < 3; c++)
         if (!isfinite(desc->emission[c]) || desc->emission[c] < 0.0f)
@@ -469,13 +475,20 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
     return REL_OK;
 }
 
-rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_t *out_mesh_index)
+rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *given,
+                              uint32_t *out_mesh_index)
 {
     if (!scene)
         return REL_ERROR_INVALID_ARGUMENT;
     rel_context_t ctx = scene->ctx;
-    if (!d)
+    if (!given)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "rel_scene_add_mesh: desc is NULL");
+    rel_mesh_desc local;
+    rel_mesh_desc_default(&local);
+    rel_result adopted = rel_desc_adopt(ctx, "rel_mesh_desc", &local, sizeof local, given);
+    if (adopted != REL_OK)
+        return adopted;
+    const rel_mesh_desc *d = &local;
     const char *name = d->name ? d->name : "(unnamed)";
     rel_result r = check_mesh(scene, d, name);
     if (r != REL_OK)
@@ -537,15 +550,21 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *d, uint32_
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }
 
-rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *d,
+rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *given,
                                      uint32_t *out_mesh_index)
 {
     if (!scene)
         return REL_ERROR_INVALID_ARGUMENT;
     rel_context_t ctx = scene->ctx;
-    if (!d)
+    if (!given)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "rel_scene_add_subdiv_mesh: desc is NULL");
+    rel_subdiv_desc local;
+    rel_subdiv_desc_default(&local);
+    rel_result adopted = rel_desc_adopt(ctx, "rel_subdiv_desc", &local, sizeof local, given);
+    if (adopted != REL_OK)
+        return adopted;
+    const rel_subdiv_desc *d = &local;
     const char *name = d->name ? d->name : "(unnamed)";
     if (!d->positions || d->vertex_count == 0 || !d->face_sizes || d->face_count == 0 ||
         !d->face_vertices)
@@ -689,14 +708,21 @@ rel_result rel_scene_get_mesh_vertices(rel_scene_t scene, uint32_t mesh_index, f
     return REL_OK;
 }
 
-rel_result rel_scene_add_distant_light(rel_scene_t scene, const rel_distant_light_desc *d)
+rel_result rel_scene_add_distant_light(rel_scene_t scene, const rel_distant_light_desc *given)
 {
     if (!scene)
         return REL_ERROR_INVALID_ARGUMENT;
     rel_context_t ctx = scene->ctx;
-    if (!d)
+    if (!given)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "rel_scene_add_distant_light: desc is NULL");
+    rel_distant_light_desc local;
+    rel_distant_light_desc_default(&local);
+    rel_result adopted =
+        rel_desc_adopt(ctx, "rel_distant_light_desc", &local, sizeof local, given);
+    if (adopted != REL_OK)
+        return adopted;
+    const rel_distant_light_desc *d = &local;
     const char *name = d->name ? d->name : "(unnamed)";
     rel_vec3 dir = rel_v3(d->direction[0], d->direction[1], d->direction[2]);
     rel_vec3 v = rel_v3(d->velocity[0], d->velocity[1], d->velocity[2]);
