@@ -4,10 +4,18 @@
 #include "seen_grid.h"
 #include "../scene/context.h"
 
-#include <immintrin.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* The lanes are tested eight (or four) at once with AVX2 where the processor has it; elsewhere,
+ * and on processors other than x86, one by one (the same ranges). */
+#if defined(__x86_64__) || defined(__i386__)
+#define REL_ST_X86 1
+#include <immintrin.h>
+#else
+#define REL_ST_X86 0
+#endif
 
 /* Velocities are weighed against positions for splits as lengths over this fraction of the
  * scene's light-crossing time (0.25 measured fastest of 0.05, 0.25, 1 and 4 in bench_groups). */
@@ -219,6 +227,7 @@ REL_ST_SCALAR_TEST(wide_test_scalar, rel_st_wide)
 REL_ST_SCALAR_TEST(wide8_test_scalar, rel_st_wide8)
 #undef REL_ST_SCALAR_TEST
 
+#if REL_ST_X86
 /* A node whose children are single meshes: each lane's interval moves with one velocity, so
  * both signs of the lever give the same constraints, and each axis is a slab for the direction
  * d + u. The three reciprocals come from one division (slopes under 1e-100 count as zero). */
@@ -260,6 +269,8 @@ leaf_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, doub
     return (unsigned)_mm256_movemask_pd(ok) & ((1u << w->lanes) - 1u);
 }
 
+#endif
+
 /* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests, except in
  * nodes of meshes' moving boxes. */
 static unsigned static_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, double s_max,
@@ -285,6 +296,7 @@ static unsigned static_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, 
     return mask;
 }
 
+#if REL_ST_X86
 __attribute__((target("avx2"))) static unsigned static_test_avx2(const rel_st_wide *w,
                                                                   const rel_st_ray *ray,
                                                                   double s_max, double *s_in,
@@ -307,12 +319,17 @@ __attribute__((target("avx2"))) static unsigned static_test_avx2(const rel_st_wi
     unsigned mask = (unsigned)_mm256_movemask_pd(_mm256_cmp_pd(lo, hi, _CMP_LE_OQ));
     return mask & ((1u << w->lanes) - 1u);
 }
+#endif
 
 unsigned rel_st_wide_test(const rel_st_wide *node, const rel_st_ray *ray, double s_max, int simd,
                           double s_in[REL_ST_LANES], double s_out[REL_ST_LANES])
 {
-    return simd ? static_test_avx2(node, ray, s_max, s_in, s_out)
-                : static_test_scalar(node, ray, s_max, s_in, s_out);
+#if REL_ST_X86
+    if (simd)
+        return static_test_avx2(node, ray, s_max, s_in, s_out);
+#endif
+    (void)simd;
+    return static_test_scalar(node, ray, s_max, s_in, s_out);
 }
 
 /* Single-precision values that hold a double: rounded down or up. */
@@ -391,6 +408,7 @@ static uint32_t collapse8(const rel_st_node *bin, uint32_t bi, rel_st_wide8 *out
     return index;
 }
 
+#if REL_ST_X86
 /* A ray for the single-precision lanes, and how far their ranges may be off.
  *
  * Slopes d + u under 1/256 in size drop their constraint (the range only widens), so each
@@ -423,7 +441,9 @@ static void ray8_prepare(st_ray8 *r8, const rel_st_ray *ray, double magnitude)
     r8->e_rel = REL_ST8_REL_ERROR;
     r8->s_min = ray->s_min;
 }
+#endif
 
+#if REL_ST_X86
 /* A node's ranges from its lanes' bounds: widened by the error bound, met where they hold a
  * point; as doubles. */
 __attribute__((target("avx2"), always_inline)) static inline __m256
@@ -554,16 +574,22 @@ __attribute__((target("avx2"))) static unsigned wide8_test_avx2(const rel_st_wid
         return inner_lanes8(w, r, t_rel, s_lo, s_hi, 0, s_in, s_out);
     return inner_lanes8(w, r, t_rel, s_lo, s_hi, 1, s_in, s_out);
 }
+#endif
 
 unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, double s_max,
                            double magnitude, int simd, double s_in[REL_ST_LANES8],
                            double s_out[REL_ST_LANES8])
 {
-    if (!simd)
-        return wide8_test_scalar(node, ray, s_max, s_in, s_out);
-    st_ray8 r8;
-    ray8_prepare(&r8, ray, magnitude);
-    return wide8_test_avx2(node, &r8, s_max, s_in, s_out);
+#if REL_ST_X86
+    if (simd) {
+        st_ray8 r8;
+        ray8_prepare(&r8, ray, magnitude);
+        return wide8_test_avx2(node, &r8, s_max, s_in, s_out);
+    }
+#endif
+    (void)simd;
+    (void)magnitude;
+    return wide8_test_scalar(node, ray, s_max, s_in, s_out);
 }
 
 /* The traversal, nearest first, for one kind of node and node test. */
@@ -611,12 +637,14 @@ unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, doub
     }
 
 REL_ST_TRAVERSE(traverse_scalar, rel_st_wide8, REL_ST_LANES8, rel_st_ray, wide8_test_scalar, )
-REL_ST_TRAVERSE(traverse_avx2, rel_st_wide8, REL_ST_LANES8, st_ray8, wide8_test_avx2,
-                __attribute__((target("avx2"))))
 REL_ST_TRAVERSE(traverse_static_scalar, rel_st_wide, REL_ST_LANES, rel_st_ray,
                 static_test_scalar, )
+#if REL_ST_X86
+REL_ST_TRAVERSE(traverse_avx2, rel_st_wide8, REL_ST_LANES8, st_ray8, wide8_test_avx2,
+                __attribute__((target("avx2"))))
 REL_ST_TRAVERSE(traverse_static_avx2, rel_st_wide, REL_ST_LANES, rel_st_ray, static_test_avx2,
                 __attribute__((target("avx2"))))
+#endif
 #undef REL_ST_TRAVERSE
 
 int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,
@@ -625,14 +653,18 @@ int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray
     seen |= st->classical;
     if (seen && st->grid && rel_seen_grid_trace(st->grid, ray, s_max, leaf, user))
         return 0;
+#if REL_ST_X86
+    if (st->simd) {
+        if (seen)
+            return traverse_static_avx2(st->wide_seen, ray, s_max, leaf, user);
+        st_ray8 r8;
+        ray8_prepare(&r8, ray, st->magnitude);
+        return traverse_avx2(st->wide, &r8, s_max, leaf, user);
+    }
+#endif
     if (seen)
-        return st->simd ? traverse_static_avx2(st->wide_seen, ray, s_max, leaf, user)
-                        : traverse_static_scalar(st->wide_seen, ray, s_max, leaf, user);
-    if (!st->simd)
-        return traverse_scalar(st->wide, ray, s_max, leaf, user);
-    st_ray8 r8;
-    ray8_prepare(&r8, ray, st->magnitude);
-    return traverse_avx2(st->wide, &r8, s_max, leaf, user);
+        return traverse_static_scalar(st->wide_seen, ray, s_max, leaf, user);
+    return traverse_scalar(st->wide, ray, s_max, leaf, user);
 }
 
 rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scene,
@@ -780,8 +812,12 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
                           "out of memory building the spacetime hierarchy");
     }
+#if REL_ST_X86
     __builtin_cpu_init();
     st->simd = __builtin_cpu_supports("avx2");
+#else
+    st->simd = 0;
+#endif
     return REL_OK;
 }
 
