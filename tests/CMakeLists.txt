@@ -31,6 +31,18 @@ foreach(src ${REL_TEST_SOURCES})
   endforeach()
 endforeach()
 
+# The engine's layering, drawn from its includes (tools/check_layers.py, docs/architecture.md):
+# no folder includes one above it, the folders have no circle, third-party headers stay in
+# backend/ and io/; and the check itself finds each kind of fault planted in a copy.
+find_program(REL_PYTHON3 python3 REQUIRED)
+add_test(NAME layers.engine_includes_follow_the_layers
+  COMMAND ${REL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_layers.py ${PROJECT_SOURCE_DIR}/engine/src)
+add_test(NAME layers.check_finds_planted_faults
+  COMMAND ${REL_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_layers.py --self-test
+          ${PROJECT_SOURCE_DIR}/engine/src)
+set_tests_properties(layers.engine_includes_follow_the_layers layers.check_finds_planted_faults
+  PROPERTIES LABELS fast)
+
 # Camera framing against Blender itself: a headless Blender computes reference projections and
 # renders Cycles images of the same cameras; the C tests compare the engine's camera with them.
 find_program(BLENDER_EXECUTABLE blender REQUIRED)
