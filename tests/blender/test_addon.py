@@ -90,7 +90,7 @@ def test_principled_and_mixed_materials_export():
     """What the export makes of Principled BSDFs and their mixes: closures with the specular
     lobe's colour at normal incidence and at grazing, its Fresnel index, the diffuse model, a Mix
     keeping both sides' closures with their own roughness, and notes for what is not rendered."""
-    from relativistic import materials as mt
+    from relativistic.export import materials as mt
 
     def kinds(surf):
         return [c["type"] for c in surf["closures"]]

@@ -4,7 +4,7 @@ A material becomes a list of closures (each with its own colour, roughness, inde
 plus its emission. A Mix shader keeps both sides' closures, each scaled by its share; an Add
 shader keeps both whole. Nothing is merged by algebra, except closures that are the same but for
 their colour, whose colours add (the engine would compute the same sum)."""
-from . import _bridge
+from .. import _bridge
 
 DEFAULT_COLOR = (0.8, 0.8, 0.8)
 BLACK = (0.0, 0.0, 0.0)

@@ -1,0 +1,220 @@
+"""From Blender's evaluated depsgraph to the engine: objects and instances, meshes and
+subdivision cages (meshes.py), materials (materials.py), lights (lights.py), the World
+(world.py), the camera (camera.py), velocities and time (motion.py).
+
+All mesh data moves through foreach_get into typed numpy arrays, handed to the bridge through the
+buffer protocol: no per-vertex Python loops. Every problem is raised as ExportError with a message
+that names the object."""
+import time
+
+import numpy as np
+
+from .. import _bridge
+from .camera import camera_description
+from .errors import ExportError
+from .lights import light_mesh, spot_shape
+from .materials import closure, material_surface, surface, TRANSPARENT
+from .meshes import (GEOMETRY_TYPES, CageData, MeshData, _suspended,  # noqa: F401 (re-exported)
+                     restore_subdivision, subdivision_modifier, suspend_subdivision)  # noqa: F401
+from .motion import matrix_rows, observation_time, read_velocity  # noqa: F401
+from .world import world_background
+from ..properties import VELOCITY_KEY
+
+
+class Export:
+    """The engine scene built from one depsgraph, plus what the render needs to know."""
+
+    def __init__(self, depsgraph):
+        t_start = time.perf_counter()
+        scene = depsgraph.scene
+        settings = scene.relativistic
+        self.scene_name = scene.name
+        self.warnings = []
+        self.bridge = _bridge.Scene()
+        self.light_speed = settings.light_speed
+        self.reference_time = settings.reference_time * settings.light_speed
+        self.meshes = 0
+        self.triangles = 0
+        self.subdivided = 0
+        self.lights = 0
+        self.mesh_indices = {}  # object (or instance) name -> engine mesh index
+        self._render = depsgraph.mode == 'RENDER'
+        self.velocities = set()
+        self._materials = {}
+        self._images = {}
+        self._mesh_cache = {}
+        self._export_objects(depsgraph)
+        self.camera = camera_description(depsgraph, scene, self.reference_time)
+        self.background, self.background_image = world_background(scene, self._image_index,
+                                                                  self.warnings)
+        self.seconds = time.perf_counter() - t_start
+
+    def _material_index(self, mat):
+        key = mat.name_full if mat is not None else None
+        index = self._materials.get(key)
+        if index is None:
+            surf, warning = material_surface(mat)
+            if warning:
+                self.warnings.append(warning)
+            name = mat.name if mat is not None else "(no material)"
+            index = self._add_surface(name, surf)
+            self._materials[key] = index
+        return index
+
+    def _add_surface(self, name, surf):
+        """Adds a material made of a surface's closures and emission."""
+        closures = []
+        for c in surf["closures"]:
+            c = dict(c)
+            node = c.pop("image_node")
+            c["image"] = self._image_index(node) if node is not None else 0
+            closures.append(c)
+        emits = any(surf["emission"])
+        return self.bridge.add_material(name, closures, surf["emission"],
+                                        surf["kelvin"] if emits else 0.0)
+
+    def _image_index(self, node):
+        """Ships an Image Texture's image once, as linear RGBA floats."""
+        img = node.image
+        key = img.name_full
+        if key in self._images:
+            return self._images[key]
+        if node.interpolation != 'Linear' or getattr(node, 'extension', 'REPEAT') != 'REPEAT':
+            self.warnings.append(f"Image '{img.name}': rendered with linear interpolation and "
+                                 "repeat extension")
+        w, h = img.size
+        px = np.empty(w * h * 4, np.float32)
+        img.pixels.foreach_get(px)
+        # Byte sRGB images keep their encoded values; like Cycles, the engine decodes them to
+        # scene-linear after filtering.
+        srgb = img.colorspace_settings.name == 'sRGB' and not img.is_float
+        index = self.bridge.add_image(img.name, px, w, h, srgb)
+        self._images[key] = index
+        return index
+
+    def _export_objects(self, depsgraph):
+        for inst in depsgraph.object_instances:
+            obj = inst.object
+            if obj.type == 'LIGHT':
+                self._export_light(inst)
+                continue
+            if obj.type not in GEOMETRY_TYPES:
+                continue
+            original = obj.original
+            # An instance moves with its instancer (a collection-instance empty or a particle
+            # system's object) when that carries a velocity, else with its own object.
+            mover = original
+            if inst.is_instance and inst.parent is not None and \
+                    VELOCITY_KEY in inst.parent.original.keys():
+                mover = inst.parent.original
+            velocity = read_velocity(mover)
+            name = original.name if not inst.is_instance else \
+                f"{original.name} (instanced by {inst.parent.original.name})"
+            mod = subdivision_modifier(original, self._render)
+            if mod is not None:
+                self._export_cage(original, mod, name, inst.matrix_world, velocity)
+                continue
+            data = self._mesh_data(obj)
+            if data is None or data.triangles == 0:
+                continue
+            slots = [self._material_index(s.material) for s in obj.material_slots] or \
+                [self._material_index(None)]
+            lut = np.asarray(slots, np.int32)
+            material_indices = lut[np.clip(data.material_indices, 0, len(slots) - 1)]
+            try:
+                index = self.bridge.add_mesh(
+                    name, data.positions, data.indices, matrix_rows(inst.matrix_world), velocity,
+                    self.reference_time, corner_normals=data.normals, corner_uvs=data.uvs,
+                    material_indices=material_indices)
+            except _bridge.Error as e:
+                raise ExportError(f"Object '{name}': {e}") from None
+            self.mesh_indices[name] = index
+            self.meshes += 1
+            self.triangles += data.triangles
+            self.velocities.add(velocity)
+
+    def _export_light(self, inst):
+        original = inst.object.original
+        light = inst.object.data
+        if light.type == 'SUN':
+            # A sun shines along its local -Z: the light is towards +Z.
+            m = np.array(inst.matrix_world)
+            try:
+                self.bridge.add_distant_light(
+                    original.name, tuple(m[:3, 2]), max(light.angle, 1e-4),
+                    tuple(c * light.energy for c in tuple(light.color)[:3]),
+                    read_velocity(original))
+            except _bridge.Error as e:
+                raise ExportError(f"Light '{original.name}': {e}") from None
+            self.lights += 1
+            return
+        built = light_mesh(light, inst.matrix_world)
+        if built is None:
+            self.warnings.append(f"Light '{original.name}': {light.type.lower()} lights are not "
+                                 "supported yet; it is left out")
+            return
+        pos, idx, radiance, one_sided, matrix = built
+        velocity = read_velocity(original)
+        # As in Cycles, a light is not an object: it emits, but rays pass through it (it casts no
+        # shadow and absorbs no light), so its surface is fully transparent.
+        mat = self._add_surface(f"{original.name} (light)",
+                                surface([closure(TRANSPARENT, (1.0, 1.0, 1.0))], radiance))
+        try:
+            index = self.bridge.add_mesh(original.name, pos, idx, matrix, velocity,
+                                         self.reference_time, material_index=mat,
+                                         one_sided_emission=one_sided,
+                                         spot=spot_shape(light) if light.type == 'SPOT' else None,
+                                         camera_invisible=True)
+        except _bridge.Error as e:
+            raise ExportError(f"Light '{original.name}': {e}") from None
+        self.mesh_indices[original.name] = index
+        self.lights += 1
+        self.velocities.add(velocity)
+
+    def _export_cage(self, original, mod, name, matrix_world, velocity):
+        key = ("cage", original.data.name_full, mod.name)
+        cage = self._mesh_cache.get(key)
+        if cage is None:
+            cage = CageData(original.data, mod, self._render)
+            self._mesh_cache[key] = cage
+        slots = [self._material_index(s.material) for s in original.material_slots] or \
+            [self._material_index(None)]
+        lut = np.asarray(slots, np.int32)
+        materials = lut[np.clip(cage.face_materials, 0, len(slots) - 1)]
+        try:
+            index = self.bridge.add_subdiv_mesh(
+                name, cage.positions, cage.face_sizes, cage.face_vertices,
+                matrix_rows(matrix_world), velocity, self.reference_time, cage.level,
+                cage.boundary, cage.uv_interpolation, cage.limit,
+                crease_edges=cage.crease_edges, crease_values=cage.crease_values,
+                vertex_creases=cage.vertex_creases, face_uvs=cage.face_uvs,
+                face_materials=materials, quality=cage.quality)
+        except _bridge.Error as e:
+            raise ExportError(f"Object '{name}': {e}") from None
+        self.mesh_indices[name] = index
+        self.meshes += 1
+        self.subdivided += 1
+        # Each refined level quadruples the quads: 2 triangles per final quad.
+        self.triangles += int(cage.face_sizes.sum()) * 2 * 4 ** (cage.level - 1)
+        self.velocities.add(velocity)
+
+    def _mesh_data(self, obj):
+        # Linked duplicates and instances share one evaluated mesh: triangulate it once. With
+        # modifiers the evaluated mesh belongs to the object.
+        key = None
+        if obj.type == 'MESH' and obj.data is not None:
+            key = ("object", obj.original.name_full) if len(obj.modifiers) else \
+                ("mesh", obj.data.name_full)
+        if key is not None and key in self._mesh_cache:
+            return self._mesh_cache[key]
+        if obj.type == 'MESH':
+            data = MeshData(obj.data)
+        else:
+            mesh = obj.to_mesh()
+            try:
+                data = MeshData(mesh) if mesh is not None else None
+            finally:
+                obj.to_mesh_clear()
+        if key is not None:
+            self._mesh_cache[key] = data
+        return data

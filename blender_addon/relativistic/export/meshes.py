@@ -1,0 +1,143 @@
+"""Mesh data and subdivision cages: evaluated meshes through foreach_get into typed arrays (no
+per-vertex Python loops), and the Subdivision Surface modifiers the engine refines itself."""
+import numpy as np
+
+from .. import _bridge
+
+GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
+
+
+class MeshData:
+    """Triangulated arrays of one evaluated mesh, shared by all its instances."""
+
+    def __init__(self, mesh):
+        mesh.calc_loop_triangles()
+        tris = mesh.loop_triangles
+        n_tri, n_vert = len(tris), len(mesh.vertices)
+        self.positions = np.empty(n_vert * 3, np.float32)
+        mesh.vertices.foreach_get("co", self.positions)
+        self.indices = np.empty(n_tri * 3, np.int32)
+        tris.foreach_get("vertices", self.indices)
+        # Split normals honour smooth and flat faces, auto smooth and custom normals alike.
+        mesh.calc_normals_split()
+        self.normals = np.empty(n_tri * 9, np.float32)
+        tris.foreach_get("split_normals", self.normals)
+        # One slot or none: every triangle uses slot 0, and the copy can be skipped.
+        self.material_indices = np.zeros(n_tri, np.int32)
+        if len(mesh.materials) > 1:
+            tris.foreach_get("material_index", self.material_indices)
+        self.uvs = None
+        uv_layer = mesh.uv_layers.active
+        if uv_layer is not None and n_tri:
+            loop_uv = np.empty(len(mesh.loops) * 2, np.float32)
+            uv_layer.data.foreach_get("uv", loop_uv)
+            loops = np.empty(n_tri * 3, np.int32)
+            tris.foreach_get("loops", loops)
+            self.uvs = loop_uv.reshape(-1, 2)[loops].reshape(-1)
+        self.triangles = n_tri
+
+
+BOUNDARY = {'ALL': _bridge.SUBDIV_BOUNDARY_SMOOTH_ALL,
+            'PRESERVE_CORNERS': _bridge.SUBDIV_BOUNDARY_KEEP_CORNERS}
+UV_SMOOTH = {'NONE': _bridge.SUBDIV_UV_LINEAR_ALL,
+             'PRESERVE_CORNERS': _bridge.SUBDIV_UV_LINEAR_CORNERS_ONLY,
+             'PRESERVE_CORNERS_AND_JUNCTIONS': _bridge.SUBDIV_UV_LINEAR_CORNERS_PLUS1,
+             'PRESERVE_CORNERS_JUNCTIONS_AND_CONCAVE': _bridge.SUBDIV_UV_LINEAR_CORNERS_PLUS2,
+             'PRESERVE_BOUNDARIES': _bridge.SUBDIV_UV_LINEAR_BOUNDARIES,
+             'SMOOTH_ALL': _bridge.SUBDIV_UV_LINEAR_NONE}
+
+
+# Subdivision modifiers switched off for the duration of a render, as (object, modifier) names:
+# Blender then skips subdividing them itself, and the engine refines their cages instead.
+_suspended = set()
+
+
+def subdivision_modifier(obj, render):
+    """The object's Catmull-Clark Subdivision Surface modifier when the engine can refine the
+    control cage itself: it is the only modifier enabled for this kind of evaluation (or one
+    suspended for this render), with a level above 0, and the mesh has no shape keys (then the
+    cage is the mesh as modelled). Otherwise None, and Blender's evaluated mesh is shipped."""
+    if obj.type != 'MESH' or obj.data is None or obj.data.shape_keys is not None:
+        return None
+    enabled = [m for m in obj.modifiers if (m.show_render if render else m.show_viewport) or
+               (render and (obj.name, m.name) in _suspended)]
+    if len(enabled) != 1:
+        return None
+    mod = enabled[0]
+    if mod.type != 'SUBSURF' or mod.subdivision_type != 'CATMULL_CLARK':
+        return None
+    level = mod.render_levels if render else mod.levels
+    return mod if level > 0 else None
+
+
+class CageData:
+    """The control cage of a subdivision surface as flat arrays: polygons, creases, UVs."""
+
+    def __init__(self, mesh, mod, render):
+        nv, nf, nl = len(mesh.vertices), len(mesh.polygons), len(mesh.loops)
+        self.positions = np.empty(nv * 3, np.float32)
+        mesh.vertices.foreach_get("co", self.positions)
+        self.face_sizes = np.empty(nf, np.int32)
+        mesh.polygons.foreach_get("loop_total", self.face_sizes)
+        starts = np.empty(nf, np.int32)
+        mesh.polygons.foreach_get("loop_start", starts)
+        loop_vertex = np.empty(nl, np.int32)
+        mesh.loops.foreach_get("vertex_index", loop_vertex)
+        # Corners in polygon order (loops are normally already stored that way).
+        order = np.repeat(starts - np.concatenate(([0], np.cumsum(self.face_sizes)[:-1])),
+                          self.face_sizes) + np.arange(nl, dtype=np.int64)
+        self.face_vertices = loop_vertex[order]
+        self.crease_edges = self.crease_values = self.vertex_creases = None
+        if mod.use_creases:
+            ne = len(mesh.edges)
+            creases = np.empty(ne, np.float32)
+            mesh.edges.foreach_get("crease", creases)
+            sel = creases > 0.0
+            if sel.any():
+                ev = np.empty(ne * 2, np.int32)
+                mesh.edges.foreach_get("vertices", ev)
+                self.crease_edges = np.ascontiguousarray(ev.reshape(-1, 2)[sel])
+                self.crease_values = np.ascontiguousarray(creases[sel])
+            if len(mesh.vertex_creases):
+                vc = np.empty(nv, np.float32)
+                mesh.vertex_creases[0].data.foreach_get("value", vc)
+                if (vc > 0.0).any():
+                    self.vertex_creases = vc
+        self.face_uvs = None
+        if mesh.uv_layers.active is not None:
+            loop_uv = np.empty(nl * 2, np.float32)
+            mesh.uv_layers.active.data.foreach_get("uv", loop_uv)
+            self.face_uvs = np.ascontiguousarray(loop_uv.reshape(-1, 2)[order].reshape(-1))
+        self.face_materials = np.zeros(nf, np.int32)
+        if len(mesh.materials) > 1:
+            mesh.polygons.foreach_get("material_index", self.face_materials)
+        self.level = mod.render_levels if render else mod.levels
+        self.boundary = BOUNDARY[mod.boundary_smooth]
+        self.uv_interpolation = UV_SMOOTH[mod.uv_smooth]
+        self.limit = bool(mod.use_limit_surface)
+        self.quality = int(mod.quality)
+        self.faces = nf
+
+
+def suspend_subdivision(scene):
+    """Before a render: switches off each Subdivision Surface modifier the engine will refine
+    itself, so that Blender does not subdivide the mesh first. Only the modifier's render
+    visibility changes, and restore_subdivision() puts it back."""
+    if scene.render.engine != 'RELATIVISTIC':
+        return
+    for obj in scene.objects:
+        mod = subdivision_modifier(obj, True)
+        if mod is not None and mod.show_render:
+            mod.show_render = False
+            _suspended.add((obj.name, mod.name))
+
+
+def restore_subdivision():
+    """After a render (finished or cancelled), and before any file is saved or loaded."""
+    import bpy
+    for obj_name, mod_name in list(_suspended):
+        obj = bpy.data.objects.get(obj_name)
+        mod = obj.modifiers.get(mod_name) if obj is not None else None
+        if mod is not None:
+            mod.show_render = True
+    _suspended.clear()
