@@ -16,7 +16,9 @@ endif()
 set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 
-option(REL_WERROR "Treat warnings as errors" ON)
+# Warnings are errors in continuous integration (the Makefile turns this on when CI is set), so a
+# newer compiler's new warning does not stop a user's build.
+option(REL_WERROR "Treat warnings as errors" OFF)
 set(REL_WARNINGS -Wall -Wextra -Wshadow $<$<COMPILE_LANGUAGE:C>:-Wstrict-prototypes
                  -Wmissing-prototypes>)
 if(REL_WERROR)

@@ -10,8 +10,11 @@ all: build
 deps:
 	@sh tools/install-deps
 
+# Warnings are errors under continuous integration (CI set in the environment), not for users.
+WERROR ?= $(if $(CI),ON,OFF)
+
 configure: deps
-	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DREL_WERROR=$(WERROR) >/dev/null
 
 build: configure
 	@cmake --build $(BUILD) -j $(JOBS)
