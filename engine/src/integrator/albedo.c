@@ -48,7 +48,6 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         return;
     }
     const rel_mesh *m = &ic->scene->meshes[hit.mesh];
-    const rel_material *mat = rel_hit_material(ic->scene, m, &hit);
     /* The surface colour is what its closures reflect and transmit in all (their albedos:
      * a Fresnel-blended mirror counts with what it reflects beyond a dielectric coat of its
      * index, so a plain Principled surface shows its base colour); a pure emitter reflects
@@ -63,9 +62,11 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
             reflect[c] += a[c];
     }
     int reflects = reflect[0] > 0.0f || reflect[1] > 0.0f || reflect[2] > 0.0f;
+    int emits;
+    rel_emitter_colour emission = rel_material_emission(ic->scene, m, hit.prim, &emits);
     float colour[3];
     for (int c = 0; c < 3; c++) {
-        float v = reflects ? reflect[c] : mat->emission[c];
+        float v = reflects ? reflect[c] : emission.rgb[c];
         colour[c] = reflects ? v : (v < 1.0f ? v : 1.0f);
     }
     seen_colour(ic, 1.0 / hit.stretch, colour, rng, rgba);

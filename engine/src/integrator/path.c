@@ -22,14 +22,6 @@ static double power_heuristic(double a, double b)
     return a * a / (a * a + b * b);
 }
 
-/* The colour a mesh's material emits. */
-static rel_emitter_colour material_emitter(const rel_material *mat)
-{
-    rel_emitter_colour e = {mat->emission, mat->emission_filter, mat->emission_kelvin,
-                            mat->emission_scale};
-    return e;
-}
-
 /* Radiance from the distant lights seen along an escaping ray, with its MIS weight. */
 static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_source,
                         rel_vec3 dir, double prev_bsdf_pdf, double chain_stretch,
@@ -129,7 +121,8 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
         !shadow_through(ic, sp->group, sp->origin, d_s, lt, &y, cf, trans, traversals))
         return;
     const rel_mesh *lm = &scene->meshes[lt->mesh];
-    rel_emitter_colour e = material_emitter(&scene->materials[lm->material_indices[lt->prim]]);
+    int emits;
+    rel_emitter_colour e = rel_material_emission(scene, lm, lt->prim, &emits);
     double f[REL_MAX_CHANNELS];
     double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
     w *= rel_emission_factor(lm, rel_v3_scale(d_e, -1.0));
@@ -238,10 +231,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         /* Into the rest frame of the surface hit. */
         rel_colour_cross(mode, &cf, &beta, 1.0 / hit.stretch, &cf, &beta);
         const rel_mesh *m = &scene->meshes[hit.mesh];
-        const rel_material *mat = rel_hit_material(scene, m, &hit);
-        const float *le = mat->emission;
-        if ((le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f) &&
-            (!m->one_sided_emission || rel_hit_front(m, &hit))) {
+        int emits;
+        rel_emitter_colour emission = rel_material_emission(scene, m, hit.prim, &emits);
+        if (emits && (!m->one_sided_emission || rel_hit_front(m, &hit))) {
             double w = 1.0;
             if (nee && bounce > 0 && !isinf(prev_bsdf_pdf)) {
                 /* Found by bouncing, but light sampling could have found it too (after a
@@ -257,8 +249,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 w = power_heuristic(prev_bsdf_pdf, p_light);
             }
             w *= rel_emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
-            rel_emitter_colour e = material_emitter(mat);
-            rel_colour_add_seen(mode, &cf, &beta, 1.0, &e, w, L);
+            rel_colour_add_seen(mode, &cf, &beta, 1.0, &emission, w, L);
         }
         if (bounce >= d->max_bounces)
             break;

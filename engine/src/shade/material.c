@@ -82,3 +82,14 @@ int rel_material_transparency(const struct rel_scene_s *scene, const rel_mesh *m
     }
     return any;
 }
+
+rel_emitter_colour rel_material_emission(const struct rel_scene_s *scene, const rel_mesh *m,
+                                         uint32_t prim, int *emits)
+{
+    const rel_material *mat = &scene->materials[m->material_indices[prim]];
+    const float *le = mat->emission;
+    *emits = le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f;
+    rel_emitter_colour e = {mat->emission, mat->emission_filter, mat->emission_kelvin,
+                            mat->emission_scale};
+    return e;
+}

@@ -18,6 +18,11 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
 int rel_material_transparency(const struct rel_scene_s *scene, const rel_mesh *m,
                               const rel_hit *hit, float out[3]);
 
+/* What the material of a mesh's triangle emits, in its rest frame; *emits receives 0 when it
+ * emits nothing. */
+rel_emitter_colour rel_material_emission(const struct rel_scene_s *scene, const rel_mesh *m,
+                                         uint32_t prim, int *emits);
+
 /* The material of the triangle a hit is on. */
 static inline const rel_material *rel_hit_material(const struct rel_scene_s *scene,
                                                    const rel_mesh *m, const rel_hit *hit)
