@@ -24,6 +24,7 @@ add_library(relativistic_objects OBJECT
   src/render/filter.c
   src/render/render.c
   src/scene/context.c
+  src/scene/light.c
   src/scene/scene.c
   src/shade/bsdf.c
   src/shade/material.c

@@ -326,40 +326,24 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
 {
     static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
                              "reference_time", "corner_normals", "corner_uvs",
-                             "material_indices", "material_index", "one_sided_emission",
-                             "spot", "camera_invisible", NULL};
+                             "material_indices", "material_index", NULL};
     const char *name;
     PyObject *positions, *indices, *matrix, *velocity;
     PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None;
     double reference_time;
     unsigned int material_index = 0;
-    int one_sided = 0, camera_invisible = 0;
-    PyObject *spot = Py_None;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOIpOp:add_mesh", kwlist, &name,
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOI:add_mesh", kwlist, &name,
                                      &positions, &indices, &matrix, &velocity, &reference_time,
-                                     &normals, &uvs, &materials, &material_index, &one_sided,
-                                     &spot, &camera_invisible))
+                                     &normals, &uvs, &materials, &material_index))
         return NULL;
     rel_mesh_desc d;
     rel_mesh_desc_default(&d);
     d.name = name;
     d.material_index = material_index;
     d.reference_time = reference_time;
-    d.one_sided_emission = one_sided;
-    d.camera_invisible = camera_invisible;
     if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
         read_doubles(velocity, d.velocity, 3, "velocity") != 0)
         return NULL;
-    if (spot != Py_None) {
-        /* (axis x, y, z, cos of half the cone, smooth) */
-        double sp[5];
-        if (read_doubles(spot, sp, 5, "spot") != 0)
-            return NULL;
-        d.spot = 1;
-        memcpy(d.spot_axis, sp, sizeof d.spot_axis);
-        d.spot_cos_half = sp[3];
-        d.spot_smooth = sp[4];
-    }
     held_views held = {.count = 0};
     PyObject *result = NULL;
     Py_buffer *pv = hold(&held, positions, "f", 0, "positions");
@@ -695,6 +679,43 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
     return 0;
 }
 
+/* Adds a Blender light from a dict of rel_light_desc's fields. */
+static PyObject *scene_add_light(scene_object *self, PyObject *args)
+{
+    const char *name;
+    PyObject *dict;
+    if (!PyArg_ParseTuple(args, "sO!:add_light", &name, &PyDict_Type, &dict))
+        return NULL;
+    rel_light_desc d;
+    rel_light_desc_default(&d);
+    d.name = name;
+    int type = (int)d.type, shape = (int)d.shape;
+    double color[3] = {d.color[0], d.color[1], d.color[2]};
+    if (dict_int(dict, "type", &type) || dict_int(dict, "shape", &shape) ||
+        dict_sequence(dict, "color", color, 3) || dict_double(dict, "power", &d.power) ||
+        dict_double(dict, "radius", &d.radius) || dict_double(dict, "size_x", &d.size_x) ||
+        dict_double(dict, "size_y", &d.size_y) ||
+        dict_double(dict, "spot_angle", &d.spot_angle) ||
+        dict_double(dict, "spot_blend", &d.spot_blend) ||
+        dict_sequence(dict, "matrix_world", d.matrix_world, 16) ||
+        dict_sequence(dict, "velocity", d.velocity, 3) ||
+        dict_double(dict, "reference_time", &d.reference_time))
+        return NULL;
+    d.type = (rel_light_type)type;
+    d.shape = (rel_light_shape)shape;
+    for (int c = 0; c < 3; c++)
+        d.color[c] = (float)color[c];
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return NULL;
+    }
+    uint32_t index;
+    rel_result r = rel_scene_add_light(self->scene, &d, &index);
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    return PyLong_FromUnsignedLong(index);
+}
+
 /* State shared with the progress callback, which runs on this thread without the GIL. */
 typedef struct progress_state {
     PyObject *callback;  /* borrowed; may be NULL */
@@ -834,6 +855,11 @@ static PyMethodDef scene_methods[] = {
      "(type, color, roughness, ior, fresnel_ior, grazing, texture, checker_color, "
      "checker_scale, image; CLOSURE_* and TEXTURE_* give the values of type and texture), and "
      "its emitted radiance (a blackbody's strength when emission_temperature > 0)."},
+    {"add_light", (PyCFunction)scene_add_light, METH_VARARGS,
+     "add_light(name, light) -> mesh index\n"
+     "Adds a point, spot or area light: a dict of rel_light_desc's fields (type and shape from "
+     "LIGHT_*; color, power in Blender's watts, radius, size_x, size_y, spot_angle, spot_blend, "
+     "matrix_world, velocity, reference_time)."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"
@@ -919,6 +945,11 @@ PyMODINIT_FUNC PyInit__bridge(void)
         {"SUBDIV_UV_LINEAR_CORNERS_PLUS2", REL_SUBDIV_UV_LINEAR_CORNERS_PLUS2},
         {"SUBDIV_UV_LINEAR_BOUNDARIES", REL_SUBDIV_UV_LINEAR_BOUNDARIES},
         {"SUBDIV_UV_LINEAR_ALL", REL_SUBDIV_UV_LINEAR_ALL},
+        {"LIGHT_POINT", REL_LIGHT_POINT},
+        {"LIGHT_SPOT", REL_LIGHT_SPOT},
+        {"LIGHT_AREA", REL_LIGHT_AREA},
+        {"LIGHT_RECTANGLE", REL_LIGHT_RECTANGLE},
+        {"LIGHT_ELLIPSE", REL_LIGHT_ELLIPSE},
         {"CLOSURE_DIFFUSE", REL_CLOSURE_DIFFUSE},
         {"CLOSURE_PRINCIPLED_DIFFUSE", REL_CLOSURE_PRINCIPLED_DIFFUSE},
         {"CLOSURE_GLOSSY", REL_CLOSURE_GLOSSY},

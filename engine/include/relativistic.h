@@ -197,14 +197,6 @@ typedef struct rel_mesh_desc {
     double matrix_world[16];         /* row-major 4x4, world from object, invertible affine */
     double velocity[3];              /* fraction of c, |velocity| < 1 */
     double reference_time;           /* lab time of the pose */
-    int one_sided_emission;          /* 1: emits only to the front (the side the winding's normal
-                                        points to), like Blender's area lights */
-    int camera_invisible;            /* 1: camera rays pass through it (Blender's lights are not
-                                        seen directly, only their light and reflections) */
-    int spot;                        /* 1: emission shaped like Blender's spot light */
-    double spot_axis[3];             /* object coordinates: the direction the spot shines */
-    double spot_cos_half;            /* cosine of half the cone angle */
-    double spot_smooth;              /* (1 - spot_cos_half) times Blender's spot blend */
 } rel_mesh_desc;
 
 /* Fills desc with an empty mesh: identity transform, at rest, reference time 0. */
@@ -213,6 +205,49 @@ REL_API void rel_mesh_desc_default(rel_mesh_desc *desc);
 /* Adds a mesh (copied). Meshes with bit-identical velocities share one motion group. */
 REL_API rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *desc,
                                       uint32_t *out_mesh_index);
+
+/* Blender's point, spot and area lights (suns are distant lights). */
+typedef enum rel_light_type {
+    REL_LIGHT_POINT = 0, /* a sphere of `radius` emitting outwards */
+    REL_LIGHT_SPOT = 1,  /* a point light shaped by a cone about its local -Z */
+    REL_LIGHT_AREA = 2   /* a flat shape in its local XY plane emitting to its local -Z */
+} rel_light_type;
+
+typedef enum rel_light_shape {
+    REL_LIGHT_RECTANGLE = 0, /* size_x by size_y (a square: equal sizes) */
+    REL_LIGHT_ELLIPSE = 1    /* of diameters size_x and size_y (a disk: equal sizes) */
+} rel_light_shape;
+
+/* A light as Blender describes it, its power in Blender's watts as Cycles 3.4 interprets them:
+ * an area light of power P and world area A has radiance P / (4 A) on its front; a point or spot
+ * light of power P has intensity P / (4 pi) (a sphere of radiance P / (4 pi^2 r^2)). Like
+ * Cycles' lights it is not seen by camera rays and casts no shadow, and it moves like a mesh:
+ * its pose at lab time reference_time, displaced by its velocity. */
+typedef struct rel_light_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's */
+    const char *name;      /* used in messages; copied */
+    rel_light_type type;
+    float color[3];        /* each >= 0 */
+    double power;          /* watts, >= 0 */
+    double radius;         /* POINT, SPOT: the sphere's radius (Blender's Radius; below 1e-3 the
+                              sphere has radius 1e-3), scale ignored as Blender does */
+    rel_light_shape shape; /* AREA */
+    double size_x, size_y; /* AREA: object units, > 0, scaled by matrix_world */
+    double spot_angle;     /* SPOT: the cone's full angle, radians, in (0, pi] */
+    double spot_blend;     /* SPOT: the soft fraction of the cone, in [0, 1] */
+    double matrix_world[16]; /* row-major, world from light */
+    double velocity[3];    /* fraction of c, |velocity| < 1 */
+    double reference_time; /* lab time of the pose */
+} rel_light_desc;
+
+/* Fills desc with a white point light of 1000 W and radius 0.1 at the origin, at rest. */
+REL_API void rel_light_desc_default(rel_light_desc *desc);
+
+/* Adds a light (copied). *out_mesh_index (may be NULL) receives the index of the emitter's
+ * mesh, for rel_scene_get_mesh_vertices. */
+REL_API rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *desc,
+                                       uint32_t *out_mesh_index);
 
 /* How a subdivision surface treats boundary vertices (Blender's "Boundary Smooth"). */
 typedef enum rel_subdiv_boundary {

@@ -12,8 +12,8 @@ import numpy as np
 from .. import _bridge
 from .camera import camera_description
 from .errors import ExportError
-from .lights import light_mesh, spot_shape
-from .materials import closure, material_surface, surface, TRANSPARENT
+from .lights import light_description
+from .materials import material_surface
 from .meshes import (GEOMETRY_TYPES, CageData, MeshData, _suspended,  # noqa: F401 (re-exported)
                      restore_subdivision, subdivision_modifier, suspend_subdivision)  # noqa: F401
 from .motion import matrix_rows, observation_time, read_velocity  # noqa: F401
@@ -148,23 +148,14 @@ class Export:
                 raise ExportError(f"Light '{original.name}': {e}") from None
             self.lights += 1
             return
-        built = light_mesh(light, inst.matrix_world)
-        if built is None:
+        velocity = read_velocity(original)
+        desc = light_description(light, inst.matrix_world, velocity, self.reference_time)
+        if desc is None:
             self.warnings.append(f"Light '{original.name}': {light.type.lower()} lights are not "
                                  "supported yet; it is left out")
             return
-        pos, idx, radiance, one_sided, matrix = built
-        velocity = read_velocity(original)
-        # As in Cycles, a light is not an object: it emits, but rays pass through it (it casts no
-        # shadow and absorbs no light), so its surface is fully transparent.
-        mat = self._add_surface(f"{original.name} (light)",
-                                surface([closure(TRANSPARENT, (1.0, 1.0, 1.0))], radiance))
         try:
-            index = self.bridge.add_mesh(original.name, pos, idx, matrix, velocity,
-                                         self.reference_time, material_index=mat,
-                                         one_sided_emission=one_sided,
-                                         spot=spot_shape(light) if light.type == 'SPOT' else None,
-                                         camera_invisible=True)
+            index = self.bridge.add_light(original.name, desc)
         except _bridge.Error as e:
             raise ExportError(f"Light '{original.name}': {e}") from None
         self.mesh_indices[original.name] = index

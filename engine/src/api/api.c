@@ -44,6 +44,21 @@ void rel_distant_light_desc_default(rel_distant_light_desc *d)
     d->irradiance[0] = d->irradiance[1] = d->irradiance[2] = 1.0f;
 }
 
+void rel_light_desc_default(rel_light_desc *d)
+{
+    memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
+    d->type = REL_LIGHT_POINT;
+    d->color[0] = d->color[1] = d->color[2] = 1.0f;
+    d->power = 1000.0;
+    d->radius = 0.1;
+    d->size_x = d->size_y = 1.0;
+    d->spot_angle = 0.785398163397448;
+    d->spot_blend = 0.15;
+    for (int i = 0; i < 4; i++)
+        d->matrix_world[5 * i] = 1.0;
+}
+
 void rel_mesh_desc_default(rel_mesh_desc *d)
 {
     memset(d, 0, sizeof *d);

@@ -478,6 +478,13 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
 rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *given,
                               uint32_t *out_mesh_index)
 {
+    return rel_scene_add_mesh_emitting(scene, given, NULL, out_mesh_index);
+}
+
+rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *given,
+                                       const rel_emitter_profile *profile,
+                                       uint32_t *out_mesh_index)
+{
     if (!scene)
         return REL_ERROR_INVALID_ARGUMENT;
     rel_context_t ctx = scene->ctx;
@@ -516,8 +523,8 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *given,
     }
     for (size_t i = 0; i < d->triangle_count; i++)
         m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
-    m.one_sided_emission = d->one_sided_emission != 0;
-    m.camera_invisible = d->camera_invisible != 0;
+    m.one_sided_emission = profile && profile->one_sided;
+    m.camera_invisible = profile && profile->camera_invisible;
     /* Blender's generated texture coordinates span the mesh's own bounding box. */
     for (int k = 0; k < 3; k++) {
         float lo = m.positions[k], hi = m.positions[k];
@@ -529,23 +536,24 @@ rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *given,
         m.bounds_lo[k] = lo;
         m.bounds_size[k] = hi - lo;
     }
-    if (d->spot) {
+    if (profile && profile->spot) {
         double lin[3][3], nrm[3][3];
         split_transform(d->matrix_world, lin, nrm);
-        rel_vec3 a = rel_v3(d->spot_axis[0], d->spot_axis[1], d->spot_axis[2]);
+        rel_vec3 a = rel_v3(profile->spot_axis[0], profile->spot_axis[1], profile->spot_axis[2]);
         rel_vec3 w = rel_v3(lin[0][0] * a.x + lin[0][1] * a.y + lin[0][2] * a.z,
                             lin[1][0] * a.x + lin[1][1] * a.y + lin[1][2] * a.z,
                             lin[2][0] * a.x + lin[2][1] * a.y + lin[2][2] * a.z);
-        if (!rel_v3_is_finite(w) || !(rel_v3_length(w) > 0.0) || !isfinite(d->spot_cos_half) ||
-            !(d->spot_smooth >= 0.0) || !isfinite(d->spot_smooth)) {
+        if (!rel_v3_is_finite(w) || !(rel_v3_length(w) > 0.0) ||
+            !isfinite(profile->spot_cos_half) || !(profile->spot_smooth >= 0.0) ||
+            !isfinite(profile->spot_smooth)) {
             mesh_release(&m);
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                              "mesh '%s': the spot axis, angle or blend is not valid", name);
+                              "light '%s': the spot axis, angle or blend is not valid", name);
         }
         m.spot = 1;
         m.spot_axis = rel_v3_normalize(w);
-        m.spot_cos_half = d->spot_cos_half;
-        m.spot_smooth = d->spot_smooth;
+        m.spot_cos_half = profile->spot_cos_half;
+        m.spot_smooth = profile->spot_smooth;
     }
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }

@@ -71,6 +71,21 @@ struct rel_scene_s {
                                  layer; the description never looks inside */
 };
 
+/* How a mesh that stands for a light emits (scene/light.c). */
+typedef struct rel_emitter_profile {
+    int one_sided;        /* emits only from the front */
+    int camera_invisible; /* camera rays pass through it */
+    int spot;             /* shaped by a cone: */
+    double spot_axis[3];  /* object coordinates: the direction the spot shines */
+    double spot_cos_half; /* cosine of half the cone angle */
+    double spot_smooth;   /* (1 - spot_cos_half) times Blender's spot blend */
+} rel_emitter_profile;
+
+/* rel_scene_add_mesh for a mesh that emits as `profile` says (NULL: as any mesh). */
+rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *desc,
+                                       const rel_emitter_profile *profile,
+                                       uint32_t *out_mesh_index);
+
 /* Frees everything the description owns (not the render-time structures) and the scene. */
 void rel_scene_free_description(rel_scene_t scene);
 

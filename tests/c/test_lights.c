@@ -1,0 +1,264 @@
+/* Blender's lights through rel_scene_add_light, against closed forms of the irradiance they give
+ * a white Lambertian floor (radiance = E / pi), in Blender's watts as Cycles interprets them:
+ * a point light of power P has intensity P / (4 pi); an area light of world area A radiance
+ * P / (4 A). The camera sits at the light (lights are invisible to it and transparent) and looks
+ * straight down; only direct light reaches it (one bounce, nothing else in the scene). */
+#include "test.h"
+#include "render_util.h"
+
+#include <string.h>
+
+#define REL_PI_TEST 3.14159265358979323846
+
+enum { W = 32, H = 32 };
+static const double TAN_HALF = 0.25, DEPTH = 2.0;
+
+/* Renders a white floor at z = -DEPTH lit by the light, from a camera at the origin looking
+ * down -Z; f receives the image. (A small sphere light is noisy under light sampling today,
+ * which samples its triangles by area: point lights need more samples.) */
+static rel_result render_lit_floor(const rel_light_desc *light, uint32_t samples, test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(test_print_error, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    r = rel_scene_create(ctx, &scene);
+    uint32_t white;
+    rel_closure_desc lambert = {.type = REL_CLOSURE_DIFFUSE, .color = {1.0f, 1.0f, 1.0f}};
+    rel_material_desc md;
+    rel_material_desc_default(&md);
+    md.name = "white";
+    md.closures = &lambert;
+    md.closure_count = 1;
+    if (r == REL_OK)
+        r = rel_scene_add_material(scene, &md, &white);
+    if (r == REL_OK)
+        r = test_add_wall(scene, "floor", white, -DEPTH, 0.0);
+    if (r == REL_OK)
+        r = rel_scene_add_light(scene, light, NULL);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, TAN_HALF);
+    cam.clip_start = 1e-3;
+    rel_render_desc rd;
+    test_render_desc(&rd, W, H);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 1;
+    rd.filter = REL_FILTER_BOX;
+    rd.filter_width = 1.0;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
+    if (r == REL_OK && test_film_alloc(f, W, H) != 0)
+        r = REL_ERROR_OUT_OF_MEMORY;
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* The cosine from straight down, and the offset on the floor, of pixel (x, y)'s centre. */
+static double pixel_cos(uint32_t x, uint32_t y, double *fx, double *fy)
+{
+    double d[3];
+    test_pixel_dir(x, y, W, H, TAN_HALF, d);
+    double c = -d[2] / sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    *fx = d[0] / -d[2] * DEPTH;
+    *fy = d[1] / -d[2] * DEPTH;
+    return c;
+}
+
+/* Compares the central 16 x 16 pixels with the prediction E(x, y) / pi (per unit colour), in
+ * blocks of 4 x 4 (a small light's noise averages out there); returns the largest relative
+ * difference of a block's mean ratio to the prediction. */
+static double worst_block(const test_film *f, double (*irradiance)(double fx, double fy,
+                                                                     const rel_light_desc *),
+                          const rel_light_desc *light)
+{
+    double worst = 0.0, all = 0.0;
+    for (uint32_t by = H / 4; by < 3 * H / 4; by += 4)
+        for (uint32_t bx = W / 4; bx < 3 * W / 4; bx += 4) {
+            double ratio = 0.0;
+            for (uint32_t y = by; y < by + 4; y++)
+                for (uint32_t x = bx; x < bx + 4; x++) {
+                    double fx, fy;
+                    pixel_cos(x, y, &fx, &fy);
+                    double expect = irradiance(fx, fy, light) / REL_PI_TEST;
+                    for (int c = 0; c < 3; c++)
+                        ratio += f->film.rgba[4 * (y * W + x) + c] / light->color[c] / expect;
+                }
+            ratio /= 48.0;
+            all += ratio / 16.0;
+            worst = fmax(worst, fabs(ratio - 1.0));
+        }
+    printf("mean ratio to the closed form %.4f, ", all);
+    return worst;
+}
+
+/* A point light of intensity I = P / (4 pi): E = I cos(theta) / d^2 at distance d, exactly for
+ * its sphere of any radius (a uniform sphere wholly above the horizon gives L pi (r/d)^2 cos). */
+static double point_irradiance(double fx, double fy, const rel_light_desc *l)
+{
+    double d2 = fx * fx + fy * fy + DEPTH * DEPTH;
+    return l->power / (4.0 * REL_PI_TEST) * (DEPTH / sqrt(d2)) / d2;
+}
+
+REL_TEST(lights, point_light_irradiance_closed_form)
+{
+    rel_light_desc l;
+    rel_light_desc_default(&l);
+    l.name = "Point";
+    l.power = 50.0;
+    l.radius = 0.2;
+    l.color[0] = 1.0f;
+    l.color[1] = 0.8f;
+    l.color[2] = 0.5f;
+    /* The object's scale does not size a point light (Blender's rule). */
+    l.matrix_world[0] = l.matrix_world[5] = l.matrix_world[10] = 3.0;
+    test_film f;
+    CHECK(render_lit_floor(&l, 2048, &f) == REL_OK);
+    double worst = worst_block(&f, point_irradiance, &l);
+    printf("point light: largest block difference %.4f\n", worst);
+    CHECK(worst < 0.02);
+    test_film_free(&f);
+}
+
+/* A rectangle of half-sizes a, b and radiance L parallel to the floor at height h, centred
+ * above the origin, at the floor point (x, y): the sum over its four corner rectangles of the
+ * corner formula E = L/2 [A/sqrt(A^2+h^2) atan(B/sqrt(A^2+h^2)) + B/sqrt(B^2+h^2)
+ * atan(A/sqrt(B^2+h^2))], signed where the point lies outside. */
+static double corner(double a, double b, double h)
+{
+    double sa = sqrt(a * a + h * h), sb = sqrt(b * b + h * h);
+    return 0.5 * (a / sa * atan(b / sa) + b / sb * atan(a / sb));
+}
+
+static double rectangle_irradiance(double fx, double fy, const rel_light_desc *l)
+{
+    /* The light's world sizes: size_x scaled by the matrix's x column, size_y by its y. */
+    double ax = 0.5 * l->size_x * l->matrix_world[0], by = 0.5 * l->size_y * l->matrix_world[5];
+    double radiance = l->power / (4.0 * (2.0 * ax) * (2.0 * by));
+    double e = 0.0;
+    double xs[2] = {ax - fx, ax + fx}, ys[2] = {by - fy, by + fy};
+    for (int i = 0; i < 2; i++)
+        for (int j = 0; j < 2; j++)
+            e += corner(xs[i], ys[j], DEPTH);
+    return radiance * e;
+}
+
+REL_TEST(lights, area_light_irradiance_closed_form)
+{
+    rel_light_desc l;
+    rel_light_desc_default(&l);
+    l.name = "Panel";
+    l.type = REL_LIGHT_AREA;
+    l.shape = REL_LIGHT_RECTANGLE;
+    l.power = 200.0;
+    l.size_x = 0.5;
+    l.size_y = 0.8;
+    l.matrix_world[0] = 2.0; /* scaled along x: 1 x 0.8 in the world */
+    test_film f;
+    CHECK(render_lit_floor(&l, 256, &f) == REL_OK);
+    double worst = worst_block(&f, rectangle_irradiance, &l);
+    printf("rectangular area light: largest block difference %.4f\n", worst);
+    CHECK(worst < 0.02);
+    test_film_free(&f);
+}
+
+/* A disk of radius R and radiance L, centred above: E = L pi R^2 / (R^2 + h^2) below its
+ * centre. */
+REL_TEST(lights, disk_light_irradiance_below_centre)
+{
+    rel_light_desc l;
+    rel_light_desc_default(&l);
+    l.name = "Disk";
+    l.type = REL_LIGHT_AREA;
+    l.shape = REL_LIGHT_ELLIPSE;
+    l.power = 100.0;
+    l.size_x = l.size_y = 1.2;
+    test_film f;
+    CHECK(render_lit_floor(&l, 256, &f) == REL_OK);
+    double r = 0.6, radiance = l.power / (4.0 * REL_PI_TEST * r * r);
+    double expect = radiance * REL_PI_TEST * r * r / (r * r + DEPTH * DEPTH) / REL_PI_TEST;
+    double mean = 0.0;
+    for (uint32_t y = H / 2 - 1; y <= H / 2; y++)
+        for (uint32_t x = W / 2 - 1; x <= W / 2; x++)
+            mean += f.film.rgba[4 * (y * W + x)] / 4.0;
+    printf("disk light: below centre %.5f, closed form %.5f\n", mean, expect);
+    CHECK_REL(mean, expect, 0.01);
+    test_film_free(&f);
+}
+
+/* A spot light lights its cone like a point light of its power, and nothing outside it. */
+REL_TEST(lights, spot_light_cone)
+{
+    rel_light_desc l;
+    rel_light_desc_default(&l);
+    l.name = "Spot";
+    l.type = REL_LIGHT_SPOT;
+    l.power = 50.0;
+    l.radius = 0.02;
+    l.spot_angle = 2.0 * atan(0.3 / DEPTH); /* the cone meets the floor at radius 0.3 */
+    l.spot_blend = 0.0;
+    test_film f;
+    CHECK(render_lit_floor(&l, 256, &f) == REL_OK);
+    int inside = 0, outside = 0;
+    double ratio = 0.0;
+    for (uint32_t y = 0; y < H; y++)
+        for (uint32_t x = 0; x < W; x++) {
+            double fx, fy, c = pixel_cos(x, y, &fx, &fy);
+            double rho = sqrt(fx * fx + fy * fy), v = f.film.rgba[4 * (y * W + x)];
+            if (rho < 0.25) {
+                /* Inside, the cone's attenuation is the cosine to its axis: Cycles' profile. */
+                ratio += v / (point_irradiance(fx, fy, &l) * c / REL_PI_TEST);
+                inside++;
+            } else if (rho > 0.36) {
+                CHECK(v == 0.0f);
+                outside++;
+            }
+        }
+    CHECK(inside > 20 && outside > 200);
+    ratio /= inside;
+    printf("spot light: mean ratio inside the cone %.4f over %d pixels\n", ratio, inside);
+    CHECK_NEAR(ratio, 1.0, 0.02);
+    test_film_free(&f);
+}
+
+REL_TEST(lights, errors_name_the_light)
+{
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    rel_light_desc l;
+    rel_light_desc_default(&l);
+    l.name = "Lamp";
+    l.power = -1.0;
+    CHECK(rel_scene_add_light(scene, &l, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Lamp") != NULL && strstr(e.last, "power") != NULL);
+    rel_light_desc_default(&l);
+    l.name = "Flat";
+    l.type = REL_LIGHT_AREA;
+    l.matrix_world[5] = 0.0; /* scaled to nothing along y */
+    CHECK(rel_scene_add_light(scene, &l, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Flat") != NULL && strstr(e.last, "area") != NULL);
+    rel_light_desc_default(&l);
+    l.name = "Odd";
+    l.type = (rel_light_type)7;
+    CHECK(rel_scene_add_light(scene, &l, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Odd") != NULL);
+    rel_light_desc_default(&l);
+    l.name = "Fast";
+    l.velocity[0] = 1.0;
+    CHECK(rel_scene_add_light(scene, &l, NULL) == REL_ERROR_SUPERLUMINAL);
+    CHECK(strstr(e.last, "Fast") != NULL);
+    rel_light_desc_default(&l);
+    l.name = "Cone";
+    l.type = REL_LIGHT_SPOT;
+    l.spot_angle = 4.0;
+    CHECK(rel_scene_add_light(scene, &l, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Cone") != NULL && strstr(e.last, "spot") != NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
