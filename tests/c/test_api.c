@@ -296,3 +296,67 @@ REL_TEST(api, descriptor_sizes_and_version)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* Input that used to be accepted silently: NaN vertex creases, creases on vertex pairs that are
+ * no edge of the cage, a NaN index of refraction on a material without glass, and a NaN pixel
+ * aspect, which must be reported by name. */
+REL_TEST(api, silently_accepted_input_is_refused)
+{
+    static const float cube[24] = {-1, -1, -1, 1, -1, -1, 1, 1, -1, -1, 1, -1,
+                                   -1, -1, 1,  1, -1, 1,  1, 1, 1,  -1, 1, 1};
+    static const uint32_t sizes[6] = {4, 4, 4, 4, 4, 4};
+    static const uint32_t faces[24] = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4,
+                                       2, 3, 7, 6, 1, 2, 6, 5, 0, 4, 7, 3};
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    uint32_t mat;
+    rel_material_desc md = {.name = "Tinted", .base_color = {0.5f, 0.5f, 0.5f}, .ior = NAN};
+    CHECK(rel_scene_add_material(scene, &md, &mat) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Tinted") != NULL && strstr(e.last, "refraction") != NULL);
+    rel_closure_desc glossy = {.type = REL_CLOSURE_GLOSSY, .color = {1, 1, 1}, .ior = NAN};
+    rel_material_desc listed = {.name = "Listed", .closures = &glossy, .closure_count = 1};
+    CHECK(rel_scene_add_material(scene, &listed, &mat) == REL_ERROR_NOT_FINITE);
+    CHECK(strstr(e.last, "Listed") != NULL);
+    md.ior = 1.45f;
+    CHECK(rel_scene_add_material(scene, &md, &mat) == REL_OK);
+
+    rel_subdiv_desc d;
+    rel_subdiv_desc_default(&d);
+    d.name = "Box";
+    d.positions = cube;
+    d.vertex_count = 8;
+    d.face_sizes = sizes;
+    d.face_count = 6;
+    d.face_vertices = faces;
+    d.material_index = mat;
+    float vertex_creases[8] = {0, 0, 0, NAN, 0, 0, 0, 0};
+    d.vertex_creases = vertex_creases;
+    CHECK(rel_scene_add_subdiv_mesh(scene, &d, NULL) == REL_ERROR_NOT_FINITE);
+    CHECK(strstr(e.last, "Box") != NULL && strstr(e.last, "vertex 3") != NULL);
+    d.vertex_creases = NULL;
+    const uint32_t diagonal[2] = {0, 2}, edge[2] = {0, 1};
+    const float sharp = 1.0f;
+    d.crease_edges = diagonal; /* a face's diagonal, not an edge */
+    d.crease_values = &sharp;
+    d.crease_count = 1;
+    CHECK(rel_scene_add_subdiv_mesh(scene, &d, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Box") != NULL && strstr(e.last, "edge") != NULL);
+    d.crease_edges = edge;
+    CHECK(rel_scene_add_subdiv_mesh(scene, &d, NULL) == REL_OK);
+
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    rel_render_desc rd;
+    test_render_desc(&rd, 8, 8);
+    rd.pixel_aspect_y = NAN;
+    test_film f;
+    CHECK(test_film_alloc(&f, 8, 8) == 0);
+    CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_ERROR_NOT_FINITE);
+    CHECK(strstr(e.last, "pixel aspect y") != NULL);
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

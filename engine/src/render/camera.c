@@ -26,14 +26,28 @@ rel_result rel_camera_init(rel_camera *cam, const rel_camera_desc *d, uint32_t w
         snprintf(err, err_size, "camera: unknown sensor fit %d", (int)d->sensor_fit);
         return REL_ERROR_INVALID_ARGUMENT;
     }
-    double scalars[] = {d->focal_length, d->sensor_width, d->sensor_height, d->shift_x,
-                        d->shift_y, d->ortho_scale, d->clip_start, d->clip_end,
-                        d->velocity[0], d->velocity[1], d->velocity[2], d->reference_time,
-                        d->observation_time, aspx, aspy};
-    if (!all_finite(d->matrix_world, 16) || !all_finite(scalars, 15)) {
-        snprintf(err, err_size, "camera: a parameter is NaN or infinite");
+    /* Each parameter by name, so that a message says which is wrong. */
+    const struct {
+        const char *name;
+        double value;
+    } scalars[] = {{"focal length", d->focal_length}, {"sensor width", d->sensor_width},
+                   {"sensor height", d->sensor_height}, {"shift x", d->shift_x},
+                   {"shift y", d->shift_y}, {"orthographic scale", d->ortho_scale},
+                   {"clip start", d->clip_start}, {"clip end", d->clip_end},
+                   {"velocity x", d->velocity[0]}, {"velocity y", d->velocity[1]},
+                   {"velocity z", d->velocity[2]}, {"reference time", d->reference_time},
+                   {"observation time", d->observation_time}, {"pixel aspect x", aspx},
+                   {"pixel aspect y", aspy}};
+    if (!all_finite(d->matrix_world, 16)) {
+        snprintf(err, err_size, "camera: matrix_world is NaN or infinite");
         return REL_ERROR_NOT_FINITE;
     }
+    for (size_t i = 0; i < sizeof scalars / sizeof scalars[0]; i++)
+        if (!isfinite(scalars[i].value)) {
+            snprintf(err, err_size, "camera: the %s is NaN or infinite (%g)", scalars[i].name,
+                     scalars[i].value);
+            return REL_ERROR_NOT_FINITE;
+        }
     if (d->type == REL_CAMERA_PERSPECTIVE &&
         !(d->focal_length > 0.0 && d->sensor_width > 0.0 && d->sensor_height > 0.0)) {
         snprintf(err, err_size, "camera: focal length and sensor size must be positive");

@@ -71,6 +71,7 @@ void rel_scene_free_description(rel_scene_t scene)
     for (uint32_t i = 0; i < scene->image_count; i++) {
         free(scene->images[i].name);
         free(scene->images[i].rgba);
+        free(scene->images[i].rgba8);
     }
     free(scene->images);
     free(scene->meshes);
@@ -128,6 +129,11 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': the %s closure's roughness must be in [0, 1] (got %g)",
                           name, kind, (double)c->roughness);
+    if (!isfinite(c->ior) || !isfinite(c->fresnel_ior) || !isfinite(c->grazing) ||
+        !isfinite(c->checker_scale))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "material '%s': the %s closure has a NaN or infinite index, grazing "
+                          "colour or checker scale", name, kind);
     if (c->type == REL_CLOSURE_GLASS && !(c->ior > 0.0f && isfinite(c->ior)))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
@@ -279,10 +285,10 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *gi
                     return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                                       "material '%s': %s component %d must be in [0, 1] (got "
                                       "%g)", name, lobe_names[l], c, (double)lobes[l][c]);
-        if (colour_nonzero(desc->glass) && !(desc->ior > 0.0f && isfinite(desc->ior)))
+        if (!isfinite(desc->ior) || (colour_nonzero(desc->glass) && !(desc->ior > 0.0f)))
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                              "material '%s': glass needs a positive index of refraction (got "
-                              "%g)", name, (double)desc->ior);
+                              "material '%s': the index of refraction must be finite, and "
+                              "positive for glass (got %g)", name, (double)desc->ior);
         if (desc->base_image > scene->image_count)
             return rel_report(ctx, REL_ERROR_BAD_INDEX,
                               "material '%s': image %u does not exist (the scene has %u)", name,
@@ -558,6 +564,23 @@ rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *g
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }
 
+/* 1 when some face of the cage has vertices a and b next to each other (an edge). A scan of
+ * the faces per crease: creases are few next to the faces in Blender's meshes. */
+static int cage_has_edge(const rel_subdiv_desc *d, uint32_t a, uint32_t b)
+{
+    const uint32_t *fv = d->face_vertices;
+    for (size_t f = 0; f < d->face_count; f++) {
+        uint32_t n = d->face_sizes[f];
+        for (uint32_t k = 0; k < n; k++) {
+            uint32_t p = fv[k], q = fv[(k + 1) % n];
+            if ((p == a && q == b) || (p == b && q == a))
+                return 1;
+        }
+        fv += n;
+    }
+    return 0;
+}
+
 rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *given,
                                      uint32_t *out_mesh_index)
 {
@@ -634,11 +657,17 @@ rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *g
             return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
         for (size_t i = 0; i < d->crease_count; i++) {
             float c = d->crease_values[i];
-            if (!isfinite(c) || d->crease_edges[2 * i] >= d->vertex_count ||
-                d->crease_edges[2 * i + 1] >= d->vertex_count) {
+            uint32_t a = d->crease_edges[2 * i], b = d->crease_edges[2 * i + 1];
+            if (!isfinite(c) || a >= d->vertex_count || b >= d->vertex_count) {
                 free(edge_sharp);
                 return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                                   "mesh '%s': crease %zu has a bad edge or value", name, i);
+            }
+            if (!cage_has_edge(d, a, b)) {
+                free(edge_sharp);
+                return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                                  "mesh '%s': crease %zu is on vertices %u and %u, which no face "
+                                  "joins by an edge", name, i, a, b);
             }
             c = c < 0.0f ? 0.0f : (c > 1.0f ? 1.0f : c);
             edge_sharp[i] = 10.0f * c * c;
@@ -652,6 +681,12 @@ rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *g
         }
         for (size_t v = 0; v < d->vertex_count; v++) {
             float c = d->vertex_creases[v];
+            if (!isfinite(c)) {
+                free(edge_sharp);
+                free(vertex_sharp);
+                return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                                  "mesh '%s': the crease of vertex %zu is not finite", name, v);
+            }
             c = !(c > 0.0f) ? 0.0f : (c > 1.0f ? 1.0f : c);
             vertex_sharp[v] = 10.0f * c * c;
         }
@@ -770,30 +805,38 @@ rel_result rel_scene_add_distant_light(rel_scene_t scene, const rel_distant_ligh
     return REL_OK;
 }
 
-rel_result rel_scene_add_image(rel_scene_t scene, const char *name, const float *rgba,
-                               uint32_t width, uint32_t height, int srgb, uint32_t *out_index)
+/* Adds an image from floats or bytes (exactly one of the two given). */
+static rel_result add_image(rel_scene_t scene, const char *name, const float *rgba,
+                            const uint8_t *rgba8, uint32_t width, uint32_t height, int srgb,
+                            uint32_t *out_index)
 {
     if (!scene)
         return REL_ERROR_INVALID_ARGUMENT;
     rel_context_t ctx = scene->ctx;
     const char *n = name ? name : "(unnamed)";
-    if (!rgba || width == 0 || height == 0 || width > 65536 || height > 65536)
+    if ((!rgba && !rgba8) || width == 0 || height == 0 || width > 65536 || height > 65536)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "image '%s': pixels and a size in 1..65536 are required", n);
     size_t count = (size_t)width * height * 4, bad;
-    if (!floats_finite(rgba, count, &bad))
+    if (rgba && !floats_finite(rgba, count, &bad))
         return rel_report(ctx, REL_ERROR_NOT_FINITE, "image '%s': pixel %zu is not finite", n,
                           bad / 4);
     if (grow((void **)&scene->images, &scene->image_capacity, scene->image_count,
              sizeof(rel_image)))
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "image '%s': out of memory", n);
     rel_image *im = &scene->images[scene->image_count];
+    memset(im, 0, sizeof *im);
     im->name = dup_name(name);
-    im->rgba = copy_array(rgba, count, sizeof(float));
-    if (!im->name || !im->rgba) {
+    if (rgba)
+        im->rgba = copy_array(rgba, count, sizeof(float));
+    else
+        im->rgba8 = copy_array(rgba8, count, 1);
+    if (!im->name || (!im->rgba && !im->rgba8)) {
         free(im->name);
         free(im->rgba);
-        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "image '%s': out of memory", n);
+        free(im->rgba8);
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY,
+                          "image '%s' (%ux%u): out of memory", n, width, height);
     }
     im->width = width;
     im->height = height;
@@ -802,4 +845,24 @@ rel_result rel_scene_add_image(rel_scene_t scene, const char *name, const float 
         *out_index = scene->image_count;
     scene->image_count++;
     return REL_OK;
+}
+
+rel_result rel_scene_add_image(rel_scene_t scene, const char *name, const float *rgba,
+                               uint32_t width, uint32_t height, int srgb, uint32_t *out_index)
+{
+    if (scene && !rgba)
+        return rel_report(scene->ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "image '%s': pixels and a size in 1..65536 are required",
+                          name ? name : "(unnamed)");
+    return add_image(scene, name, rgba, NULL, width, height, srgb, out_index);
+}
+
+rel_result rel_scene_add_image8(rel_scene_t scene, const char *name, const uint8_t *rgba,
+                                uint32_t width, uint32_t height, int srgb, uint32_t *out_index)
+{
+    if (scene && !rgba)
+        return rel_report(scene->ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "image '%s': pixels and a size in 1..65536 are required",
+                          name ? name : "(unnamed)");
+    return add_image(scene, name, NULL, rgba, width, height, srgb, out_index);
 }
