@@ -535,20 +535,28 @@ static PyObject *scene_add_image(scene_object *self, PyObject *args, PyObject *k
     if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOII|p:add_image", kwlist, &name, &rgba,
                                      &width, &height, &srgb))
         return NULL;
+    /* float32 pixels, or uint8 ones (an 8-bit image, kept as bytes by the engine). */
     Py_buffer view;
-    if (get_buffer(rgba, &view, "f", 4, 0, "rgba") != 0)
-        return NULL;
+    int bytes = PyObject_CheckBuffer(rgba) && get_buffer(rgba, &view, "B", 1, 0, "rgba") == 0;
+    if (!bytes) {
+        PyErr_Clear();
+        if (get_buffer(rgba, &view, "f", 4, 0, "rgba") != 0)
+            return NULL;
+    }
     PyObject *result = NULL;
-    if ((size_t)view.len != (size_t)width * height * 16) {
-        PyErr_Format(PyExc_ValueError, "image '%s': rgba must hold %u x %u x 4 floats", name,
-                     width, height);
+    size_t expect = (size_t)width * height * 4 * (bytes ? 1 : 4);
+    if ((size_t)view.len != expect) {
+        PyErr_Format(PyExc_ValueError, "image '%s': rgba must hold %u x %u x 4 %s", name,
+                     width, height, bytes ? "bytes" : "floats");
     } else if (self->busy) {
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
     } else {
         uint32_t index;
         self->message[0] = '\0';
-        rel_result r = rel_scene_add_image(self->scene, name, view.buf, width, height, srgb,
-                                           &index);
+        rel_result r = bytes ? rel_scene_add_image8(self->scene, name, view.buf, width, height,
+                                                    srgb, &index)
+                             : rel_scene_add_image(self->scene, name, view.buf, width, height,
+                                                   srgb, &index);
         result = r == REL_OK ? PyLong_FromUnsignedLong(index) : raise_engine(self, r);
     }
     PyBuffer_Release(&view);
@@ -669,7 +677,10 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
         dict_int(dict, "doppler", &doppler) ||
         dict_double(dict, "doppler_strength", &d->doppler_strength) ||
         dict_int(dict, "searchlight", &d->searchlight) ||
-        dict_uint(dict, "wavelengths", &d->wavelengths))
+        dict_uint(dict, "wavelengths", &d->wavelengths) ||
+        dict_uint(dict, "region_x", &d->region_x) || dict_uint(dict, "region_y", &d->region_y) ||
+        dict_uint(dict, "region_width", &d->region_width) ||
+        dict_uint(dict, "region_height", &d->region_height))
         return -1;
     d->integrator = (rel_integrator)integrator;
     d->doppler = (rel_doppler_mode)doppler;
@@ -736,23 +747,17 @@ static int on_progress(void *user, double fraction)
         PyErr_Fetch(&ps->exc_type, &ps->exc_value, &ps->exc_tb);
         cancel = 1;
     } else {
-        cancel = PyObject_IsTrue(r) == 1;
+        /* A result whose truth value raises cancels too, and its exception goes to the caller. */
+        int truth = PyObject_IsTrue(r);
         Py_DECREF(r);
+        if (truth < 0) {
+            ps->failed = 1;
+            PyErr_Fetch(&ps->exc_type, &ps->exc_value, &ps->exc_tb);
+        }
+        cancel = truth != 0;
     }
     PyGILState_Release(g);
     return cancel;
-}
-
-/* Blender's pixel rows run bottom to top; the engine's top to bottom. */
-static void flip_rows(float *data, uint32_t width, uint32_t height, uint32_t channels, float *tmp)
-{
-    size_t row = (size_t)width * channels;
-    for (uint32_t y = 0; y < height / 2; y++) {
-        float *a = data + (size_t)y * row, *b = data + (size_t)(height - 1 - y) * row;
-        memcpy(tmp, a, row * sizeof(float));
-        memcpy(a, b, row * sizeof(float));
-        memcpy(b, tmp, row * sizeof(float));
-    }
 }
 
 static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwargs)
@@ -777,15 +782,16 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
     static const char *const names[4] = {"depth", "normal", "doppler", "emission_time"};
     static const uint32_t channels[4] = {1, 3, 1, 1};
     held_views held = {.count = 0};
-    float *tmp = NULL;
     PyObject *result = NULL;
-    size_t pixels = (size_t)rd.width * rd.height;
+    /* The film holds the region's pixels (the whole frame without one). */
+    size_t pixels = rd.region_width ? (size_t)rd.region_width * rd.region_height
+                                    : (size_t)rd.width * rd.height;
     Py_buffer *rv = hold(&held, rgba, "f", 1, "rgba");
     if (!rv)
         goto out;
     if ((size_t)rv->len != pixels * 4 * 4) {
-        PyErr_Format(PyExc_ValueError, "rgba must hold %zu floats for %ux%u pixels, got %zd",
-                     pixels * 4, rd.width, rd.height, rv->len / 4);
+        PyErr_Format(PyExc_ValueError, "rgba must hold %zu floats for %zu pixels, got %zd",
+                     pixels * 4, pixels, rv->len / 4);
         goto out;
     }
     rel_film film = {rv->buf, NULL, NULL, NULL, NULL};
@@ -803,16 +809,13 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
         }
         *slots[i] = v->buf;
     }
-    tmp = malloc((size_t)rd.width * 4 * sizeof(float));
-    if (!tmp) {
-        PyErr_NoMemory();
-        goto out;
-    }
+    /* Blender's pixel rows run bottom to top: the engine writes them so, and nothing is left
+     * to do after the render (a cancel returns at once, whatever the film's size). */
+    rd.rows_bottom_up = 1;
     progress_state ps = {progress == Py_None ? NULL : progress, 0, NULL, NULL, NULL};
     rd.progress = on_progress;
     rd.progress_user = &ps;
     rel_render_stats st;
-    memset(&st, 0, sizeof st);
     memset(&st, 0, sizeof st);
     rel_result r;
     self->message[0] = '\0';
@@ -820,12 +823,6 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
         goto out;
     Py_BEGIN_ALLOW_THREADS
     r = rel_render(self->scene, &cam, &rd, &film, &st);
-    if (r == REL_OK || r == REL_ERROR_CANCELLED) {
-        flip_rows(film.rgba, rd.width, rd.height, 4, tmp);
-        for (int i = 0; i < 4; i++)
-            if (*slots[i])
-                flip_rows(*slots[i], rd.width, rd.height, channels[i], tmp);
-    }
     Py_END_ALLOW_THREADS
     self->busy = 0;
     if (ps.failed) {
@@ -843,7 +840,6 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
                            "cancelled", r == REL_ERROR_CANCELLED ? Py_True : Py_False,
                            "effects", st.effects, "effects_summary", st.effects_summary);
 out:
-    free(tmp);
     release_views(&held);
     return result;
 }

@@ -1,6 +1,4 @@
 """The render engine: scene export in update(), rendering with the GIL released in render()."""
-import math
-
 import bpy
 import numpy as np
 
@@ -51,8 +49,28 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         export = self._export
         settings = scene.relativistic
         r = scene.render
-        scale = r.resolution_percentage / 100.0
-        width, height = int(r.resolution_x * scale), int(r.resolution_y * scale)
+        # Blender's own frame size (integer arithmetic on the percentage, as Blender does it).
+        width, height = self.resolution_x, self.resolution_y
+        if width <= 0 or height <= 0:
+            width = r.resolution_x * r.resolution_percentage // 100
+            height = r.resolution_y * r.resolution_percentage // 100
+        # A render region (Render Region, with or without Crop): only its pixels are rendered
+        # and handed over; Blender places them (at the region's corner of the frame, or as the
+        # whole image when cropping). Its edges in pixels as Blender computes them: the border
+        # fractions times the size, truncated, in single precision.
+        region = {}
+        rw, rh = width, height
+        if r.use_border:
+            f32 = np.float32
+            x0, x1 = (int(f32(b) * f32(width)) for b in (r.border_min_x, r.border_max_x))
+            y0, y1 = (int(f32(b) * f32(height)) for b in (r.border_min_y, r.border_max_y))
+            rw, rh = x1 - x0, y1 - y0
+            if rw <= 0 or rh <= 0:
+                self.report({'WARNING'}, f"Scene '{scene.name}': the render region is empty")
+                return
+            # (rows counted from the top for the engine, from the bottom in Blender)
+            region = {"region_x": x0, "region_y": height - y1, "region_width": rw,
+                      "region_height": rh}
         camera = dict(export.camera)
         camera["observation_time"] = observation_time(scene) * export.light_speed
         view_layer = depsgraph.view_layer
@@ -73,8 +91,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             "doppler_strength": settings.doppler_strength,
             "searchlight": int(settings.searchlight),
             "wavelengths": settings.wavelengths,
+            **region,
         }
-        n = width * height
+        n = rw * rh
         rgba = np.empty(n * 4, np.float32)
         depth = np.empty(n, np.float32) if view_layer.use_pass_z else None
         normal = np.empty(n * 3, np.float32) if view_layer.use_pass_normal else None
@@ -104,7 +123,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         # What the scene called for of what was asked, and why (the engine's analysis).
         print(f"Relativistic: simulated: {stats['effects_summary']}")
         emission /= export.light_speed  # engine time units to seconds
-        result = self.begin_result(0, 0, width, height)
+        result = self.begin_result(0, 0, rw, rh)
         layer = result.layers[0]
         # One foreach_set per pass; rect is a sequence of pixels, each of the pass's channels.
         layer.passes["Combined"].rect.foreach_set(rgba.reshape(n, 4))

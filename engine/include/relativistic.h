@@ -167,6 +167,12 @@ REL_API rel_result rel_scene_add_image(rel_scene_t scene, const char *name, cons
                                        uint32_t width, uint32_t height, int srgb,
                                        uint32_t *out_index);
 
+/* Adds an 8-bit image (copied, kept as bytes: a quarter of the float form's memory): width *
+ * height RGBA bytes, each value / 255, rows from the bottom, sRGB-encoded when srgb is 1. */
+REL_API rel_result rel_scene_add_image8(rel_scene_t scene, const char *name, const uint8_t *rgba,
+                                        uint32_t width, uint32_t height, int srgb,
+                                        uint32_t *out_index);
+
 /* The closures add: a surface reflects base_color diffusely plus mirror specularly plus glass as a
  * dielectric, so each channel's sum should stay at most 1. */
 
@@ -428,13 +434,21 @@ typedef struct rel_render_desc {
     rel_progress_fn progress;     /* optional */
     void *progress_user;
     const volatile int *cancel;   /* optional: polled with the progress; non-zero cancels */
+    int rows_bottom_up;           /* 1: the film's row 0 is the image's bottom (Blender's
+                                     order); 0: its top (since 0.2) */
+    uint32_t region_x, region_y;  /* a render region (Blender's Render Region): the film holds
+                                     frame pixels [region_x, region_x + region_width) x
+                                     [region_y, region_y + region_height), counted from the
+                                     frame's top-left; each pixel as the whole frame renders it */
+    uint32_t region_width, region_height; /* 0 (both): the whole width x height frame */
 } rel_render_desc;
 
 /* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on, Doppler
  * off, searchlight off, strength 1, 4 hero wavelengths, spacetime culling on. */
 REL_API void rel_render_desc_default(rel_render_desc *desc);
 
-/* Caller-owned output buffers, width*height pixels each, row 0 at the top. rgba is required; every
+/* Caller-owned output buffers, width*height pixels each (the region's size with a render
+ * region), row 0 at the top (at the bottom with rel_render_desc.rows_bottom_up). rgba is required; every
  * pass is optional (NULL = not computed). Like Cycles' depth pass, each pass holds the value of
  * the pixel's first sample (no averaging across edges). */
 typedef struct rel_film {

@@ -118,5 +118,43 @@ def test_degenerate_meshes():
     assert not os.path.isdir(os.path.join(d, "out")) or not os.listdir(os.path.join(d, "out"))
 
 
+def rss_mib():
+    """This process's resident memory, MiB."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def test_repeated_renders_do_not_leak():
+    """Forty renders in one Blender process, with objects and a textured material added and
+    removed between them: resident memory after 40 renders stays within a few MiB of what it is
+    after 5 (each render exports the scene and frees it). A leak of the engine's copy of the
+    512 x 512 texture alone (1 MiB a render as bytes) would show as about 35 MiB."""
+    scene = clear_scene(48, 36)
+    scene.relativistic.integrator, scene.relativistic.samples = 'PATH', 2
+    img = bpy.data.images.new("Grid", 512, 512)
+    img.generated_type = 'COLOR_GRID'
+    mat = harness.material("Textured", (0.5, 0.5, 0.5))
+    tex = mat.node_tree.nodes.new("ShaderNodeTexImage")
+    tex.image = img
+    bsdf = next(n for n in mat.node_tree.nodes if n.type in ('BSDF_DIFFUSE', 'BSDF_PRINCIPLED'))
+    mat.node_tree.links.new(tex.outputs["Color"], bsdf.inputs[0])
+    add_camera(location=(0.0, -8.0, 0.0), rotation=(math.pi / 2, 0.0, 0.0), lens=30.0)
+    d = tmpdir()
+    sizes = {}
+    for i in range(40):
+        ball = add_uv_sphere(f"Ball {i}", 1.0, (0.3 * (i % 5), 0.0, 0.0), segments=24)
+        ball.data.materials[0] = mat
+        ball["velocity"] = (0.5, 0.0, 0.0)
+        img_out = render_to(os.path.join(d, "frame.exr"))
+        assert np.isfinite(img_out).all()
+        bpy.data.objects.remove(ball)
+        if i + 1 in (5, 40):
+            sizes[i + 1] = rss_mib()
+    growth = sizes[40] - sizes[5]
+    print(f"leaks: RSS after 5 renders {sizes[5]:.1f} MiB, after 40 {sizes[40]:.1f} MiB "
+          f"(growth {growth:.1f} MiB)")
+    assert growth < 8.0, sizes
+
+
 if __name__ == "__main__":
     harness.run(globals())

@@ -442,3 +442,68 @@ REL_TEST(render, background_doppler_moving_camera)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* A render region (Blender's Render Region) renders each of its pixels exactly as the whole
+ * frame does (the sampler depends on the frame pixel only), in either row order; a region
+ * outside the frame is refused. */
+REL_TEST(render, region_pixels_equal_the_frame)
+{
+    enum { W = 40, H = 30, RX = 7, RY = 5, RW = 19, RH = 13 };
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(NULL, NULL, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    uint32_t ma, mb;
+    rel_material_desc a = {.name = "light", .base_color = {0.9f, 0.9f, 0.9f}};
+    rel_material_desc b = {.name = "lamp", .emission = {3.0f, 2.0f, 1.0f}};
+    rel_scene_add_material(scene, &a, &ma);
+    rel_scene_add_material(scene, &b, &mb);
+    rel_mesh_desc m;
+    const double centre[3] = {0.3, -0.2, -5.0};
+    scene_kit_checkered_cube(&m, centre, 1.0, 6, ma, mb);
+    m.velocity[0] = 0.6;
+    CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_OK);
+    scene_kit_mesh_free(&m);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.4);
+    cam.observation_time = 2.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, W, H);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = 8;
+    rd.filter_width = 1.5;
+    test_film full, part;
+    CHECK(test_film_alloc(&full, W, H) == 0 && test_film_alloc(&part, RW, RH) == 0);
+    CHECK(rel_render(scene, &cam, &rd, &full.film, NULL) == REL_OK);
+    rd.region_x = RX;
+    rd.region_y = RY;
+    rd.region_width = RW;
+    rd.region_height = RH;
+    for (int bottom_up = 0; bottom_up <= 1; bottom_up++) {
+        rd.rows_bottom_up = bottom_up;
+        CHECK(rel_render(scene, &cam, &rd, &part.film, NULL) == REL_OK);
+        size_t differ = 0;
+        for (uint32_t y = 0; y < RH; y++)
+            for (uint32_t x = 0; x < RW; x++) {
+                size_t i = (size_t)(RY + y) * W + RX + x;
+                size_t j = (size_t)(bottom_up ? RH - 1 - y : y) * RW + x;
+                differ += memcmp(&full.film.rgba[4 * i], &part.film.rgba[4 * j],
+                                 4 * sizeof(float)) != 0;
+                differ += full.film.depth[i] != part.film.depth[j];
+                differ += full.film.doppler[i] != part.film.doppler[j];
+            }
+        CHECK(differ == 0);
+    }
+    double mean[3];
+    test_film_mean(&part, mean);
+    CHECK(mean[0] > 0.01); /* the region sees the cube */
+    rd.region_x = W - RW + 1;
+    CHECK(rel_render(scene, &cam, &rd, &part.film, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    rd.region_x = RX;
+    rd.region_height = 0;
+    CHECK(rel_render(scene, &cam, &rd, &part.film, NULL) == REL_ERROR_INVALID_ARGUMENT);
+    test_film_free(&full);
+    test_film_free(&part);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

@@ -18,6 +18,13 @@ from .meshes import (GEOMETRY_TYPES, CageData, MeshData, _suspended,  # noqa: F4
                      restore_subdivision, subdivision_modifier, suspend_subdivision)  # noqa: F401
 from .motion import matrix_rows, observation_time, read_velocity  # noqa: F401
 from .world import world_background
+
+
+def collapsed(matrix):
+    """Whether a world matrix squashes its object to nothing (an object scaled to zero, a common
+    way to hide one): its linear part has no inverse."""
+    det = float(np.linalg.det(np.array(matrix)[:3, :3]))
+    return not (abs(det) > 0.0) or not np.isfinite(1.0 / det)
 from ..properties import VELOCITY_KEY
 
 
@@ -49,7 +56,9 @@ class Export:
                                                                   self.warnings)
         self.seconds = time.perf_counter() - t_start
 
-    def _material_index(self, mat):
+    def _material_index(self, mat, user):
+        """The engine index of a material, added on first use (by object `user`, which
+        messages about it name)."""
         key = mat.name_full if mat is not None else None
         index = self._materials.get(key)
         if index is None:
@@ -57,24 +66,26 @@ class Export:
             if warning:
                 self.warnings.append(warning)
             name = mat.name if mat is not None else "(no material)"
-            index = self._add_surface(name, surf)
+            index = self._add_surface(name, surf, f"material '{name}' of object '{user}'")
             self._materials[key] = index
         return index
 
-    def _add_surface(self, name, surf):
+    def _add_surface(self, name, surf, where=None):
         """Adds a material made of a surface's closures and emission."""
         closures = []
         for c in surf["closures"]:
             c = dict(c)
             node = c.pop("image_node")
-            c["image"] = self._image_index(node) if node is not None else 0
+            c["image"] = self._image_index(node, where) if node is not None else 0
             closures.append(c)
         emits = any(surf["emission"])
         return self.bridge.add_material(name, closures, surf["emission"],
                                         surf["kelvin"] if emits else 0.0)
 
-    def _image_index(self, node):
-        """Ships an Image Texture's image once, as linear RGBA floats."""
+    def _image_index(self, node, where=None):
+        """Ships an Image Texture's image once, as linear RGBA floats. An image whose pixels
+        cannot be had (a missing file) is magenta, as in Cycles, with a warning naming the
+        image, its file and where it is used."""
         img = node.image
         key = img.name_full
         if key in self._images:
@@ -83,14 +94,37 @@ class Export:
             self.warnings.append(f"Image '{img.name}': rendered with linear interpolation and "
                                  "repeat extension")
         w, h = img.size
+        if not (w > 0 and h > 0) or not img.has_data and not self._loads(img):
+            path = img.filepath_from_user() if img.source == 'FILE' else img.source.lower()
+            self.warnings.append(f"Image '{img.name}' ({path or 'no file'}), used by "
+                                 f"{where or 'the World'}, has no pixels (missing file?); "
+                                 "rendered magenta")
+            index = self.bridge.add_image(img.name, np.array([1, 0, 1, 1], np.float32), 1, 1,
+                                          False)
+            self._images[key] = index
+            return index
         px = np.empty(w * h * 4, np.float32)
         img.pixels.foreach_get(px)
         # Byte sRGB images keep their encoded values; like Cycles, the engine decodes them to
-        # scene-linear after filtering.
+        # scene-linear after filtering. Byte images travel and stay as bytes (Blender's floats
+        # are byte / 255, which rounding recovers exactly): a quarter of the memory.
         srgb = img.colorspace_settings.name == 'sRGB' and not img.is_float
+        if not img.is_float:
+            px *= 255.0
+            np.rint(px, out=px)
+            px = px.astype(np.uint8)
         index = self.bridge.add_image(img.name, px, w, h, srgb)
+        del px
         self._images[key] = index
         return index
+
+    @staticmethod
+    def _loads(img):
+        """Whether an image's pixels can be read (Blender loads them on first access)."""
+        try:
+            return len(img.pixels) > 0
+        except RuntimeError:
+            return False
 
     def _export_objects(self, depsgraph):
         for inst in depsgraph.object_instances:
@@ -110,6 +144,10 @@ class Export:
             velocity = read_velocity(mover)
             name = original.name if not inst.is_instance else \
                 f"{original.name} (instanced by {inst.parent.original.name})"
+            if collapsed(inst.matrix_world):
+                self.warnings.append(f"Object '{name}' is scaled to zero: it covers no pixel "
+                                     "and is left out")
+                continue
             mod = subdivision_modifier(original, self._render)
             if mod is not None:
                 self._export_cage(original, mod, name, inst.matrix_world, velocity)
@@ -117,8 +155,8 @@ class Export:
             data = self._mesh_data(obj)
             if data is None or data.triangles == 0:
                 continue
-            slots = [self._material_index(s.material) for s in obj.material_slots] or \
-                [self._material_index(None)]
+            slots = [self._material_index(s.material, name) for s in obj.material_slots] or \
+                [self._material_index(None, name)]
             lut = np.asarray(slots, np.int32)
             material_indices = lut[np.clip(data.material_indices, 0, len(slots) - 1)]
             try:
@@ -136,6 +174,10 @@ class Export:
     def _export_light(self, inst):
         original = inst.object.original
         light = inst.object.data
+        if light.type != 'SUN' and collapsed(inst.matrix_world):
+            self.warnings.append(f"Light '{original.name}' is scaled to zero: it gives no light "
+                                 "and is left out")
+            return
         if light.type == 'SUN':
             # A sun shines along its local -Z: the light is towards +Z.
             m = np.array(inst.matrix_world)
@@ -168,8 +210,8 @@ class Export:
         if cage is None:
             cage = CageData(original.data, mod, self._render)
             self._mesh_cache[key] = cage
-        slots = [self._material_index(s.material) for s in original.material_slots] or \
-            [self._material_index(None)]
+        slots = [self._material_index(s.material, name) for s in original.material_slots] or \
+            [self._material_index(None, name)]
         lut = np.asarray(slots, np.int32)
         materials = lut[np.clip(cage.face_materials, 0, len(slots) - 1)]
         try:

@@ -32,6 +32,7 @@ typedef struct render_job {
     const rel_render_desc *desc;
     const rel_film *film;
     rel_filter_table filter;
+    uint32_t x0, y0, w, h;       /* the region rendered, in frame pixels */
     uint32_t tiles_x, tile_count;
     atomic_uint next_tile;
     atomic_ullong pixels_done;
@@ -77,7 +78,9 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
             sum[c] += rgba[c];
     }
     *rays += desc->samples;
-    size_t idx = (size_t)y * desc->width + x;
+    uint32_t lx = x - job->x0, ly = y - job->y0;
+    uint32_t row = desc->rows_bottom_up ? job->h - 1 - ly : ly;
+    size_t idx = (size_t)row * job->w + lx;
     const rel_film *film = job->film;
     for (int c = 0; c < 4; c++)
         film->rgba[4 * idx + c] = (float)(sum[c] / desc->samples);
@@ -94,7 +97,6 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
 static void *worker(void *arg)
 {
     render_job *job = arg;
-    const rel_render_desc *desc = job->desc;
     uint64_t rays = 0, traversals = 0;
     for (;;) {
         if (atomic_load_explicit(&job->stop, memory_order_relaxed))
@@ -102,9 +104,10 @@ static void *worker(void *arg)
         uint32_t t = atomic_fetch_add(&job->next_tile, 1);
         if (t >= job->tile_count)
             break;
-        uint32_t x0 = (t % job->tiles_x) * TILE, y0 = (t / job->tiles_x) * TILE;
-        uint32_t x1 = x0 + TILE < desc->width ? x0 + TILE : desc->width;
-        uint32_t y1 = y0 + TILE < desc->height ? y0 + TILE : desc->height;
+        uint32_t x0 = job->x0 + (t % job->tiles_x) * TILE, y0 = job->y0 + (t / job->tiles_x) * TILE;
+        uint32_t xe = job->x0 + job->w, ye = job->y0 + job->h;
+        uint32_t x1 = x0 + TILE < xe ? x0 + TILE : xe;
+        uint32_t y1 = y0 + TILE < ye ? y0 + TILE : ye;
         for (uint32_t y = y0; y < y1; y++) {
             /* Checked per pixel: a pixel takes at most samples x groups traversals, so a
              * cancel is seen within one pixel's work. */
@@ -195,6 +198,13 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "render: hero wavelengths must be in 1..%d (got %u)", REL_MAX_CHANNELS,
                           d->wavelengths);
+    if ((d->region_width == 0) != (d->region_height == 0) ||
+        (d->region_width > 0 && ((uint64_t)d->region_x + d->region_width > d->width ||
+                                 (uint64_t)d->region_y + d->region_height > d->height)))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: region %ux%u at (%u, %u) is not inside the %ux%u frame",
+                          d->region_width, d->region_height, d->region_x, d->region_y, d->width,
+                          d->height);
     if (!film || !film->rgba)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: film.rgba must not be NULL");
     return REL_OK;
@@ -351,7 +361,9 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
         return r;
     /* From here on the effective settings: what this scene needs of what was asked. */
     rel_render_desc effective = *desc;
-    char summary[sizeof stats->effects_summary];
+    /* The analysis' words (at most about 150 characters) and the culling note (at most 95) fit
+     * the stats' 256 together: sized so, the compiler can see no truncation. */
+    char summary[sizeof stats->effects_summary - 96];
     int delay_times;
     uint32_t effects = analyse(scene, &job.ic.camera, &effective, &delay_times, summary,
                                sizeof summary);
@@ -416,8 +428,18 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     job.desc = desc;
     job.film = film;
     rel_filter_table_init(&job.filter, desc->filter, desc->filter_width);
-    job.tiles_x = (desc->width + TILE - 1) / TILE;
-    job.tile_count = job.tiles_x * ((desc->height + TILE - 1) / TILE);
+    if (desc->region_width > 0) {
+        job.x0 = desc->region_x;
+        job.y0 = desc->region_y;
+        job.w = desc->region_width;
+        job.h = desc->region_height;
+    } else {
+        job.x0 = job.y0 = 0;
+        job.w = desc->width;
+        job.h = desc->height;
+    }
+    job.tiles_x = (job.w + TILE - 1) / TILE;
+    job.tile_count = job.tiles_x * ((job.h + TILE - 1) / TILE);
     pthread_mutex_init(&job.lock, NULL);
     pthread_cond_init(&job.finished, NULL);
 
@@ -439,7 +461,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
         job.running = 1;
         worker(&job);
     } else {
-        cancelled = monitor(&job, desc, (double)desc->width * desc->height);
+        cancelled = monitor(&job, desc, (double)job.w * job.h);
         for (uint32_t i = 0; i < started; i++)
             pthread_join(threads[i], NULL);
     }

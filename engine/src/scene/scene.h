@@ -19,7 +19,8 @@ typedef struct rel_material {
 
 typedef struct rel_image {
     char *name;
-    float *rgba;               /* width * height * 4, rows from the bottom */
+    float *rgba;               /* width * height * 4, rows from the bottom; or NULL and: */
+    uint8_t *rgba8;            /* the same as bytes (an 8-bit image, value / 255) */
     uint32_t width, height;
     int srgb;                  /* values are sRGB-encoded: decode after interpolation */
 } rel_image;

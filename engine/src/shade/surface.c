@@ -55,17 +55,27 @@ int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
 
 /* Bilinear lookup with repeat, texel centres at (i + 0.5) / size, as Cycles' linear
  * interpolation. */
+/* Channel c of texel i: stored as floats, or as bytes (b / 255, in Blender's single-precision
+ * conversion), decoded here rather than copied to floats so that a byte image costs a quarter of
+ * the memory. */
+static double texel(const rel_image *im, size_t i, int c)
+{
+    if (im->rgba)
+        return im->rgba[4 * i + (size_t)c];
+    return (float)im->rgba8[4 * i + (size_t)c] * (1.0f / 255.0f);
+}
+
 void rel_image_lookup(const rel_image *im, double u, double v, float out[3])
 {
     double x = u * im->width - 0.5, y = v * im->height - 0.5;
     double fx = floor(x), fy = floor(y), tx = x - fx, ty = y - fy;
     long ix = (long)fx, iy = (long)fy, w = (long)im->width, h = (long)im->height;
     long x0 = ((ix % w) + w) % w, x1 = (x0 + 1) % w, y0 = ((iy % h) + h) % h, y1 = (y0 + 1) % h;
-    const float *p00 = &im->rgba[4 * (y0 * w + x0)], *p10 = &im->rgba[4 * (y0 * w + x1)],
-                *p01 = &im->rgba[4 * (y1 * w + x0)], *p11 = &im->rgba[4 * (y1 * w + x1)];
+    size_t i00 = (size_t)(y0 * w + x0), i10 = (size_t)(y0 * w + x1), i01 = (size_t)(y1 * w + x0),
+           i11 = (size_t)(y1 * w + x1);
     for (int c = 0; c < 3; c++) {
-        double val = (1 - ty) * ((1 - tx) * p00[c] + tx * p10[c]) +
-                     ty * ((1 - tx) * p01[c] + tx * p11[c]);
+        double val = (1 - ty) * ((1 - tx) * texel(im, i00, c) + tx * texel(im, i10, c)) +
+                     ty * ((1 - tx) * texel(im, i01, c) + tx * texel(im, i11, c));
         if (im->srgb)
             val = val <= 0.04045 ? val / 12.92 : pow((val + 0.055) / 1.055, 2.4);
         out[c] = (float)val;
