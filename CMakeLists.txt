@@ -25,6 +25,25 @@ if(REL_WERROR)
   list(APPEND REL_WARNINGS -Werror)
 endif()
 
+# Sanitizer builds (`make sanitize`, each in a build directory of its own): "address" adds
+# AddressSanitizer (with LeakSanitizer) and UndefinedBehaviorSanitizer, every UB report fatal;
+# "thread" adds ThreadSanitizer. Every target built here gets them: the engine, the tests, the
+# scenes and benchmarks (and the Blender bridge, which Blender cannot load from such a build).
+set(REL_SANITIZE "" CACHE STRING "Sanitizers: empty (none), address (ASan+UBSan) or thread (TSan)")
+set_property(CACHE REL_SANITIZE PROPERTY STRINGS "" address thread)
+if(REL_SANITIZE STREQUAL "address")
+  set(REL_SANITIZE_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
+                         -fno-sanitize-recover=undefined)
+elseif(REL_SANITIZE STREQUAL "thread")
+  set(REL_SANITIZE_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
+elseif(NOT REL_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "REL_SANITIZE must be empty, address or thread (not ${REL_SANITIZE})")
+endif()
+if(REL_SANITIZE_FLAGS)
+  add_compile_options(${REL_SANITIZE_FLAGS})
+  add_link_options(${REL_SANITIZE_FLAGS})
+endif()
+
 find_package(embree 3 REQUIRED)
 find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(PNG REQUIRED)

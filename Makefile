@@ -3,7 +3,7 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 
-.PHONY: all deps configure build demo test bench accuracy clean
+.PHONY: all deps configure build demo test sanitize bench accuracy clean
 
 all: build
 
@@ -38,6 +38,31 @@ demo: build
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
+# Sanitizers, each build in a directory of its own (never $(BUILD)): every fast C test under
+# AddressSanitizer, LeakSanitizer and UndefinedBehaviorSanitizer, then the tests that render on
+# several threads under ThreadSanitizer. A report ends the test that made it with a non-zero exit
+# status, so it fails the test and the target. Warnings are left to the ordinary build.
+SAN_BUILD ?= build-sanitize
+TSAN_BUILD ?= build-tsan
+ASAN_ENV = ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:detect_stack_use_after_return=1:strict_string_checks=1 \
+  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+# Embree and TBB are not built with TSan: tools/tsan.supp says what that makes it report.
+TSAN_ENV = TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tools/tsan.supp"
+# Explicit 1 and 2 threads, progress and cancellation across threads, and renders on every core
+# (the default) with each integrator, the culling and the spectral path.
+TSAN_TESTS ?= ^(render[.](deterministic_and_grouped|progress_and_cancel|static_relativity_on_off|penrose_terrell_sphere)|path[.](furnace_closed_form|principle_of_relativity_spectral)|culling[.]albedo_identical|doppler[.]blackbody_temperature)$$
+
+sanitize: deps
+	@sh tools/install-sanitizer-deps
+	@cmake -S . -B $(SAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DREL_WERROR=OFF \
+	  -DREL_SANITIZE=address >/dev/null
+	@cmake --build $(SAN_BUILD) -j $(JOBS)
+	cd $(SAN_BUILD) && $(ASAN_ENV) ctest -L fast --no-tests=error --output-on-failure -j $(JOBS)
+	@cmake -S . -B $(TSAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DREL_WERROR=OFF \
+	  -DREL_SANITIZE=thread >/dev/null
+	@cmake --build $(TSAN_BUILD) -j $(JOBS) --target rel_tests
+	cd $(TSAN_BUILD) && $(TSAN_ENV) ctest -R '$(TSAN_TESTS)' --no-tests=error --output-on-failure -j $(JOBS)
+
 bench: build
 	sh tools/install-deps bench
 	sh bench/run
@@ -52,4 +77,4 @@ accuracy: build
 	  "$$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), $$(nproc) cores, Debian $$(cat /etc/debian_version)"
 
 clean:
-	rm -rf $(BUILD) out
+	rm -rf $(BUILD) $(SAN_BUILD) $(TSAN_BUILD) out

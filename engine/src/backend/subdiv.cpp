@@ -115,6 +115,9 @@ void evaluate_like_blender(const Far::TopologyDescriptor &desc, const Sdc::Optio
     // Infinitely sharp creases and corners get their own patches rather than being isolated to
     // the quality level; without this, creased cages differ from Blender's by up to 1e-2.
     popt.useInfSharpPatch = true;
+    // Single-precision stencils and bases (the default, said here because the stencil table is
+    // read below with the same precision).
+    popt.SetPatchPrecision<float>();
     adaptive->RefineAdaptive(popt.GetRefineAdaptiveOptions());
     std::unique_ptr<Far::PatchTable> patches(Far::PatchTableFactory::Create(*adaptive, popt));
     if (!patches)
@@ -135,8 +138,17 @@ void evaluate_like_blender(const Far::TopologyDescriptor &desc, const Sdc::Optio
         primvar.Interpolate(l, src, dst);
         src = dst;
     }
-    if (patches->GetNumLocalPoints() > 0)
-        patches->GetLocalPointStencilTable()->UpdateValues(cvs.data(), cvs.data() + nrefined);
+    // The typed accessor: the untyped GetLocalPointStencilTable() static_casts the table, a
+    // StencilTableReal<float>, down to StencilTable, which it is not (UBSan's bad downcast).
+    if (patches->GetNumLocalPoints() > 0) {
+        const Far::StencilTableReal<float> *local =
+            patches->LocalPointStencilPrecisionMatchesType<float>()
+                ? patches->GetLocalPointStencilTable<float>()
+                : nullptr;
+        if (!local)
+            throw std::runtime_error("OpenSubdiv built no single-precision end-cap stencils");
+        local->UpdateValues(cvs.data(), cvs.data() + nrefined);
+    }
 
     // Each refined vertex takes its parameters from the first uniform patch that has it as a
     // corner, which makes the result independent of the thread count.
