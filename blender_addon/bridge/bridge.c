@@ -75,33 +75,92 @@ static void scene_dealloc(scene_object *self)
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
+/* A number as a double; a TypeError or ValueError of the conversion becomes a TypeError naming
+ * the argument (other exceptions, such as one an object's __float__ raises, pass unchanged). */
+static int to_double(PyObject *item, double *out, const char *what, Py_ssize_t index)
+{
+    double v = PyFloat_AsDouble(item);
+    if (v == -1.0 && PyErr_Occurred()) {
+        if (PyErr_ExceptionMatches(PyExc_TypeError) || PyErr_ExceptionMatches(PyExc_ValueError)) {
+            PyErr_Clear();
+            if (index < 0)
+                PyErr_Format(PyExc_TypeError, "%s must be a number, not %s", what,
+                             Py_TYPE(item)->tp_name);
+            else
+                PyErr_Format(PyExc_TypeError, "%s: item %zd must be a number, not %s", what,
+                             index, Py_TYPE(item)->tp_name);
+        }
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* An integer argument in the range of int (an enumeration the engine checks, naming the
+ * object), numpy integers included. */
+static int to_int32(PyObject *obj, int *out, const char *what)
+{
+    PyObject *index = PyNumber_Index(obj);
+    if (!index) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "%s must be an integer, not %s", what,
+                     Py_TYPE(obj)->tp_name);
+        return -1;
+    }
+    int overflow = 0;
+    long long v = PyLong_AsLongLongAndOverflow(index, &overflow);
+    Py_DECREF(index);
+    if (overflow || v < INT32_MIN || v > INT32_MAX) {
+        if (!PyErr_Occurred())
+            PyErr_Format(PyExc_OverflowError, "%s must be in -2147483648..2147483647", what);
+        return -1;
+    }
+    *out = (int)v;
+    return 0;
+}
+
+/* A tuple holding a sequence's items: they stay alive and in place whatever converting them
+ * does (an item's __float__ may empty the list it came from). */
+static PyObject *sequence_copy(PyObject *obj, const char *what)
+{
+    if (!PySequence_Check(obj) || PyUnicode_Check(obj) || PyBytes_Check(obj)) {
+        PyErr_Format(PyExc_TypeError, "%s must be a sequence of numbers, not %s", what,
+                     Py_TYPE(obj)->tp_name);
+        return NULL;
+    }
+    PyObject *t = PySequence_Tuple(obj);
+    if (!t && PyErr_ExceptionMatches(PyExc_TypeError)) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "%s must be a sequence of numbers, not %s", what,
+                     Py_TYPE(obj)->tp_name);
+    }
+    return t;
+}
+
 /* Reads exactly n floats from a sequence (a tuple, a list, a mathutils vector or matrix rows). */
 static int read_doubles(PyObject *obj, double *out, Py_ssize_t n, const char *what)
 {
-    PyObject *seq = PySequence_Fast(obj, what);
+    PyObject *seq = sequence_copy(obj, what);
     if (!seq)
         return -1;
-    Py_ssize_t len = PySequence_Fast_GET_SIZE(seq);
+    Py_ssize_t len = PyTuple_GET_SIZE(seq);
     Py_ssize_t k = 0;
     int ok = 1;
     /* Accept a flat sequence of n numbers, or rows (a 4x4 matrix as 4 rows of 4). */
     if (len == n) {
-        for (Py_ssize_t i = 0; i < n && ok; i++) {
-            out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
-            ok = !(out[i] == -1.0 && PyErr_Occurred());
-        }
+        for (Py_ssize_t i = 0; i < n && ok; i++)
+            ok = to_double(PyTuple_GET_ITEM(seq, i), &out[i], what, i) == 0;
         k = n;
     } else if (n == 16 && len == 4) {
         for (Py_ssize_t i = 0; i < 4 && ok; i++) {
-            PyObject *row = PySequence_Fast(PySequence_Fast_GET_ITEM(seq, i), what);
-            if (!row || PySequence_Fast_GET_SIZE(row) != 4) {
+            PyObject *row = sequence_copy(PyTuple_GET_ITEM(seq, i), what);
+            if (!row || PyTuple_GET_SIZE(row) != 4) {
                 Py_XDECREF(row);
                 ok = 0;
                 break;
             }
             for (Py_ssize_t j = 0; j < 4 && ok; j++) {
-                out[k] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(row, j));
-                ok = !(out[k] == -1.0 && PyErr_Occurred());
+                ok = to_double(PyTuple_GET_ITEM(row, j), &out[k], what, 4 * i + j) == 0;
                 k++;
             }
             Py_DECREF(row);
@@ -110,11 +169,35 @@ static int read_doubles(PyObject *obj, double *out, Py_ssize_t n, const char *wh
     Py_DECREF(seq);
     if (!ok || k != n) {
         if (!PyErr_Occurred())
-            PyErr_Format(PyExc_ValueError, "%s must have %zd numbers", what, n);
+            PyErr_Format(PyExc_ValueError, "%s must have %zd numbers (or 4 rows of 4), got %zd",
+                         what, n, len);
         return -1;
     }
     return 0;
 }
+
+/* An integer argument in [0, 2^32), numpy integers included (no silent wrap-around). */
+static int to_uint32(PyObject *obj, uint32_t *out, const char *what)
+{
+    PyObject *index = PyNumber_Index(obj);
+    if (!index) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "%s must be an integer, not %s", what,
+                     Py_TYPE(obj)->tp_name);
+        return -1;
+    }
+    int overflow = 0;
+    long long v = PyLong_AsLongLongAndOverflow(index, &overflow);
+    Py_DECREF(index);
+    if (overflow || v < 0 || v > (long long)UINT32_MAX) {
+        if (!PyErr_Occurred())
+            PyErr_Format(PyExc_OverflowError, "%s must be in 0..4294967295", what);
+        return -1;
+    }
+    *out = (uint32_t)v;
+    return 0;
+}
+
 
 /* Gets a C-contiguous buffer of `count` items of `itemsize` bytes whose format is one of
  * `formats` (struct-module codes). `obj` may be None when optional. */
@@ -122,8 +205,22 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
                       int writable, const char *what)
 {
     int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, view, flags) != 0)
+    if (PyObject_GetBuffer(obj, view, flags) != 0) {
+        /* Say which argument, and what it must be, over the buffer protocol's own words. */
+        PyObject *type, *value, *tb;
+        PyErr_Fetch(&type, &value, &tb);
+        PyObject *text = value ? PyObject_Str(value) : NULL;
+        const char *why = text ? PyUnicode_AsUTF8(text) : NULL;
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "%s must be a C-contiguous%s buffer (a numpy array), "
+                     "not %s: %s", what, writable ? ", writable" : "", Py_TYPE(obj)->tp_name,
+                     why ? why : "no buffer");
+        Py_XDECREF(text);
+        Py_XDECREF(type);
+        Py_XDECREF(value);
+        Py_XDECREF(tb);
         return -1;
+    }
     const char *f = view->format ? view->format : "B";
     if (*f == '<' || *f == '=' || *f == '@')
         f++;
@@ -141,28 +238,27 @@ static int get_buffer(PyObject *obj, Py_buffer *view, const char *formats, Py_ss
 /* A float field of a closure dict. */
 static int closure_float(PyObject *value, float *out, const char *key, Py_ssize_t i)
 {
-    double v = PyFloat_AsDouble(value);
-    if (v == -1.0 && PyErr_Occurred()) {
-        PyErr_Format(PyExc_TypeError, "closure %zd: '%s' must be a number", i, key);
+    char what[64];
+    snprintf(what, sizeof what, "closure %zd: '%s'", i, key);
+    double v = 0.0;
+    if (to_double(value, &v, what, -1) != 0)
         return -1;
-    }
     *out = (float)v;
     return 0;
 }
 
-/* An enumeration or index field of a closure dict, in [0, UINT32_MAX]. */
+/* An enumeration or index field of a closure dict, in [0, UINT32_MAX]: out of that range it is
+ * no known value (a ValueError, as an unknown one in range is). */
 static int closure_uint(PyObject *value, uint32_t *out, const char *key, Py_ssize_t i)
 {
-    unsigned long long v = PyLong_Check(value) ? PyLong_AsUnsignedLongLong(value) : 0;
-    if (!PyLong_Check(value) || (v == (unsigned long long)-1 && PyErr_Occurred()) ||
-        v > UINT32_MAX) {
+    char what[64];
+    snprintf(what, sizeof what, "closure %zd: '%s'", i, key);
+    int r = to_uint32(value, out, what);
+    if (r != 0 && PyErr_ExceptionMatches(PyExc_OverflowError)) {
         PyErr_Clear();
-        PyErr_Format(PyExc_ValueError, "closure %zd: '%s' must be an integer in [0, 2^32)", i,
-                     key);
-        return -1;
+        PyErr_Format(PyExc_ValueError, "%s must be in 0..4294967295", what);
     }
-    *out = (uint32_t)v;
-    return 0;
+    return r;
 }
 
 /* Reads one closure: a dict whose keys are the fields of rel_closure_desc (any may be left
@@ -175,14 +271,21 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
                      Py_TYPE(item)->tp_name);
         return -1;
     }
-    PyObject *key, *value;
-    Py_ssize_t pos = 0;
-    while (PyDict_Next(item, &pos, &key, &value)) {
+    /* Its items as a list of pairs that hold their keys and values, so that converting a value
+     * cannot free a key or value still in use (a value's __float__ may clear the dict). */
+    PyObject *items = PyDict_Items(item);
+    if (!items)
+        return -1;
+    int failed = 0;
+    for (Py_ssize_t it = 0; it < PyList_GET_SIZE(items) && !failed; it++) {
+        PyObject *pair = PyList_GET_ITEM(items, it);
+        PyObject *key = PyTuple_GET_ITEM(pair, 0), *value = PyTuple_GET_ITEM(pair, 1);
         const char *k = PyUnicode_Check(key) ? PyUnicode_AsUTF8(key) : NULL;
         if (!k) {
             PyErr_Clear();
             PyErr_Format(PyExc_TypeError, "closure %zd: keys must be strings", i);
-            return -1;
+            failed = 1;
+            break;
         }
         uint32_t u = 0;
         double rgb[3];
@@ -222,10 +325,10 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
             PyErr_Format(PyExc_KeyError, "closure %zd: unknown key '%s'", i, k);
             r = -1;
         }
-        if (r)
-            return -1;
+        failed = r != 0;
     }
-    return 0;
+    Py_DECREF(items);
+    return failed ? -1 : 0;
 }
 
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
@@ -240,10 +343,17 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     double e[3] = {0, 0, 0};
     if (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0)
         return NULL;
-    PyObject *seq = PySequence_Fast(closures, "closures must be a sequence of dicts");
-    if (!seq)
+    /* Any iterable: its items are held in a tuple while they are read. */
+    PyObject *seq = PySequence_Tuple(closures);
+    if (!seq) {
+        if (!PyErr_Occurred() || PyErr_ExceptionMatches(PyExc_TypeError)) {
+            PyErr_Clear();
+            PyErr_Format(PyExc_TypeError, "material '%s': closures must be a sequence of dicts, "
+                         "not %s", name, Py_TYPE(closures)->tp_name);
+        }
         return NULL;
-    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
+    }
+    Py_ssize_t n = PyTuple_GET_SIZE(seq);
     if (n > REL_MAX_MATERIAL_CLOSURES) {
         Py_DECREF(seq);
         return PyErr_Format(PyExc_ValueError, "material '%s': %zd closures; at most %d", name, n,
@@ -251,7 +361,7 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     }
     rel_closure_desc list[REL_MAX_MATERIAL_CLOSURES];
     for (Py_ssize_t i = 0; i < n; i++)
-        if (read_closure(PySequence_Fast_GET_ITEM(seq, i), &list[i], i) != 0) {
+        if (read_closure(PyTuple_GET_ITEM(seq, i), &list[i], i) != 0) {
             Py_DECREF(seq);
             return NULL;
         }
@@ -331,15 +441,16 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     PyObject *positions, *indices, *matrix, *velocity;
     PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None;
     double reference_time;
-    unsigned int material_index = 0;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOI:add_mesh", kwlist, &name,
+    PyObject *material_obj = NULL;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOO:add_mesh", kwlist, &name,
                                      &positions, &indices, &matrix, &velocity, &reference_time,
-                                     &normals, &uvs, &materials, &material_index))
+                                     &normals, &uvs, &materials, &material_obj))
         return NULL;
     rel_mesh_desc d;
     rel_mesh_desc_default(&d);
     d.name = name;
-    d.material_index = material_index;
+    if (material_obj && to_uint32(material_obj, &d.material_index, "material_index") != 0)
+        return NULL;
     d.reference_time = reference_time;
     if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
         read_doubles(velocity, d.velocity, 3, "velocity") != 0)
@@ -399,24 +510,28 @@ static PyObject *scene_add_subdiv_mesh(scene_object *self, PyObject *args, PyObj
     PyObject *positions, *sizes, *fverts, *matrix, *velocity;
     PyObject *opt[5] = {Py_None, Py_None, Py_None, Py_None, Py_None};
     double reference_time;
-    unsigned int level, material_index = 0, quality = 3;
-    int boundary, uv_interp, limit;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOOdIiip|OOOOOII:add_subdiv_mesh", kwlist,
+    PyObject *level_obj, *boundary_obj, *uv_obj, *material_obj = NULL, *quality_obj = NULL;
+    int limit;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOOdOOOp|OOOOOOO:add_subdiv_mesh", kwlist,
                                      &name, &positions, &sizes, &fverts, &matrix, &velocity,
-                                     &reference_time, &level, &boundary, &uv_interp, &limit,
+                                     &reference_time, &level_obj, &boundary_obj, &uv_obj, &limit,
                                      &opt[0], &opt[1], &opt[2], &opt[3], &opt[4],
-                                     &material_index, &quality))
+                                     &material_obj, &quality_obj))
         return NULL;
     rel_subdiv_desc d;
     rel_subdiv_desc_default(&d);
     d.name = name;
     d.reference_time = reference_time;
-    d.level = level;
+    int boundary, uv_interp;
+    if (to_uint32(level_obj, &d.level, "level") != 0 ||
+        to_int32(boundary_obj, &boundary, "boundary") != 0 ||
+        to_int32(uv_obj, &uv_interp, "uv_interpolation") != 0 ||
+        (material_obj && to_uint32(material_obj, &d.material_index, "material_index") != 0) ||
+        (quality_obj && to_uint32(quality_obj, &d.quality, "quality") != 0))
+        return NULL;
     d.boundary = (rel_subdiv_boundary)boundary;
     d.uv_interpolation = (rel_subdiv_uv)uv_interp;
     d.use_limit_surface = limit;
-    d.quality = quality;
-    d.material_index = material_index;
     if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
         read_doubles(velocity, d.velocity, 3, "velocity") != 0)
         return NULL;
@@ -529,11 +644,13 @@ static PyObject *scene_add_image(scene_object *self, PyObject *args, PyObject *k
 {
     static char *kwlist[] = {"name", "rgba", "width", "height", "srgb", NULL};
     const char *name;
-    PyObject *rgba;
-    unsigned int width, height;
+    PyObject *rgba, *width_obj, *height_obj;
+    uint32_t width, height;
     int srgb = 0;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOII|p:add_image", kwlist, &name, &rgba,
-                                     &width, &height, &srgb))
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOO|p:add_image", kwlist, &name, &rgba,
+                                     &width_obj, &height_obj, &srgb))
+        return NULL;
+    if (to_uint32(width_obj, &width, "width") != 0 || to_uint32(height_obj, &height, "height"))
         return NULL;
     /* float32 pixels, or uint8 ones (an 8-bit image, kept as bytes by the engine). */
     Py_buffer view;
@@ -565,8 +682,10 @@ static PyObject *scene_add_image(scene_object *self, PyObject *args, PyObject *k
 
 static PyObject *scene_mesh_vertices(scene_object *self, PyObject *args)
 {
-    unsigned int index;
-    if (!PyArg_ParseTuple(args, "I:mesh_vertices", &index))
+    PyObject *index_obj;
+    uint32_t index;
+    if (!PyArg_ParseTuple(args, "O:mesh_vertices", &index_obj) ||
+        to_uint32(index_obj, &index, "mesh index") != 0)
         return NULL;
     size_t count;
     rel_result r = rel_scene_get_mesh_vertices(self->scene, index, NULL, 0, &count);
@@ -585,38 +704,58 @@ static PyObject *scene_mesh_vertices(scene_object *self, PyObject *args)
 }
 
 /* Reads an optional number from a dict into *out (left unchanged when the key is absent). */
+/* A copy of a dict of settings (it holds its values for the whole call, whatever converting
+ * them does), after checking that every key is one of `known`: a misspelt key is an error, not a
+ * setting silently left at its default. */
+static PyObject *dict_snapshot(PyObject *dict, const char *what, const char *const *known)
+{
+    if (!PyDict_Check(dict)) {
+        PyErr_Format(PyExc_TypeError, "%s must be a dict, not %s", what, Py_TYPE(dict)->tp_name);
+        return NULL;
+    }
+    PyObject *copy = PyDict_Copy(dict);
+    if (!copy)
+        return NULL;
+    PyObject *key, *value;
+    Py_ssize_t pos = 0;
+    while (PyDict_Next(copy, &pos, &key, &value)) {
+        const char *k = PyUnicode_Check(key) ? PyUnicode_AsUTF8(key) : NULL;
+        int found = 0;
+        for (const char *const *n = known; k && *n && !found; n++)
+            found = strcmp(k, *n) == 0;
+        if (!found) {
+            PyErr_Clear();
+            if (k)
+                PyErr_Format(PyExc_KeyError, "%s: unknown key '%s'", what, k);
+            else
+                PyErr_Format(PyExc_KeyError, "%s: keys must be strings", what);
+            Py_DECREF(copy);
+            return NULL;
+        }
+    }
+    return copy;
+}
+
 static int dict_double(PyObject *dict, const char *key, double *out)
 {
-    PyObject *v = PyDict_GetItemString(dict, key); /* borrowed */
-    if (!v)
-        return 0;
-    double x = PyFloat_AsDouble(v);
-    if (x == -1.0 && PyErr_Occurred())
-        return -1;
-    *out = x;
-    return 0;
+    PyObject *v = PyDict_GetItemString(dict, key); /* borrowed from the snapshot */
+    return v ? to_double(v, out, key, -1) : 0;
 }
 
 static int dict_uint(PyObject *dict, const char *key, uint32_t *out)
 {
     PyObject *v = PyDict_GetItemString(dict, key);
-    if (!v)
-        return 0;
-    unsigned long x = PyLong_AsUnsignedLong(v);
-    if (x == (unsigned long)-1 && PyErr_Occurred())
-        return -1;
-    if (x > UINT32_MAX) {
-        PyErr_Format(PyExc_OverflowError, "%s is too large", key);
-        return -1;
-    }
-    *out = (uint32_t)x;
-    return 0;
+    return v ? to_uint32(v, out, key) : 0;
 }
 
 static int dict_int(PyObject *dict, const char *key, int *out)
 {
     uint32_t u = (uint32_t)*out;
     int r = dict_uint(dict, key, &u);
+    if (r == 0 && u > INT32_MAX) {
+        PyErr_Format(PyExc_OverflowError, "%s must be in 0..2147483647", key);
+        return -1;
+    }
     *out = (int)u;
     return r;
 }
@@ -627,12 +766,8 @@ static int dict_sequence(PyObject *dict, const char *key, double *out, Py_ssize_
     return v ? read_doubles(v, out, n, key) : 0;
 }
 
-static int parse_camera(PyObject *dict, rel_camera_desc *c)
+static int camera_fields(PyObject *dict, rel_camera_desc *c)
 {
-    if (!PyDict_Check(dict)) {
-        PyErr_SetString(PyExc_TypeError, "camera must be a dict");
-        return -1;
-    }
     rel_camera_desc_default(c);
     int type = (int)c->type, fit = (int)c->sensor_fit;
     if (dict_int(dict, "type", &type) || dict_int(dict, "sensor_fit", &fit) ||
@@ -653,12 +788,8 @@ static int parse_camera(PyObject *dict, rel_camera_desc *c)
     return 0;
 }
 
-static int parse_settings(PyObject *dict, rel_render_desc *d)
+static int settings_fields(PyObject *dict, rel_render_desc *d)
 {
-    if (!PyDict_Check(dict)) {
-        PyErr_SetString(PyExc_TypeError, "settings must be a dict");
-        return -1;
-    }
     rel_render_desc_default(d);
     int integrator = (int)d->integrator, filter = (int)d->filter, doppler = (int)d->doppler;
     double bg[3] = {d->background[0], d->background[1], d->background[2]};
@@ -690,13 +821,58 @@ static int parse_settings(PyObject *dict, rel_render_desc *d)
     return 0;
 }
 
+static int parse_camera(PyObject *given, rel_camera_desc *c)
+{
+    static const char *const known[] = {"type", "sensor_fit", "matrix_world", "focal_length",
+                                        "sensor_width", "sensor_height", "shift_x", "shift_y",
+                                        "ortho_scale", "clip_start", "clip_end", "velocity",
+                                        "reference_time", "observation_time", NULL};
+    PyObject *dict = dict_snapshot(given, "camera", known);
+    if (!dict)
+        return -1;
+    int r = camera_fields(dict, c);
+    Py_DECREF(dict);
+    return r;
+}
+
+static int parse_settings(PyObject *given, rel_render_desc *d)
+{
+    static const char *const known[] = {
+        "width", "height", "pixel_aspect_x", "pixel_aspect_y", "integrator", "samples",
+        "max_bounces", "light_sampling", "seed", "threads", "filter", "filter_width",
+        "light_delay", "film_transparent", "background", "background_image", "doppler",
+        "doppler_strength", "searchlight", "wavelengths", "region_x", "region_y", "region_width",
+        "region_height", NULL};
+    PyObject *dict = dict_snapshot(given, "settings", known);
+    if (!dict)
+        return -1;
+    int r = settings_fields(dict, d);
+    Py_DECREF(dict);
+    return r;
+}
+
 /* Adds a Blender light from a dict of rel_light_desc's fields. */
+static PyObject *light_from_fields(scene_object *self, const char *name, PyObject *dict);
+
 static PyObject *scene_add_light(scene_object *self, PyObject *args)
 {
     const char *name;
-    PyObject *dict;
-    if (!PyArg_ParseTuple(args, "sO!:add_light", &name, &PyDict_Type, &dict))
+    PyObject *given;
+    if (!PyArg_ParseTuple(args, "sO:add_light", &name, &given))
         return NULL;
+    static const char *const known[] = {"type", "shape", "color", "power", "radius", "size_x",
+                                        "size_y", "spot_angle", "spot_blend", "matrix_world",
+                                        "velocity", "reference_time", NULL};
+    PyObject *dict = dict_snapshot(given, "light", known);
+    if (!dict)
+        return NULL;
+    PyObject *result = light_from_fields(self, name, dict);
+    Py_DECREF(dict);
+    return result;
+}
+
+static PyObject *light_from_fields(scene_object *self, const char *name, PyObject *dict)
+{
     rel_light_desc d;
     rel_light_desc_default(&d);
     d.name = name;

@@ -564,6 +564,55 @@ rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *g
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }
 
+/* The arrays of a cage without its loose vertices (all NULL when it has none). */
+typedef struct loose_free {
+    float *positions;
+    uint32_t *faces, *creases;
+} loose_free;
+
+/* Drops the vertices no face uses: new positions, face vertices and crease edges in *out, the
+ * vertex sharpness compacted in place, *count the vertices kept. Returns -1 when out of memory. */
+static int drop_loose_vertices(const rel_subdiv_desc *d, size_t corners, loose_free *out,
+                               float **vertex_sharp, size_t *count)
+{
+    uint32_t *remap = malloc(d->vertex_count * sizeof(uint32_t));
+    if (!remap)
+        return -1;
+    for (size_t v = 0; v < d->vertex_count; v++)
+        remap[v] = UINT32_MAX;
+    for (size_t i = 0; i < corners; i++)
+        remap[d->face_vertices[i]] = 0;
+    size_t kept = 0;
+    for (size_t v = 0; v < d->vertex_count; v++)
+        if (remap[v] == 0)
+            remap[v] = (uint32_t)kept++;
+    if (kept == d->vertex_count) {
+        free(remap);
+        return 0;
+    }
+    out->positions = malloc(kept * 3 * sizeof(float));
+    out->faces = malloc(corners * sizeof(uint32_t));
+    out->creases = d->crease_count ? malloc(d->crease_count * 2 * sizeof(uint32_t)) : NULL;
+    if (!out->positions || !out->faces || (d->crease_count && !out->creases)) {
+        free(remap);
+        return -1;
+    }
+    for (size_t v = 0; v < d->vertex_count; v++)
+        if (remap[v] != UINT32_MAX) {
+            memcpy(&out->positions[3 * remap[v]], &d->positions[3 * v], 3 * sizeof(float));
+            if (*vertex_sharp)
+                (*vertex_sharp)[remap[v]] = (*vertex_sharp)[v];
+        }
+    for (size_t i = 0; i < corners; i++)
+        out->faces[i] = remap[d->face_vertices[i]];
+    /* (creases lie on edges of faces, checked before: both ends are kept) */
+    for (size_t i = 0; i < 2 * d->crease_count; i++)
+        out->creases[i] = remap[d->crease_edges[i]];
+    free(remap);
+    *count = kept;
+    return 0;
+}
+
 /* 1 when some face of the cage has vertices a and b next to each other (an edge). A scan of
  * the faces per crease: creases are few next to the faces in Blender's meshes. */
 static int cage_has_edge(const rel_subdiv_desc *d, uint32_t a, uint32_t b)
@@ -639,12 +688,17 @@ rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *g
                               d->face_vertices[i], d->vertex_count);
     if (d->face_uvs && !floats_finite(d->face_uvs, corners * 2, &bad))
         return rel_report(ctx, REL_ERROR_NOT_FINITE, "mesh '%s': a UV is not finite", name);
-    if (d->face_materials)
+    if (d->face_materials) {
         for (size_t f = 0; f < d->face_count; f++)
             if (d->face_materials[f] >= scene->material_count)
                 return rel_report(ctx, REL_ERROR_BAD_INDEX,
                                   "mesh '%s': face %zu uses material %u but the scene has %u",
                                   name, f, d->face_materials[f], scene->material_count);
+    } else if (d->material_index >= scene->material_count) {
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "mesh '%s': material %u does not exist (the scene has %u)", name,
+                          d->material_index, scene->material_count);
+    }
     /* Blender's creases c in [0, 1] are OpenSubdiv sharpness 10 c^2. */
     float *edge_sharp = NULL, *vertex_sharp = NULL;
     rel_result r = REL_OK;
@@ -691,15 +745,34 @@ rel_result rel_scene_add_subdiv_mesh(rel_scene_t scene, const rel_subdiv_desc *g
             vertex_sharp[v] = 10.0f * c * c;
         }
     }
-    rel_subdiv_input in = {d->positions, (uint32_t)d->vertex_count, d->face_sizes,
-                           (uint32_t)d->face_count, d->face_vertices, d->crease_edges, edge_sharp,
+    /* Vertices no face uses (Blender keeps loose vertices in a mesh) are on no patch of the
+     * limit surface and draw nothing: the cage is refined without them. */
+    loose_free lf = {NULL, NULL, NULL};
+    const float *cage_positions = d->positions;
+    const uint32_t *cage_faces = d->face_vertices, *cage_creases = d->crease_edges;
+    size_t cage_vertices = d->vertex_count;
+    if (drop_loose_vertices(d, corners, &lf, &vertex_sharp, &cage_vertices) != 0) {
+        r = rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
+        goto done;
+    }
+    if (lf.positions) {
+        cage_positions = lf.positions;
+        cage_faces = lf.faces;
+        cage_creases = lf.creases;
+    }
+    rel_subdiv_input in = {cage_positions, (uint32_t)cage_vertices, d->face_sizes,
+                           (uint32_t)d->face_count, cage_faces, cage_creases, edge_sharp,
                            (uint32_t)d->crease_count, vertex_sharp, d->face_uvs, d->level,
                            d->boundary == REL_SUBDIV_BOUNDARY_KEEP_CORNERS,
                            (int)d->uv_interpolation, d->use_limit_surface != 0,
                            (int)d->quality};
     rel_subdiv_output out;
     char err[256];
-    if (rel_subdiv_refine(&in, &out, err, sizeof err) != 0) {
+    int refined = rel_subdiv_refine(&in, &out, err, sizeof err);
+    free(lf.positions);
+    free(lf.faces);
+    free(lf.creases);
+    if (refined != 0) {
         r = rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", name, err);
         goto done;
     }
