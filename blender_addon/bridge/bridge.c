@@ -75,6 +75,8 @@ static void scene_dealloc(scene_object *self)
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
+enum { REL_CAMERA_CURVE_VALUES = 257 };
+
 /* A number as a double; a TypeError or ValueError of the conversion becomes a TypeError naming
  * the argument (other exceptions, such as one an object's __float__ raises, pass unchanged). */
 static int to_double(PyObject *item, double *out, const char *what, Py_ssize_t index)
@@ -766,9 +768,52 @@ static int dict_sequence(PyObject *dict, const char *key, double *out, Py_ssize_
     return v ? read_doubles(v, out, n, key) : 0;
 }
 
-static int camera_fields(PyObject *dict, rel_camera_desc *c)
+static int camera_fields(PyObject *dict, rel_camera_desc *c, float *curve)
 {
     rel_camera_desc_default(c);
+    int panorama = (int)c->panorama;
+    uint32_t blades = 0;
+    if (dict_int(dict, "panorama", &panorama) ||
+        dict_double(dict, "latitude_min", &c->latitude_min) ||
+        dict_double(dict, "latitude_max", &c->latitude_max) ||
+        dict_double(dict, "longitude_min", &c->longitude_min) ||
+        dict_double(dict, "longitude_max", &c->longitude_max) ||
+        dict_double(dict, "fisheye_fov", &c->fisheye_fov) ||
+        dict_double(dict, "fisheye_lens", &c->fisheye_lens) ||
+        dict_double(dict, "aperture_radius", &c->aperture_radius) ||
+        dict_double(dict, "focus_distance", &c->focus_distance) ||
+        dict_uint(dict, "aperture_blades", &blades) ||
+        dict_double(dict, "aperture_rotation", &c->aperture_rotation) ||
+        dict_double(dict, "aperture_ratio", &c->aperture_ratio) ||
+        dict_double(dict, "shutter_open", &c->shutter_open) ||
+        dict_double(dict, "shutter_close", &c->shutter_close))
+        return -1;
+    c->panorama = (rel_panorama_type)panorama;
+    c->aperture_blades = blades;
+    PyObject *weights = PyDict_GetItemString(dict, "shutter_curve");
+    if (weights && weights != Py_None) {
+        PyObject *seq = sequence_copy(weights, "shutter_curve");
+        if (!seq)
+            return -1;
+        Py_ssize_t n = PyTuple_GET_SIZE(seq);
+        if (n < 2 || n > REL_CAMERA_CURVE_VALUES) {
+            Py_DECREF(seq);
+            PyErr_Format(PyExc_ValueError, "shutter_curve needs 2..%d values, got %zd",
+                         REL_CAMERA_CURVE_VALUES, n);
+            return -1;
+        }
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double w = 0.0;
+            if (to_double(PyTuple_GET_ITEM(seq, i), &w, "shutter_curve", i) != 0) {
+                Py_DECREF(seq);
+                return -1;
+            }
+            curve[i] = (float)w;
+        }
+        Py_DECREF(seq);
+        c->shutter_curve = curve;
+        c->shutter_curve_count = (uint32_t)n;
+    }
     int type = (int)c->type, fit = (int)c->sensor_fit;
     if (dict_int(dict, "type", &type) || dict_int(dict, "sensor_fit", &fit) ||
         dict_sequence(dict, "matrix_world", c->matrix_world, 16) ||
@@ -821,16 +866,21 @@ static int settings_fields(PyObject *dict, rel_render_desc *d)
     return 0;
 }
 
-static int parse_camera(PyObject *given, rel_camera_desc *c)
+/* The camera dict; `curve` (REL_CAMERA_CURVE_VALUES floats) holds the shutter curve, which
+ * c->shutter_curve then points to. */
+static int parse_camera(PyObject *given, rel_camera_desc *c, float *curve)
 {
-    static const char *const known[] = {"type", "sensor_fit", "matrix_world", "focal_length",
-                                        "sensor_width", "sensor_height", "shift_x", "shift_y",
-                                        "ortho_scale", "clip_start", "clip_end", "velocity",
-                                        "reference_time", "observation_time", NULL};
+    static const char *const known[] = {
+        "type", "sensor_fit", "matrix_world", "focal_length", "sensor_width", "sensor_height",
+        "shift_x", "shift_y", "ortho_scale", "clip_start", "clip_end", "velocity",
+        "reference_time", "observation_time", "panorama", "latitude_min", "latitude_max",
+        "longitude_min", "longitude_max", "fisheye_fov", "fisheye_lens", "aperture_radius",
+        "focus_distance", "aperture_blades", "aperture_rotation", "aperture_ratio",
+        "shutter_open", "shutter_close", "shutter_curve", NULL};
     PyObject *dict = dict_snapshot(given, "camera", known);
     if (!dict)
         return -1;
-    int r = camera_fields(dict, c);
+    int r = camera_fields(dict, c, curve);
     Py_DECREF(dict);
     return r;
 }
@@ -949,7 +999,8 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
         return NULL;
     rel_camera_desc cam;
     rel_render_desc rd;
-    if (parse_camera(camera, &cam) != 0 || parse_settings(settings, &rd) != 0)
+    float curve[REL_CAMERA_CURVE_VALUES];
+    if (parse_camera(camera, &cam, curve) != 0 || parse_settings(settings, &rd) != 0)
         return NULL;
     if (progress != Py_None && !PyCallable_Check(progress)) {
         PyErr_SetString(PyExc_TypeError, "progress must be callable or None");
@@ -1099,6 +1150,11 @@ PyMODINIT_FUNC PyInit__bridge(void)
     } constants[] = {
         {"CAMERA_PERSPECTIVE", REL_CAMERA_PERSPECTIVE},
         {"CAMERA_ORTHOGRAPHIC", REL_CAMERA_ORTHOGRAPHIC},
+        {"CAMERA_PANORAMIC", REL_CAMERA_PANORAMIC},
+        {"PANORAMA_EQUIRECTANGULAR", REL_PANORAMA_EQUIRECTANGULAR},
+        {"PANORAMA_FISHEYE_EQUIDISTANT", REL_PANORAMA_FISHEYE_EQUIDISTANT},
+        {"PANORAMA_FISHEYE_EQUISOLID", REL_PANORAMA_FISHEYE_EQUISOLID},
+        {"PANORAMA_MIRROR_BALL", REL_PANORAMA_MIRROR_BALL},
         {"SENSOR_FIT_AUTO", REL_SENSOR_FIT_AUTO},
         {"SENSOR_FIT_HORIZONTAL", REL_SENSOR_FIT_HORIZONTAL},
         {"SENSOR_FIT_VERTICAL", REL_SENSOR_FIT_VERTICAL},

@@ -342,8 +342,23 @@ REL_API rel_result rel_scene_get_mesh_vertices(rel_scene_t scene, uint32_t mesh_
 
 typedef enum rel_camera_type {
     REL_CAMERA_PERSPECTIVE = 0,
-    REL_CAMERA_ORTHOGRAPHIC = 1
+    REL_CAMERA_ORTHOGRAPHIC = 1,
+    REL_CAMERA_PANORAMIC = 2  /* one of rel_panorama_type (since 0.2) */
 } rel_camera_type;
+
+/* Cycles' panoramic projections. Each sees all around it from one event, so a moving panoramic
+ * camera shows every direction aberrated and Doppler-shifted. */
+typedef enum rel_panorama_type {
+    REL_PANORAMA_EQUIRECTANGULAR = 0,     /* longitude across, latitude up, within their ranges;
+                                            the camera looks at longitude 0 */
+    REL_PANORAMA_FISHEYE_EQUIDISTANT = 1, /* angle from the view axis proportional to the
+                                            distance from the image centre, up to fisheye_fov / 2
+                                            at the image's edge */
+    REL_PANORAMA_FISHEYE_EQUISOLID = 2,   /* a real fisheye lens of focal length fisheye_lens on
+                                            the sensor: r = 2 f sin(theta / 2) */
+    REL_PANORAMA_MIRROR_BALL = 3          /* the view of a mirror ball, looking at it along -Y of
+                                            the camera's local axes rotated as Cycles does */
+} rel_panorama_type;
 
 /* Blender's sensor fit. */
 typedef enum rel_sensor_fit {
@@ -370,6 +385,25 @@ typedef struct rel_camera_desc {
     double velocity[3];        /* fraction of c */
     double reference_time;     /* lab time at which matrix_world is the camera's pose */
     double observation_time;   /* lab time t0 at which the image is received */
+    /* Since 0.2: panoramas, depth of field and the shutter. */
+    rel_panorama_type panorama;  /* with type REL_CAMERA_PANORAMIC */
+    double latitude_min, latitude_max;   /* equirectangular: radians, in [-pi/2, pi/2] */
+    double longitude_min, longitude_max; /* equirectangular: radians, in [-pi, pi] */
+    double fisheye_fov;        /* fisheyes: the field of view, radians, in (0, 2 pi] */
+    double fisheye_lens;       /* equisolid fisheye: focal length, mm, > 0 */
+    double aperture_radius;    /* the thin lens' radius, scene units (Cycles: lens mm * 1e-3 /
+                                  (2 f-stop), or 1 / (2 f-stop) for orthographic); 0: a pinhole */
+    double focus_distance;     /* along the view axis, > 0 with an aperture */
+    uint32_t aperture_blades;  /* 0: a round aperture; >= 3: a polygon of that many sides */
+    double aperture_rotation;  /* radians */
+    double aperture_ratio;     /* anamorphic bokeh: the aperture's height over width, > 0 */
+    double shutter_open, shutter_close; /* the exposure, in the camera's proper time relative to
+                                           the observation event (engine time units): each sample
+                                           observes at a time drawn from it; equal: an instant */
+    const float *shutter_curve; /* optional: shutter_curve_count >= 2 weights >= 0 of the
+                                   shutter's opening, evenly spaced over the exposure (linear in
+                                   between); NULL: fully open throughout */
+    uint32_t shutter_curve_count;
 } rel_camera_desc;
 
 /* Fills desc with Blender's default camera at the origin, looking down -Z. */

@@ -372,7 +372,7 @@ REL_TEST(camera, blender_projection)
         double worst = 0.0;
         for (size_t i = 0; i < c->point_count; i++) {
             const ref_point *p = &c->points[i];
-            rel_camera_ray ray = rel_camera_generate(&cam, p->raster[0], p->raster[1]);
+            rel_camera_ray ray = rel_camera_generate(&cam, p->raster[0], p->raster[1], NULL);
             /* The ray is in the camera's rest frame with the camera at the spatial origin; at
              * rest that is the world translated by the camera position. */
             rel_vec3 to = rel_v3_sub(rel_v3(p->world[0], p->world[1], p->world[2]),

@@ -51,7 +51,7 @@ class Export:
         self._images = {}
         self._mesh_cache = {}
         self._export_objects(depsgraph)
-        self.camera = camera_description(depsgraph, scene, self.reference_time)
+        self.camera = camera_description(depsgraph, scene, self.reference_time, self.light_speed)
         self.background, self.background_image = world_background(scene, self._image_index,
                                                                   self.warnings)
         self.seconds = time.perf_counter() - t_start

@@ -3,6 +3,8 @@
 #include "../io/image_io.h"
 #include "../scene/context.h"
 
+#define REL_PI_API 3.14159265358979323846
+
 #include <stdlib.h>
 #include <string.h>
 
@@ -21,6 +23,15 @@ void rel_camera_desc_default(rel_camera_desc *d)
     d->ortho_scale = 6.0;
     d->clip_start = 0.1;
     d->clip_end = 100.0;
+    d->panorama = REL_PANORAMA_EQUIRECTANGULAR;
+    d->latitude_min = -0.5 * REL_PI_API;
+    d->latitude_max = 0.5 * REL_PI_API;
+    d->longitude_min = -REL_PI_API;
+    d->longitude_max = REL_PI_API;
+    d->fisheye_fov = REL_PI_API;
+    d->fisheye_lens = 10.5;
+    d->focus_distance = 10.0;
+    d->aperture_ratio = 1.0;
 }
 
 uint32_t rel_version(void)

@@ -29,7 +29,14 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
                        float rgba[4], rel_sample_passes *passes, uint64_t *traversals)
 {
     rel_camera_ray cr;
-    rel_ray ray = rel_camera_backward_ray(ic, px, py, &cr);
+    rel_ray ray = rel_camera_backward_ray(ic, px, py, rng, &cr);
+    if (!cr.valid) {
+        /* Outside a fisheye's circle or a mirror ball: nothing is seen there, as in Cycles. */
+        if (passes)
+            rel_write_passes(ic, &cr, NULL, 1.0, passes);
+        rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
+        return;
+    }
     rel_hit hit;
     double lab_stretch;
     int found = rel_trace_camera(ic, &ic->tracer, &ray, &hit, &lab_stretch, traversals);

@@ -20,14 +20,25 @@ int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel
 }
 
 rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
-                                rel_camera_ray *cr)
+                                rel_rng *rng, rel_camera_ray *cr)
 {
     const rel_camera *cam = &ic->camera;
-    *cr = rel_camera_generate(cam, px, py);
+    /* A lens point and an instant of the exposure, drawn only where the camera has them (a
+     * pinhole at one instant draws nothing: its images are as before). */
+    double lens[2] = {0.0, 0.0}, dt = 0.0;
+    if (rel_camera_needs_lens(cam)) {
+        lens[0] = rel_rng_unit(rng);
+        lens[1] = rel_rng_unit(rng);
+    }
+    if (rel_camera_needs_time(cam))
+        dt = rel_camera_shutter_time(cam, rel_rng_unit(rng));
+    *cr = rel_camera_generate(cam, px, py, lens);
     rel_ray ray;
     ray.origin.x = cr->origin;
-    /* In the classical snapshot time is Galilean: the camera's clock reads lab time. */
-    ray.origin.t = ic->tracer.classical ? cam->observation_time - cam->frame.origin.t : cam->tau;
+    /* In the classical snapshot time is Galilean: the camera's clock reads lab time. The
+     * shutter's offsets are the camera's proper time, which is its frame's time. */
+    ray.origin.t = (ic->tracer.classical ? cam->observation_time - cam->frame.origin.t : cam->tau) +
+                   dt;
     ray.dir = cr->dir;
     ray.s_min = cr->s_min;
     ray.s_max = cr->s_max;

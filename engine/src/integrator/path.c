@@ -174,7 +174,14 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     const int classical = ic->tracer.classical;
     const int nee = d->light_sampling && ic->lights.count > 0;
     rel_camera_ray cr;
-    rel_ray ray = rel_camera_backward_ray(ic, px, py, &cr);
+    rel_ray ray = rel_camera_backward_ray(ic, px, py, rng, &cr);
+    if (!cr.valid) {
+        /* Outside a fisheye's circle or a mirror ball: nothing is seen there, as in Cycles. */
+        if (passes)
+            rel_write_passes(ic, &cr, NULL, 1.0, passes);
+        rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
+        return;
+    }
     const rel_tracer *tracer = &ic->tracer;
     const rel_colour_mode *mode = &ic->colour;
     const uint32_t nch = mode->channels;

@@ -45,7 +45,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
 
 /* The camera's backward light cone through (px, py), as a ray of the camera's frame. */
 rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
-                                rel_camera_ray *cr);
+                                rel_rng *rng, rel_camera_ray *cr);
 
 /* Traces a camera ray (or one that went on straight through transparent surfaces, with the
  * tracer of the frame it is in), passing through meshes invisible to the camera. */

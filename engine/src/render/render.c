@@ -395,8 +395,11 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
             return r;
         }
         rel_tracer_use_culling(&job.ic.tracer, &job.ic.culling);
-        /* A pinhole camera's rays all start at the observation event. */
-        if (camera_desc->type == REL_CAMERA_PERSPECTIVE)
+        /* A pinhole camera's rays (and a panorama's) all start at the observation event, unless
+         * a lens or an open shutter spreads them. */
+        if ((camera_desc->type == REL_CAMERA_PERSPECTIVE ||
+             camera_desc->type == REL_CAMERA_PANORAMIC) &&
+            !rel_camera_needs_lens(&job.ic.camera) && !rel_camera_needs_time(&job.ic.camera))
             rel_tracer_rays_from_observer(&job.ic.tracer);
         effects |= REL_EFFECT_SPACETIME_CULLING;
         culled_meshes = job.ic.culling.item_count;
