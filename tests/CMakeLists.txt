@@ -6,6 +6,7 @@ set(REL_TEST_SOURCES
   c/test_render.c
   c/test_api.c
   c/test_bsdf.c
+  c/test_camera.c
   c/test_lights.c
   c/test_path.c
   c/test_spectrum.c

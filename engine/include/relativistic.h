@@ -399,7 +399,8 @@ typedef struct rel_camera_desc {
     double aperture_ratio;     /* anamorphic bokeh: the aperture's height over width, > 0 */
     double shutter_open, shutter_close; /* the exposure, in the camera's proper time relative to
                                            the observation event (engine time units): each sample
-                                           observes at a time drawn from it; equal: an instant */
+                                           observes at a time drawn from it; equal: the
+                                           observation instant itself */
     const float *shutter_curve; /* optional: shutter_curve_count >= 2 weights >= 0 of the
                                    shutter's opening, evenly spaced over the exposure (linear in
                                    between); NULL: fully open throughout */
