@@ -64,7 +64,7 @@ endif()
 # Blender tests: every `def test_NAME` in tests/blender/test_SUITE.py runs as SUITE.NAME inside
 # headless Blender through the launcher (addon.*, subdiv.*, path.*).
 set(REL_LAUNCHER ${CMAKE_BINARY_DIR}/relativistic-blender)
-foreach(suite addon subdiv path doppler stability hostile fuzz)
+foreach(suite addon subdiv path doppler stability hostile fuzz cameras)
   set(script ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_${suite}.py)
   file(STRINGS ${script} suite_lines REGEX "^def test_")
   foreach(line ${suite_lines})

@@ -9,6 +9,17 @@ DOPPLER_MODES = {"OFF": _bridge.DOPPLER_OFF, "RGB_HUE": _bridge.DOPPLER_RGB_HUE,
                  "SPECTRAL": _bridge.DOPPLER_SPECTRAL}
 
 
+FILTERS = {"BOX": _bridge.FILTER_BOX, "GAUSSIAN": _bridge.FILTER_GAUSSIAN,
+           "BLACKMAN_HARRIS": _bridge.FILTER_BLACKMAN_HARRIS}
+
+
+def pixel_filter(scene):
+    """The pixel filter Blender's Film panel offers (Cycles' setting; Blackman-Harris, its
+    default, where Cycles' settings are absent)."""
+    kind = getattr(getattr(scene, "cycles", None), "pixel_filter_type", "BLACKMAN_HARRIS")
+    return FILTERS.get(kind, _bridge.FILTER_BLACKMAN_HARRIS)
+
+
 class RelativisticRenderEngine(bpy.types.RenderEngine):
     bl_idname = "RELATIVISTIC"
     bl_label = "Relativistic"
@@ -82,7 +93,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             "samples": settings.samples, "max_bounces": settings.max_bounces,
             "light_sampling": int(settings.light_sampling),
             "seed": settings.seed, "threads": settings.threads,
-            "filter": _bridge.FILTER_BLACKMAN_HARRIS, "filter_width": r.filter_size,
+            "filter": pixel_filter(scene), "filter_width": r.filter_size,
             "light_delay": int(settings.light_delay),
             "film_transparent": int(r.film_transparent),
             "background": export.background,

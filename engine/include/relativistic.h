@@ -427,8 +427,10 @@ typedef enum rel_doppler_mode {
 } rel_doppler_mode;
 
 typedef enum rel_pixel_filter {
-    REL_FILTER_BOX = 0,            /* uniform over the filter width */
-    REL_FILTER_BLACKMAN_HARRIS = 1 /* Cycles' default pixel filter */
+    REL_FILTER_BOX = 0,             /* uniform over the filter width */
+    REL_FILTER_BLACKMAN_HARRIS = 1, /* Cycles' default pixel filter */
+    REL_FILTER_GAUSSIAN = 2         /* Cycles' Gaussian: exp(-2 (6 x / width)^2) over the width
+                                       (since 0.2) */
 } rel_pixel_filter;
 
 /* Called from the thread that called rel_render, about every 20 ms and once at the end, with the

@@ -415,12 +415,16 @@ def test_error_no_camera():
     expect_render_error(build, ["camera"], "nocam")
 
 
-def test_error_panoramic_camera():
+def test_error_unsupported_panorama():
+    """The panoramas the engine does not render (polynomial fisheye, cube-map face) stop the
+    frame with an error naming the camera and the panorama; the others render (cameras.*)."""
     def build():
         add_mesh_object("Thing", QUAD, [(0, 1, 2, 3)], location=(0, 0, -5))
         cam = add_camera()
         cam.data.type = 'PANO'
-    expect_render_error(build, ["Camera", "panoramic"], "pano")
+        pano = cam.data if hasattr(cam.data, "panorama_type") else cam.data.cycles
+        pano.panorama_type = 'FISHEYE_LENS_POLYNOMIAL'
+    expect_render_error(build, ["Camera", "FISHEYE_LENS_POLYNOMIAL", "not supported"], "pano")
 
 
 def test_error_superluminal_camera():

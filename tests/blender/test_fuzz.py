@@ -1613,7 +1613,7 @@ def test_render_rejects_bad_camera_and_settings():
         ("camera None", camera_not_dict(None), Raises(TypeError, "camera")),
         ("camera unknown key 'focal_lenght'", render_with(camera={"focal_lenght": 20.0}),
          Raises(KeyError, "focal_lenght")),
-        ("camera type 2", render_with(camera={"type": 2}), error("camera", "type")),
+        ("camera type 3", render_with(camera={"type": 3}), error("camera", "type")),
         ("camera type -1", render_with(camera={"type": -1}),
          Raises((OverflowError, ValueError, _bridge.Error), "type")),
         ("camera type a string", render_with(camera={"type": "PERSP"}), Raises(TypeError, "type")),

@@ -440,16 +440,19 @@ def _no_camera():
 
 
 def _panoramic():
+    """A panorama the engine does not render (the polynomial fisheye; the others render)."""
     reset(16, 12)
     add_mesh_object("Thing", QUAD, [(0, 1, 2, 3)], location=(0, 0, -5))
     cam = add_camera()
     cam.name = "Fisheye"
     cam.data.type = 'PANO'
+    pano = cam.data if hasattr(cam.data, "panorama_type") else cam.data.cycles
+    pano.panorama_type = 'FISHEYE_LENS_POLYNOMIAL'
 
 
 def test_invalid_scenes_report_errors():
     """Bad velocity properties (a string, 2 components, NaN, |v| = 1 and above, on a mesh, a
-    camera and a light), no camera and a panoramic camera: each stops the frame with an error
+    camera and a light), no camera and an unsupported panorama: each stops the frame with an error
     naming the object and the problem, writes no image, and does not crash."""
     run_cases("invalid", [
         Case("velocity_string", _mover("Rocket", "fast"), error=["Rocket", "velocity", "3"]),
@@ -469,7 +472,7 @@ def test_invalid_scenes_report_errors():
              _mover("Observer", (0.0, float("inf"), 0.0), kind="camera"),
              error=["Observer", "not finite"]),
         Case("no_camera", _no_camera, error=["camera"]),
-        Case("panoramic_camera", _panoramic, error=["Fisheye", "panoramic"]),
+        Case("unsupported_panorama", _panoramic, error=["Fisheye", "FISHEYE_LENS_POLYNOMIAL"]),
     ])
 
 

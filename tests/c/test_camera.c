@@ -6,6 +6,7 @@
 #include "render_util.h"
 #include "scene_kit.h"
 #include "render/camera.h"
+#include "render/filter.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -287,4 +288,46 @@ REL_TEST(camera, instant_pinhole_is_unchanged)
     CHECK(memcmp(a.film.rgba, b.film.rgba, 32 * 24 * 4 * sizeof(float)) == 0);
     test_film_free(&a);
     test_film_free(&b);
+}
+
+/* Pixel filters sample offsets with their weight: Cycles' Gaussian exp(-2 (6 x / w)^2) has
+ * standard deviation w / 12, the box w / sqrt(12); Blackman-Harris spans twice its width
+ * (Cycles' convention) with the window's own variance, computed here by quadrature. The
+ * sampling goes through a tabulated inverse distribution of 1024 steps (as Cycles', with the
+ * same linear steps, which spread the outermost 1/1024 of the Gaussian over its tail: about 2%
+ * more variance). */
+REL_TEST(camera, pixel_filter_distributions)
+{
+    const double w = 1.5;
+    const rel_pixel_filter kinds[3] = {REL_FILTER_BOX, REL_FILTER_GAUSSIAN,
+                                       REL_FILTER_BLACKMAN_HARRIS};
+    double expect[3];
+    expect[0] = w * w / 12.0;
+    expect[1] = (w / 12.0) * (w / 12.0);
+    {
+        double num = 0.0, den = 0.0, W = 2.0 * w;
+        for (int i = 0; i < 100000; i++) {
+            double x = -0.5 * W + W * (i + 0.5) / 100000;
+            double a = 2.0 * PI * (x / W + 0.5);
+            double f = 0.35875 - 0.48829 * cos(a) + 0.14128 * cos(2 * a) - 0.01168 * cos(3 * a);
+            num += f * x * x;
+            den += f;
+        }
+        expect[2] = num / den;
+    }
+    for (int k = 0; k < 3; k++) {
+        rel_filter_table t;
+        rel_filter_table_init(&t, kinds[k], w);
+        double mean = 0.0, var = 0.0;
+        int n = 200000;
+        for (int i = 0; i < n; i++) {
+            double x = rel_filter_sample(&t, (i + 0.5) / n);
+            mean += x / n;
+            var += x * x / n;
+        }
+        printf("filter %d: mean %.5f, variance %.5f (closed form %.5f)\n", (int)kinds[k], mean,
+               var, expect[k]);
+        CHECK_NEAR(mean, 0.0, 1e-3);
+        CHECK_REL(var, expect[k], kinds[k] == REL_FILTER_GAUSSIAN ? 0.03 : 0.01);
+    }
 }

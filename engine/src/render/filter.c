@@ -1,6 +1,9 @@
 /* Pixel filters. The Blackman-Harris window is the four-term one with coefficients
- * 0.35875, 0.48829, 0.14128, 0.01168 over the filter width, the filter Cycles uses by default. */
+ * 0.35875, 0.48829, 0.14128, 0.01168 over the filter width, the filter Cycles uses by default;
+ * the Gaussian is Cycles' too, exp(-2 v^2) with v = 6 x / width over the width. */
 #include "filter.h"
+
+#include <math.h>
 
 #include "../physics/vec3.h"
 
@@ -8,6 +11,10 @@ static double filter_weight(rel_pixel_filter type, double width, double x)
 {
     if (type == REL_FILTER_BOX)
         return 1.0;
+    if (type == REL_FILTER_GAUSSIAN) {
+        double v = 6.0 * x / width;
+        return exp(-2.0 * v * v);
+    }
     double a = 2.0 * REL_PI * (x / width + 0.5);
     return 0.35875 - 0.48829 * cos(a) + 0.14128 * cos(2.0 * a) - 0.01168 * cos(3.0 * a);
 }

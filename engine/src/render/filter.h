@@ -4,7 +4,7 @@
 
 #include "relativistic.h"
 
-#define REL_FILTER_TABLE_SIZE 256
+#define REL_FILTER_TABLE_SIZE 1024
 
 typedef struct rel_filter_table {
     double width;                              /* support in pixels */

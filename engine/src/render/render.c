@@ -176,7 +176,8 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
     if (d->max_bounces > 1024)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "render: max_bounces must be at most 1024 (got %u)", d->max_bounces);
-    if (d->filter != REL_FILTER_BOX && d->filter != REL_FILTER_BLACKMAN_HARRIS)
+    if (d->filter != REL_FILTER_BOX && d->filter != REL_FILTER_BLACKMAN_HARRIS &&
+        d->filter != REL_FILTER_GAUSSIAN)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: unknown pixel filter %d",
                           (int)d->filter);
     if (!(d->filter_width >= 0.0 && d->filter_width <= 16.0))
