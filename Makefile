@@ -23,8 +23,10 @@ DEMO_SCENE ?= cube_right_0.8c
 LAUNCHER = $(BUILD)/relativistic-blender -b --factory-startup --python-exit-code 1
 
 # Builds the demonstration .blend files into out/scenes, renders one of them as an animation
-# through Blender and turns the frames into out/$(DEMO_SCENE).gif; also renders the engine-only
-# stills (EXR with every pass, and PNG) of the checkered cube.
+# through Blender and turns the frames into out/$(DEMO_SCENE).gif; renders what an observer at
+# 0.9c sees all around (an equirectangular still of panorama_0.9c, whose -a animation crosses the
+# star field); also renders the engine-only stills (EXR with every pass, and PNG) of the
+# checkered cube.
 demo: build
 	@mkdir -p out
 	$(BUILD)/scenes/checkered_cube out
@@ -33,7 +35,8 @@ demo: build
 	$(BUILD)/relativistic-blender -b out/scenes/$(DEMO_SCENE).blend -a
 	ffmpeg -y -loglevel error -framerate 24 -i out/scenes/$(DEMO_SCENE)/frame_%04d.png \
 	  -vf "split[a][b];[a]palettegen[p];[b][p]paletteuse" out/$(DEMO_SCENE).gif
-	@echo "demo: out/$(DEMO_SCENE).gif, out/scenes/*.blend, out/cube_*.{exr,png}"
+	$(BUILD)/relativistic-blender -b out/scenes/panorama_0.9c.blend -o $(CURDIR)/out/panorama_0.9c_ -F PNG -f 48
+	@echo "demo: out/$(DEMO_SCENE).gif, out/panorama_0.9c_0048.png, out/scenes/*.blend, out/cube_*.{exr,png}"
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)

@@ -200,6 +200,69 @@ def ship_scene(outdir, name, speed, doppler='SPECTRAL', searchlight=True):
     save(scene, outdir, name, (1, 48))
 
 
+def star_material(kelvin):
+    """An emitter whose colour is a blackbody: its spectrum shifts as a whole with Doppler."""
+    mat = bpy.data.materials.new(f"Star {kelvin:.0f} K")
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out, em, bb = (nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeEmission"),
+                   nodes.new("ShaderNodeBlackbody"))
+    bb.inputs["Temperature"].default_value = kelvin
+    em.inputs["Strength"].default_value = 1.0
+    mat.node_tree.links.new(bb.outputs[0], em.inputs["Color"])
+    mat.node_tree.links.new(em.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def panorama_scene(outdir, name, speed):
+    """What an observer moving at `speed` along +X sees all around: an equirectangular camera
+    (looking along +X at the image's centre, behind at its edges) crossing a shell of stars
+    (blackbodies of 4000-9000 K) with a few checkered cubes beside its path. At 0.9c the whole
+    sky crowds forward, blue ahead and red behind, brighter ahead (the searchlight effect)."""
+    import random
+    scene = reset()
+    scene.render.resolution_x, scene.render.resolution_y = 960, 480
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)
+    rng = random.Random(7)
+    mats = [star_material(k) for k in (4000.0, 5800.0, 9000.0)]
+    for i in range(240):
+        # Directions uniform on the sphere, distances 30-60 units.
+        z = rng.uniform(-1.0, 1.0)
+        phi = rng.uniform(0.0, 2.0 * math.pi)
+        r = rng.uniform(30.0, 60.0)
+        rho = math.sqrt(1.0 - z * z)
+        mesh = bpy.data.meshes.new(f"Star {i}")
+        bm = bmesh.new()
+        bmesh.ops.create_icosphere(bm, subdivisions=1, radius=0.35)
+        bm.to_mesh(mesh)
+        bm.free()
+        mesh.materials.append(mats[i % 3])
+        star = bpy.data.objects.new(f"Star {i}", mesh)
+        star.location = (r * rho * math.cos(phi), r * rho * math.sin(phi), r * z)
+        scene.collection.objects.link(star)
+    for i, (x, y) in enumerate(((6.0, 5.0), (18.0, -5.0), (30.0, 5.0))):
+        checkered_cube(f"Marker {i}", size=2.0, cells=4, location=(x, y, 0.0))
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    sun.data.energy = 3.0
+    sun.rotation_euler = (0.7, 0.2, 0.4)
+    scene.collection.objects.link(sun)
+    cam = camera((0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+    cam.rotation_euler = (math.pi / 2, 0.0, -math.pi / 2)
+    cam.data.type = 'PANO'
+    pano = cam.data if hasattr(cam.data, "panorama_type") else cam.data.cycles
+    pano.panorama_type = 'EQUIRECTANGULAR'
+    cam["velocity"] = (speed, 0.0, 0.0)
+    scene.relativistic.integrator = 'PATH'
+    scene.relativistic.max_bounces = 2
+    scene.relativistic.doppler = 'SPECTRAL'
+    scene.relativistic.searchlight = True
+    # The camera is at the origin at t = 2 s (frame 48 of 96): it crosses the field.
+    scene.relativistic.reference_time = 2.0
+    save(scene, outdir, name, (1, 96))
+
+
 def main():
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
     outdir = os.path.abspath(argv[0] if argv else "scenes_out")
@@ -220,6 +283,8 @@ def main():
     ship_scene(outdir, "ship_0.4c", 0.4)
     ship_scene(outdir, "ship_0.4c_hue", 0.4, doppler='RGB_HUE', searchlight=False)
     ship_scene(outdir, "ship_0.8c", 0.8)
+    panorama_scene(outdir, "panorama_rest", 0.0)
+    panorama_scene(outdir, "panorama_0.9c", 0.9)
 
 
 if __name__ == "__main__":
