@@ -98,9 +98,8 @@ static int to_double(PyObject *item, double *out, const char *what, Py_ssize_t i
     return 0;
 }
 
-/* An integer argument in the range of int (an enumeration the engine checks, naming the
- * object), numpy integers included. */
-static int to_int32(PyObject *obj, int *out, const char *what)
+/* An integer argument in [lo, hi], numpy integers included (no silent wrap-around). */
+static int to_integer(PyObject *obj, long long lo, long long hi, long long *out, const char *what)
 {
     PyObject *index = PyNumber_Index(obj);
     if (!index) {
@@ -112,11 +111,22 @@ static int to_int32(PyObject *obj, int *out, const char *what)
     int overflow = 0;
     long long v = PyLong_AsLongLongAndOverflow(index, &overflow);
     Py_DECREF(index);
-    if (overflow || v < INT32_MIN || v > INT32_MAX) {
+    if (overflow || v < lo || v > hi) {
         if (!PyErr_Occurred())
-            PyErr_Format(PyExc_OverflowError, "%s must be in -2147483648..2147483647", what);
+            PyErr_Format(PyExc_OverflowError, "%s must be in %lld..%lld", what, lo, hi);
         return -1;
     }
+    *out = v;
+    return 0;
+}
+
+/* An integer argument in the range of int (an enumeration the engine checks, naming the
+ * object). */
+static int to_int32(PyObject *obj, int *out, const char *what)
+{
+    long long v;
+    if (to_integer(obj, INT32_MIN, INT32_MAX, &v, what) != 0)
+        return -1;
     *out = (int)v;
     return 0;
 }
@@ -178,24 +188,12 @@ static int read_doubles(PyObject *obj, double *out, Py_ssize_t n, const char *wh
     return 0;
 }
 
-/* An integer argument in [0, 2^32), numpy integers included (no silent wrap-around). */
+/* An integer argument in [0, 2^32). */
 static int to_uint32(PyObject *obj, uint32_t *out, const char *what)
 {
-    PyObject *index = PyNumber_Index(obj);
-    if (!index) {
-        PyErr_Clear();
-        PyErr_Format(PyExc_TypeError, "%s must be an integer, not %s", what,
-                     Py_TYPE(obj)->tp_name);
+    long long v;
+    if (to_integer(obj, 0, UINT32_MAX, &v, what) != 0)
         return -1;
-    }
-    int overflow = 0;
-    long long v = PyLong_AsLongLongAndOverflow(index, &overflow);
-    Py_DECREF(index);
-    if (overflow || v < 0 || v > (long long)UINT32_MAX) {
-        if (!PyErr_Occurred())
-            PyErr_Format(PyExc_OverflowError, "%s must be in 0..4294967295", what);
-        return -1;
-    }
     *out = (uint32_t)v;
     return 0;
 }

@@ -30,15 +30,8 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
 {
     rel_camera_ray cr;
     rel_ray ray = rel_camera_backward_ray(ic, px, py, rng, &cr);
-    if (!cr.valid) {
-        /* Outside a fisheye's circle or a mirror ball: nothing is seen there; opaque black, as
-         * Cycles leaves it (even on a transparent film). */
-        if (passes)
-            rel_write_passes(ic, &cr, NULL, 1.0, passes);
-        rgba[0] = rgba[1] = rgba[2] = 0.0f;
-        rgba[3] = 1.0f;
+    if (rel_camera_ray_sees_nothing(ic, &cr, rgba, passes))
         return;
-    }
     rel_hit hit;
     double lab_stretch;
     int found = rel_trace_camera(ic, &ic->tracer, &ray, &hit, &lab_stretch, traversals);

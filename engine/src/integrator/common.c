@@ -66,3 +66,16 @@ void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, co
     passes->emission_time = (float)hit->t_lab;
 }
 
+int rel_camera_ray_sees_nothing(const rel_integrator_ctx *ic, const rel_camera_ray *cr,
+                                float rgba[4], rel_sample_passes *passes)
+{
+    if (cr->valid)
+        return 0;
+    /* Outside a fisheye's circle or a mirror ball: nothing is seen there; opaque black, as
+     * Cycles leaves it (even on a transparent film). */
+    if (passes)
+        rel_write_passes(ic, cr, NULL, 1.0, passes);
+    rgba[0] = rgba[1] = rgba[2] = 0.0f;
+    rgba[3] = 1.0f;
+    return 1;
+}

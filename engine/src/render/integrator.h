@@ -52,6 +52,11 @@ rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double 
 int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
                      rel_hit *hit, double *lab_stretch, uint64_t *traversals);
 
+/* For a camera ray that sees nothing (a panorama's position outside its image), writes the
+ * sample (opaque black) and its passes and returns 1; else returns 0. */
+int rel_camera_ray_sees_nothing(const rel_integrator_ctx *ic, const rel_camera_ray *cr,
+                                float rgba[4], rel_sample_passes *passes);
+
 /* Writes the passes of a camera ray's first hit, or of a miss when hit is NULL. */
 void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,
                       double lab_stretch, rel_sample_passes *passes);
