@@ -128,6 +128,30 @@ def test_depth_of_field_matches_cycles():
     assert np.median(rel) < 0.06 and np.percentile(rel, 90) < 0.2, rel
 
 
+def test_bokeh_shapes_and_focus_object_match_cycles():
+    """A polygonal aperture (6 blades, turned 0.3 rad), an anamorphic ratio of 2 and the focus
+    set by an object rather than a distance: the defocused highlights' shapes match Cycles'."""
+    scene = clear_scene(96, 72)
+    for i, (x, z) in enumerate(((-1.6, 0.8), (0.0, -0.6), (1.7, 0.5))):
+        cube(f"Spark {i}", (x, 9.0, z), 0.12, (1.0, 0.9, 0.6))
+    target = bpy.data.objects.new("Focus", None)
+    target.location = (0.0, 3.0, 5.0)  # 3 units along the view axis, off to the side
+    scene.collection.objects.link(target)
+    cam = add_camera(location=(0, 0, 0), rotation=(math.pi / 2, 0, 0), lens=50.0)
+    dof = cam.data.dof
+    dof.use_dof, dof.focus_object, dof.aperture_fstop = True, target, 0.1
+    dof.aperture_blades, dof.aperture_rotation, dof.aperture_ratio = 6, 0.3, 2.0
+    ours, theirs = ours_and_cycles(scene, 512, "bokeh")
+    cover_ours, cover_theirs = ours[..., 3] > 0.02, theirs[..., 3] > 0.02
+    differ = (cover_ours != cover_theirs).sum() / max(cover_theirs.sum(), 1)
+    print(f"bokeh: {cover_theirs.sum()} covered pixels in Cycles, {cover_ours.sum()} in ours, "
+          f"{differ:.3f} of them differ; alpha sums ours {ours[..., 3].sum():.2f}, Cycles "
+          f"{theirs[..., 3].sum():.2f}")
+    assert cover_theirs.sum() > 200  # the highlights are wide: the focus object was used
+    assert differ < 0.15, differ  # (edge pixels of faint, noisy rims)
+    assert abs(ours[..., 3].sum() - theirs[..., 3].sum()) < 0.03 * theirs[..., 3].sum()
+
+
 def test_slow_motion_blur_matches_cycles():
     """An emitter moving at 30 units a second (light speed 1e6: no relativity to speak of)
     blurs over a shutter of 0.8 frames as Cycles blurs the same motion keyframed."""
