@@ -11,6 +11,13 @@
 static const float tri_positions[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
 static const uint32_t tri_indices[] = {0, 1, 2};
 
+/* A cube cage of six quads, for the subdivision tests. */
+static const float cube[24] = {-1, -1, -1, 1, -1, -1, 1, 1, -1, -1, 1, -1,
+                               -1, -1, 1,  1, -1, 1,  1, 1, 1,  -1, 1, 1};
+static const uint32_t sizes[6] = {4, 4, 4, 4, 4, 4};
+static const uint32_t faces[24] = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4,
+                                   2, 3, 7, 6, 1, 2, 6, 5, 0, 4, 7, 3};
+
 static void triangle_desc(rel_mesh_desc *m, const char *name)
 {
     rel_mesh_desc_default(m);
@@ -166,11 +173,6 @@ REL_TEST(api, empty_scene_and_background)
  * control point is 5/9 without the limit), and a bad cage is refused naming the mesh. */
 REL_TEST(api, subdivision_cube_closed_form)
 {
-    static const float cube[24] = {-1, -1, -1, 1, -1, -1, 1, 1, -1, -1, 1, -1,
-                                   -1, -1, 1,  1, -1, 1,  1, 1, 1,  -1, 1, 1};
-    static const uint32_t sizes[6] = {4, 4, 4, 4, 4, 4};
-    static const uint32_t faces[24] = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4,
-                                       2, 3, 7, 6, 1, 2, 6, 5, 0, 4, 7, 3};
     test_errors e = {0, REL_OK, ""};
     rel_context_t ctx;
     rel_scene_t scene;
@@ -302,11 +304,6 @@ REL_TEST(api, descriptor_sizes_and_version)
  * aspect, which must be reported by name. */
 REL_TEST(api, silently_accepted_input_is_refused)
 {
-    static const float cube[24] = {-1, -1, -1, 1, -1, -1, 1, 1, -1, -1, 1, -1,
-                                   -1, -1, 1,  1, -1, 1,  1, 1, 1,  -1, 1, 1};
-    static const uint32_t sizes[6] = {4, 4, 4, 4, 4, 4};
-    static const uint32_t faces[24] = {0, 3, 2, 1, 4, 5, 6, 7, 0, 1, 5, 4,
-                                       2, 3, 7, 6, 1, 2, 6, 5, 0, 4, 7, 3};
     test_errors e = {0, REL_OK, ""};
     rel_context_t ctx;
     rel_scene_t scene;

@@ -923,19 +923,11 @@ static rel_result add_image(rel_scene_t scene, const char *name, const float *rg
 rel_result rel_scene_add_image(rel_scene_t scene, const char *name, const float *rgba,
                                uint32_t width, uint32_t height, int srgb, uint32_t *out_index)
 {
-    if (scene && !rgba)
-        return rel_report(scene->ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "image '%s': pixels and a size in 1..65536 are required",
-                          name ? name : "(unnamed)");
     return add_image(scene, name, rgba, NULL, width, height, srgb, out_index);
 }
 
 rel_result rel_scene_add_image8(rel_scene_t scene, const char *name, const uint8_t *rgba,
                                 uint32_t width, uint32_t height, int srgb, uint32_t *out_index)
 {
-    if (scene && !rgba)
-        return rel_report(scene->ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "image '%s': pixels and a size in 1..65536 are required",
-                          name ? name : "(unnamed)");
     return add_image(scene, name, NULL, rgba, width, height, srgb, out_index);
 }
