@@ -8,9 +8,9 @@ find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
 
 set(REL_ADDON_PARENT ${CMAKE_BINARY_DIR}/addon)
 set(REL_ADDON_DIR ${REL_ADDON_PARENT}/relativistic)
-set(REL_ADDON_PY __init__.py engine.py properties.py ui.py export/__init__.py export/camera.py
-    export/errors.py export/lights.py export/materials.py export/meshes.py export/motion.py
-    export/world.py)
+# Every Python module of the add-on package (a new module needs no edit here).
+file(GLOB_RECURSE REL_ADDON_PY CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/relativistic
+     ${CMAKE_CURRENT_SOURCE_DIR}/relativistic/*.py)
 
 Python3_add_library(relativistic_bridge MODULE bridge/bridge.c)
 target_link_libraries(relativistic_bridge PRIVATE relativistic)

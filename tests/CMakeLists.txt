@@ -64,8 +64,11 @@ endif()
 # Blender tests: every `def test_NAME` in tests/blender/test_SUITE.py runs as SUITE.NAME inside
 # headless Blender through the launcher (addon.*, subdiv.*, path.*).
 set(REL_LAUNCHER ${CMAKE_BINARY_DIR}/relativistic-blender)
-foreach(suite addon subdiv path doppler stability hostile fuzz cameras)
-  set(script ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_${suite}.py)
+# Every tests/blender/test_SUITE.py is a suite; each of its `def test_NAME` is the case SUITE.NAME.
+file(GLOB REL_BLENDER_SUITES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_*.py)
+foreach(script ${REL_BLENDER_SUITES})
+  get_filename_component(suite ${script} NAME_WE)
+  string(REGEX REPLACE "^test_" "" suite "${suite}")
   file(STRINGS ${script} suite_lines REGEX "^def test_")
   foreach(line ${suite_lines})
     string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
