@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 2
+#define REL_VERSION_MINOR 3
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -478,6 +478,13 @@ typedef struct rel_render_desc {
                                      [region_y, region_y + region_height), counted from the
                                      frame's top-left; each pixel as the whole frame renders it */
     uint32_t region_width, region_height; /* 0 (both): the whole width x height frame */
+    /* Since 0.3: the samples rendered are the pixel's samples number sample_offset ..
+     * sample_offset + samples - 1 of its sequence (each as the whole sequence renders it), so
+     * renders of consecutive ranges, weighted by their sample counts, average to the render of
+     * the union within float rounding: progressive refinement, and one frame split across
+     * machines. Every sample weighs the same (the filter is importance-sampled). The passes hold
+     * the range's first sample */
+    uint32_t sample_offset;
 } rel_render_desc;
 
 /* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on, Doppler

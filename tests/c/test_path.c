@@ -231,8 +231,9 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
 }
 
 /* Renders a floor lit by a moving square lamp past a moving occluder, looking down. */
-static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_delay,
-                             rel_doppler_mode doppler, int pane, test_film *f)
+static rel_result lamp_scene_range(int light_sampling, uint32_t offset, uint32_t samples,
+                                   int light_delay, rel_doppler_mode doppler, int pane,
+                                   test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -275,6 +276,7 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_del
     rel_render_desc rd;
     test_render_desc(&rd, f->width, f->height);
     rd.integrator = REL_INTEGRATOR_PATH;
+    rd.sample_offset = offset;
     rd.samples = samples;
     rd.max_bounces = 3;
     rd.light_sampling = light_sampling;
@@ -287,6 +289,54 @@ static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_del
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
     return r;
+}
+
+static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_delay,
+                             rel_doppler_mode doppler, int pane, test_film *f)
+{
+    return lamp_scene_range(light_sampling, 0, samples, light_delay, doppler, pane, f);
+}
+
+/* Samples rendered in pieces (as progressive refinement and split frames render them) are the
+ * samples of the whole: the pieces' images weighted by their sample counts average to the
+ * single render within float rounding, through path tracing with spectral Doppler, light
+ * sampling and a moving transparent pane (every random dimension of a path). The passes hold the
+ * first sample of each piece: the first piece's equal the whole render's. */
+REL_TEST(path, sample_ranges_merge_into_the_whole)
+{
+    const uint32_t w = 40, h = 30, n = 7, cuts[] = {0, 1, 3, 7};
+    test_film whole, part;
+    CHECK(test_film_alloc(&whole, w, h) == 0 && test_film_alloc(&part, w, h) == 0);
+    CHECK(lamp_scene_range(1, 0, n, 1, REL_DOPPLER_SPECTRAL, 1, &whole) == REL_OK);
+    size_t count = (size_t)w * h * 4;
+    double *sum = calloc(count, sizeof *sum);
+    CHECK(sum != NULL);
+    for (int k = 0; k < 3 && sum; k++) {
+        uint32_t m = cuts[k + 1] - cuts[k];
+        CHECK(lamp_scene_range(1, cuts[k], m, 1, REL_DOPPLER_SPECTRAL, 1, &part) == REL_OK);
+        for (size_t i = 0; i < count; i++)
+            sum[i] += (double)part.film.rgba[i] * m;
+        if (k == 0)
+            CHECK(memcmp(part.film.depth, whole.film.depth, (size_t)w * h * sizeof(float)) == 0);
+    }
+    double worst = 0.0, peak = 0.0;
+    for (size_t i = 0; sum && i < count; i++) {
+        double merged = sum[i] / n, single = whole.film.rgba[i];
+        worst = fmax(worst, fabs(merged - single));
+        peak = fmax(peak, fabs(single));
+    }
+    fprintf(stderr, "sample ranges: worst difference %.3g of a peak %.3g\n", worst, peak);
+    CHECK(peak > 0.1);
+    CHECK(worst <= 4e-7 * peak);
+    /* The pieces are other samples, not repeats: the first piece alone differs. */
+    CHECK(lamp_scene_range(1, 0, 1, 1, REL_DOPPLER_SPECTRAL, 1, &part) == REL_OK);
+    double moved = 0.0;
+    for (size_t i = 0; i < count; i++)
+        moved = fmax(moved, fabs(part.film.rgba[i] - whole.film.rgba[i]));
+    CHECK(moved > 0.01);
+    free(sum);
+    test_film_free(&whole);
+    test_film_free(&part);
 }
 
 /* Light sampling proves itself: with a lamp moving at 0.63c and an occluder at 0.58c, sampling

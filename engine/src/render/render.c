@@ -59,7 +59,8 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
     int centre_only = desc->samples == 1 && desc->filter_width == 0.0;
     double sum[4] = {0.0, 0.0, 0.0, 0.0};
     rel_sample_passes passes;
-    for (uint32_t s = 0; s < desc->samples; s++) {
+    const uint32_t first = desc->sample_offset;
+    for (uint32_t s = first; s < first + desc->samples; s++) {
         double dx = 0.0, dy = 0.0;
         if (!centre_only) {
             double u, v;
@@ -73,7 +74,7 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
         rel_rng_seed(&rng, ((uint64_t)h << 32) | s, (uint64_t)y * desc->width + x);
         float rgba[4];
         job->sample(&job->ic, (double)x + 0.5 + dx, (double)y + 0.5 + dy, &rng, rgba,
-                    s == 0 ? &passes : NULL, traversals);
+                    s == first ? &passes : NULL, traversals);
         for (int c = 0; c < 4; c++)
             sum[c] += rgba[c];
     }
@@ -170,6 +171,10 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
     if (d->samples == 0 || d->samples > (1u << 24))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "render: samples must be in 1..16777216 (got %u)", d->samples);
+    if (d->sample_offset > UINT32_MAX - d->samples)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: sample_offset %u + samples %u passes the sequence's end (2^32)",
+                          d->sample_offset, d->samples);
     if (d->integrator != REL_INTEGRATOR_ALBEDO && d->integrator != REL_INTEGRATOR_PATH)
         return rel_report(ctx, REL_ERROR_UNSUPPORTED, "render: integrator %d is not available",
                           (int)d->integrator);
