@@ -34,6 +34,11 @@ def reset():
     for key in ("integrator", "max_bounces", "doppler", "searchlight", "doppler_strength",
                 "reference_time", "wavelengths"):
         scene.relativistic.property_unset(key)
+    # The scenes were designed with the first-hit colour and no Doppler shift unless they say
+    # otherwise (the add-on's defaults are path tracing with spectral Doppler).
+    scene.relativistic.integrator = 'ALBEDO'
+    scene.relativistic.doppler = 'OFF'
+    scene.relativistic.searchlight = False
     scene.relativistic.light_speed = LIGHT_SPEED
     scene.relativistic.samples = 16
     world = bpy.data.worlds.new("World")

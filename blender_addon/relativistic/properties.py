@@ -30,11 +30,16 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
                 "Global illumination: every bounce happens in the rest frame of the surface it "
                 "leaves, so shadows and reflections show other objects where they were when the "
                 "light left them")],
-        default="ALBEDO")
+        default="PATH")
     samples: IntProperty(
         name="Samples",
         description="Camera samples per pixel; more samples give smoother edges and less noise",
         default=16, min=1, soft_max=4096)
+    preview_samples: IntProperty(
+        name="Viewport Samples",
+        description="Samples per pixel the viewport's Rendered shading refines to; a first "
+                    "image at reduced resolution comes within a fraction of a second",
+        default=32, min=1, soft_max=4096)
     max_bounces: IntProperty(
         name="Max Bounces",
         description="Longest light path for path tracing (not used by the Albedo integrator)",
@@ -69,7 +74,7 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
                 "Light is carried as spectra at a few wavelengths per sample and shifted at "
                 "every change of frame: infrared and ultraviolet shift into view, a blackbody "
                 "stays a blackbody at the shifted temperature")],
-        default="OFF")
+        default="SPECTRAL")
     wavelengths: IntProperty(
         name="Wavelengths",
         description="Spectral Doppler: wavelengths carried by each camera sample (hero "
@@ -86,7 +91,7 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         description="Brighten light from approaching sources and dim receding ones: radiance "
                     "changes by D^5 per wavelength with spectral Doppler (D^4 in total "
                     "otherwise), D being the Doppler factor between the frames",
-        default=False)
+        default=True)
     threads: IntProperty(
         name="Threads",
         description="Worker threads; 0 uses every core",
@@ -126,6 +131,22 @@ class RELATIVISTIC_OT_add_velocity(bpy.types.Operator):
         return {'FINISHED'}
 
 
+class RELATIVISTIC_OT_remove_velocity(bpy.types.Operator):
+    """Remove the active object's velocity: it is at rest in the lab frame again"""
+    bl_idname = "relativistic.remove_velocity"
+    bl_label = "Remove Velocity"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and VELOCITY_KEY in obj.keys()
+
+    def execute(self, context):
+        del context.object[VELOCITY_KEY]
+        return {'FINISHED'}
+
+
 def speed_and_gamma(obj):
     """|v|/c and the Lorentz factor of an object's velocity, or None if it has none or a bad one."""
     v = _velocity_of(obj)
@@ -136,7 +157,8 @@ def speed_and_gamma(obj):
     return speed, gamma
 
 
-classes = [RelativisticSceneSettings, RELATIVISTIC_OT_add_velocity]
+classes = [RelativisticSceneSettings, RELATIVISTIC_OT_add_velocity,
+           RELATIVISTIC_OT_remove_velocity]
 
 
 def register():

@@ -68,6 +68,11 @@ def clear_scene(width=64, height=48):
     scene.render.image_settings.color_mode = 'RGBA'
     scene.view_settings.view_transform = 'Standard'
     scene.relativistic.samples = 4
+    # The tests were written for these settings; the add-on's defaults (path tracing, spectral
+    # Doppler with the searchlight effect) are what artists get.
+    scene.relativistic.integrator = 'ALBEDO'
+    scene.relativistic.doppler = 'OFF'
+    scene.relativistic.searchlight = False
     scene.frame_set(1)
     return scene
 

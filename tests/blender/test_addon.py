@@ -40,7 +40,9 @@ def test_registration_contract():
         if name not in ("rna_type", "name"):
             assert props[name].description, f"{name} has no tooltip"
     # Defaults a user relies on.
-    assert s.light_delay is True and s.integrator == "ALBEDO" and s.doppler == "OFF"
+    # (The brief: path tracing, spectral Doppler, the searchlight effect and light delay.)
+    assert props["light_delay"].default is True and props["integrator"].default == "PATH"
+    assert props["doppler"].default == "SPECTRAL" and props["searchlight"].default is True
     assert s.light_speed > 0
     # Panels, including Relativistic Motion in Object properties.
     assert hasattr(bpy.types, "RELATIVISTIC_PT_motion")
