@@ -1,9 +1,14 @@
-"""The render engine: scene export in update(), rendering with the GIL released in render()."""
+"""The render engine: scene export in update(), rendering with the GIL released in render()
+(live in the render window, in rounds of samples), and the viewport's Rendered shading."""
+import time
+
 import bpy
 import numpy as np
 
 from . import _bridge
 from .export import Export, ExportError, observation_time
+from .progressive import Rounds, clock
+from .viewport import Session, stop_all, view_camera
 
 DOPPLER_MODES = {"OFF": _bridge.DOPPLER_OFF, "RGB_HUE": _bridge.DOPPLER_RGB_HUE,
                  "SPECTRAL": _bridge.DOPPLER_SPECTRAL}
@@ -20,25 +25,71 @@ def pixel_filter(scene):
     return FILTERS.get(kind, _bridge.FILTER_BLACKMAN_HARRIS)
 
 
+def render_settings(scene, export, width, height, samples):
+    """The bridge's render settings of a scene at a resolution and sample count."""
+    settings = scene.relativistic
+    r = scene.render
+    return {
+        "width": width, "height": height,
+        "pixel_aspect_x": r.pixel_aspect_x, "pixel_aspect_y": r.pixel_aspect_y,
+        "integrator": _bridge.INTEGRATOR_PATH if settings.integrator == 'PATH'
+        else _bridge.INTEGRATOR_ALBEDO,
+        "samples": samples, "max_bounces": settings.max_bounces,
+        "light_sampling": int(settings.light_sampling),
+        "seed": settings.seed, "threads": settings.threads,
+        "filter": pixel_filter(scene), "filter_width": r.filter_size,
+        "light_delay": int(settings.light_delay),
+        "film_transparent": int(r.film_transparent),
+        "background": export.background,
+        "background_image": export.background_image,
+        "doppler": DOPPLER_MODES[settings.doppler],
+        "doppler_strength": settings.doppler_strength,
+        "searchlight": int(settings.searchlight),
+        "wavelengths": settings.wavelengths,
+    }
+
+
+# F12 shows a new partial image about this often (seconds of work per round).
+RENDER_ROUND_SECONDS = 1.0
+# Material and World previews: samples, and the bounces Cycles' previews use.
+PREVIEW_SAMPLES = 16
+
+
 class RelativisticRenderEngine(bpy.types.RenderEngine):
     bl_idname = "RELATIVISTIC"
     bl_label = "Relativistic"
-    bl_use_preview = False
+    bl_use_preview = True
     bl_use_postprocess = True
 
     def __init__(self):
         self._export = None
         self._error = None
+        self._session = None
+        self._view_export = None
+        self._view_error = None
+        self._view_serial = 0
+        self._texture = None
+        self._texture_version = -1
+
+    def __del__(self):
+        # The engine of a viewport ends with it (Solid shading again, the area closed): its
+        # render thread ends first.
+        session = getattr(self, "_session", None)
+        if session is not None:
+            session.close()
+
+    def _export_scene(self, depsgraph):
+        """(Export, None) or (None, the error's message)."""
+        try:
+            return Export(depsgraph), None
+        except ExportError as e:
+            return None, str(e)
+        except _bridge.Error as e:
+            return None, f"Scene '{depsgraph.scene.name}': {e}"
 
     def update(self, data, depsgraph):
         self._export = None
-        self._error = None
-        try:
-            self._export = Export(depsgraph)
-        except ExportError as e:
-            self._error = str(e)
-        except _bridge.Error as e:
-            self._error = f"Scene '{depsgraph.scene.name}': {e}"
+        self._export, self._error = self._export_scene(depsgraph)
 
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", 'COLOR')
@@ -54,6 +105,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         if self._error is None and self._export is None:
             self.update(None, depsgraph)
         if self._error is not None:
+            if self.is_preview:
+                return  # a thumbnail that cannot be made stays empty
             # An error report stops the render job; no image is written for this frame.
             self.report({'ERROR'}, self._error)
             return
@@ -71,7 +124,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         # fractions times the size, truncated, in single precision.
         region = {}
         rw, rh = width, height
-        if r.use_border:
+        if r.use_border and not self.is_preview:
             f32 = np.float32
             x0, x1 = (int(f32(b) * f32(width)) for b in (r.border_min_x, r.border_max_x))
             y0, y1 = (int(f32(b) * f32(height)) for b in (r.border_min_y, r.border_max_y))
@@ -85,25 +138,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         camera = dict(export.camera)
         camera["observation_time"] = observation_time(scene) * export.light_speed
         view_layer = depsgraph.view_layer
-        render_settings = {
-            "width": width, "height": height,
-            "pixel_aspect_x": r.pixel_aspect_x, "pixel_aspect_y": r.pixel_aspect_y,
-            "integrator": _bridge.INTEGRATOR_PATH if settings.integrator == 'PATH'
-            else _bridge.INTEGRATOR_ALBEDO,
-            "samples": settings.samples, "max_bounces": settings.max_bounces,
-            "light_sampling": int(settings.light_sampling),
-            "seed": settings.seed, "threads": settings.threads,
-            "filter": pixel_filter(scene), "filter_width": r.filter_size,
-            "light_delay": int(settings.light_delay),
-            "film_transparent": int(r.film_transparent),
-            "background": export.background,
-            "background_image": export.background_image,
-            "doppler": DOPPLER_MODES[settings.doppler],
-            "doppler_strength": settings.doppler_strength,
-            "searchlight": int(settings.searchlight),
-            "wavelengths": settings.wavelengths,
-            **region,
-        }
+        samples = min(settings.samples, PREVIEW_SAMPLES) if self.is_preview else settings.samples
+        render_settings_ = {**render_settings(scene, export, width, height, samples), **region}
+        if self.is_preview:
+            render_settings_["max_bounces"] = min(settings.max_bounces, 4)
         n = rw * rh
         rgba = np.empty(n * 4, np.float32)
         depth = np.empty(n, np.float32) if view_layer.use_pass_z else None
@@ -111,42 +149,138 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         doppler = np.empty(n, np.float32)
         emission = np.empty(n, np.float32)
 
-        summary = (f"{settings.integrator.title()} | {settings.samples} samples | "
+        summary = (f"{settings.integrator.title()} | {samples} samples | "
                    f"{len(export.velocities)} motion groups | "
                    f"{export.meshes} objects, {export.triangles} triangles")
-        for note in export.warnings:
-            print(f"Relativistic: {note}")
-        self.update_stats("", f"Relativistic | {summary} | rendering")
+        if not self.is_preview:
+            for note in export.warnings:
+                # Where users look (the Info editor and the status bar), and the terminal.
+                self.report({'WARNING'}, note)
+                print(f"Relativistic: {note}")
+        warned = f" | {len(export.warnings)} warnings (see Info)" if export.warnings else ""
+        self.update_stats("", f"Relativistic | {summary}{warned} | rendering")
+
+        # Blender places the region's pixels; each view layer renders into its own layer.
+        result = self.begin_result(0, 0, rw, rh, layer=view_layer.name)
+        layer = result.layers[0]
+        live = not bpy.app.background and not self.is_preview
+        rounds = Rounds(export.bridge, camera, render_settings_, samples,
+                        RENDER_ROUND_SECONDS)
 
         def progress(fraction):
             self.update_progress(fraction)
+            if live and rounds.done:
+                left = rounds.remaining_seconds()
+                self.update_stats("", f"Relativistic | Sample {rounds.done}/{samples} | Time "
+                                      f"{clock(time.perf_counter() - rounds.started)} | "
+                                      f"Remaining {clock(left)} | {summary}{warned}")
             return self.test_break()
 
+        def on_round(mean, done):
+            # A partial image in the render window after every round.
+            if live and done < samples:
+                layer.passes["Combined"].rect.foreach_set(mean.reshape(n, 4))
+                self.update_result(result)
+
+        passes = {"depth": depth, "normal": normal, "doppler": doppler,
+                  "emission_time": emission}
         try:
-            stats = export.bridge.render(camera, render_settings, rgba, depth=depth,
-                                         normal=normal, doppler=doppler, emission_time=emission,
-                                         progress=progress)
+            if live:
+                stats = rounds.run(rgba, on_round=on_round, progress=progress, passes=passes)
+            else:
+                # One round: every sample in one call.
+                stats = export.bridge.render(camera, render_settings_, rgba, progress=progress,
+                                             **passes)
+                rounds.done = 0 if stats["cancelled"] else samples
+                rounds.cancelled = stats["cancelled"]
         except (_bridge.Error, ValueError, TypeError) as e:
+            self.end_result(result, cancel=True)
             self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
             return
-        if stats["cancelled"]:
+        if rounds.cancelled:
+            # Esc: what was rendered stays in the render window, as Cycles leaves it.
+            self.end_result(result, cancel=not rounds.done)
             return
         # What the scene called for of what was asked, and why (the engine's analysis).
-        print(f"Relativistic: simulated: {stats['effects_summary']}")
+        if not self.is_preview:
+            print(f"Relativistic: simulated: {stats['effects_summary']}")
         emission /= export.light_speed  # engine time units to seconds
-        result = self.begin_result(0, 0, rw, rh)
-        layer = result.layers[0]
         # One foreach_set per pass; rect is a sequence of pixels, each of the pass's channels.
         layer.passes["Combined"].rect.foreach_set(rgba.reshape(n, 4))
-        if depth is not None:
-            layer.passes["Depth"].rect.foreach_set(depth.reshape(n, 1))
-        if normal is not None:
-            layer.passes["Normal"].rect.foreach_set(normal.reshape(n, 3))
-        layer.passes["Doppler"].rect.foreach_set(doppler.reshape(n, 1))
-        layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
+        if not self.is_preview:
+            if depth is not None:
+                layer.passes["Depth"].rect.foreach_set(depth.reshape(n, 1))
+            if normal is not None:
+                layer.passes["Normal"].rect.foreach_set(normal.reshape(n, 3))
+            layer.passes["Doppler"].rect.foreach_set(doppler.reshape(n, 1))
+            layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
         self.end_result(result)
-        self.update_stats("", f"Relativistic | {summary} | {stats['effects_summary']} | export "
-                              f"{export.seconds:.2f} s, render {stats['seconds']:.2f} s")
+        seconds = time.perf_counter() - rounds.started if rounds.started else stats["seconds"]
+        self.update_stats("", f"Relativistic | {summary}{warned} | {stats['effects_summary']} | "
+                              f"export {export.seconds:.2f} s, render {seconds:.2f} s")
+
+    # The viewport's Rendered shading.
+
+    def _viewport(self):
+        if self._session is None:
+            self._session = Session()
+        return self._session
+
+    def view_update(self, context, depsgraph):
+        """Any change of the scene: the render in progress stops, the scene is exported anew
+        and the next draw starts refining it."""
+        session = self._viewport()
+        session.stop()
+        session.key = None
+        self._view_export = None
+        self._view_export, self._view_error = self._export_scene(depsgraph)
+        self._view_serial += 1
+        self.tag_redraw()
+
+    def view_draw(self, context, depsgraph):
+        """Draws the newest image of the view; starts a new render when the view, its size or
+        the frame changed (without exporting the scene again)."""
+        import gpu
+        from gpu_extras.presets import draw_texture_2d
+        scene = depsgraph.scene
+        region = context.region
+        width, height = region.width, region.height
+        session = self._viewport()
+        export = self._view_export
+        if export is None:
+            if self._view_error is None:
+                self.view_update(context, depsgraph)
+                export = self._view_export
+            if export is None:
+                self.update_stats("", f"Relativistic: {self._view_error}")
+                return
+        camera, observer = view_camera(context.region_data, context.space_data, width, height,
+                                       export.camera,
+                                       observation_time(scene) * export.light_speed)
+        samples = scene.relativistic.preview_samples
+        settings = render_settings(scene, export, width, height, samples)
+        key = (self._view_serial, width, height, repr(sorted(camera.items())),
+               repr(sorted(settings.items())))
+        if key != session.key:
+            session.start(key, export.bridge, camera, settings, samples)
+        image = session.image()
+        version = session.version
+        if image is not None:
+            if self._texture is None or self._texture_version != version:
+                data = gpu.types.Buffer('FLOAT', image.rgba.size, image.rgba)
+                self._texture = gpu.types.GPUTexture((image.width, image.height),
+                                                     format='RGBA32F', data=data)
+                self._texture_version = version
+            gpu.state.blend_set('ALPHA_PREMULT')
+            self.bind_display_space_shader(scene)
+            draw_texture_2d(self._texture, (0, 0), width, height)
+            self.unbind_display_space_shader()
+            gpu.state.blend_set('NONE')
+        session.drawn = version
+        if session.error:
+            self.update_stats("", f"Relativistic: {session.error}")
+        else:
+            self.update_stats("", f"Relativistic | observer: {observer} | {session.status}")
 
 
 @bpy.app.handlers.persistent
@@ -175,6 +309,7 @@ def register():
 
 
 def unregister():
+    stop_all()
     _render_end()
     for handlers, fn in _handlers:
         if fn in handlers:

@@ -1,0 +1,87 @@
+"""Progressive rendering: a frame's samples in rounds of consecutive sample ranges (the engine's
+sample_offset), each round's image folded into a running mean. The rounds together are the
+samples of one render of them all, so the mean equals that render within float rounding.
+
+Used by the live F12 render (a partial image shown every second or so) and by the viewport
+(a new image every fraction of a second). Holds no reference to Blender data: it may run on a
+thread of its own, with the GIL released while the engine works."""
+import time
+
+import numpy as np
+
+
+class Rounds:
+    """Renders `total` samples of one frame in rounds whose length aims at `round_seconds` of
+    work each; `on_round(mean_rgba, done)` is called after each round, `should_stop()` is asked
+    about every 20 ms while the engine works (True stops the render at once)."""
+
+    def __init__(self, bridge, camera, settings, total, round_seconds):
+        self.bridge = bridge
+        self.camera = camera
+        self.settings = settings
+        self.total = total
+        self.round_seconds = round_seconds
+        self.done = 0
+        self.started = None
+        self.stats = None
+        self.cancelled = False
+
+    def run(self, rgba, on_round=None, should_stop=None, progress=None, passes=None):
+        """Renders into rgba (the mean of every sample done); passes (a dict of the bridge's
+        pass buffers) are filled by the first round, that is by the frame's first sample as
+        the single render fills them. Returns the last round's stats."""
+        n = rgba.size
+        total_sum = np.zeros(n, np.float64) if self.total > 1 else None
+        piece = np.empty(n, np.float32) if self.total > 1 else rgba
+        self.started = time.perf_counter()
+        seconds_per_sample = None
+        while self.done < self.total:
+            remaining = self.total - self.done
+            if seconds_per_sample is None:
+                count = 1 if self.total > 1 else remaining
+            else:
+                count = int(self.round_seconds / max(seconds_per_sample, 1e-9))
+                # Grow at most fourfold: the first rounds' timing is rough.
+                count = max(1, min(count, 4 * self.done, remaining))
+            settings = dict(self.settings, samples=count, sample_offset=self.done)
+            base = self.done
+
+            def report(fraction, base=base, count=count):
+                if progress is not None:
+                    progress((base + fraction * count) / self.total)
+                return bool(should_stop and should_stop())
+
+            t0 = time.perf_counter()
+            stats = self.bridge.render(self.camera, settings, piece, progress=report,
+                                       **(passes if passes and base == 0 else {}))
+            if stats["cancelled"]:
+                self.cancelled = True
+                self.stats = stats
+                return stats
+            seconds_per_sample = (time.perf_counter() - t0) / count
+            self.done += count
+            self.stats = stats
+            if total_sum is not None:
+                total_sum += piece.astype(np.float64) * count
+                np.divide(total_sum, self.done, out=rgba, casting='same_kind')
+            if on_round is not None:
+                on_round(rgba, self.done)
+        return self.stats
+
+    def remaining_seconds(self):
+        """A forecast of the time left, from the time per sample so far."""
+        if not self.done or self.started is None:
+            return None
+        elapsed = time.perf_counter() - self.started
+        return elapsed / self.done * (self.total - self.done)
+
+
+def clock(seconds):
+    """Seconds as Blender's stats show times: MM:SS.ss (H:MM:SS.ss past an hour)."""
+    if seconds is None:
+        return "--:--"
+    minutes, s = divmod(max(seconds, 0.0), 60.0)
+    hours, minutes = divmod(int(minutes), 60)
+    if hours:
+        return f"{hours}:{minutes:02d}:{s:05.2f}"
+    return f"{minutes:02d}:{s:05.2f}"
