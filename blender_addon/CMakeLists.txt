@@ -49,8 +49,64 @@ add_custom_target(relativistic_addon_zip ALL
   DEPENDS relativistic_bridge relativistic_addon_py
   COMMENT "Packing relativistic-addon.zip")
 
-# `cmake --install build` copies the add-on into the user's Blender add-ons folder.
-set(REL_BLENDER_ADDONS_DIR "$ENV{HOME}/.config/blender/3.4/scripts/addons" CACHE PATH
-    "Where `cmake --install` puts the add-on")
-install(DIRECTORY ${REL_ADDON_DIR} DESTINATION ${REL_BLENDER_ADDONS_DIR}
-        USE_SOURCE_PERMISSIONS)
+# Installing (README.md, "Installing"). Where the add-on goes is decided when `cmake --install`
+# runs, so that BLENDER_USER_SCRIPTS, HOME, --prefix and DESTDIR of that moment count:
+# - REL_BLENDER_ADDONS_DIR set: there (a relative path is under the install prefix);
+# - otherwise, with CMake's default prefix (/usr/local): Blender's user add-ons folder,
+#   $BLENDER_USER_SCRIPTS/addons, or ~/.config/blender/<series>/scripts/addons without it;
+# - otherwise (--prefix P, or CMAKE_INSTALL_PREFIX=P at configure time):
+#   P/share/blender/scripts/addons, the layout of Debian's system add-ons folder.
+# With a prefix other than the default, a launcher that enables the installed add-on also goes
+# into P/bin. DESTDIR is put in front of every absolute destination by file(INSTALL).
+include(GNUInstallDirs)
+# A build tree configured before this rule existed caches the old configure-time default.
+get_property(rel_addons_help CACHE REL_BLENDER_ADDONS_DIR PROPERTY HELPSTRING)
+if(rel_addons_help STREQUAL "Where `cmake --install` puts the add-on"
+   AND REL_BLENDER_ADDONS_DIR STREQUAL "$ENV{HOME}/.config/blender/3.4/scripts/addons")
+  unset(REL_BLENDER_ADDONS_DIR CACHE)
+endif()
+# A STRING, not a PATH: CMake would turn a relative -D value into one under the current folder.
+set(REL_BLENDER_ADDONS_DIR "" CACHE STRING
+    "Where `cmake --install` puts the add-on folder; relative: under the install prefix; empty: decided at install time (README.md, Installing)")
+# The Blender release whose user folder (~/.config/blender/<series>) receives the add-on.
+set(REL_BLENDER_SERIES 3.4)
+set(REL_INSTALL_SCRIPT ${CMAKE_CURRENT_BINARY_DIR}/install_addon.cmake)
+file(CONFIGURE OUTPUT ${REL_INSTALL_SCRIPT} @ONLY CONTENT [=[
+# Generated from blender_addon/CMakeLists.txt; run by `cmake --install`.
+set(addons_dir "@REL_BLENDER_ADDONS_DIR@")
+# The launcher must name absolute folders: a relative --prefix is taken from the current folder.
+cmake_path(ABSOLUTE_PATH CMAKE_INSTALL_PREFIX BASE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}" NORMALIZE
+           OUTPUT_VARIABLE prefix)
+string(REGEX REPLACE "(.)/+$" "\\1" prefix "${prefix}")
+set(default_prefix OFF)
+if(prefix STREQUAL "/usr/local")
+  set(default_prefix ON)
+endif()
+if(NOT addons_dir STREQUAL "")
+  if(NOT IS_ABSOLUTE "${addons_dir}")
+    set(addons_dir "${prefix}/${addons_dir}")
+  endif()
+elseif(NOT default_prefix)
+  set(addons_dir "${prefix}/@CMAKE_INSTALL_DATADIR@/blender/scripts/addons")
+elseif(NOT "$ENV{BLENDER_USER_SCRIPTS}" STREQUAL "")
+  set(addons_dir "$ENV{BLENDER_USER_SCRIPTS}/addons")
+elseif(NOT "$ENV{HOME}" STREQUAL "")
+  set(addons_dir "$ENV{HOME}/.config/blender/@REL_BLENDER_SERIES@/scripts/addons")
+else()
+  message(FATAL_ERROR "Neither BLENDER_USER_SCRIPTS nor HOME is set: set REL_BLENDER_ADDONS_DIR")
+endif()
+file(INSTALL "@REL_ADDON_DIR@" DESTINATION "${addons_dir}" USE_SOURCE_PERMISSIONS
+     PATTERN __pycache__ EXCLUDE)
+if(NOT default_prefix)
+  # The installed launcher names the final add-on folder, without DESTDIR.
+  set(BLENDER_EXECUTABLE "@BLENDER_EXECUTABLE@")
+  set(REL_ADDON_PARENT "${addons_dir}")
+  configure_file("@CMAKE_CURRENT_SOURCE_DIR@/relativistic-blender.in"
+                 "@CMAKE_CURRENT_BINARY_DIR@/installed/relativistic-blender" @ONLY)
+  file(INSTALL "@CMAKE_CURRENT_BINARY_DIR@/installed/relativistic-blender"
+       DESTINATION "${prefix}/@CMAKE_INSTALL_BINDIR@"
+       FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE
+                        WORLD_READ WORLD_EXECUTE)
+endif()
+]=])
+install(SCRIPT ${REL_INSTALL_SCRIPT})
