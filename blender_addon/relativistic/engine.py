@@ -51,6 +51,8 @@ def render_settings(scene, export, width, height, samples):
 
 # F12 shows a new partial image about this often (seconds of work per round).
 RENDER_ROUND_SECONDS = 1.0
+# ... and updates its progress bar and stats about this often.
+STATS_SECONDS = 0.25
 # Material and World previews: samples, and the bounces Cycles' previews use.
 PREVIEW_SAMPLES = 16
 
@@ -167,13 +169,22 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         rounds = Rounds(export.bridge, camera, render_settings_, samples,
                         RENDER_ROUND_SECONDS)
 
+        # The render window redraws its header and image after every stats or progress
+        # update: they go out a few times a second, while cancellation is asked about every
+        # 20 ms (Esc stops within a fraction of a second).
+        shown = {"at": 0.0}
+
         def progress(fraction):
-            self.update_progress(fraction)
-            if live and rounds.done:
-                left = rounds.remaining_seconds()
-                self.update_stats("", f"Relativistic | Sample {rounds.done}/{samples} | Time "
-                                      f"{clock(time.perf_counter() - rounds.started)} | "
-                                      f"Remaining {clock(left)} | {summary}{warned}")
+            """Progress, the live stats, and whether to stop (Esc)."""
+            now = time.perf_counter()
+            if now - shown["at"] >= STATS_SECONDS or fraction >= 1.0:
+                shown["at"] = now
+                self.update_progress(fraction)
+                if live and rounds.done:
+                    left = rounds.remaining_seconds()
+                    self.update_stats("", f"Relativistic | Sample {rounds.done}/{samples} | "
+                                          f"Time {clock(now - rounds.started)} | Remaining "
+                                          f"{clock(left)} | {summary}{warned}")
             return self.test_break()
 
         def on_round(mean, done):
@@ -186,7 +197,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                   "emission_time": emission}
         try:
             if live:
-                stats = rounds.run(rgba, on_round=on_round, progress=progress, passes=passes)
+                stats = rounds.run(rgba, on_round=on_round, progress=progress,
+                                   should_stop=self.test_break, passes=passes)
             else:
                 # One round: every sample in one call.
                 stats = export.bridge.render(camera, render_settings_, rgba, progress=progress,
