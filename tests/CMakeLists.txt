@@ -78,3 +78,19 @@ foreach(script ${REL_BLENDER_SUITES})
       "REL_LAUNCHER=${REL_LAUNCHER};REL_ADDON_ZIP=${CMAKE_BINARY_DIR}/relativistic-addon.zip")
   endforeach()
 endforeach()
+
+# GUI tests: every `def test_NAME` in tests/gui/test_*.py runs as gui.NAME in a real Blender
+# window on a virtual X server (tests/gui/run_gui_test.sh, tests/gui/gui_harness.py); their
+# screenshots go to tests/gui-shots/ in the build tree.
+set(REL_GUI_SHOTS ${CMAKE_CURRENT_BINARY_DIR}/gui-shots)
+file(GLOB REL_GUI_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gui/test_*.py)
+foreach(script ${REL_GUI_SCRIPTS})
+  file(STRINGS ${script} gui_lines REGEX "^def test_")
+  foreach(line ${gui_lines})
+    string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
+    add_test(NAME gui.${name}
+      COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/gui/run_gui_test.sh ${REL_LAUNCHER} ${script} ${name})
+    set_tests_properties(gui.${name} PROPERTIES TIMEOUT 300 LABELS "blender;gui" ENVIRONMENT
+      "REL_LAUNCHER=${REL_LAUNCHER};REL_GUI_SHOTS=${REL_GUI_SHOTS}")
+  endforeach()
+endforeach()
