@@ -855,7 +855,8 @@ static int settings_fields(PyObject *dict, rel_render_desc *d)
         dict_uint(dict, "region_x", &d->region_x) || dict_uint(dict, "region_y", &d->region_y) ||
         dict_uint(dict, "region_width", &d->region_width) ||
         dict_uint(dict, "region_height", &d->region_height) ||
-        dict_uint(dict, "sample_offset", &d->sample_offset))
+        dict_uint(dict, "sample_offset", &d->sample_offset) ||
+        dict_uint(dict, "worker_nice", &d->worker_nice))
         return -1;
     d->integrator = (rel_integrator)integrator;
     d->doppler = (rel_doppler_mode)doppler;
@@ -891,7 +892,7 @@ static int parse_settings(PyObject *given, rel_render_desc *d)
         "max_bounces", "light_sampling", "seed", "threads", "filter", "filter_width",
         "light_delay", "film_transparent", "background", "background_image", "doppler",
         "doppler_strength", "searchlight", "wavelengths", "region_x", "region_y", "region_width",
-        "region_height", "sample_offset", NULL};
+        "region_height", "sample_offset", "worker_nice", NULL};
     PyObject *dict = dict_snapshot(given, "settings", known);
     if (!dict)
         return -1;

@@ -53,6 +53,8 @@ def render_settings(scene, export, width, height, samples):
 RENDER_ROUND_SECONDS = 1.0
 # ... and updates its progress bar and stats about this often.
 STATS_SECONDS = 0.25
+# With a window, the render's worker threads run this much below Blender's own priority.
+WORKER_NICE = 10
 # Material and World previews: samples, and the bounces Cycles' previews use.
 PREVIEW_SAMPLES = 16
 
@@ -144,6 +146,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         render_settings_ = {**render_settings(scene, export, width, height, samples), **region}
         if self.is_preview:
             render_settings_["max_bounces"] = min(settings.max_bounces, 4)
+        if not bpy.app.background:
+            # Blender's window stays responsive (Esc, redraws) while the workers render.
+            render_settings_["worker_nice"] = WORKER_NICE
         n = rw * rh
         rgba = np.empty(n * 4, np.float32)
         depth = np.empty(n, np.float32) if view_layer.use_pass_z else None
@@ -271,6 +276,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                                        observation_time(scene) * export.light_speed)
         samples = scene.relativistic.preview_samples
         settings = render_settings(scene, export, width, height, samples)
+        settings["worker_nice"] = WORKER_NICE
         key = (self._view_serial, width, height, repr(sorted(camera.items())),
                repr(sorted(settings.items())))
         if key != session.key:

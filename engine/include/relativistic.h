@@ -485,6 +485,11 @@ typedef struct rel_render_desc {
      * machines. Every sample weighs the same (the filter is importance-sampled). The passes hold
      * the range's first sample */
     uint32_t sample_offset;
+    /* Since 0.3: 1..19 lowers the worker threads' scheduling priority by that much (Unix
+     * nice), so that an interactive application rendering in the background (a viewport, a
+     * live render window) stays responsive while the workers take every idle cycle; 0 leaves
+     * it. The image is the same */
+    uint32_t worker_nice;
 } rel_render_desc;
 
 /* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on, Doppler

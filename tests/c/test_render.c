@@ -7,6 +7,8 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <dirent.h>
+#include <stdio.h>
 #include <string.h>
 #include <time.h>
 
@@ -148,6 +150,11 @@ typedef struct cube_scene {
 } cube_scene;
 
 /* Renders checkered cubes with a camera description; all passes. */
+/* Extra settings for render_cubes (the priority test sets them). */
+static uint32_t cubes_worker_nice;
+static rel_progress_fn cubes_progress;
+static void *cubes_progress_user;
+
 static rel_result render_cubes(const cube_scene *cubes, size_t n, const rel_camera_desc *cam,
                                test_film *f, int light_delay, uint32_t threads,
                                rel_render_stats *st)
@@ -176,6 +183,9 @@ static rel_result render_cubes(const cube_scene *cubes, size_t n, const rel_came
     test_render_desc(&rd, f->width, f->height);
     rd.light_delay = light_delay;
     rd.threads = threads;
+    rd.worker_nice = cubes_worker_nice;
+    rd.progress = cubes_progress;
+    rd.progress_user = cubes_progress_user;
     rel_render_stats local;
     if (res == REL_OK)
         res = rel_render(scene, cam, &rd, &f->film, st ? st : &local);
@@ -239,7 +249,7 @@ REL_TEST(render, principle_of_relativity)
     cam.velocity[2] = v[2];
     cam.observation_time = 4.0;
     test_film a, b;
-    CHECK(test_film_alloc(&a, 160, 120) == 0 && test_film_alloc(&b, 160, 120) == 0);
+    CHECK(test_film_alloc(&a, 1280, 960) == 0 && test_film_alloc(&b, 1280, 960) == 0);
     CHECK(render_cubes(lab, 2, &cam, &a, 1, 0, NULL) == REL_OK);
 
     /* In the camera's frame each cube's reference event (c, 0) is boosted by v, and the cube
@@ -283,7 +293,7 @@ REL_TEST(render, far_from_origin)
     cam.velocity[2] = -0.3;
     cam.observation_time = 6.0;
     test_film a, b;
-    CHECK(test_film_alloc(&a, 160, 120) == 0 && test_film_alloc(&b, 160, 120) == 0);
+    CHECK(test_film_alloc(&a, 1280, 960) == 0 && test_film_alloc(&b, 1280, 960) == 0);
     CHECK(render_cubes(near, 2, &cam, &a, 1, 0, NULL) == REL_OK);
     cube_scene far[2];
     memcpy(far, near, sizeof far);
@@ -506,4 +516,85 @@ REL_TEST(render, region_pixels_equal_the_frame)
     test_film_free(&part);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
+}
+
+/* The nice value of a thread of this process, from /proc (-100 if it cannot be read). */
+static int thread_nice(const char *stat_path)
+{
+    FILE *f = fopen(stat_path, "r");
+    if (!f)
+        return -100;
+    char line[1024];
+    size_t got = fread(line, 1, sizeof line - 1, f);
+    fclose(f);
+    line[got] = 0;
+    const char *p = strrchr(line, ')');
+    int field = 2, nice = -100;
+    for (; p && *p; p++)
+        if (*p == ' ' && ++field == 19) {
+            nice = atoi(p + 1);
+            break;
+        }
+    return nice;
+}
+
+typedef struct nice_probe {
+    int base, lowered, calls;
+} nice_probe;
+
+/* Counts the threads of this process whose nice value is the caller's plus 7. */
+static int probe_nice(void *user, double fraction)
+{
+    (void)fraction;
+    nice_probe *p = user;
+    DIR *d = opendir("/proc/self/task");
+    int lowered = 0;
+    for (struct dirent *e; d && (e = readdir(d));) {
+        if (e->d_name[0] == '.')
+            continue;
+        char path[300];
+        snprintf(path, sizeof path, "/proc/self/task/%s/stat", e->d_name);
+        lowered += thread_nice(path) == p->base + 7;
+    }
+    if (d)
+        closedir(d);
+    if (lowered > p->lowered)
+        p->lowered = lowered;
+    p->calls++;
+    return 0;
+}
+
+/* worker_nice lowers the priority of the workers only (two of them here), never the caller's,
+ * and changes nothing in the image. */
+REL_TEST(render, worker_priority_lowered_image_unchanged)
+{
+    int base = thread_nice("/proc/thread-self/stat");
+    if (base == -100 || base > 12) {
+        fprintf(stderr, "skipped: this thread's priority cannot be read or lowered by 7\n");
+        return;
+    }
+    cube_scene cubes[] = {{{0, 0, -8}, {0.5, 0, 0}, 0}, {{3, 0, -8}, {0, 0.5, 0}, 0}};
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    cam.observation_time = 8.0;
+    test_film a, b;
+    CHECK(test_film_alloc(&a, 1280, 960) == 0 && test_film_alloc(&b, 1280, 960) == 0);
+    CHECK(render_cubes(cubes, 2, &cam, &a, 1, 2, NULL) == REL_OK);
+    nice_probe probe = {base, 0, 0};
+    cubes_worker_nice = 7;
+    cubes_progress = probe_nice;
+    cubes_progress_user = &probe;
+    rel_result r = render_cubes(cubes, 2, &cam, &b, 1, 2, NULL);
+    cubes_worker_nice = 0;
+    cubes_progress = NULL;
+    cubes_progress_user = NULL;
+    CHECK(r == REL_OK);
+    fprintf(stderr, "worker priority: %d calls, at most %d threads at nice %d\n", probe.calls,
+            probe.lowered, base + 7);
+    CHECK(probe.calls >= 1);
+    CHECK(probe.lowered >= 1 && probe.lowered <= 2);
+    CHECK(thread_nice("/proc/thread-self/stat") == base);
+    CHECK(memcmp(a.film.rgba, b.film.rgba, (size_t)1280 * 960 * 4 * sizeof(float)) == 0);
+    test_film_free(&a);
+    test_film_free(&b);
 }

@@ -1,6 +1,6 @@
 /* rel_render: argument checks, per-render set-up, tiles over a pool of worker threads, progress
  * and cancellation. The albedo integrator shades each first hit. */
-#define _POSIX_C_SOURCE 200809L
+#define _GNU_SOURCE /* the thread id, for the workers' priority */
 
 #include "camera.h"
 #include "filter.h"
@@ -16,6 +16,8 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -41,6 +43,7 @@ typedef struct render_job {
     pthread_mutex_t lock;
     pthread_cond_t finished;
     uint32_t running;
+    int lower_priority;          /* workers on threads of their own lower their priority */
 } render_job;
 
 static double now_seconds(void)
@@ -95,10 +98,27 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
         film->emission_time[idx] = passes.emission_time;
 }
 
+/* Lowers the calling worker thread's priority (Linux keeps a nice value per thread). Best
+ * effort: where it cannot be changed the render goes on at the priority it has. */
+static void lower_priority(uint32_t nice_by)
+{
+#ifdef SYS_gettid
+    if (nice_by > 0) {
+        id_t tid = (id_t)syscall(SYS_gettid);
+        int now = getpriority(PRIO_PROCESS, tid);
+        (void)setpriority(PRIO_PROCESS, tid, now + (int)nice_by > 19 ? 19 : now + (int)nice_by);
+    }
+#else
+    (void)nice_by;
+#endif
+}
+
 static void *worker(void *arg)
 {
     render_job *job = arg;
     uint64_t rays = 0, traversals = 0;
+    if (job->lower_priority)
+        lower_priority(job->desc->worker_nice);
     for (;;) {
         if (atomic_load_explicit(&job->stop, memory_order_relaxed))
             break;
@@ -171,6 +191,9 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
     if (d->samples == 0 || d->samples > (1u << 24))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "render: samples must be in 1..16777216 (got %u)", d->samples);
+    if (d->worker_nice > 19)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: worker_nice must be in 0..19 (got %u)", d->worker_nice);
     if (d->sample_offset > UINT32_MAX - d->samples)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "render: sample_offset %u + samples %u passes the sequence's end (2^32)",
@@ -454,6 +477,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
 
     uint32_t wanted = thread_count(desc), started = 0;
     pthread_t threads[MAX_THREADS];
+    job.lower_priority = desc->worker_nice > 0;
     pthread_mutex_lock(&job.lock);
     for (uint32_t i = 0; i < wanted; i++) {
         job.running++;
@@ -466,7 +490,9 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     pthread_mutex_unlock(&job.lock);
     int cancelled = 0;
     if (started == 0) {
-        /* No thread could be started: render on this thread, without progress reports. */
+        /* No thread could be started: render on this thread, without progress reports (and
+         * at the caller's own priority). */
+        job.lower_priority = 0;
         job.running = 1;
         worker(&job);
     } else {

@@ -125,7 +125,8 @@ static double fresnel_blend(double c, double eta)
  * (Burley 2015, section 2.3). */
 static double burley_factor(double ci, double co, double io, double roughness)
 {
-    double fi = pow(1.0 - ci, 5.0), fo = pow(1.0 - co, 5.0);
+    double mi = 1.0 - ci, mo = 1.0 - co, mi2 = mi * mi, mo2 = mo * mo;
+    double fi = mi2 * mi2 * mi, fo = mo2 * mo2 * mo; /* (1 - cos)^5, without pow */
     double r = roughness * (io + 1.0);
     return (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo) + r * (fi + fo + fi * fo * (r - 1.0));
 }
