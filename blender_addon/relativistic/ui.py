@@ -257,6 +257,15 @@ class RELATIVISTIC_MATERIAL_PT_context(RelativisticPanel, bpy.types.Panel):
             row.prop(slot, "link", text="", icon=icon, icon_only=True)
 
 
+class RELATIVISTIC_MATERIAL_PT_preview(RelativisticMaterialPanel, bpy.types.Panel):
+    """The material's thumbnail, rendered by this engine (a sphere at rest, as Cycles shows it)."""
+    bl_label = "Preview"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        self.layout.template_preview(context.material)
+
+
 class RELATIVISTIC_MATERIAL_PT_surface(RelativisticMaterialPanel, bpy.types.Panel):
     bl_label = "Surface"
 
@@ -314,6 +323,15 @@ class RelativisticWorldPanel(RelativisticPanel):
     @classmethod
     def poll(cls, context):
         return context.world is not None and context.engine in cls.COMPAT_ENGINES
+
+
+class RELATIVISTIC_WORLD_PT_preview(RelativisticWorldPanel, bpy.types.Panel):
+    """The World's thumbnail, rendered by this engine."""
+    bl_label = "Preview"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        self.layout.template_preview(context.world)
 
 
 class RELATIVISTIC_WORLD_PT_surface(RelativisticWorldPanel, bpy.types.Panel):
@@ -554,9 +572,11 @@ class RELATIVISTIC_PT_motion(RelativisticPanel, bpy.types.Panel):
 classes = [RELATIVISTIC_PT_sampling, RELATIVISTIC_PT_relativity, RELATIVISTIC_PT_film,
            RELATIVISTIC_PT_motion_blur, RELATIVISTIC_PT_motion_blur_curve,
            RELATIVISTIC_PT_passes,
-           RELATIVISTIC_MATERIAL_PT_context, RELATIVISTIC_MATERIAL_PT_surface,
+           RELATIVISTIC_MATERIAL_PT_context, RELATIVISTIC_MATERIAL_PT_preview,
+           RELATIVISTIC_MATERIAL_PT_surface,
            RELATIVISTIC_MATERIAL_PT_volume, RELATIVISTIC_MATERIAL_PT_settings,
-           RELATIVISTIC_WORLD_PT_surface, RELATIVISTIC_WORLD_PT_volume,
+           RELATIVISTIC_WORLD_PT_preview, RELATIVISTIC_WORLD_PT_surface,
+           RELATIVISTIC_WORLD_PT_volume,
            RELATIVISTIC_LIGHT_PT_light, RELATIVISTIC_LIGHT_PT_beam_shape,
            RELATIVISTIC_LIGHT_PT_nodes,
            RELATIVISTIC_CAMERA_PT_panorama, RELATIVISTIC_CAMERA_PT_dof,
@@ -570,7 +590,6 @@ classes = [RELATIVISTIC_PT_sampling, RELATIVISTIC_PT_relativity, RELATIVISTIC_PT
 # of HIDDEN_PREFIXES (a feature's panel and its sub-panels).
 HIDDEN_PANELS = {
     "DATA_PT_light", "DATA_PT_area", "DATA_PT_spot",  # replaced by RELATIVISTIC_LIGHT_PT_*
-    "DATA_PT_preview",           # light previews: the engine renders no previews
     "DATA_PT_falloff_curve",     # a custom light falloff: lights fall off physically
 }
 HIDDEN_PREFIXES = (

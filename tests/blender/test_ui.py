@@ -75,6 +75,7 @@ def test_material_tab_panels():
     check(panels_shown("material", **members),
           expected={"RELATIVISTIC_MATERIAL_PT_context", "RELATIVISTIC_MATERIAL_PT_surface",
                     "RELATIVISTIC_MATERIAL_PT_volume", "RELATIVISTIC_MATERIAL_PT_settings",
+                    "RELATIVISTIC_MATERIAL_PT_preview",
                     "MATERIAL_PT_viewport", "EEVEE_MATERIAL_PT_viewport_settings"},
           hidden={"MATERIAL_PT_freestyle_line", "EEVEE_MATERIAL_PT_surface",
                   "EEVEE_MATERIAL_PT_context_material", "MATERIAL_PT_preview"})
@@ -108,7 +109,8 @@ def test_world_tab_panels():
     bpy.context.scene.world = world
     world.use_nodes = True
     check(panels_shown("world", world=world),
-          expected={"RELATIVISTIC_WORLD_PT_surface", "RELATIVISTIC_WORLD_PT_volume",
+          expected={"RELATIVISTIC_WORLD_PT_surface", "RELATIVISTIC_WORLD_PT_preview",
+                    "RELATIVISTIC_WORLD_PT_volume",
                     "WORLD_PT_context_world", "WORLD_PT_viewport_display"},
           hidden={"EEVEE_WORLD_PT_surface", "EEVEE_WORLD_PT_mist"})
     world.use_nodes = False
@@ -126,13 +128,15 @@ def light_object(kind):
 
 
 def test_light_tab_panels():
-    replaced = {"DATA_PT_light", "DATA_PT_area", "DATA_PT_spot", "DATA_PT_preview",
+    replaced = {"DATA_PT_light", "DATA_PT_area", "DATA_PT_spot",
                 "DATA_PT_falloff_curve", "DATA_PT_EEVEE_light", "DATA_PT_EEVEE_shadow"}
     beam = "RELATIVISTIC_LIGHT_PT_beam_shape"
     for kind in ('POINT', 'SUN', 'SPOT', 'AREA'):
         obj, data = light_object(kind)
         shown = panels_shown("data", object=obj, light=data)
-        check(shown, expected={"RELATIVISTIC_LIGHT_PT_light", "DATA_PT_context_light"},
+        # (Previews are rendered by this engine: Blender's light Preview panel is shared.)
+        check(shown, expected={"RELATIVISTIC_LIGHT_PT_light", "DATA_PT_context_light",
+                               "DATA_PT_preview"},
               hidden=replaced | {"RELATIVISTIC_LIGHT_PT_nodes"})
         assert (beam in shown) == (kind in ('SPOT', 'AREA')), (kind, sorted(shown))
     data.use_nodes = True
@@ -217,7 +221,7 @@ def test_unregister_gives_blender_its_panels_back():
     assert shared and all(ui.ENGINE in cls.COMPAT_ENGINES for cls in shared)
     assert bpy.types.RENDER_PT_format in shared and bpy.types.DATA_PT_lens in shared
     hidden = [bpy.types.RENDER_PT_freestyle, bpy.types.RENDER_PT_simplify,
-              bpy.types.DATA_PT_light, bpy.types.DATA_PT_preview]
+              bpy.types.DATA_PT_light]
     assert not any(cls in shared or ui.ENGINE in cls.COMPAT_ENGINES for cls in hidden)
     ui.unregister()
     try:
