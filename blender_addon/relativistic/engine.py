@@ -233,8 +233,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
         self.end_result(result)
         seconds = time.perf_counter() - rounds.started if rounds.started else stats["seconds"]
-        self.update_stats("", f"Relativistic | {summary}{warned} | {stats['effects_summary']} | "
-                              f"export {export.seconds:.2f} s, render {seconds:.2f} s")
+        # As the stats (not the info, which Blender clears when the render ends): the render
+        # window keeps this line.
+        self.update_stats(f"Relativistic | {summary}{warned} | {stats['effects_summary']} | "
+                          f"export {export.seconds:.2f} s, render {seconds:.2f} s", "")
 
     # The viewport's Rendered shading.
 

@@ -1,0 +1,257 @@
+"""The viewport's Rendered shading and the live render window (F12), in a real Blender window:
+the viewport in camera view shows what F12 renders of the same frame, follows edits and the
+timeline, ends its thread with the viewport; F12 shows partial images while it renders and
+stops on a real Esc. Screenshots go to the build tree's tests/gui-shots/."""
+import gc
+import os
+import sys
+import threading
+import time
+
+import bpy
+import numpy as np
+from bpy_extras import view3d_utils
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import gui_harness as gui  # noqa: E402
+
+from relativistic import viewport  # noqa: E402  (enabled by the launcher)
+
+
+def setup(samples=8, integrator='ALBEDO'):
+    """Blender's default scene with the engine, its cube moving at 0.6c along x."""
+    scene = bpy.context.scene
+    scene.render.engine = 'RELATIVISTIC'
+    s = scene.relativistic
+    s.integrator = integrator
+    s.samples = s.preview_samples = samples
+    scene.render.resolution_x, scene.render.resolution_y = 320, 240
+    scene.render.resolution_percentage = 100
+    scene.view_settings.view_transform = 'Standard'
+    bpy.data.objects["Cube"]["velocity"] = (0.6, 0.0, 0.0)
+    # The cube is at its Blender pose one second before the first frame: about when the light
+    # that reaches the camera (11 units away, light speed 10) at frame 1 left it.
+    s.light_speed = 10.0
+    s.reference_time = -1.0
+    return scene
+
+
+def clean_view(area):
+    """The 3D view without overlays, gizmos or side regions: only the engine's image."""
+    space = area.spaces.active
+    space.overlay.show_overlays = False
+    space.show_gizmo = False
+    space.show_region_toolbar = False
+    space.show_region_ui = False
+    return space
+
+
+def refined(samples):
+    """Whether a viewport session has finished refining to `samples`."""
+    for s in list(viewport._sessions):
+        image = s.image()
+        if image is not None and not image.coarse and image.samples >= samples and \
+                not s.running():
+            return True
+    return False
+
+
+def camera_frame(area, scene):
+    """The scene camera's frame in the 3D view, in window pixels: (x0, y0, x1, y1)."""
+    region = gui.region_of(area)
+    rv3d = area.spaces.active.region_3d
+    cam = scene.camera
+    corners = [cam.matrix_world @ v for v in cam.data.view_frame(scene=scene)]
+    pts = [view3d_utils.location_3d_to_region_2d(region, rv3d, c) for c in corners]
+    xs, ys = [p.x + region.x for p in pts], [p.y + region.y for p in pts]
+    return min(xs), min(ys), max(xs), max(ys)
+
+
+def window_pixels(path, box):
+    """The pixels of a full-window screenshot inside box (window coordinates, y up), row 0 on
+    top."""
+    img = gui.read_png(path)
+    h = img.shape[0]
+    x0, y0, x1, y1 = (int(round(v)) for v in box)
+    return img[h - y1:h - y0, x0:x1, :3]
+
+
+def f12(scene, name):
+    """Renders the frame with F12's operator and saves the result as the display shows it."""
+    bpy.ops.render.render()
+    path = os.path.join(gui.shots_dir(), name + ".png")
+    scene.render.image_settings.file_format = 'PNG'
+    bpy.data.images["Render Result"].save_render(path, scene=scene)
+    return gui.read_png(path)[..., :3]
+
+
+def resample(img, height, width):
+    """Nearest-neighbour resampling of an image to height x width."""
+    rows = ((np.arange(height) + 0.5) * img.shape[0] / height).astype(int)
+    cols = ((np.arange(width) + 0.5) * img.shape[1] / width).astype(int)
+    return img[rows][:, cols]
+
+
+def test_viewport_in_camera_view_matches_f12():
+    scene = setup()
+    area = gui.find_area('VIEW_3D')
+    space = clean_view(area)
+    space.region_3d.view_perspective = 'CAMERA'
+    gui.set_shading('RENDERED', area)
+    yield from gui.wait_until(lambda: refined(8), timeout=60, what=lambda: "viewport samples")
+    yield 0.3
+    shot = gui.screenshot()
+    box = camera_frame(area, scene)
+    inside = window_pixels(shot, box)
+    final = f12(scene, "viewport_in_camera_view_matches_f12-f12")
+    ref = resample(final, *inside.shape[:2])
+    # Inside the frame, leaving its edge rows out (the frame's outline is a pixel wide).
+    m = 3
+    diff = np.abs(inside[m:-m, m:-m] - ref[m:-m, m:-m]).mean(axis=2)
+    cube = ref[m:-m, m:-m].mean(axis=2) > ref.mean() + 0.1
+    print(f"viewport against F12: frame {inside.shape[1]}x{inside.shape[0]} px, mean difference "
+          f"{diff.mean():.4f}, 95th percentile {np.percentile(diff, 95):.4f}, cube covers "
+          f"{int(cube.sum())} px")
+    assert cube.sum() > 0.02 * cube.size, "the cube is not in the F12 render"
+    assert diff.mean() < 0.03 and np.percentile(diff, 95) < 0.12, diff.mean()
+
+
+def test_viewport_follows_edits_and_the_timeline():
+    scene = setup(samples=4)
+    area = gui.find_area('VIEW_3D')
+    space = clean_view(area)
+    space.region_3d.view_perspective = 'CAMERA'
+    gui.set_shading('RENDERED', area)
+    yield from gui.wait_until(lambda: refined(4), timeout=60)
+    yield 0.3
+    box = camera_frame(area, scene)
+    before = window_pixels(gui.screenshot("viewport_follows-before"), box)
+    session = next(iter(viewport._sessions))
+    version = session.version
+    edited = time.perf_counter()
+    bpy.data.objects["Cube"].location.x += 1.5
+    yield from gui.wait_until(lambda: session.version > version and session.image() is not None,
+                              timeout=10, interval=0.01)
+    first = time.perf_counter() - edited
+    yield from gui.wait_until(lambda: refined(4), timeout=60)
+    yield 0.3
+    moved = window_pixels(gui.screenshot("viewport_follows-moved"), box)
+    # Another frame: at 0.6c the cube is elsewhere at the later observation time.
+    scene.frame_set(6)
+    yield 0.2
+    yield from gui.wait_until(lambda: refined(4), timeout=60)
+    yield 0.3
+    later = window_pixels(gui.screenshot("viewport_follows-frame6"), box)
+
+    def centre_x(img):
+        bright = img.mean(axis=2) > img.mean() + 0.1
+        cols = np.nonzero(bright.any(axis=0))[0]
+        return (cols.min() + cols.max()) / 2.0 / img.shape[1]
+
+    a, b, c = centre_x(before), centre_x(moved), centre_x(later)
+    print(f"first image {first * 1000:.0f} ms after the edit; cube centre at {a:.3f}, moved "
+          f"{b:.3f}, frame 6 {c:.3f} of the frame's width")
+    assert b > a + 0.05, (a, b)
+    # 5 frames at 24 fps, 0.6c and light speed 10 units/s: 1.25 units to the right.
+    assert c > b + 0.05, (b, c)
+
+
+def test_no_thread_outlives_the_viewport():
+    setup(samples=4096, integrator='PATH')
+    area = gui.find_area('VIEW_3D')
+    gui.set_shading('RENDERED', area)
+    yield from gui.wait_until(lambda: any(s.running() for s in viewport._sessions), timeout=20)
+    yield 1.0
+    assert any(t.name == "Relativistic viewport" for t in threading.enumerate())
+    asked = time.perf_counter()
+    gui.set_shading('SOLID', area)
+
+    def ended():
+        gc.collect()
+        return not any(t.name == "Relativistic viewport" for t in threading.enumerate())
+
+    yield from gui.wait_until(ended, timeout=5, interval=0.02)
+    print(f"viewport thread ended {1000 * (time.perf_counter() - asked):.0f} ms after Solid "
+          "shading was chosen")
+    yield from gui.wait_until(lambda: not viewport._sessions, timeout=5)
+
+
+def render_window():
+    wins = bpy.context.window_manager.windows
+    return wins[-1] if len(wins) > 1 else None
+
+
+def window_shot(win, name):
+    area = win.screen.areas[0]
+    path = os.path.join(gui.shots_dir(), name + ".png")
+    with gui.context(area, win=win):
+        bpy.ops.screen.screenshot(filepath=path, check_existing=False)
+    return gui.read_png(path)[..., :3]
+
+
+def test_f12_shows_partial_images():
+    scene = setup(samples=64, integrator='PATH')
+    scene.render.resolution_percentage = 200
+    area = gui.find_area('VIEW_3D')
+    started = time.perf_counter()
+    gui.press('F12', area=area)
+    yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
+    yield from gui.wait_until(render_window, timeout=10)
+    # The render window as it is while the render goes on, until it shows an image (it opens
+    # black, and the first round of samples takes a moment).
+    partial = None
+    while bpy.app.is_job_running('RENDER') and time.perf_counter() - started < 60:
+        yield 0.5
+        shot = window_shot(render_window(), "f12_shows_partial_images-partial")
+        if bpy.app.is_job_running('RENDER') and shot.mean() > 0.1:
+            partial = shot
+            seen = time.perf_counter() - started
+            break
+    assert partial is not None, "no partial image while the render ran"
+    yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=120)
+    total = time.perf_counter() - started
+    yield 0.5
+    final = window_shot(render_window(), "f12_shows_partial_images-final")
+    # The partial image is the final one with more noise: over 8 x 8 pixel blocks (the noise
+    # of a few samples averaged out) strongly correlated; the window's empty (black) image, or
+    # another image, would not be.
+    def blocks(img):
+        h, w = (img.shape[0] // 8) * 8, (img.shape[1] // 8) * 8
+        grey = img[:h, :w].mean(axis=2)
+        return grey.reshape(h // 8, 8, w // 8, 8).mean(axis=(1, 3)).ravel()
+
+    a, b = blocks(partial), blocks(final)
+    corr = float(np.corrcoef(a, b)[0, 1])
+    print(f"partial image seen {seen:.1f} s into a {total:.1f} s render; its correlation with "
+          f"the final image {corr:.3f}")
+    assert corr > 0.8, corr
+
+
+def test_escape_stops_f12():
+    setup(samples=100000, integrator='PATH')
+    area = gui.find_area('VIEW_3D')
+    # How long this Blender takes to handle a key press at all (a window redraw under
+    # software OpenGL): Esc over the idle 3D view, timed to the next timer tick.
+    gui.mouse_to(area)
+    pressed = time.perf_counter()
+    gui.press('Escape')
+    yield 0.0
+    baseline = time.perf_counter() - pressed
+    gui.press('F12', area=area)
+    yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
+    yield from gui.wait_until(render_window, timeout=10)
+    yield 2.0
+    win = render_window()
+    gui.xdotool("mousemove", win.x + win.width // 2, gui._screen_height() - win.y - win.height // 2)
+    yield 0.2
+    pressed = time.perf_counter()
+    gui.xdotool("key", "Escape")
+    yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=10,
+                              interval=0.01)
+    stopped = time.perf_counter() - pressed
+    print(f"Esc: the render stopped {stopped * 1000:.0f} ms after the key press; this Blender "
+          f"takes {baseline * 1000:.0f} ms to handle a key press at all")
+    assert stopped < 0.5 + baseline, (stopped, baseline)
+
+
+gui.run(globals())
