@@ -65,6 +65,16 @@ def main():
     export_s = [r[0] for r in runs]
     first_s = [r[1] for r in runs]
     full_s = [r[2] for r in runs]
+    # Cycles on the same scene, resolution, samples and bounces (its F12 time, export included;
+    # it ignores the velocities), for scale.
+    c = scene.cycles
+    c.samples, c.use_denoising, c.use_adaptive_sampling, c.device = SAMPLES, False, False, 'CPU'
+    c.max_bounces = scene.relativistic.max_bounces
+    scene.render.engine = 'CYCLES'
+    t = time.perf_counter()
+    bpy.ops.render.render()
+    cycles = time.perf_counter() - t
+    scene.render.engine = 'RELATIVISTIC'
     s = scene.relativistic
     lines = [
         "### Viewport: from an edit to the image",
@@ -82,6 +92,8 @@ def main():
         f"{statistics.median(first_s):.3f} s | 0.15 s |",
         f"| {SAMPLES} samples at {WIDTH}x{HEIGHT} | {min(full_s):.2f} s | "
         f"{statistics.median(full_s):.2f} s | 1.5 s |",
+        f"| for scale: Cycles (CPU) renders the same frame at {SAMPLES} samples with F12 | "
+        f"{cycles:.2f} s | | |",
     ]
     emit(lines, out)
 
