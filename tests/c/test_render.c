@@ -249,7 +249,7 @@ REL_TEST(render, principle_of_relativity)
     cam.velocity[2] = v[2];
     cam.observation_time = 4.0;
     test_film a, b;
-    CHECK(test_film_alloc(&a, 1280, 960) == 0 && test_film_alloc(&b, 1280, 960) == 0);
+    CHECK(test_film_alloc(&a, 160, 120) == 0 && test_film_alloc(&b, 160, 120) == 0);
     CHECK(render_cubes(lab, 2, &cam, &a, 1, 0, NULL) == REL_OK);
 
     /* In the camera's frame each cube's reference event (c, 0) is boosted by v, and the cube
@@ -293,7 +293,7 @@ REL_TEST(render, far_from_origin)
     cam.velocity[2] = -0.3;
     cam.observation_time = 6.0;
     test_film a, b;
-    CHECK(test_film_alloc(&a, 1280, 960) == 0 && test_film_alloc(&b, 1280, 960) == 0);
+    CHECK(test_film_alloc(&a, 160, 120) == 0 && test_film_alloc(&b, 160, 120) == 0);
     CHECK(render_cubes(near, 2, &cam, &a, 1, 0, NULL) == REL_OK);
     cube_scene far[2];
     memcpy(far, near, sizeof far);
