@@ -54,7 +54,7 @@ RENDER_ROUND_SECONDS = 1.0
 # ... and updates its progress bar and stats about this often.
 STATS_SECONDS = 0.25
 # With a window, the render's worker threads run this much below Blender's own priority.
-WORKER_NICE = 10
+WORKER_NICE = 5
 # Material and World previews: samples, and the bounces Cycles' previews use.
 PREVIEW_SAMPLES = 16
 

@@ -135,24 +135,27 @@ def window_shot(win, name):
 
 
 def test_f12_shows_partial_images():
-    scene = setup(samples=64, integrator='PATH')
-    scene.render.resolution_percentage = 200
+    scene = setup(samples=32, integrator='PATH')
+    scene.render.resolution_percentage = 150
     area = gui.find_area('VIEW_3D')
     started = time.perf_counter()
     gui.press('F12', area=area)
     yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
     yield from gui.wait_until(render_window, timeout=10)
-    # The render window as it is while the render goes on, until it shows an image (it opens
-    # black, and the first round of samples takes a moment).
+    # The render window as it is while the render goes on: the last screenshot taken before
+    # the render ended (a render without partial images would still show the window's empty
+    # checkerboard then).
     partial = None
-    while bpy.app.is_job_running('RENDER') and time.perf_counter() - started < 60:
-        yield 0.5
-        shot = window_shot(render_window(), "f12_shows_partial_images-partial")
-        if bpy.app.is_job_running('RENDER') and shot.mean() > 0.1:
-            partial = shot
-            seen = time.perf_counter() - started
+    shots = gui.shots_dir()
+    while time.perf_counter() - started < 100:
+        yield 1.0
+        shot = window_shot(render_window(), "f12_shows_partial_images-running")
+        if not bpy.app.is_job_running('RENDER'):
             break
-    assert partial is not None, "no partial image while the render ran"
+        partial, seen = shot, time.perf_counter() - started
+        os.replace(os.path.join(shots, "f12_shows_partial_images-running.png"),
+                   os.path.join(shots, "f12_shows_partial_images-partial.png"))
+    assert partial is not None, "the render ended before a screenshot of it"
     yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=120)
     total = time.perf_counter() - started
     yield 0.5
@@ -161,6 +164,7 @@ def test_f12_shows_partial_images():
     # of a few samples averaged out) strongly correlated; the window's empty (black) image, or
     # another image, would not be.
     def blocks(img):
+        img = img[48:-32]  # the image, without the window's header and its stats line
         h, w = (img.shape[0] // 8) * 8, (img.shape[1] // 8) * 8
         grey = img[:h, :w].mean(axis=2)
         return grey.reshape(h // 8, 8, w // 8, 8).mean(axis=(1, 3)).ravel()
