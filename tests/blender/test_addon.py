@@ -384,6 +384,28 @@ def expect_render_error(build, words, name):
     assert "Traceback" not in out, out[-2000:]
 
 
+def test_warnings_reach_the_report_system():
+    """A material the engine cannot follow renders in its viewport colour with a warning that
+    goes through Blender's reports (the Info editor and status bar; `Warning:` in a headless
+    log) and is counted in the render stats, besides the terminal line."""
+    d = tmpdir()
+    clear_scene(16, 16)
+    mat = material("Wavy", (0.5, 0.5, 0.5))
+    tree = mat.node_tree
+    wave = tree.nodes.new("ShaderNodeTexWave")
+    tree.links.new(wave.outputs["Color"], tree.nodes["Principled BSDF"].inputs["Base Color"])
+    add_mesh_object("Plane", QUAD, [(0, 1, 2, 3)], [mat], location=(0, 0, -5))
+    add_camera()
+    blend = os.path.join(d, "wavy.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "out", "f_"), "-f", "1")
+    assert code == 0, out[-2000:]
+    reports = [ln for ln in out.splitlines() if ln.startswith("Warning: Material 'Wavy'")]
+    assert reports and "viewport colour" in reports[0], out[-2000:]
+    assert "1 warnings (see Info)" in out, out[-2000:]
+    assert len(os.listdir(os.path.join(d, "out"))) == 1  # the frame, rendered
+
+
 def _cube_with(velocity, name="Rocket"):
     obj = add_mesh_object(name, QUAD, [(0, 1, 2, 3)], location=(0, 0, -5))
     obj["velocity"] = velocity
