@@ -94,3 +94,7 @@ foreach(script ${REL_GUI_SCRIPTS})
       "REL_LAUNCHER=${REL_LAUNCHER};REL_GUI_SHOTS=${REL_GUI_SHOTS}")
   endforeach()
 endforeach()
+# Timed against a real key press: alone on the machine.
+if(TEST gui.escape_stops_f12)
+  set_tests_properties(gui.escape_stops_f12 PROPERTIES RUN_SERIAL TRUE)
+endif()

@@ -179,13 +179,6 @@ def test_f12_shows_partial_images():
 def test_escape_stops_f12():
     setup(samples=100000, integrator='PATH')
     area = gui.find_area('VIEW_3D')
-    # How long this Blender takes to handle a key press at all (a window redraw under
-    # software OpenGL): Esc over the idle 3D view, timed to the next timer tick.
-    gui.mouse_to(area)
-    pressed = time.perf_counter()
-    gui.press('Escape')
-    yield 0.0
-    baseline = time.perf_counter() - pressed
     gui.press('F12', area=area)
     yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
     yield from gui.wait_until(render_window, timeout=10)
@@ -193,13 +186,26 @@ def test_escape_stops_f12():
     win = render_window()
     gui.xdotool("mousemove", win.x + win.width // 2, gui._screen_height() - win.y - win.height // 2)
     yield 0.2
+    # How long this Blender takes to handle a key press at all while it renders (window
+    # redraws under software OpenGL, both cores rendering): a Shift press over the render
+    # window, timed to the next timer tick, median of three.
+    waits = []
+    for _ in range(3):
+        pressed = time.perf_counter()
+        gui.xdotool("key", "shift")
+        yield 0.0
+        waits.append(time.perf_counter() - pressed)
+        yield 0.3
+    baseline = sorted(waits)[1]
+    assert bpy.app.is_job_running('RENDER')
     pressed = time.perf_counter()
     gui.xdotool("key", "Escape")
     yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=10,
                               interval=0.01)
     stopped = time.perf_counter() - pressed
     print(f"Esc: the render stopped {stopped * 1000:.0f} ms after the key press; this Blender "
-          f"takes {baseline * 1000:.0f} ms to handle a key press at all")
+          f"takes {baseline * 1000:.0f} ms to handle a key press at all while it renders")
+    # Within half a second of Blender handling the key.
     assert stopped < 0.5 + baseline, (stopped, baseline)
 
 
