@@ -8,7 +8,7 @@ import numpy as np
 from . import _bridge
 from .export import Export, ExportError, observation_time
 from .progressive import Rounds, clock
-from .viewport import Session, stop_all, view_camera
+from .viewport import Session, camera_box, panorama_in_camera_view, stop_all, view_camera
 
 DOPPLER_MODES = {"OFF": _bridge.DOPPLER_OFF, "RGB_HUE": _bridge.DOPPLER_RGB_HUE,
                  "SPECTRAL": _bridge.DOPPLER_SPECTRAL}
@@ -273,6 +273,13 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             if export is None:
                 self.update_stats("", f"Relativistic: {self._view_error}")
                 return
+        # A panoramic camera in camera view: the panorama fills the camera's frame.
+        box = None
+        if panorama_in_camera_view(context.region_data, export.camera):
+            box = camera_box(region, context.region_data, scene)
+            if box is None:
+                return
+            width, height = box[2], box[3]
         camera, observer = view_camera(context.region_data, context.space_data, width, height,
                                        export.camera,
                                        observation_time(scene) * export.light_speed)
@@ -293,7 +300,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                 self._texture_version = version
             gpu.state.blend_set('ALPHA_PREMULT')
             self.bind_display_space_shader(scene)
-            draw_texture_2d(self._texture, (0, 0), width, height)
+            x, y = (box[0], box[1]) if box else (0, 0)
+            draw_texture_2d(self._texture, (x, y), width, height)
             self.unbind_display_space_shader()
             gpu.state.blend_set('NONE')
         session.drawn = version

@@ -30,10 +30,36 @@ def _rows(m):
     return [float(m[i][j]) for i in range(4) for j in range(4)]
 
 
+def camera_box(region, rv3d, scene):
+    """The scene camera's frame in a camera view, in region pixels: (x, y, width, height)."""
+    from bpy_extras.view3d_utils import location_3d_to_region_2d
+    cam = scene.camera
+    corners = [cam.matrix_world @ v for v in cam.data.view_frame(scene=scene)]
+    pts = [location_3d_to_region_2d(region, rv3d, c) for c in corners]
+    if any(p is None for p in pts):
+        return None
+    x0, x1 = min(p.x for p in pts), max(p.x for p in pts)
+    y0, y1 = min(p.y for p in pts), max(p.y for p in pts)
+    w, h = int(round(x1 - x0)), int(round(y1 - y0))
+    return (int(round(x0)), int(round(y0)), w, h) if w > 0 and h > 0 else None
+
+
+def panorama_in_camera_view(rv3d, scene_camera):
+    """Whether a camera view looks through a panoramic scene camera: the panorama is then
+    rendered into the camera's frame, as F12 renders it."""
+    return rv3d.view_perspective == 'CAMERA' and scene_camera is not None and \
+        scene_camera.get("type") == _bridge.CAMERA_PANORAMIC
+
+
 def view_camera(rv3d, space, width, height, scene_camera, observation_time):
     """The engine camera of a viewport region: rv3d (RegionView3D) and space (SpaceView3D)
     give the view; scene_camera is the export's description of the scene camera (used in
     camera view). Returns (camera dict, words naming the observer)."""
+    if panorama_in_camera_view(rv3d, scene_camera):
+        cam = dict(scene_camera, observation_time=observation_time)
+        for key in ("shutter_open", "shutter_close", "shutter_curve"):
+            cam.pop(key, None)
+        return cam, "the scene camera (a panorama, in its frame)"
     view = np.array(rv3d.view_matrix, dtype=np.float64)
     world_from_view = np.linalg.inv(view)
     # Without scale: the view matrix is a rotation and a translation.

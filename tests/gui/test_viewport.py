@@ -61,6 +61,34 @@ def test_viewport_in_camera_view_matches_f12():
     assert diff.mean() < 0.03 and np.percentile(diff, 95) < 0.12, diff.mean()
 
 
+def test_panorama_in_camera_view_matches_f12():
+    """A panoramic scene camera in camera view: the panorama fills the camera's frame, as F12
+    renders it."""
+    scene = setup()
+    scene.render.resolution_x, scene.render.resolution_y = 320, 160
+    cam = scene.camera.data
+    cam.type = 'PANO'
+    pano = cam if hasattr(cam, "panorama_type") else cam.cycles
+    pano.panorama_type = 'EQUIRECTANGULAR'
+    area = gui.find_area('VIEW_3D')
+    space = clean_view(area)
+    space.region_3d.view_perspective = 'CAMERA'
+    gui.set_shading('RENDERED', area)
+    yield from gui.wait_until(lambda: refined(8), timeout=60, what=lambda: "viewport samples")
+    yield 0.3
+    shot = gui.screenshot()
+    inside = window_pixels(shot, camera_frame(area, scene))
+    final = f12(scene, "panorama_in_camera_view_matches_f12-f12")
+    ref = resample(final, *inside.shape[:2])
+    m = 3
+    diff = np.abs(inside[m:-m, m:-m] - ref[m:-m, m:-m]).mean(axis=2)
+    cube = ref[m:-m, m:-m].mean(axis=2) > ref.mean() + 0.1
+    print(f"panorama in camera view against F12: frame {inside.shape[1]}x{inside.shape[0]} px, "
+          f"mean difference {diff.mean():.4f}, cube covers {int(cube.sum())} px")
+    assert cube.sum() > 200, "the cube is not in the F12 render"
+    assert diff.mean() < 0.03 and np.percentile(diff, 95) < 0.12, diff.mean()
+
+
 def test_viewport_follows_edits_and_the_timeline():
     scene = setup(samples=4)
     area = gui.find_area('VIEW_3D')
@@ -99,6 +127,24 @@ def test_viewport_follows_edits_and_the_timeline():
     assert b > a + 0.05, (a, b)
     # 5 frames at 24 fps, 0.6c and light speed 10 units/s: 1.25 units to the right.
     assert c > b + 0.05, (b, c)
+
+
+def test_viewport_renders_without_a_camera():
+    """A scene without a camera renders in the viewport from the view (F12 needs a camera)."""
+    setup(samples=2)
+    del bpy.data.objects["Cube"]["velocity"]
+    bpy.data.objects.remove(bpy.data.objects["Camera"])
+    area = gui.find_area('VIEW_3D')
+    clean_view(area)
+    gui.set_shading('RENDERED', area)
+    yield from gui.wait_until(lambda: refined(2), timeout=60,
+                              what=lambda: [s.error for s in viewport._sessions])
+    session = next(iter(viewport._sessions))
+    assert session.error is None, session.error
+    image = session.image()
+    cube = image.rgba.reshape(-1, 4)[:, :3].mean(axis=1) > 0.2
+    print(f"without a camera: {image.width}x{image.height}, the cube covers {int(cube.sum())} px")
+    assert cube.sum() > 1000
 
 
 def test_no_thread_outlives_the_viewport():

@@ -51,7 +51,15 @@ class Export:
         self._images = {}
         self._mesh_cache = {}
         self._export_objects(depsgraph)
-        self.camera = camera_description(depsgraph, scene, self.reference_time, self.light_speed)
+        try:
+            self.camera = camera_description(depsgraph, scene, self.reference_time,
+                                             self.light_speed)
+        except ExportError as e:
+            if self._render:
+                raise
+            # The viewport renders from the view without a (usable) scene camera.
+            self.camera = None
+            self.warnings.append(str(e))
         self.background, self.background_image = world_background(scene, self._image_index,
                                                                   self.warnings)
         self.seconds = time.perf_counter() - t_start
