@@ -28,8 +28,9 @@ import build_scenes  # noqa: E402
 WIDTH, HEIGHT, SAMPLES = 800, 600, int(os.environ.get("REL_BENCH_SAMPLES", "16"))
 
 
-def one_edit(scene, step):
-    """Moves the mirror ball, then times export, first image and 16 samples."""
+def one_edit(scene, step, pixel_size=1):
+    """Moves the mirror ball, then times export, first image and 16 samples (with Viewport
+    Pixel Size `pixel_size`: the view's pixels divided by it each way)."""
     ball = bpy.data.objects["Mirror Ball"]
     ball.location.x = -2.0 + 0.1 * step
     t0 = time.perf_counter()
@@ -37,7 +38,7 @@ def one_edit(scene, step):
     export = Export(depsgraph)
     exported = time.perf_counter()
     camera = dict(export.camera, observation_time=observation_time(scene) * export.light_speed)
-    settings = render_settings(scene, export, WIDTH, HEIGHT, SAMPLES)
+    settings = render_settings(scene, export, WIDTH // pixel_size, HEIGHT // pixel_size, SAMPLES)
     settings["worker_nice"] = WORKER_NICE
     session = viewport.Session()
     session.start(step, export.bridge, camera, settings, SAMPLES)
@@ -65,6 +66,7 @@ def main():
     export_s = [r[0] for r in runs]
     first_s = [r[1] for r in runs]
     full_s = [r[2] for r in runs]
+    half_s = [one_edit(scene, 10 + k, pixel_size=2)[2] for k in range(3)]
     # Cycles on the same scene, resolution, samples and bounces (its F12 time, export included;
     # it ignores the velocities), for scale.
     c = scene.cycles
@@ -92,6 +94,8 @@ def main():
         f"{statistics.median(first_s):.3f} s | 0.15 s |",
         f"| {SAMPLES} samples at {WIDTH}x{HEIGHT} | {min(full_s):.2f} s | "
         f"{statistics.median(full_s):.2f} s | 1.5 s |",
+        f"| {SAMPLES} samples with Viewport Pixel Size 2x ({WIDTH // 2}x{HEIGHT // 2} rendered, "
+        f"best and median of 3) | {min(half_s):.2f} s | {statistics.median(half_s):.2f} s | |",
         f"| for scale: Cycles (CPU) renders the same frame at {SAMPLES} samples with F12 | "
         f"{cycles:.2f} s | | |",
     ]

@@ -280,6 +280,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             if box is None:
                 return
             width, height = box[2], box[3]
+        # Viewport Pixel Size: fewer pixels rendered, drawn over the same screen area.
+        shown_w, shown_h = width, height
+        k = int(scene.relativistic.preview_pixel_size)
+        width, height = max(width // k, 1), max(height // k, 1)
         camera, observer = view_camera(context.region_data, context.space_data, width, height,
                                        export.camera,
                                        observation_time(scene) * export.light_speed)
@@ -301,7 +305,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             gpu.state.blend_set('ALPHA_PREMULT')
             self.bind_display_space_shader(scene)
             x, y = (box[0], box[1]) if box else (0, 0)
-            draw_texture_2d(self._texture, (x, y), width, height)
+            draw_texture_2d(self._texture, (x, y), shown_w, shown_h)
             self.unbind_display_space_shader()
             gpu.state.blend_set('NONE')
         session.drawn = version

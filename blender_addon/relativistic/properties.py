@@ -40,6 +40,13 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         description="Samples per pixel the viewport's Rendered shading refines to; a first "
                     "image at reduced resolution comes within a fraction of a second",
         default=32, min=1, soft_max=4096)
+    preview_pixel_size: EnumProperty(
+        name="Viewport Pixel Size",
+        description="The viewport renders one pixel for this many screen pixels each way: "
+                    "2 renders a quarter of the pixels, four times as fast, blockier",
+        items=[("1", "1x", "Every screen pixel"), ("2", "2x", "One pixel per 2 x 2"),
+               ("4", "4x", "One pixel per 4 x 4"), ("8", "8x", "One pixel per 8 x 8")],
+        default="1")
     max_bounces: IntProperty(
         name="Max Bounces",
         description="Longest light path for path tracing (not used by the Albedo integrator)",

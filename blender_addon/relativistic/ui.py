@@ -93,6 +93,7 @@ class RELATIVISTIC_PT_sampling(RelativisticRenderPanel, bpy.types.Panel):
         col = layout.column(align=True)
         col.prop(s, "samples", text="Render Samples")
         col.prop(s, "preview_samples", text="Viewport Samples")
+        layout.prop(s, "preview_pixel_size", text="Viewport Pixel Size")
         col = layout.column()
         col.active = s.integrator == 'PATH'
         col.prop(s, "max_bounces")

@@ -147,6 +147,28 @@ def test_viewport_renders_without_a_camera():
     assert cube.sum() > 1000
 
 
+def test_viewport_pixel_size():
+    """Viewport Pixel Size 2x renders a quarter of the pixels, drawn over the whole view."""
+    scene = setup(samples=2)
+    scene.relativistic.preview_pixel_size = '2'
+    area = gui.find_area('VIEW_3D')
+    clean_view(area)
+    gui.set_shading('RENDERED', area)
+    yield from gui.wait_until(lambda: refined(2), timeout=60)
+    region = gui.region_of(area)
+    image = next(iter(viewport._sessions)).image()
+    print(f"pixel size 2x: {image.width}x{image.height} rendered for a "
+          f"{region.width}x{region.height} view")
+    assert (image.width, image.height) == (region.width // 2, region.height // 2)
+    yield 0.3
+    shot = gui.screenshot()
+    box = (region.x, region.y, region.x + region.width, region.y + region.height)
+    drawn = window_pixels(shot, box)
+    # The cube is drawn where it is in the view, at the view's full size.
+    cube = drawn.mean(axis=2) > 0.5
+    assert cube.sum() > 1000, int(cube.sum())
+
+
 def test_no_thread_outlives_the_viewport():
     setup(samples=4096, integrator='PATH')
     area = gui.find_area('VIEW_3D')
