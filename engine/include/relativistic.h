@@ -445,7 +445,9 @@ typedef struct rel_render_desc {
     double pixel_aspect_x, pixel_aspect_y;
     rel_integrator integrator;
     uint32_t samples;             /* per pixel, >= 1 */
-    uint32_t max_bounces;         /* path tracing: longest path, in surface bounces */
+    uint32_t max_bounces;         /* path tracing: the most bounces of a path, as Cycles counts
+                                     them (since 0.3): 0 is direct light only, N adds N
+                                     indirect bounces */
     int light_sampling;           /* path tracing: 1 samples emitters directly at every bounce
                                      (next-event estimation with multiple importance sampling) */
     uint32_t seed;

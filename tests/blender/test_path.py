@@ -90,6 +90,27 @@ def test_diffuse_box_converges_to_cycles():
     assert np.median(rel) < 0.05 and np.percentile(rel, 95) < 0.15, rel
 
 
+def test_bounce_limits_count_as_cycles_counts_them():
+    """Max Bounces means what it means in Cycles: at 0 direct light only, at N direct light and
+    N indirect bounces. The diffuse Cornell box at each limit from 0 to 3 has Cycles'
+    brightness at the same limit within 1.5%, while one bounce more or less changes it by far
+    more (so a limit off by one would fail)."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    means = {}
+    for bounces in (0, 1, 2, 3):
+        scene.render.engine = 'RELATIVISTIC'
+        ours, theirs = render_ours_and_cycles(scene, 256, bounces)
+        means[bounces] = (float(ours.mean()), float(theirs.mean()))
+    print("bounces: (ours, Cycles) mean brightness", means)
+    for bounces, (ours, theirs) in means.items():
+        assert abs(ours - theirs) <= 0.015 * theirs, (bounces, ours, theirs)
+    for bounces in (0, 1, 2):
+        # The next bounce adds clearly more than the tolerance.
+        assert means[bounces + 1][1] > 1.05 * means[bounces][1], means
+
+
 def test_mirror_and_glass_converge_to_cycles():
     """A mirror ball and a glass ball (smooth Glossy and Glass shaders) in the box: reflections,
     refraction and caustics against Cycles at rest."""

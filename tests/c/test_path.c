@@ -53,8 +53,9 @@ static rel_result furnace(const double velocity[3], uint32_t bounces, const floa
     return r;
 }
 
-/* Inside a uniformly emitting, uniformly reflecting enclosure every path gathers
- * E (1 + a + ... + a^N) = E (1 - a^(N+1)) / (1 - a): the classic furnace test. */
+/* Inside a uniformly emitting, uniformly reflecting enclosure every path gathers the emission
+ * seen, the direct light and N indirect bounces (max_bounces N, as Cycles counts them):
+ * E (1 + a + ... + a^(N+1)) = E (1 - a^(N+2)) / (1 - a): the classic furnace test. */
 REL_TEST(path, furnace_closed_form)
 {
     const float albedo[3] = {0.3f, 0.5f, 0.8f};
@@ -65,9 +66,9 @@ REL_TEST(path, furnace_closed_form)
         CHECK(furnace(rest, bounces[k], albedo, mean) == REL_OK);
         for (int c = 0; c < 3; c++) {
             double a = albedo[c];
-            double expect = (1.0 - pow(a, bounces[k] + 1.0)) / (1.0 - a);
+            double expect = (1.0 - pow(a, bounces[k] + 2.0)) / (1.0 - a);
             /* 73 728 samples; the per-sample spread is below 2, so 5 sigma < 0.04. */
-            CHECK_NEAR(mean[c], expect, 0.04 * (bounces[k] > 1 ? 1.0 : 0.1));
+            CHECK_NEAR(mean[c], expect, 0.04);
         }
     }
 }
@@ -80,7 +81,7 @@ REL_TEST(path, furnace_comoving)
     const double v[3] = {0.48, 0.0, -0.64};
     double mean[3];
     CHECK(furnace(v, 6, albedo, mean) == REL_OK);
-    double expect = (1.0 - pow(0.5, 7.0)) / 0.5;
+    double expect = (1.0 - pow(0.5, 8.0)) / 0.5;
     for (int c = 0; c < 3; c++)
         CHECK_NEAR(mean[c], expect, 0.04);
 }

@@ -139,7 +139,7 @@ REL_TEST(stability, doppler_one_millionth_to_one_million)
 
 /* The first bounce off a surface moving at 0.99c (gamma 7.1): a closed emitting, reflecting
  * enclosure sweeps past a camera at rest inside it. In the enclosure's frame every path gathers
- * E (1 - a^(N+1)) / (1 - a); with Doppler off radiance crosses frames unchanged, so every pixel
+ * E (1 - a^(N+2)) / (1 - a) (max_bounces N: direct light and N indirect bounces); with Doppler off radiance crosses frames unchanged, so every pixel
  * sees exactly that, although every camera ray and every hit is boosted. A self-intersection
  * offset chosen in the wrong frame would make bounces hit their own triangle: darker pixels. */
 REL_TEST(stability, first_bounce_at_099c)
@@ -174,7 +174,7 @@ REL_TEST(stability, first_bounce_at_099c)
     test_film_alloc(&f, 48, 36);
     CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
     CHECK(test_film_finite(&f));
-    double mean[3], expect = (1.0 - pow(a, 5.0)) / (1.0 - a);
+    double mean[3], expect = (1.0 - pow(a, 6.0)) / (1.0 - a);
     test_film_mean(&f, mean);
     fprintf(stderr, "first bounce at 0.99c: mean %.4f, closed form %.4f\n", mean[0], expect);
     CHECK_REL(mean[0], expect, 0.01);

@@ -253,7 +253,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             w *= rel_emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
             rel_colour_add_seen(mode, &cf, &beta, 1.0, &emission, w, L);
         }
-        if (bounce >= d->max_bounces)
+        /* Bounces as Cycles counts them: light is sampled at every shading event up to
+         * max_bounces (0: direct light only), and the ray that continues from the last one
+         * still finds emitters (weighted against that light sample), then the path ends. */
+        if (bounce > d->max_bounces)
             break;
         /* The surface's closures, in this frame's channels. */
         rel_closure_list closures;
