@@ -72,6 +72,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self._view_export = None
         self._view_error = None
         self._view_serial = 0
+        self._view_state = None
         self._texture = None
         self._texture_version = -1
 
@@ -245,14 +246,43 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             self._session = Session()
         return self._session
 
+    @staticmethod
+    def _scene_state(depsgraph):
+        """What an export depends on beyond the data blocks the depsgraph reports as changed:
+        the scene's own settings of the engine, its camera and World, and which objects the
+        view layer holds."""
+        scene = depsgraph.scene
+        s = scene.relativistic
+        return (s.light_speed, s.reference_time, scene.camera.name if scene.camera else None,
+                scene.world.name if scene.world else None,
+                tuple(sorted(o.name for o in depsgraph.objects)))
+
+    def _export_still_valid(self, depsgraph):
+        """Whether the viewport's export shows the scene as it is after this update: only the
+        scene itself was reported, with nothing of its geometry, transforms or shading (a
+        selection, a frame change without animation, a render setting: view_draw restarts
+        the render when a setting it uses changed), and what the export read is unchanged."""
+        if self._view_export is None or self._view_state is None:
+            return False
+        for update in depsgraph.updates:
+            if not isinstance(update.id, bpy.types.Scene) or update.is_updated_geometry or \
+                    update.is_updated_transform or update.is_updated_shading:
+                return False
+        return self._scene_state(depsgraph) == self._view_state
+
     def view_update(self, context, depsgraph):
-        """Any change of the scene: the render in progress stops, the scene is exported anew
-        and the next draw starts refining it."""
+        """A change of the scene: unless it leaves the export as it is (a selection, say), the
+        render in progress stops, the scene is exported anew and the next draw starts refining
+        it."""
         session = self._viewport()
+        if self._export_still_valid(depsgraph):
+            self.tag_redraw()
+            return
         session.stop()
         session.key = None
         self._view_export = None
         self._view_export, self._view_error = self._export_scene(depsgraph)
+        self._view_state = self._scene_state(depsgraph)
         self._view_serial += 1
         self.tag_redraw()
 

@@ -169,6 +169,30 @@ def test_viewport_pixel_size():
     assert cube.sum() > 1000, int(cube.sum())
 
 
+def test_viewport_keeps_refining_through_a_selection():
+    """Selecting another object leaves the viewport's render going; excluding the collection
+    the cube is in re-exports the scene, and the cube is gone."""
+    setup(samples=4096, integrator='PATH')
+    del bpy.data.objects["Cube"]["velocity"]
+    area = gui.find_area('VIEW_3D')
+    clean_view(area)
+    gui.set_shading('RENDERED', area)
+    yield from gui.wait_until(lambda: any(s.running() and s.version >= 2
+                                          for s in viewport._sessions), timeout=30)
+    session = next(iter(viewport._sessions))
+    started = session.started
+    gui.set_active(bpy.data.objects["Light"])
+    yield 1.0
+    assert session.started == started and session.running(), "a selection restarted the render"
+    bpy.context.scene.relativistic.preview_samples = 2
+    bpy.context.view_layer.layer_collection.children["Collection"].exclude = True
+    yield from gui.wait_until(lambda: session.started != started and refined(2), timeout=30)
+    image = session.image()
+    lit = image.rgba.reshape(-1, 4)[:, :3].mean(axis=1) > 0.2
+    print(f"after excluding the collection: {int(lit.sum())} bright pixels")
+    assert lit.sum() == 0
+
+
 def test_no_thread_outlives_the_viewport():
     setup(samples=4096, integrator='PATH')
     area = gui.find_area('VIEW_3D')
