@@ -172,8 +172,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         result = self.begin_result(0, 0, rw, rh, layer=view_layer.name)
         layer = result.layers[0]
         live = not bpy.app.background and not self.is_preview
+        # With a window: rounds of samples, each shown; headless: every sample in one call.
         rounds = Rounds(export.bridge, camera, render_settings_, samples,
-                        RENDER_ROUND_SECONDS)
+                        RENDER_ROUND_SECONDS if live else None)
 
         # The render window redraws its header and image after every stats or progress
         # update: they go out a few times a second, while cancellation is asked about every
@@ -195,22 +196,15 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
 
         def on_round(mean, done):
             # A partial image in the render window after every round.
-            if live and done < samples:
+            if done < samples:
                 layer.passes["Combined"].rect.foreach_set(mean.reshape(n, 4))
                 self.update_result(result)
 
         passes = {"depth": depth, "normal": normal, "doppler": doppler,
                   "emission_time": emission}
         try:
-            if live:
-                stats = rounds.run(rgba, on_round=on_round, progress=progress,
-                                   should_stop=self.test_break, passes=passes)
-            else:
-                # One round: every sample in one call.
-                stats = export.bridge.render(camera, render_settings_, rgba, progress=progress,
-                                             **passes)
-                rounds.done = 0 if stats["cancelled"] else samples
-                rounds.cancelled = stats["cancelled"]
+            stats = rounds.run(rgba, on_round=on_round if live else None, progress=progress,
+                               passes=passes)
         except (_bridge.Error, ValueError, TypeError) as e:
             self.end_result(result, cancel=True)
             self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
@@ -233,11 +227,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             layer.passes["Doppler"].rect.foreach_set(doppler.reshape(n, 1))
             layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
         self.end_result(result)
-        seconds = time.perf_counter() - rounds.started if rounds.started else stats["seconds"]
-        # As the stats (not the info, which Blender clears when the render ends): the render
-        # window keeps this line.
+        # The summary, in the log of a headless render; the render window shows it until
+        # Blender writes its own line for the finished render.
         self.update_stats(f"Relativistic | {summary}{warned} | {stats['effects_summary']} | "
-                          f"export {export.seconds:.2f} s, render {seconds:.2f} s", "")
+                          f"export {export.seconds:.2f} s, render {rounds.seconds:.2f} s", "")
 
     # The viewport's Rendered shading.
 
@@ -257,32 +250,32 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                 scene.world.name if scene.world else None,
                 tuple(sorted(o.name for o in depsgraph.objects)))
 
-    def _export_still_valid(self, depsgraph):
+    def _export_still_valid(self, depsgraph, state):
         """Whether the viewport's export shows the scene as it is after this update: only the
         scene itself was reported, with nothing of its geometry, transforms or shading (a
         selection, a frame change without animation, a render setting: view_draw restarts
-        the render when a setting it uses changed), and what the export read is unchanged."""
-        if self._view_export is None or self._view_state is None:
+        the render when a setting it uses changed), and what the export read (`state`, as
+        _scene_state gives it) is unchanged."""
+        if self._view_export is None or state != self._view_state:
             return False
-        for update in depsgraph.updates:
-            if not isinstance(update.id, bpy.types.Scene) or update.is_updated_geometry or \
-                    update.is_updated_transform or update.is_updated_shading:
-                return False
-        return self._scene_state(depsgraph) == self._view_state
+        return all(isinstance(u.id, bpy.types.Scene) and not (
+            u.is_updated_geometry or u.is_updated_transform or u.is_updated_shading)
+            for u in depsgraph.updates)
 
     def view_update(self, context, depsgraph):
         """A change of the scene: unless it leaves the export as it is (a selection, say), the
         render in progress stops, the scene is exported anew and the next draw starts refining
         it."""
         session = self._viewport()
-        if self._export_still_valid(depsgraph):
+        state = self._scene_state(depsgraph)
+        if self._export_still_valid(depsgraph, state):
             self.tag_redraw()
             return
         session.stop()
         session.key = None
         self._view_export = None
         self._view_export, self._view_error = self._export_scene(depsgraph)
-        self._view_state = self._scene_state(depsgraph)
+        self._view_state = state
         self._view_serial += 1
         self.tag_redraw()
 

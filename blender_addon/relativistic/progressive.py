@@ -12,8 +12,10 @@ import numpy as np
 
 class Rounds:
     """Renders `total` samples of one frame in rounds whose length aims at `round_seconds` of
-    work each; `on_round(mean_rgba, done)` is called after each round, `should_stop()` is asked
-    about every 20 ms while the engine works (True stops the render at once)."""
+    work each (None: every sample in one call); `on_round(mean_rgba, done)` is called after
+    each round, `progress(fraction)` about every 20 ms while the engine works, the whole
+    frame's fraction done: a true return stops the render at once, as with the bridge's own
+    progress callback."""
 
     def __init__(self, bridge, camera, settings, total, round_seconds):
         self.bridge = bridge
@@ -25,20 +27,23 @@ class Rounds:
         self.started = None
         self.stats = None
         self.cancelled = False
+        self.seconds = 0.0  # wall time of the rounds so far
 
-    def run(self, rgba, on_round=None, should_stop=None, progress=None, passes=None):
+    def run(self, rgba, on_round=None, progress=None, passes=None):
         """Renders into rgba (the mean of every sample done); passes (a dict of the bridge's
         pass buffers) are filled by the first round, that is by the frame's first sample as
         the single render fills them. Returns the last round's stats."""
-        n = rgba.size
-        total_sum = np.zeros(n, np.float64) if self.total > 1 else None
-        piece = np.empty(n, np.float32) if self.total > 1 else rgba
+        one_call = self.round_seconds is None or self.total == 1
+        total_sum = None if one_call else np.zeros(rgba.size, np.float64)
+        piece = rgba if one_call else np.empty(rgba.size, np.float32)
         self.started = time.perf_counter()
         seconds_per_sample = None
         while self.done < self.total:
             remaining = self.total - self.done
-            if seconds_per_sample is None:
-                count = 1 if self.total > 1 else remaining
+            if one_call:
+                count = remaining
+            elif seconds_per_sample is None:
+                count = 1
             else:
                 count = int(self.round_seconds / max(seconds_per_sample, 1e-9))
                 # Grow at most fourfold: the first rounds' timing is rough.
@@ -47,13 +52,12 @@ class Rounds:
             base = self.done
 
             def report(fraction, base=base, count=count):
-                if progress is not None:
-                    progress((base + fraction * count) / self.total)
-                return bool(should_stop and should_stop())
+                return bool(progress and progress((base + fraction * count) / self.total))
 
             t0 = time.perf_counter()
             stats = self.bridge.render(self.camera, settings, piece, progress=report,
                                        **(passes if passes and base == 0 else {}))
+            self.seconds = time.perf_counter() - self.started
             if stats["cancelled"]:
                 self.cancelled = True
                 self.stats = stats

@@ -186,7 +186,7 @@ class Session:
                     status += f", {left:.1f} s left"
                 self._publish(Image(width, height, mean.copy(), done, False), status)
 
-            rounds.run(rgba, on_round=on_round, should_stop=stop.is_set)
+            rounds.run(rgba, on_round=on_round, progress=lambda _fraction: stop.is_set())
             if not rounds.cancelled:
                 elapsed = time.perf_counter() - self.started
                 with self._lock:
