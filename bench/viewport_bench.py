@@ -25,7 +25,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from benchlib import emit, script_args  # noqa: E402
 import build_scenes  # noqa: E402
 
-WIDTH, HEIGHT, SAMPLES = 800, 600, int(os.environ.get("REL_BENCH_SAMPLES", "16"))
+WIDTH, HEIGHT, SAMPLES = 800, 600, 16
 
 
 def one_edit(scene, step, pixel_size=1):

@@ -94,6 +94,10 @@ from contextlib import contextmanager
 import bpy
 import numpy as np
 
+# The headless tests' harness reads images for these tests too.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "blender"))
+from harness import read_image as read_png  # noqa: E402,F401 (part of this module's API)
+
 TICK = 0.05
 
 # A crash of Blender prints the Python stack that led to it.
@@ -285,17 +289,6 @@ def screenshot(name=None, area=None):
         raise RuntimeError(f"screenshot {path} failed: {result}")
     print(f"screenshot: {path}")
     return path
-
-
-def read_png(path):
-    img = bpy.data.images.load(path, check_existing=False)
-    try:
-        w, h = img.size
-        px = np.empty(w * h * 4, np.float32)
-        img.pixels.foreach_get(px)
-    finally:
-        bpy.data.images.remove(img)
-    return px.reshape(h, w, 4)[::-1]
 
 
 def pixel_spread(path):

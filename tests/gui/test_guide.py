@@ -11,7 +11,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import gui_harness as gui  # noqa: E402
-from viewport_helpers import camera_frame, clean_view, refined, window_pixels  # noqa: E402
+from viewport_helpers import camera_frame, refined, rendered_view, window_pixels  # noqa: E402
 
 
 def cube_pixels(img):
@@ -41,10 +41,7 @@ def test_guide_effects_one_by_one():
     t0 = scene.frame_current * scene.render.fps_base / scene.render.fps
     s.reference_time = t0 - 0.5 * distance / s.light_speed
     cube["velocity"] = tuple(float(x) for x in v)
-    area = gui.find_area('VIEW_3D')
-    clean_view(area)
-    area.spaces.active.region_3d.view_perspective = 'CAMERA'
-    gui.set_shading('RENDERED', area)
+    area = rendered_view(camera_view=True)
     shots = {}
     steps = [("classical", dict(light_delay=False, doppler='OFF', searchlight=False)),
              ("light_delay", dict(light_delay=True, doppler='OFF', searchlight=False)),

@@ -13,7 +13,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import gui_harness as gui  # noqa: E402
-from viewport_helpers import (camera_frame, clean_view, f12, refined, resample,  # noqa: E402
+from viewport_helpers import (against_f12, camera_frame, refined, rendered_view,  # noqa: E402
                               window_pixels)
 
 from relativistic import viewport  # noqa: E402  (enabled by the launcher)
@@ -39,24 +39,10 @@ def setup(samples=8, integrator='ALBEDO'):
 
 def test_viewport_in_camera_view_matches_f12():
     scene = setup()
-    area = gui.find_area('VIEW_3D')
-    space = clean_view(area)
-    space.region_3d.view_perspective = 'CAMERA'
-    gui.set_shading('RENDERED', area)
+    area = rendered_view(camera_view=True)
     yield from gui.wait_until(lambda: refined(8), timeout=60, what=lambda: "viewport samples")
     yield 0.3
-    shot = gui.screenshot()
-    box = camera_frame(area, scene)
-    inside = window_pixels(shot, box)
-    final = f12(scene, "viewport_in_camera_view_matches_f12-f12")
-    ref = resample(final, *inside.shape[:2])
-    # Inside the frame, leaving its edge rows out (the frame's outline is a pixel wide).
-    m = 3
-    diff = np.abs(inside[m:-m, m:-m] - ref[m:-m, m:-m]).mean(axis=2)
-    cube = ref[m:-m, m:-m].mean(axis=2) > ref.mean() + 0.1
-    print(f"viewport against F12: frame {inside.shape[1]}x{inside.shape[0]} px, mean difference "
-          f"{diff.mean():.4f}, 95th percentile {np.percentile(diff, 95):.4f}, cube covers "
-          f"{int(cube.sum())} px")
+    diff, cube = against_f12(area, scene, "viewport_in_camera_view_matches_f12")
     assert cube.sum() > 0.02 * cube.size, "the cube is not in the F12 render"
     assert diff.mean() < 0.03 and np.percentile(diff, 95) < 0.12, diff.mean()
 
@@ -70,31 +56,17 @@ def test_panorama_in_camera_view_matches_f12():
     cam.type = 'PANO'
     pano = cam if hasattr(cam, "panorama_type") else cam.cycles
     pano.panorama_type = 'EQUIRECTANGULAR'
-    area = gui.find_area('VIEW_3D')
-    space = clean_view(area)
-    space.region_3d.view_perspective = 'CAMERA'
-    gui.set_shading('RENDERED', area)
+    area = rendered_view(camera_view=True)
     yield from gui.wait_until(lambda: refined(8), timeout=60, what=lambda: "viewport samples")
     yield 0.3
-    shot = gui.screenshot()
-    inside = window_pixels(shot, camera_frame(area, scene))
-    final = f12(scene, "panorama_in_camera_view_matches_f12-f12")
-    ref = resample(final, *inside.shape[:2])
-    m = 3
-    diff = np.abs(inside[m:-m, m:-m] - ref[m:-m, m:-m]).mean(axis=2)
-    cube = ref[m:-m, m:-m].mean(axis=2) > ref.mean() + 0.1
-    print(f"panorama in camera view against F12: frame {inside.shape[1]}x{inside.shape[0]} px, "
-          f"mean difference {diff.mean():.4f}, cube covers {int(cube.sum())} px")
+    diff, cube = against_f12(area, scene, "panorama_in_camera_view_matches_f12")
     assert cube.sum() > 200, "the cube is not in the F12 render"
     assert diff.mean() < 0.03 and np.percentile(diff, 95) < 0.12, diff.mean()
 
 
 def test_viewport_follows_edits_and_the_timeline():
     scene = setup(samples=4)
-    area = gui.find_area('VIEW_3D')
-    space = clean_view(area)
-    space.region_3d.view_perspective = 'CAMERA'
-    gui.set_shading('RENDERED', area)
+    area = rendered_view(camera_view=True)
     yield from gui.wait_until(lambda: refined(4), timeout=60)
     yield 0.3
     box = camera_frame(area, scene)
@@ -134,9 +106,7 @@ def test_viewport_renders_without_a_camera():
     setup(samples=2)
     del bpy.data.objects["Cube"]["velocity"]
     bpy.data.objects.remove(bpy.data.objects["Camera"])
-    area = gui.find_area('VIEW_3D')
-    clean_view(area)
-    gui.set_shading('RENDERED', area)
+    rendered_view()
     yield from gui.wait_until(lambda: refined(2), timeout=60,
                               what=lambda: [s.error for s in viewport._sessions])
     session = next(iter(viewport._sessions))
@@ -151,9 +121,7 @@ def test_viewport_pixel_size():
     """Viewport Pixel Size 2x renders a quarter of the pixels, drawn over the whole view."""
     scene = setup(samples=2)
     scene.relativistic.preview_pixel_size = '2'
-    area = gui.find_area('VIEW_3D')
-    clean_view(area)
-    gui.set_shading('RENDERED', area)
+    area = rendered_view()
     yield from gui.wait_until(lambda: refined(2), timeout=60)
     region = gui.region_of(area)
     image = next(iter(viewport._sessions)).image()
@@ -174,9 +142,7 @@ def test_viewport_keeps_refining_through_a_selection():
     the cube is in re-exports the scene, and the cube is gone."""
     setup(samples=4096, integrator='PATH')
     del bpy.data.objects["Cube"]["velocity"]
-    area = gui.find_area('VIEW_3D')
-    clean_view(area)
-    gui.set_shading('RENDERED', area)
+    rendered_view()
     yield from gui.wait_until(lambda: any(s.running() and s.version >= 2
                                           for s in viewport._sessions), timeout=30)
     session = next(iter(viewport._sessions))

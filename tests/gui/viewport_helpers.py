@@ -20,6 +20,32 @@ def clean_view(area):
     return space
 
 
+def rendered_view(camera_view=False):
+    """The 3D view, cleaned (clean_view), in camera view when asked, switched to Rendered
+    shading; returns its area."""
+    area = gui.find_area('VIEW_3D')
+    space = clean_view(area)
+    if camera_view:
+        space.region_3d.view_perspective = 'CAMERA'
+    gui.set_shading('RENDERED', area)
+    return area
+
+
+def against_f12(area, scene, name):
+    """The viewport's camera frame (a full-window screenshot) and F12's render of the same
+    frame resampled to it, without their 3-pixel edges (the frame's outline): the per-pixel
+    mean absolute difference of RGB, and where F12 shows the bright cube."""
+    inside = window_pixels(gui.screenshot(), camera_frame(area, scene))
+    ref = resample(f12(scene, name + "-f12"), *inside.shape[:2])
+    m = 3
+    diff = np.abs(inside[m:-m, m:-m] - ref[m:-m, m:-m]).mean(axis=2)
+    cube = ref[m:-m, m:-m].mean(axis=2) > ref.mean() + 0.1
+    print(f"{name}: frame {inside.shape[1]}x{inside.shape[0]} px, mean difference "
+          f"{diff.mean():.4f}, 95th percentile {np.percentile(diff, 95):.4f}, cube covers "
+          f"{int(cube.sum())} px")
+    return diff, cube
+
+
 def refined(samples):
     """Whether a viewport session has finished refining to `samples`."""
     for s in list(viewport._sessions):
