@@ -912,7 +912,7 @@ static PyObject *scene_add_light(scene_object *self, PyObject *args)
         return NULL;
     static const char *const known[] = {"type", "shape", "color", "power", "radius", "size_x",
                                         "size_y", "spot_angle", "spot_blend", "matrix_world",
-                                        "velocity", "reference_time", NULL};
+                                        "velocity", "reference_time", "convention", NULL};
     PyObject *dict = dict_snapshot(given, "light", known);
     if (!dict)
         return NULL;
@@ -926,9 +926,10 @@ static PyObject *light_from_fields(scene_object *self, const char *name, PyObjec
     rel_light_desc d;
     rel_light_desc_default(&d);
     d.name = name;
-    int type = (int)d.type, shape = (int)d.shape;
+    int type = (int)d.type, shape = (int)d.shape, convention = (int)d.convention;
     double color[3] = {d.color[0], d.color[1], d.color[2]};
     if (dict_int(dict, "type", &type) || dict_int(dict, "shape", &shape) ||
+        dict_int(dict, "convention", &convention) ||
         dict_sequence(dict, "color", color, 3) || dict_double(dict, "power", &d.power) ||
         dict_double(dict, "radius", &d.radius) || dict_double(dict, "size_x", &d.size_x) ||
         dict_double(dict, "size_y", &d.size_y) ||
@@ -940,6 +941,7 @@ static PyObject *light_from_fields(scene_object *self, const char *name, PyObjec
         return NULL;
     d.type = (rel_light_type)type;
     d.shape = (rel_light_shape)shape;
+    d.convention = (rel_light_convention)convention;
     for (int c = 0; c < 3; c++)
         d.color[c] = (float)color[c];
     if (self->busy) {
@@ -1082,6 +1084,7 @@ static PyMethodDef scene_methods[] = {
      "add_light(name, light) -> mesh index\n"
      "Adds a point, spot or area light: a dict of rel_light_desc's fields (type and shape from "
      "LIGHT_*; color, power in Blender's watts, radius, size_x, size_y, spot_angle, spot_blend, "
+     "convention (LIGHTS_CYCLES_3 or _4), "
      "matrix_world, velocity, reference_time)."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
@@ -1179,6 +1182,8 @@ PyMODINIT_FUNC PyInit__bridge(void)
         {"LIGHT_AREA", REL_LIGHT_AREA},
         {"LIGHT_RECTANGLE", REL_LIGHT_RECTANGLE},
         {"LIGHT_ELLIPSE", REL_LIGHT_ELLIPSE},
+        {"LIGHTS_CYCLES_3", REL_LIGHTS_CYCLES_3},
+        {"LIGHTS_CYCLES_4", REL_LIGHTS_CYCLES_4},
         {"CLOSURE_DIFFUSE", REL_CLOSURE_DIFFUSE},
         {"CLOSURE_PRINCIPLED_DIFFUSE", REL_CLOSURE_PRINCIPLED_DIFFUSE},
         {"CLOSURE_GLOSSY", REL_CLOSURE_GLOSSY},

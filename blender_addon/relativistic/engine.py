@@ -1,11 +1,12 @@
 """The render engine: scene export in update(), rendering with the GIL released in render()
 (live in the render window, in rounds of samples), and the viewport's Rendered shading."""
 import time
+import traceback
 
 import bpy
 import numpy as np
 
-from . import _bridge
+from . import _bridge, compat
 from .export import Export, ExportError, observation_time
 from .progressive import Rounds, clock
 from .viewport import Session, camera_box, panorama_in_camera_view, stop_all, view_camera
@@ -65,7 +66,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
     bl_use_preview = True
     bl_use_postprocess = True
 
-    def __init__(self):
+    def __init__(self, *args, **kwargs):
+        # Since 4.4 Blender passes the engine's own data to __init__ (3.4 passes nothing).
+        super().__init__(*args, **kwargs)
         self._export = None
         self._error = None
         self._session = None
@@ -79,7 +82,12 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
     def __del__(self):
         # The engine of a viewport ends with it (Solid shading again, the area closed): its
         # render thread ends first.
-        session = getattr(self, "_session", None)
+        try:
+            session = getattr(self, "_session", None)
+        except ReferenceError:
+            # 4.4+: Blender may free the engine's data before Python's object; the attributes
+            # set in __init__ are still in the object's own dictionary.
+            session = object.__getattribute__(self, "__dict__").get("_session")
         if session is not None:
             session.close()
 
@@ -170,6 +178,28 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
 
         # Blender places the region's pixels; each view layer renders into its own layer.
         result = self.begin_result(0, 0, rw, rh, layer=view_layer.name)
+        self._result_ended = False
+        passes = {"depth": depth, "normal": normal, "doppler": doppler,
+                  "emission_time": emission}
+        try:
+            self._render_result(result, scene, export, camera, render_settings_, samples,
+                                summary + warned, rgba, passes)
+        except Exception as e:
+            # Whatever went wrong, Blender gets its result back (a result left open crashes
+            # Blender 5.0) and the user an error naming the scene.
+            traceback.print_exc()
+            if not self._result_ended:
+                self.end_result(result, cancel=True)
+            self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
+
+    def _end_result(self, result, cancel=False):
+        self._result_ended = True
+        self.end_result(result, cancel=cancel)
+
+    def _render_result(self, result, scene, export, camera, render_settings_, samples, summary,
+                       rgba, passes):
+        """Renders into the result begun for it, showing rounds in the render window, then
+        writes every pass; ends the result."""
         layer = result.layers[0]
         live = not bpy.app.background and not self.is_preview
         # With a window: rounds of samples, each shown; headless: every sample in one call.
@@ -191,45 +221,40 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                     left = rounds.remaining_seconds()
                     self.update_stats("", f"Relativistic | Sample {rounds.done}/{samples} | "
                                           f"Time {clock(now - rounds.started)} | Remaining "
-                                          f"{clock(left)} | {summary}{warned}")
+                                          f"{clock(left)} | {summary}")
             return self.test_break()
 
         def on_round(mean, done):
             # A partial image in the render window after every round.
             if done < samples:
-                layer.passes["Combined"].rect.foreach_set(mean.reshape(n, 4))
+                compat.write_pass(layer.passes["Combined"], mean)
                 self.update_result(result)
 
-        passes = {"depth": depth, "normal": normal, "doppler": doppler,
-                  "emission_time": emission}
         try:
             stats = rounds.run(rgba, on_round=on_round if live else None, progress=progress,
                                passes=passes)
         except (_bridge.Error, ValueError, TypeError) as e:
-            self.end_result(result, cancel=True)
+            self._end_result(result, cancel=True)
             self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
             return
         if rounds.cancelled:
             # Esc: what was rendered stays in the render window, as Cycles leaves it.
-            self.end_result(result, cancel=not rounds.done)
+            self._end_result(result, cancel=not rounds.done)
             return
         # What the scene called for of what was asked, and why (the engine's analysis).
         if not self.is_preview:
             print(f"Relativistic: simulated: {stats['effects_summary']}")
-        emission /= export.light_speed  # engine time units to seconds
-        # One foreach_set per pass; rect is a sequence of pixels, each of the pass's channels.
-        layer.passes["Combined"].rect.foreach_set(rgba.reshape(n, 4))
+        passes["emission_time"] /= export.light_speed  # engine time units to seconds
+        compat.write_pass(layer.passes["Combined"], rgba)
         if not self.is_preview:
-            if depth is not None:
-                layer.passes["Depth"].rect.foreach_set(depth.reshape(n, 1))
-            if normal is not None:
-                layer.passes["Normal"].rect.foreach_set(normal.reshape(n, 3))
-            layer.passes["Doppler"].rect.foreach_set(doppler.reshape(n, 1))
-            layer.passes["Emission Time"].rect.foreach_set(emission.reshape(n, 1))
-        self.end_result(result)
+            for name, key in (("Depth", "depth"), ("Normal", "normal"), ("Doppler", "doppler"),
+                              ("Emission Time", "emission_time")):
+                if passes[key] is not None:
+                    compat.write_pass(layer.passes[name], passes[key])
+        self._end_result(result)
         # The summary, in the log of a headless render; the render window shows it until
         # Blender writes its own line for the finished render.
-        self.update_stats(f"Relativistic | {summary}{warned} | {stats['effects_summary']} | "
+        self.update_stats(f"Relativistic | {summary} | {stats['effects_summary']} | "
                           f"export {export.seconds:.2f} s, render {rounds.seconds:.2f} s", "")
 
     # The viewport's Rendered shading.

@@ -224,8 +224,18 @@ typedef enum rel_light_shape {
     REL_LIGHT_ELLIPSE = 1    /* of diameters size_x and size_y (a disk: equal sizes) */
 } rel_light_shape;
 
-/* A light as Blender describes it, its power in Blender's watts as Cycles 3.4 interprets them:
- * an area light of power P and world area A has radiance P / (4 A) on its front; a point or spot
+/* How Blender's lights are read: as Cycles of Blender 3.x interprets them, or as Cycles from
+ * Blender 4.0 on (which changed the area lights' units and the spot cone). */
+typedef enum rel_light_convention {
+    REL_LIGHTS_CYCLES_3 = 0, /* area: radiance P / (4 A); spot: the cosine to its axis inside the
+                                cone, the object's scale ignored */
+    REL_LIGHTS_CYCLES_4 = 1  /* area: radiance P / (pi A), all of P emitted; spot: no cosine
+                                falloff inside the cone, which the object's scale stretches */
+} rel_light_convention;
+
+/* A light as Blender describes it, its power in Blender's watts as Cycles interprets them (see
+ * `convention`): an area light of power P and world area A has radiance P / (4 A) (3.x) or
+ * P / (pi A) (4.0+) on its front; a point or spot
  * light of power P has intensity P / (4 pi) (a sphere of radiance P / (4 pi^2 r^2)). Like
  * Cycles' lights it is not seen by camera rays and casts no shadow, and it moves like a mesh:
  * its pose at lab time reference_time, displaced by its velocity. */
@@ -245,6 +255,7 @@ typedef struct rel_light_desc {
     double matrix_world[16]; /* row-major, world from light */
     double velocity[3];    /* fraction of c, |velocity| < 1 */
     double reference_time; /* lab time of the pose */
+    rel_light_convention convention; /* the Blender release's units (0: Cycles 3.x) */
 } rel_light_desc;
 
 /* Fills desc with a white point light of 1000 W and radius 0.1 at the origin, at rest. */

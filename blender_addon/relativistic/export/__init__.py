@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from .. import _bridge
+from .. import _bridge, compat
 from .camera import camera_description
 from .errors import ExportError
 from .lights import light_description
@@ -186,20 +186,23 @@ class Export:
             self.warnings.append(f"Light '{original.name}' is scaled to zero: it gives no light "
                                  "and is left out")
             return
+        notes = []
         if light.type == 'SUN':
             # A sun shines along its local -Z: the light is towards +Z.
             m = np.array(inst.matrix_world)
+            color, power = compat.light_emission(light, notes)
+            self._light_notes(original, notes)
             try:
                 self.bridge.add_distant_light(
                     original.name, tuple(m[:3, 2]), max(light.angle, 1e-4),
-                    tuple(c * light.energy for c in tuple(light.color)[:3]),
-                    read_velocity(original))
+                    tuple(c * power for c in color), read_velocity(original))
             except _bridge.Error as e:
                 raise ExportError(f"Light '{original.name}': {e}") from None
             self.lights += 1
             return
         velocity = read_velocity(original)
-        desc = light_description(light, inst.matrix_world, velocity, self.reference_time)
+        desc = light_description(light, inst.matrix_world, velocity, self.reference_time, notes)
+        self._light_notes(original, notes)
         if desc is None:
             self.warnings.append(f"Light '{original.name}': {light.type.lower()} lights are not "
                                  "supported yet; it is left out")
@@ -211,6 +214,10 @@ class Export:
         self.mesh_indices[original.name] = index
         self.lights += 1
         self.velocities.add(velocity)
+
+    def _light_notes(self, original, notes):
+        if notes:
+            self.warnings.append(f"Light '{original.name}': {'; '.join(notes)}")
 
     def _export_cage(self, original, mod, name, matrix_world, velocity):
         key = ("cage", original.data.name_full, mod.name)

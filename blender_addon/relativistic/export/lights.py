@@ -1,18 +1,20 @@
 """Blender's point, spot and area lights for the engine: their type, shape, size, power and cone
 as Blender gives them (the engine turns them into emitters, as Cycles 3.4 interprets Blender's
-units)."""
-from .. import _bridge
+units, 3.x's or 4.0's as the running release has them)."""
+from .. import _bridge, compat
 from .motion import matrix_rows
 
 AREA_SHAPES = {'SQUARE': _bridge.LIGHT_RECTANGLE, 'RECTANGLE': _bridge.LIGHT_RECTANGLE,
                'DISK': _bridge.LIGHT_ELLIPSE, 'ELLIPSE': _bridge.LIGHT_ELLIPSE}
 
 
-def light_description(light, matrix, velocity, reference_time):
-    """A point, spot or area light as a dict for the bridge's add_light; None for other types."""
-    d = {"color": tuple(light.color)[:3], "power": float(light.energy),
-         "matrix_world": matrix_rows(matrix), "velocity": velocity,
-         "reference_time": reference_time}
+def light_description(light, matrix, velocity, reference_time, notes):
+    """A point, spot or area light as a dict for the bridge's add_light; None for other types.
+    What the engine leaves out is described in notes."""
+    color, power = compat.light_emission(light, notes)
+    d = {"color": color, "power": power, "matrix_world": matrix_rows(matrix),
+         "velocity": velocity, "reference_time": reference_time,
+         "convention": compat.LIGHT_CONVENTION}
     if light.type == 'AREA':
         sx = light.size
         sy = light.size_y if light.shape in ('RECTANGLE', 'ELLIPSE') else light.size

@@ -2,7 +2,7 @@
 per-vertex Python loops), and the Subdivision Surface modifiers the engine refines itself."""
 import numpy as np
 
-from .. import _bridge
+from .. import _bridge, compat
 
 GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
 
@@ -19,7 +19,7 @@ class MeshData:
         self.indices = np.empty(n_tri * 3, np.int32)
         tris.foreach_get("vertices", self.indices)
         # Split normals honour smooth and flat faces, auto smooth and custom normals alike.
-        mesh.calc_normals_split()
+        compat.prepare_split_normals(mesh)
         self.normals = np.empty(n_tri * 9, np.float32)
         tris.foreach_get("split_normals", self.normals)
         # One slot or none: every triangle uses slot 0, and the copy can be skipped.
@@ -89,20 +89,16 @@ class CageData:
         self.face_vertices = loop_vertex[order]
         self.crease_edges = self.crease_values = self.vertex_creases = None
         if mod.use_creases:
-            ne = len(mesh.edges)
-            creases = np.empty(ne, np.float32)
-            mesh.edges.foreach_get("crease", creases)
-            sel = creases > 0.0
-            if sel.any():
-                ev = np.empty(ne * 2, np.int32)
+            creases = compat.edge_creases(mesh)
+            sel = creases > 0.0 if creases is not None else None
+            if sel is not None and sel.any():
+                ev = np.empty(len(mesh.edges) * 2, np.int32)
                 mesh.edges.foreach_get("vertices", ev)
                 self.crease_edges = np.ascontiguousarray(ev.reshape(-1, 2)[sel])
                 self.crease_values = np.ascontiguousarray(creases[sel])
-            if len(mesh.vertex_creases):
-                vc = np.empty(nv, np.float32)
-                mesh.vertex_creases[0].data.foreach_get("value", vc)
-                if (vc > 0.0).any():
-                    self.vertex_creases = vc
+            vc = compat.vertex_creases(mesh)
+            if vc is not None and (vc > 0.0).any():
+                self.vertex_creases = vc
         self.face_uvs = None
         if mesh.uv_layers.active is not None:
             loop_uv = np.empty(nl * 2, np.float32)

@@ -118,7 +118,23 @@ double rel_emission_factor(const rel_mesh *m, rel_vec3 emitted)
 {
     if (!m->spot)
         return 1.0;
-    double att = rel_v3_dot(emitted, m->spot_axis);
+    double att;
+    if (m->spot_scaled) {
+        /* Cycles 4: the direction's cosine to the axis in the frame the scale stretches; the
+         * cone cuts or fades, with no cosine factor inside it. */
+        rel_vec3 s = rel_v3(rel_v3_dot(emitted, m->spot_u), rel_v3_dot(emitted, m->spot_v),
+                            rel_v3_dot(emitted, m->spot_w));
+        double len = rel_v3_length(s);
+        double z = len > 0.0 ? s.z / len : -1.0;
+        if (z <= m->spot_cos_half)
+            return 0.0;
+        double t = z - m->spot_cos_half;
+        if (!(t < m->spot_smooth && m->spot_smooth > 0.0))
+            return 1.0;
+        double x = t / m->spot_smooth;
+        return x * x * (3.0 - 2.0 * x);
+    }
+    att = rel_v3_dot(emitted, m->spot_axis);
     if (att <= m->spot_cos_half)
         return 0.0;
     double t = att - m->spot_cos_half;

@@ -127,6 +127,9 @@ static rel_result check_light(rel_context_t ctx, const rel_light_desc *d, const 
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "light '%s': radius must be finite and >= 0 (got %g)", name, d->radius);
     }
+    if ((unsigned)d->convention > REL_LIGHTS_CYCLES_4)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "light '%s': unknown convention %d",
+                          name, (int)d->convention);
     if (d->type == REL_LIGHT_SPOT &&
         (!(d->spot_angle > 0.0 && d->spot_angle <= REL_PI) ||
          !(d->spot_blend >= 0.0 && d->spot_blend <= 1.0)))
@@ -185,10 +188,12 @@ rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *given,
                            "light '%s': its area is zero (scaled to nothing?)", name);
             goto out;
         }
-        /* Cycles (Blender 3.4) gives an area light of power P and area A the radiance P / (4 A),
-         * so that it emits pi/4 of its nominal power; matching Cycles is the contract. */
+        /* Cycles of Blender 3.x gives an area light of power P and area A the radiance
+         * P / (4 A), so that it emits pi/4 of its nominal power; from 4.0 the radiance is
+         * P / (pi A), all of it. Matching Cycles is the contract. */
+        double per_area = d.convention == REL_LIGHTS_CYCLES_4 ? REL_PI : 4.0;
         for (int c = 0; c < 3; c++)
-            radiance[c] = (float)(d.color[c] * d.power / (4.0 * area));
+            radiance[c] = (float)(d.color[c] * d.power / (per_area * area));
     } else {
         if (sphere(&shape, fmax(d.radius, 1e-3))) {
             r = rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "light '%s': out of memory", name);
@@ -219,6 +224,13 @@ rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *given,
             profile.spot_axis[2] = -1.0;
             profile.spot_cos_half = cos(0.5 * d.spot_angle);
             profile.spot_smooth = (1.0 - profile.spot_cos_half) * d.spot_blend;
+            if (d.convention == REL_LIGHTS_CYCLES_4) {
+                /* The scale the pose below drops still shapes Cycles 4's cone. */
+                profile.spot_scaled = 1;
+                for (int col = 0; col < 3; col++)
+                    profile.spot_scale[col] = sqrt(w[col] * w[col] + w[4 + col] * w[4 + col] +
+                                                   w[8 + col] * w[8 + col]);
+            }
         }
     }
     /* As in Cycles a light is not an object: it emits, but rays pass through it (it casts no

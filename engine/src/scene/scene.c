@@ -560,6 +560,24 @@ rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *g
         m.spot_axis = rel_v3_normalize(w);
         m.spot_cos_half = profile->spot_cos_half;
         m.spot_smooth = profile->spot_smooth;
+        if (profile->spot_scaled) {
+            /* The light's own axes (its columns are unit: a spot's pose keeps no scale), each
+             * over the object's scale along it: Cycles 4 measures the cone in the scaled
+             * frame, and the spot shines along -z. */
+            rel_vec3 *axes[3] = {&m.spot_u, &m.spot_v, &m.spot_w};
+            for (int k = 0; k < 3; k++) {
+                double s = profile->spot_scale[k];
+                if (!(s > 0.0) || !isfinite(s)) {
+                    mesh_release(&m);
+                    return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                                      "light '%s': the spot's scale must be > 0", name);
+                }
+                double sign = k == 2 ? -1.0 : 1.0;
+                *axes[k] = rel_v3_scale(rel_v3_normalize(rel_v3(lin[0][k], lin[1][k],
+                                                                lin[2][k])), sign / s);
+            }
+            m.spot_scaled = 1;
+        }
     }
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }

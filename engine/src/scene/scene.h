@@ -45,6 +45,8 @@ typedef struct rel_mesh {
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */
     double spot_cos_half, spot_smooth;
+    int spot_scaled;           /* Cycles 4: no cosine; the cone stretched by the scale: */
+    rel_vec3 spot_u, spot_v, spot_w; /* world axes of the light over its scale on each */
 } rel_mesh;
 
 typedef struct rel_distant_light {
@@ -80,6 +82,8 @@ typedef struct rel_emitter_profile {
     double spot_axis[3];  /* object coordinates: the direction the spot shines */
     double spot_cos_half; /* cosine of half the cone angle */
     double spot_smooth;   /* (1 - spot_cos_half) times Blender's spot blend */
+    int spot_scaled;      /* Cycles 4's cone: no cosine factor, stretched by spot_scale */
+    double spot_scale[3]; /* the object's scale along its x, y, z (spot_scaled only) */
 } rel_emitter_profile;
 
 /* rel_scene_add_mesh for a mesh that emits as `profile` says (NULL: as any mesh). */

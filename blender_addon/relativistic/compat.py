@@ -1,0 +1,93 @@
+"""Where the Blender releases the add-on supports (3.4, 4.5 LTS, 5.x) differ, one named shim
+each, with the releases it covers. Everything else is the same code on every release."""
+import bpy
+import numpy as np
+
+VERSION = bpy.app.version
+
+# 4.0: the Principled BSDF v2 (new socket names, Lambertian diffuse, IOR-driven specular, coat,
+# sheen and subsurface weights, emission colour white with strength 0 by default).
+PRINCIPLED_V2 = VERSION >= (4, 0, 0)
+
+# Engine names whose panels the add-on hides or shares: EEVEE is BLENDER_EEVEE_NEXT from 4.2
+# to 4.5 and BLENDER_EEVEE again from 5.0.
+EEVEE_ENGINES = ("BLENDER_EEVEE", "BLENDER_EEVEE_NEXT")
+
+
+def prepare_split_normals(mesh):
+    """Up to 4.0 a mesh's corner normals are computed on request (calc_normals_split); from 4.1
+    they are always there (Mesh.corner_normals, read through the loop triangles' split_normals)."""
+    if hasattr(mesh, "calc_normals_split"):
+        mesh.calc_normals_split()
+
+
+def _float_attribute(mesh, name, domain, count):
+    attr = mesh.attributes.get(name)
+    if attr is None or attr.domain != domain or attr.data_type != 'FLOAT':
+        return None
+    values = np.empty(count, np.float32)
+    attr.data.foreach_get("value", values)
+    return values
+
+
+def edge_creases(mesh):
+    """Each edge's subdivision crease, or None when the mesh has none. Up to 3.6 a property of
+    the edge; from 4.0 the float attribute `crease_edge`."""
+    n = len(mesh.edges)
+    if VERSION < (4, 0, 0):
+        values = np.empty(n, np.float32)
+        mesh.edges.foreach_get("crease", values)
+        return values
+    return _float_attribute(mesh, "crease_edge", 'EDGE', n)
+
+
+def vertex_creases(mesh):
+    """Each vertex's subdivision crease, or None. Up to 3.6 the layer `vertex_creases`; from 4.0
+    the float attribute `crease_vert`."""
+    n = len(mesh.vertices)
+    if VERSION < (4, 0, 0):
+        if not len(mesh.vertex_creases):
+            return None
+        values = np.empty(n, np.float32)
+        mesh.vertex_creases[0].data.foreach_get("value", values)
+        return values
+    return _float_attribute(mesh, "crease_vert", 'POINT', n)
+
+
+# How RenderPass.rect.foreach_set takes a pass: 3.4 as a sequence of pixels (one row of the
+# pass's channels each); 4.5 and 5.x only as the flat sequence of floats. Learnt at the first
+# write, so that the releases between need no table.
+_pass_rect_flat = [VERSION >= (4, 5, 0)]
+
+
+def write_pass(render_pass, values):
+    """Writes a float32 array of pixels times channels into a render pass."""
+    channels = render_pass.channels
+    shapes = (values.reshape(-1), values.reshape(-1, channels))
+    first = 0 if _pass_rect_flat[0] else 1
+    try:
+        render_pass.rect.foreach_set(shapes[first])
+    except TypeError:
+        render_pass.rect.foreach_set(shapes[1 - first])
+        _pass_rect_flat[0] = not _pass_rect_flat[0]
+
+
+# 4.0: Cycles' area lights emit all of their power (3.x: pi/4 of it) and its spot cone lost the
+# cosine falloff and follows the object's scale (rel_light_convention).
+LIGHT_CONVENTION = 1 if VERSION >= (4, 0, 0) else 0
+
+
+def light_emission(light, notes):
+    """A light's colour and power as Cycles of this release reads them: 4.x adds Exposure (power
+    times 2^exposure) and a blackbody Temperature that tints the colour. Settings the engine does
+    not follow go into notes."""
+    color = tuple(light.color)[:3]
+    power = float(light.energy) * 2.0 ** float(getattr(light, "exposure", 0.0))
+    if getattr(light, "use_temperature", False):
+        color = tuple(a * b for a, b in zip(color, tuple(light.temperature_color)[:3]))
+    if light.type != 'SUN' and not getattr(light, "normalize", True):
+        notes.append("its power is rendered normalized by its size (Normalize off is not "
+                     "supported)")
+    if getattr(light, "use_nodes", False) and light.node_tree is not None:
+        notes.append("its shader nodes are ignored")
+    return color, power
