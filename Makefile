@@ -1,19 +1,27 @@
 # The two commands: `make demo` and `make test`. Each installs missing Debian packages (as root),
-# configures, builds, then renders the demo or runs every test.
+# configures, builds, then renders the demo or runs every test (the Blender tests on Debian's
+# Blender 3.4 and on the PyPI bpy modules of tests/bpy_versions.txt, which `make test` installs).
 BUILD ?= build
 JOBS ?= $(shell nproc)
 
-.PHONY: all deps configure build demo test sanitize bench accuracy clean
+.PHONY: all deps bpy configure build demo test sanitize bench accuracy clean
 
 all: build
 
 deps:
 	@sh tools/install-deps
 
+# Blender as a Python module from PyPI, each version of tests/bpy_versions.txt in a virtual
+# environment of its own under $(BUILD)/bpy (about 350 MB each, downloaded once): the Blender tests
+# also run on these releases. Only `make test` and `make bpy` need the network for it.
+bpy: deps
+	@sh tools/install-bpy $(BUILD)
+
 # Warnings are errors under continuous integration (CI set in the environment), not for users.
 WERROR ?= $(if $(CI),ON,OFF)
 
-configure: deps
+# With `make test`, configuring waits for the bpy modules, which it registers tests for.
+configure: deps $(if $(filter test,$(MAKECMDGOALS)),bpy)
 	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DREL_WERROR=$(WERROR) >/dev/null
 
 build: configure
@@ -38,7 +46,7 @@ demo: build
 	$(BUILD)/relativistic-blender -b out/scenes/panorama_0.9c.blend -o $(CURDIR)/out/panorama_0.9c_ -F PNG -f 48
 	@echo "demo: out/$(DEMO_SCENE).gif, out/panorama_0.9c_0048.png, out/scenes/*.blend, out/cube_*.{exr,png}"
 
-test: build
+test: bpy build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
 # Sanitizers, each build in a directory of its own (never $(BUILD)): every fast C test under

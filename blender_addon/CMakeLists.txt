@@ -49,6 +49,30 @@ add_custom_target(relativistic_addon_zip ALL
   DEPENDS relativistic_bridge relativistic_addon_py
   COMMENT "Packing relativistic-addon.zip")
 
+# The same package as an extension for Blender 4.2 and later (Get Extensions > Install from
+# Disk, or bpy.ops.extensions.package_install_files): blender_manifest.toml at the zip's root,
+# beside the package's files (no folder of its own, no __pycache__).
+set(REL_EXTENSION_ZIP ${CMAKE_BINARY_DIR}/relativistic-extension.zip)
+set(REL_EXTENSION_STAGE ${CMAKE_CURRENT_BINARY_DIR}/extension)
+set(REL_EXTENSION_SCRIPT ${CMAKE_CURRENT_BINARY_DIR}/pack_extension.cmake)
+file(CONFIGURE OUTPUT ${REL_EXTENSION_SCRIPT} @ONLY CONTENT [=[
+# Generated from blender_addon/CMakeLists.txt; packs relativistic-extension.zip.
+file(REMOVE_RECURSE "@REL_EXTENSION_STAGE@")
+file(COPY "@REL_ADDON_DIR@/" DESTINATION "@REL_EXTENSION_STAGE@" PATTERN __pycache__ EXCLUDE)
+file(COPY "@CMAKE_CURRENT_SOURCE_DIR@/blender_manifest.toml" DESTINATION "@REL_EXTENSION_STAGE@")
+file(GLOB_RECURSE files LIST_DIRECTORIES OFF RELATIVE "@REL_EXTENSION_STAGE@" "@REL_EXTENSION_STAGE@/*")
+list(SORT files)
+file(REMOVE "@REL_EXTENSION_ZIP@")
+execute_process(COMMAND "@CMAKE_COMMAND@" -E tar cf "@REL_EXTENSION_ZIP@" --format=zip ${files}
+                WORKING_DIRECTORY "@REL_EXTENSION_STAGE@" COMMAND_ERROR_IS_FATAL ANY)
+]=])
+add_custom_command(OUTPUT ${REL_EXTENSION_ZIP}
+  COMMAND ${CMAKE_COMMAND} -P ${REL_EXTENSION_SCRIPT}
+  DEPENDS relativistic_bridge ${py_outputs} ${CMAKE_CURRENT_SOURCE_DIR}/blender_manifest.toml
+          ${REL_EXTENSION_SCRIPT}
+  COMMENT "Packing relativistic-extension.zip")
+add_custom_target(relativistic_extension_zip ALL DEPENDS ${REL_EXTENSION_ZIP})
+
 # Installing (README.md, "Installing"). Where the add-on goes is decided when `cmake --install`
 # runs, so that BLENDER_USER_SCRIPTS, HOME, --prefix and DESTDIR of that moment count:
 # - REL_BLENDER_ADDONS_DIR set: there (a relative path is under the install prefix);

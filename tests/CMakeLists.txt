@@ -76,6 +76,53 @@ foreach(script ${REL_BLENDER_SUITES})
       COMMAND ${REL_LAUNCHER} -b --factory-startup --python-exit-code 1 --python ${script} -- ${name})
     set_tests_properties(${suite}.${name} PROPERTIES TIMEOUT 300 LABELS blender ENVIRONMENT
       "REL_LAUNCHER=${REL_LAUNCHER};REL_ADDON_ZIP=${CMAKE_BINARY_DIR}/relativistic-addon.zip")
+    # A test that exits with 125 (harness.skip) does not apply to this Blender: skipped.
+    set_tests_properties(${suite}.${name} PROPERTIES SKIP_RETURN_CODE 125)
+  endforeach()
+endforeach()
+
+# The same Blender tests on the releases PyPI publishes as a Python module (`bpy`): every version
+# of tests/bpy_versions.txt whose virtual environment ${CMAKE_BINARY_DIR}/bpy/VERSION exists when
+# CMake configures (tools/install-bpy, `make bpy`; `make test` installs them first) gets a
+# launcher bpy/relativistic-bpy-VERSION (tests/relativistic-bpy.in: Blender's command line
+# through tests/bpy_cli.py, fresh user folders) and every SUITE.NAME again as
+# blenderMAJOR.MINOR.SUITE.NAME (blender4.5.addon.registration_contract). The suite `install` is
+# left out: it tests the application's launcher, `cmake --install` into the application's add-on
+# folders and the preferences it saves on quit, none of which the module has.
+set(REL_BPY_VERSIONS_FILE ${CMAKE_CURRENT_SOURCE_DIR}/bpy_versions.txt)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${REL_BPY_VERSIONS_FILE}
+             ${CMAKE_CURRENT_SOURCE_DIR}/relativistic-bpy.in)
+file(STRINGS ${REL_BPY_VERSIONS_FILE} REL_BPY_VERSIONS REGEX "^[0-9]")
+set(REL_BPY_CLI ${CMAKE_CURRENT_SOURCE_DIR}/bpy_cli.py)
+set(REL_ADDON_PARENT ${CMAKE_BINARY_DIR}/addon)
+foreach(REL_BPY_VERSION ${REL_BPY_VERSIONS})
+  string(STRIP "${REL_BPY_VERSION}" REL_BPY_VERSION)
+  set(REL_BPY_VENV ${CMAKE_BINARY_DIR}/bpy/${REL_BPY_VERSION})
+  if(NOT EXISTS ${REL_BPY_VENV}/bin/python)
+    message(STATUS "bpy ${REL_BPY_VERSION}: not installed (tools/install-bpy), its tests are not registered")
+    continue()
+  endif()
+  string(REGEX MATCH "^[0-9]+\\.[0-9]+" series "${REL_BPY_VERSION}")
+  set(bpy_launcher ${CMAKE_BINARY_DIR}/bpy/relativistic-bpy-${REL_BPY_VERSION})
+  configure_file(relativistic-bpy.in ${bpy_launcher} @ONLY
+                 FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE
+                                  WORLD_READ WORLD_EXECUTE)
+  foreach(script ${REL_BLENDER_SUITES})
+    get_filename_component(suite ${script} NAME_WE)
+    string(REGEX REPLACE "^test_" "" suite "${suite}")
+    if(suite STREQUAL "install")
+      continue()
+    endif()
+    file(STRINGS ${script} suite_lines REGEX "^def test_")
+    foreach(line ${suite_lines})
+      string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
+      set(test blender${series}.${suite}.${name})
+      add_test(NAME ${test}
+        COMMAND ${bpy_launcher} -b --factory-startup --python-exit-code 1 --python ${script} -- ${name})
+      set_tests_properties(${test} PROPERTIES TIMEOUT 300 LABELS "blender;bpy"
+        SKIP_RETURN_CODE 125 ENVIRONMENT
+        "REL_LAUNCHER=${bpy_launcher};REL_ADDON_ZIP=${CMAKE_BINARY_DIR}/relativistic-addon.zip;REL_BLENDER_SERIES=${series}")
+    endforeach()
   endforeach()
 endforeach()
 

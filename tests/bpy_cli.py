@@ -30,8 +30,6 @@ def set_format(scene, fmt):
     settings = scene.render.image_settings
     if hasattr(settings, "media_type"):  # 5.0+: multilayer EXR is a media type of its own
         settings.media_type = 'MULTI_LAYER_IMAGE' if fmt == 'OPEN_EXR_MULTILAYER' else 'IMAGE'
-        if fmt == 'OPEN_EXR_MULTILAYER':
-            fmt = 'OPEN_EXR'
     settings.file_format = fmt
 
 

@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 3
+#define REL_VERSION_MINOR 4
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -110,6 +110,11 @@ typedef struct rel_closure_desc {
     float checker_color[3];  /* CHECKER: the second colour, each in [0, 1] */
     float checker_scale;     /* CHECKER: cells per unit of generated coordinates, > 0 */
     uint32_t image;          /* IMAGE: the scene image's index (rel_scene_add_image) */
+    uint32_t layer;          /* (since 0.4) GLOSSY: k > 0 = a layer over the k closures right
+                                after it in the list, which receive only what it does not
+                                reflect (their colours scaled by 1 - its directional albedo
+                                towards the viewer), as the Principled BSDF of Blender 4.0+
+                                layers its specular over the diffuse */
 } rel_closure_desc;
 
 /* The most closures one material may have. */
@@ -255,7 +260,7 @@ typedef struct rel_light_desc {
     double matrix_world[16]; /* row-major, world from light */
     double velocity[3];    /* fraction of c, |velocity| < 1 */
     double reference_time; /* lab time of the pose */
-    rel_light_convention convention; /* the Blender release's units (0: Cycles 3.x) */
+    rel_light_convention convention; /* since 0.4: the Blender release's units (0: Cycles 3.x) */
 } rel_light_desc;
 
 /* Fills desc with a white point light of 1000 W and radius 0.1 at the origin, at rest. */

@@ -33,6 +33,83 @@ def run(namespace):
         print(f"ok: {name}")
 
 
+# What the tests write differently on each Blender release they run on (3.4, 4.5, 5.x).
+VERSION = bpy.app.version
+SKIP = 125  # the exit code ctest counts as a skipped test
+
+# 4.0: the Principled BSDF v2 renamed its inputs.
+PRINCIPLED_V2_NAMES = {"Specular": "Specular IOR Level", "Transmission": "Transmission Weight",
+                       "Emission": "Emission Color", "Clearcoat": "Coat Weight",
+                       "Subsurface": "Subsurface Weight", "Sheen": "Sheen Weight"}
+# 5.0: materials and worlds always use nodes (use_nodes is kept, but setting it does nothing).
+NODES_OPTIONAL = VERSION < (5, 0, 0)
+# Blender as a Python module (PyPI's bpy) has no binary and prints no render stats lines.
+MODULE = not bpy.app.binary_path
+# 4.0: the colour space "Linear" is "Linear Rec.709".
+LINEAR = "Linear Rec.709" if VERSION >= (4, 0, 0) else "Linear"
+
+
+def principled_input(node, name):
+    """A Principled BSDF input by its 3.x name, on any release."""
+    if VERSION >= (4, 0, 0):
+        name = PRINCIPLED_V2_NAMES.get(name, name)
+    return node.inputs[name]
+
+
+def skip(reason):
+    """Ends the test as skipped (ctest's SKIP_RETURN_CODE), saying why."""
+    print(f"SKIP: {reason}")
+    sys.stdout.flush()
+    raise SystemExit(SKIP)
+
+
+def render_engines():
+    """The registered render engines by id (4.x adds Hydra's base class, which has none)."""
+    return {e.bl_idname: e for e in bpy.types.RenderEngine.__subclasses__()
+            if getattr(e, "bl_idname", None)}
+
+
+def set_edge_creases(mesh, values):
+    """Subdivision creases of the mesh's edges: an edge property up to 3.6, the float attribute
+    `crease_edge` from 4.0."""
+    if VERSION < (4, 0, 0):
+        mesh.edges.foreach_set("crease", values)
+        return
+    attr = mesh.attributes.get("crease_edge") or mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE')
+    attr.data.foreach_set("value", values)
+
+
+def fcurves(action):
+    """An action's F-curves: the action's own up to 4.3, its first layer's channelbag from 4.4
+    (layered actions; 5.0 keeps only those)."""
+    if hasattr(action, "layers") and action.layers:
+        curves = []
+        for strip in action.layers[0].strips:
+            for bag in strip.channelbags:
+                curves.extend(bag.fcurves)
+        return curves
+    return list(action.fcurves)
+
+
+def set_file_format(settings, fmt):
+    """Image format settings' file format; 5.0 makes multilayer EXR a media type."""
+    if hasattr(settings, "media_type"):
+        settings.media_type = 'MULTI_LAYER_IMAGE' if fmt == 'OPEN_EXR_MULTILAYER' else 'IMAGE'
+    settings.file_format = fmt
+
+
+def compositor_tree(scene):
+    """The scene's compositor node tree, emptied, for tests that route passes to files. 5.0
+    replaced it (a node group, new output nodes): such tests are skipped there for now."""
+    if not hasattr(scene, "node_tree"):
+        skip("the compositor's file outputs of Blender 5.0 are not supported by this test yet")
+    scene.use_nodes = True
+    tree = scene.node_tree
+    for node in list(tree.nodes):
+        tree.nodes.remove(node)
+    return tree
+
+
 def launcher():
     path = os.environ.get("REL_LAUNCHER")
     if not path:

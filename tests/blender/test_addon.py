@@ -19,7 +19,7 @@ QUAD = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)]
 
 
 def test_registration_contract():
-    engines = {e.bl_idname: e for e in bpy.types.RenderEngine.__subclasses__()}
+    engines = harness.render_engines()
     assert "RELATIVISTIC" in engines, engines
     assert engines["RELATIVISTIC"].bl_label == "Relativistic"
     s = bpy.context.scene.relativistic
@@ -88,6 +88,38 @@ def test_colors_and_several_materials():
     assert abs(covered - 48 * 16) <= 64, covered  # 6 x 2 units = 48 x 16 pixels
 
 
+def _principled_v2_export(mt, kinds, mix):
+    """The Principled BSDF v2 (Blender 4.0+): a dielectric specular layer over a Lambertian
+    diffuse, its normal reflectance from the IOR (1.5: 0.04) times twice Specular IOR Level,
+    white at grazing, covering the diffuse right after it; a metal's lobe of its base colour."""
+    default = bpy.data.materials.new("Default Principled")
+    default.use_nodes = True
+    surf, warning = mt.material_surface(default)
+    assert warning is None, warning
+    assert kinds(surf) == [mt.GLOSSY, mt.DIFFUSE], surf
+    spec, diffuse = surf["closures"]
+    assert np.allclose(diffuse["color"], (0.8, 0.8, 0.8), atol=1e-6), diffuse
+    assert np.allclose(spec["color"], (0.04,) * 3, atol=1e-6), spec
+    assert abs(spec["fresnel_ior"] - 1.5) < 1e-5 and spec["grazing"] == 1.0, spec
+    assert spec["layer"] == 1 and diffuse["layer"] == 0, surf
+    node = default.node_tree.nodes["Principled BSDF"]
+    node.inputs["Specular IOR Level"].default_value = 1.0
+    spec = mt.material_surface(default)[0]["closures"][0]
+    assert np.allclose(spec["color"], (0.08,) * 3, atol=1e-6), spec
+    node.inputs["Metallic"].default_value = 1.0
+    node.inputs["Base Color"].default_value = (0.9, 0.6, 0.3, 1.0)
+    metal = mt.material_surface(default)[0]
+    assert kinds(metal) == [mt.GLOSSY], metal
+    assert np.allclose(metal["closures"][0]["color"], (0.9, 0.6, 0.3), atol=1e-6), metal
+    assert metal["closures"][0]["layer"] == 0
+    # Mixed with a Glossy BSDF, the layer still covers only its own diffuse.
+    glossy = mix("Half Glossy", ("Principled", {}),
+                 ("ShaderNodeBsdfGlossy", {"Color": (1, 1, 1, 1), "Roughness": 0.2}))
+    assert kinds(glossy) == [mt.GLOSSY, mt.DIFFUSE, mt.GLOSSY], glossy
+    assert [c["layer"] for c in glossy["closures"]] == [1, 0, 0], glossy
+    assert np.allclose(glossy["closures"][1]["color"], (0.4,) * 3, atol=1e-6), glossy
+
+
 def test_principled_and_mixed_materials_export():
     """What the export makes of Principled BSDFs and their mixes: closures with the specular
     lobe's colour at normal incidence and at grazing, its Fresnel index, the diffuse model, a Mix
@@ -96,19 +128,6 @@ def test_principled_and_mixed_materials_export():
 
     def kinds(surf):
         return [c["type"] for c in surf["closures"]]
-
-    default = bpy.data.materials.new("Default Principled")
-    default.use_nodes = True
-    surf, warning = mt.material_surface(default)
-    assert warning is None, warning
-    assert kinds(surf) == [mt.PRINCIPLED_DIFFUSE, mt.GLOSSY], surf
-    diffuse, spec = surf["closures"]
-    assert np.allclose(diffuse["color"], (0.8, 0.8, 0.8), atol=1e-6), diffuse
-    assert abs(diffuse["roughness"] - 0.5) < 1e-6
-    # Specular 0.5: normal reflectance 0.04, the index 1.5 with that reflectance, white at grazing.
-    assert np.allclose(spec["color"], (0.04,) * 3, atol=1e-6), spec
-    assert abs(spec["fresnel_ior"] - 1.5) < 1e-6 and spec["grazing"] == 1.0, spec
-    assert abs(spec["roughness"] - 0.5) < 1e-6
 
     def mix(name, first, second, fac=0.5):
         mat = bpy.data.materials.new(name)
@@ -124,41 +143,60 @@ def test_principled_and_mixed_materials_export():
         mat.node_tree.links.new(mixer.outputs[0], out.inputs["Surface"])
         return mt.material_surface(mat)[0]
 
-    # Half Principled, half a white Glossy of roughness 0.2: both specular lobes stay, each
-    # with its own roughness and Fresnel (none for the Glossy BSDF), each at half weight.
-    glossy = mix("Half Glossy", ("Principled", {}),
-                 ("ShaderNodeBsdfGlossy", {"Color": (1, 1, 1, 1), "Roughness": 0.2}))
-    assert kinds(glossy) == [mt.PRINCIPLED_DIFFUSE, mt.GLOSSY, mt.GLOSSY], glossy
-    _, coat, plain = glossy["closures"]
-    assert np.allclose(coat["color"], (0.02,) * 3, atol=1e-6) and abs(coat["grazing"] - 0.5) < 1e-6
-    assert abs(coat["fresnel_ior"] - 1.5) < 1e-6 and abs(coat["roughness"] - 0.5) < 1e-6
-    assert np.allclose(plain["color"], (0.5,) * 3, atol=1e-6) and plain["fresnel_ior"] == 0.0
-    assert abs(plain["roughness"] - 0.2) < 1e-6
-    # A Diffuse BSDF mixed with a Principled one: Lambert's and Burley's diffuse both stay.
-    both = mix("Mostly Diffuse", ("ShaderNodeBsdfDiffuse", {"Color": (0.9, 0.9, 0.9, 1)}),
-               ("Principled", {}), fac=0.3)
-    assert kinds(both)[:2] == [mt.DIFFUSE, mt.PRINCIPLED_DIFFUSE], both
-    assert np.allclose(both["closures"][0]["color"], (0.63,) * 3, atol=1e-6)
-    assert np.allclose(both["closures"][1]["color"], (0.24,) * 3, atol=1e-6)
+    if harness.VERSION >= (4, 0, 0):
+        _principled_v2_export(mt, kinds, mix)
+    else:
+        default = bpy.data.materials.new("Default Principled")
+        default.use_nodes = True
+        surf, warning = mt.material_surface(default)
+        assert warning is None, warning
+        assert kinds(surf) == [mt.PRINCIPLED_DIFFUSE, mt.GLOSSY], surf
+        diffuse, spec = surf["closures"]
+        assert np.allclose(diffuse["color"], (0.8, 0.8, 0.8), atol=1e-6), diffuse
+        assert abs(diffuse["roughness"] - 0.5) < 1e-6
+        # Specular 0.5: normal reflectance 0.04, the index 1.5 with that reflectance, white at grazing.
+        assert np.allclose(spec["color"], (0.04,) * 3, atol=1e-6), spec
+        assert abs(spec["fresnel_ior"] - 1.5) < 1e-6 and spec["grazing"] == 1.0, spec
+        assert abs(spec["roughness"] - 0.5) < 1e-6
+
+        # Half Principled, half a white Glossy of roughness 0.2: both specular lobes stay, each
+        # with its own roughness and Fresnel (none for the Glossy BSDF), each at half weight.
+        glossy = mix("Half Glossy", ("Principled", {}),
+                     ("ShaderNodeBsdfGlossy", {"Color": (1, 1, 1, 1), "Roughness": 0.2}))
+        assert kinds(glossy) == [mt.PRINCIPLED_DIFFUSE, mt.GLOSSY, mt.GLOSSY], glossy
+        _, coat, plain = glossy["closures"]
+        assert np.allclose(coat["color"], (0.02,) * 3, atol=1e-6) and abs(coat["grazing"] - 0.5) < 1e-6
+        assert abs(coat["fresnel_ior"] - 1.5) < 1e-6 and abs(coat["roughness"] - 0.5) < 1e-6
+        assert np.allclose(plain["color"], (0.5,) * 3, atol=1e-6) and plain["fresnel_ior"] == 0.0
+        assert abs(plain["roughness"] - 0.2) < 1e-6
+        # A Diffuse BSDF mixed with a Principled one: Lambert's and Burley's diffuse both stay.
+        both = mix("Mostly Diffuse", ("ShaderNodeBsdfDiffuse", {"Color": (0.9, 0.9, 0.9, 1)}),
+                   ("Principled", {}), fac=0.3)
+        assert kinds(both)[:2] == [mt.DIFFUSE, mt.PRINCIPLED_DIFFUSE], both
+        assert np.allclose(both["closures"][0]["color"], (0.63,) * 3, atol=1e-6)
+        assert np.allclose(both["closures"][1]["color"], (0.24,) * 3, atol=1e-6)
     # Two Diffuse BSDFs that differ only in colour are one closure of their sum.
     same = mix("Two Diffuse", ("ShaderNodeBsdfDiffuse", {"Color": (1, 0, 0, 1)}),
                ("ShaderNodeBsdfDiffuse", {"Color": (0, 0, 1, 1)}), fac=0.25)
     assert kinds(same) == [mt.DIFFUSE], same
     assert np.allclose(same["closures"][0]["color"], (0.75, 0.0, 0.25), atol=1e-6), same
-    # A Sharp Glossy is a mirror whatever its roughness input says.
-    sharp = bpy.data.materials.new("Sharp")
-    sharp.use_nodes = True
-    node = sharp.node_tree.nodes.new("ShaderNodeBsdfGlossy")
-    node.distribution = 'SHARP'
-    node.inputs["Roughness"].default_value = 0.5
-    sharp.node_tree.links.new(node.outputs[0], sharp.node_tree.nodes["Material Output"].inputs["Surface"])
-    assert mt.material_surface(sharp)[0]["closures"][0]["roughness"] == 0.0
+    # A Sharp Glossy (up to 3.6) is a mirror whatever its roughness input says.
+    if harness.VERSION < (4, 0, 0):
+        sharp = bpy.data.materials.new("Sharp")
+        sharp.use_nodes = True
+        node = sharp.node_tree.nodes.new("ShaderNodeBsdfGlossy")
+        node.distribution = 'SHARP'
+        node.inputs["Roughness"].default_value = 0.5
+        sharp.node_tree.links.new(node.outputs[0],
+                                  sharp.node_tree.nodes["Material Output"].inputs["Surface"])
+        assert mt.material_surface(sharp)[0]["closures"][0]["roughness"] == 0.0
     # Layers the engine leaves out are named.
     coated = bpy.data.materials.new("Coated")
     coated.use_nodes = True
-    coated.node_tree.nodes["Principled BSDF"].inputs["Clearcoat"].default_value = 0.5
+    harness.principled_input(coated.node_tree.nodes["Principled BSDF"], "Clearcoat").default_value = 0.5
     warning = mt.material_surface(coated)[1]
-    assert warning is not None and "Clearcoat" in warning, warning
+    coat = "Coat Weight" if harness.VERSION >= (4, 0, 0) else "Clearcoat"
+    assert warning is not None and coat in warning, warning
     # The bridge refuses what is not a closure, naming it.
     s = _bridge.Scene()
     for bad, kind in (([{"type": 99}], ValueError), ([{"colour": (1, 1, 1)}], KeyError),
@@ -274,10 +312,7 @@ def test_moving_sphere_outline_through_blender():
 
 def file_output_passes(scene, directory, passes):
     """Routes render passes through the compositor to one EXR per pass."""
-    scene.use_nodes = True
-    tree = scene.node_tree
-    for node in list(tree.nodes):
-        tree.nodes.remove(node)
+    tree = harness.compositor_tree(scene)
     rl = tree.nodes.new("CompositorNodeRLayers")
     out = tree.nodes.new("CompositorNodeOutputFile")
     out.base_path = directory
@@ -402,7 +437,8 @@ def test_warnings_reach_the_report_system():
     assert code == 0, out[-2000:]
     reports = [ln for ln in out.splitlines() if ln.startswith("Warning: Material 'Wavy'")]
     assert reports and "viewport colour" in reports[0], out[-2000:]
-    assert "1 warnings (see Info)" in out, out[-2000:]
+    if not harness.MODULE:  # the stats line of the application's headless render
+        assert "1 warnings (see Info)" in out, out[-2000:]
     assert len(os.listdir(os.path.join(d, "out"))) == 1  # the frame, rendered
 
 
@@ -587,6 +623,9 @@ def test_at_rest_depth_and_normal_match_cycles():
 def test_zip_installs_into_a_users_blender():
     """The add-on zip installs through Blender's own installer into a fresh user folder and
     loads its bridge and engine library from there (rpath $ORIGIN), not from the build tree."""
+    if harness.MODULE:
+        harness.skip("the application's installer: extension.installed_zip_registers_and_renders "
+                     "installs the extension into the module")
     import subprocess
     zip_path = os.environ["REL_ADDON_ZIP"]
     user = tmpdir()

@@ -177,7 +177,7 @@ def test_slow_motion_blur_matches_cycles():
     for frame, x in ((23, -speed / 24), (25, speed / 24)):
         bar.location.x = x
         bar.keyframe_insert("location", index=0, frame=frame)
-    for fc in bar.animation_data.action.fcurves:
+    for fc in harness.fcurves(bar.animation_data.action):
         for k in fc.keyframe_points:
             k.interpolation = 'LINEAR'
     scene.frame_set(24)

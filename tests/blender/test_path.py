@@ -323,7 +323,7 @@ def image_texture_case(float_buffer, label):
     scene = lamp_box('AREA')
     rng = np.random.default_rng(4)
     img = bpy.data.images.new("Noise", 8, 6, float_buffer=float_buffer)
-    img.colorspace_settings.name = 'Linear' if float_buffer else 'sRGB'
+    img.colorspace_settings.name = harness.LINEAR if float_buffer else 'sRGB'
     px = np.ones((6, 8, 4), np.float32)
     px[..., :3] = rng.uniform(0.05, 0.9, (6, 8, 3))
     img.pixels.foreach_set(px.reshape(-1))
@@ -359,7 +359,7 @@ def test_environment_texture_converges_to_cycles():
     for name in ("Lamp", "Ceiling"):
         bpy.data.objects.remove(bpy.data.objects[name])
     img = bpy.data.images.new("Sky", 16, 8, float_buffer=True)
-    img.colorspace_settings.name = 'Linear'
+    img.colorspace_settings.name = harness.LINEAR
     v = np.linspace(0.0, 1.0, 8)[:, None, None]
     u = np.linspace(0.0, 1.0, 16)[None, :, None]
     px = np.ones((8, 16, 4), np.float32)
@@ -391,7 +391,7 @@ def test_transparency_converges_to_cycles():
     bsdf = mat.node_tree.nodes["Principled BSDF"]
     bsdf.inputs["Base Color"].default_value = (0.2, 0.6, 0.9, 1.0)
     bsdf.inputs["Alpha"].default_value = 0.4
-    bsdf.inputs["Specular"].default_value = 0.0
+    harness.principled_input(bsdf, "Specular").default_value = 0.0
     block.data.materials[0] = mat
     scene.cycles.transparent_max_bounces = 12
     compare_with_cycles(scene, 1024, "transparency")
@@ -492,7 +492,7 @@ def test_principled_converges_to_cycles():
         mat = bpy.data.materials.new(name)
         mat.use_nodes = True
         for key, value in inputs.items():
-            mat.node_tree.nodes["Principled BSDF"].inputs[key].default_value = value
+            harness.principled_input(mat.node_tree.nodes["Principled BSDF"], key).default_value = value
         bpy.context.object.data.materials.append(mat)
     quad("Floor", [(-20, -20, -1), (20, -20, -1), (20, 20, -1), (-20, 20, -1)],
          diffuse("Floor", (0.5, 0.5, 0.5)))

@@ -61,7 +61,7 @@ def creased_cube():
     bpy.ops.mesh.primitive_cube_add(size=2.0)
     obj = bpy.context.object
     creases = [1.0, 0.5, 0.2, 0.0, 0.8, 0.0, 0.35, 1.0, 0.0, 0.6, 0.0, 0.1]
-    obj.data.edges.foreach_set("crease", creases)
+    harness.set_edge_creases(obj.data, creases)
     obj.modifiers.new("Subdivision", 'SUBSURF')
     return obj
 
@@ -90,8 +90,8 @@ def test_settings_change_the_surface_like_blender():
         clear_scene()
         bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=3, size=2.0)
         obj = bpy.context.object  # an open surface: boundaries and corners matter
-        obj.data.edges.foreach_set("crease", [0.7 if i % 3 == 0 else 0.0
-                                              for i in range(len(obj.data.edges))])
+        harness.set_edge_creases(obj.data, [0.7 if i % 3 == 0 else 0.0
+                                            for i in range(len(obj.data.edges))])
         mod = obj.modifiers.new("Subdivision", 'SUBSURF')
         setattr(mod, attr, value)
         add_camera()

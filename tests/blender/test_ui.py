@@ -80,10 +80,11 @@ def test_material_tab_panels():
           hidden={"MATERIAL_PT_freestyle_line", "EEVEE_MATERIAL_PT_surface",
                   "EEVEE_MATERIAL_PT_context_material", "MATERIAL_PT_preview"})
     # Without nodes: the slot list and the Surface panel (its Use Nodes button), no Volume.
-    mat.use_nodes = False
-    check(panels_shown("material", **members),
-          expected={"RELATIVISTIC_MATERIAL_PT_context", "RELATIVISTIC_MATERIAL_PT_surface"},
-          hidden={"RELATIVISTIC_MATERIAL_PT_volume"})
+    if harness.NODES_OPTIONAL:
+        mat.use_nodes = False
+        check(panels_shown("material", **members),
+              expected={"RELATIVISTIC_MATERIAL_PT_context", "RELATIVISTIC_MATERIAL_PT_surface"},
+              hidden={"RELATIVISTIC_MATERIAL_PT_volume"})
     # An object without any material slot still gets the slot list, to add one with New.
     bare = add_mesh_object("Bare", QUAD, [(0, 1, 2, 3)])
     check(panels_shown("material", object=bare, material=None),
@@ -113,9 +114,10 @@ def test_world_tab_panels():
                     "RELATIVISTIC_WORLD_PT_volume",
                     "WORLD_PT_context_world", "WORLD_PT_viewport_display"},
           hidden={"EEVEE_WORLD_PT_surface", "EEVEE_WORLD_PT_mist"})
-    world.use_nodes = False
-    check(panels_shown("world", world=world), expected={"RELATIVISTIC_WORLD_PT_surface"},
-          hidden={"RELATIVISTIC_WORLD_PT_volume"})
+    if harness.NODES_OPTIONAL:
+        world.use_nodes = False
+        check(panels_shown("world", world=world), expected={"RELATIVISTIC_WORLD_PT_surface"},
+              hidden={"RELATIVISTIC_WORLD_PT_volume"})
 
 
 def light_object(kind):
@@ -293,9 +295,10 @@ def test_panels_draw_only_existing_properties():
     links.new(nodes.new('ShaderNodeDisplacement').outputs[0], out.inputs["Displacement"])
     links.new(nodes.new('ShaderNodeHoldout').outputs[0], out.inputs["Surface"])
     draw_all(**members)
-    mat.use_nodes = False
-    drawn, props = draw_all(**members)
-    assert "use_nodes" in props and "RELATIVISTIC_MATERIAL_PT_volume" not in drawn
+    if harness.NODES_OPTIONAL:
+        mat.use_nodes = False
+        drawn, props = draw_all(**members)
+        assert "use_nodes" in props and "RELATIVISTIC_MATERIAL_PT_volume" not in drawn
     obj["velocity"] = (0.3, 0.4, 0.0)
     assert "velocity" in {p.strip('[]"') for p in draw_all(**members)[1]}
     obj["velocity"] = (0.9, 0.9, 0.0)  # faster than light: the panel says so

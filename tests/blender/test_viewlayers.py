@@ -38,10 +38,7 @@ def _scene():
     for layer, hide in ((first, blue), (second, red)):
         layer.layer_collection.children[hide.name].exclude = True
     # The compositor writes each layer's Combined pass to a file of its own.
-    scene.use_nodes = True
-    tree = scene.node_tree
-    for node in list(tree.nodes):
-        tree.nodes.remove(node)
+    tree = harness.compositor_tree(scene)
     out = tree.nodes.new("CompositorNodeOutputFile")
     out.format.file_format = 'OPEN_EXR'
     out.format.color_depth = '32'

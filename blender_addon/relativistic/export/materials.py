@@ -4,7 +4,7 @@ A material becomes a list of closures (each with its own colour, roughness, inde
 plus its emission. A Mix shader keeps both sides' closures, each scaled by its share; an Add
 shader keeps both whole. Nothing is merged by algebra, except closures that are the same but for
 their colour, whose colours add (the engine would compute the same sum)."""
-from .. import _bridge
+from .. import _bridge, compat
 
 DEFAULT_COLOR = (0.8, 0.8, 0.8)
 BLACK = (0.0, 0.0, 0.0)
@@ -21,13 +21,16 @@ TEXTURE_IMAGE = _bridge.TEXTURE_IMAGE
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
-            texture=None):
+            texture=None, layer_of=None, beneath=None):
     """One closure as a dict. `texture`: None, ('checker', colour 2, scale) or ('image', node);
-    the image node becomes a scene image when the material is added."""
+    the image node becomes a scene image when the material is added. A layer and the closure
+    beneath it share a token (layer_of, beneath): the layer covers the closure right after it
+    when that one is its own (material_surface decides, once closures are gathered)."""
     c = {"type": kind, "color": tuple(float(x) for x in color[:3]),
          "roughness": float(roughness), "ior": float(ior), "fresnel_ior": float(fresnel_ior),
          "grazing": float(grazing), "texture": TEXTURE_NONE, "checker_color": BLACK,
-         "checker_scale": 0.0, "image_node": None}
+         "checker_scale": 0.0, "image_node": None, "layer": 0, "layer_of": layer_of,
+         "beneath": beneath}
     if texture is not None and texture[0] == 'checker':
         c.update(texture=TEXTURE_CHECKER, checker_color=tuple(texture[1][:3]),
                  checker_scale=float(texture[2]))
@@ -91,6 +94,7 @@ def _summed(a, b):
 def _same_but_colour(a, b):
     keys = ("type", "roughness", "ior", "fresnel_ior", "texture", "checker_scale")
     return all(a[k] == b[k] for k in keys) and a["image_node"] is b["image_node"] and \
+        a["layer_of"] is b["layer_of"] and a["beneath"] is b["beneath"] and \
         (a["fresnel_ior"] > 0.0) == (b["fresnel_ior"] > 0.0)
 
 
@@ -141,7 +145,7 @@ def shader_surface(node, notes, depth=0):
         alpha = _input(node, 'Alpha')
         if alpha is None:
             return None
-        opaque = _principled(node, notes)
+        opaque = _principled_v2(node, notes) if compat.PRINCIPLED_V2 else _principled(node, notes)
         if opaque is None or alpha >= 1.0:
             return opaque
         # Alpha below 1 mixes the surface with a transparent one, as Cycles does.
@@ -192,6 +196,54 @@ def _principled(node, notes):
     if t * (1 - m) > 0.0:
         closures.append(closure(GLASS, tuple(x * (1 - m) * t for x in c), roughness,
                                 ior=float(_input(node, 'IOR') or 1.45)))
+    return surface(closures, emitted, kelvin)
+
+
+def _principled_v2(node, notes):
+    """The closures of an opaque Principled BSDF v2 (Blender 4.0 and later), in the order Cycles
+    stacks them: a metal (GGX, its base colour at normal incidence blending to white at
+    grazing), glass for the transmission, then a dielectric specular layer (GGX with the
+    Fresnel of its IOR, scaled by Specular IOR Level, tinted at normal incidence by Specular
+    Tint) over a Lambertian diffuse, which receives what the layer does not reflect."""
+    source = _color_source(node, 'Base Color')
+    metallic, transmission = _input(node, 'Metallic'), _input(node, 'Transmission Weight')
+    emission, strength = _emission_source(node, 'Emission Color'), _input(node, 'Emission Strength')
+    ior, level = _input(node, 'IOR'), _input(node, 'Specular IOR Level')
+    tint = _input(node, 'Specular Tint')
+    if None in (source, metallic, transmission, emission, strength, ior, level, tint):
+        return None
+    c, texture = source
+    m, t = min(max(float(metallic), 0.0), 1.0), min(max(float(transmission), 0.0), 1.0)
+    if texture is not None and (m > 0.0 or t > 0.0):
+        return None  # a texture only on the diffuse closure
+    emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
+    roughness = float(_input(node, 'Roughness') or 0.0)
+    for layer in ('Subsurface Weight', 'Coat Weight', 'Sheen Weight', 'Anisotropic',
+                  'Diffuse Roughness', 'Thin Film Thickness'):
+        if (_input(node, layer) or 0.0) > 0.0:
+            notes.append(f"the Principled BSDF's {layer} is not rendered")
+    if m > 0.0 and any(x != 1.0 for x in tuple(tint)[:3]):
+        notes.append("the Principled BSDF's metallic Specular Tint is not rendered")
+    tint = tuple(min(max(float(x), 0.0), 1.0) for x in tuple(tint)[:3])
+    ior = max(float(ior), 1.0)
+    # The layer's reflectance at normal incidence, F0 of the IOR times twice the level (0.5
+    # leaves it as the IOR gives it), and the index whose Fresnel curve starts there.
+    f0 = min(((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * max(float(level), 0.0), 0.998)
+    dielectric = (1.0 - m) * (1.0 - t)
+    token = object()  # pairs the specular layer with the diffuse beneath it
+    closures = []
+    if m > 0.0:
+        closures.append(closure(GLOSSY, tuple(x * m for x in c), roughness, fresnel_ior=1.5,
+                                grazing=m))
+    if t * (1.0 - m) > 0.0:
+        closures.append(closure(GLASS, tuple(x * (1 - m) * t for x in c), roughness, ior=ior))
+    if dielectric > 0.0 and f0 > 0.0:
+        sqrt_f0 = f0 ** 0.5
+        closures.append(closure(GLOSSY, tuple(dielectric * f0 * k for k in tint), roughness,
+                                fresnel_ior=(1.0 + sqrt_f0) / (1.0 - sqrt_f0),
+                                grazing=dielectric, layer_of=token))
+    closures.append(closure(DIFFUSE, tuple(x * dielectric for x in c), texture=texture,
+                            beneath=token))
     return surface(closures, emitted, kelvin)
 
 
@@ -278,6 +330,9 @@ def material_surface(mat):
             return viewport, (f"Material '{mat.name}': its shaders make {len(closures)} "
                               f"closures, more than the {MAX_CLOSURES} a material may have; "
                               "using the viewport colour")
+        for c, after in zip(closures, closures[1:] + [None]):
+            c["layer"] = int(c["layer_of"] is not None and after is not None and
+                             after["beneath"] is c["layer_of"])
         s["closures"] = closures
     if s is None:
         return viewport, (f"Material '{mat.name}': its shader nodes are not supported yet; "

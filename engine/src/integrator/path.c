@@ -269,6 +269,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         sp.wi = rel_v3_scale(hit.dir_group, -1.0);
         sp.group = hit.group;
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
+        rel_closures_layer(&closures, sp.ns, sp.wi);
         /* The next rays leave the hit event, offset along the geometric normal (to the side they
          * leave by) by a margin far above single-precision rounding at the group's scale, so they
          * cannot hit their own triangle again. */

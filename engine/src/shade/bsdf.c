@@ -9,6 +9,7 @@
 #include "closure.h"
 
 #include <math.h>
+#include <pthread.h>
 
 /* An orthonormal basis b1, b2 about the unit vector n. */
 static void basis(rel_vec3 n, rel_vec3 *b1, rel_vec3 *b2)
@@ -413,4 +414,111 @@ const rel_closure *rel_closures_pick(const rel_closure_list *list, double xi, do
     }
     *prob = list->c[i].pick / list->pick_total;
     return &list->c[i];
+}
+
+/* Directional albedo tables of the GGX lobe, over roughness r (alpha = r^2) and the cosine mu of
+ * the view: E1 of a white lobe, Eb of its Fresnel blend for indices whose sqrt(F0) s runs over
+ * [0, 0.9]. Each entry is the mean of G1(wo) (times the blend) over a stratified grid of visible
+ * normals, the estimator that sampling the lobe uses. */
+enum { ALB_R = 24, ALB_MU = 24, ALB_S = 12, ALB_GRID = 16 };
+static float albedo_white[ALB_R][ALB_MU];
+static float albedo_blend[ALB_S][ALB_R][ALB_MU];
+static pthread_once_t albedo_once = PTHREAD_ONCE_INIT;
+
+static double table_eta(int k)
+{
+    double s = 0.9 * k / (ALB_S - 1);
+    return (1.0 + s) / (1.0 - s);
+}
+
+static void albedo_tables(void)
+{
+    rel_vec3 n = rel_v3(0.0, 0.0, 1.0);
+    for (int i = 0; i < ALB_R; i++) {
+        double r = (double)i / (ALB_R - 1), alpha = fmax(r * r, 1e-4), a2 = alpha * alpha;
+        for (int j = 0; j < ALB_MU; j++) {
+            double mu = fmax((double)j / (ALB_MU - 1), 0.02);
+            rel_vec3 wi = rel_v3(sqrt(1.0 - mu * mu), 0.0, mu);
+            double white = 0.0, blend[ALB_S] = {0.0};
+            for (int a = 0; a < ALB_GRID; a++)
+                for (int b = 0; b < ALB_GRID; b++) {
+                    rel_vec3 h = ggx_sample_visible_normal(n, wi, alpha, (a + 0.5) / ALB_GRID,
+                                                           (b + 0.5) / ALB_GRID);
+                    double ih = rel_v3_dot(wi, h);
+                    rel_vec3 wo = rel_v3_sub(rel_v3_scale(h, 2.0 * ih), wi);
+                    if (!(wo.z > 0.0) || !(ih > 0.0))
+                        continue;
+                    double g = ggx_g1(wo.z, a2);
+                    white += g;
+                    for (int k = 0; k < ALB_S; k++)
+                        blend[k] += g * fresnel_blend(ih, table_eta(k));
+                }
+            double count = (double)ALB_GRID * ALB_GRID;
+            albedo_white[i][j] = (float)(white / count);
+            for (int k = 0; k < ALB_S; k++)
+                albedo_blend[k][i][j] = (float)(blend[k] / count);
+        }
+    }
+}
+
+/* Bilinear in (r, mu) of one table. */
+static double table_lookup(const float t[ALB_R][ALB_MU], double fr, double fm)
+{
+    int i = (int)fr, j = (int)fm;
+    i = i < ALB_R - 2 ? i : ALB_R - 2;
+    j = j < ALB_MU - 2 ? j : ALB_MU - 2;
+    double x = fr - i, y = fm - j;
+    return (1 - x) * ((1 - y) * t[i][j] + y * t[i][j + 1]) +
+           x * ((1 - y) * t[i + 1][j] + y * t[i + 1][j + 1]);
+}
+
+void rel_glossy_albedo(const rel_closure *c, uint32_t channels, double mu, double *out)
+{
+    pthread_once(&albedo_once, albedo_tables);
+    double r = c->kind == REL_BSDF_MIRROR ? 0.0 : sqrt(c->alpha);
+    double fr = fmin(fmax(r, 0.0), 1.0) * (ALB_R - 1);
+    double fm = fmin(fmax(mu, 0.0), 1.0) * (ALB_MU - 1);
+    double e1 = table_lookup(albedo_white, fr, fm), eb = 0.0;
+    if (c->eta > 0.0) {
+        double s = (c->eta - 1.0) / (c->eta + 1.0);
+        double fs = fmin(fmax(s / 0.9, 0.0), 1.0) * (ALB_S - 1);
+        int k = (int)fs < ALB_S - 2 ? (int)fs : ALB_S - 2;
+        double x = fs - k;
+        eb = (1 - x) * table_lookup(albedo_blend[k], fr, fm) +
+             x * table_lookup(albedo_blend[k + 1], fr, fm);
+    }
+    for (uint32_t k = 0; k < channels; k++)
+        out[k] = c->color[k] * e1 + (c->grazing - c->color[k]) * eb;
+}
+
+void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi)
+{
+    const uint32_t channels = list->channels;
+    double mu = rel_v3_dot(n, wi);
+    for (uint32_t i = 0; i < list->count; i++) {
+        const rel_closure *top = &list->c[i];
+        if (!top->layer || (top->kind != REL_BSDF_GGX && top->kind != REL_BSDF_MIRROR))
+            continue;
+        double e[REL_MAX_CHANNELS];
+        rel_glossy_albedo(top, channels, mu, e);
+        /* The RGB colours (what picks read) take the same factor, from the RGB albedo. */
+        rel_closure rgb_top = *top;
+        for (int k = 0; k < 3; k++)
+            rgb_top.color[k] = top->rgb[k];
+        double e_rgb[3];
+        rel_glossy_albedo(&rgb_top, 3, mu, e_rgb);
+        for (uint32_t j = i + 1; j < list->count && j <= i + top->layer; j++) {
+            rel_closure *c = &list->c[j];
+            for (uint32_t k = 0; k < channels; k++)
+                c->color[k] *= fmax(0.0, 1.0 - e[k]);
+            double keep = 0.0;
+            for (int k = 0; k < 3; k++) {
+                double f = fmax(0.0, 1.0 - e_rgb[k]);
+                c->rgb[k] = (float)(c->rgb[k] * f);
+                keep = fmax(keep, f);
+            }
+            list->pick_total -= c->pick * (1.0 - keep);
+            c->pick *= keep;
+        }
+    }
 }

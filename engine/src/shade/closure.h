@@ -38,6 +38,8 @@ typedef struct rel_closure {
                             the Fresnel index blending the colour towards `grazing` */
     double grazing;
     double pick;         /* its share of the choice among the closures, >= 0 */
+    uint32_t layer;      /* GGX and MIRROR: how many of the closures right after it lie
+                            beneath it (rel_closures_layer) */
 } rel_closure;
 
 typedef struct rel_closure_list {
@@ -86,6 +88,17 @@ void rel_closure_albedo(const rel_closure *c, float out[3]);
  * density, pdf their densities weighted by their picks. */
 double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, rel_vec3 wo,
                          double f[REL_MAX_CHANNELS]);
+
+/* The directional albedo of a glossy closure (GGX or mirror, Fresnel-blended or not) towards a
+ * direction of cosine mu to the normal, per channel: the integral of f cos over the hemisphere,
+ * E = color E1 + (grazing - color) Eb, from tables of this file's own GGX lobe integrated once
+ * per process. */
+void rel_glossy_albedo(const rel_closure *c, uint32_t channels, double mu, double *out);
+
+/* Layering, as the Principled BSDF of Blender 4.0 and later stacks its dielectric specular over
+ * the diffuse: each closure with `layer` = k passes on to the k closures after it only what it
+ * does not reflect, their colours scaled by 1 - its directional albedo at wi (per channel). */
+void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi);
 
 /* 1 when a closure with a density is in the list. */
 int rel_closures_have_density(const rel_closure_list *list);
