@@ -115,6 +115,9 @@ typedef struct rel_closure_desc {
                                 reflect (their colours scaled by 1 - its directional albedo
                                 towards the viewer), as the Principled BSDF of Blender 4.0+
                                 layers its specular over the diffuse */
+    uint32_t multiscatter;   /* (since 0.4) GLOSSY: 1 = the energy the single-scattering GGX
+                                lobe loses to masking is given back, scaled by its mean
+                                Fresnel (Cycles' Multiscatter GGX, the Principled v2 default) */
 } rel_closure_desc;
 
 /* The most closures one material may have. */

@@ -472,7 +472,35 @@ def test_principled_converges_to_cycles():
     material (roughness 0.5, Specular 0.5), a shiny dielectric (roughness 0.2, Specular 1) and
     a metal (roughness 0.35). The specular lobe blends towards white at grazing by Fresnel, as
     Cycles' does, and the diffuse lobe is Burley's: with a Lambertian diffuse and no dielectric
-    specular (as before) the spheres came out 4-14% darker than Cycles'."""
+    specular (as before) the spheres came out 4-14% darker than Cycles'. (On 4.0+ the same
+    inputs of the Principled BSDF v2: a specular layer over a Lambertian diffuse.)"""
+    principled_spheres_against_cycles(
+        (("Default", -2.3, {"Base Color": (0.5, 0.2, 0.1, 1.0)}),
+         ("Shiny", 0.0, {"Base Color": (0.1, 0.3, 0.6, 1.0), "Roughness": 0.2,
+                         "Specular": 1.0}),
+         ("Metal", 2.3, {"Base Color": (0.9, 0.6, 0.3, 1.0), "Metallic": 1.0,
+                         "Roughness": 0.35})))
+
+
+def test_principled_v2_coat_converges_to_cycles():
+    """Blender 4.0+: the Principled BSDF v2's clear coat, a dielectric layer over everything
+    beneath it, against that release's Cycles: a coated rough red dielectric, a coated rough
+    metal, and a dielectric whose Specular IOR Level is 1 (twice the IOR's reflectance)."""
+    if harness.VERSION < (4, 0, 0):
+        harness.skip("the Principled BSDF v2 (coat weight) is Blender 4.0's")
+    principled_spheres_against_cycles(
+        (("Coated", -2.3, {"Base Color": (0.6, 0.1, 0.1, 1.0), "Roughness": 0.6,
+                           "Coat Weight": 1.0, "Coat Roughness": 0.15}),
+         ("Coated Metal", 0.0, {"Base Color": (0.5, 0.5, 0.55, 1.0), "Metallic": 1.0,
+                                "Roughness": 0.5, "Coat Weight": 0.7, "Coat Roughness": 0.2}),
+         ("Level 1", 2.3, {"Base Color": (0.2, 0.5, 0.2, 1.0), "Roughness": 0.3,
+                           "Specular IOR Level": 1.0})))
+
+
+def principled_spheres_against_cycles(spheres):
+    """Three Principled spheres (name, x, inputs by their 3.x names or this release's) on a
+    diffuse floor under a sun and a grey sky: each sphere's middle and the whole image within
+    3% and 2% of Cycles'."""
     import math
     scene = clear_scene(64, 48)
     scene.render.film_transparent = False
@@ -480,11 +508,6 @@ def test_principled_converges_to_cycles():
     scene.world = world
     world.use_nodes = True
     world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.8, 0.8, 0.8, 1.0)
-    spheres = (("Default", -2.3, {"Base Color": (0.5, 0.2, 0.1, 1.0)}),
-               ("Shiny", 0.0, {"Base Color": (0.1, 0.3, 0.6, 1.0), "Roughness": 0.2,
-                               "Specular": 1.0}),
-               ("Metal", 2.3, {"Base Color": (0.9, 0.6, 0.3, 1.0), "Metallic": 1.0,
-                               "Roughness": 0.35}))
     for name, x, inputs in spheres:
         bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, location=(x, 0.0, 0.0), segments=48,
                                              ring_count=24)

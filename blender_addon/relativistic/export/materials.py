@@ -21,16 +21,17 @@ TEXTURE_IMAGE = _bridge.TEXTURE_IMAGE
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
-            texture=None, layer_of=None, beneath=None):
+            texture=None, layer_of=None, beneath=None, multiscatter=False):
     """One closure as a dict. `texture`: None, ('checker', colour 2, scale) or ('image', node);
-    the image node becomes a scene image when the material is added. A layer and the closure
-    beneath it share a token (layer_of, beneath): the layer covers the closure right after it
-    when that one is its own (material_surface decides, once closures are gathered)."""
+    the image node becomes a scene image when the material is added. A layer has a token
+    (layer_of) that the closures beneath it hold in `beneath` (a tuple): the layer covers the
+    closures right after it that hold its token (material_surface counts them, once closures
+    are gathered)."""
     c = {"type": kind, "color": tuple(float(x) for x in color[:3]),
          "roughness": float(roughness), "ior": float(ior), "fresnel_ior": float(fresnel_ior),
          "grazing": float(grazing), "texture": TEXTURE_NONE, "checker_color": BLACK,
          "checker_scale": 0.0, "image_node": None, "layer": 0, "layer_of": layer_of,
-         "beneath": beneath}
+         "beneath": tuple(beneath or ()), "multiscatter": int(multiscatter)}
     if texture is not None and texture[0] == 'checker':
         c.update(texture=TEXTURE_CHECKER, checker_color=tuple(texture[1][:3]),
                  checker_scale=float(texture[2]))
@@ -92,9 +93,10 @@ def _summed(a, b):
 
 
 def _same_but_colour(a, b):
-    keys = ("type", "roughness", "ior", "fresnel_ior", "texture", "checker_scale")
+    keys = ("type", "roughness", "ior", "fresnel_ior", "texture", "checker_scale", "multiscatter")
     return all(a[k] == b[k] for k in keys) and a["image_node"] is b["image_node"] and \
-        a["layer_of"] is b["layer_of"] and a["beneath"] is b["beneath"] and \
+        a["layer_of"] is b["layer_of"] and len(a["beneath"]) == len(b["beneath"]) and \
+        all(x is y for x, y in zip(a["beneath"], b["beneath"])) and \
         (a["fresnel_ior"] > 0.0) == (b["fresnel_ior"] > 0.0)
 
 
@@ -201,7 +203,7 @@ def _principled(node, notes):
 
 def _principled_v2(node, notes):
     """The closures of an opaque Principled BSDF v2 (Blender 4.0 and later), in the order Cycles
-    stacks them: a metal (GGX, its base colour at normal incidence blending to white at
+    stacks them: a clear coat over everything, a metal (GGX, its base colour at normal incidence blending to white at
     grazing), glass for the transmission, then a dielectric specular layer (GGX with the
     Fresnel of its IOR, scaled by Specular IOR Level, tinted at normal incidence by Specular
     Tint) over a Lambertian diffuse, which receives what the layer does not reflect."""
@@ -218,8 +220,8 @@ def _principled_v2(node, notes):
         return None  # a texture only on the diffuse closure
     emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
     roughness = float(_input(node, 'Roughness') or 0.0)
-    for layer in ('Subsurface Weight', 'Coat Weight', 'Sheen Weight', 'Anisotropic',
-                  'Diffuse Roughness', 'Thin Film Thickness'):
+    for layer in ('Subsurface Weight', 'Sheen Weight', 'Anisotropic', 'Diffuse Roughness',
+                  'Thin Film Thickness'):
         if (_input(node, layer) or 0.0) > 0.0:
             notes.append(f"the Principled BSDF's {layer} is not rendered")
     if m > 0.0 and any(x != 1.0 for x in tuple(tint)[:3]):
@@ -231,19 +233,39 @@ def _principled_v2(node, notes):
     f0 = min(((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * max(float(level), 0.0), 0.998)
     dielectric = (1.0 - m) * (1.0 - t)
     token = object()  # pairs the specular layer with the diffuse beneath it
+    # Cycles' default Multiscatter GGX gives back what single scattering loses (rough metals).
+    ms = getattr(node, "distribution", 'MULTI_GGX') == 'MULTI_GGX'
     closures = []
+    # A clear coat over all of it: a dielectric GGX layer of the coat's IOR and roughness.
+    coat = min(max(float(_input(node, 'Coat Weight') or 0.0), 0.0), 1.0)
+    coat_token = object()
+    if coat > 0.0:
+        coat_ior = max(float(_input(node, 'Coat IOR') or 1.5), 1.0)
+        coat_rough = float(_input(node, 'Coat Roughness') or 0.0)
+        coat_tint = _input(node, 'Coat Tint')
+        if coat_tint is None or any(x != 1.0 for x in tuple(coat_tint)[:3]):
+            notes.append("the Principled BSDF's Coat Tint is not rendered")
+        for linked in ('Coat Normal', 'Normal'):
+            if node.inputs.get(linked) is not None and node.inputs[linked].is_linked:
+                notes.append(f"the Principled BSDF's {linked} is not rendered")
+        cf0 = ((coat_ior - 1.0) / (coat_ior + 1.0)) ** 2
+        closures.append(closure(GLOSSY, (coat * cf0,) * 3, coat_rough, fresnel_ior=coat_ior,
+                                grazing=coat, layer_of=coat_token, multiscatter=ms))
+    under = (coat_token,) if coat > 0.0 else ()
     if m > 0.0:
         closures.append(closure(GLOSSY, tuple(x * m for x in c), roughness, fresnel_ior=1.5,
-                                grazing=m))
+                                grazing=m, beneath=under, multiscatter=ms))
     if t * (1.0 - m) > 0.0:
-        closures.append(closure(GLASS, tuple(x * (1 - m) * t for x in c), roughness, ior=ior))
+        closures.append(closure(GLASS, tuple(x * (1 - m) * t for x in c), roughness, ior=ior,
+                                beneath=under))
     if dielectric > 0.0 and f0 > 0.0:
         sqrt_f0 = f0 ** 0.5
         closures.append(closure(GLOSSY, tuple(dielectric * f0 * k for k in tint), roughness,
                                 fresnel_ior=(1.0 + sqrt_f0) / (1.0 - sqrt_f0),
-                                grazing=dielectric, layer_of=token))
+                                grazing=dielectric, layer_of=token, beneath=under,
+                                multiscatter=ms))
     closures.append(closure(DIFFUSE, tuple(x * dielectric for x in c), texture=texture,
-                            beneath=token))
+                            beneath=under + (token,)))
     return surface(closures, emitted, kelvin)
 
 
@@ -330,9 +352,13 @@ def material_surface(mat):
             return viewport, (f"Material '{mat.name}': its shaders make {len(closures)} "
                               f"closures, more than the {MAX_CLOSURES} a material may have; "
                               "using the viewport colour")
-        for c, after in zip(closures, closures[1:] + [None]):
-            c["layer"] = int(c["layer_of"] is not None and after is not None and
-                             after["beneath"] is c["layer_of"])
+        for i, c in enumerate(closures):
+            covered = 0
+            if c["layer_of"] is not None:
+                while i + 1 + covered < len(closures) and \
+                        any(t is c["layer_of"] for t in closures[i + 1 + covered]["beneath"]):
+                    covered += 1
+            c["layer"] = covered
         s["closures"] = closures
     if s is None:
         return viewport, (f"Material '{mat.name}': its shader nodes are not supported yet; "

@@ -491,10 +491,39 @@ void rel_glossy_albedo(const rel_closure *c, uint32_t channels, double mu, doubl
         out[k] = c->color[k] * e1 + (c->grazing - c->color[k]) * eb;
 }
 
+/* Multiscatter GGX's energy compensation of one closure at view cosine mu: the whole lobe
+ * (its colour and grazing colour) scaled by 1 + F_avg (1 - E1) / E1 per channel. */
+static void compensate(rel_closure *c, uint32_t channels, double mu)
+{
+    rel_closure white = *c;
+    white.color[0] = 1.0;
+    white.eta = 0.0;
+    double e1;
+    rel_glossy_albedo(&white, 1, mu, &e1);
+    if (!(e1 > 1e-3))
+        return;
+    double missing = (1.0 - e1) / e1;
+    double g = c->eta > 0.0 ? c->grazing : 0.0, mean = 0.0;
+    for (uint32_t k = 0; k < channels; k++) {
+        double f0 = c->color[k], favg = c->eta > 0.0 ? f0 + (g - f0) / 21.0 : f0;
+        double s = 1.0 + favg * missing;
+        mean += s / channels;
+        c->color[k] *= s;
+    }
+    for (int k = 0; k < 3; k++) {
+        double f0 = c->rgb[k], favg = c->eta > 0.0 ? f0 + (g - f0) / 21.0 : f0;
+        c->rgb[k] = (float)(c->rgb[k] * (1.0 + favg * missing));
+    }
+    c->grazing *= mean;
+}
+
 void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi)
 {
     const uint32_t channels = list->channels;
     double mu = rel_v3_dot(n, wi);
+    for (uint32_t i = 0; i < list->count; i++)
+        if (list->c[i].multiscatter && list->c[i].kind == REL_BSDF_GGX)
+            compensate(&list->c[i], channels, mu);
     for (uint32_t i = 0; i < list->count; i++) {
         const rel_closure *top = &list->c[i];
         if (!top->layer || (top->kind != REL_BSDF_GGX && top->kind != REL_BSDF_MIRROR))
@@ -517,6 +546,11 @@ void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi)
                 c->rgb[k] = (float)(c->rgb[k] * f);
                 keep = fmax(keep, f);
             }
+            /* A layer beneath keeps its own grazing colour in step (the mean factor). */
+            double mean = 0.0;
+            for (uint32_t k = 0; k < channels; k++)
+                mean += fmax(0.0, 1.0 - e[k]) / channels;
+            c->grazing *= mean;
             list->pick_total -= c->pick * (1.0 - keep);
             c->pick *= keep;
         }

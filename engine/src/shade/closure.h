@@ -38,6 +38,7 @@ typedef struct rel_closure {
                             the Fresnel index blending the colour towards `grazing` */
     double grazing;
     double pick;         /* its share of the choice among the closures, >= 0 */
+    int multiscatter;    /* GGX: energy compensated (rel_closures_layer) */
     uint32_t layer;      /* GGX and MIRROR: how many of the closures right after it lie
                             beneath it (rel_closures_layer) */
 } rel_closure;
@@ -95,7 +96,10 @@ double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, 
  * per process. */
 void rel_glossy_albedo(const rel_closure *c, uint32_t channels, double mu, double *out);
 
-/* Layering, as the Principled BSDF of Blender 4.0 and later stacks its dielectric specular over
+/* Per hit, before layering: a GGX closure marked multiscatter is scaled by
+ * 1 + F_avg (1 - E1) / E1, E1 its white single-scattering albedo towards wi and F_avg its mean
+ * Fresnel reflectance (F0 + (F90 - F0) / 21): the energy lost to masking, given back.
+ * Layering, as the Principled BSDF of Blender 4.0 and later stacks its dielectric specular over
  * the diffuse: each closure with `layer` = k passes on to the k closures after it only what it
  * does not reflect, their colours scaled by 1 - its directional albedo at wi (per channel). */
 void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi);

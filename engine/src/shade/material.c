@@ -28,6 +28,7 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
         c->grazing = 0.0;
         c->pick = max3(c->rgb);
         c->layer = d->type == REL_CLOSURE_GLOSSY ? d->layer : 0;
+        c->multiscatter = d->type == REL_CLOSURE_GLOSSY && d->multiscatter;
         switch (d->type) {
         case REL_CLOSURE_DIFFUSE:
             c->kind = REL_BSDF_LAMBERT;
