@@ -372,3 +372,65 @@ REL_TEST(bsdf, mixture_of_closures)
     CHECK_NEAR(hits[1] / 1e5, 0.3, 0.01);
     CHECK(rel_closures_have_density(&list));
 }
+
+/* The albedo tables against this file's quadrature of the same lobes: a white GGX lobe and a
+ * Fresnel-blended one (F0 0.04 to white) at several roughnesses and view angles. */
+REL_TEST(bsdf, glossy_albedo_tables_match_quadrature)
+{
+    const double roughness[3] = {0.4, 0.7, 1.0}; /* (sharper lobes need a finer quadrature) */
+    for (int r = 0; r < 3; r++)
+        for (int w = 0; w < 3; w++)
+            for (int fresnel = 0; fresnel < 2; fresnel++) {
+                rel_closure c = make(REL_BSDF_GGX, roughness[r] * roughness[r],
+                                     fresnel ? 1.5 : 0.0);
+                c.color[0] = fresnel ? 0.04 : 1.0;
+                rel_vec3 wi = polar(WI_COS[w], 0.0);
+                double quad, pdf_total, table;
+                sphere_integrals(&c, wi, 400, &quad, &pdf_total);
+                rel_glossy_albedo(&c, 1, WI_COS[w], &table);
+                CHECK_NEAR(table, quad, 0.01 + 0.02 * quad);
+            }
+}
+
+/* A white Lambertian layered under a dielectric specular layer reflects everything (the
+ * layer's albedo plus the rest through the diffuse), whatever the view: energy is conserved,
+ * neither lost nor doubled; multiscatter compensation brings a rough white GGX lobe to 1. */
+REL_TEST(bsdf, layered_and_multiscatter_conserve_energy)
+{
+    for (int w = 0; w < 3; w++) {
+        rel_closure_list list;
+        memset(&list, 0, sizeof list);
+        list.channels = 1;
+        list.c[0] = make(REL_BSDF_GGX, 0.25, 1.5);
+        list.c[0].color[0] = 0.04;
+        list.c[0].layer = 1;
+        list.c[1] = make(REL_BSDF_LAMBERT, 0.0, 0.0);
+        list.count = 2;
+        list.pick_total = 2.0;
+        rel_vec3 wi = polar(WI_COS[w], 0.0);
+        rel_closures_layer(&list, N, wi);
+        double total = 0.0;
+        for (int i = 0; i < 2; i++) {
+            double a, p;
+            sphere_integrals(&list.c[i], wi, 400, &a, &p);
+            total += a;
+        }
+        CHECK_NEAR(total, 1.0, 0.02);
+        CHECK(list.c[1].color[0] < 1.0 && list.c[1].color[0] > 0.85);
+
+        rel_closure_list rough;
+        memset(&rough, 0, sizeof rough);
+        rough.channels = 1;
+        rough.c[0] = make(REL_BSDF_GGX, 0.81, 0.0);
+        rough.c[0].multiscatter = 1;
+        rough.count = 1;
+        rough.pick_total = 1.0;
+        double single, p;
+        sphere_integrals(&rough.c[0], wi, 400, &single, &p);
+        rel_closures_layer(&rough, N, wi);
+        double compensated;
+        sphere_integrals(&rough.c[0], wi, 400, &compensated, &p);
+        CHECK(single < 0.95);
+        CHECK_NEAR(compensated, 1.0, 0.02);
+    }
+}
