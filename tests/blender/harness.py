@@ -99,15 +99,68 @@ def set_file_format(settings, fmt):
 
 
 def compositor_tree(scene):
-    """The scene's compositor node tree, emptied, for tests that route passes to files. 5.0
-    replaced it (a node group, new output nodes): such tests are skipped there for now."""
-    if not hasattr(scene, "node_tree"):
-        skip("the compositor's file outputs of Blender 5.0 are not supported by this test yet")
-    scene.use_nodes = True
-    tree = scene.node_tree
+    """The scene's compositor node tree, emptied: the scene's own up to 4.5, a node group the
+    scene points to from 5.0 (scene.compositing_node_group)."""
+    if hasattr(scene, "compositing_node_group"):
+        tree = scene.compositing_node_group
+        if tree is None:
+            tree = bpy.data.node_groups.new("Compositor", "CompositorNodeTree")
+            scene.compositing_node_group = tree
+        scene.render.use_compositing = True
+    else:
+        scene.use_nodes = True
+        tree = scene.node_tree
     for node in list(tree.nodes):
         tree.nodes.remove(node)
     return tree
+
+
+class FileOutput:
+    """A compositor File Output node writing one 32-bit EXR per slot into a folder: slots of
+    `base_path`, named by their path, up to 4.5; items of `file_output_items`, written as
+    `directory/file_name + item`, from 5.0 (which adds no frame number to a still)."""
+
+    def __init__(self, tree, directory):
+        self.tree = tree
+        self.node = tree.nodes.new("CompositorNodeOutputFile")
+        self.new_api = hasattr(self.node, "file_output_items")
+        self.set_directory(directory)
+        set_file_format(self.node.format, 'OPEN_EXR')
+        self.node.format.color_depth = '32'
+        self.count = 0
+
+    def set_directory(self, directory):
+        if self.new_api:
+            self.node.directory, self.node.file_name = directory, ""
+        else:
+            self.node.base_path = directory.rstrip(os.sep) + os.sep
+
+    def add(self, socket, name):
+        """A slot named name, fed by socket."""
+        if self.new_api:
+            kind = 'FLOAT' if socket.type == 'VALUE' else 'VECTOR' if socket.type == 'VECTOR' \
+                else 'RGBA'
+            item = self.node.file_output_items.new(kind, name)
+            self.tree.links.new(socket, self.node.inputs[item.name])
+        else:
+            # Reuse the node's first slot rather than clearing the slots: clearing them makes
+            # Blender 3.4 itself report an unfreed block at exit, whatever the render engine.
+            if self.count == 0:
+                self.node.file_slots[0].path = name
+            else:
+                self.node.file_slots.new(name)
+            self.tree.links.new(socket, self.node.inputs[self.count])
+        self.count += 1
+
+    def path(self, folder, name, frame):
+        """The file a slot writes for a still of frame `frame`."""
+        return os.path.join(folder, f"{name}.exr" if self.new_api else f"{name}{frame:04d}.exr")
+
+    def finish(self, image_socket):
+        """Up to 4.5 the compositor runs in a render only with a Composite output."""
+        if not self.new_api:
+            comp = self.tree.nodes.new("CompositorNodeComposite")
+            self.tree.links.new(image_socket, comp.inputs["Image"])
 
 
 def launcher():

@@ -311,23 +311,15 @@ def test_moving_sphere_outline_through_blender():
 
 
 def file_output_passes(scene, directory, passes):
-    """Routes render passes through the compositor to one EXR per pass."""
+    """Routes render passes through the compositor to one EXR per pass; returns the
+    harness.FileOutput, whose path() names each pass's file."""
     tree = harness.compositor_tree(scene)
     rl = tree.nodes.new("CompositorNodeRLayers")
-    out = tree.nodes.new("CompositorNodeOutputFile")
-    out.base_path = directory
-    out.format.file_format = 'OPEN_EXR'
-    out.format.color_depth = '32'
-    # Reuse the node's first slot rather than clearing the slots: clearing them makes Blender
-    # 3.4 itself report an unfreed block at exit, whatever the render engine.
-    for i, name in enumerate(passes):
-        if i == 0:
-            out.file_slots[0].path = name.replace(" ", "_")
-        else:
-            out.file_slots.new(name.replace(" ", "_"))
-        tree.links.new(rl.outputs[name], out.inputs[i])
-    comp = tree.nodes.new("CompositorNodeComposite")
-    tree.links.new(rl.outputs["Image"], comp.inputs["Image"])
+    out = harness.FileOutput(tree, directory)
+    for name in passes:
+        out.add(rl.outputs[name], name.replace(" ", "_"))
+    out.finish(rl.outputs["Image"])
+    return out
 
 
 def test_passes_depth_normal_doppler_emission_time():
@@ -347,12 +339,12 @@ def test_passes_depth_normal_doppler_emission_time():
     add_camera(lens=lens)
     scene.frame_set(30)
     directory = tmpdir()
-    file_output_passes(scene, directory, ["Depth", "Normal", "Doppler", "Emission Time"])
+    out = file_output_passes(scene, directory, ["Depth", "Normal", "Doppler", "Emission Time"])
     render_to(os.path.join(directory, "combined.exr"))
-    depth = read_image(os.path.join(directory, "Depth0030.exr"))[..., 0]
-    normal = read_image(os.path.join(directory, "Normal0030.exr"))[..., :3]
-    doppler = read_image(os.path.join(directory, "Doppler0030.exr"))[..., 0]
-    etime = read_image(os.path.join(directory, "Emission_Time0030.exr"))[..., 0]
+    depth = read_image(out.path(directory, "Depth", 30))[..., 0]
+    normal = read_image(out.path(directory, "Normal", 30))[..., :3]
+    doppler = read_image(out.path(directory, "Doppler", 30))[..., 0]
+    etime = read_image(out.path(directory, "Emission_Time", 30))[..., 0]
     gamma = 1.0 / math.sqrt(1.0 - u @ u)
     t0 = 30 / 24.0
     worst = np.zeros(3)
@@ -607,10 +599,10 @@ def test_at_rest_depth_and_normal_match_cycles():
     for name in ("RELATIVISTIC", "CYCLES"):
         scene.render.engine = name
         d = tmpdir()
-        file_output_passes(scene, d, ["Depth", "Normal"])
+        out = file_output_passes(scene, d, ["Depth", "Normal"])
         alpha = render_to(os.path.join(d, "combined.exr"))[..., 3]
-        results[name] = (read_image(os.path.join(d, "Depth0001.exr"))[..., 0],
-                         read_image(os.path.join(d, "Normal0001.exr"))[..., :3], alpha)
+        results[name] = (read_image(out.path(d, "Depth", 1))[..., 0],
+                         read_image(out.path(d, "Normal", 1))[..., :3], alpha)
     ours, cycles = results["RELATIVISTIC"], results["CYCLES"]
     both = (ours[2] > 0.99) & (cycles[2] > 0.99)
     assert both.sum() > 500, both.sum()

@@ -181,11 +181,9 @@ def png_size(path):
     return struct.unpack(">II", head[16:24])
 
 
-def _exr_header(data):
-    if struct.unpack_from("<I", data, 0)[0] != 20000630:
-        raise ValueError("not an OpenEXR file")
-    version = struct.unpack_from("<I", data, 4)[0]
-    pos, attrs = 8, {}
+def _exr_attributes(data, pos):
+    """One header's attributes from pos: ({name: (type, bytes)}, the position after it)."""
+    attrs = {}
     while data[pos] != 0:
         end = data.index(b"\0", pos)
         name = data[pos:end].decode()
@@ -196,7 +194,24 @@ def _exr_header(data):
         size = struct.unpack_from("<i", data, pos)[0]
         attrs[name] = (kind, data[pos + 4:pos + 4 + size])
         pos += 4 + size
-    return version, attrs, pos + 1
+    return attrs, pos + 1
+
+
+def _exr_headers(data):
+    """(version, [attributes of each part], position of the offset tables). A multi-part file
+    (version bit 0x1000, as Blender 5.0 writes multilayer EXR) has one header per part and an
+    empty one after the last."""
+    if struct.unpack_from("<I", data, 0)[0] != 20000630:
+        raise ValueError("not an OpenEXR file")
+    version = struct.unpack_from("<I", data, 4)[0]
+    attrs, pos = _exr_attributes(data, 8)
+    headers = [attrs]
+    if version & 0x1000:
+        while data[pos] != 0:
+            attrs, pos = _exr_attributes(data, pos)
+            headers.append(attrs)
+        pos += 1
+    return version, headers, pos
 
 
 def _exr_channels(raw):
@@ -210,48 +225,63 @@ def _exr_channels(raw):
 
 
 def read_exr(path):
-    """A scanline OpenEXR file (uncompressed or ZIP) read without Blender: (width, height) of
-    its display window and {channel: (height, width) float array, row 0 at the top}. Blender's
-    image loader gives no pixels for a multilayer file, hence this reader."""
+    """A scanline OpenEXR file (uncompressed or ZIP, one part or several) read without Blender:
+    (width, height) of its display window and {channel: (height, width) float array, row 0 at
+    the top}. Blender's image loader gives no pixels for a multilayer file, hence this reader."""
     data = open(path, "rb").read()
-    version, attrs, pos = _exr_header(data)
-    x0, y0, x1, y1 = struct.unpack("<4i", attrs["dataWindow"][1])
-    dx0, dy0, dx1, dy1 = struct.unpack("<4i", attrs["displayWindow"][1])
+    version, headers, pos = _exr_headers(data)
+    multipart = bool(version & 0x1000)
+    if version & 0x200:
+        raise ValueError(f"{os.path.basename(path)}: tiles not read")
+    dx0, dy0, dx1, dy1 = struct.unpack("<4i", headers[0]["displayWindow"][1])
     size = (dx1 - dx0 + 1, dy1 - dy0 + 1)
-    channels = _exr_channels(attrs["channels"][1])
-    compression = attrs["compression"][1][0]
-    lines_per_block = {0: 1, 2: 1, 3: 16}.get(compression)
-    if version & 0x200 or version & 0x1000 or lines_per_block is None:
-        raise ValueError(f"{os.path.basename(path)}: compression {compression} or tiles not read")
-    width, height = x1 - x0 + 1, y1 - y0 + 1
     nbytes = {0: 4, 1: 2, 2: 4}
     dtypes = {0: "<u4", 1: "<f2", 2: "<f4"}
-    planes = {name: np.zeros((size[1], size[0]), np.float32) for name, _ in channels}
-    blocks = -(-height // lines_per_block)
-    for offset in struct.unpack_from(f"<{blocks}Q", data, pos):
-        y, n = struct.unpack_from("<ii", data, offset)
-        chunk = data[offset + 8:offset + 8 + n]
-        lines = min(lines_per_block, y1 - y + 1)
-        expected = lines * width * sum(nbytes[t] for _, t in channels)
-        if compression in (2, 3) and n < expected:
-            t = np.frombuffer(zlib.decompress(chunk), np.uint8).astype(np.int64)
-            t[1:] -= 128
-            t = (np.cumsum(t) & 0xFF).astype(np.uint8)
-            half = (len(t) + 1) // 2
-            raw = np.empty_like(t)
-            raw[0::2], raw[1::2] = t[:half], t[half:]
-            chunk = raw.tobytes()
-        # The data window placed in the display window, clipped to it.
-        col0 = x0 - dx0
-        lo, hi = max(col0, 0), min(col0 + width, size[0])
-        p = 0
-        for line in range(lines):
-            row = y + line - dy0
-            for name, t in channels:
-                values = np.frombuffer(chunk, dtypes[t], width, p)
-                p += width * nbytes[t]
-                if 0 <= row < size[1] and lo < hi:
-                    planes[name][row, lo:hi] = values[lo - col0:hi - col0]
+    planes = {}
+    parts = []
+    for attrs in headers:
+        x0, y0, x1, y1 = struct.unpack("<4i", attrs["dataWindow"][1])
+        channels = _exr_channels(attrs["channels"][1])
+        compression = attrs["compression"][1][0]
+        lines_per_block = {0: 1, 2: 1, 3: 16}.get(compression)
+        if lines_per_block is None:
+            raise ValueError(f"{os.path.basename(path)}: compression {compression} not read")
+        blocks = -(-(y1 - y0 + 1) // lines_per_block)
+        if multipart:
+            blocks = struct.unpack("<i", attrs["chunkCount"][1])[0]
+        offsets = struct.unpack_from(f"<{blocks}Q", data, pos)
+        pos += 8 * blocks
+        parts.append((x0, x1, y1, channels, compression, lines_per_block, offsets))
+        for name, _ in channels:
+            planes[name] = np.zeros((size[1], size[0]), np.float32)
+    for x0, x1, y1, channels, compression, lines_per_block, offsets in parts:
+        width = x1 - x0 + 1
+        for offset in offsets:
+            if multipart:
+                offset += 4  # the chunk's part number
+            y, n = struct.unpack_from("<ii", data, offset)
+            chunk = data[offset + 8:offset + 8 + n]
+            lines = min(lines_per_block, y1 - y + 1)
+            expected = lines * width * sum(nbytes[t] for _, t in channels)
+            if compression in (2, 3) and n < expected:
+                t = np.frombuffer(zlib.decompress(chunk), np.uint8).astype(np.int64)
+                t[1:] -= 128
+                t = (np.cumsum(t) & 0xFF).astype(np.uint8)
+                half = (len(t) + 1) // 2
+                raw = np.empty_like(t)
+                raw[0::2], raw[1::2] = t[:half], t[half:]
+                chunk = raw.tobytes()
+            # The data window placed in the display window, clipped to it.
+            col0 = x0 - dx0
+            lo, hi = max(col0, 0), min(col0 + width, size[0])
+            p = 0
+            for line in range(lines):
+                row = y + line - dy0
+                for name, t in channels:
+                    values = np.frombuffer(chunk, dtypes[t], width, p)
+                    p += width * nbytes[t]
+                    if 0 <= row < size[1] and lo < hi:
+                        planes[name][row, lo:hi] = values[lo - col0:hi - col0]
     return size, planes
 
 
@@ -262,8 +292,8 @@ def read_output(path):
     ext = os.path.splitext(path)[1].lower()
     if ext == ".exr":
         with open(path, "rb") as f:
-            _, attrs, _ = _exr_header(f.read(1 << 16))
-        names = [n for n, _ in _exr_channels(attrs["channels"][1])]
+            _, headers, _ = _exr_headers(f.read(1 << 16))
+        names = [n for attrs in headers for n, _ in _exr_channels(attrs["channels"][1])]
         if any(n.endswith(".Combined.R") for n in names):
             size, planes = read_exr(path)
             prefix = next(n for n in names if n.endswith(".Combined.R"))[:-1]
@@ -823,13 +853,8 @@ def test_render_regions_in_every_format():
     region's size when cropping and of the frame's otherwise, the region rendered with the
     right part of the scene, and (not cropping) nothing outside it, as Cycles does."""
     cases = []
-    formats = ["PNG", "OPEN_EXR", "OPEN_EXR_MULTILAYER", "JPEG", "TIFF"]
-    if harness.VERSION >= (5, 0, 0):
-        # 5.0 writes multilayer EXR as multi-part files, which read_exr does not read.
-        print("hostile regions: OPEN_EXR_MULTILAYER not checked on Blender 5.0 (multi-part)")
-        formats.remove("OPEN_EXR_MULTILAYER")
     for crop in (False, True):
-        for fmt in formats:
+        for fmt in ("PNG", "OPEN_EXR", "OPEN_EXR_MULTILAYER", "JPEG", "TIFF"):
             size = (REGION_W // 2, REGION_H // 2) if crop else (REGION_W, REGION_H)
             cases.append(Case(f"region_{'crop' if crop else 'full'}_{fmt.lower()}",
                               _region_scene(crop), fmt=fmt, size=size,

@@ -39,25 +39,19 @@ def _scene():
         layer.layer_collection.children[hide.name].exclude = True
     # The compositor writes each layer's Combined pass to a file of its own.
     tree = harness.compositor_tree(scene)
-    out = tree.nodes.new("CompositorNodeOutputFile")
-    out.format.file_format = 'OPEN_EXR'
-    out.format.color_depth = '32'
-    out.file_slots.clear()
+    out = harness.FileOutput(tree, harness.tmpdir())
     for layer in (first, second, third):
         node = tree.nodes.new("CompositorNodeRLayers")
         node.layer = layer.name
-        out.file_slots.new(layer.name.replace(" ", "_") + "_")
-        tree.links.new(node.outputs["Image"], out.inputs[-1])
-    # A compositor needs a Composite output to run in a render.
-    comp = tree.nodes.new("CompositorNodeComposite")
-    tree.links.new(tree.nodes["Render Layers"].outputs["Image"], comp.inputs["Image"])
+        out.add(node.outputs["Image"], layer.name.replace(" ", "_") + "_")
+    out.finish(tree.nodes["Render Layers"].outputs["Image"])
     return scene, out
 
 
 def _render(scene, out, engine):
     scene.render.engine = engine
     folder = harness.tmpdir()
-    out.base_path = folder + os.sep
+    out.set_directory(folder)
     bpy.ops.render.render()
     images = {}
     for name in os.listdir(folder):
