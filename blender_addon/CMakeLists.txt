@@ -5,6 +5,9 @@ if(EXISTS /usr/bin/python3 AND NOT Python3_EXECUTABLE)
   set(Python3_EXECUTABLE /usr/bin/python3)
 endif()
 find_package(Python3 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+# The Python ABI the bridge is built for (cpython-311-x86_64-linux-gnu): every Blender whose
+# Python has it loads the same build (tests/CMakeLists.txt checks the bpy environments).
+set(REL_BRIDGE_SOABI "${Python3_SOABI}" CACHE INTERNAL "The bridge's Python ABI")
 
 set(REL_ADDON_PARENT ${CMAKE_BINARY_DIR}/addon)
 set(REL_ADDON_DIR ${REL_ADDON_PARENT}/relativistic)

@@ -102,6 +102,15 @@ foreach(REL_BPY_VERSION ${REL_BPY_VERSIONS})
     message(STATUS "bpy ${REL_BPY_VERSION}: not installed (tools/install-bpy), its tests are not registered")
     continue()
   endif()
+  # One bridge for one Python ABI: a release whose Python has another would need its own build.
+  execute_process(COMMAND ${REL_BPY_VENV}/bin/python -c
+                          "import sysconfig; print(sysconfig.get_config_var('SOABI'))"
+                  OUTPUT_VARIABLE bpy_soabi OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(REL_BRIDGE_SOABI AND NOT bpy_soabi STREQUAL REL_BRIDGE_SOABI)
+    message(WARNING "bpy ${REL_BPY_VERSION}: its Python's ABI ${bpy_soabi} is not the bridge's "
+                    "(${REL_BRIDGE_SOABI}); its tests are not registered")
+    continue()
+  endif()
   string(REGEX MATCH "^[0-9]+\\.[0-9]+" series "${REL_BPY_VERSION}")
   set(bpy_launcher ${CMAKE_BINARY_DIR}/bpy/relativistic-bpy-${REL_BPY_VERSION})
   configure_file(relativistic-bpy.in ${bpy_launcher} @ONLY

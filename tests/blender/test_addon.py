@@ -193,10 +193,12 @@ def test_principled_and_mixed_materials_export():
     # Layers the engine leaves out are named.
     coated = bpy.data.materials.new("Coated")
     coated.use_nodes = True
-    harness.principled_input(coated.node_tree.nodes["Principled BSDF"], "Clearcoat").default_value = 0.5
+    # (3.4: the clear coat; 4.0+ renders the coat and leaves out the sheen.)
+    layer = "Sheen" if harness.VERSION >= (4, 0, 0) else "Clearcoat"
+    harness.principled_input(coated.node_tree.nodes["Principled BSDF"], layer).default_value = 0.5
     warning = mt.material_surface(coated)[1]
-    coat = "Coat Weight" if harness.VERSION >= (4, 0, 0) else "Clearcoat"
-    assert warning is not None and coat in warning, warning
+    named = harness.PRINCIPLED_V2_NAMES[layer] if harness.VERSION >= (4, 0, 0) else layer
+    assert warning is not None and named in warning, warning
     # The bridge refuses what is not a closure, naming it.
     s = _bridge.Scene()
     for bad, kind in (([{"type": 99}], ValueError), ([{"colour": (1, 1, 1)}], KeyError),

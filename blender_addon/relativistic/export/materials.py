@@ -220,10 +220,12 @@ def _principled_v2(node, notes):
         return None  # a texture only on the diffuse closure
     emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
     roughness = float(_input(node, 'Roughness') or 0.0)
-    for layer in ('Subsurface Weight', 'Sheen Weight', 'Anisotropic', 'Diffuse Roughness',
-                  'Thin Film Thickness'):
+    for layer in ('Sheen Weight', 'Anisotropic', 'Diffuse Roughness', 'Thin Film Thickness'):
         if (_input(node, layer) or 0.0) > 0.0:
             notes.append(f"the Principled BSDF's {layer} is not rendered")
+    if (_input(node, 'Subsurface Weight') or 0.0) > 0.0:
+        notes.append("the Principled BSDF's Subsurface Weight is rendered as diffuse reflection "
+                     "(no light travels beneath the surface)")
     if m > 0.0 and any(x != 1.0 for x in tuple(tint)[:3]):
         notes.append("the Principled BSDF's metallic Specular Tint is not rendered")
     tint = tuple(min(max(float(x), 0.0), 1.0) for x in tuple(tint)[:3])
