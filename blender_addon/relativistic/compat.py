@@ -77,17 +77,28 @@ def write_pass(render_pass, values):
 LIGHT_CONVENTION = 1 if VERSION >= (4, 0, 0) else 0
 
 
-def light_emission(light, notes):
+def light_emission(light, notes, matrix=None):
     """A light's colour and power as Cycles of this release reads them: 4.x adds Exposure (power
-    times 2^exposure) and a blackbody Temperature that tints the colour. Settings the engine does
-    not follow go into notes."""
+    times 2^exposure), a blackbody Temperature that tints the colour, and Normalize: off, the
+    power is not divided by the light's area, which the engine's units do (so it is multiplied
+    by it here: the world area of an area light, 4 pi r^2 for a point or spot light, as Cycles
+    4.5 renders them). Settings the engine does not follow go into notes."""
+    import math
     color = tuple(light.color)[:3]
     power = float(light.energy) * 2.0 ** float(getattr(light, "exposure", 0.0))
     if getattr(light, "use_temperature", False):
         color = tuple(a * b for a, b in zip(color, tuple(light.temperature_color)[:3]))
     if light.type != 'SUN' and not getattr(light, "normalize", True):
-        notes.append("its power is rendered normalized by its size (Normalize off is not "
-                     "supported)")
+        if light.type == 'AREA':
+            sx = light.size
+            sy = light.size_y if light.shape in ('RECTANGLE', 'ELLIPSE') else light.size
+            area = sx * sy * (math.pi / 4.0 if light.shape in ('DISK', 'ELLIPSE') else 1.0)
+            if matrix is not None:
+                m = np.array(matrix)[:3, :3]
+                area *= float(np.linalg.norm(np.cross(m[:, 0], m[:, 1])))
+        else:
+            area = 4.0 * math.pi * max(float(light.shadow_soft_size), 1e-3) ** 2
+        power *= area
     if getattr(light, "use_nodes", False) and light.node_tree is not None:
         notes.append("its shader nodes are ignored")
     return color, power

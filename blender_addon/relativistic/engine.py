@@ -87,7 +87,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         except ReferenceError:
             # 4.4+: Blender may free the engine's data before Python's object; the attributes
             # set in __init__ are still in the object's own dictionary.
-            session = object.__getattribute__(self, "__dict__").get("_session")
+            try:
+                session = object.__getattribute__(self, "__dict__").get("_session")
+            except (ReferenceError, AttributeError):
+                session = None  # (then stop_all, at exit or unregister, ends its thread)
         if session is not None:
             session.close()
 

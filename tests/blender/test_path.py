@@ -218,6 +218,22 @@ def test_spot_light_converges_to_cycles():
     compare_with_cycles(lamp_box('SPOT'), 1024, "spot light")
 
 
+def test_unnormalized_lights_converge_to_cycles():
+    """Blender 4.x: lights with Normalize off (their power not divided by their area) and with
+    an Exposure, against that release's Cycles: the lamp box's scaled area light and a point
+    light of radius 0.3 beside it, one render."""
+    scene = lamp_box('AREA')
+    if "normalize" not in bpy.types.Light.bl_rna.properties:
+        harness.skip("Normalize and Exposure are lights' settings from Blender 4.x")
+    area = bpy.data.lights["Light"]
+    area.normalize, area.energy, area.exposure = False, 40.0, 1.0
+    point = bpy.data.objects.new("Bulb", bpy.data.lights.new("Bulb", 'POINT'))
+    point.data.energy, point.data.shadow_soft_size, point.data.normalize = 60.0, 0.3, False
+    point.location = (-2.5, 1.0, 2.0)
+    scene.collection.objects.link(point)
+    compare_with_cycles(scene, 384, "unnormalized lights")
+
+
 def test_rough_glossy_converges_to_cycles():
     """A rough glossy floor (GGX, roughness 0.3) reflecting an area light, against Cycles (with
     Cycles' Filter Glossy off, which would otherwise bias it): the highlight's size and falloff

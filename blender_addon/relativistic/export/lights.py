@@ -11,7 +11,7 @@ AREA_SHAPES = {'SQUARE': _bridge.LIGHT_RECTANGLE, 'RECTANGLE': _bridge.LIGHT_REC
 def light_description(light, matrix, velocity, reference_time, notes):
     """A point, spot or area light as a dict for the bridge's add_light; None for other types.
     What the engine leaves out is described in notes."""
-    color, power = compat.light_emission(light, notes)
+    color, power = compat.light_emission(light, notes, matrix)
     d = {"color": color, "power": power, "matrix_world": matrix_rows(matrix),
          "velocity": velocity, "reference_time": reference_time,
          "convention": compat.LIGHT_CONVENTION}
