@@ -310,6 +310,10 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
             r = closure_uint(value, &c->layer, k, i);
         } else if (strcmp(k, "multiscatter") == 0) {
             r = closure_uint(value, &c->multiscatter, k, i);
+        } else if (strcmp(k, "film_thickness") == 0) {
+            r = closure_float(value, &c->film_thickness, k, i);
+        } else if (strcmp(k, "film_ior") == 0) {
+            r = closure_float(value, &c->film_ior, k, i);
         } else if (strcmp(k, "color") == 0 || strcmp(k, "checker_color") == 0) {
             r = read_doubles(value, rgb, 3, k);
             float *dst = k[0] == 'c' && k[1] == 'o' ? c->color : c->checker_color;

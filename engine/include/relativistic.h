@@ -118,6 +118,10 @@ typedef struct rel_closure_desc {
     uint32_t multiscatter;   /* (since 0.4) GLOSSY: 1 = the energy the single-scattering GGX
                                 lobe loses to masking is given back, scaled by its mean
                                 Fresnel (Cycles' Multiscatter GGX, the Principled v2 default) */
+    float film_thickness;    /* (since 0.4) GLOSSY with fresnel_ior: 0, or a thin film of this
+                                thickness in nm over the surface, whose interference colours
+                                the reflection (Airy's sum, per wavelength); >= 0 */
+    float film_ior;          /* the film's index of refraction, >= 1 (with film_thickness) */
 } rel_closure_desc;
 
 /* The most closures one material may have. */

@@ -513,6 +513,59 @@ def test_principled_v2_coat_converges_to_cycles():
                            "Specular IOR Level": 1.0})))
 
 
+def test_principled_v2_thin_film_converges_to_cycles():
+    """Blender 4.2+: a thin film (300 and 500 nm, index 1.33) on a smooth black dielectric
+    sphere under a white sky, against that release's Cycles: the interference colours of the
+    reflection, averaged over rings of the sphere's image (from normal incidence out to 60
+    degrees), within 8% of Cycles' (whose RGB evaluation approximates the spectral sum the
+    engine computes; measured: 0.2-6% apart). With spectral transport the film is evaluated at
+    each path's wavelengths, and the colours are the RGB evaluation's within 1%."""
+    if harness.VERSION < (4, 2, 0):
+        harness.skip("the Principled BSDF's Thin Film is Blender 4.2's")
+    for thickness in (300.0, 500.0):
+        scene = clear_scene(48, 48)
+        scene.render.film_transparent = False
+        world = bpy.data.worlds.new("White Sky")
+        scene.world = world
+        world.use_nodes = True
+        world.node_tree.nodes["Background"].inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, segments=128, ring_count=64)
+        bpy.ops.object.shade_smooth()
+        mat = bpy.data.materials.new("Bubble")
+        mat.use_nodes = True
+        bsdf = mat.node_tree.nodes["Principled BSDF"]
+        for key, value in (("Base Color", (0.0, 0.0, 0.0, 1.0)), ("Roughness", 0.0),
+                           ("IOR", 1.5), ("Thin Film Thickness", thickness),
+                           ("Thin Film IOR", 1.33)):
+            bsdf.inputs[key].default_value = value
+        bpy.context.object.data.materials.append(mat)
+        add_camera(location=(0.0, 0.0, 5.0), ortho_scale=2.0)
+        ours, theirs = render_ours_and_cycles(scene, 32, 1)
+        n = ours.shape[0]
+        yy, xx = np.mgrid[0:n, 0:n]
+        r = np.hypot((xx + 0.5) / n * 2 - 1, (yy + 0.5) / n * 2 - 1)
+        for lo, hi in ((0.0, 0.3), (0.3, 0.6), (0.6, 0.87)):
+            ring = (r >= lo) & (r < hi)
+            a, b = ours[ring].mean(axis=0), theirs[ring].mean(axis=0)
+            print(f"thin film {thickness:.0f} nm, ring {lo}-{hi}: ours {a}, Cycles {b}")
+            assert np.all(np.abs(a - b) <= 0.08 * b + 2e-3), (thickness, lo, a, b)
+    # Spectral transport (something moves: a speck behind the camera) evaluates the film at
+    # each path's own wavelengths; it gives the RGB evaluation's colours.
+    speck = add_mesh_object("Speck", [(-0.1, -0.1, 0), (0.1, -0.1, 0), (0.1, 0.1, 0)],
+                            [(0, 1, 2)], location=(0.0, 0.0, 20.0))
+    speck["velocity"] = (0.3, 0.0, 0.0)
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', 64, 1
+    s.doppler, s.searchlight, s.wavelengths = 'SPECTRAL', True, 8
+    scene.render.engine = 'RELATIVISTIC'
+    spectral = render_to(os.path.join(tmpdir(), "spectral.exr"))[..., :3]
+    for lo, hi in ((0.0, 0.3), (0.3, 0.6), (0.6, 0.87)):
+        ring = (r >= lo) & (r < hi)
+        a, b = spectral[ring].mean(axis=0), ours[ring].mean(axis=0)
+        print(f"thin film 500 nm, ring {lo}-{hi}: spectral {a}, RGB {b}")
+        assert np.all(np.abs(a - b) <= 0.01 * b + 2e-4), (lo, a, b)
+
+
 def principled_spheres_against_cycles(spheres):
     """Three Principled spheres (name, x, inputs by their 3.x names or this release's) on a
     diffuse floor under a sun and a grey sky: each sphere's middle and the whole image within

@@ -21,7 +21,7 @@ TEXTURE_IMAGE = _bridge.TEXTURE_IMAGE
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
-            texture=None, layer_of=None, beneath=None, multiscatter=False):
+            texture=None, layer_of=None, beneath=None, multiscatter=False, film=(0.0, 1.33)):
     """One closure as a dict. `texture`: None, ('checker', colour 2, scale) or ('image', node);
     the image node becomes a scene image when the material is added. A layer has a token
     (layer_of) that the closures beneath it hold in `beneath` (a tuple): the layer covers the
@@ -31,7 +31,8 @@ def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
          "roughness": float(roughness), "ior": float(ior), "fresnel_ior": float(fresnel_ior),
          "grazing": float(grazing), "texture": TEXTURE_NONE, "checker_color": BLACK,
          "checker_scale": 0.0, "image_node": None, "layer": 0, "layer_of": layer_of,
-         "beneath": tuple(beneath or ()), "multiscatter": int(multiscatter)}
+         "beneath": tuple(beneath or ()), "multiscatter": int(multiscatter),
+         "film_thickness": float(film[0]), "film_ior": float(film[1])}
     if texture is not None and texture[0] == 'checker':
         c.update(texture=TEXTURE_CHECKER, checker_color=tuple(texture[1][:3]),
                  checker_scale=float(texture[2]))
@@ -93,7 +94,8 @@ def _summed(a, b):
 
 
 def _same_but_colour(a, b):
-    keys = ("type", "roughness", "ior", "fresnel_ior", "texture", "checker_scale", "multiscatter")
+    keys = ("type", "roughness", "ior", "fresnel_ior", "texture", "checker_scale", "multiscatter",
+            "film_thickness", "film_ior")
     return all(a[k] == b[k] for k in keys) and a["image_node"] is b["image_node"] and \
         a["layer_of"] is b["layer_of"] and len(a["beneath"]) == len(b["beneath"]) and \
         all(x is y for x, y in zip(a["beneath"], b["beneath"])) and \
@@ -220,9 +222,15 @@ def _principled_v2(node, notes):
         return None  # a texture only on the diffuse closure
     emitted, kelvin = tuple(x * strength for x in emission[0]), emission[1]
     roughness = float(_input(node, 'Roughness') or 0.0)
-    for layer in ('Sheen Weight', 'Anisotropic', 'Diffuse Roughness', 'Thin Film Thickness'):
+    for layer in ('Sheen Weight', 'Anisotropic', 'Diffuse Roughness'):
         if (_input(node, layer) or 0.0) > 0.0:
             notes.append(f"the Principled BSDF's {layer} is not rendered")
+    # 4.2: a thin film over the dielectric specular layer (its interference colours).
+    film = (max(float(_input(node, 'Thin Film Thickness') or 0.0), 0.0),
+            max(float(_input(node, 'Thin Film IOR') or 1.33), 1.0))
+    if film[0] > 0.0 and (m > 0.0 or t > 0.0):
+        notes.append("the Principled BSDF's Thin Film is rendered on its dielectric specular "
+                     "only (not on the metal or the transmission)")
     if (_input(node, 'Subsurface Weight') or 0.0) > 0.0:
         notes.append("the Principled BSDF's Subsurface Weight is rendered as diffuse reflection "
                      "(no light travels beneath the surface)")
@@ -265,7 +273,7 @@ def _principled_v2(node, notes):
         closures.append(closure(GLOSSY, tuple(dielectric * f0 * k for k in tint), roughness,
                                 fresnel_ior=(1.0 + sqrt_f0) / (1.0 - sqrt_f0),
                                 grazing=dielectric, layer_of=token, beneath=under,
-                                multiscatter=ms))
+                                multiscatter=ms, film=film))
     closures.append(closure(DIFFUSE, tuple(x * dielectric for x in c), texture=texture,
                             beneath=under + (token,)))
     return surface(closures, emitted, kelvin)

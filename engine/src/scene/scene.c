@@ -147,6 +147,12 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                               "material '%s': the mirror's grazing colour must be in [0, 1] "
                               "(got %g)", name, (double)c->grazing);
+        if (!(c->film_thickness >= 0.0f && isfinite(c->film_thickness)) ||
+            (c->film_thickness > 0.0f && !(c->film_ior >= 1.0f && isfinite(c->film_ior))))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': a thin film needs a finite thickness >= 0 and an "
+                              "index >= 1 (got %g nm, %g)", name, (double)c->film_thickness,
+                              (double)c->film_ior);
     }
     switch (c->texture) {
     case REL_TEXTURE_NONE:

@@ -132,12 +132,90 @@ static double burley_factor(double ci, double co, double io, double roughness)
     return (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo) + r * (fi + fo + fi * fo * (r - 1.0));
 }
 
-/* The reflection tint of a glossy closure for the cosine c of light and half vector. */
+/* Airy's sum for one polarisation: the reflectance of a film whose two interfaces reflect the
+ * amplitudes a (outside to film) and b (film to base), for the cosine cd of the phase the
+ * light gains crossing the film and back. */
+static double airy(double a, double b, double cd)
+{
+    double ab = a * b;
+    return (a * a + b * b + 2.0 * ab * cd) / (1.0 + ab * ab + 2.0 * ab * cd);
+}
+
+/* The unpolarised reflectance of a thin film of index n1 and thickness d (nm) on a base of
+ * index n2, lit from outside (index 1) at the cosine c0, for the wavelength lambda (nm): the
+ * multiple reflections inside the film summed with their phases (Born and Wolf, 1.6.4). */
+static double thin_film_reflectance(double c0, double n1, double n2, double d, double lambda)
+{
+    double s2 = fmax(0.0, 1.0 - c0 * c0);
+    double c1 = sqrt(fmax(0.0, 1.0 - s2 / (n1 * n1))), c2 = sqrt(fmax(0.0, 1.0 - s2 / (n2 * n2)));
+    double cd = cos(4.0 * REL_PI * n1 * d * c1 / lambda);
+    double rs = airy((c0 - n1 * c1) / (c0 + n1 * c1), (n1 * c1 - n2 * c2) / (n1 * c1 + n2 * c2), cd);
+    double rp = airy((n1 * c0 - c1) / (n1 * c0 + c1), (n2 * c1 - n1 * c2) / (n2 * c1 + n1 * c2), cd);
+    return 0.5 * (rs + rp);
+}
+
+/* For RGB channels, a film's reflectance spectrum is seen through the colour matching
+ * functions under the engine's white illuminant (as spectral transport sees a white
+ * reflectance): the weights of FILM_LAMBDAS wavelengths across the visible
+ * range towards linear Rec.709, each channel's weights summing to 1 (a reflectance of 1
+ * everywhere is white). */
+enum { FILM_LAMBDAS = 48 };
+static double film_lambda[FILM_LAMBDAS], film_rgb[FILM_LAMBDAS][3];
+static pthread_once_t film_once = PTHREAD_ONCE_INIT;
+
+static void film_tables(void)
+{
+    double total[3] = {0.0, 0.0, 0.0};
+    for (int i = 0; i < FILM_LAMBDAS; i++) {
+        film_lambda[i] = 380.0 + (400.0 / FILM_LAMBDAS) * (i + 0.5);
+        double xyz[3];
+        rel_cie_xyz(film_lambda[i], xyz);
+        rel_xyz_to_rgb(xyz, film_rgb[i]);
+        double white = rel_white_illuminant(film_lambda[i]);
+        for (int k = 0; k < 3; k++) {
+            film_rgb[i][k] *= white;
+            total[k] += film_rgb[i][k];
+        }
+    }
+    for (int i = 0; i < FILM_LAMBDAS; i++)
+        for (int k = 0; k < 3; k++)
+            film_rgb[i][k] /= total[k];
+}
+
+/* The film's reflectance over the plain interface's, per channel, at the cosine c. */
+static void film_ratio(const rel_closure *c, uint32_t channels, double cos_oh, double *out)
+{
+    double plain = fmax(fresnel_dielectric(cos_oh, c->eta), 1e-9);
+    if (c->film_spectral) {
+        for (uint32_t k = 0; k < channels; k++)
+            out[k] = thin_film_reflectance(cos_oh, c->film_n, c->eta, c->film_d,
+                                           c->film_lambda[k]) / plain;
+        return;
+    }
+    pthread_once(&film_once, film_tables);
+    double rgb[3] = {0.0, 0.0, 0.0};
+    for (int i = 0; i < FILM_LAMBDAS; i++) {
+        double r = thin_film_reflectance(cos_oh, c->film_n, c->eta, c->film_d, film_lambda[i]);
+        for (int k = 0; k < 3; k++)
+            rgb[k] += film_rgb[i][k] * r;
+    }
+    for (uint32_t k = 0; k < channels; k++)
+        out[k] = rgb[k < 3 ? k : 2] / plain;
+}
+
+/* The reflection tint of a glossy closure for the cosine c of light and half vector; a thin
+ * film scales it by its own reflectance over the plain interface's. */
 static void glossy_tint(const rel_closure *c, uint32_t channels, double cos_oh, double *out)
 {
     double blend = c->eta > 0.0 ? fresnel_blend(cos_oh, c->eta) : 0.0;
     for (uint32_t k = 0; k < channels; k++)
         out[k] = c->color[k] + (c->grazing - c->color[k]) * blend;
+    if (c->film_d > 0.0 && c->eta > 0.0) {
+        double ratio[REL_MAX_CHANNELS];
+        film_ratio(c, channels, cos_oh, ratio);
+        for (uint32_t k = 0; k < channels; k++)
+            out[k] *= ratio[k];
+    }
 }
 
 /* The microfacet normal of a rough dielectric for the pair wi, wo on n's side (oriented to n),

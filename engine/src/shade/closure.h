@@ -39,6 +39,10 @@ typedef struct rel_closure {
     double grazing;
     double pick;         /* its share of the choice among the closures, >= 0 */
     int multiscatter;    /* GGX: energy compensated (rel_closures_layer) */
+    double film_d, film_n; /* GGX and MIRROR with eta: a thin film's thickness (nm, 0: none)
+                              and index */
+    int film_spectral;   /* 1: the channels are the wavelengths film_lambda (nm); 0: RGB */
+    double film_lambda[REL_MAX_CHANNELS];
     uint32_t layer;      /* GGX and MIRROR: how many of the closures right after it lie
                             beneath it (rel_closures_layer) */
 } rel_closure;

@@ -29,6 +29,13 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
         c->pick = max3(c->rgb);
         c->layer = d->type == REL_CLOSURE_GLOSSY ? d->layer : 0;
         c->multiscatter = d->type == REL_CLOSURE_GLOSSY && d->multiscatter;
+        c->film_d = d->type == REL_CLOSURE_GLOSSY && d->fresnel_ior > 0.0f ? d->film_thickness
+                                                                           : 0.0;
+        c->film_n = d->film_ior;
+        c->film_spectral = mode && mode->spectral;
+        if (c->film_d > 0.0 && c->film_spectral)
+            for (uint32_t k = 0; k < mode->channels; k++)
+                c->film_lambda[k] = frame->lambda[k];
         switch (d->type) {
         case REL_CLOSURE_DIFFUSE:
             c->kind = REL_BSDF_LAMBERT;
