@@ -262,3 +262,92 @@ REL_TEST(lights, errors_name_the_light)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* Renders the white floor lit by a square area light 1.5 above it (facing down), with `dark`
+ * black point lights stacked between them on the axis: f receives the image. */
+static rel_result render_floor_through_dark_lights(int dark, uint32_t bounces, test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(test_print_error, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    r = rel_scene_create(ctx, &scene);
+    uint32_t white;
+    rel_closure_desc lambert = {.type = REL_CLOSURE_DIFFUSE, .color = {0.8f, 0.8f, 0.8f}};
+    rel_material_desc md;
+    rel_material_desc_default(&md);
+    md.name = "white";
+    md.closures = &lambert;
+    md.closure_count = 1;
+    if (r == REL_OK)
+        r = rel_scene_add_material(scene, &md, &white);
+    if (r == REL_OK)
+        r = test_add_wall(scene, "floor", white, -DEPTH, 0.0);
+    rel_light_desc l;
+    rel_light_desc_default(&l);
+    l.name = "Panel";
+    l.type = REL_LIGHT_AREA;
+    l.size_x = l.size_y = 0.6;
+    l.power = 30.0;
+    l.matrix_world[11] = -0.5;
+    if (r == REL_OK)
+        r = rel_scene_add_light(scene, &l, NULL);
+    for (int i = 0; i < dark && r == REL_OK; i++) {
+        rel_light_desc d;
+        rel_light_desc_default(&d);
+        d.name = "Dark";
+        d.power = 0.0;
+        d.radius = 0.04;
+        d.matrix_world[11] = -0.6 - 0.1 * i;
+        r = rel_scene_add_light(scene, &d, NULL);
+    }
+    rel_camera_desc cam;
+    test_camera_desc(&cam, TAN_HALF);
+    cam.clip_start = 1e-3;
+    rel_render_desc rd;
+    test_render_desc(&rd, W, H);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = 64;
+    rd.max_bounces = bounces;
+    rd.filter = REL_FILTER_BOX;
+    rd.filter_width = 1.0;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
+    if (r == REL_OK && test_film_alloc(f, W, H) != 0)
+        r = REL_ERROR_OUT_OF_MEMORY;
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* Lights hide nothing, cast no shadow and take no bounce, however many a ray crosses: twelve
+ * black point lights stacked under an area light (24 crossings for a ray along the axis: camera
+ * rays and shadow rays used to give up after 16) change the floor's image by nothing, with
+ * direct light only and with a bounce. */
+REL_TEST(lights, dark_lights_neither_shadow_nor_use_up_bounces)
+{
+    for (uint32_t bounces = 0; bounces <= 1; bounces++) {
+        test_film plain, crowded;
+        CHECK(render_floor_through_dark_lights(0, bounces, &plain) == REL_OK);
+        CHECK(render_floor_through_dark_lights(12, bounces, &crowded) == REL_OK);
+        double a[3], b[3];
+        test_film_mean(&plain, a);
+        test_film_mean(&crowded, b);
+        /* The floor's centre, under the stack, and the whole image. */
+        double ca = 0.0, cb = 0.0;
+        for (uint32_t y = W / 2 - 2; y < W / 2 + 2; y++)
+            for (uint32_t x = W / 2 - 2; x < W / 2 + 2; x++) {
+                ca += plain.film.rgba[4 * (y * W + x)];
+                cb += crowded.film.rgba[4 * (y * W + x)];
+            }
+        printf("dark lights, %u bounces: mean %.6f vs %.6f, centre %.6f vs %.6f\n", bounces,
+               a[0], b[0], ca / 16, cb / 16);
+        CHECK(a[0] > 0.01);
+        CHECK_REL(b[0], a[0], 1e-4);
+        CHECK_REL(cb, ca, 1e-4);
+        test_film_free(&plain);
+        test_film_free(&crowded);
+    }
+}

@@ -7,9 +7,9 @@
 int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
                      rel_hit *hit, double *lab_stretch, uint64_t *traversals)
 {
-    /* Camera rays pass through meshes that are invisible to the camera: trace on from just
-     * beyond each such hit (a bounded number of times). */
-    for (int pass = 0; pass < 16; pass++) {
+    /* Camera rays pass through meshes that are invisible to the camera (lights): trace on from
+     * just beyond each such hit; a ray crosses each at most twice. */
+    for (size_t pass = 0; pass <= 2 * (size_t)ic->scene->mesh_count; pass++) {
         if (!rel_trace(tracer, ray, hit, lab_stretch, traversals))
             return 0;
         if (!ic->scene->meshes[hit->mesh].camera_invisible)

@@ -60,6 +60,9 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         trans[c] = 1.0;
     rel_ray ray = {origin, dir, 0.0, INFINITY};
     double tol = target ? 1e-4 * (scene->accel->groups[target->group].rest.radius + 1.0) : 0.0;
+    /* Lights cast no shadow: crossing one uses up none of the 16 transparent surfaces a shadow
+     * ray may pass (a ray crosses each light at most twice). */
+    size_t lights_left = 2 * (size_t)scene->mesh_count;
     for (int pass = 0; pass < 16; pass++) {
         rel_hit sh;
         double unused;
@@ -69,6 +72,12 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         if (target && sh.group == target->group && sh.mesh == target->mesh &&
             rel_v3_length(rel_v3_sub(sh.event_group.x, *y)) <= tol)
             return !m->one_sided_emission || rel_hit_front(m, &sh);
+        if (m->camera_invisible && lights_left > 0) {
+            lights_left--;
+            pass--;
+            ray.s_min = sh.s * (1.0 + 1e-7) + 1e-7;
+            continue;
+        }
         float kt[3];
         if (!rel_material_transparency(scene, m, &sh, kt))
             return 0;
@@ -204,6 +213,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
      * tracer's, so the light-sampling density of an emitter found beyond them is the one light
      * sampling (which sees through transparent surfaces) would have used. */
     double prev_bsdf_pdf = INFINITY, chain_stretch = 1.0;
+    size_t lights_left = 2 * (size_t)scene->mesh_count;
     for (uint32_t bounce = 0;; bounce++) {
         rel_hit hit;
         double lab_stretch;
@@ -230,7 +240,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                             prev_bsdf_pdf, chain_stretch, &cf, &beta, L);
             break;
         }
-        /* Into the rest frame of the surface hit. */
+        /* Into the rest frame of the surface hit (kept as it was for a ray that goes on through
+         * a light). */
+        const rel_colour_frame cf_ray = cf;
+        const rel_weights beta_ray = beta;
         rel_colour_cross(mode, &cf, &beta, 1.0 / hit.stretch, &cf, &beta);
         const rel_mesh *m = &scene->meshes[hit.mesh];
         int emits;
@@ -252,6 +265,17 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             }
             w *= rel_emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
             rel_colour_add_seen(mode, &cf, &beta, 1.0, &emission, w, L);
+        }
+        if (m->camera_invisible && lights_left > 0) {
+            /* A light casts no shadow and takes no bounce: the ray goes on beyond it, in the
+             * frame it was traced in, as if the light were not there (a ray crosses each light
+             * at most twice). */
+            lights_left--;
+            cf = cf_ray;
+            beta = beta_ray;
+            ray.s_min = hit.s * (1.0 + 1e-7) + 1e-7;
+            bounce--;
+            continue;
         }
         /* Bounces as Cycles counts them: light is sampled at every shading event up to
          * max_bounces (0: direct light only), and the ray that continues from the last one

@@ -40,7 +40,8 @@ typedef struct rel_mesh {
     rel_vec3 anchor;           /* the object's origin in the world at reference_time */
     double reference_time;
     int one_sided_emission;    /* emits only from the front */
-    int camera_invisible;      /* camera rays pass through it */
+    int camera_invisible;      /* a light: camera rays pass through it, and every other ray
+                                  goes on beyond it, taking no bounce */
     float bounds_lo[3], bounds_size[3]; /* object-space bounding box: generated coordinates */
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */
