@@ -17,6 +17,7 @@ add_library(relativistic_objects OBJECT
   src/light/background.c
   src/light/distant.c
   src/light/emitters.c
+  src/light/environment.c
   src/physics/colour.c
   src/physics/lorentz.c
   src/physics/spectrum.c

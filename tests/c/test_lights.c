@@ -5,7 +5,9 @@
  * straight down; only direct light reaches it (one bounce, nothing else in the scene). */
 #include "test.h"
 #include "render_util.h"
+#include "light/environment.h"
 
+#include <math.h>
 #include <string.h>
 
 #define REL_PI_TEST 3.14159265358979323846
@@ -350,4 +352,84 @@ REL_TEST(lights, dark_lights_neither_shadow_nor_use_up_bounces)
         test_film_free(&plain);
         test_film_free(&crowded);
     }
+}
+
+static double uniform01(uint64_t *state)
+{
+    uint64_t z = (*state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    z ^= z >> 31;
+    return (double)(z >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* The World's light distribution: its density integrates to 1 over the sphere, the density of a
+ * drawn direction is the one the sampler reports, and the draws fall into the image's cells in
+ * proportion to luminance times solid angle (chi-square). */
+REL_TEST(lights, environment_distribution_matches_its_density)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(NULL, NULL, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    enum { IW = 16, IH = 8 };
+    float img[IW * IH * 4];
+    for (int y = 0; y < IH; y++)
+        for (int x = 0; x < IW; x++) {
+            float v = 0.2f + 0.1f * (float)x + (x == 5 && y == 6 ? 40.0f : 0.0f);
+            float *t = img + 4 * (y * IW + x);
+            t[0] = v;
+            t[1] = 0.5f * v;
+            t[2] = 0.1f;
+            t[3] = 1.0f;
+        }
+    uint32_t index;
+    CHECK(rel_scene_add_image(scene, "Sky", img, IW, IH, 0, &index) == REL_OK);
+    rel_render_desc rd;
+    test_render_desc(&rd, 4, 4);
+    rd.background[0] = rd.background[1] = rd.background[2] = 1.0f;
+    rd.background_image = index + 1;
+    rel_environment env;
+    CHECK(rel_environment_build(&env, scene, &rd) == REL_OK);
+    CHECK(env.enabled && env.width == IW && env.height == IH);
+    /* The density over the sphere, by quadrature in (z, phi). */
+    double total = 0.0;
+    const int n = 400;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < 2 * n; j++) {
+            double z = -1.0 + 2.0 * (i + 0.5) / n, phi = REL_PI * (j + 0.5) / n;
+            double s = sqrt(1.0 - z * z);
+            total += rel_environment_pdf(&env, rel_v3(s * cos(phi), s * sin(phi), z)) *
+                     (2.0 / n) * (REL_PI / n);
+        }
+    CHECK_NEAR(total, 1.0, 5e-3); /* (the quadrature's cells straddle the spike's edges) */
+    /* Draws: their reported density is the density of where they land, and the cells are hit
+     * in proportion. */
+    uint64_t seed = 99;
+    static int hits[IW * IH];
+    memset(hits, 0, sizeof hits);
+    const int draws = 200000;
+    for (int k = 0; k < draws; k++) {
+        double p;
+        rel_vec3 d = rel_environment_sample(&env, uniform01(&seed), uniform01(&seed), &p);
+        CHECK_REL(p, rel_environment_pdf(&env, d), 1e-9);
+        double u = 0.5 - atan2(d.y, d.x) / (2.0 * REL_PI), v = 0.5 + asin(d.z) / REL_PI;
+        u -= floor(u);
+        int cx = (int)(u * IW), cy = (int)(v * IH);
+        hits[(cy < IH ? cy : IH - 1) * IW + (cx < IW ? cx : IW - 1)]++;
+    }
+    double chi2 = 0.0;
+    for (int y = 0; y < IH; y++) {
+        double z0 = sin(REL_PI * ((double)y / IH - 0.5)), z1 = sin(REL_PI * ((double)(y + 1) / IH - 0.5));
+        for (int x = 0; x < IW; x++) {
+            double expect = draws * env.density[y * IW + x] * (2.0 * REL_PI / IW) * (z1 - z0);
+            double d = hits[y * IW + x] - expect;
+            chi2 += expect > 0.0 ? d * d / expect : 0.0;
+        }
+    }
+    printf("environment: integral %.5f, chi-square %.1f over %d cells\n", total, chi2, IW * IH);
+    CHECK(chi2 < 190.0); /* 127 degrees of freedom: the 0.9999 quantile is about 190 */
+    rel_environment_release(&env);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
 }

@@ -463,3 +463,107 @@ REL_TEST(path, sun_sampling_on_a_moving_floor)
     test_film_free(&a);
     test_film_free(&b);
 }
+
+/* An equirectangular sky of radiance 0.3 with a small sun of radiance 300 (a 4 x 4 texel patch,
+ * about 1/110 of the sphere, giving most of the light) above the horizon, 64 x 32 texels. */
+static void sun_sky_image(float *rgba)
+{
+    for (uint32_t y = 0; y < 32; y++)
+        for (uint32_t x = 0; x < 64; x++) {
+            float v = (x >= 20 && x < 24 && y >= 24 && y < 28) ? 300.0f : 0.3f;
+            float *t = rgba + 4 * (y * 64 + x);
+            t[0] = v;
+            t[1] = 0.9f * v;
+            t[2] = 0.8f * v;
+            t[3] = 1.0f;
+        }
+}
+
+/* A floor (moving at 0.5c when `moving`, its Doppler shifts spectral) under that sky, looking
+ * down; light sampling of the World on or off. */
+static rel_result sky_scene(int light_sampling, int moving, uint32_t samples, uint32_t seed,
+                            test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_result r = rel_context_create(NULL, NULL, &ctx);
+    if (r != REL_OK)
+        return r;
+    rel_scene_create(ctx, &scene);
+    static float sky[64 * 32 * 4];
+    sun_sky_image(sky);
+    uint32_t image, floor_mat;
+    r = rel_scene_add_image(scene, "Sky", sky, 64, 32, 0, &image);
+    rel_material_desc fm = {.name = "floor", .base_color = {0.8f, 0.8f, 0.8f}, .ior = 1.45f};
+    if (r == REL_OK)
+        r = rel_scene_add_material(scene, &fm, &floor_mat);
+    const double still[3] = {0.0, 0.0, 0.0}, fast[3] = {0.5, 0.0, 0.0}, floor_c[3] = {0, 0, -10};
+    if (r == REL_OK)
+        r = add_square(scene, "Floor", floor_c, 40.0, 0, floor_mat, moving ? fast : still);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    cam.observation_time = 10.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 1;
+    rd.light_sampling = light_sampling;
+    rd.seed = seed;
+    rd.background[0] = rd.background[1] = rd.background[2] = 1.0f;
+    rd.background_image = image + 1;
+    rd.doppler = moving ? REL_DOPPLER_SPECTRAL : REL_DOPPLER_OFF;
+    rd.searchlight = moving;
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+static double film_red_mean(const test_film *f)
+{
+    double m = 0.0;
+    for (size_t i = 0; i < (size_t)f->width * f->height; i++)
+        m += f->film.rgba[4 * i] / ((double)f->width * f->height);
+    return m;
+}
+
+static double film_red_mse(const test_film *a, const test_film *ref)
+{
+    double e = 0.0;
+    for (size_t i = 0; i < (size_t)a->width * a->height; i++) {
+        double d = a->film.rgba[4 * i] - ref->film.rgba[4 * i];
+        e += d * d / ((double)a->width * a->height);
+    }
+    return e;
+}
+
+/* Sampling the World converges to what BSDF sampling alone gives (a floor at rest, and moving
+ * at 0.5c with spectral Doppler: the sun aberrated and shifted in the floor's frame), and at 16
+ * samples leaves a fraction of BSDF sampling's squared error against the converged image. */
+REL_TEST(path, environment_sampling_converges_to_bsdf_sampling)
+{
+    for (int moving = 0; moving <= 1; moving++) {
+        test_film ls, bsdf, ls16, bsdf16;
+        test_film_alloc(&ls, 16, 12);
+        test_film_alloc(&bsdf, 16, 12);
+        test_film_alloc(&ls16, 16, 12);
+        test_film_alloc(&bsdf16, 16, 12);
+        CHECK(sky_scene(1, moving, 1024, 3, &ls) == REL_OK);
+        CHECK(sky_scene(0, moving, 8192, 5, &bsdf) == REL_OK);
+        CHECK(sky_scene(1, moving, 16, 7, &ls16) == REL_OK);
+        CHECK(sky_scene(0, moving, 16, 7, &bsdf16) == REL_OK);
+        double ma = film_red_mean(&ls), mb = film_red_mean(&bsdf);
+        double ea = film_red_mse(&ls16, &ls), eb = film_red_mse(&bsdf16, &ls);
+        fprintf(stderr, "sky%s: World sampling %.4f, BSDF sampling %.4f; at 16 samples squared "
+                "error %.3g vs %.3g\n", moving ? " on a floor at 0.5c" : "", ma, mb, ea, eb);
+        CHECK(mb > 0.2);
+        CHECK(fabs(ma - mb) <= 0.02 * mb);
+        CHECK(ea < 0.25 * eb);
+        test_film_free(&ls);
+        test_film_free(&bsdf);
+        test_film_free(&ls16);
+        test_film_free(&bsdf16);
+    }
+}

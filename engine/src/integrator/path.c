@@ -175,6 +175,39 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
     rel_colour_add_seen(mode, cf, &wf, st, &e, 1.0, L);
 }
 
+/* Next-event estimation of the World: a direction drawn in the lab in proportion to its
+ * radiance (light/environment.h), aberrated into the surface's frame, where its density has the
+ * Jacobian of the map (the stretch squared, as for a distant light); seen if the ray escapes. */
+static void sample_environment(const rel_integrator_ctx *ic, const shading_point *sp,
+                               rel_rng *rng, const rel_colour_frame *cf, const rel_weights *beta,
+                               double L[REL_MAX_CHANNELS], uint64_t *traversals)
+{
+    const struct rel_scene_s *scene = ic->scene;
+    const rel_colour_mode *mode = &ic->colour;
+    double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
+    double p_lab, st = 1.0;
+    rel_vec3 d_lab = rel_environment_sample(&ic->env, u1, u2, &p_lab);
+    rel_vec3 d_s = d_lab;
+    if (!ic->tracer.classical)
+        d_s = rel_boost_backward_dir(&scene->accel->groups[sp->group].frame.boost, d_lab, &st);
+    double cos_s = rel_v3_dot(sp->ns, d_s);
+    double p_light = p_lab * st * st;
+    if (!(cos_s > 0.0 && rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
+        return;
+    double trans[REL_MAX_CHANNELS];
+    if (!shadow_through(ic, sp->group, sp->origin, d_s, NULL, NULL, cf, trans, traversals))
+        return;
+    float bg[3];
+    rel_background(scene, ic->desc, &ic->group_tracers[sp->group], d_s, bg);
+    double f[REL_MAX_CHANNELS];
+    double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
+    rel_weights wf = *beta;
+    rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+    rel_weights_scale(mode, &wf, trans, 1.0);
+    rel_emitter_colour e = rel_emitter_rgb(bg);
+    rel_colour_add_seen(mode, cf, &wf, st, &e, 1.0, L);
+}
+
 void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
                      float rgba[4], rel_sample_passes *passes, uint64_t *traversals)
 {
@@ -233,7 +266,19 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             float bg[3];
             rel_background(scene, d, tracer, ray.dir, bg);
             rel_emitter_colour e = rel_emitter_rgb(bg);
-            rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, 1.0, L);
+            /* Found by bouncing, where sampling the World could have found it too: MIS, with
+             * the World's density carried from the lab into the last shading event's frame. */
+            double w = 1.0;
+            if (ic->env.enabled && !straight && !isinf(prev_bsdf_pdf)) {
+                rel_vec3 d_lab = ray.dir;
+                if (!classical) {
+                    double unused;
+                    d_lab = rel_boost_backward_dir(&tracer->lab_from_source, ray.dir, &unused);
+                }
+                double s = chain_stretch * lab_stretch;
+                w = power_heuristic(prev_bsdf_pdf, rel_environment_pdf(&ic->env, d_lab) / (s * s));
+            }
+            rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, w, L);
             /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
             if (!straight)
                 add_distant(ic, classical ? NULL : &tracer->lab_from_source, ray.dir,
@@ -306,6 +351,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             sample_emitters(ic, &sp, rng, &cf, &beta, L, traversals);
         if (d->light_sampling && has_density && scene->distant_count > 0)
             sample_distant(ic, &sp, rng, &cf, &beta, L, traversals);
+        if (ic->env.enabled && has_density)
+            sample_environment(ic, &sp, rng, &cf, &beta, L, traversals);
 
         /* One closure draws the next direction, chosen by its share. */
         double prob;

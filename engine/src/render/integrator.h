@@ -6,6 +6,7 @@
 #include "camera.h"
 #include "../physics/colour.h"
 #include "../light/emitters.h"
+#include "../light/environment.h"
 #include "sampler.h"
 #include "../accel/trace.h"
 
@@ -17,6 +18,7 @@ typedef struct rel_integrator_ctx {
     rel_tracer tracer;          /* rays from the camera's frame */
     rel_tracer *group_tracers;  /* path tracing: rays from each group's rest frame */
     rel_lights lights;          /* path tracing with light sampling: the emitters */
+    rel_environment env;        /* path tracing with light sampling: the World */
     rel_colour_mode colour;     /* how colour crosses frames */
     rel_spacetime culling;      /* the groups' worldtubes, when culling is worth it */
 } rel_integrator_ctx;

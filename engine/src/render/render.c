@@ -439,7 +439,11 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
         r = init_group_tracers(&job.ic, scene, !desc->light_delay);
         if (r == REL_OK && desc->light_sampling)
             r = rel_lights_build(&job.ic.lights, scene, !desc->light_delay);
+        if (r == REL_OK && desc->light_sampling)
+            r = rel_environment_build(&job.ic.env, scene, desc);
         if (r != REL_OK) {
+            rel_lights_release(&job.ic.lights);
+            rel_environment_release(&job.ic.env);
             release_group_tracers(&job.ic, scene->accel->group_count);
             rel_tracer_release(&job.ic.tracer);
             rel_spacetime_release(&job.ic.culling);
@@ -454,6 +458,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
         release_group_tracers(&job.ic, scene->accel->group_count);
         rel_tracer_release(&job.ic.tracer);
         rel_lights_release(&job.ic.lights);
+        rel_environment_release(&job.ic.env);
         rel_spacetime_release(&job.ic.culling);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
     }
@@ -509,6 +514,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     rel_tracer_release(&job.ic.tracer);
     release_group_tracers(&job.ic, scene->accel->group_count);
     rel_lights_release(&job.ic.lights);
+    rel_environment_release(&job.ic.env);
     rel_colour_mode_release(&job.ic.colour);
     rel_spacetime_release(&job.ic.culling);
     if (stats) {

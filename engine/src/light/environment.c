@@ -1,0 +1,170 @@
+/* Sampling the World: a 2-D distribution over the equirectangular image's cells, each weighted
+ * by its luminance times its solid angle, drawn row first, then cell. */
+#include "environment.h"
+#include "../scene/context.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The most cells a distribution has along each axis: a larger image is gathered in blocks. */
+enum { MAX_COLUMNS = 1024, MAX_ROWS = 512 };
+
+static double srgb_decode(double c)
+{
+    return c <= 0.04045 ? c / 12.92 : pow((c + 0.055) / 1.055, 2.4);
+}
+
+/* The luminance of texel (x, y) of an image, scene-linear. */
+static double texel_luminance(const rel_image *im, uint32_t x, uint32_t y)
+{
+    size_t i = 4 * ((size_t)y * im->width + x);
+    double c[3];
+    for (int k = 0; k < 3; k++) {
+        c[k] = im->rgba ? im->rgba[i + k] : im->rgba8[i + k] / 255.0;
+        if (im->srgb)
+            c[k] = srgb_decode(c[k]);
+    }
+    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+}
+
+/* z of the row boundary v. */
+static double row_z(double v)
+{
+    return sin(REL_PI * (v - 0.5));
+}
+
+rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s *scene,
+                                 const rel_render_desc *d)
+{
+    memset(env, 0, sizeof *env);
+    double tint = 0.2126 * d->background[0] + 0.7152 * d->background[1] +
+                  0.0722 * d->background[2];
+    if (!(tint > 0.0))
+        return REL_OK;
+    if (!d->background_image) {
+        env->enabled = 1;
+        return REL_OK;
+    }
+    const rel_image *im = &scene->images[d->background_image - 1];
+    uint32_t bx = (im->width + MAX_COLUMNS - 1) / MAX_COLUMNS;
+    uint32_t by = (im->height + MAX_ROWS - 1) / MAX_ROWS;
+    uint32_t w = (im->width + bx - 1) / bx, h = (im->height + by - 1) / by;
+    env->row_cdf = malloc((h + 1) * sizeof(double));
+    env->cell_cdf = malloc((size_t)h * (w + 1) * sizeof(double));
+    env->density = malloc((size_t)w * h * sizeof(double));
+    if (!env->row_cdf || !env->cell_cdf || !env->density) {
+        rel_environment_release(env);
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY,
+                          "out of memory for the World's light distribution");
+    }
+    env->width = w;
+    env->height = h;
+    /* Each cell's weight: its mean luminance times its solid angle. */
+    double total = 0.0;
+    env->row_cdf[0] = 0.0;
+    for (uint32_t j = 0; j < h; j++) {
+        double solid = 2.0 * REL_PI / w * (row_z((double)(j + 1) / h) - row_z((double)j / h));
+        double *row = env->cell_cdf + (size_t)j * (w + 1);
+        row[0] = 0.0;
+        for (uint32_t i = 0; i < w; i++) {
+            double lum = 0.0;
+            uint32_t n = 0;
+            for (uint32_t y = j * by; y < (j + 1) * by && y < im->height; y++)
+                for (uint32_t x = i * bx; x < (i + 1) * bx && x < im->width; x++, n++)
+                    lum += fmax(texel_luminance(im, x, y), 0.0);
+            lum = n ? lum / n : 0.0;
+            env->density[(size_t)j * w + i] = lum;
+            row[i + 1] = row[i] + lum * solid;
+        }
+        total += row[w];
+        env->row_cdf[j + 1] = total;
+    }
+    if (!(total > 0.0) || !isfinite(total)) {
+        rel_environment_release(env);
+        return REL_OK; /* a black (or unusable) image gives no light to sample */
+    }
+    for (uint32_t j = 0; j < h; j++) {
+        double *row = env->cell_cdf + (size_t)j * (w + 1);
+        double sum = row[w];
+        for (uint32_t i = 1; i <= w; i++)
+            row[i] = sum > 0.0 ? row[i] / sum : (double)i / w;
+        env->row_cdf[j + 1] /= total;
+    }
+    /* The density inside a cell: its probability over its solid angle, = luminance / total. */
+    for (size_t c = 0; c < (size_t)w * h; c++)
+        env->density[c] /= total;
+    env->row_cdf[h] = 1.0;
+    env->enabled = 1;
+    return REL_OK;
+}
+
+void rel_environment_release(rel_environment *env)
+{
+    free(env->row_cdf);
+    free(env->cell_cdf);
+    free(env->density);
+    memset(env, 0, sizeof *env);
+}
+
+/* The index k with cdf[k] <= xi < cdf[k + 1] among n intervals. */
+static uint32_t find_interval(const double *cdf, uint32_t n, double xi)
+{
+    uint32_t lo = 0, hi = n;
+    while (hi - lo > 1) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (cdf[mid] <= xi)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    /* Skip empty intervals that end where xi lies. */
+    while (lo + 1 < n && !(cdf[lo + 1] > cdf[lo]))
+        lo++;
+    return lo;
+}
+
+rel_vec3 rel_environment_sample(const rel_environment *env, double u1, double u2, double *pdf)
+{
+    double z, phi;
+    if (env->width == 0) {
+        z = 1.0 - 2.0 * u2;
+        phi = 2.0 * REL_PI * u1;
+        *pdf = 1.0 / (4.0 * REL_PI);
+    } else {
+        uint32_t w = env->width, h = env->height;
+        uint32_t j = find_interval(env->row_cdf, h, u2);
+        double span = env->row_cdf[j + 1] - env->row_cdf[j];
+        double fz = span > 0.0 ? (u2 - env->row_cdf[j]) / span : 0.5;
+        const double *row = env->cell_cdf + (size_t)j * (w + 1);
+        uint32_t i = find_interval(row, w, u1);
+        double cspan = row[i + 1] - row[i];
+        double fu = cspan > 0.0 ? (u1 - row[i]) / cspan : 0.5;
+        fz = fmin(fmax(fz, 0.0), 1.0);
+        fu = fmin(fmax(fu, 0.0), 1.0);
+        /* Uniform in solid angle inside the cell: z uniform between its rows' z, u uniform. */
+        double z0 = row_z((double)j / h), z1 = row_z((double)(j + 1) / h);
+        z = z0 + fz * (z1 - z0);
+        double u = (i + fu) / w;
+        phi = 2.0 * REL_PI * (0.5 - u); /* Blender's u = 1/2 - atan2(y, x) / 2 pi */
+        *pdf = env->density[(size_t)j * w + i];
+    }
+    double s = sqrt(fmax(0.0, 1.0 - z * z));
+    return rel_v3(s * cos(phi), s * sin(phi), z);
+}
+
+double rel_environment_pdf(const rel_environment *env, rel_vec3 d)
+{
+    if (!env->enabled)
+        return 0.0;
+    if (env->width == 0)
+        return 1.0 / (4.0 * REL_PI);
+    uint32_t w = env->width, h = env->height;
+    double u = 0.5 - atan2(d.y, d.x) / (2.0 * REL_PI);
+    double v = 0.5 + asin(d.z < -1.0 ? -1.0 : (d.z > 1.0 ? 1.0 : d.z)) / REL_PI;
+    u -= floor(u);
+    int64_t i = (int64_t)(u * w), j = (int64_t)(v * h);
+    i = i < 0 ? 0 : (i >= w ? w - 1 : i);
+    j = j < 0 ? 0 : (j >= h ? h - 1 : j);
+    return env->density[(size_t)j * w + (size_t)i];
+}
