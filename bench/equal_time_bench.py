@@ -89,7 +89,10 @@ def main():
     args = script_args()
     out = args[0] if args else None
     scene = build_scene()
+    # The reference must not share samples with the images it judges: another seed.
+    scene.cycles.seed = 7919
     ref, ref_seconds = render(scene, 'CYCLES', REFERENCE_SAMPLES)
+    scene.cycles.seed = 0
     norm = float((ref ** 2).mean())
     rows = []
     for spp in SAMPLES:
@@ -106,7 +109,7 @@ def main():
         "",
         f"{WIDTH}x{HEIGHT}, {BOUNCES} bounces, a 256x128 sky whose 4x4-texel sun gives most of the "
         f"light, a floor, a block and a ball; reference: Cycles at {REFERENCE_SAMPLES} samples "
-        f"({ref_seconds:.1f} s). Error: mean squared difference to the reference over the "
+        f"({ref_seconds:.1f} s, another seed than the images it judges). Error: mean squared difference to the reference over the "
         "reference's mean square; error-time: error times render time (lower is better). "
         "(`bench/equal_time_bench.py`)",
         "",

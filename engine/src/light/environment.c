@@ -28,6 +28,25 @@ static double texel_luminance(const rel_image *im, uint32_t x, uint32_t y)
     return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
 }
 
+/* The mean luminance over texel (x, y)'s own cell of the image as looked up (bilinear between
+ * texel centres, wrapping as rel_image_lookup does): its 3 x 3 neighbourhood weighted 3/4 and 1/8
+ * along each axis. The distribution must follow what the lookup returns: a bright sun's light
+ * spreads half a texel into its neighbours, which would otherwise be drawn as seldom as the sky
+ * around them and seen as fireflies. */
+static double texel_mean(const rel_image *im, uint32_t x, uint32_t y)
+{
+    static const double w[3] = {0.125, 0.75, 0.125};
+    double sum = 0.0;
+    for (int dy = -1; dy <= 1; dy++) {
+        uint32_t ty = (y + im->height + (uint32_t)(dy + 1) - 1) % im->height;
+        for (int dx = -1; dx <= 1; dx++) {
+            uint32_t tx = (x + im->width + (uint32_t)(dx + 1) - 1) % im->width;
+            sum += w[dy + 1] * w[dx + 1] * fmax(texel_luminance(im, tx, ty), 0.0);
+        }
+    }
+    return sum;
+}
+
 /* z of the row boundary v. */
 static double row_z(double v)
 {
@@ -72,7 +91,7 @@ rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s 
             uint32_t n = 0;
             for (uint32_t y = j * by; y < (j + 1) * by && y < im->height; y++)
                 for (uint32_t x = i * bx; x < (i + 1) * bx && x < im->width; x++, n++)
-                    lum += fmax(texel_luminance(im, x, y), 0.0);
+                    lum += texel_mean(im, x, y);
             lum = n ? lum / n : 0.0;
             env->density[(size_t)j * w + i] = lum;
             row[i + 1] = row[i] + lum * solid;
