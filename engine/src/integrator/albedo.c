@@ -18,7 +18,7 @@ static void seen_colour(const rel_integrator_ctx *ic, double doppler, const floa
     rel_weights w;
     double acc[REL_MAX_CHANNELS] = {0.0};
     if (mode->spectral)
-        rel_colour_camera_frame(mode, rel_rng_unit(rng), &cf);
+        rel_colour_camera_frame(mode, rel_rng_planned(rng, REL_DIM_WAVELENGTHS), &cf);
     rel_weights_init(mode, &w);
     rel_emitter_colour e = rel_emitter_rgb(rgb);
     rel_colour_add_seen(mode, &cf, &w, doppler, &e, 1.0, acc);

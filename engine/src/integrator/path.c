@@ -113,8 +113,10 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     const struct rel_scene_s *scene = ic->scene;
     const rel_colour_mode *mode = &ic->colour;
     double prob;
-    const rel_light_tri *lt = rel_lights_pick(&ic->lights, rel_rng_unit(rng), &prob);
-    double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
+    const rel_light_tri *lt = rel_lights_pick(&ic->lights,
+                                              rel_rng_dim(rng, REL_SLOT_EMITTER_PICK), &prob);
+    double u1 = rel_rng_dim(rng, REL_SLOT_EMITTER_POINT),
+           u2 = rel_rng_dim(rng, REL_SLOT_EMITTER_POINT + 1);
     double su = sqrt(u1);
     rel_vec3 y = rel_v3_madd(rel_v3_madd(lt->p0, lt->e1, 1.0 - su), lt->e2, su * u2);
     rel_event x_e = rel_tracer_event_in_group(&ic->group_tracers[sp->group], lt->group,
@@ -150,10 +152,11 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
 {
     const struct rel_scene_s *scene = ic->scene;
     const rel_colour_mode *mode = &ic->colour;
-    uint32_t li = (uint32_t)(rel_rng_unit(rng) * scene->distant_count);
+    uint32_t li = (uint32_t)(rel_rng_dim(rng, REL_SLOT_DISTANT_PICK) * scene->distant_count);
     li = li < scene->distant_count ? li : scene->distant_count - 1;
     const rel_distant_light *l = &scene->distant[li];
-    double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
+    double u1 = rel_rng_dim(rng, REL_SLOT_DISTANT_POINT),
+           u2 = rel_rng_dim(rng, REL_SLOT_DISTANT_POINT + 1);
     double st;
     const rel_boost *target =
         ic->tracer.classical ? NULL : &scene->accel->groups[sp->group].frame.boost;
@@ -184,7 +187,7 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
 {
     const struct rel_scene_s *scene = ic->scene;
     const rel_colour_mode *mode = &ic->colour;
-    double u1 = rel_rng_unit(rng), u2 = rel_rng_unit(rng);
+    double u1 = rel_rng_dim(rng, REL_SLOT_WORLD), u2 = rel_rng_dim(rng, REL_SLOT_WORLD + 1);
     double p_lab, st = 1.0;
     rel_vec3 d_lab = rel_environment_sample(&ic->env, u1, u2, &p_lab);
     rel_vec3 d_s = d_lab;
@@ -229,7 +232,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     rel_weights_init(mode, &beta);
     rel_colour_frame cam_cf = {{0.0}, {0.0}}, cf;
     if (mode->spectral)
-        rel_colour_camera_frame(mode, rel_rng_unit(rng), &cam_cf);
+        rel_colour_camera_frame(mode, rel_rng_planned(rng, REL_DIM_WAVELENGTHS), &cam_cf);
     cf = cam_cf;
     float alpha = 1.0f;
     /* While the path has only passed straight through transparent surfaces from the camera,
@@ -248,6 +251,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     double prev_bsdf_pdf = INFINITY, chain_stretch = 1.0;
     size_t lights_left = 2 * (size_t)scene->mesh_count;
     for (uint32_t bounce = 0;; bounce++) {
+        rel_rng_bounce(rng, bounce);
         rel_hit hit;
         double lab_stretch;
         /* Still a camera ray while it has only gone straight through transparent surfaces:
@@ -356,10 +360,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
 
         /* One closure draws the next direction, chosen by its share. */
         double prob;
-        const rel_closure *c = rel_closures_pick(&closures, rel_rng_unit(rng), &prob);
+        const rel_closure *c = rel_closures_pick(&closures, rel_rng_dim(rng, REL_SLOT_LOBE_PICK),
+                                                 &prob);
         double u[3] = {0.0, 0.0, 0.0};
         for (uint32_t k = 0; k < rel_bsdf_sample_dims(c->kind); k++)
-            u[k] = rel_rng_unit(rng);
+            u[k] = rel_rng_dim(rng, REL_SLOT_LOBE + k);
         rel_scatter bs;
         int ok = rel_bsdf_sample(c, nch, sp.ns, sp.wi, u, &bs);
         double weight[REL_MAX_CHANNELS];
@@ -395,7 +400,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         if (bounce + 1 >= ROULETTE_AFTER) {
             double q = rel_weights_max(mode, &beta);
             q = q < 0.95 ? q : 0.95;
-            if (!(rel_rng_unit(rng) < q))
+            if (!(rel_rng_dim(rng, REL_SLOT_ROULETTE) < q))
                 break;
             rel_weights_scale(mode, &beta, NULL, 1.0 / q);
             transmitted /= q;

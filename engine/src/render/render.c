@@ -74,7 +74,7 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
         /* Each sample's random numbers depend on the pixel, the seed and the sample index
          * only: frames are the same whatever the tiles and threads. */
         rel_rng rng;
-        rel_rng_seed(&rng, ((uint64_t)h << 32) | s, (uint64_t)y * desc->width + x);
+        rel_rng_start(&rng, h, s, (uint64_t)y * desc->width + x);
         float rgba[4];
         job->sample(&job->ic, (double)x + 0.5 + dx, (double)y + 0.5 + dy, &rng, rgba,
                     s == first ? &passes : NULL, traversals);

@@ -1,4 +1,5 @@
-/* Deterministic sample points: a hash per pixel and a rank-1 lattice per sample. */
+/* Deterministic sample points: a hash per pixel, a rank-1 lattice per sample for the pixel
+ * filter, and an Owen-scrambled Sobol' sequence for the paths. */
 #ifndef REL_RENDER_SAMPLER_H
 #define REL_RENDER_SAMPLER_H
 
@@ -40,11 +41,40 @@ static inline void rel_r2_point(uint32_t i, double ox, double oy, double *u, dou
     *v = y - (double)(int64_t)y;
 }
 
-/* PCG32 (O'Neill's permuted congruential generator): a small, fast stream of random numbers per
- * camera sample, seeded from the pixel, the seed and the sample index. */
+/* A camera sample's numbers. Planned dimensions (rel_rng_dim) come from an Owen-scrambled
+ * Sobol' sequence, padded in pairs: dimensions 2k and 2k + 1 are the first two Sobol'
+ * dimensions of the sample index shuffled by a nested uniform scramble of its own, each
+ * component scrambled again (Burley 2020, "Practical hash-based Owen scrambling"), so every
+ * pair is a randomised (0, 2)-sequence over a pixel's samples and pairs are decorrelated from
+ * each other and from other pixels. Anything outside the plan draws from PCG32 (O'Neill's
+ * permuted congruential generator). All of it depends on the pixel, the seed and the sample
+ * index only: frames are the same whatever the tiles, threads and sample ranges. */
 typedef struct rel_rng {
-    uint64_t state, inc;
+    uint64_t state, inc;  /* PCG32 */
+    uint32_t index;       /* the pixel's sample number */
+    uint32_t scramble;    /* the pixel's scramble seed */
+    uint32_t base;        /* the first dimension of the current bounce */
 } rel_rng;
+
+/* The dimension plan: a path's own dimensions, then REL_DIMS_PER_BOUNCE per bounce, laid out
+ * so that each 2-D decision (a lens point, an emitter point, a direction) is one pair. */
+enum {
+    REL_DIM_LENS = 0,          /* 2: the lens point */
+    REL_DIM_SHUTTER = 2,       /* the instant of the exposure */
+    REL_DIM_WAVELENGTHS = 3,   /* the hero wavelengths */
+    REL_DIM_FIRST_BOUNCE = 4,
+    REL_DIMS_PER_BOUNCE = 14
+};
+enum {
+    REL_SLOT_EMITTER_PICK = 0, /* pair (0, 1): which emitter triangle, which distant light */
+    REL_SLOT_DISTANT_PICK = 1,
+    REL_SLOT_EMITTER_POINT = 2, /* 2: a point on it */
+    REL_SLOT_DISTANT_POINT = 4, /* 2: a direction in the sun's disk */
+    REL_SLOT_WORLD = 6,         /* 2: a direction of the World */
+    REL_SLOT_LOBE = 8,          /* 3: the closure's own numbers (8, 9, 10) */
+    REL_SLOT_LOBE_PICK = 11,    /* which closure */
+    REL_SLOT_ROULETTE = 12
+};
 
 static inline uint32_t rel_rng_u32(rel_rng *r)
 {
@@ -64,10 +94,80 @@ static inline void rel_rng_seed(rel_rng *r, uint64_t seed, uint64_t stream)
     rel_rng_u32(r);
 }
 
-/* A double in [0, 1). */
+/* A double in [0, 1) outside the plan. */
 static inline double rel_rng_unit(rel_rng *r)
 {
     return rel_unit_from_bits(rel_rng_u32(r));
+}
+
+static inline uint32_t rel_reverse_bits(uint32_t x)
+{
+    x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
+    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+    x = ((x >> 4) & 0x0f0f0f0fu) | ((x & 0x0f0f0f0fu) << 4);
+    x = ((x >> 8) & 0x00ff00ffu) | ((x & 0x00ff00ffu) << 8);
+    return (x >> 16) | (x << 16);
+}
+
+/* A nested uniform (Owen) scramble of the bits of x from the highest down: a hash whose every
+ * step carries information only from lower bits to higher ones (adding, multiplying by odd
+ * numbers, xoring with a product by an even number) permutes a bit-reversed value so that each
+ * bit is flipped by a function of the bits above it. */
+static inline uint32_t rel_owen_scramble(uint32_t x, uint32_t seed)
+{
+    x = rel_reverse_bits(x);
+    x += seed;
+    x ^= x * 0x6a3d2e44u;
+    x *= 0x9e3779b9u;
+    x ^= x * 0x1b8735e2u;
+    x += rel_hash_u32(seed);
+    x ^= x * 0x47e1c5a8u;
+    x *= (seed << 1) | 1u;
+    return rel_reverse_bits(x);
+}
+
+/* The first two dimensions of Sobol's sequence at index i: the radical inverse in base 2, and
+ * the one of the primitive polynomial x + 1 (direction numbers v_1 = 1/2, v_k = v_(k-1) xor
+ * v_(k-1) / 2). */
+static inline uint32_t rel_sobol(uint32_t i, int second)
+{
+    if (!second)
+        return rel_reverse_bits(i);
+    uint32_t x = 0, v = 0x80000000u;
+    for (; i; i >>= 1, v ^= v >> 1)
+        if (i & 1u)
+            x ^= v;
+    return x;
+}
+
+/* Sets a camera sample's numbers: pixel hash, sample index, and the PCG stream beyond the plan. */
+static inline void rel_rng_start(rel_rng *r, uint32_t pixel_hash, uint32_t index, uint64_t stream)
+{
+    rel_rng_seed(r, ((uint64_t)pixel_hash << 32) | index, stream);
+    r->index = index;
+    r->scramble = rel_hash_u32(pixel_hash ^ 0x5bd1e995u);
+    r->base = REL_DIM_FIRST_BOUNCE;
+}
+
+/* Moves the plan to bounce b (0: the shading event the camera ray hits). */
+static inline void rel_rng_bounce(rel_rng *r, uint32_t b)
+{
+    r->base = REL_DIM_FIRST_BOUNCE + b * REL_DIMS_PER_BOUNCE;
+}
+
+/* Planned dimension d of the sample: the pair's shuffled Sobol' point, scrambled. */
+static inline double rel_rng_planned(const rel_rng *r, uint32_t d)
+{
+    uint32_t pair = d >> 1, seed = rel_hash_u32(r->scramble ^ rel_hash_u32(pair));
+    uint32_t j = rel_owen_scramble(r->index, seed);
+    uint32_t x = rel_owen_scramble(rel_sobol(j, (int)(d & 1u)), rel_hash_u32(seed + 1u + (d & 1u)));
+    return rel_unit_from_bits(x);
+}
+
+/* Slot `slot` of the current bounce (REL_SLOT_*). */
+static inline double rel_rng_dim(const rel_rng *r, uint32_t slot)
+{
+    return rel_rng_planned(r, r->base + slot);
 }
 
 #endif
