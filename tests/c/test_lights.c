@@ -15,10 +15,10 @@
 enum { W = 32, H = 32 };
 static const double TAN_HALF = 0.25, DEPTH = 2.0;
 
-/* Renders a white floor at z = -DEPTH lit by the light, from a camera at the origin looking
- * down -Z; f receives the image. (A small sphere light is noisy under light sampling today,
- * which samples its triangles by area: point lights need more samples.) */
-static rel_result render_lit_floor(const rel_light_desc *light, uint32_t samples, test_film *f)
+/* Renders a floor of grey `albedo` at z = -DEPTH lit by `count` lights, from a camera at the
+ * origin looking down -Z, with `bounces` bounces; f receives the image. */
+static rel_result render_floor(const rel_light_desc *lights, int count, uint32_t samples,
+                               uint32_t bounces, float albedo, test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -27,7 +27,7 @@ static rel_result render_lit_floor(const rel_light_desc *light, uint32_t samples
         return r;
     r = rel_scene_create(ctx, &scene);
     uint32_t white;
-    rel_closure_desc lambert = {.type = REL_CLOSURE_DIFFUSE, .color = {1.0f, 1.0f, 1.0f}};
+    rel_closure_desc lambert = {.type = REL_CLOSURE_DIFFUSE, .color = {albedo, albedo, albedo}};
     rel_material_desc md;
     rel_material_desc_default(&md);
     md.name = "white";
@@ -37,8 +37,8 @@ static rel_result render_lit_floor(const rel_light_desc *light, uint32_t samples
         r = rel_scene_add_material(scene, &md, &white);
     if (r == REL_OK)
         r = test_add_wall(scene, "floor", white, -DEPTH, 0.0);
-    if (r == REL_OK)
-        r = rel_scene_add_light(scene, light, NULL);
+    for (int i = 0; i < count && r == REL_OK; i++)
+        r = rel_scene_add_light(scene, &lights[i], NULL);
     rel_camera_desc cam;
     test_camera_desc(&cam, TAN_HALF);
     cam.clip_start = 1e-3;
@@ -46,7 +46,7 @@ static rel_result render_lit_floor(const rel_light_desc *light, uint32_t samples
     test_render_desc(&rd, W, H);
     rd.integrator = REL_INTEGRATOR_PATH;
     rd.samples = samples;
-    rd.max_bounces = 1;
+    rd.max_bounces = bounces;
     rd.filter = REL_FILTER_BOX;
     rd.filter_width = 1.0;
     rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
@@ -57,6 +57,14 @@ static rel_result render_lit_floor(const rel_light_desc *light, uint32_t samples
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
     return r;
+}
+
+/* Renders a white floor at z = -DEPTH lit by the light, from a camera at the origin looking
+ * down -Z; f receives the image. (A small sphere light is noisy under light sampling today,
+ * which samples its triangles by area: point lights need more samples.) */
+static rel_result render_lit_floor(const rel_light_desc *light, uint32_t samples, test_film *f)
+{
+    return render_floor(light, 1, samples, 1, 1.0f, f);
 }
 
 /* The cosine from straight down, and the offset on the floor, of pixel (x, y)'s centre. */
@@ -265,63 +273,25 @@ REL_TEST(lights, errors_name_the_light)
     rel_context_destroy(ctx);
 }
 
-/* Renders the white floor lit by a square area light 1.5 above it (facing down), with `dark`
- * black point lights stacked between them on the axis: f receives the image. */
+/* Renders the floor (albedo 0.8) lit by a square area light 1.5 above it (facing down), with
+ * `dark` black point lights stacked between them on the axis: f receives the image. */
 static rel_result render_floor_through_dark_lights(int dark, uint32_t bounces, test_film *f)
 {
-    rel_context_t ctx;
-    rel_scene_t scene;
-    rel_result r = rel_context_create(test_print_error, NULL, &ctx);
-    if (r != REL_OK)
-        return r;
-    r = rel_scene_create(ctx, &scene);
-    uint32_t white;
-    rel_closure_desc lambert = {.type = REL_CLOSURE_DIFFUSE, .color = {0.8f, 0.8f, 0.8f}};
-    rel_material_desc md;
-    rel_material_desc_default(&md);
-    md.name = "white";
-    md.closures = &lambert;
-    md.closure_count = 1;
-    if (r == REL_OK)
-        r = rel_scene_add_material(scene, &md, &white);
-    if (r == REL_OK)
-        r = test_add_wall(scene, "floor", white, -DEPTH, 0.0);
-    rel_light_desc l;
-    rel_light_desc_default(&l);
-    l.name = "Panel";
-    l.type = REL_LIGHT_AREA;
-    l.size_x = l.size_y = 0.6;
-    l.power = 30.0;
-    l.matrix_world[11] = -0.5;
-    if (r == REL_OK)
-        r = rel_scene_add_light(scene, &l, NULL);
-    for (int i = 0; i < dark && r == REL_OK; i++) {
-        rel_light_desc d;
-        rel_light_desc_default(&d);
-        d.name = "Dark";
-        d.power = 0.0;
-        d.radius = 0.04;
-        d.matrix_world[11] = -0.6 - 0.1 * i;
-        r = rel_scene_add_light(scene, &d, NULL);
+    rel_light_desc lights[13];
+    rel_light_desc_default(&lights[0]);
+    lights[0].name = "Panel";
+    lights[0].type = REL_LIGHT_AREA;
+    lights[0].size_x = lights[0].size_y = 0.6;
+    lights[0].power = 30.0;
+    lights[0].matrix_world[11] = -0.5;
+    for (int i = 1; i <= dark && i < 13; i++) {
+        rel_light_desc_default(&lights[i]);
+        lights[i].name = "Dark";
+        lights[i].power = 0.0;
+        lights[i].radius = 0.04;
+        lights[i].matrix_world[11] = -0.6 - 0.1 * (i - 1);
     }
-    rel_camera_desc cam;
-    test_camera_desc(&cam, TAN_HALF);
-    cam.clip_start = 1e-3;
-    rel_render_desc rd;
-    test_render_desc(&rd, W, H);
-    rd.integrator = REL_INTEGRATOR_PATH;
-    rd.samples = 64;
-    rd.max_bounces = bounces;
-    rd.filter = REL_FILTER_BOX;
-    rd.filter_width = 1.0;
-    rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
-    if (r == REL_OK && test_film_alloc(f, W, H) != 0)
-        r = REL_ERROR_OUT_OF_MEMORY;
-    if (r == REL_OK)
-        r = rel_render(scene, &cam, &rd, &f->film, NULL);
-    rel_scene_destroy(scene);
-    rel_context_destroy(ctx);
-    return r;
+    return render_floor(lights, 1 + (dark < 12 ? dark : 12), 64, bounces, 0.8f, f);
 }
 
 /* Lights hide nothing, cast no shadow and take no bounce, however many a ray crosses: twelve

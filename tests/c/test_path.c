@@ -409,6 +409,21 @@ REL_TEST(path, light_sampling_converges_in_the_classical_snapshot)
 /* A floor moving at 0.7c under a sun at rest in the lab: the sun's disk is aberrated in the
  * floor's frame. Sampling the disk in the sun's frame and carrying the density across (with the
  * solid-angle Jacobian) converges to what bouncing alone finds. */
+/* The floor scenes' view: looking down from the origin at lab time 10, path tracing f's size
+ * with the given samples, bounces, light sampling and seed. */
+static void floor_view(rel_camera_desc *cam, rel_render_desc *rd, const test_film *f,
+                       uint32_t samples, uint32_t bounces, int light_sampling, uint32_t seed)
+{
+    test_camera_desc(cam, 0.5);
+    cam->observation_time = 10.0;
+    test_render_desc(rd, f->width, f->height);
+    rd->integrator = REL_INTEGRATOR_PATH;
+    rd->samples = samples;
+    rd->max_bounces = bounces;
+    rd->light_sampling = light_sampling;
+    rd->seed = seed;
+}
+
 static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
 {
     rel_context_t ctx;
@@ -427,15 +442,8 @@ static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
     if (r == REL_OK)
         r = rel_scene_add_distant_light(scene, &sun);
     rel_camera_desc cam;
-    test_camera_desc(&cam, 0.5);
-    cam.observation_time = 10.0;
     rel_render_desc rd;
-    test_render_desc(&rd, f->width, f->height);
-    rd.integrator = REL_INTEGRATOR_PATH;
-    rd.samples = samples;
-    rd.max_bounces = 2;
-    rd.light_sampling = light_sampling;
-    rd.seed = light_sampling ? 3u : 5u;
+    floor_view(&cam, &rd, f, samples, 2, light_sampling, light_sampling ? 3u : 5u);
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f->film, NULL);
     rel_scene_destroy(scene);
@@ -501,15 +509,8 @@ static rel_result sky_scene(int light_sampling, int moving, uint32_t samples, ui
     if (r == REL_OK)
         r = add_square(scene, "Floor", floor_c, 40.0, 0, floor_mat, moving ? fast : still);
     rel_camera_desc cam;
-    test_camera_desc(&cam, 0.5);
-    cam.observation_time = 10.0;
     rel_render_desc rd;
-    test_render_desc(&rd, f->width, f->height);
-    rd.integrator = REL_INTEGRATOR_PATH;
-    rd.samples = samples;
-    rd.max_bounces = 1;
-    rd.light_sampling = light_sampling;
-    rd.seed = seed;
+    floor_view(&cam, &rd, f, samples, 1, light_sampling, seed);
     rd.background[0] = rd.background[1] = rd.background[2] = 1.0f;
     rd.background_image = image + 1;
     rd.doppler = moving ? REL_DOPPLER_SPECTRAL : REL_DOPPLER_OFF;
