@@ -695,6 +695,11 @@ static PyObject *scene_mesh_vertices(scene_object *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "O:mesh_vertices", &index_obj) ||
         to_uint32(index_obj, &index, "mesh index") != 0)
         return NULL;
+    if (self->busy) {
+        /* Another thread is adding to the scene with the GIL released: its arrays may move. */
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return NULL;
+    }
     size_t count;
     rel_result r = rel_scene_get_mesh_vertices(self->scene, index, NULL, 0, &count);
     if (r != REL_OK)
