@@ -27,8 +27,7 @@ rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double 
      * pinhole at one instant draws nothing: its images are as before). */
     double lens[2] = {0.0, 0.0}, dt = 0.0;
     if (rel_camera_needs_lens(cam)) {
-        lens[0] = rel_rng_planned(rng, REL_DIM_LENS);
-        lens[1] = rel_rng_planned(rng, REL_DIM_LENS + 1);
+        rel_rng_planned2(rng, REL_DIM_LENS, &lens[0], &lens[1]);
     }
     if (rel_camera_needs_time(cam))
         dt = rel_camera_shutter_time(cam, rel_rng_planned(rng, REL_DIM_SHUTTER));

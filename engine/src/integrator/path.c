@@ -115,8 +115,8 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     double prob;
     const rel_light_tri *lt = rel_lights_pick(&ic->lights,
                                               rel_rng_dim(rng, REL_SLOT_EMITTER_PICK), &prob);
-    double u1 = rel_rng_dim(rng, REL_SLOT_EMITTER_POINT),
-           u2 = rel_rng_dim(rng, REL_SLOT_EMITTER_POINT + 1);
+    double u1, u2;
+    rel_rng_dim2(rng, REL_SLOT_EMITTER_POINT, &u1, &u2);
     double su = sqrt(u1);
     rel_vec3 y = rel_v3_madd(rel_v3_madd(lt->p0, lt->e1, 1.0 - su), lt->e2, su * u2);
     rel_event x_e = rel_tracer_event_in_group(&ic->group_tracers[sp->group], lt->group,
@@ -155,8 +155,8 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
     uint32_t li = (uint32_t)(rel_rng_dim(rng, REL_SLOT_DISTANT_PICK) * scene->distant_count);
     li = li < scene->distant_count ? li : scene->distant_count - 1;
     const rel_distant_light *l = &scene->distant[li];
-    double u1 = rel_rng_dim(rng, REL_SLOT_DISTANT_POINT),
-           u2 = rel_rng_dim(rng, REL_SLOT_DISTANT_POINT + 1);
+    double u1, u2;
+    rel_rng_dim2(rng, REL_SLOT_DISTANT_POINT, &u1, &u2);
     double st;
     const rel_boost *target =
         ic->tracer.classical ? NULL : &scene->accel->groups[sp->group].frame.boost;
@@ -187,7 +187,8 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
 {
     const struct rel_scene_s *scene = ic->scene;
     const rel_colour_mode *mode = &ic->colour;
-    double u1 = rel_rng_dim(rng, REL_SLOT_WORLD), u2 = rel_rng_dim(rng, REL_SLOT_WORLD + 1);
+    double u1, u2;
+    rel_rng_dim2(rng, REL_SLOT_WORLD, &u1, &u2);
     double p_lab, st = 1.0;
     rel_vec3 d_lab = rel_environment_sample(&ic->env, u1, u2, &p_lab);
     rel_vec3 d_s = d_lab;
@@ -363,8 +364,13 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         const rel_closure *c = rel_closures_pick(&closures, rel_rng_dim(rng, REL_SLOT_LOBE_PICK),
                                                  &prob);
         double u[3] = {0.0, 0.0, 0.0};
-        for (uint32_t k = 0; k < rel_bsdf_sample_dims(c->kind); k++)
-            u[k] = rel_rng_dim(rng, REL_SLOT_LOBE + k);
+        uint32_t dims = rel_bsdf_sample_dims(c->kind);
+        if (dims >= 2)
+            rel_rng_dim2(rng, REL_SLOT_LOBE, &u[0], &u[1]);
+        else if (dims == 1)
+            u[0] = rel_rng_dim(rng, REL_SLOT_LOBE);
+        if (dims == 3)
+            u[2] = rel_rng_dim(rng, REL_SLOT_LOBE + 2);
         rel_scatter bs;
         int ok = rel_bsdf_sample(c, nch, sp.ns, sp.wi, u, &bs);
         double weight[REL_MAX_CHANNELS];

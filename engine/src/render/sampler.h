@@ -109,13 +109,12 @@ static inline uint32_t rel_reverse_bits(uint32_t x)
     return (x >> 16) | (x << 16);
 }
 
-/* A nested uniform (Owen) scramble of the bits of x from the highest down: a hash whose every
- * step carries information only from lower bits to higher ones (adding, multiplying by odd
- * numbers, xoring with a product by an even number) permutes a bit-reversed value so that each
- * bit is flipped by a function of the bits above it. */
-static inline uint32_t rel_owen_scramble(uint32_t x, uint32_t seed)
+/* The hash of a nested uniform (Owen) scramble, applied to a bit-reversed value: every step
+ * carries information only from lower bits to higher ones (adding, multiplying by odd numbers,
+ * xoring with a product by an even number), so on the reversed value each bit is flipped by a
+ * function of the bits above it in the original. */
+static inline uint32_t rel_owen_hash(uint32_t x, uint32_t seed)
 {
-    x = rel_reverse_bits(x);
     x += seed;
     x ^= x * 0x6a3d2e44u;
     x *= 0x9e3779b9u;
@@ -123,21 +122,21 @@ static inline uint32_t rel_owen_scramble(uint32_t x, uint32_t seed)
     x += rel_hash_u32(seed);
     x ^= x * 0x47e1c5a8u;
     x *= (seed << 1) | 1u;
-    return rel_reverse_bits(x);
+    return x;
 }
 
-/* The first two dimensions of Sobol's sequence at index i: the radical inverse in base 2, and
- * the one of the primitive polynomial x + 1 (direction numbers v_1 = 1/2, v_k = v_(k-1) xor
- * v_(k-1) / 2). */
-static inline uint32_t rel_sobol(uint32_t i, int second)
+/* Sobol's second dimension before its final bit reversal: the base-2 digits of i summed over
+ * the direction numbers of the primitive polynomial x + 1 (v_1 = 1/2, v_k = v_(k-1) xor
+ * v_(k-1) / 2, whose bit p is set where p is a submask of k by Lucas' theorem), which is the
+ * superset-sum transform of i's bits over GF(2), five shifts and masks. */
+static inline uint32_t rel_sobol2_reversed(uint32_t i)
 {
-    if (!second)
-        return rel_reverse_bits(i);
-    uint32_t x = 0, v = 0x80000000u;
-    for (; i; i >>= 1, v ^= v >> 1)
-        if (i & 1u)
-            x ^= v;
-    return x;
+    i ^= (i >> 1) & 0x55555555u;
+    i ^= (i >> 2) & 0x33333333u;
+    i ^= (i >> 4) & 0x0f0f0f0fu;
+    i ^= (i >> 8) & 0x00ff00ffu;
+    i ^= (i >> 16) & 0x0000ffffu;
+    return i;
 }
 
 /* Sets a camera sample's numbers: pixel hash, sample index, and the PCG stream beyond the plan. */
@@ -155,19 +154,48 @@ static inline void rel_rng_bounce(rel_rng *r, uint32_t b)
     r->base = REL_DIM_FIRST_BOUNCE + b * REL_DIMS_PER_BOUNCE;
 }
 
-/* Planned dimension d of the sample: the pair's shuffled Sobol' point, scrambled. */
+/* A pair's scramble seed and the sample index it shuffles to (a nested uniform scramble). */
+static inline uint32_t rel_rng_pair_index(const rel_rng *r, uint32_t pair, uint32_t *seed)
+{
+    *seed = rel_hash_u32(r->scramble + pair * 0x9e3779b9u);
+    return rel_reverse_bits(rel_owen_hash(rel_reverse_bits(r->index), *seed));
+}
+
+/* Component 0 or 1 of a pair at shuffled index j: Sobol's first dimension (the bit reversal of
+ * j, which the scramble's own reversal undoes) or second, scrambled again. */
+static inline double rel_rng_component(uint32_t j, uint32_t seed, int second)
+{
+    uint32_t own = rel_hash_u32(seed + 1u + (uint32_t)second);
+    return rel_unit_from_bits(rel_reverse_bits(rel_owen_hash(second ? rel_sobol2_reversed(j) : j,
+                                                             own)));
+}
+
+/* Planned dimension d of the sample: of pair d / 2, Sobol's first two dimensions at the sample
+ * index shuffled by the pair's own scramble, each scrambled again. */
 static inline double rel_rng_planned(const rel_rng *r, uint32_t d)
 {
-    uint32_t pair = d >> 1, seed = rel_hash_u32(r->scramble ^ rel_hash_u32(pair));
-    uint32_t j = rel_owen_scramble(r->index, seed);
-    uint32_t x = rel_owen_scramble(rel_sobol(j, (int)(d & 1u)), rel_hash_u32(seed + 1u + (d & 1u)));
-    return rel_unit_from_bits(x);
+    uint32_t seed, j = rel_rng_pair_index(r, d >> 1, &seed);
+    return rel_rng_component(j, seed, (int)(d & 1u));
+}
+
+/* Planned dimensions d and d + 1 (d even: one pair). */
+static inline void rel_rng_planned2(const rel_rng *r, uint32_t d, double *u, double *v)
+{
+    uint32_t seed, j = rel_rng_pair_index(r, d >> 1, &seed);
+    *u = rel_rng_component(j, seed, 0);
+    *v = rel_rng_component(j, seed, 1);
 }
 
 /* Slot `slot` of the current bounce (REL_SLOT_*). */
 static inline double rel_rng_dim(const rel_rng *r, uint32_t slot)
 {
     return rel_rng_planned(r, r->base + slot);
+}
+
+/* Slots `slot` and `slot` + 1 (slot even: one pair) of the current bounce. */
+static inline void rel_rng_dim2(const rel_rng *r, uint32_t slot, double *u, double *v)
+{
+    rel_rng_planned2(r, r->base + slot, u, v);
 }
 
 #endif
