@@ -389,12 +389,31 @@ class RELATIVISTIC_LIGHT_PT_light(RelativisticLightPanel, bpy.types.Panel):
         layout.row().prop(light, "type", expand=True)
         layout.use_property_split = True
         col = layout.column()
-        col.prop(light, "color")
+        props = light.bl_rna.properties
+        if "use_temperature" in props:
+            # 4.x: a blackbody Temperature, the colour then a tint of it (as Cycles shows them).
+            row = col.column(align=True, heading="Temperature").row(align=True)
+            row.prop(light, "use_temperature", text="")
+            sub = row.row()
+            sub.active = light.use_temperature
+            sub.prop(light, "temperature", text="")
+            col.prop(light, "color", text="Tint" if light.use_temperature else "Color")
+        else:
+            col.prop(light, "color")
         # A sun's energy is an irradiance (W/m²), the others' a power (W).
         col.prop(light, "energy", text="Strength" if light.type == 'SUN' else "Power")
+        for name in ("exposure", "normalize"):  # 4.x
+            if name in props and (name != "normalize" or light.type != 'SUN'):
+                col.prop(light, name)
         col.separator()
         if light.type in {'POINT', 'SPOT'}:
             col.prop(light, "shadow_soft_size", text="Radius")
+            if "use_soft_falloff" in props:
+                sub = col.column()
+                sub.active = False
+                sub.prop(light, "use_soft_falloff")
+                _draw_note(col, context, "Soft Falloff is not rendered: the light is a sphere "
+                                         "whose surface emits evenly")
         elif light.type == 'SUN':
             col.prop(light, "angle")
         elif light.type == 'AREA':

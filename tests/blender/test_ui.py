@@ -327,6 +327,12 @@ def test_world_light_and_camera_panels_draw_only_existing_properties():
         data.use_nodes = True
         drawn, props = draw_all(object=obj, light=data)
         assert {"color", "energy"} <= props and "RELATIVISTIC_LIGHT_PT_nodes" in drawn
+        # 4.x's light settings the engine renders are in the Light panel (Cycles 4 shows them).
+        if "exposure" in data.bl_rna.properties:
+            assert {"use_temperature", "temperature", "exposure"} <= props, props
+            assert ("normalize" in props) == (kind != 'SUN'), props
+            data.use_temperature = True
+            draw_all(object=obj, light=data)
     cam = add_camera()
     cam.data.dof.use_dof = True
     drawn, props = draw_all(object=cam, camera=cam.data)
