@@ -9,10 +9,6 @@ VERSION = bpy.app.version
 # sheen and subsurface weights, emission colour white with strength 0 by default).
 PRINCIPLED_V2 = VERSION >= (4, 0, 0)
 
-# Engine names whose panels the add-on hides or shares: EEVEE is BLENDER_EEVEE_NEXT from 4.2
-# to 4.5 and BLENDER_EEVEE again from 5.0.
-EEVEE_ENGINES = ("BLENDER_EEVEE", "BLENDER_EEVEE_NEXT")
-
 
 def prepare_split_normals(mesh):
     """Up to 4.0 a mesh's corner normals are computed on request (calc_normals_split); from 4.1
@@ -77,26 +73,19 @@ def write_pass(render_pass, values):
 LIGHT_CONVENTION = 1 if VERSION >= (4, 0, 0) else 0
 
 
-def light_emission(light, notes, matrix=None):
+def light_emission(light, notes, area=0.0):
     """A light's colour and power as Cycles of this release reads them: 4.x adds Exposure (power
     times 2^exposure), a blackbody Temperature that tints the colour, and Normalize: off, the
     power is not divided by the light's area, which the engine's units do (so it is multiplied
-    by it here: the world area of an area light, 4 pi r^2 for a point or spot light, as Cycles
-    4.5 renders them). Settings the engine does not follow go into notes."""
+    by it here: `area`, an area light's world area, or 4 pi r^2 for a point or spot light, as
+    Cycles 4.5 renders them). Settings the engine does not follow go into notes."""
     import math
     color = tuple(light.color)[:3]
     power = float(light.energy) * 2.0 ** float(getattr(light, "exposure", 0.0))
     if getattr(light, "use_temperature", False):
         color = tuple(a * b for a, b in zip(color, tuple(light.temperature_color)[:3]))
     if light.type != 'SUN' and not getattr(light, "normalize", True):
-        if light.type == 'AREA':
-            sx = light.size
-            sy = light.size_y if light.shape in ('RECTANGLE', 'ELLIPSE') else light.size
-            area = sx * sy * (math.pi / 4.0 if light.shape in ('DISK', 'ELLIPSE') else 1.0)
-            if matrix is not None:
-                m = np.array(matrix)[:3, :3]
-                area *= float(np.linalg.norm(np.cross(m[:, 0], m[:, 1])))
-        else:
+        if light.type != 'AREA':
             area = 4.0 * math.pi * max(float(light.shadow_soft_size), 1e-3) ** 2
         power *= area
     if getattr(light, "use_nodes", False) and light.node_tree is not None:

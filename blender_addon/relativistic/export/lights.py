@@ -1,6 +1,10 @@
 """Blender's point, spot and area lights for the engine: their type, shape, size, power and cone
-as Blender gives them (the engine turns them into emitters, as Cycles 3.4 interprets Blender's
-units, 3.x's or 4.0's as the running release has them)."""
+as Blender gives them (the engine turns them into emitters, as Cycles interprets Blender's
+units: 3.x's or 4.0's, as the running release has them)."""
+import math
+
+import numpy as np
+
 from .. import _bridge, compat
 from .motion import matrix_rows
 
@@ -11,13 +15,19 @@ AREA_SHAPES = {'SQUARE': _bridge.LIGHT_RECTANGLE, 'RECTANGLE': _bridge.LIGHT_REC
 def light_description(light, matrix, velocity, reference_time, notes):
     """A point, spot or area light as a dict for the bridge's add_light; None for other types.
     What the engine leaves out is described in notes."""
-    color, power = compat.light_emission(light, notes, matrix)
+    area = 0.0
+    if light.type == 'AREA':
+        sx = light.size
+        sy = light.size_y if light.shape in ('RECTANGLE', 'ELLIPSE') else light.size
+        # Its world area: the shape's, scaled by the object (as the engine scales it).
+        m = np.array(matrix)[:3, :3]
+        area = sx * sy * (math.pi / 4.0 if light.shape in ('DISK', 'ELLIPSE') else 1.0) * \
+            float(np.linalg.norm(np.cross(m[:, 0], m[:, 1])))
+    color, power = compat.light_emission(light, notes, area)
     d = {"color": color, "power": power, "matrix_world": matrix_rows(matrix),
          "velocity": velocity, "reference_time": reference_time,
          "convention": compat.LIGHT_CONVENTION}
     if light.type == 'AREA':
-        sx = light.size
-        sy = light.size_y if light.shape in ('RECTANGLE', 'ELLIPSE') else light.size
         d.update(type=_bridge.LIGHT_AREA, shape=AREA_SHAPES[light.shape], size_x=sx, size_y=sy)
         return d
     if light.type in ('POINT', 'SPOT'):

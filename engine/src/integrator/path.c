@@ -202,7 +202,7 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
     if (!shadow_through(ic, sp->group, sp->origin, d_s, NULL, NULL, cf, trans, traversals))
         return;
     float bg[3];
-    rel_background(scene, ic->desc, &ic->group_tracers[sp->group], d_s, bg);
+    rel_background_lab(scene, ic->desc, d_lab, bg);
     double f[REL_MAX_CHANNELS];
     double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
     rel_weights wf = *beta;
@@ -268,18 +268,14 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 alpha = (float)(1.0 - transmitted);
                 break;
             }
+            rel_vec3 d_lab = rel_background_dir_in_lab(tracer, ray.dir);
             float bg[3];
-            rel_background(scene, d, tracer, ray.dir, bg);
+            rel_background_lab(scene, d, d_lab, bg);
             rel_emitter_colour e = rel_emitter_rgb(bg);
             /* Found by bouncing, where sampling the World could have found it too: MIS, with
              * the World's density carried from the lab into the last shading event's frame. */
             double w = 1.0;
             if (ic->env.enabled && !straight && !isinf(prev_bsdf_pdf)) {
-                rel_vec3 d_lab = ray.dir;
-                if (!classical) {
-                    double unused;
-                    d_lab = rel_boost_backward_dir(&tracer->lab_from_source, ray.dir, &unused);
-                }
                 double s = chain_stretch * lab_stretch;
                 w = power_heuristic(prev_bsdf_pdf, rel_environment_pdf(&ic->env, d_lab) / (s * s));
             }

@@ -9,4 +9,11 @@
 void rel_background(const struct rel_scene_s *scene, const rel_render_desc *desc,
                     const rel_tracer *tracer, rel_vec3 dir, float out[3]);
 
+/* The same along the lab direction lab (the World is at rest in the lab). */
+void rel_background_lab(const struct rel_scene_s *scene, const rel_render_desc *desc,
+                        rel_vec3 lab, float out[3]);
+
+/* A backward-ray direction of the tracer's source frame in the lab. */
+rel_vec3 rel_background_dir_in_lab(const rel_tracer *tracer, rel_vec3 dir);
+
 #endif

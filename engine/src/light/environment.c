@@ -2,6 +2,7 @@
  * by its luminance times its solid angle, drawn row first, then cell. */
 #include "environment.h"
 #include "../scene/context.h"
+#include "../shade/surface.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -10,22 +11,11 @@
 /* The most cells a distribution has along each axis: a larger image is gathered in blocks. */
 enum { MAX_COLUMNS = 1024, MAX_ROWS = 512 };
 
-static double srgb_decode(double c)
-{
-    return c <= 0.04045 ? c / 12.92 : pow((c + 0.055) / 1.055, 2.4);
-}
-
 /* The luminance of texel (x, y) of an image, scene-linear. */
 static double texel_luminance(const rel_image *im, uint32_t x, uint32_t y)
 {
-    size_t i = 4 * ((size_t)y * im->width + x);
-    double c[3];
-    for (int k = 0; k < 3; k++) {
-        c[k] = im->rgba ? im->rgba[i + k] : im->rgba8[i + k] / 255.0;
-        if (im->srgb)
-            c[k] = srgb_decode(c[k]);
-    }
-    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    return 0.2126 * rel_image_texel(im, x, y, 0) + 0.7152 * rel_image_texel(im, x, y, 1) +
+           0.0722 * rel_image_texel(im, x, y, 2);
 }
 
 /* The mean luminance over texel (x, y)'s own cell of the image as looked up (bilinear between

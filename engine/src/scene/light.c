@@ -203,6 +203,7 @@ rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *given,
          * pose keeps only the rotation (columns normalised) and the position. */
         for (int col = 0; col < 3; col++) {
             double len = sqrt(w[col] * w[col] + w[4 + col] * w[4 + col] + w[8 + col] * w[8 + col]);
+            profile.spot_scale[col] = len; /* (what shapes Cycles 4's spot cone) */
             if (!(len > 0.0)) {
                 r = rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                                "light '%s': matrix_world is singular", name);
@@ -224,13 +225,8 @@ rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *given,
             profile.spot_axis[2] = -1.0;
             profile.spot_cos_half = cos(0.5 * d.spot_angle);
             profile.spot_smooth = (1.0 - profile.spot_cos_half) * d.spot_blend;
-            if (d.convention == REL_LIGHTS_CYCLES_4) {
-                /* The scale the pose below drops still shapes Cycles 4's cone. */
-                profile.spot_scaled = 1;
-                for (int col = 0; col < 3; col++)
-                    profile.spot_scale[col] = sqrt(w[col] * w[col] + w[4 + col] * w[4 + col] +
-                                                   w[8 + col] * w[8 + col]);
-            }
+            /* The scale the pose above dropped still shapes Cycles 4's cone. */
+            profile.spot_scaled = d.convention == REL_LIGHTS_CYCLES_4;
         }
     }
     /* As in Cycles a light is not an object: it emits, but rays pass through it (it casts no

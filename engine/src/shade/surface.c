@@ -65,6 +65,17 @@ static double texel(const rel_image *im, size_t i, int c)
     return (float)im->rgba8[4 * i + (size_t)c] * (1.0f / 255.0f);
 }
 
+static double srgb_decode(double v)
+{
+    return v <= 0.04045 ? v / 12.92 : pow((v + 0.055) / 1.055, 2.4);
+}
+
+double rel_image_texel(const rel_image *im, uint32_t x, uint32_t y, int c)
+{
+    double v = texel(im, (size_t)y * im->width + x, c);
+    return im->srgb ? srgb_decode(v) : v;
+}
+
 void rel_image_lookup(const rel_image *im, double u, double v, float out[3])
 {
     double x = u * im->width - 0.5, y = v * im->height - 0.5;
@@ -77,7 +88,7 @@ void rel_image_lookup(const rel_image *im, double u, double v, float out[3])
         double val = (1 - ty) * ((1 - tx) * texel(im, i00, c) + tx * texel(im, i10, c)) +
                      ty * ((1 - tx) * texel(im, i01, c) + tx * texel(im, i11, c));
         if (im->srgb)
-            val = val <= 0.04045 ? val / 12.92 : pow((val + 0.055) / 1.055, 2.4);
+            val = srgb_decode(val);
         out[c] = (float)val;
     }
 }

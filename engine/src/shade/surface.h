@@ -13,6 +13,9 @@ void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
 /* 1 when the ray hit the triangle's front (the side its winding's normal points to). */
 int rel_hit_front(const rel_mesh *m, const rel_hit *hit);
 
+/* Texel (x, y)'s colour channel c (rows from the bottom), scene-linear (sRGB decoded). */
+double rel_image_texel(const rel_image *im, uint32_t x, uint32_t y, int c);
+
 /* Bilinear lookup with repeat, texel centres at (i + 0.5) / size (Cycles' linear interpolation);
  * sRGB images are decoded after filtering. */
 void rel_image_lookup(const rel_image *im, double u, double v, float out[3]);
