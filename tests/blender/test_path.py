@@ -39,6 +39,15 @@ def quad(name, corners, mat):
     return add_mesh_object(name, corners, [(0, 1, 2, 3)], mats=(mat,))
 
 
+def sky(scene, name, color):
+    """A World of one colour (its Background node's), made the scene's."""
+    world = bpy.data.worlds.new(name)
+    scene.world = world
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (*color, 1.0)
+    return world
+
+
 def cornell_box():
     """A closed 10 x 10 x 10 box of diffuse walls, a 4 x 4 lamp under the ceiling and a block."""
     white, red, green = diffuse("White", (0.7, 0.7, 0.7)), diffuse("Red", (0.7, 0.1, 0.1)), \
@@ -525,10 +534,7 @@ def test_principled_v2_thin_film_converges_to_cycles():
     for thickness in (300.0, 500.0):
         scene = clear_scene(48, 48)
         scene.render.film_transparent = False
-        world = bpy.data.worlds.new("White Sky")
-        scene.world = world
-        world.use_nodes = True
-        world.node_tree.nodes["Background"].inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        sky(scene, "White Sky", (1.0, 1.0, 1.0))
         bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, segments=128, ring_count=64)
         bpy.ops.object.shade_smooth()
         mat = bpy.data.materials.new("Bubble")
@@ -573,10 +579,7 @@ def principled_spheres_against_cycles(spheres):
     import math
     scene = clear_scene(64, 48)
     scene.render.film_transparent = False
-    world = bpy.data.worlds.new("Grey Sky")
-    scene.world = world
-    world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.8, 0.8, 0.8, 1.0)
+    sky(scene, "Grey Sky", (0.8, 0.8, 0.8))
     for name, x, inputs in spheres:
         bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0, location=(x, 0.0, 0.0), segments=48,
                                              ring_count=24)
@@ -614,10 +617,7 @@ def test_rough_glass_converges_to_cycles():
     import math
     scene = clear_scene(64, 48)
     scene.render.film_transparent = False
-    world = bpy.data.worlds.new("Grey Sky")
-    scene.world = world
-    world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+    sky(scene, "Grey Sky", (1.0, 1.0, 1.0))
     wall = diffuse("Checker Wall", (0.8, 0.8, 0.8))
     tex = wall.node_tree.nodes.new("ShaderNodeTexChecker")
     tex.inputs["Color1"].default_value = (0.9, 0.85, 0.8, 1.0)
