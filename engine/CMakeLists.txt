@@ -26,9 +26,12 @@ add_library(relativistic_objects OBJECT
   src/render/render.c
   src/scene/context.c
   src/scene/light.c
+  src/scene/program.c
   src/scene/scene.c
   src/shade/bsdf.c
   src/shade/material.c
+  src/shade/noise.c
+  src/shade/program.c
   src/shade/surface.c
 )
 # Link-time optimisation lets the small physics functions inline into the tracer's per-group

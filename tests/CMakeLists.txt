@@ -14,6 +14,7 @@ set(REL_TEST_SOURCES
   c/test_culling.c
   c/test_effects.c
   c/test_stability.c
+  c/test_nodes.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)

@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 4
+#define REL_VERSION_MINOR 5
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -124,6 +124,174 @@ typedef struct rel_closure_desc {
     float film_ior;          /* the film's index of refraction, >= 1 (with film_thickness) */
 } rel_closure_desc;
 
+/* (since 0.5) A material's node program: Blender's shader nodes as a flat list of operations
+ * over a register file of floats, run at each hit in the surface's rest frame before its closures
+ * are made. A vector or colour occupies three consecutive registers. The registers start as the
+ * first register_count values of the program's data (its constants); tables (ramps, curves)
+ * follow them in the data. Each operation reads the registers `in` names and writes from `out`
+ * on; REL_OP_BIND ops say which registers drive which closure fields. The semantics of each
+ * operation are those of Cycles' node of the same name (docs/nodes.md). */
+typedef enum rel_node_opcode {
+    REL_OP_MATH = 0,        /* out = mode (rel_math_op) of in[0..2]; param[0] = 1: clamped to
+                               [0, 1] */
+    REL_OP_VECTOR_MATH = 1, /* vectors in[0], in[1], in[2], scale in[3] (registers); out: the
+                               vector, out + 3: the value (rel_vector_math_op) */
+    REL_OP_MIX = 2,         /* colour out = blend mode (rel_blend_op) of in[1], in[2] by factor
+                               in[0]; param[0] = 1: result clamped; param[1] = 1: factor
+                               clamped to [0, 1] */
+    REL_OP_MIX_VECTOR = 3,  /* out = in[1] + (in[2] - in[1]) * factor, per component; the
+                               factor is in[0] (a vector when mode = 1); param[1] clamps it */
+    REL_OP_COORD = 4,       /* out = the hit's coordinate `mode` (rel_coord_kind) */
+    REL_OP_MAPPING = 5,     /* out = vector in[0] mapped (mode rel_mapping_kind) by location
+                               in[1], Euler XYZ rotation in[2], scale in[3] */
+    REL_OP_IMAGE = 6,       /* colour out, alpha out + 3 of image `table` at UV in[0]; mode:
+                               rel_image_interpolation | rel_image_extension << 4; param[0] = 1:
+                               the colour divided by alpha (unassociated) */
+    REL_OP_CHECKER = 7,     /* colour out, factor out + 3: vector in[0], colours in[1], in[2],
+                               scale in[3] */
+    REL_OP_GRADIENT = 8,    /* colour out, factor out + 3 of vector in[0], mode rel_gradient_kind */
+    REL_OP_NOISE = 9,       /* factor out, colour out + 1: 3-D noise of vector in[0], scale in[1],
+                               detail in[2], roughness in[3], distortion in[4], lacunarity in[5];
+                               param[0] = 1: normalized (Blender 4.x) */
+    REL_OP_VORONOI = 10,    /* distance out, colour out + 1, position out + 4: 3-D Voronoi F1 of
+                               vector in[0], scale in[1], exponent in[2], randomness in[3]; mode
+                               rel_voronoi_metric */
+    REL_OP_RAMP = 11,       /* colour out, alpha out + 3 of factor in[0] through the table of
+                               `mode` RGBA entries at data[table] (256: Blender's ramp baked);
+                               param[0] = 1: interpolated between entries */
+    REL_OP_CURVES = 12,     /* colour out: colour in[1] through per-channel tables (mode & 0xffff
+                               entries of RGB at data[table]) over [param[0], param[1]], blended
+                               by factor in[0]; mode >> 16 = 1: extrapolated beyond the range */
+    REL_OP_COLOR = 13,      /* colour out from colour in[0] by mode rel_color_op with factor
+                               in[1] and parameters in[2], in[3], in[4] */
+    REL_OP_CONVERT = 14,    /* out from in[0..2] by mode rel_convert_op */
+    REL_OP_MAP_RANGE = 15,  /* out = value in[0] from [in[1], in[2]] to [in[3], in[4]] by mode
+                               rel_map_range_kind, steps in[5]; param[0] = 1: clamped */
+    REL_OP_CLAMP = 16,      /* out = value in[0] clamped by in[1], in[2]; mode 1: the range
+                               either way round */
+    REL_OP_FRESNEL = 17,    /* out = Fresnel reflectance of index in[0] about normal in[1] */
+    REL_OP_LAYER_WEIGHT = 18, /* out: fresnel, out + 1: facing, of blend in[0] about normal in[1] */
+    REL_OP_BIND = 19        /* closure `table` takes field `mode` (rel_bind_field) from in[0] */
+} rel_node_opcode;
+
+/* REL_OP_MATH operations, as Cycles' Math node. */
+typedef enum rel_math_op {
+    REL_MATH_ADD, REL_MATH_SUBTRACT, REL_MATH_MULTIPLY, REL_MATH_DIVIDE, REL_MATH_MULTIPLY_ADD,
+    REL_MATH_POWER, REL_MATH_LOGARITHM, REL_MATH_SQRT, REL_MATH_INVERSE_SQRT, REL_MATH_ABSOLUTE,
+    REL_MATH_EXPONENT, REL_MATH_MINIMUM, REL_MATH_MAXIMUM, REL_MATH_LESS_THAN,
+    REL_MATH_GREATER_THAN, REL_MATH_SIGN, REL_MATH_COMPARE, REL_MATH_SMOOTH_MIN,
+    REL_MATH_SMOOTH_MAX, REL_MATH_ROUND, REL_MATH_FLOOR, REL_MATH_CEIL, REL_MATH_TRUNC,
+    REL_MATH_FRACT, REL_MATH_MODULO, REL_MATH_FLOORED_MODULO, REL_MATH_WRAP, REL_MATH_SNAP,
+    REL_MATH_PINGPONG, REL_MATH_SINE, REL_MATH_COSINE, REL_MATH_TANGENT, REL_MATH_ARCSINE,
+    REL_MATH_ARCCOSINE, REL_MATH_ARCTANGENT, REL_MATH_ARCTAN2, REL_MATH_SINH, REL_MATH_COSH,
+    REL_MATH_TANH, REL_MATH_RADIANS, REL_MATH_DEGREES,
+    REL_MATH_COUNT
+} rel_math_op;
+
+/* REL_OP_VECTOR_MATH operations, as Cycles' Vector Math node. */
+typedef enum rel_vector_math_op {
+    REL_VMATH_ADD, REL_VMATH_SUBTRACT, REL_VMATH_MULTIPLY, REL_VMATH_DIVIDE,
+    REL_VMATH_MULTIPLY_ADD, REL_VMATH_CROSS_PRODUCT, REL_VMATH_PROJECT, REL_VMATH_REFLECT,
+    REL_VMATH_REFRACT, REL_VMATH_FACEFORWARD, REL_VMATH_DOT_PRODUCT, REL_VMATH_DISTANCE,
+    REL_VMATH_LENGTH, REL_VMATH_SCALE, REL_VMATH_NORMALIZE, REL_VMATH_ABSOLUTE,
+    REL_VMATH_MINIMUM, REL_VMATH_MAXIMUM, REL_VMATH_FLOOR, REL_VMATH_CEIL, REL_VMATH_FRACTION,
+    REL_VMATH_MODULO, REL_VMATH_WRAP, REL_VMATH_SNAP, REL_VMATH_SINE, REL_VMATH_COSINE,
+    REL_VMATH_TANGENT,
+    REL_VMATH_COUNT
+} rel_vector_math_op;
+
+/* REL_OP_MIX blend modes, as Cycles' Mix node. */
+typedef enum rel_blend_op {
+    REL_BLEND_MIX, REL_BLEND_DARKEN, REL_BLEND_MULTIPLY, REL_BLEND_BURN, REL_BLEND_LIGHTEN,
+    REL_BLEND_SCREEN, REL_BLEND_DODGE, REL_BLEND_ADD, REL_BLEND_OVERLAY, REL_BLEND_SOFT_LIGHT,
+    REL_BLEND_LINEAR_LIGHT, REL_BLEND_DIFFERENCE, REL_BLEND_EXCLUSION, REL_BLEND_SUBTRACT,
+    REL_BLEND_DIVIDE, REL_BLEND_HUE, REL_BLEND_SATURATION, REL_BLEND_COLOR, REL_BLEND_VALUE,
+    REL_BLEND_COUNT
+} rel_blend_op;
+
+/* REL_OP_COORD: what a hit offers the nodes, in the surface's rest frame. */
+typedef enum rel_coord_kind {
+    REL_COORD_GENERATED,  /* the position within the mesh's texture space (its bounding box) */
+    REL_COORD_UV,         /* the mesh's UVs (u, v, 0); 0 without UVs */
+    REL_COORD_OBJECT,     /* the position in object coordinates */
+    REL_COORD_NORMAL,     /* the shading normal in object coordinates */
+    REL_COORD_POSITION,   /* the position in world axes about the world's origin, as posed */
+    REL_COORD_WORLD_NORMAL, /* the shading normal in world axes */
+    REL_COORD_TRUE_NORMAL,  /* the geometric normal in world axes */
+    REL_COORD_INCOMING,   /* unit, towards where the light goes (the viewer) */
+    REL_COORD_REFLECTION, /* the incoming direction mirrored about the shading normal */
+    REL_COORD_BACKFACING, /* 1 on a triangle's back, 0 on its front (x only) */
+    REL_COORD_COUNT
+} rel_coord_kind;
+
+typedef enum rel_mapping_kind {
+    REL_MAPPING_POINT, REL_MAPPING_TEXTURE, REL_MAPPING_VECTOR, REL_MAPPING_NORMAL,
+    REL_MAPPING_COUNT
+} rel_mapping_kind;
+
+typedef enum rel_image_interpolation {
+    REL_INTERP_LINEAR, REL_INTERP_CLOSEST, REL_INTERP_CUBIC, REL_INTERP_COUNT
+} rel_image_interpolation;
+
+typedef enum rel_image_extension {
+    REL_EXTEND_REPEAT, REL_EXTEND_EXTEND, REL_EXTEND_CLIP, REL_EXTEND_MIRROR, REL_EXTEND_COUNT
+} rel_image_extension;
+
+typedef enum rel_gradient_kind {
+    REL_GRADIENT_LINEAR, REL_GRADIENT_QUADRATIC, REL_GRADIENT_EASING, REL_GRADIENT_DIAGONAL,
+    REL_GRADIENT_SPHERICAL, REL_GRADIENT_QUADRATIC_SPHERE, REL_GRADIENT_RADIAL,
+    REL_GRADIENT_COUNT
+} rel_gradient_kind;
+
+typedef enum rel_voronoi_metric {
+    REL_VORONOI_EUCLIDEAN, REL_VORONOI_MANHATTAN, REL_VORONOI_CHEBYCHEV, REL_VORONOI_MINKOWSKI,
+    REL_VORONOI_COUNT
+} rel_voronoi_metric;
+
+/* REL_OP_COLOR operations. */
+typedef enum rel_color_op {
+    REL_COLOR_INVERT,         /* towards 1 - colour by the factor */
+    REL_COLOR_HSV,            /* hue in[2], saturation in[3], value in[4], blended by the factor */
+    REL_COLOR_BRIGHT_CONTRAST,/* bright in[2], contrast in[3] */
+    REL_COLOR_GAMMA,          /* gamma in[2] */
+    REL_COLOR_COUNT
+} rel_color_op;
+
+/* REL_OP_CONVERT operations. */
+typedef enum rel_convert_op {
+    REL_CONVERT_RGB_TO_BW,    /* the luminance of colour in[0] */
+    REL_CONVERT_RGB_TO_HSV, REL_CONVERT_HSV_TO_RGB, /* colour in[0] to colour out */
+    REL_CONVERT_RGB_TO_HSL, REL_CONVERT_HSL_TO_RGB,
+    REL_CONVERT_COMBINE,      /* vector out of the values in[0], in[1], in[2] */
+    REL_CONVERT_COUNT
+} rel_convert_op;
+
+typedef enum rel_map_range_kind {
+    REL_MAP_LINEAR, REL_MAP_STEPPED, REL_MAP_SMOOTHSTEP, REL_MAP_SMOOTHERSTEP, REL_MAP_COUNT
+} rel_map_range_kind;
+
+/* REL_OP_BIND: the closure fields a program may drive. */
+typedef enum rel_bind_field {
+    REL_BIND_COLOR,     /* three registers: multiply the closure's colour (not its grazing
+                           colour), clamped to the closure's range */
+    REL_BIND_WEIGHT,    /* one register: multiplies the closure's colours, clamped to [0, 1] */
+    REL_BIND_ROUGHNESS, /* one register: replaces the roughness, clamped to [0, 1] */
+    REL_BIND_COUNT
+} rel_bind_field;
+
+typedef struct rel_node_op {
+    uint32_t op;        /* rel_node_opcode */
+    uint32_t mode;      /* the operation's variant, by opcode */
+    uint32_t in[6];     /* input registers (unused ones: 0) */
+    uint32_t out;       /* the first output register */
+    uint32_t table;     /* REL_OP_IMAGE: the scene image; RAMP, CURVES: the table's first value in
+                           the data; BIND: the closure */
+    float param[2];
+} rel_node_op;
+
+/* The most registers a program may have. */
+#define REL_MAX_REGISTERS 1024
+
 /* The most closures one material may have. */
 #define REL_MAX_MATERIAL_CLOSURES 8
 
@@ -166,6 +334,12 @@ typedef struct rel_material_desc {
                                retro-reflection growing with `roughness`); 0: Lambertian */
     const rel_closure_desc *closures; /* optional: the surface as closures (copied) */
     uint32_t closure_count;           /* 0..REL_MAX_MATERIAL_CLOSURES */
+    const rel_node_op *program;       /* (since 0.5) optional, with a closure list: the node
+                                         program (copied) */
+    uint32_t program_length;
+    const float *program_data;        /* the registers' initial values, then the tables */
+    uint32_t register_count;          /* 1..REL_MAX_REGISTERS with a program */
+    uint32_t program_data_count;      /* >= register_count */
 } rel_material_desc;
 
 /* Fills desc with a material of no closures and no emission (glass index 1.45). */

@@ -60,8 +60,10 @@ rel_result rel_scene_create(rel_context_t ctx, rel_scene_t *out)
 
 void rel_scene_free_description(rel_scene_t scene)
 {
-    for (uint32_t i = 0; i < scene->material_count; i++)
+    for (uint32_t i = 0; i < scene->material_count; i++) {
         free(scene->materials[i].name);
+        rel_program_free(&scene->materials[i].program);
+    }
     free(scene->materials);
     for (uint32_t i = 0; i < scene->mesh_count; i++)
         mesh_release(&scene->meshes[i]);
@@ -325,14 +327,27 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *gi
         if (r != REL_OK)
             return r;
     }
+    if (desc->program_length > 0 && desc->closure_count == 0)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': a node program drives a closure list; give one", name);
+    rel_program program;
+    rel_result checked =
+        rel_program_adopt(ctx, name, desc, count, scene->image_count, &program);
+    if (checked != REL_OK)
+        return checked;
     if (grow((void **)&scene->materials, &scene->material_capacity, scene->material_count,
-             sizeof(rel_material)))
+             sizeof(rel_material))) {
+        rel_program_free(&program);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
+    }
     rel_material *m = &scene->materials[scene->material_count];
     memset(m, 0, sizeof *m);
+    m->program = program;
     m->name = dup_name(desc->name);
-    if (!m->name)
+    if (!m->name) {
+        rel_program_free(&m->program);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", name);
+    }
     memcpy(m->closures, closures, count * sizeof *closures);
     m->closure_count = count;
     memcpy(m->emission, desc->emission, sizeof m->emission);

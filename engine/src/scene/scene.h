@@ -6,6 +6,25 @@
 #include "relativistic.h"
 #include "../physics/lorentz.h"
 
+/* No register: a closure field a node program does not drive. */
+#define REL_NO_REGISTER UINT32_MAX
+
+/* A material's node program as checked (scene/program.c); shade/program.c runs it. */
+typedef struct rel_program {
+    rel_node_op *ops;          /* the operations to run (the BIND ops taken out) */
+    uint32_t op_count;
+    float *data;               /* the registers' initial values, then the tables */
+    uint32_t register_count, data_count;
+    uint32_t bind[REL_MAX_MATERIAL_CLOSURES][REL_BIND_COUNT]; /* register or REL_NO_REGISTER */
+} rel_program;
+
+/* Checks a material's program (every register, table, image and closure in range, every mode
+ * known) and copies it into *out; the error names the material and the operation. */
+rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_material_desc *d,
+                             uint32_t closure_count, uint32_t image_count, rel_program *out);
+
+void rel_program_free(rel_program *p);
+
 typedef struct rel_material {
     char *name;
     rel_closure_desc closures[REL_MAX_MATERIAL_CLOSURES]; /* checked; shade/ turns them into
@@ -15,6 +34,7 @@ typedef struct rel_material {
     float emission_filter[3];  /* the description's emission: a blackbody's strength per channel */
     double emission_kelvin;    /* 0, or the blackbody temperature */
     double emission_scale;     /* the blackbody's normalisation to luminance 1 */
+    rel_program program;       /* the node program driving the closures (op_count 0: none) */
 } rel_material;
 
 typedef struct rel_image {

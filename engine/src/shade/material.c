@@ -1,5 +1,6 @@
 /* From a material's closure descriptions to the closures of one hit. */
 #include "material.h"
+#include "program.h"
 #include "surface.h"
 
 #include <math.h>
@@ -7,6 +8,32 @@
 static double max3(const float c[3])
 {
     return fmax(c[0], fmax(c[1], c[2]));
+}
+
+/* A closure's colour at a hit: its texture's, then what the node program gives its colour and
+ * weight (regs NULL: no program). */
+static void closure_colour(const struct rel_scene_s *scene, const rel_mesh *m,
+                           const rel_material *mat, uint32_t i, const rel_hit *hit,
+                           const float *regs, float rgb[3], double *grazing)
+{
+    const rel_closure_desc *d = &mat->closures[i];
+    rel_texture_color(scene, m, d, hit, rgb);
+    *grazing = d->grazing;
+    if (!regs)
+        return;
+    const uint32_t *bind = mat->program.bind[i];
+    float top = (d->type == REL_CLOSURE_DIFFUSE || d->type == REL_CLOSURE_PRINCIPLED_DIFFUSE)
+                    ? INFINITY
+                    : 1.0f;
+    if (bind[REL_BIND_COLOR] != REL_NO_REGISTER)
+        for (int k = 0; k < 3; k++)
+            rgb[k] = fminf(fmaxf(rgb[k] * regs[bind[REL_BIND_COLOR] + (uint32_t)k], 0.0f), top);
+    if (bind[REL_BIND_WEIGHT] != REL_NO_REGISTER) {
+        float w = fminf(fmaxf(regs[bind[REL_BIND_WEIGHT]], 0.0f), 1.0f);
+        for (int k = 0; k < 3; k++)
+            rgb[k] *= w;
+        *grazing *= w;
+    }
 }
 
 void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, const rel_hit *hit,
@@ -18,12 +45,21 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
     out->channels = mode ? mode->channels : 3;
     out->pick_total = 0.0;
     int front = -1; /* computed once, when a dielectric needs it */
+    float regs_store[REL_MAX_REGISTERS], *regs = NULL;
+    if (mat->program.register_count) {
+        regs = regs_store;
+        rel_program_run(&mat->program, scene, m, hit, regs);
+    }
     for (uint32_t i = 0; i < mat->closure_count && out->count < REL_MAX_CLOSURES; i++) {
         const rel_closure_desc *d = &mat->closures[i];
         rel_closure *c = &out->c[out->count];
-        rel_texture_color(scene, m, d, hit, c->rgb);
-        c->alpha = (double)d->roughness * (double)d->roughness;
-        c->roughness = d->roughness;
+        double grazing;
+        closure_colour(scene, m, mat, i, hit, regs, c->rgb, &grazing);
+        double rough = d->roughness;
+        if (regs && mat->program.bind[i][REL_BIND_ROUGHNESS] != REL_NO_REGISTER)
+            rough = fmin(fmax(regs[mat->program.bind[i][REL_BIND_ROUGHNESS]], 0.0), 1.0);
+        c->alpha = rough * rough;
+        c->roughness = rough;
         c->eta = 0.0;
         c->grazing = 0.0;
         c->pick = max3(c->rgb);
@@ -48,7 +84,7 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
             c->kind = c->alpha > 1e-3 ? REL_BSDF_GGX : REL_BSDF_MIRROR;
             if (d->fresnel_ior > 0.0f) {
                 c->eta = d->fresnel_ior;
-                c->grazing = d->grazing;
+                c->grazing = grazing;
                 /* It reflects up to its grazing colour: chosen often enough for its
                  * highlights. */
                 c->pick = fmax(c->pick, 0.25 * c->grazing);
@@ -79,12 +115,18 @@ int rel_material_transparency(const struct rel_scene_s *scene, const rel_mesh *m
     const rel_material *mat = rel_hit_material(scene, m, hit);
     int any = 0;
     out[0] = out[1] = out[2] = 0.0f;
+    float regs_store[REL_MAX_REGISTERS], *regs = NULL;
     for (uint32_t i = 0; i < mat->closure_count; i++) {
         const rel_closure_desc *d = &mat->closures[i];
         if (d->type != REL_CLOSURE_TRANSPARENT)
             continue;
+        if (!regs && mat->program.register_count) {
+            regs = regs_store;
+            rel_program_run(&mat->program, scene, m, hit, regs);
+        }
         float rgb[3];
-        rel_texture_color(scene, m, d, hit, rgb);
+        double grazing;
+        closure_colour(scene, m, mat, i, hit, regs, rgb, &grazing);
         for (int k = 0; k < 3; k++)
             out[k] += rgb[k];
         any |= rgb[0] > 0.0f || rgb[1] > 0.0f || rgb[2] > 0.0f;

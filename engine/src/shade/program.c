@@ -1,0 +1,923 @@
+/* The node program's interpreter: each operation as the Cycles node of the same name computes it,
+ * in single precision, over a register file on the stack. */
+#include "program.h"
+#include "noise.h"
+#include "surface.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+
+/* ---- Cycles' safe arithmetic ---- */
+
+static inline float safe_divide(float a, float b)
+{
+    return b != 0.0f ? a / b : 0.0f;
+}
+
+static inline float safe_modulo(float a, float b)
+{
+    return b != 0.0f ? fmodf(a, b) : 0.0f;
+}
+
+static inline float fractf(float a)
+{
+    return a - floorf(a);
+}
+
+static inline float wrapf(float value, float max, float min)
+{
+    float range = max - min;
+    return range != 0.0f ? value - range * floorf((value - min) / range) : min;
+}
+
+static inline float pingpongf(float a, float b)
+{
+    return b != 0.0f ? fabsf(fractf((a - b) / (b * 2.0f)) * b * 2.0f - b) : 0.0f;
+}
+
+static inline float smoothminf(float a, float b, float k)
+{
+    if (k != 0.0f) {
+        float h = fmaxf(k - fabsf(a - b), 0.0f) / k;
+        return fminf(a, b) - h * h * h * k * (1.0f / 6.0f);
+    }
+    return fminf(a, b);
+}
+
+static inline float saturatef(float a)
+{
+    return fminf(fmaxf(a, 0.0f), 1.0f);
+}
+
+static float math_op(uint32_t op, float a, float b, float c)
+{
+    switch (op) {
+    case REL_MATH_ADD: return a + b;
+    case REL_MATH_SUBTRACT: return a - b;
+    case REL_MATH_MULTIPLY: return a * b;
+    case REL_MATH_DIVIDE: return safe_divide(a, b);
+    case REL_MATH_MULTIPLY_ADD: return a * b + c;
+    case REL_MATH_POWER:
+        if (a < 0.0f && b != floorf(b))
+            return 0.0f;
+        return powf(a, b);
+    case REL_MATH_LOGARITHM:
+        return (a <= 0.0f || b <= 0.0f) ? 0.0f : safe_divide(logf(a), logf(b));
+    case REL_MATH_SQRT: return a > 0.0f ? sqrtf(a) : 0.0f;
+    case REL_MATH_INVERSE_SQRT: return a > 0.0f ? 1.0f / sqrtf(a) : 0.0f;
+    case REL_MATH_ABSOLUTE: return fabsf(a);
+    case REL_MATH_EXPONENT: return expf(a);
+    case REL_MATH_MINIMUM: return fminf(a, b);
+    case REL_MATH_MAXIMUM: return fmaxf(a, b);
+    case REL_MATH_LESS_THAN: return a < b ? 1.0f : 0.0f;
+    case REL_MATH_GREATER_THAN: return a > b ? 1.0f : 0.0f;
+    case REL_MATH_SIGN: return a > 0.0f ? 1.0f : (a < 0.0f ? -1.0f : 0.0f);
+    case REL_MATH_COMPARE: return fabsf(a - b) <= fmaxf(c, 1e-5f) ? 1.0f : 0.0f;
+    case REL_MATH_SMOOTH_MIN: return smoothminf(a, b, c);
+    case REL_MATH_SMOOTH_MAX: return -smoothminf(-a, -b, c);
+    case REL_MATH_ROUND: return floorf(a + 0.5f);
+    case REL_MATH_FLOOR: return floorf(a);
+    case REL_MATH_CEIL: return ceilf(a);
+    case REL_MATH_TRUNC: return a >= 0.0f ? floorf(a) : ceilf(a);
+    case REL_MATH_FRACT: return fractf(a);
+    case REL_MATH_MODULO: return safe_modulo(a, b);
+    case REL_MATH_FLOORED_MODULO: return b != 0.0f ? a - floorf(a / b) * b : 0.0f;
+    case REL_MATH_WRAP: return wrapf(a, b, c);
+    case REL_MATH_SNAP: return floorf(safe_divide(a, b)) * b;
+    case REL_MATH_PINGPONG: return pingpongf(a, b);
+    case REL_MATH_SINE: return sinf(a);
+    case REL_MATH_COSINE: return cosf(a);
+    case REL_MATH_TANGENT: return tanf(a);
+    case REL_MATH_ARCSINE: return asinf(fminf(fmaxf(a, -1.0f), 1.0f));
+    case REL_MATH_ARCCOSINE: return acosf(fminf(fmaxf(a, -1.0f), 1.0f));
+    case REL_MATH_ARCTANGENT: return atanf(a);
+    case REL_MATH_ARCTAN2: return atan2f(a, b);
+    case REL_MATH_SINH: return sinhf(a);
+    case REL_MATH_COSH: return coshf(a);
+    case REL_MATH_TANH: return tanhf(a);
+    case REL_MATH_RADIANS: return a * (float)(REL_PI / 180.0);
+    case REL_MATH_DEGREES: return a * (float)(180.0 / REL_PI);
+    default: return 0.0f;
+    }
+}
+
+static inline float dot3(const float *a, const float *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static inline void normalize3(const float *a, float *out)
+{
+    float l = sqrtf(dot3(a, a));
+    for (int k = 0; k < 3; k++)
+        out[k] = l != 0.0f ? a[k] / l : 0.0f;
+}
+
+static void vector_math(uint32_t op, const float *a, const float *b, const float *c, float s,
+                        float *vec, float *value)
+{
+    float r[3] = {0, 0, 0}, v = 0.0f;
+    switch (op) {
+    case REL_VMATH_CROSS_PRODUCT:
+        r[0] = a[1] * b[2] - a[2] * b[1];
+        r[1] = a[2] * b[0] - a[0] * b[2];
+        r[2] = a[0] * b[1] - a[1] * b[0];
+        break;
+    case REL_VMATH_PROJECT: {
+        float len2 = dot3(b, b);
+        float f = len2 != 0.0f ? dot3(a, b) / len2 : 0.0f;
+        for (int k = 0; k < 3; k++)
+            r[k] = b[k] * f;
+        break;
+    }
+    case REL_VMATH_REFLECT: {
+        float n[3];
+        normalize3(b, n);
+        float d = dot3(n, a);
+        for (int k = 0; k < 3; k++)
+            r[k] = a[k] - 2.0f * d * n[k];
+        break;
+    }
+    case REL_VMATH_REFRACT: {
+        float n[3];
+        normalize3(b, n);
+        float d = dot3(n, a), k2 = 1.0f - s * s * (1.0f - d * d);
+        if (k2 >= 0.0f)
+            for (int k = 0; k < 3; k++)
+                r[k] = s * a[k] - (s * d + sqrtf(k2)) * n[k];
+        break;
+    }
+    case REL_VMATH_FACEFORWARD: {
+        float f = dot3(c, b) < 0.0f ? 1.0f : -1.0f;
+        for (int k = 0; k < 3; k++)
+            r[k] = f * a[k];
+        break;
+    }
+    case REL_VMATH_DOT_PRODUCT:
+        v = dot3(a, b);
+        break;
+    case REL_VMATH_DISTANCE: {
+        float d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+        v = sqrtf(dot3(d, d));
+        break;
+    }
+    case REL_VMATH_LENGTH:
+        v = sqrtf(dot3(a, a));
+        break;
+    case REL_VMATH_NORMALIZE:
+        normalize3(a, r);
+        break;
+    default:
+        for (int k = 0; k < 3; k++) {
+            float x = a[k], y = b[k], z = c[k];
+            switch (op) {
+            case REL_VMATH_ADD: r[k] = x + y; break;
+            case REL_VMATH_SUBTRACT: r[k] = x - y; break;
+            case REL_VMATH_MULTIPLY: r[k] = x * y; break;
+            case REL_VMATH_DIVIDE: r[k] = safe_divide(x, y); break;
+            case REL_VMATH_MULTIPLY_ADD: r[k] = x * y + z; break;
+            case REL_VMATH_SCALE: r[k] = x * s; break;
+            case REL_VMATH_ABSOLUTE: r[k] = fabsf(x); break;
+            case REL_VMATH_MINIMUM: r[k] = fminf(x, y); break;
+            case REL_VMATH_MAXIMUM: r[k] = fmaxf(x, y); break;
+            case REL_VMATH_FLOOR: r[k] = floorf(x); break;
+            case REL_VMATH_CEIL: r[k] = ceilf(x); break;
+            case REL_VMATH_FRACTION: r[k] = fractf(x); break;
+            case REL_VMATH_MODULO: r[k] = safe_modulo(x, y); break;
+            case REL_VMATH_WRAP: r[k] = wrapf(x, y, z); break;
+            case REL_VMATH_SNAP: r[k] = floorf(safe_divide(x, y)) * y; break;
+            case REL_VMATH_SINE: r[k] = sinf(x); break;
+            case REL_VMATH_COSINE: r[k] = cosf(x); break;
+            case REL_VMATH_TANGENT: r[k] = tanf(x); break;
+            default: break;
+            }
+        }
+        break;
+    }
+    memcpy(vec, r, sizeof r);
+    *value = v;
+}
+
+/* ---- colours ---- */
+
+static void rgb_to_hsv(const float *rgb, float *hsv)
+{
+    float cmax = fmaxf(rgb[0], fmaxf(rgb[1], rgb[2]));
+    float cmin = fminf(rgb[0], fminf(rgb[1], rgb[2]));
+    float cdelta = cmax - cmin, h = 0.0f, s = cmax != 0.0f ? cdelta / cmax : 0.0f;
+    if (s != 0.0f) {
+        float c[3];
+        for (int k = 0; k < 3; k++)
+            c[k] = (cmax - rgb[k]) / cdelta;
+        if (rgb[0] == cmax)
+            h = c[2] - c[1];
+        else if (rgb[1] == cmax)
+            h = 2.0f + c[0] - c[2];
+        else
+            h = 4.0f + c[1] - c[0];
+        h /= 6.0f;
+        if (h < 0.0f)
+            h += 1.0f;
+    }
+    hsv[0] = h;
+    hsv[1] = s;
+    hsv[2] = cmax;
+}
+
+static void hsv_to_rgb(const float *hsv, float *rgb)
+{
+    float h = hsv[0], s = hsv[1], v = hsv[2];
+    if (s == 0.0f) {
+        rgb[0] = rgb[1] = rgb[2] = v;
+        return;
+    }
+    if (h == 1.0f)
+        h = 0.0f;
+    h *= 6.0f;
+    float i = floorf(h), f = h - i;
+    float p = v * (1.0f - s), q = v * (1.0f - s * f), t = v * (1.0f - s * (1.0f - f));
+    float r, g, b;
+    switch ((int)i) {
+    case 0: r = v; g = t; b = p; break;
+    case 1: r = q; g = v; b = p; break;
+    case 2: r = p; g = v; b = t; break;
+    case 3: r = p; g = q; b = v; break;
+    case 4: r = t; g = p; b = v; break;
+    default: r = v; g = p; b = q; break;
+    }
+    rgb[0] = r;
+    rgb[1] = g;
+    rgb[2] = b;
+}
+
+static void rgb_to_hsl(const float *rgb, float *hsl)
+{
+    float cmax = fmaxf(rgb[0], fmaxf(rgb[1], rgb[2]));
+    float cmin = fminf(rgb[0], fminf(rgb[1], rgb[2]));
+    float l = fminf(1.0f, (cmax + cmin) / 2.0f), h = 0.0f, s = 0.0f;
+    if (cmax != cmin) {
+        float d = cmax - cmin;
+        s = l > 0.5f ? d / (2.0f - cmax - cmin) : d / (cmax + cmin);
+        if (cmax == rgb[0])
+            h = (rgb[1] - rgb[2]) / d + (rgb[1] < rgb[2] ? 6.0f : 0.0f);
+        else if (cmax == rgb[1])
+            h = (rgb[2] - rgb[0]) / d + 2.0f;
+        else
+            h = (rgb[0] - rgb[1]) / d + 4.0f;
+    }
+    hsl[0] = h / 6.0f;
+    hsl[1] = s;
+    hsl[2] = l;
+}
+
+static void hsl_to_rgb(const float *hsl, float *rgb)
+{
+    float h = hsl[0], s = hsl[1], l = hsl[2];
+    float nr = fabsf(h * 6.0f - 3.0f) - 1.0f, ng = 2.0f - fabsf(h * 6.0f - 2.0f),
+          nb = 2.0f - fabsf(h * 6.0f - 4.0f);
+    float chroma = (1.0f - fabsf(2.0f * l - 1.0f)) * s;
+    rgb[0] = chroma * (saturatef(nr) - 0.5f) + l;
+    rgb[1] = chroma * (saturatef(ng) - 0.5f) + l;
+    rgb[2] = chroma * (saturatef(nb) - 0.5f) + l;
+}
+
+static inline float lerpf(float a, float b, float t)
+{
+    return (1.0f - t) * a + t * b;
+}
+
+static void blend(uint32_t mode, float t, const float *a, const float *b, float *out)
+{
+    float tm = 1.0f - t, hsv[3], hsv2[3], tmp[3];
+    switch (mode) {
+    case REL_BLEND_HUE:
+        rgb_to_hsv(b, hsv2);
+        memcpy(out, a, 3 * sizeof(float));
+        if (hsv2[1] != 0.0f) {
+            rgb_to_hsv(a, hsv);
+            hsv[0] = hsv2[0];
+            hsv_to_rgb(hsv, tmp);
+            for (int k = 0; k < 3; k++)
+                out[k] = lerpf(a[k], tmp[k], t);
+        }
+        return;
+    case REL_BLEND_SATURATION:
+        rgb_to_hsv(a, hsv);
+        memcpy(out, a, 3 * sizeof(float));
+        if (hsv[1] != 0.0f) {
+            rgb_to_hsv(b, hsv2);
+            hsv[1] = tm * hsv[1] + t * hsv2[1];
+            hsv_to_rgb(hsv, out);
+        }
+        return;
+    case REL_BLEND_VALUE:
+        rgb_to_hsv(a, hsv);
+        rgb_to_hsv(b, hsv2);
+        hsv[2] = tm * hsv[2] + t * hsv2[2];
+        hsv_to_rgb(hsv, out);
+        return;
+    case REL_BLEND_COLOR:
+        rgb_to_hsv(b, hsv2);
+        memcpy(out, a, 3 * sizeof(float));
+        if (hsv2[1] != 0.0f) {
+            rgb_to_hsv(a, hsv);
+            hsv[0] = hsv2[0];
+            hsv[1] = hsv2[1];
+            hsv_to_rgb(hsv, tmp);
+            for (int k = 0; k < 3; k++)
+                out[k] = lerpf(a[k], tmp[k], t);
+        }
+        return;
+    default:
+        break;
+    }
+    for (int k = 0; k < 3; k++) {
+        float x = a[k], y = b[k], r = x;
+        switch (mode) {
+        case REL_BLEND_MIX: r = tm * x + t * y; break;
+        case REL_BLEND_ADD: r = x + t * y; break;
+        case REL_BLEND_MULTIPLY: r = x * (tm + t * y); break;
+        case REL_BLEND_SCREEN: r = 1.0f - (tm + t * (1.0f - y)) * (1.0f - x); break;
+        case REL_BLEND_OVERLAY:
+            r = x < 0.5f ? x * (tm + 2.0f * t * y) : 1.0f - (tm + 2.0f * t * (1.0f - y)) * (1.0f - x);
+            break;
+        case REL_BLEND_SUBTRACT: r = x - t * y; break;
+        case REL_BLEND_DIVIDE: r = y != 0.0f ? tm * x + t * x / y : x; break;
+        case REL_BLEND_DIFFERENCE: r = tm * x + t * fabsf(x - y); break;
+        case REL_BLEND_EXCLUSION: r = fmaxf(lerpf(x, x + y - 2.0f * x * y, t), 0.0f); break;
+        case REL_BLEND_DARKEN: r = lerpf(x, fminf(x, y), t); break;
+        case REL_BLEND_LIGHTEN: r = lerpf(x, fmaxf(x, y), t); break;
+        case REL_BLEND_DODGE:
+            if (x != 0.0f) {
+                float d = 1.0f - t * y;
+                r = d <= 0.0f ? 1.0f : fminf(x / d, 1.0f);
+            }
+            break;
+        case REL_BLEND_BURN: {
+            float d = tm + t * y;
+            r = d <= 0.0f ? 0.0f : saturatef(1.0f - (1.0f - x) / d);
+            break;
+        }
+        case REL_BLEND_SOFT_LIGHT: {
+            float scr = 1.0f - (1.0f - y) * (1.0f - x);
+            r = tm * x + t * ((1.0f - x) * y * x + x * scr);
+            break;
+        }
+        case REL_BLEND_LINEAR_LIGHT: r = x + t * (2.0f * y - 1.0f); break;
+        default: break;
+        }
+        out[k] = r;
+    }
+}
+
+/* Scene-linear Rec.709 luminance, as Blender's default colour management weighs it. */
+static inline float luminance(const float *c)
+{
+    return 0.2126729f * c[0] + 0.7151522f * c[1] + 0.0721750f * c[2];
+}
+
+static float fresnel_dielectric_cos(float cosi, float eta)
+{
+    float c = fabsf(cosi), g = eta * eta - 1.0f + c * c;
+    if (g > 0.0f) {
+        g = sqrtf(g);
+        float a = (g - c) / (g + c), b = (c * (g + c) - 1.0f) / (c * (g - c) + 1.0f);
+        return 0.5f * a * a * (1.0f + b * b);
+    }
+    return 1.0f;
+}
+
+/* ---- images ---- */
+
+/* A texel's channel c, colour premultiplied by alpha in the image's own encoding (as Cycles
+ * stores images with straight alpha), 0 outside the image under CLIP. */
+static float fetch(const rel_image *im, long x, long y, int c, int extension)
+{
+    long w = (long)im->width, h = (long)im->height;
+    switch (extension) {
+    case REL_EXTEND_CLIP:
+        if (x < 0 || y < 0 || x >= w || y >= h)
+            return 0.0f;
+        break;
+    case REL_EXTEND_EXTEND:
+        x = x < 0 ? 0 : (x >= w ? w - 1 : x);
+        y = y < 0 ? 0 : (y >= h ? h - 1 : y);
+        break;
+    case REL_EXTEND_MIRROR: {
+        long px = ((x % (2 * w)) + 2 * w) % (2 * w), py = ((y % (2 * h)) + 2 * h) % (2 * h);
+        x = px < w ? px : 2 * w - 1 - px;
+        y = py < h ? py : 2 * h - 1 - py;
+        break;
+    }
+    default:
+        x = ((x % w) + w) % w;
+        y = ((y % h) + h) % h;
+        break;
+    }
+    size_t i = (size_t)y * (size_t)w + (size_t)x;
+    float a = im->rgba ? im->rgba[4 * i + 3] : (float)im->rgba8[4 * i + 3] * (1.0f / 255.0f);
+    float v = im->rgba ? im->rgba[4 * i + (size_t)c]
+                       : (float)im->rgba8[4 * i + (size_t)c] * (1.0f / 255.0f);
+    return c == 3 ? a : v * a;
+}
+
+static inline float srgb_to_linear(float v)
+{
+    return v <= 0.04045f ? (v < 0.0f ? 0.0f : v / 12.92f) : powf((v + 0.055f) / 1.055f, 2.4f);
+}
+
+/* Uniform cubic B-spline weights (Cycles' "Cubic"). */
+static void bspline(float t, float w[4])
+{
+    w[0] = (((-1.0f / 6.0f) * t + 0.5f) * t - 0.5f) * t + 1.0f / 6.0f;
+    w[1] = ((0.5f * t - 1.0f) * t) * t + 2.0f / 3.0f;
+    w[2] = ((-0.5f * t + 0.5f) * t + 0.5f) * t + 1.0f / 6.0f;
+    w[3] = (1.0f / 6.0f) * t * t * t;
+}
+
+static void image_sample(const rel_image *im, float u, float v, uint32_t mode, int unassociate,
+                         float out[4])
+{
+    int interp = (int)(mode & 15u), ext = (int)(mode >> 4);
+    out[0] = out[1] = out[2] = out[3] = 0.0f;
+    if (ext == REL_EXTEND_CLIP && (u < 0.0f || v < 0.0f || u > 1.0f || v > 1.0f))
+        return;
+    float x = u * (float)im->width, y = v * (float)im->height;
+    if (interp == REL_INTERP_CLOSEST) {
+        long ix = (long)floorf(x), iy = (long)floorf(y);
+        for (int c = 0; c < 4; c++)
+            out[c] = fetch(im, ix, iy, c, ext);
+    } else if (interp == REL_INTERP_LINEAR) {
+        x -= 0.5f;
+        y -= 0.5f;
+        float fx = floorf(x), fy = floorf(y), tx = x - fx, ty = y - fy;
+        long ix = (long)fx, iy = (long)fy;
+        for (int c = 0; c < 4; c++)
+            out[c] = (1.0f - ty) * ((1.0f - tx) * fetch(im, ix, iy, c, ext) +
+                                    tx * fetch(im, ix + 1, iy, c, ext)) +
+                     ty * ((1.0f - tx) * fetch(im, ix, iy + 1, c, ext) +
+                           tx * fetch(im, ix + 1, iy + 1, c, ext));
+    } else {
+        x -= 0.5f;
+        y -= 0.5f;
+        float fx = floorf(x), fy = floorf(y), wx[4], wy[4];
+        long ix = (long)fx, iy = (long)fy;
+        bspline(x - fx, wx);
+        bspline(y - fy, wy);
+        for (int c = 0; c < 4; c++) {
+            float s = 0.0f;
+            for (int j = 0; j < 4; j++) {
+                float row = 0.0f;
+                for (int i = 0; i < 4; i++)
+                    row += wx[i] * fetch(im, ix - 1 + i, iy - 1 + j, c, ext);
+                s += wy[j] * row;
+            }
+            out[c] = s;
+        }
+    }
+    if (im->srgb)
+        for (int c = 0; c < 3; c++)
+            out[c] = srgb_to_linear(out[c]);
+    if (unassociate && out[3] != 1.0f && out[3] != 0.0f)
+        for (int c = 0; c < 3; c++)
+            out[c] /= out[3];
+}
+
+/* ---- the hit ---- */
+
+/* What the coordinate operations read, computed on first use. */
+typedef struct shade_point {
+    int ready;
+    float object[3], generated[3], uv[3], normal_object[3];
+    float position[3], normal[3], true_normal[3], incoming[3];
+    int backfacing;
+} shade_point;
+
+static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *hit)
+{
+    const uint32_t *ix = &m->indices[3 * hit->prim];
+    double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
+    float p[3];
+    for (int k = 0; k < 3; k++) {
+        p[k] = (float)(w0 * m->positions[3 * ix[0] + k] + w1 * m->positions[3 * ix[1] + k] +
+                       w2 * m->positions[3 * ix[2] + k]);
+        sp->object[k] = p[k];
+        /* Blender's texture space: the box about the mesh's middle, its half-size raised to
+         * 1e-5 where smaller, and 1 along an axis the mesh is flat in. */
+        double half = 0.5 * (double)m->bounds_size[k];
+        half = half == 0.0 ? 1.0 : (half < 1e-5 ? 1e-5 : half);
+        sp->generated[k] =
+            (float)((p[k] - (m->bounds_lo[k] + 0.5 * (double)m->bounds_size[k])) / (2.0 * half) +
+                    0.5);
+    }
+    sp->uv[0] = sp->uv[1] = sp->uv[2] = 0.0f;
+    if (m->corner_uvs) {
+        const float *uv = &m->corner_uvs[6 * hit->prim];
+        sp->uv[0] = (float)(w0 * uv[0] + w1 * uv[2] + w2 * uv[4]);
+        sp->uv[1] = (float)(w0 * uv[1] + w1 * uv[3] + w2 * uv[5]);
+    }
+    rel_vec3 pos = rel_v3_add(m->anchor, rel_mesh_offset(m, p));
+    sp->position[0] = (float)pos.x;
+    sp->position[1] = (float)pos.y;
+    sp->position[2] = (float)pos.z;
+    rel_vec3 ng, ns;
+    rel_hit_normals(m, hit, &ng, &ns);
+    sp->backfacing = !rel_hit_front(m, hit);
+    rel_vec3 in = rel_v3_normalize(rel_v3_scale(hit->dir_group, -1.0));
+    float n[3] = {(float)ns.x, (float)ns.y, (float)ns.z};
+    memcpy(sp->normal, n, sizeof n);
+    sp->true_normal[0] = (float)ng.x;
+    sp->true_normal[1] = (float)ng.y;
+    sp->true_normal[2] = (float)ng.z;
+    sp->incoming[0] = (float)in.x;
+    sp->incoming[1] = (float)in.y;
+    sp->incoming[2] = (float)in.z;
+    /* Object-space normal: the transpose of world-from-object undoes the normal matrix. */
+    float no[3];
+    for (int k = 0; k < 3; k++)
+        no[k] = (float)(m->linear[0][k] * ns.x + m->linear[1][k] * ns.y + m->linear[2][k] * ns.z);
+    normalize3(no, sp->normal_object);
+    sp->ready = 1;
+}
+
+static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32_t kind,
+                  float *out)
+{
+    if (!sp->ready)
+        shade_point_init(sp, m, hit);
+    const float *src = NULL;
+    switch (kind) {
+    case REL_COORD_GENERATED: src = sp->generated; break;
+    case REL_COORD_UV: src = sp->uv; break;
+    case REL_COORD_OBJECT: src = sp->object; break;
+    case REL_COORD_NORMAL: src = sp->normal_object; break;
+    case REL_COORD_POSITION: src = sp->position; break;
+    case REL_COORD_WORLD_NORMAL: src = sp->normal; break;
+    case REL_COORD_TRUE_NORMAL: src = sp->true_normal; break;
+    case REL_COORD_INCOMING: src = sp->incoming; break;
+    case REL_COORD_REFLECTION: {
+        float d = dot3(sp->normal, sp->incoming);
+        for (int k = 0; k < 3; k++)
+            out[k] = 2.0f * d * sp->normal[k] - sp->incoming[k];
+        return;
+    }
+    default:
+        out[0] = (float)sp->backfacing;
+        out[1] = out[2] = 0.0f;
+        return;
+    }
+    memcpy(out, src, 3 * sizeof(float));
+}
+
+/* Blender's Euler XYZ rotation: Rz Ry Rx, applied (or its transpose) to v. */
+static void rotate(const float *e, const float *v, int transposed, float *out)
+{
+    float cx = cosf(e[0]), cy = cosf(e[1]), cz = cosf(e[2]);
+    float sx = sinf(e[0]), sy = sinf(e[1]), sz = sinf(e[2]);
+    float r[3][3] = {{cy * cz, sy * sx * cz - cx * sz, sy * cx * cz + sx * sz},
+                     {cy * sz, sy * sx * sz + cx * cz, sy * cx * sz - sx * cz},
+                     {-sy, cy * sx, cy * cx}};
+    for (int i = 0; i < 3; i++)
+        out[i] = transposed ? r[0][i] * v[0] + r[1][i] * v[1] + r[2][i] * v[2]
+                            : r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2];
+}
+
+static void mapping(uint32_t kind, const float *v, const float *loc, const float *rot,
+                    const float *scale, float *out)
+{
+    float t[3];
+    switch (kind) {
+    case REL_MAPPING_POINT:
+        for (int k = 0; k < 3; k++)
+            t[k] = v[k] * scale[k];
+        rotate(rot, t, 0, out);
+        for (int k = 0; k < 3; k++)
+            out[k] += loc[k];
+        return;
+    case REL_MAPPING_TEXTURE:
+        for (int k = 0; k < 3; k++)
+            t[k] = v[k] - loc[k];
+        rotate(rot, t, 1, out);
+        for (int k = 0; k < 3; k++)
+            out[k] = safe_divide(out[k], scale[k]);
+        return;
+    case REL_MAPPING_VECTOR:
+        for (int k = 0; k < 3; k++)
+            t[k] = v[k] * scale[k];
+        rotate(rot, t, 0, out);
+        return;
+    default:
+        for (int k = 0; k < 3; k++)
+            t[k] = safe_divide(v[k], scale[k]);
+        rotate(rot, t, 0, out);
+        normalize3(out, out);
+        return;
+    }
+}
+
+static float gradient(uint32_t kind, const float *p)
+{
+    float x = p[0], y = p[1], z = p[2];
+    switch (kind) {
+    case REL_GRADIENT_QUADRATIC: {
+        float r = fmaxf(x, 0.0f);
+        return r * r;
+    }
+    case REL_GRADIENT_EASING: {
+        float r = fminf(fmaxf(x, 0.0f), 1.0f), t = r * r;
+        return 3.0f * t - 2.0f * t * r;
+    }
+    case REL_GRADIENT_DIAGONAL: return (x + y) * 0.5f;
+    case REL_GRADIENT_RADIAL: return atan2f(y, x) / (2.0f * (float)REL_PI) + 0.5f;
+    case REL_GRADIENT_QUADRATIC_SPHERE: {
+        float r = fmaxf(0.999999f - sqrtf(x * x + y * y + z * z), 0.0f);
+        return r * r;
+    }
+    case REL_GRADIENT_SPHERICAL: return fmaxf(0.999999f - sqrtf(x * x + y * y + z * z), 0.0f);
+    default: return x;
+    }
+}
+
+static float smoothstepf(float e0, float e1, float x)
+{
+    if (x < e0)
+        return 0.0f;
+    if (x >= e1)
+        return 1.0f;
+    float t = (x - e0) / (e1 - e0);
+    return (3.0f - 2.0f * t) * (t * t);
+}
+
+static float smootherstepf(float e0, float e1, float x)
+{
+    float t = saturatef(safe_divide(x - e0, e1 - e0));
+    return t * t * t * (t * (t * 6.0f - 15.0f) + 10.0f);
+}
+
+static float map_range(uint32_t kind, const float *a, int clamp)
+{
+    float value = a[0], from_min = a[1], from_max = a[2], to_min = a[3], to_max = a[4];
+    float steps = a[5], factor = value;
+    switch (kind) {
+    case REL_MAP_STEPPED:
+        factor = safe_divide(value - from_min, from_max - from_min);
+        factor = steps > 0.0f ? floorf(factor * (steps + 1.0f)) / steps : 0.0f;
+        break;
+    case REL_MAP_SMOOTHSTEP:
+        factor = from_min > from_max ? 1.0f - smoothstepf(from_max, from_min, value)
+                                     : smoothstepf(from_min, from_max, value);
+        break;
+    case REL_MAP_SMOOTHERSTEP:
+        factor = from_min > from_max ? 1.0f - smootherstepf(from_max, from_min, value)
+                                     : smootherstepf(from_min, from_max, value);
+        break;
+    default:
+        factor = safe_divide(value - from_min, from_max - from_min);
+        break;
+    }
+    float r = to_min + factor * (to_max - to_min);
+    if (clamp && (kind == REL_MAP_LINEAR || kind == REL_MAP_STEPPED))
+        r = to_min > to_max ? fminf(fmaxf(r, to_max), to_min) : fminf(fmaxf(r, to_min), to_max);
+    return r;
+}
+
+/* A baked table of `n` entries of `per` floats looked up at f in [0, 1], as Cycles' ramps:
+ * entry floor(f (n - 1)), blended with the next when interpolating. */
+static void table_lookup(const float *t, uint32_t n, uint32_t per, float f, int interpolate,
+                         int extrapolate, float *out)
+{
+    if (extrapolate && (f < 0.0f || f > 1.0f)) {
+        /* Beyond the ends: the line through the two end entries. */
+        const float *a = f < 0.0f ? t : t + per * (n - 2);
+        const float *b = a + per;
+        float x = f < 0.0f ? f * (float)(n - 1) : (f - 1.0f) * (float)(n - 1);
+        for (uint32_t c = 0; c < per; c++)
+            out[c] = (f < 0.0f ? a[c] : b[c]) + (b[c] - a[c]) * x;
+        return;
+    }
+    f = saturatef(f) * (float)(n - 1);
+    int i = (int)f;
+    if (i < 0)
+        i = 0;
+    if (i > (int)n - 1)
+        i = (int)n - 1;
+    float frac = f - (float)i;
+    const float *a = t + per * (uint32_t)i;
+    for (uint32_t c = 0; c < per; c++)
+        out[c] = a[c];
+    if (interpolate && frac > 0.0f && i + 1 < (int)n)
+        for (uint32_t c = 0; c < per; c++)
+            out[c] = (1.0f - frac) * a[c] + frac * a[per + c];
+}
+
+void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
+                     const rel_hit *hit, float *r)
+{
+    memcpy(r, p->data, p->register_count * sizeof *r);
+    shade_point sp;
+    sp.ready = 0;
+    for (uint32_t i = 0; i < p->op_count; i++) {
+        const rel_node_op *o = &p->ops[i];
+        const uint32_t *in = o->in;
+        float *out = &r[o->out];
+        switch (o->op) {
+        case REL_OP_MATH: {
+            float v = math_op(o->mode, r[in[0]], r[in[1]], r[in[2]]);
+            *out = o->param[0] != 0.0f ? saturatef(v) : v;
+            break;
+        }
+        case REL_OP_VECTOR_MATH:
+            vector_math(o->mode, &r[in[0]], &r[in[1]], &r[in[2]], r[in[3]], out, out + 3);
+            break;
+        case REL_OP_MIX: {
+            float t = o->param[1] != 0.0f ? saturatef(r[in[0]]) : r[in[0]], c[3];
+            blend(o->mode, t, &r[in[1]], &r[in[2]], c);
+            for (int k = 0; k < 3; k++)
+                out[k] = o->param[0] != 0.0f ? saturatef(c[k]) : c[k];
+            break;
+        }
+        case REL_OP_MIX_VECTOR: {
+            float c[3];
+            for (int k = 0; k < 3; k++) {
+                float t = r[in[0] + (o->mode == 1 ? (uint32_t)k : 0u)];
+                if (o->param[1] != 0.0f)
+                    t = saturatef(t);
+                c[k] = r[in[1] + (uint32_t)k] + (r[in[2] + (uint32_t)k] - r[in[1] + (uint32_t)k]) * t;
+            }
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_COORD:
+            coord(&sp, m, hit, o->mode, out);
+            break;
+        case REL_OP_MAPPING: {
+            float c[3];
+            mapping(o->mode, &r[in[0]], &r[in[1]], &r[in[2]], &r[in[3]], c);
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_IMAGE: {
+            float c[4];
+            image_sample(&scene->images[o->table], r[in[0]], r[in[0] + 1], o->mode,
+                         o->param[0] != 0.0f, c);
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_CHECKER: {
+            float s = r[in[3]], cell[3];
+            for (int k = 0; k < 3; k++)
+                cell[k] = (r[in[0] + (uint32_t)k] * s + 0.000001f) * 0.999999f;
+            int xi = abs((int)floorf(cell[0])), yi = abs((int)floorf(cell[1])),
+                zi = abs((int)floorf(cell[2]));
+            int first = ((xi % 2) == (yi % 2)) == (zi % 2);
+            float c[4];
+            memcpy(c, &r[first ? in[1] : in[2]], 3 * sizeof(float));
+            c[3] = first ? 1.0f : 0.0f;
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_GRADIENT: {
+            float f = saturatef(gradient(o->mode, &r[in[0]]));
+            out[0] = out[1] = out[2] = out[3] = f;
+            break;
+        }
+        case REL_OP_NOISE: {
+            float s = r[in[1]], q[3], fac, c[3];
+            for (int k = 0; k < 3; k++)
+                q[k] = r[in[0] + (uint32_t)k] * s;
+            float rough = o->mode == 0 ? saturatef(r[in[3]]) : fmaxf(r[in[3]], 0.0f);
+            rel_noise_texture3(q, r[in[2]], rough, r[in[5]], r[in[4]], o->param[0] != 0.0f, &fac,
+                               c);
+            out[0] = fac;
+            memcpy(out + 1, c, sizeof c);
+            break;
+        }
+        case REL_OP_VORONOI: {
+            float s = r[in[1]], q[3], d, c[3], pos[3];
+            for (int k = 0; k < 3; k++)
+                q[k] = r[in[0] + (uint32_t)k] * s;
+            rel_voronoi_f1(q, r[in[2]], saturatef(r[in[3]]), (int)o->mode, &d, c, pos);
+            out[0] = d;
+            memcpy(out + 1, c, sizeof c);
+            for (int k = 0; k < 3; k++)
+                out[4 + k] = safe_divide(pos[k], s);
+            break;
+        }
+        case REL_OP_RAMP: {
+            float c[4];
+            table_lookup(&p->data[o->table], o->mode, 4, r[in[0]], o->param[0] != 0.0f, 0, c);
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_CURVES: {
+            float fac = r[in[0]], c[3], e[3];
+            const float *col = &r[in[1]];
+            float lo = o->param[0], range = o->param[1] - o->param[0];
+            for (int k = 0; k < 3; k++) {
+                table_lookup(&p->data[o->table], o->mode & 0xffffu, 3, (col[k] - lo) / range, 1,
+                             (int)(o->mode >> 16), e);
+                c[k] = lerpf(col[k], e[k], fac);
+            }
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_COLOR: {
+            const float *col = &r[in[0]];
+            float fac = r[in[1]], c[3];
+            switch (o->mode) {
+            case REL_COLOR_INVERT:
+                for (int k = 0; k < 3; k++)
+                    c[k] = lerpf(col[k], 1.0f - col[k], fac);
+                break;
+            case REL_COLOR_HSV: {
+                float hsv[3], rgb[3];
+                rgb_to_hsv(col, hsv);
+                hsv[0] = fractf(hsv[0] + r[in[2]] + 0.5f);
+                hsv[1] = saturatef(hsv[1] * r[in[3]]);
+                hsv[2] *= r[in[4]];
+                hsv_to_rgb(hsv, rgb);
+                for (int k = 0; k < 3; k++)
+                    c[k] = fmaxf(lerpf(col[k], rgb[k], fac), 0.0f);
+                break;
+            }
+            case REL_COLOR_BRIGHT_CONTRAST: {
+                float a = 1.0f + r[in[3]], b = r[in[2]] - r[in[3]] * 0.5f;
+                for (int k = 0; k < 3; k++)
+                    c[k] = fmaxf(a * col[k] + b, 0.0f);
+                break;
+            }
+            default:
+                for (int k = 0; k < 3; k++)
+                    c[k] = col[k] > 0.0f ? powf(col[k], r[in[2]]) : col[k];
+                break;
+            }
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_CONVERT: {
+            float c[3];
+            const float *a = &r[in[0]];
+            switch (o->mode) {
+            case REL_CONVERT_RGB_TO_BW: *out = luminance(a); continue;
+            case REL_CONVERT_RGB_TO_HSV: rgb_to_hsv(a, c); break;
+            case REL_CONVERT_HSV_TO_RGB: hsv_to_rgb(a, c); break;
+            case REL_CONVERT_RGB_TO_HSL: rgb_to_hsl(a, c); break;
+            case REL_CONVERT_HSL_TO_RGB: hsl_to_rgb(a, c); break;
+            default:
+                c[0] = r[in[0]];
+                c[1] = r[in[1]];
+                c[2] = r[in[2]];
+                break;
+            }
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_MAP_RANGE: {
+            float a[6];
+            for (int k = 0; k < 6; k++)
+                a[k] = r[in[k]];
+            *out = map_range(o->mode, a, o->param[0] != 0.0f);
+            break;
+        }
+        case REL_OP_CLAMP: {
+            float v = r[in[0]], lo = r[in[1]], hi = r[in[2]];
+            if (o->mode == 1 && lo > hi) {
+                float t = lo;
+                lo = hi;
+                hi = t;
+            }
+            *out = fminf(fmaxf(v, lo), hi);
+            break;
+        }
+        case REL_OP_FRESNEL: {
+            if (!sp.ready)
+                shade_point_init(&sp, m, hit);
+            float eta = fmaxf(r[in[0]], 1e-5f);
+            eta = sp.backfacing ? 1.0f / eta : eta;
+            *out = fresnel_dielectric_cos(dot3(sp.incoming, &r[in[1]]), eta);
+            break;
+        }
+        case REL_OP_LAYER_WEIGHT: {
+            if (!sp.ready)
+                shade_point_init(&sp, m, hit);
+            float blend_v = r[in[0]], d = dot3(sp.incoming, &r[in[1]]);
+            float eta = fmaxf(1.0f - blend_v, 1e-5f);
+            eta = sp.backfacing ? eta : 1.0f / eta;
+            float fresnel = fresnel_dielectric_cos(d, eta);
+            float facing = fabsf(d);
+            if (blend_v != 0.5f) {
+                float b = fminf(fmaxf(blend_v, 0.0f), 1.0f - 1e-5f);
+                b = b < 0.5f ? 2.0f * b : 0.5f / (1.0f - b);
+                facing = powf(facing, b);
+            }
+            out[0] = fresnel;
+            out[1] = 1.0f - facing;
+            break;
+        }
+        default:
+            break;
+        }
+    }
+}

@@ -1,0 +1,13 @@
+/* Node programs: a material's shader nodes as operations over registers (checked when the
+ * material is added, scene/program.c), run at each hit in the surface's rest frame. */
+#ifndef REL_SHADE_PROGRAM_H
+#define REL_SHADE_PROGRAM_H
+
+#include "../accel/trace.h"
+
+/* Runs the program at a hit: regs (register_count floats) receive the registers' final
+ * values. */
+void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
+                     const rel_hit *hit, float *regs);
+
+#endif

@@ -1,0 +1,340 @@
+/* Node programs: what they compute against closed forms, how they drive closures, and how bad
+ * programs are refused. Parity with Cycles' nodes is tested through Blender (test_nodes.py). */
+#include "test.h"
+#include "render_util.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "scene/scene.h"
+#include "shade/material.h"
+#include "shade/noise.h"
+#include "shade/program.h"
+
+/* A unit quad in the XY plane (two triangles) with UVs equal to its x, y. */
+static const float quad_positions[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+static const uint32_t quad_indices[] = {0, 1, 2, 0, 2, 3};
+static const float quad_uvs[] = {0, 0, 1, 0, 1, 1, 0, 0, 1, 1, 0, 1};
+
+static rel_hit hit_at(uint32_t prim, float u, float v)
+{
+    rel_hit h;
+    memset(&h, 0, sizeof h);
+    h.prim = prim;
+    h.u = u;
+    h.v = v;
+    h.dir_group = rel_v3(0.0, 0.0, -1.0);
+    return h;
+}
+
+/* A scene of the quad with one material of the given closures and program. */
+static rel_result quad_scene(rel_scene_t scene, const rel_closure_desc *closures, uint32_t n,
+                             const rel_node_op *ops, uint32_t nops, const float *data,
+                             uint32_t regs, uint32_t ndata)
+{
+    rel_material_desc md;
+    rel_material_desc_default(&md);
+    md.name = "Nodes";
+    md.closures = closures;
+    md.closure_count = n;
+    md.program = ops;
+    md.program_length = nops;
+    md.program_data = data;
+    md.register_count = regs;
+    md.program_data_count = ndata;
+    uint32_t mat;
+    rel_result r = rel_scene_add_material(scene, &md, &mat);
+    if (r != REL_OK)
+        return r;
+    rel_mesh_desc m;
+    rel_mesh_desc_default(&m);
+    m.name = "Quad";
+    m.positions = quad_positions;
+    m.vertex_count = 4;
+    m.indices = quad_indices;
+    m.triangle_count = 2;
+    m.corner_uvs = quad_uvs;
+    m.material_index = mat;
+    uint32_t mesh;
+    return rel_scene_add_mesh(scene, &m, &mesh);
+}
+
+static rel_closure_desc diffuse_white(void)
+{
+    rel_closure_desc c;
+    memset(&c, 0, sizeof c);
+    c.type = REL_CLOSURE_DIFFUSE;
+    c.color[0] = c.color[1] = c.color[2] = 1.0f;
+    return c;
+}
+
+static rel_node_op op(uint32_t code, uint32_t mode, uint32_t out, uint32_t a, uint32_t b,
+                      uint32_t c)
+{
+    rel_node_op o;
+    memset(&o, 0, sizeof o);
+    o.op = code;
+    o.mode = mode;
+    o.out = out;
+    o.in[0] = a;
+    o.in[1] = b;
+    o.in[2] = c;
+    return o;
+}
+
+/* UV coordinates into the colour, a Math node's product of u and v into the weight of a second
+ * closure, a Map Range of u into the glossy closure's roughness: at each hit the closures carry
+ * exactly those values. */
+REL_TEST(nodes, program_drives_closure_colour_weight_and_roughness)
+{
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    rel_closure_desc cl[2] = {diffuse_white(), diffuse_white()};
+    cl[1].type = REL_CLOSURE_GLOSSY;
+    cl[1].roughness = 0.9f;
+    /* Registers: 0..2 UV, 3 product, 4..9 map range arguments (value, from, to), 10 result. */
+    float data[11] = {0, 0, 0, 0, 0, 0, 1, 0.2f, 0.6f, 0, 0};
+    rel_node_op ops[7] = {
+        op(REL_OP_COORD, REL_COORD_UV, 0, 0, 0, 0),
+        op(REL_OP_MATH, REL_MATH_MULTIPLY, 3, 0, 1, 0),
+        op(REL_OP_MAP_RANGE, REL_MAP_LINEAR, 10, 0, 5, 6),
+        op(REL_OP_BIND, REL_BIND_COLOR, 0, 0, 0, 0),
+        op(REL_OP_BIND, REL_BIND_WEIGHT, 0, 3, 0, 0),
+        op(REL_OP_BIND, REL_BIND_ROUGHNESS, 0, 10, 0, 0),
+    };
+    ops[2].in[3] = 7;
+    ops[2].in[4] = 8;
+    ops[2].in[5] = 9;
+    ops[3].table = 0;
+    ops[4].table = 1;
+    ops[5].table = 1;
+    CHECK(quad_scene(scene, cl, 2, ops, 6, data, 11, 11) == REL_OK);
+    const rel_mesh *m = &scene->meshes[0];
+    for (int i = 0; i < 20; i++) {
+        float bu = 0.05f * (float)(i % 5), bv = 0.04f * (float)(i / 5) + 0.1f;
+        rel_hit h = hit_at((uint32_t)(i & 1), bu, bv);
+        /* Triangle 0 is (0,0) (1,0) (1,1); triangle 1 is (0,0) (1,1) (0,1). */
+        double x = i & 1 ? bu : bu + bv, y = i & 1 ? bu + bv : bv;
+        rel_closure_list list;
+        rel_material_closures(scene, m, &h, NULL, NULL, &list);
+        CHECK(list.count >= 1);
+        CHECK_NEAR(list.c[0].rgb[0], x, 1e-6);
+        CHECK_NEAR(list.c[0].rgb[1], y, 1e-6);
+        CHECK_NEAR(list.c[0].rgb[2], 0.0, 1e-9);
+        if (x * y > 0.0) {
+            CHECK(list.count == 2);
+            CHECK_NEAR(list.c[1].rgb[0], x * y, 1e-6);
+            CHECK_NEAR(list.c[1].roughness, 0.2 + 0.4 * x, 1e-6);
+            CHECK_NEAR(list.c[1].alpha, pow(0.2 + 0.4 * x, 2.0), 1e-6);
+        }
+    }
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
+
+/* Every Math operation against the closed form Blender documents, at a few arguments. */
+REL_TEST(nodes, math_operations_match_closed_forms)
+{
+    const float args[][3] = {{0.7f, 2.5f, 0.3f}, {-1.3f, 0.4f, 1.1f}, {3.0f, -2.0f, 0.5f},
+                             {0.25f, 0.0f, -0.5f}};
+    for (size_t k = 0; k < sizeof args / sizeof args[0]; k++) {
+        double a = args[k][0], b = args[k][1], c = args[k][2];
+        double expect[REL_MATH_COUNT] = {
+            [REL_MATH_ADD] = a + b,
+            [REL_MATH_SUBTRACT] = a - b,
+            [REL_MATH_MULTIPLY] = a * b,
+            [REL_MATH_DIVIDE] = b != 0 ? a / b : 0,
+            [REL_MATH_MULTIPLY_ADD] = a * b + c,
+            [REL_MATH_POWER] = (a < 0 && b != floor(b)) ? 0 : pow(a, b),
+            [REL_MATH_LOGARITHM] = (a > 0 && b > 0) ? log(a) / log(b) : 0,
+            [REL_MATH_SQRT] = a > 0 ? sqrt(a) : 0,
+            [REL_MATH_INVERSE_SQRT] = a > 0 ? 1 / sqrt(a) : 0,
+            [REL_MATH_ABSOLUTE] = fabs(a),
+            [REL_MATH_EXPONENT] = exp(a),
+            [REL_MATH_MINIMUM] = fmin(a, b),
+            [REL_MATH_MAXIMUM] = fmax(a, b),
+            [REL_MATH_LESS_THAN] = a < b,
+            [REL_MATH_GREATER_THAN] = a > b,
+            [REL_MATH_SIGN] = (a > 0) - (a < 0),
+            [REL_MATH_COMPARE] = fabs(a - b) <= fmax(c, 1e-5),
+            [REL_MATH_SMOOTH_MIN] = c != 0 ? fmin(a, b) - pow(fmax(c - fabs(a - b), 0) / c, 3) * c / 6
+                                           : fmin(a, b),
+            [REL_MATH_SMOOTH_MAX] = c != 0 ? fmax(a, b) + pow(fmax(c - fabs(a - b), 0) / c, 3) * c / 6
+                                           : fmax(a, b),
+            [REL_MATH_ROUND] = floor(a + 0.5),
+            [REL_MATH_FLOOR] = floor(a),
+            [REL_MATH_CEIL] = ceil(a),
+            [REL_MATH_TRUNC] = trunc(a),
+            [REL_MATH_FRACT] = a - floor(a),
+            [REL_MATH_MODULO] = b != 0 ? fmod(a, b) : 0,
+            [REL_MATH_FLOORED_MODULO] = b != 0 ? a - floor(a / b) * b : 0,
+            [REL_MATH_WRAP] = b != c ? a - (b - c) * floor((a - c) / (b - c)) : c,
+            [REL_MATH_SNAP] = b != 0 ? floor(a / b) * b : 0,
+            [REL_MATH_PINGPONG] = b != 0 ? fabs((((a - b) / (2 * b)) - floor((a - b) / (2 * b))) * 2 * b - b) : 0,
+            [REL_MATH_SINE] = sin(a),
+            [REL_MATH_COSINE] = cos(a),
+            [REL_MATH_TANGENT] = tan(a),
+            [REL_MATH_ARCSINE] = asin(fmin(fmax(a, -1), 1)),
+            [REL_MATH_ARCCOSINE] = acos(fmin(fmax(a, -1), 1)),
+            [REL_MATH_ARCTANGENT] = atan(a),
+            [REL_MATH_ARCTAN2] = atan2(a, b),
+            [REL_MATH_SINH] = sinh(a),
+            [REL_MATH_COSH] = cosh(a),
+            [REL_MATH_TANH] = tanh(a),
+            [REL_MATH_RADIANS] = a * REL_PI / 180,
+            [REL_MATH_DEGREES] = a * 180 / REL_PI,
+        };
+        for (uint32_t m = 0; m < REL_MATH_COUNT; m++) {
+            rel_program p;
+            memset(&p, 0, sizeof p);
+            float data[4] = {args[k][0], args[k][1], args[k][2], 0};
+            rel_node_op o = op(REL_OP_MATH, m, 3, 0, 1, 2);
+            p.ops = &o;
+            p.op_count = 1;
+            p.data = data;
+            p.register_count = p.data_count = 4;
+            float r[4];
+            rel_program_run(&p, NULL, NULL, NULL, r);
+            if (!(fabs(r[3] - expect[m]) <= 1e-5 * fmax(1.0, fabs(expect[m]))))
+                fprintf(stderr, "math op %u at (%g, %g, %g): %.9g, expected %.9g\n", m, a, b, c,
+                        (double)r[3], expect[m]);
+            CHECK(fabs(r[3] - expect[m]) <= 1e-5 * fmax(1.0, fabs(expect[m])));
+        }
+    }
+}
+
+/* A baked ramp of two entries interpolates linearly; a constant one steps. */
+REL_TEST(nodes, ramp_tables_interpolate_and_step)
+{
+    float data[1 + 4 + 8] = {0};
+    const float table[8] = {0.0f, 0.2f, 1.0f, 1.0f, 1.0f, 0.6f, 0.0f, 0.5f};
+    memcpy(&data[5], table, sizeof table);
+    rel_node_op o = op(REL_OP_RAMP, 2, 1, 0, 0, 0);
+    o.table = 5;
+    rel_program p = {&o, 1, data, 5, 13, {{0}}};
+    for (int interp = 0; interp < 2; interp++) {
+        o.param[0] = (float)interp;
+        for (int i = -2; i <= 12; i++) {
+            float f = 0.1f * (float)i, r[5];
+            data[0] = f;
+            rel_program_run(&p, NULL, NULL, NULL, r);
+            double t = fmin(fmax(f, 0.0), 1.0);
+            if (!interp)
+                t = t >= 1.0 ? 1.0 : 0.0;
+            for (int c = 0; c < 4; c++)
+                CHECK_NEAR(r[1 + c], (1 - t) * table[c] + t * table[4 + c], 1e-6);
+        }
+    }
+}
+
+/* Gradient noise is 0 on the lattice, continuous, within Blender's range, and the fractal sum
+ * of one octave is 0.5 + 0.5 x the noise. */
+REL_TEST(nodes, noise_is_continuous_and_zero_on_the_lattice)
+{
+    float lo = 1e9f, hi = -1e9f;
+    for (int i = 0; i < 4000; i++) {
+        float p[3] = {0.37f * (float)i - 700.0f, 0.011f * (float)(i * i % 977), 0.53f * (float)(i % 31)};
+        float n = rel_snoise3(p);
+        lo = fminf(lo, n);
+        hi = fmaxf(hi, n);
+        float q[3] = {p[0] + 1e-4f, p[1], p[2]};
+        CHECK(fabsf(rel_snoise3(q) - n) < 2e-3f);
+        float frac = rel_fractal_noise3(p, 0.0f, 0.5f, 2.0f, 1);
+        CHECK_NEAR(frac, 0.5f * n + 0.5f, 1e-6);
+        float lattice[3] = {floorf(p[0]), floorf(p[1]), floorf(p[2])};
+        CHECK_NEAR(rel_snoise3(lattice), 0.0, 1e-6);
+    }
+    CHECK(lo > -1.05f && hi < 1.05f);
+    CHECK(lo < -0.6f && hi > 0.6f);
+}
+
+static float unit_hash(uint32_t h)
+{
+    return (float)h / (float)0xFFFFFFFFu;
+}
+
+static uint32_t float_bits(float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    return u;
+}
+
+/* Cell c's feature point at randomness 1, as Blender places it. */
+static void feature_point(const float c[3], float out[3])
+{
+    uint32_t x = float_bits(c[0]), y = float_bits(c[1]), z = float_bits(c[2]);
+    out[0] = c[0] + unit_hash(rel_hash_uint3(x, y, z));
+    out[1] = c[1] + unit_hash(rel_hash_uint4(x, y, z, float_bits(1.0f)));
+    out[2] = c[2] + unit_hash(rel_hash_uint4(x, y, z, float_bits(2.0f)));
+}
+
+/* The Voronoi cell found is the nearest of the 27 neighbouring feature points: no point of a
+ * brute-force search over a wider block is nearer. */
+REL_TEST(nodes, voronoi_finds_the_nearest_feature_point)
+{
+    for (int i = 0; i < 300; i++) {
+        float p[3] = {0.173f * (float)i - 20.0f, 0.0917f * (float)(i * 7 % 113), 0.31f * (float)(i % 13)};
+        float d, col[3], pos[3];
+        rel_voronoi_f1(p, 1.0f, 1.0f, REL_VORONOI_EUCLIDEAN, &d, col, pos);
+        float dx = pos[0] - p[0], dy = pos[1] - p[1], dz = pos[2] - p[2];
+        CHECK_NEAR(d, sqrtf(dx * dx + dy * dy + dz * dz), 1e-4);
+        for (int k = -2; k <= 2; k++)
+            for (int j = -2; j <= 2; j++)
+                for (int l = -2; l <= 2; l++) {
+                    float c[3] = {floorf(p[0]) + (float)l, floorf(p[1]) + (float)j,
+                                  floorf(p[2]) + (float)k};
+                    float fp[3];
+                    feature_point(c, fp);
+                    float ex = fp[0] - p[0], ey = fp[1] - p[1], ez = fp[2] - p[2];
+                    CHECK(sqrtf(ex * ex + ey * ey + ez * ez) >= d - 1e-4f);
+                }
+    }
+}
+
+/* Programs that read or write outside their registers, name unknown operations, images or
+ * closures, or carry NaN are refused with the material named. */
+REL_TEST(nodes, bad_programs_are_refused_by_name)
+{
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    rel_closure_desc cl = diffuse_white();
+    float data[4] = {0, 0, 0, 1};
+    rel_node_op good = op(REL_OP_COORD, REL_COORD_UV, 0, 0, 0, 0);
+    struct { rel_node_op o; float nan; rel_result code; const char *text; } cases[] = {
+        {op(REL_OP_MATH, 0, 3, 0, 1, 4), 0, REL_ERROR_BAD_INDEX, "reads register 4"},
+        {op(REL_OP_COORD, 0, 2, 0, 0, 0), 0, REL_ERROR_BAD_INDEX, "writes register 2"},
+        {op(99, 0, 0, 0, 0, 0), 0, REL_ERROR_INVALID_ARGUMENT, "unknown opcode"},
+        {op(REL_OP_MATH, REL_MATH_COUNT, 3, 0, 0, 0), 0, REL_ERROR_INVALID_ARGUMENT,
+         "unknown mode"},
+        {op(REL_OP_IMAGE, 0, 0, 0, 0, 0), 0, REL_ERROR_BAD_INDEX, "reads image 0"},
+        {op(REL_OP_BIND, REL_BIND_COLOR, 0, 0, 0, 0), 0, REL_OK, ""},
+        {good, 1, REL_ERROR_NOT_FINITE, "value 2 is NaN"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        data[2] = cases[i].nan ? NAN : 0.0f;
+        e.count = 0;
+        e.last[0] = 0;
+        rel_result r = quad_scene(scene, &cl, 1, &cases[i].o, 1, data, 4, 4);
+        CHECK(r == cases[i].code);
+        if (cases[i].code != REL_OK) {
+            CHECK(strstr(e.last, "'Nodes'") != NULL);
+            CHECK(strstr(e.last, cases[i].text) != NULL);
+            if (!strstr(e.last, cases[i].text))
+                fprintf(stderr, "message: %s\n", e.last);
+        }
+    }
+    data[2] = 0.0f;
+    rel_node_op bind = op(REL_OP_BIND, REL_BIND_WEIGHT, 0, 0, 0, 0);
+    bind.table = 1;
+    CHECK(quad_scene(scene, &cl, 1, &bind, 1, data, 4, 4) == REL_ERROR_BAD_INDEX);
+    CHECK(strstr(e.last, "drives closure 1") != NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
