@@ -5,7 +5,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "../../include/relativistic.h"
+#include "relativistic.h"
 
 static inline uint32_t rot(uint32_t x, int k)
 {
