@@ -339,14 +339,93 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
     return failed ? -1 : 0;
 }
 
+/* A node program: a sequence of 12-tuples (op, mode, in0 .. in5, out, table, param0, param1)
+ * and its data, a sequence of floats. *ops and *data are allocated (PyMem); NULL on error. */
+static int read_program(const char *name, PyObject *program, PyObject *data, rel_node_op **ops,
+                        Py_ssize_t *nops, float **values, Py_ssize_t *nvalues)
+{
+    *ops = NULL;
+    *values = NULL;
+    PyObject *seq = PySequence_Fast(program, "the node program must be a sequence of tuples");
+    if (!seq)
+        return -1;
+    PyObject *dseq = PySequence_Fast(data, "the node program's data must be a sequence of floats");
+    if (!dseq) {
+        Py_DECREF(seq);
+        return -1;
+    }
+    *nops = PySequence_Fast_GET_SIZE(seq);
+    *nvalues = PySequence_Fast_GET_SIZE(dseq);
+    *ops = PyMem_Calloc((size_t)(*nops ? *nops : 1), sizeof **ops);
+    *values = PyMem_Calloc((size_t)(*nvalues ? *nvalues : 1), sizeof **values);
+    int failed = !*ops || !*values;
+    if (failed)
+        PyErr_NoMemory();
+    for (Py_ssize_t i = 0; !failed && i < *nops; i++) {
+        PyObject *t = PySequence_Fast_GET_ITEM(seq, i);
+        if (!PyTuple_Check(t) || PyTuple_GET_SIZE(t) != 12) {
+            PyErr_Format(PyExc_TypeError, "material '%s': node program operation %zd must be a "
+                         "tuple of 12 numbers", name, i);
+            failed = 1;
+            break;
+        }
+        uint32_t u[10];
+        for (int k = 0; k < 10 && !failed; k++) {
+            unsigned long v = PyLong_AsUnsignedLong(PyTuple_GET_ITEM(t, k));
+            if (PyErr_Occurred() || v > UINT32_MAX) {
+                PyErr_Clear();
+                PyErr_Format(PyExc_ValueError, "material '%s': node program operation %zd: "
+                             "item %d must be an integer in [0, 2^32)", name, i, k);
+                failed = 1;
+            }
+            u[k] = (uint32_t)v;
+        }
+        double p0 = failed ? 0.0 : PyFloat_AsDouble(PyTuple_GET_ITEM(t, 10));
+        double p1 = failed || PyErr_Occurred() ? 0.0 : PyFloat_AsDouble(PyTuple_GET_ITEM(t, 11));
+        if (!failed && PyErr_Occurred())
+            failed = 1;
+        if (failed)
+            break;
+        rel_node_op *o = &(*ops)[i];
+        o->op = u[0];
+        o->mode = u[1];
+        for (int k = 0; k < 6; k++)
+            o->in[k] = u[2 + k];
+        o->out = u[8];
+        o->table = u[9];
+        o->param[0] = (float)p0;
+        o->param[1] = (float)p1;
+    }
+    for (Py_ssize_t i = 0; !failed && i < *nvalues; i++) {
+        double v = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(dseq, i));
+        if (PyErr_Occurred()) {
+            failed = 1;
+            break;
+        }
+        (*values)[i] = (float)v;
+    }
+    Py_DECREF(seq);
+    Py_DECREF(dseq);
+    if (failed) {
+        PyMem_Free(*ops);
+        PyMem_Free(*values);
+        *ops = NULL;
+        *values = NULL;
+        return -1;
+    }
+    return 0;
+}
+
 static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject *kwargs)
 {
-    static char *kwlist[] = {"name", "closures", "emission", "emission_temperature", NULL};
+    static char *kwlist[] = {"name", "closures", "emission", "emission_temperature", "program",
+                             "data", "registers", NULL};
     const char *name;
-    PyObject *closures, *emission = Py_None;
+    PyObject *closures, *emission = Py_None, *program = Py_None, *data = Py_None;
     double kelvin = 0.0;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|Od:add_material", kwlist, &name,
-                                     &closures, &emission, &kelvin))
+    unsigned int registers = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sO|OdOOI:add_material", kwlist, &name,
+                                     &closures, &emission, &kelvin, &program, &data, &registers))
         return NULL;
     double e[3] = {0, 0, 0};
     if (emission != Py_None && read_doubles(emission, e, 3, "emission") != 0)
@@ -382,12 +461,35 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     d.emission_temperature = (float)kelvin;
     d.closures = list;
     d.closure_count = (uint32_t)n;
+    rel_node_op *ops = NULL;
+    float *values = NULL;
+    if (program != Py_None) {
+        Py_ssize_t nops, nvalues;
+        if (read_program(name, program, data == Py_None ? program : data, &ops, &nops, &values,
+                         &nvalues) != 0)
+            return NULL;
+        if (nops > UINT32_MAX || nvalues > UINT32_MAX) {
+            PyMem_Free(ops);
+            PyMem_Free(values);
+            return PyErr_Format(PyExc_ValueError, "material '%s': the node program is too long",
+                                name);
+        }
+        d.program = ops;
+        d.program_length = (uint32_t)nops;
+        d.program_data = values;
+        d.program_data_count = (uint32_t)nvalues;
+        d.register_count = registers;
+    }
     uint32_t index;
     if (self->busy) {
+        PyMem_Free(ops);
+        PyMem_Free(values);
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
         return NULL;
     }
     rel_result r = rel_scene_add_material(self->scene, &d, &index);
+    PyMem_Free(ops);
+    PyMem_Free(values);
     if (r != REL_OK)
         return raise_engine(self, r);
     return PyLong_FromUnsignedLong(index);
@@ -1141,6 +1243,108 @@ static struct PyModuleDef bridge_module = {
     PyModuleDef_HEAD_INIT, "_bridge",
     "The bridge between Blender's Python and librelativistic.", -1, NULL, NULL, NULL, NULL, NULL};
 
+/* The node program's enumerations by name, in the engine's order (Blender's identifiers where
+ * Blender has the same list): NODE_ENUMS[kind] is a tuple of names, each name's index its
+ * value. */
+static const char *const op_names[] = {
+    "MATH", "VECTOR_MATH", "MIX", "MIX_VECTOR", "COORD", "MAPPING", "IMAGE", "CHECKER",
+    "GRADIENT", "NOISE", "VORONOI", "RAMP", "CURVES", "COLOR", "CONVERT", "MAP_RANGE", "CLAMP",
+    "FRESNEL", "LAYER_WEIGHT", "BIND"};
+static const char *const math_names[] = {
+    "ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT",
+    "INVERSE_SQRT", "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN",
+    "SIGN", "COMPARE", "SMOOTH_MIN", "SMOOTH_MAX", "ROUND", "FLOOR", "CEIL", "TRUNC", "FRACT",
+    "MODULO", "FLOORED_MODULO", "WRAP", "SNAP", "PINGPONG", "SINE", "COSINE", "TANGENT",
+    "ARCSINE", "ARCCOSINE", "ARCTANGENT", "ARCTAN2", "SINH", "COSH", "TANH", "RADIANS",
+    "DEGREES"};
+static const char *const vmath_names[] = {
+    "ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "CROSS_PRODUCT", "PROJECT",
+    "REFLECT", "REFRACT", "FACEFORWARD", "DOT_PRODUCT", "DISTANCE", "LENGTH", "SCALE",
+    "NORMALIZE", "ABSOLUTE", "MINIMUM", "MAXIMUM", "FLOOR", "CEIL", "FRACTION", "MODULO", "WRAP",
+    "SNAP", "SINE", "COSINE", "TANGENT"};
+static const char *const blend_names[] = {
+    "MIX", "DARKEN", "MULTIPLY", "BURN", "LIGHTEN", "SCREEN", "DODGE", "ADD", "OVERLAY",
+    "SOFT_LIGHT", "LINEAR_LIGHT", "DIFFERENCE", "EXCLUSION", "SUBTRACT", "DIVIDE", "HUE",
+    "SATURATION", "COLOR", "VALUE"};
+static const char *const coord_names[] = {
+    "GENERATED", "UV", "OBJECT", "NORMAL", "POSITION", "WORLD_NORMAL", "TRUE_NORMAL",
+    "INCOMING", "REFLECTION", "BACKFACING"};
+static const char *const mapping_names[] = {"POINT", "TEXTURE", "VECTOR", "NORMAL"};
+static const char *const interp_names[] = {"Linear", "Closest", "Cubic"};
+static const char *const extension_names[] = {"REPEAT", "EXTEND", "CLIP", "MIRROR"};
+static const char *const gradient_names[] = {"LINEAR", "QUADRATIC", "EASING", "DIAGONAL",
+                                             "SPHERICAL", "QUADRATIC_SPHERE", "RADIAL"};
+static const char *const metric_names[] = {"EUCLIDEAN", "MANHATTAN", "CHEBYCHEV", "MINKOWSKI"};
+static const char *const color_names[] = {"INVERT", "HSV", "BRIGHT_CONTRAST", "GAMMA"};
+static const char *const convert_names[] = {"RGB_TO_BW", "RGB_TO_HSV", "HSV_TO_RGB",
+                                            "RGB_TO_HSL", "HSL_TO_RGB", "COMBINE"};
+static const char *const map_range_names[] = {"LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"};
+static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZING"};
+
+#define REL_NAMES(kind, names, count)                                                             \
+    {kind, names, sizeof names / sizeof names[0], count}
+_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_BIND + 1, "opcode names");
+
+static int add_node_enums(PyObject *m)
+{
+    static const struct {
+        const char *kind;
+        const char *const *names;
+        size_t count, expected;
+    } kinds[] = {
+        REL_NAMES("op", op_names, REL_OP_BIND + 1),
+        REL_NAMES("math", math_names, REL_MATH_COUNT),
+        REL_NAMES("vector_math", vmath_names, REL_VMATH_COUNT),
+        REL_NAMES("blend", blend_names, REL_BLEND_COUNT),
+        REL_NAMES("coord", coord_names, REL_COORD_COUNT),
+        REL_NAMES("mapping", mapping_names, REL_MAPPING_COUNT),
+        REL_NAMES("interpolation", interp_names, REL_INTERP_COUNT),
+        REL_NAMES("extension", extension_names, REL_EXTEND_COUNT),
+        REL_NAMES("gradient", gradient_names, REL_GRADIENT_COUNT),
+        REL_NAMES("metric", metric_names, REL_VORONOI_COUNT),
+        REL_NAMES("color", color_names, REL_COLOR_COUNT),
+        REL_NAMES("convert", convert_names, REL_CONVERT_COUNT),
+        REL_NAMES("map_range", map_range_names, REL_MAP_COUNT),
+        REL_NAMES("bind", bind_names, REL_BIND_COUNT),
+    };
+    PyObject *dict = PyDict_New();
+    if (!dict)
+        return -1;
+    for (size_t k = 0; k < sizeof kinds / sizeof kinds[0]; k++) {
+        if (kinds[k].count != kinds[k].expected) {
+            PyErr_Format(PyExc_SystemError, "node enumeration '%s' has %zu names for %zu values",
+                         kinds[k].kind, kinds[k].count, kinds[k].expected);
+            Py_DECREF(dict);
+            return -1;
+        }
+        PyObject *t = PyTuple_New((Py_ssize_t)kinds[k].count);
+        if (!t) {
+            Py_DECREF(dict);
+            return -1;
+        }
+        for (size_t i = 0; i < kinds[k].count; i++) {
+            PyObject *s = PyUnicode_FromString(kinds[k].names[i]);
+            if (!s) {
+                Py_DECREF(t);
+                Py_DECREF(dict);
+                return -1;
+            }
+            PyTuple_SET_ITEM(t, (Py_ssize_t)i, s);
+        }
+        int r = PyDict_SetItemString(dict, kinds[k].kind, t);
+        Py_DECREF(t);
+        if (r < 0) {
+            Py_DECREF(dict);
+            return -1;
+        }
+    }
+    if (PyModule_AddObject(m, "NODE_ENUMS", dict) < 0) {
+        Py_DECREF(dict);
+        return -1;
+    }
+    return 0;
+}
+
 PyMODINIT_FUNC PyInit__bridge(void);
 PyMODINIT_FUNC PyInit__bridge(void)
 {
@@ -1214,5 +1418,9 @@ PyMODINIT_FUNC PyInit__bridge(void)
             Py_DECREF(m);
             return NULL;
         }
+    if (add_node_enums(m) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
     return m;
 }

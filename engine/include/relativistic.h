@@ -276,6 +276,7 @@ typedef enum rel_bind_field {
                            colour), clamped to the closure's range */
     REL_BIND_WEIGHT,    /* one register: multiplies the closure's colours, clamped to [0, 1] */
     REL_BIND_ROUGHNESS, /* one register: replaces the roughness, clamped to [0, 1] */
+    REL_BIND_GRAZING,   /* one register: multiplies the grazing colour, clamped to [0, 1] */
     REL_BIND_COUNT
 } rel_bind_field;
 

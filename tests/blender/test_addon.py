@@ -414,15 +414,15 @@ def expect_render_error(build, words, name):
 
 
 def test_warnings_reach_the_report_system():
-    """A material the engine cannot follow renders in its viewport colour with a warning that
-    goes through Blender's reports (the Info editor and status bar; `Warning:` in a headless
-    log) and is counted in the render stats, besides the terminal line."""
+    """A node the engine cannot evaluate leaves its consumer the socket's default value, with
+    a warning that goes through Blender's reports (the Info editor and status bar; `Warning:`
+    in a headless log) and is counted in the render stats, besides the terminal line."""
     d = tmpdir()
     clear_scene(16, 16)
     mat = material("Wavy", (0.5, 0.5, 0.5))
     tree = mat.node_tree
-    wave = tree.nodes.new("ShaderNodeTexWave")
-    tree.links.new(wave.outputs["Color"], tree.nodes["Principled BSDF"].inputs["Base Color"])
+    wire = tree.nodes.new("ShaderNodeWireframe")
+    tree.links.new(wire.outputs["Fac"], tree.nodes["Principled BSDF"].inputs["Base Color"])
     add_mesh_object("Plane", QUAD, [(0, 1, 2, 3)], [mat], location=(0, 0, -5))
     add_camera()
     blend = os.path.join(d, "wavy.blend")
@@ -430,7 +430,8 @@ def test_warnings_reach_the_report_system():
     code, out = run_launcher("-b", blend, "-o", os.path.join(d, "out", "f_"), "-f", "1")
     assert code == 0, out[-2000:]
     reports = [ln for ln in out.splitlines() if ln.startswith("Warning: Material 'Wavy'")]
-    assert reports and "viewport colour" in reports[0], out[-2000:]
+    assert reports and "Wireframe node" in reports[0] and "default values" in reports[0], \
+        out[-2000:]
     if not harness.MODULE:  # the stats line of the application's headless render
         assert "1 warnings (see Info)" in out, out[-2000:]
     assert len(os.listdir(os.path.join(d, "out"))) == 1  # the frame, rendered

@@ -79,7 +79,7 @@ class Export:
         return index
 
     def _add_surface(self, name, surf, where=None):
-        """Adds a material made of a surface's closures and emission."""
+        """Adds a material made of a surface's closures, emission and node program."""
         closures = []
         for c in surf["closures"]:
             c = dict(c)
@@ -88,8 +88,13 @@ class Export:
             c["image"] = self._image_index(node, where) if node is not None else 0
             closures.append(c)
         emits = any(surf["emission"])
+        program = surf.get("program")
+        extra = {}
+        if program is not None:
+            ops, data, registers = program.finish(lambda n: self._image_index(n, where))
+            extra = {"program": ops, "data": data, "registers": registers}
         return self.bridge.add_material(name, closures, surf["emission"],
-                                        surf["kelvin"] if emits else 0.0)
+                                        surf["kelvin"] if emits else 0.0, **extra)
 
     def _image_index(self, node, where=None):
         """Ships an Image Texture's image once, as linear RGBA floats. An image whose pixels
@@ -99,9 +104,6 @@ class Export:
         key = img.name_full
         if key in self._images:
             return self._images[key]
-        if node.interpolation != 'Linear' or getattr(node, 'extension', 'REPEAT') != 'REPEAT':
-            self.warnings.append(f"Image '{img.name}': rendered with linear interpolation and "
-                                 "repeat extension")
         w, h = img.size
         if not (w > 0 and h > 0) or not img.has_data and not self._loads(img):
             path = img.filepath_from_user() if img.source == 'FILE' else img.source.lower()

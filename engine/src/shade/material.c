@@ -28,6 +28,8 @@ static void closure_colour(const struct rel_scene_s *scene, const rel_mesh *m,
     if (bind[REL_BIND_COLOR] != REL_NO_REGISTER)
         for (int k = 0; k < 3; k++)
             rgb[k] = fminf(fmaxf(rgb[k] * regs[bind[REL_BIND_COLOR] + (uint32_t)k], 0.0f), top);
+    if (bind[REL_BIND_GRAZING] != REL_NO_REGISTER)
+        *grazing = fmin(fmax(*grazing * regs[bind[REL_BIND_GRAZING]], 0.0), 1.0);
     if (bind[REL_BIND_WEIGHT] != REL_NO_REGISTER) {
         float w = fminf(fmaxf(regs[bind[REL_BIND_WEIGHT]], 0.0f), 1.0f);
         for (int k = 0; k < 3; k++)
