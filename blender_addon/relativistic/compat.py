@@ -91,3 +91,8 @@ def light_emission(light, notes, area=0.0):
     if getattr(light, "use_nodes", False) and light.node_tree is not None:
         notes.append("its shader nodes are ignored")
     return color, power
+
+
+# 5.0: the Voronoi Texture hashes its cells' integer coordinates by PCG3D (before: lookup3 of
+# their float coordinates), which moves every feature point.
+VORONOI_PCG = bpy.app.version >= (5, 0, 0)

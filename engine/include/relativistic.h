@@ -155,7 +155,8 @@ typedef enum rel_node_opcode {
                                param[0] = 1: normalized (Blender 4.x) */
     REL_OP_VORONOI = 10,    /* distance out, colour out + 1, position out + 4: 3-D Voronoi F1 of
                                vector in[0], scale in[1], exponent in[2], randomness in[3]; mode
-                               rel_voronoi_metric */
+                               rel_voronoi_metric | hash << 4, hash 0: cells hashed as Blender
+                               up to 4.5 does, 1: as Blender 5 does (PCG3D of integer cells) */
     REL_OP_RAMP = 11,       /* colour out, alpha out + 3 of factor in[0] through the table of
                                `mode` RGBA entries at data[table] (256: Blender's ramp baked);
                                param[0] = 1: interpolated between entries */

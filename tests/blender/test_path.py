@@ -645,4 +645,30 @@ def test_rough_glass_converges_to_cycles():
     assert np.median(rel) < 0.06 and np.percentile(rel, 90) < 0.15, rel
 
 
+def test_textured_roughness_and_metallic_converge_to_cycles():
+    """A Principled BSDF whose roughness a Noise Texture drives and whose metallic a Checker
+    drives, path traced under an area light against Cycles: a linked input is evaluated, not
+    read as 0 (a mirror)."""
+    scene = lamp_box('AREA')
+    mat = bpy.data.materials.new("Textured Principled")
+    mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = tree.nodes["Principled BSDF"]
+    bsdf.inputs["Base Color"].default_value = (0.8, 0.5, 0.3, 1.0)
+    noise = tree.nodes.new("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = 3.0
+    ramp = tree.nodes.new("ShaderNodeMapRange")
+    ramp.inputs["To Min"].default_value = 0.15
+    ramp.inputs["To Max"].default_value = 0.7
+    tree.links.new(noise.outputs["Fac"], ramp.inputs["Value"])
+    tree.links.new(ramp.outputs[0], bsdf.inputs["Roughness"])
+    checker = tree.nodes.new("ShaderNodeTexChecker")
+    checker.inputs["Scale"].default_value = 3.0
+    tree.links.new(checker.outputs["Fac"], bsdf.inputs["Metallic"])
+    block = bpy.data.objects["Block"]
+    block.data.materials[0] = mat
+    bpy.data.objects["Floor"].data.materials[0] = mat
+    compare_with_cycles(scene, 512, "textured roughness and metallic", block=6)
+
+
 harness.run(globals())

@@ -279,7 +279,7 @@ REL_TEST(nodes, voronoi_finds_the_nearest_feature_point)
     for (int i = 0; i < 300; i++) {
         float p[3] = {0.173f * (float)i - 20.0f, 0.0917f * (float)(i * 7 % 113), 0.31f * (float)(i % 13)};
         float d, col[3], pos[3];
-        rel_voronoi_f1(p, 1.0f, 1.0f, REL_VORONOI_EUCLIDEAN, &d, col, pos);
+        rel_voronoi_f1(p, 1.0f, 1.0f, REL_VORONOI_EUCLIDEAN, 0, &d, col, pos);
         float dx = pos[0] - p[0], dy = pos[1] - p[1], dz = pos[2] - p[2];
         CHECK_NEAR(d, sqrtf(dx * dx + dy * dy + dz * dz), 1e-4);
         for (int k = -2; k <= 2; k++)

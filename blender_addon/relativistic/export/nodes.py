@@ -10,7 +10,7 @@ constant costs nothing at render time.
 What a node the program cannot evaluate feeds is its socket's default value, and a note says so."""
 import math
 
-from .. import _bridge
+from .. import _bridge, compat
 
 ENUMS = _bridge.NODE_ENUMS
 OP = {name: i for i, name in enumerate(ENUMS["op"])}
@@ -419,9 +419,9 @@ COORD_OUTPUTS = {"Generated": "GENERATED", "UV": "UV", "Object": "OBJECT", "Norm
 
 
 def _tex_coord(p, node, out):
-    kind = COORD_OUTPUTS.get(out.name)
+    kind = COORD_OUTPUTS.get(out.identifier)
     if kind is None:
-        p.note(f"the Texture Coordinate node's {out.name} output is not evaluated")
+        p.note(f"the Texture Coordinate node's {out.identifier} output is not evaluated")
         return None
     if kind == "OBJECT" and getattr(node, "object", None) is not None:
         p.note("the Texture Coordinate node's Object output is taken in the surface's own "
@@ -441,9 +441,9 @@ GEOMETRY_OUTPUTS = {"Position": "POSITION", "Normal": "WORLD_NORMAL",
 
 
 def _geometry(p, node, out):
-    kind = GEOMETRY_OUTPUTS.get(out.name)
+    kind = GEOMETRY_OUTPUTS.get(out.identifier)
     if kind is None:
-        p.note(f"the Geometry node's {out.name} output is not evaluated")
+        p.note(f"the Geometry node's {out.identifier} output is not evaluated")
         return None
     r = p.emit("COORD", enum("coord", kind), [], 3)
     return Reg(r.index, 1) if kind == "BACKFACING" else r
@@ -478,7 +478,7 @@ def _vector_math(p, node, out):
         vector, value = r, 0.0
     else:
         vector, value = (0.0, 0.0, 0.0), r
-    return value if out.name == "Value" else vector
+    return value if out.identifier == "Value" else vector
 
 
 def _mix_rgb(p, node, out):
@@ -533,7 +533,7 @@ def _image(p, node, out):
     img = node.image
     if img is None:
         # Cycles renders a missing image as magenta, alpha 1... a node without an image: black.
-        return 0.0 if out.name == "Alpha" else (0.0, 0.0, 0.0)
+        return 0.0 if out.identifier == "Alpha" else (0.0, 0.0, 0.0)
     if node.projection != 'FLAT':
         p.note(f"the Image Texture '{node.name}' is projected {node.projection.lower()}; "
                "rendered flat")
@@ -549,7 +549,7 @@ def _image(p, node, out):
         img.alpha_mode not in ('CHANNEL_PACKED', 'NONE')
     r = p.emit("IMAGE", mode, [uv], 4, table=('image', node),
                params=(1.0 if unassociate else 0.0, 0.0), widths=(3,))
-    return Reg(r.index + 3, 1) if out.name == "Alpha" else Reg(r.index, 3)
+    return Reg(r.index + 3, 1) if out.identifier == "Alpha" else Reg(r.index, 3)
 
 
 def _live_to(link):
@@ -561,13 +561,13 @@ def _checker(p, node, out):
     c1, c2 = v_in(p, node, "Color1"), v_in(p, node, "Color2")
     s = f_in(p, node, "Scale")
     r = p.emit("CHECKER", 0, [v, c1, c2, s], 4, widths=(3, 3, 3, 1))
-    return Reg(r.index + 3, 1) if out.name == "Fac" else Reg(r.index, 3)
+    return Reg(r.index + 3, 1) if out.identifier == "Fac" else Reg(r.index, 3)
 
 
 def _gradient(p, node, out):
     v = texture_vector(p, node)
     r = p.emit("GRADIENT", enum("gradient", node.gradient_type), [v], 4, widths=(3,))
-    return Reg(r.index + 3, 1) if out.name == "Fac" else Reg(r.index, 3)
+    return Reg(r.index + 3, 1) if out.identifier == "Fac" else Reg(r.index, 3)
 
 
 def _noise(p, node, out):
@@ -585,7 +585,7 @@ def _noise(p, node, out):
            f_in(p, node, "Distortion"), 2.0 if lac is None else lac]
     r = p.emit("NOISE", 1 if new else 0, ins, 4, params=(1.0 if normalize else 0.0, 0.0),
                widths=(3, 1, 1, 1, 1, 1))
-    return Reg(r.index, 1) if out.name == "Fac" else Reg(r.index + 1, 3)
+    return Reg(r.index, 1) if out.identifier == "Fac" else Reg(r.index + 1, 3)
 
 
 def _voronoi(p, node, out):
@@ -600,14 +600,15 @@ def _voronoi(p, node, out):
     v = texture_vector(p, node)
     ins = [v, f_in(p, node, "Scale"), f_in(p, node, "Exponent") or 1.0,
            f_in(p, node, "Randomness")]
-    r = p.emit("VORONOI", enum("metric", node.distance), ins, 7, widths=(3, 1, 1, 1))
-    if out.name == "Distance":
+    mode = enum("metric", node.distance) | ((1 if compat.VORONOI_PCG else 0) << 4)
+    r = p.emit("VORONOI", mode, ins, 7, widths=(3, 1, 1, 1))
+    if out.identifier == "Distance":
         return Reg(r.index, 1)
-    if out.name == "Color":
+    if out.identifier == "Color":
         return Reg(r.index + 1, 3)
-    if out.name == "Position":
+    if out.identifier == "Position":
         return Reg(r.index + 4, 3)
-    p.note(f"the Voronoi Texture's {out.name} output is not evaluated")
+    p.note(f"the Voronoi Texture's {out.identifier} output is not evaluated")
     return None
 
 
@@ -625,12 +626,12 @@ def _ramp(p, node, out):
         e = table[4 * i:4 * i + 4]
         if interpolate and t > 0.0 and i + 1 < RAMP_SIZE:
             e = [(1 - t) * x + t * y for x, y in zip(e, table[4 * i + 4:4 * i + 8])]
-        return e[3] if out.name == "Alpha" else tuple(e[:3])
+        return e[3] if out.identifier == "Alpha" else tuple(e[:3])
     offset = len(p.tables)
     p.tables.extend(table)
     r = p.emit("RAMP", RAMP_SIZE, [fac], 4, table=('table', offset),
                params=(1.0 if interpolate else 0.0, 0.0), widths=(1,))
-    return Reg(r.index + 3, 1) if out.name == "Alpha" else Reg(r.index, 3)
+    return Reg(r.index + 3, 1) if out.identifier == "Alpha" else Reg(r.index, 3)
 
 
 def _curves(p, node, out):
@@ -701,8 +702,8 @@ def _separate(p, node, out, convert=None):
     if convert:
         v = p.emit("CONVERT", enum("convert", convert), [v], 3, widths=(3,))
     for names in SEPARATE_NAMES:
-        if out.name in names:
-            return _component(v, names.index(out.name))
+        if out.identifier in names:
+            return _component(v, names.index(out.identifier))
     return None
 
 
@@ -764,7 +765,7 @@ def _fresnel(p, node, out):
 def _layer_weight(p, node, out):
     r = p.emit("LAYER_WEIGHT", 0, [f_in(p, node, "Blend"), _normal_or_shading(p, node)], 2,
                widths=(1, 3))
-    return Reg(r.index + (1 if out.name == "Facing" else 0), 1)
+    return Reg(r.index + (1 if out.identifier == "Facing" else 0), 1)
 
 
 def _group(p, node, out):

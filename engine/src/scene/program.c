@@ -104,6 +104,8 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_
         const char *what = shapes[o->op].name;
         int mode_ok = o->op == REL_OP_IMAGE
                           ? (o->mode & 15u) < REL_INTERP_COUNT && (o->mode >> 4) < REL_EXTEND_COUNT
+                      : o->op == REL_OP_VORONOI
+                          ? (o->mode & 15u) < REL_VORONOI_COUNT && (o->mode >> 4) < 2
                           : (o->op == REL_OP_RAMP || o->op == REL_OP_CURVES ||
                              o->mode < mode_counts[o->op]);
         if (!mode_ok)

@@ -208,9 +208,29 @@ static float distance(const float a[3], const float b[3], int metric, float expo
     }
 }
 
-void rel_voronoi_f1(const float p[3], float exponent, float randomness, int metric,
+/* Jarzynski and Olano's PCG3D hash ("Hash Functions for GPU Rendering", 2020) of integer cell
+ * coordinates, in the signed form Blender 5 uses (an arithmetic shift), to [0, 1]. */
+static void cell_hash_pcg(const float k[3], float out[3])
+{
+    uint32_t v[3];
+    for (int c = 0; c < 3; c++)
+        v[c] = (uint32_t)(int32_t)k[c] * 1664525u + 1013904223u;
+    v[0] += v[1] * v[2];
+    v[1] += v[2] * v[0];
+    v[2] += v[0] * v[1];
+    for (int c = 0; c < 3; c++)
+        v[c] ^= (uint32_t)((int32_t)v[c] >> 16);
+    v[0] += v[1] * v[2];
+    v[1] += v[2] * v[0];
+    v[2] += v[0] * v[1];
+    for (int c = 0; c < 3; c++)
+        out[c] = (float)(int32_t)(v[c] & 0x7fffffffu) * (1.0f / (float)0x7fffffff);
+}
+
+void rel_voronoi_f1(const float p[3], float exponent, float randomness, int metric, int pcg,
                     float *out_distance, float color[3], float position[3])
 {
+    void (*cell_hash_fn)(const float *, float *) = pcg ? cell_hash_pcg : cell_hash;
     float cell[3] = {floorf(p[0]), floorf(p[1]), floorf(p[2])};
     float local[3] = {p[0] - cell[0], p[1] - cell[1], p[2] - cell[2]};
     float best = 8.0f, best_offset[3] = {0, 0, 0}, best_point[3] = {0, 0, 0};
@@ -220,7 +240,7 @@ void rel_voronoi_f1(const float p[3], float exponent, float randomness, int metr
                 float offset[3] = {(float)i, (float)j, (float)k};
                 float key[3] = {cell[0] + offset[0], cell[1] + offset[1], cell[2] + offset[2]};
                 float h[3], point[3];
-                cell_hash(key, h);
+                cell_hash_fn(key, h);
                 for (int c = 0; c < 3; c++)
                     point[c] = offset[c] + h[c] * randomness;
                 float d = distance(point, local, metric, exponent);
@@ -232,7 +252,7 @@ void rel_voronoi_f1(const float p[3], float exponent, float randomness, int metr
             }
     *out_distance = best;
     float key[3] = {cell[0] + best_offset[0], cell[1] + best_offset[1], cell[2] + best_offset[2]};
-    cell_hash(key, color);
+    cell_hash_fn(key, color);
     for (int c = 0; c < 3; c++)
         position[c] = best_point[c] + cell[c];
 }

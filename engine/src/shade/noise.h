@@ -26,8 +26,10 @@ void rel_noise_texture3(const float p[3], float detail, float roughness, float l
                         float distortion, int normalize, float *fac, float color[3]);
 
 /* The Voronoi Texture's F1 at p (already scaled): the distance to the nearest feature point,
- * that cell's colour and the point's position. metric: rel_voronoi_metric. */
-void rel_voronoi_f1(const float p[3], float exponent, float randomness, int metric,
+ * that cell's colour and the point's position. metric: rel_voronoi_metric; pcg 0: cells hashed
+ * by lookup3 of their float coordinates (Blender up to 4.5), 1: by PCG3D of their integer ones
+ * (Blender 5). */
+void rel_voronoi_f1(const float p[3], float exponent, float randomness, int metric, int pcg,
                     float *distance, float color[3], float position[3]);
 
 #endif

@@ -441,9 +441,8 @@ static void image_sample(const rel_image *im, float u, float v, uint32_t mode, i
                          float out[4])
 {
     int interp = (int)(mode & 15u), ext = (int)(mode >> 4);
-    out[0] = out[1] = out[2] = out[3] = 0.0f;
-    if (ext == REL_EXTEND_CLIP && (u < 0.0f || v < 0.0f || u > 1.0f || v > 1.0f))
-        return;
+    /* Clip: the texels beyond the image are transparent black, blended with the edge's (a
+     * soft border half a texel wide under linear interpolation, as in Cycles). */
     float x = u * (float)im->width, y = v * (float)im->height;
     if (interp == REL_INTERP_CLOSEST) {
         long ix = (long)floorf(x), iy = (long)floorf(y);
@@ -798,7 +797,8 @@ void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, cons
             float s = r[in[1]], q[3], d, c[3], pos[3];
             for (int k = 0; k < 3; k++)
                 q[k] = r[in[0] + (uint32_t)k] * s;
-            rel_voronoi_f1(q, r[in[2]], saturatef(r[in[3]]), (int)o->mode, &d, c, pos);
+            rel_voronoi_f1(q, r[in[2]], saturatef(r[in[3]]), (int)(o->mode & 15u),
+                           (int)(o->mode >> 4), &d, c, pos);
             out[0] = d;
             memcpy(out + 1, c, sizeof c);
             for (int k = 0; k < 3; k++)

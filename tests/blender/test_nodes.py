@@ -1,0 +1,395 @@
+"""Shader node graphs against Cycles at rest: the same graph feeds our Diffuse BSDF, rendered by
+the Albedo integrator (the surface colour, no lighting), and Cycles' Emission shader of strength 1
+seen directly (that colour exactly). Both are noise-free apart from the pixel filter's
+antialiasing (100 samples leave about 0.001 of it on average, and 0.02 at pattern edges), which
+a wrong pattern, blend or interpolation exceeds many times over. Run inside headless
+Blender (see harness)."""
+import math
+import os
+import sys
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import harness  # noqa: E402
+from harness import add_camera, add_mesh_object, add_uv_sphere, clear_scene, render_to, tmpdir  # noqa: E402,E501
+
+
+class Graph:
+    """A material whose Diffuse BSDF colour a node graph drives."""
+
+    def __init__(self, name):
+        self.mat = bpy.data.materials.new(name)
+        self.mat.use_nodes = True
+        self.tree = self.mat.node_tree
+        for n in list(self.tree.nodes):
+            self.tree.nodes.remove(n)
+        self.out = self.tree.nodes.new("ShaderNodeOutputMaterial")
+        self.bsdf = self.tree.nodes.new("ShaderNodeBsdfDiffuse")
+        self.link(self.bsdf.outputs[0], self.out.inputs["Surface"])
+
+    def node(self, kind, **props):
+        n = self.tree.nodes.new(kind)
+        for k, v in props.items():
+            setattr(n, k, v)
+        return n
+
+    def link(self, a, b):
+        self.tree.links.new(a, b)
+
+    def color(self, socket):
+        self.link(socket, self.bsdf.inputs["Color"])
+
+    def swap_to_emission(self):
+        """For Cycles: the colour's source into an Emission shader of strength 1."""
+        src = self.bsdf.inputs["Color"].links[0].from_socket
+        em = self.tree.nodes.new("ShaderNodeEmission")
+        em.inputs["Strength"].default_value = 1.0
+        self.link(src, em.inputs["Color"])
+        self.link(em.outputs[0], self.out.inputs["Surface"])
+
+
+PLANE = [(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)]
+
+
+def plane(name, mat, location=(0, 0, 0), size=1.0, uv=((0, 0), (1, 0), (1, 1), (0, 1))):
+    obj = add_mesh_object(name, [(x * size, y * size, z) for x, y, z in PLANE],
+                          [(0, 1, 2, 3)], mats=(mat,), location=location)
+    layer = obj.data.uv_layers.new(name="UVMap")
+    layer.data.foreach_set("uv", [c for p in uv for c in p])
+    return obj
+
+
+def ours_and_cycles(graphs, samples):
+    """The scene rendered by our Albedo integrator and by Cycles (the graphs feeding Emission):
+    RGB of both."""
+    scene = bpy.context.scene
+    scene.relativistic.integrator, scene.relativistic.samples = 'ALBEDO', samples
+    d = tmpdir()
+    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
+    for g in graphs:
+        g.swap_to_emission()
+    scene.render.engine = 'CYCLES'
+    c = scene.cycles
+    c.samples = samples
+    c.use_denoising = c.use_adaptive_sampling = False
+    c.max_bounces = 0
+    return ours, render_to(os.path.join(d, "cycles.exr"))[..., :3]
+
+
+def compare(label, graphs, mean_tol=0.0025, p99_tol=0.03, samples=100, covered=0.5):
+    samples = int(os.environ.get("REL_TEST_SAMPLES", samples))
+    ours, theirs = ours_and_cycles(graphs, samples)
+    diff = np.abs(ours - theirs)
+    keep = os.environ.get("REL_TEST_IMAGES")
+    if keep:  # for looking at a failure: both images and their difference
+        np.save(os.path.join(keep, label.replace(" ", "_") + ".npy"), np.stack([ours, theirs]))
+    lit = theirs.max(axis=2) > 0.0
+    print(f"{label}: mean |diff| {diff.mean():.5f}, 99th percentile {np.percentile(diff, 99):.4f}, "
+          f"max {diff.max():.3f}; mean ours {ours.mean(axis=(0, 1))}, "
+          f"Cycles {theirs.mean(axis=(0, 1))}")
+    assert lit.mean() > covered, f"the surface covers only {lit.mean():.2f} of the image"
+    assert theirs.std() > 0.02, "the pattern is flat: the test would prove nothing"
+    assert diff.mean() < mean_tol and np.percentile(diff, 99) < p99_tol, (
+        diff.mean(), np.percentile(diff, 99))
+    return ours, theirs
+
+
+def overhead_camera(scale=2.0):
+    add_camera(location=(0, 0, 5), ortho_scale=scale)
+
+
+def test_math_and_mapping_match_cycles():
+    """UVs through a Mapping node (rotated, scaled, moved) split into components and shaped by
+    Math operations (fraction, ping-pong, smooth minimum of a sine, wrap, power) into a colour."""
+    clear_scene(96, 96)
+    g = Graph("Maths")
+    tc = g.node("ShaderNodeTexCoord")
+    mp = g.node("ShaderNodeMapping", vector_type='POINT')
+    mp.inputs["Location"].default_value = (0.1, -0.2, 0.0)
+    mp.inputs["Rotation"].default_value = (0.0, 0.0, 0.4)
+    mp.inputs["Scale"].default_value = (2.0, 3.0, 1.0)
+    g.link(tc.outputs["UV"], mp.inputs["Vector"])
+    sep = g.node("ShaderNodeSeparateXYZ")
+    g.link(mp.outputs["Vector"], sep.inputs["Vector"])
+
+    def math(op, a, b=None, c=None, clamp=False):
+        n = g.node("ShaderNodeMath", operation=op, use_clamp=clamp)
+        for i, v in enumerate((a, b, c)):
+            if v is None:
+                continue
+            if isinstance(v, (int, float)):
+                n.inputs[i].default_value = v
+            else:
+                g.link(v, n.inputs[i])
+        return n.outputs[0]
+    r = math('FRACT', math('MULTIPLY', sep.outputs["X"], 1.5))
+    gch = math('PINGPONG', sep.outputs["Y"], 0.7)
+    b = math('SMOOTH_MIN', math('SINE', math('MULTIPLY', sep.outputs["X"], 2.0)),
+             math('WRAP', sep.outputs["Y"], 1.3, -0.2), 0.4, clamp=True)
+    r = math('POWER', r, 1.7)
+    comb = g.node("ShaderNodeCombineXYZ")
+    for i, v in enumerate((r, gch, b)):
+        g.link(v, comb.inputs[i])
+    g.color(comb.outputs["Vector"])
+    plane("Plane", g.mat)
+    overhead_camera()
+    compare("math and mapping", [g])
+
+
+def test_texture_coordinates_and_vector_math_match_cycles():
+    """On a rotated, scaled sphere: Generated, Object and Normal coordinates, through Vector
+    Math (cross product, absolute, normalize, dot product) and a Mapping of type Texture."""
+    clear_scene(96, 96)
+    g = Graph("Vectors")
+    tc = g.node("ShaderNodeTexCoord")
+    cross = g.node("ShaderNodeVectorMath", operation='CROSS_PRODUCT')
+    g.link(tc.outputs["Normal"], cross.inputs[0])
+    g.link(tc.outputs["Object"], cross.inputs[1])
+    ab = g.node("ShaderNodeVectorMath", operation='ABSOLUTE')
+    g.link(cross.outputs["Vector"], ab.inputs[0])
+    mp = g.node("ShaderNodeMapping", vector_type='TEXTURE')
+    mp.inputs["Rotation"].default_value = (0.3, 0.2, 0.1)
+    mp.inputs["Scale"].default_value = (1.5, 1.0, 2.0)
+    g.link(tc.outputs["Generated"], mp.inputs["Vector"])
+    dot = g.node("ShaderNodeVectorMath", operation='DOT_PRODUCT')
+    g.link(mp.outputs["Vector"], dot.inputs[0])
+    dot.inputs[1].default_value = (0.3, 0.5, 0.2)
+    mix = g.node("ShaderNodeMix", data_type='RGBA', blend_type='MIX')
+    g.link(dot.outputs["Value"], mix.inputs["Factor"])
+    g.link(ab.outputs["Vector"], mix.inputs[6])
+    mix.inputs[7].default_value = (0.9, 0.2, 0.1, 1.0)
+    g.link(mix.outputs[2], g.bsdf.inputs["Color"])
+    ball = add_uv_sphere("Ball", 0.9, (0, 0, 0))
+    ball.data.materials[0] = g.mat
+    ball.rotation_euler = (0.4, 0.1, 0.7)
+    ball.scale = (1.0, 1.2, 0.8)
+    for poly in ball.data.polygons:
+        poly.use_smooth = True
+    overhead_camera(2.0)
+    compare("coordinates and vector math", [g], covered=0.45)
+
+
+def test_noise_and_ramp_match_cycles():
+    """A Noise Texture (3-D, fractional detail, roughness, distortion) on generated coordinates,
+    its factor through a three-stop ColorRamp, overlaid with its colour output."""
+    clear_scene(96, 96)
+    g = Graph("Noise")
+    noise = g.node("ShaderNodeTexNoise")
+    noise.inputs["Scale"].default_value = 4.0
+    noise.inputs["Detail"].default_value = 3.5
+    noise.inputs["Roughness"].default_value = 0.6
+    noise.inputs["Distortion"].default_value = 0.7
+    ramp = g.node("ShaderNodeValToRGB")
+    els = ramp.color_ramp.elements
+    els[0].position, els[0].color = 0.3, (0.05, 0.1, 0.4, 1.0)
+    els[1].position, els[1].color = 0.7, (0.9, 0.8, 0.2, 1.0)
+    mid = els.new(0.5)
+    mid.color = (0.8, 0.1, 0.1, 1.0)
+    g.link(noise.outputs["Fac"], ramp.inputs["Fac"])
+    mix = g.node("ShaderNodeMix", data_type='RGBA', blend_type='OVERLAY')
+    mix.inputs[0].default_value = 0.6
+    g.link(ramp.outputs["Color"], mix.inputs[6])
+    g.link(noise.outputs["Color"], mix.inputs[7])
+    g.link(mix.outputs[2], g.bsdf.inputs["Color"])
+    plane("Plane", g.mat)
+    overhead_camera()
+    compare("noise and ramp", [g])
+
+
+def test_voronoi_and_gradient_match_cycles():
+    """A Voronoi Texture (F1, Euclidean, randomness 0.8) colour mixed with a radial Gradient
+    Texture by its distance, and a Manhattan Voronoi's distance beside it."""
+    clear_scene(96, 48)
+    mats = []
+    for i, metric in enumerate(('EUCLIDEAN', 'MANHATTAN')):
+        g = Graph(f"Voronoi {metric}")
+        vor = g.node("ShaderNodeTexVoronoi", distance=metric)
+        vor.inputs["Scale"].default_value = 5.0
+        vor.inputs["Randomness"].default_value = 0.8
+        grad = g.node("ShaderNodeTexGradient", gradient_type='RADIAL')
+        tc = g.node("ShaderNodeTexCoord")
+        mp = g.node("ShaderNodeMapping", vector_type='POINT')
+        mp.inputs["Location"].default_value = (-0.5, -0.5, 0.0)
+        g.link(tc.outputs["UV"], mp.inputs["Vector"])
+        g.link(mp.outputs["Vector"], grad.inputs["Vector"])
+        mix = g.node("ShaderNodeMix", data_type='RGBA', blend_type='MULTIPLY')
+        g.link(vor.outputs["Distance"], mix.inputs[0])
+        g.link(vor.outputs["Color"], mix.inputs[6])
+        g.link(grad.outputs["Color"], mix.inputs[7])
+        g.link(mix.outputs[2], g.bsdf.inputs["Color"])
+        plane(f"Plane {i}", g.mat, location=(2.0 * i - 1.0, 0, 0))
+        mats.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=4.0)
+    compare("voronoi and gradient", mats)
+
+
+def test_colour_nodes_and_every_blend_mode_match_cycles():
+    """Every blend mode of the Mix node (clamped), each on its own tile, mixing a UV colour
+    ramp with a checker, after Hue/Saturation/Value, Bright/Contrast, Gamma and Invert."""
+    modes = [m.identifier for m in bpy.types.ShaderNodeMix.bl_rna.properties['blend_type']
+             .enum_items]
+    cols = 5
+    rows = (len(modes) + cols - 1) // cols
+    clear_scene(cols * 24, rows * 24)
+    graphs = []
+    for i, mode in enumerate(modes):
+        g = Graph(f"Blend {mode}")
+        tc = g.node("ShaderNodeTexCoord")
+        sep = g.node("ShaderNodeSeparateXYZ")
+        g.link(tc.outputs["UV"], sep.inputs["Vector"])
+        comb = g.node("ShaderNodeCombineColor")
+        g.link(sep.outputs["X"], comb.inputs[0])
+        g.link(sep.outputs["Y"], comb.inputs[1])
+        comb.inputs[2].default_value = 0.4
+        hsv = g.node("ShaderNodeHueSaturation")
+        hsv.inputs["Hue"].default_value = 0.62
+        hsv.inputs["Saturation"].default_value = 1.3
+        hsv.inputs["Value"].default_value = 0.9
+        g.link(comb.outputs[0], hsv.inputs["Color"])
+        bc = g.node("ShaderNodeBrightContrast")
+        bc.inputs["Bright"].default_value = 0.05
+        bc.inputs["Contrast"].default_value = 0.3
+        g.link(hsv.outputs[0], bc.inputs["Color"])
+        checker = g.node("ShaderNodeTexChecker")
+        checker.inputs["Scale"].default_value = 3.0
+        checker.inputs["Color1"].default_value = (0.8, 0.3, 0.6, 1.0)
+        checker.inputs["Color2"].default_value = (0.2, 0.7, 0.35, 1.0)
+        gamma = g.node("ShaderNodeGamma")
+        gamma.inputs["Gamma"].default_value = 1.8
+        g.link(checker.outputs["Color"], gamma.inputs["Color"])
+        inv = g.node("ShaderNodeInvert")
+        inv.inputs["Fac"].default_value = 0.3
+        g.link(gamma.outputs[0], inv.inputs["Color"])
+        mix = g.node("ShaderNodeMix", data_type='RGBA', blend_type=mode, clamp_result=True)
+        mix.inputs[0].default_value = 0.7
+        g.link(bc.outputs[0], mix.inputs[6])
+        g.link(inv.outputs[0], mix.inputs[7])
+        g.link(mix.outputs[2], g.bsdf.inputs["Color"])
+        x, y = i % cols, i // cols
+        plane(f"Tile {mode}", g.mat, location=(2.0 * x - cols + 1.0, rows - 1.0 - 2.0 * y, 0))
+        graphs.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=2.0 * cols)
+    compare("colour nodes and blend modes", graphs)
+
+
+def test_image_interpolation_and_extension_match_cycles():
+    """An 8 x 6 image of random colours behind a Mapping node that shows it beyond [0, 1]:
+    Closest with Repeat, Cubic with Extend, Linear with Clip, each on its own plane."""
+    clear_scene(144, 48)
+    rng = np.random.default_rng(11)
+    img = bpy.data.images.new("Random", 8, 6, float_buffer=True)
+    img.colorspace_settings.name = harness.LINEAR
+    px = np.ones((6, 8, 4), np.float32)
+    px[..., :3] = rng.uniform(0.05, 0.95, (6, 8, 3))
+    img.pixels.foreach_set(px.reshape(-1))
+    graphs = []
+    for i, (interp, ext) in enumerate((('Closest', 'REPEAT'), ('Cubic', 'EXTEND'),
+                                       ('Linear', 'CLIP'))):
+        g = Graph(f"Image {interp}")
+        tc = g.node("ShaderNodeTexCoord")
+        mp = g.node("ShaderNodeMapping", vector_type='POINT')
+        mp.inputs["Scale"].default_value = (1.6, 1.4, 1.0)
+        mp.inputs["Location"].default_value = (-0.3, -0.2, 0.0)
+        g.link(tc.outputs["UV"], mp.inputs["Vector"])
+        tex = g.node("ShaderNodeTexImage", interpolation=interp, extension=ext)
+        tex.image = img
+        g.link(mp.outputs["Vector"], tex.inputs["Vector"])
+        # Clip leaves black outside: lift it so the plane stays visible to the coverage check.
+        add = g.node("ShaderNodeMix", data_type='RGBA', blend_type='ADD')
+        add.inputs[0].default_value = 1.0
+        add.inputs[7].default_value = (0.05, 0.05, 0.05, 1.0)
+        g.link(tex.outputs["Color"], add.inputs[6])
+        g.link(add.outputs[2], g.bsdf.inputs["Color"])
+        plane(f"Plane {interp}", g.mat, location=(2.0 * i - 2.0, 0, 0))
+        graphs.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=6.0)
+    compare("image interpolation and extension", graphs)
+
+
+def test_fresnel_layer_weight_and_map_range_match_cycles():
+    """On a smooth sphere: Fresnel (IOR 1.6) into red, Layer Weight's Fresnel (blend 0.3) and
+    Facing (through a smoothstep Map Range) into green and blue."""
+    clear_scene(96, 96)
+    g = Graph("Facing")
+    fr = g.node("ShaderNodeFresnel")
+    fr.inputs["IOR"].default_value = 1.6
+    lw = g.node("ShaderNodeLayerWeight")
+    lw.inputs["Blend"].default_value = 0.3
+    mr = g.node("ShaderNodeMapRange", interpolation_type='SMOOTHSTEP')
+    mr.inputs["From Min"].default_value = 0.1
+    mr.inputs["From Max"].default_value = 0.8
+    g.link(lw.outputs["Facing"], mr.inputs["Value"])
+    cl = g.node("ShaderNodeClamp")
+    cl.inputs["Min"].default_value = 0.2
+    cl.inputs["Max"].default_value = 0.9
+    g.link(fr.outputs[0], cl.inputs["Value"])
+    comb = g.node("ShaderNodeCombineXYZ")
+    g.link(cl.outputs[0], comb.inputs[0])
+    g.link(lw.outputs["Fresnel"], comb.inputs[1])
+    g.link(mr.outputs[0], comb.inputs[2])
+    g.color(comb.outputs[0])
+    ball = add_uv_sphere("Ball", 0.95, (0, 0, 0), segments=128)
+    ball.data.materials[0] = g.mat
+    for poly in ball.data.polygons:
+        poly.use_smooth = True
+    add_camera(location=(0, 0, 5), lens=50.0, ortho_scale=2.0)
+    compare("fresnel, layer weight, map range", [g], covered=0.6)
+
+
+def test_node_groups_evaluate_as_their_contents():
+    """A node group (used twice, with different inputs, one nested inside another group)
+    renders as its contents would."""
+    clear_scene(96, 48)
+    inner = bpy.data.node_groups.new("Stripes", "ShaderNodeTree")
+    if hasattr(inner, "interface"):
+        inner.interface.new_socket("Vector", in_out='INPUT', socket_type='NodeSocketVector')
+        inner.interface.new_socket("Scale", in_out='INPUT', socket_type='NodeSocketFloat')
+        inner.interface.new_socket("Value", in_out='OUTPUT', socket_type='NodeSocketFloat')
+    else:
+        inner.inputs.new('NodeSocketVector', "Vector")
+        inner.inputs.new('NodeSocketFloat', "Scale")
+        inner.outputs.new('NodeSocketFloat', "Value")
+    gi, go = inner.nodes.new("NodeGroupInput"), inner.nodes.new("NodeGroupOutput")
+    sep = inner.nodes.new("ShaderNodeSeparateXYZ")
+    mul = inner.nodes.new("ShaderNodeMath")
+    mul.operation = 'MULTIPLY'
+    sin = inner.nodes.new("ShaderNodeMath")
+    sin.operation = 'SINE'
+    inner.links.new(gi.outputs[0], sep.inputs[0])
+    inner.links.new(sep.outputs[0], mul.inputs[0])
+    inner.links.new(gi.outputs[1], mul.inputs[1])
+    half = inner.nodes.new("ShaderNodeMath")  # 0.5 + 0.5 sin: a colour in [0, 1]
+    half.operation = 'MULTIPLY_ADD'
+    half.inputs[1].default_value = half.inputs[2].default_value = 0.5
+    inner.links.new(mul.outputs[0], sin.inputs[0])
+    inner.links.new(sin.outputs[0], half.inputs[0])
+    inner.links.new(half.outputs[0], go.inputs[0])
+    graphs = []
+    for i, scale in enumerate((6.0, 15.0)):
+        g = Graph(f"Grouped {i}")
+        tc = g.node("ShaderNodeTexCoord")
+        grp = g.node("ShaderNodeGroup")
+        grp.node_tree = inner
+        g.link(tc.outputs["UV"], grp.inputs[0])
+        grp.inputs[1].default_value = scale
+        rot = g.node("ShaderNodeMapping", vector_type='POINT')
+        rot.inputs["Rotation"].default_value = (0, 0, 1.2)
+        g.link(tc.outputs["UV"], rot.inputs["Vector"])
+        grp2 = g.node("ShaderNodeGroup")
+        grp2.node_tree = inner
+        g.link(rot.outputs["Vector"], grp2.inputs[0])
+        grp2.inputs[1].default_value = 9.0
+        comb = g.node("ShaderNodeCombineXYZ")
+        g.link(grp.outputs[0], comb.inputs[0])
+        g.link(grp2.outputs[0], comb.inputs[1])
+        comb.inputs[2].default_value = 0.3
+        g.color(comb.outputs[0])
+        plane(f"Plane {i}", g.mat, location=(2.0 * i - 1.0, 0, 0))
+        graphs.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=4.0)
+    compare("node groups", graphs)
+
+
+harness.run(globals())
