@@ -546,15 +546,15 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
 {
     static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
                              "reference_time", "corner_normals", "corner_uvs",
-                             "material_indices", "material_index", NULL};
+                             "material_indices", "material_index", "corner_tangents", NULL};
     const char *name;
     PyObject *positions, *indices, *matrix, *velocity;
-    PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None;
+    PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None, *tangents = Py_None;
     double reference_time;
     PyObject *material_obj = NULL;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOO:add_mesh", kwlist, &name,
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOOO:add_mesh", kwlist, &name,
                                      &positions, &indices, &matrix, &velocity, &reference_time,
-                                     &normals, &uvs, &materials, &material_obj))
+                                     &normals, &uvs, &materials, &material_obj, &tangents))
         return NULL;
     rel_mesh_desc d;
     rel_mesh_desc_default(&d);
@@ -584,6 +584,8 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
                       d.triangle_count * 9, name, "corner_normals") ||
         hold_optional(&held, uvs, (const void **)&d.corner_uvs, "f", d.triangle_count * 6, name,
                       "corner_uvs") ||
+        hold_optional(&held, tangents, (const void **)&d.corner_tangents, "f",
+                      d.triangle_count * 12, name, "corner_tangents") ||
         hold_optional(&held, materials, (const void **)&d.material_indices, "iI",
                       d.triangle_count, name, "material_indices"))
         goto out;
@@ -1203,7 +1205,8 @@ static PyMethodDef scene_methods[] = {
      "matrix_world, velocity, reference_time)."},
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
-     "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0) -> index\n"
+     "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0, "
+     "corner_tangents=None) -> index\n"
      "Adds a mesh (copied). positions: float32 (N, 3) object coordinates; indices: int32 (M, 3)."},
     {"add_subdiv_mesh", (PyCFunction)(void (*)(void))scene_add_subdiv_mesh,
      METH_VARARGS | METH_KEYWORDS,
@@ -1249,7 +1252,7 @@ static struct PyModuleDef bridge_module = {
 static const char *const op_names[] = {
     "MATH", "VECTOR_MATH", "MIX", "MIX_VECTOR", "COORD", "MAPPING", "IMAGE", "CHECKER",
     "GRADIENT", "NOISE", "VORONOI", "RAMP", "CURVES", "COLOR", "CONVERT", "MAP_RANGE", "CLAMP",
-    "FRESNEL", "LAYER_WEIGHT", "BIND"};
+    "FRESNEL", "LAYER_WEIGHT", "BIND", "NORMAL_MAP", "WAVE", "MAGIC", "BRICK"};
 static const char *const math_names[] = {
     "ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT",
     "INVERSE_SQRT", "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN",
@@ -1279,11 +1282,13 @@ static const char *const color_names[] = {"INVERT", "HSV", "BRIGHT_CONTRAST", "G
 static const char *const convert_names[] = {"RGB_TO_BW", "RGB_TO_HSV", "HSV_TO_RGB",
                                             "RGB_TO_HSL", "HSL_TO_RGB", "COMBINE"};
 static const char *const map_range_names[] = {"LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"};
-static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZING"};
+static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZING", "NORMAL"};
+static const char *const normal_space_names[] = {"TANGENT", "OBJECT", "WORLD", "BLENDER_OBJECT",
+                                                 "BLENDER_WORLD"};
 
 #define REL_NAMES(kind, names, count)                                                             \
     {kind, names, sizeof names / sizeof names[0], count}
-_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_BIND + 1, "opcode names");
+_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_BRICK + 1, "opcode names");
 
 static int add_node_enums(PyObject *m)
 {
@@ -1292,7 +1297,7 @@ static int add_node_enums(PyObject *m)
         const char *const *names;
         size_t count, expected;
     } kinds[] = {
-        REL_NAMES("op", op_names, REL_OP_BIND + 1),
+        REL_NAMES("op", op_names, REL_OP_BRICK + 1),
         REL_NAMES("math", math_names, REL_MATH_COUNT),
         REL_NAMES("vector_math", vmath_names, REL_VMATH_COUNT),
         REL_NAMES("blend", blend_names, REL_BLEND_COUNT),
@@ -1306,6 +1311,7 @@ static int add_node_enums(PyObject *m)
         REL_NAMES("convert", convert_names, REL_CONVERT_COUNT),
         REL_NAMES("map_range", map_range_names, REL_MAP_COUNT),
         REL_NAMES("bind", bind_names, REL_BIND_COUNT),
+        REL_NAMES("normal_space", normal_space_names, REL_NORMAL_COUNT),
     };
     PyObject *dict = PyDict_New();
     if (!dict)

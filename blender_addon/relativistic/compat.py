@@ -96,3 +96,7 @@ def light_emission(light, notes, area=0.0):
 # 5.0: the Voronoi Texture hashes its cells' integer coordinates by PCG3D (before: lookup3 of
 # their float coordinates), which moves every feature point.
 VORONOI_PCG = bpy.app.version >= (5, 0, 0)
+
+# 4.x: a tangent-space Normal Map's Strength scales the map's slopes in tangent space (3.x: it
+# blends the mapped normal with the surface's); measured on 4.5 and 5.0, assumed from 4.0.
+NORMAL_MAP_TANGENT_STRENGTH = bpy.app.version >= (4, 0, 0)

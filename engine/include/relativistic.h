@@ -172,8 +172,36 @@ typedef enum rel_node_opcode {
                                either way round */
     REL_OP_FRESNEL = 17,    /* out = Fresnel reflectance of index in[0] about normal in[1] */
     REL_OP_LAYER_WEIGHT = 18, /* out: fresnel, out + 1: facing, of blend in[0] about normal in[1] */
-    REL_OP_BIND = 19        /* closure `table` takes field `mode` (rel_bind_field) from in[0] */
+    REL_OP_BIND = 19,       /* closure `table` takes field `mode` (rel_bind_field) from in[0] */
+    REL_OP_NORMAL_MAP = 20, /* out = the shading normal (world axes) a normal map's colour in[0]
+                               gives at strength in[1], in space mode & 15
+                               (rel_normal_map_space); mode & 16: a tangent-space strength
+                               scales the map's slopes (Blender 4), else it blends the normal
+                               with the surface's (Blender 3) */
+    REL_OP_WAVE = 21,       /* factor out, of vector in[0] times scale in[1], distortion in[2],
+                               detail in[3], detail scale in[4], detail roughness in[5],
+                               phase param[0]; mode rel_wave_kind */
+    REL_OP_MAGIC = 22,      /* colour out of vector in[0] times scale in[1], distortion in[2];
+                               depth = mode (0..10) */
+    REL_OP_BRICK = 23       /* colour out, factor (mortar) out + 3: vector in[0], colours in[1],
+                               in[2], mortar colour in[3], scale in[4]; mortar size, mortar
+                               smooth, bias, brick width, row height from the five registers at
+                               in[5]; offset param[0], squash param[1]; mode: offset frequency |
+                               squash frequency << 16 */
 } rel_node_opcode;
+
+typedef enum rel_normal_map_space {
+    REL_NORMAL_TANGENT, REL_NORMAL_OBJECT, REL_NORMAL_WORLD, REL_NORMAL_BLENDER_OBJECT,
+    REL_NORMAL_BLENDER_WORLD, REL_NORMAL_COUNT
+} rel_normal_map_space;
+
+/* REL_OP_WAVE: bands | direction << 4 | profile << 8 (rel_wave_bits). */
+typedef enum rel_wave_bits {
+    REL_WAVE_BANDS = 0, REL_WAVE_RINGS = 1,
+    REL_WAVE_X = 0, REL_WAVE_Y = 1, REL_WAVE_Z = 2, REL_WAVE_DIAGONAL = 3, /* bands */
+    REL_WAVE_SPHERICAL = 3,                                                 /* rings */
+    REL_WAVE_SIN = 0, REL_WAVE_SAW = 1, REL_WAVE_TRI = 2
+} rel_wave_bits;
 
 /* REL_OP_MATH operations, as Cycles' Math node. */
 typedef enum rel_math_op {
@@ -278,6 +306,8 @@ typedef enum rel_bind_field {
     REL_BIND_WEIGHT,    /* one register: multiplies the closure's colours, clamped to [0, 1] */
     REL_BIND_ROUGHNESS, /* one register: replaces the roughness, clamped to [0, 1] */
     REL_BIND_GRAZING,   /* one register: multiplies the grazing colour, clamped to [0, 1] */
+    REL_BIND_NORMAL,    /* three registers: the shading normal (world axes) of every closure
+                           of the material, replacing the mesh's (any closure may carry it) */
     REL_BIND_COUNT
 } rel_bind_field;
 
@@ -391,6 +421,11 @@ typedef struct rel_mesh_desc {
     double matrix_world[16];         /* row-major 4x4, world from object, invertible affine */
     double velocity[3];              /* fraction of c, |velocity| < 1 */
     double reference_time;           /* lab time of the pose */
+    const float *corner_tangents;    /* (since 0.5) optional: triangle_count * 3 * 4, one per
+                                        corner: the UV tangent (object coordinates) and the
+                                        bitangent's sign (Blender's MikkTSpace tangents), for
+                                        tangent-space normal maps; without them the engine
+                                        takes each triangle's UV gradient */
 } rel_mesh_desc;
 
 /* Fills desc with an empty mesh: identity transform, at rest, reference time 0. */

@@ -392,4 +392,83 @@ def test_node_groups_evaluate_as_their_contents():
     compare("node groups", graphs)
 
 
+def test_wave_magic_and_brick_textures_match_cycles():
+    """A distorted Wave Texture (rings, saw profile), a Magic Texture of depth 4 and a Brick
+    Texture (offset rows, squashed ones, smooth mortar) on three planes."""
+    clear_scene(144, 48)
+    graphs = []
+    g = Graph("Wave")
+    wave = g.node("ShaderNodeTexWave", wave_type='RINGS', rings_direction='SPHERICAL',
+                  wave_profile='SAW')
+    wave.inputs["Scale"].default_value = 2.0
+    wave.inputs["Distortion"].default_value = 3.0
+    wave.inputs["Detail"].default_value = 2.5
+    g.color(wave.outputs["Color"])
+    graphs.append(g)
+    g = Graph("Magic")
+    magic = g.node("ShaderNodeTexMagic", turbulence_depth=4)
+    magic.inputs["Scale"].default_value = 3.0
+    magic.inputs["Distortion"].default_value = 1.3
+    g.color(magic.outputs["Color"])
+    graphs.append(g)
+    g = Graph("Brick")
+    brick = g.node("ShaderNodeTexBrick", offset=0.4, offset_frequency=2, squash=0.7,
+                   squash_frequency=3)
+    brick.inputs["Scale"].default_value = 3.0
+    brick.inputs["Mortar Size"].default_value = 0.04
+    brick.inputs["Mortar Smooth"].default_value = 0.3
+    brick.inputs["Bias"].default_value = 0.1
+    brick.inputs["Color1"].default_value = (0.7, 0.2, 0.1, 1.0)
+    brick.inputs["Color2"].default_value = (0.3, 0.5, 0.8, 1.0)
+    g.color(brick.outputs["Color"])
+    graphs.append(g)
+    for i, g in enumerate(graphs):
+        plane(f"Plane {i}", g.mat, location=(2.0 * i - 2.0, 0, 0))
+    add_camera(location=(0, 0, 5), ortho_scale=6.0)
+    compare("wave, magic and brick", graphs, samples=400)  # fine patterns: more antialiasing
+
+
+def uv_sphere(name, mat, segments=48):
+    """A smooth UV sphere with UVs (for tangents)."""
+    import bmesh
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bm.loops.layers.uv.new("UVMap")
+    bmesh.ops.create_uvsphere(bm, u_segments=segments, v_segments=segments // 2, radius=0.9,
+                              calc_uvs=True)
+    bm.to_mesh(mesh)
+    bm.free()
+    for poly in mesh.polygons:
+        poly.use_smooth = True
+    mesh.materials.append(mat)
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def test_normal_map_matches_cycles():
+    """A tangent-space Normal Map (a noise colour, strength 0.8) on a rotated UV sphere, its
+    normal shown as a colour (0.5 + 0.5 n): the tangents and the map's frame equal Cycles'; an
+    object-space map beside it."""
+    clear_scene(96, 48)
+    graphs = []
+    for i, space in enumerate(('TANGENT', 'OBJECT')):
+        g = Graph(f"Normal {space}")
+        noise = g.node("ShaderNodeTexNoise")
+        noise.inputs["Scale"].default_value = 2.0
+        nm = g.node("ShaderNodeNormalMap", space=space)
+        nm.inputs["Strength"].default_value = 0.8
+        g.link(noise.outputs["Color"], nm.inputs["Color"])
+        shown = g.node("ShaderNodeVectorMath", operation='MULTIPLY_ADD')
+        shown.inputs[1].default_value = shown.inputs[2].default_value = (0.5, 0.5, 0.5)
+        g.link(nm.outputs["Normal"], shown.inputs[0])
+        g.color(shown.outputs["Vector"])
+        ball = uv_sphere(f"Ball {space}", g.mat)
+        ball.location = (2.0 * i - 1.0, 0, 0)
+        ball.rotation_euler = (0.5, 0.3, 0.2)
+        graphs.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=4.0)
+    compare("normal map", graphs, covered=0.4)
+
+
 harness.run(globals())

@@ -671,4 +671,35 @@ def test_textured_roughness_and_metallic_converge_to_cycles():
     compare_with_cycles(scene, 512, "textured roughness and metallic", block=6)
 
 
+def test_normal_mapped_surface_converges_to_cycles():
+    """A tangent-space Normal Map (of a wave texture's colour) on the floor and the block's
+    Principled BSDF, under an area light, against Cycles: the map's normal shades the surface."""
+    scene = lamp_box('AREA')
+    mat = bpy.data.materials.new("Normal mapped")
+    mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = tree.nodes["Principled BSDF"]
+    bsdf.inputs["Base Color"].default_value = (0.7, 0.6, 0.5, 1.0)
+    bsdf.inputs["Roughness"].default_value = 0.35
+    wave = tree.nodes.new("ShaderNodeTexWave")
+    wave.inputs["Scale"].default_value = 1.5
+    mix = tree.nodes.new("ShaderNodeMix")
+    mix.data_type = 'RGBA'
+    mix.inputs[0].default_value = 0.35
+    mix.inputs[6].default_value = (0.5, 0.5, 1.0, 1.0)
+    tree.links.new(wave.outputs["Color"], mix.inputs[7])
+    nm = tree.nodes.new("ShaderNodeNormalMap")
+    tree.links.new(mix.outputs[2], nm.inputs["Color"])
+    tree.links.new(nm.outputs["Normal"], bsdf.inputs["Normal"])
+    for name in ("Floor", "Block"):
+        obj = bpy.data.objects[name]
+        obj.data.materials[0] = mat
+        if not obj.data.uv_layers:
+            uv = obj.data.uv_layers.new(name="UVMap")
+            n = len(obj.data.loops)
+            uv.data.foreach_set("uv", [c for i in range(n) for c in
+                                       ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))[i % 4]])
+    compare_with_cycles(scene, 512, "normal mapped", block=6)
+
+
 harness.run(globals())

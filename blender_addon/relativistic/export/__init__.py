@@ -174,7 +174,7 @@ class Export:
                 index = self.bridge.add_mesh(
                     name, data.positions, data.indices, matrix_rows(inst.matrix_world), velocity,
                     self.reference_time, corner_normals=data.normals, corner_uvs=data.uvs,
-                    material_indices=material_indices)
+                    material_indices=material_indices, corner_tangents=data.tangents)
             except _bridge.Error as e:
                 raise ExportError(f"Object '{name}': {e}") from None
             self.mesh_indices[name] = index

@@ -37,7 +37,23 @@ def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
             "texture": TEXTURE_NONE, "checker_color": BLACK, "checker_scale": 0.0,
             "image_node": None, "layer": 0, "layer_of": layer_of, "beneath": tuple(beneath or ()),
             "multiscatter": int(multiscatter), "film_thickness": float(film[0]),
-            "film_ior": float(film[1])}
+            "film_ior": float(film[1]), "normal": None}
+
+
+def _with_normal(p, node, s):
+    """A shader node's surface whose closures take the node's Normal input where nodes drive
+    it (a Normal Map)."""
+    if s is None or node.inputs.get('Normal') is None:
+        return s
+    link = nodes._live_link(node.inputs['Normal'])
+    if link is None:
+        return s
+    n = p.socket(node.inputs['Normal'], 'vector')
+    if isinstance(n, Reg):
+        for c in s["closures"]:
+            if c.get("normal") is None:
+                c["normal"] = n
+    return s
 
 
 def surface(closures=(), emission=BLACK, kelvin=0.0):
@@ -134,7 +150,7 @@ def _summed(a, b):
 
 def _same_but_colour(a, b):
     keys = ("type", "roughness", "ior", "fresnel_ior", "multiscatter", "film_thickness",
-            "film_ior")
+            "film_ior", "normal")
     if any(isinstance(c[k], Reg) for c in (a, b) for k in ("color", "grazing")):
         return False
     return all(a[k] == b[k] for k in keys) and not isinstance(a["roughness"], Reg) and \
@@ -167,8 +183,8 @@ def shader_surface(p, node, notes, depth=0):
     kind = node.type
     if kind == 'BSDF_PRINCIPLED':
         alpha = _varying(p, node, 'Alpha', 1.0)
-        opaque = _principled_v2(p, node, notes) if compat.PRINCIPLED_V2 else \
-            _principled(p, node, notes)
+        opaque = _with_normal(p, node, _principled_v2(p, node, notes) if compat.PRINCIPLED_V2
+                              else _principled(p, node, notes))
         if opaque is None or (not isinstance(alpha, Reg) and alpha >= 1.0):
             return opaque
         # Alpha below 1 mixes the surface with a transparent one, as Cycles does.
@@ -176,7 +192,7 @@ def shader_surface(p, node, notes, depth=0):
         clear = p.to_vector(clear) if isinstance(clear, Reg) else (clear,) * 3
         return _summed(_scaled(p, opaque, alpha, nodes.default_of(node.inputs['Alpha'], 'float')),
                        surface([closure(TRANSPARENT, clear)]))
-    return _other_shader(p, node, notes, depth)
+    return _with_normal(p, node, _other_shader(p, node, notes, depth))
 
 
 def _principled(p, node, notes):
@@ -279,9 +295,9 @@ def _principled_v2(p, node, notes):
         coat_tint = _const(p, node, 'Coat Tint', notes, (1.0, 1.0, 1.0))
         if any(x != 1.0 for x in tuple(coat_tint)[:3]):
             notes.append("the Principled BSDF's Coat Tint is not rendered")
-        for linked in ('Coat Normal', 'Normal'):
-            if node.inputs.get(linked) is not None and node.inputs[linked].is_linked:
-                notes.append(f"the Principled BSDF's {linked} is not rendered")
+        if node.inputs.get('Coat Normal') is not None and node.inputs['Coat Normal'].is_linked:
+            notes.append("the Principled BSDF's Coat Normal is not rendered (the coat takes "
+                         "the surface's normal)")
         cf0 = ((coat_ior - 1.0) / (coat_ior + 1.0)) ** 2
         closures.append(closure(GLOSSY, (coat * cf0,) * 3, coat_rough, fresnel_ior=coat_ior,
                                 grazing=coat, layer_of=coat_token, multiscatter=ms))
@@ -370,6 +386,15 @@ def _gives_something(c):
 def _bound(p, closures):
     """The closures' varying fields as bind operations of the program; the closures keep the
     neutral constants the bound values multiply (or, for roughness, replace)."""
+    normals = [c["normal"] for c in closures if isinstance(c.get("normal"), Reg)]
+    if normals:
+        # One shading normal per material: the first closure's that has one.
+        p.bind(0, "NORMAL", normals[0])
+        if any(n.index != normals[0].index for n in normals):
+            p.note("the material's shaders have different normals; all of them take the "
+                   "first's")
+    for c in closures:
+        c.pop("normal", None)
     for i, c in enumerate(closures):
         if isinstance(c["color"], Reg):
             p.bind(i, "COLOR", c["color"])

@@ -3,6 +3,7 @@ per-vertex Python loops), and the Subdivision Surface modifiers the engine refin
 import numpy as np
 
 from .. import _bridge, compat
+from . import nodes
 
 GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
 
@@ -26,7 +27,7 @@ class MeshData:
         self.material_indices = np.zeros(n_tri, np.int32)
         if len(mesh.materials) > 1:
             tris.foreach_get("material_index", self.material_indices)
-        self.uvs = None
+        self.uvs = self.tangents = None
         uv_layer = mesh.uv_layers.active
         if uv_layer is not None and n_tri:
             loop_uv = np.empty(len(mesh.loops) * 2, np.float32)
@@ -34,7 +35,27 @@ class MeshData:
             loops = np.empty(n_tri * 3, np.int32)
             tris.foreach_get("loops", loops)
             self.uvs = loop_uv.reshape(-1, 2)[loops].reshape(-1)
+            if nodes.uses_tangents(mesh.materials):
+                self.tangents = _tangents(mesh, uv_layer, loops)
         self.triangles = n_tri
+
+
+def _tangents(mesh, uv_layer, loops):
+    """Blender's MikkTSpace tangents and bitangent signs per triangle corner, for tangent-space
+    normal maps; None where Blender cannot compute them (the engine then takes each triangle's
+    UV gradient)."""
+    try:
+        mesh.calc_tangents(uvmap=uv_layer.name)
+    except RuntimeError:
+        return None
+    n = len(mesh.loops)
+    t = np.empty(n * 3, np.float32)
+    mesh.loops.foreach_get("tangent", t)
+    sign = np.empty(n, np.float32)
+    mesh.loops.foreach_get("bitangent_sign", sign)
+    mesh.free_tangents()
+    return np.ascontiguousarray(np.concatenate([t.reshape(-1, 3), sign[:, None]], axis=1)[loops]
+                                .reshape(-1))
 
 
 BOUNDARY = {'ALL': _bridge.SUBDIV_BOUNDARY_SMOOTH_ALL,

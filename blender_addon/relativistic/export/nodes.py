@@ -216,7 +216,7 @@ class Program:
         return ops, self.values + self.tables, base
 
     def bind(self, closure_index, field, value):
-        width = 3 if field == "COLOR" else 1
+        width = 3 if field in ("COLOR", "NORMAL") else 1
         self.ops.append([OP["BIND"], enum("bind", field), [self.reg(value, width), 0, 0, 0, 0, 0],
                          0, closure_index, 0.0, 0.0])
 
@@ -768,6 +768,73 @@ def _layer_weight(p, node, out):
     return Reg(r.index + (1 if out.identifier == "Facing" else 0), 1)
 
 
+def _normal_map(p, node, out):
+    if getattr(node, "uv_map", ""):
+        p.note(f"the Normal Map node's UV map '{node.uv_map}' is read as the active render UV "
+               "map's tangents")
+    space = node.space if node.space in ENUMS["normal_space"] else 'TANGENT'
+    mode = enum("normal_space", space) | (16 if compat.NORMAL_MAP_TANGENT_STRENGTH else 0)
+    return p.emit("NORMAL_MAP", mode,
+                  [v_in(p, node, "Color"), f_in(p, node, "Strength")], 3, widths=(3, 1))
+
+
+WAVE_DIRECTIONS = {'X': 0, 'Y': 1, 'Z': 2, 'DIAGONAL': 3, 'SPHERICAL': 3}
+WAVE_PROFILES = {'SIN': 0, 'SAW': 1, 'TRI': 2}
+
+
+def _wave(p, node, out):
+    rings = node.wave_type == 'RINGS'
+    direction = node.rings_direction if rings else node.bands_direction
+    mode = (1 if rings else 0) | (WAVE_DIRECTIONS[direction] << 4) | \
+        (WAVE_PROFILES[node.wave_profile] << 8)
+    phase = f_in(p, node, "Phase Offset")
+    if not is_const(phase):
+        p.note(f"the Wave Texture '{node.name}''s Phase Offset varies, which is not rendered; "
+               "its default is used")
+        phase = nodes_default(node, "Phase Offset")
+    ins = [texture_vector(p, node), f_in(p, node, "Scale"), f_in(p, node, "Distortion"),
+           f_in(p, node, "Detail"), f_in(p, node, "Detail Scale"),
+           f_in(p, node, "Detail Roughness")]
+    r = p.emit("WAVE", mode, ins, 1, params=(float(phase or 0.0), 0.0))
+    return r if out.identifier == "Fac" else Reg(p.reg(r, 3), 3)
+
+
+def nodes_default(node, name):
+    sock = _in(node, name)
+    return default_of(sock, 'float') if sock is not None else 0.0
+
+
+def _magic(p, node, out):
+    r = p.emit("MAGIC", max(0, min(int(node.turbulence_depth), 10)),
+               [texture_vector(p, node), f_in(p, node, "Scale"), f_in(p, node, "Distortion")], 3,
+               widths=(3, 1, 1))
+    if out.identifier == "Fac":
+        s = p.math("ADD", p.math("ADD", Reg(r.index, 1), Reg(r.index + 1, 1)),
+                   Reg(r.index + 2, 1))
+        return p.math("MULTIPLY", s, 1.0 / 3.0)
+    return r
+
+
+def _brick(p, node, out):
+    params = p.alloc(5)
+    for k, name in enumerate(("Mortar Size", "Mortar Smooth", "Bias", "Brick Width",
+                              "Row Height")):
+        v = f_in(p, node, name)
+        if is_const(v):
+            p.values[params.index + k] = float(v)
+        else:
+            # A varying parameter: copied into its place in the block at run time.
+            p.ops.append([OP["MATH"], enum("math", "ADD"), [v.index, p.reg(0.0, 1), 0, 0, 0, 0],
+                          params.index + k, 0, 0.0, 0.0])
+    mode = max(1, min(int(node.offset_frequency), 99)) | \
+        (max(1, min(int(node.squash_frequency), 99)) << 16)
+    ins = [texture_vector(p, node), v_in(p, node, "Color1"), v_in(p, node, "Color2"),
+           v_in(p, node, "Mortar"), f_in(p, node, "Scale"), params]
+    r = p.emit("BRICK", mode, ins, 4, params=(float(node.offset), float(node.squash)),
+               widths=(3, 3, 3, 3, 1, 5))
+    return Reg(r.index + 3, 1) if out.identifier == "Fac" else Reg(r.index, 3)
+
+
 def _group(p, node, out):
     tree = node.node_tree
     if tree is None:
@@ -822,4 +889,22 @@ COMPILERS = {
     'COMBHSV': lambda p, n, o: _combine(p, n, o, "HSV_TO_RGB"),
     'MAP_RANGE': _map_range, 'CLAMP': _clamp, 'FRESNEL': _fresnel,
     'LAYER_WEIGHT': _layer_weight, 'GROUP': _group, 'GROUP_INPUT': _group_input,
+    'NORMAL_MAP': _normal_map, 'TEX_WAVE': _wave, 'TEX_MAGIC': _magic, 'TEX_BRICK': _brick,
 }
+
+
+def uses_tangents(materials):
+    """Whether any of the materials has a tangent-space Normal Map (in its groups too)."""
+    seen = set()
+
+    def search(tree):
+        if tree is None or tree.as_pointer() in seen:
+            return False
+        seen.add(tree.as_pointer())
+        for n in tree.nodes:
+            if n.type == 'NORMAL_MAP' and n.space == 'TANGENT':
+                return True
+            if n.type == 'GROUP' and search(n.node_tree):
+                return True
+        return False
+    return any(m is not None and m.use_nodes and search(m.node_tree) for m in materials)

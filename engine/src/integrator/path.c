@@ -339,6 +339,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         sp.wi = rel_v3_scale(hit.dir_group, -1.0);
         sp.group = hit.group;
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
+        /* A normal map's or the program's normal, where it still faces the viewer. */
+        if (closures.has_normal && rel_v3_dot(closures.normal, sp.wi) > 0.0)
+            sp.ns = closures.normal;
         rel_closures_layer(&closures, sp.ns, sp.wi);
         /* The next rays leave the hit event, offset along the geometric normal (to the side they
          * leave by) by a margin far above single-precision rounding at the group's scale, so they

@@ -35,6 +35,10 @@ static const op_shape shapes[] = {
     [REL_OP_FRESNEL] = {"fresnel", {1, 3}, 1},
     [REL_OP_LAYER_WEIGHT] = {"layer weight", {1, 3}, 2},
     [REL_OP_BIND] = {"closure input", {3}, 0},
+    [REL_OP_NORMAL_MAP] = {"normal map", {3, 1}, 3},
+    [REL_OP_WAVE] = {"wave texture", {3, 1, 1, 1, 1, 1}, 1},
+    [REL_OP_MAGIC] = {"magic texture", {3, 1, 1}, 3},
+    [REL_OP_BRICK] = {"brick texture", {3, 3, 3, 3, 1, 5}, 4},
 };
 
 static const uint32_t mode_counts[] = {
@@ -49,6 +53,8 @@ static const uint32_t mode_counts[] = {
     [REL_OP_MAP_RANGE] = REL_MAP_COUNT,      [REL_OP_CLAMP] = 2,
     [REL_OP_FRESNEL] = 1,                    [REL_OP_LAYER_WEIGHT] = 1,
     [REL_OP_BIND] = REL_BIND_COUNT,
+    [REL_OP_NORMAL_MAP] = REL_NORMAL_COUNT,
+    [REL_OP_WAVE] = 0, [REL_OP_MAGIC] = 11, [REL_OP_BRICK] = 0,
 };
 
 /* The registers input k of op reads (0: none), and those it writes. */
@@ -59,7 +65,7 @@ static uint32_t in_width(const rel_node_op *o, int k)
     if (o->op == REL_OP_CONVERT && o->mode == REL_CONVERT_COMBINE)
         return k < 3 ? 1 : 0;
     if (o->op == REL_OP_BIND && k == 0)
-        return o->mode == REL_BIND_COLOR ? 3 : 1;
+        return (o->mode == REL_BIND_COLOR || o->mode == REL_BIND_NORMAL) ? 3 : 1;
     return shapes[o->op].in[k];
 }
 
@@ -97,7 +103,7 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_
     uint32_t runnable = 0;
     for (uint32_t i = 0; i < d->program_length; i++) {
         const rel_node_op *o = &d->program[i];
-        if (o->op > REL_OP_BIND)
+        if (o->op > REL_OP_BRICK)
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                               "material '%s': node program operation %u has an unknown "
                               "opcode (%u)", material, i, o->op);
@@ -106,6 +112,13 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_
                           ? (o->mode & 15u) < REL_INTERP_COUNT && (o->mode >> 4) < REL_EXTEND_COUNT
                       : o->op == REL_OP_VORONOI
                           ? (o->mode & 15u) < REL_VORONOI_COUNT && (o->mode >> 4) < 2
+                      : o->op == REL_OP_NORMAL_MAP
+                          ? (o->mode & 15u) < REL_NORMAL_COUNT && (o->mode >> 4) < 2
+                      : o->op == REL_OP_WAVE
+                          ? (o->mode & 15u) < 2 && ((o->mode >> 4) & 15u) < 4 &&
+                                ((o->mode >> 8) & 15u) < 3 && (o->mode >> 12) == 0
+                      : o->op == REL_OP_BRICK
+                          ? (o->mode & 0xffffu) <= 99 && (o->mode >> 16) <= 99
                           : (o->op == REL_OP_RAMP || o->op == REL_OP_CURVES ||
                              o->mode < mode_counts[o->op]);
         if (!mode_ok)

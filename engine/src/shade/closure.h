@@ -52,6 +52,8 @@ typedef struct rel_closure_list {
     uint32_t count;
     uint32_t channels;   /* channels of every closure's `color` */
     double pick_total;   /* sum of the picks */
+    int has_normal;      /* 1: the material's node program gives the shading normal: */
+    rel_vec3 normal;     /* unit, world axes (of the surface's rest frame) */
 } rel_closure_list;
 
 /* A direction drawn from one closure. */

@@ -48,9 +48,21 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
     out->pick_total = 0.0;
     int front = -1; /* computed once, when a dielectric needs it */
     float regs_store[REL_MAX_REGISTERS], *regs = NULL;
+    out->has_normal = 0;
     if (mat->program.register_count) {
         regs = regs_store;
         rel_program_run(&mat->program, scene, m, hit, regs);
+        for (uint32_t i = 0; i < mat->closure_count; i++) {
+            uint32_t b = mat->program.bind[i][REL_BIND_NORMAL];
+            if (b == REL_NO_REGISTER)
+                continue;
+            rel_vec3 n = rel_v3(regs[b], regs[b + 1], regs[b + 2]);
+            if (rel_v3_is_finite(n) && rel_v3_length(n) > 0.0) {
+                out->normal = rel_v3_normalize(n);
+                out->has_normal = 1;
+            }
+            break;
+        }
     }
     for (uint32_t i = 0; i < mat->closure_count && out->count < REL_MAX_CLOSURES; i++) {
         const rel_closure_desc *d = &mat->closures[i];

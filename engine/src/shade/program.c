@@ -492,6 +492,8 @@ typedef struct shade_point {
     float object[3], generated[3], uv[3], normal_object[3];
     float position[3], normal[3], true_normal[3], incoming[3];
     int backfacing;
+    int has_tangent;
+    float tangent[3], tangent_sign; /* object coordinates */
 } shade_point;
 
 static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *hit)
@@ -538,7 +540,245 @@ static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *
     for (int k = 0; k < 3; k++)
         no[k] = (float)(m->linear[0][k] * ns.x + m->linear[1][k] * ns.y + m->linear[2][k] * ns.z);
     normalize3(no, sp->normal_object);
+    sp->has_tangent = 0;
+    if (m->corner_tangents) {
+        const float *t = &m->corner_tangents[12 * hit->prim];
+        for (int k = 0; k < 3; k++)
+            sp->tangent[k] = (float)(w0 * t[k] + w1 * t[4 + k] + w2 * t[8 + k]);
+        sp->tangent_sign = t[3] < 0.0f ? -1.0f : 1.0f;
+        sp->has_tangent = 1;
+    } else if (m->corner_uvs) {
+        /* The triangle's UV gradient dP/du, and the sign that makes sign (n x T) point along
+         * dP/dv. */
+        const float *uv = &m->corner_uvs[6 * hit->prim];
+        const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
+                    *p2 = &m->positions[3 * ix[2]];
+        float du1 = uv[2] - uv[0], dv1 = uv[3] - uv[1], du2 = uv[4] - uv[0], dv2 = uv[5] - uv[1];
+        float det = du1 * dv2 - du2 * dv1;
+        if (det != 0.0f) {
+            float t[3], b[3];
+            for (int k = 0; k < 3; k++) {
+                float e1 = p1[k] - p0[k], e2 = p2[k] - p0[k];
+                t[k] = (e1 * dv2 - e2 * dv1) / det;
+                b[k] = (e2 * du1 - e1 * du2) / det;
+            }
+            float nm[3] = {sp->normal_object[0], sp->normal_object[1], sp->normal_object[2]};
+            if (sp->backfacing)
+                nm[0] = -nm[0], nm[1] = -nm[1], nm[2] = -nm[2];
+            float d = dot3(t, nm);
+            for (int k = 0; k < 3; k++)
+                t[k] -= d * nm[k];
+            normalize3(t, sp->tangent);
+            float c[3] = {nm[1] * t[2] - nm[2] * t[1], nm[2] * t[0] - nm[0] * t[2],
+                          nm[0] * t[1] - nm[1] * t[0]};
+            sp->tangent_sign = dot3(c, b) < 0.0f ? -1.0f : 1.0f;
+            sp->has_tangent = 1;
+        }
+    }
     sp->ready = 1;
+}
+
+/* A normal map's colour as a shading normal (world axes, facing the viewer as the shading
+ * normal does), as Cycles' Normal Map node: a tangent-space colour spans the UV tangent, the
+ * bitangent and the smooth normal in object space. */
+static void normal_map(shade_point *sp, const rel_mesh *m, uint32_t mode, const float *col,
+                       float strength, float out[3])
+{
+    uint32_t space = mode & 15u;
+    float c[3] = {2.0f * (col[0] - 0.5f), 2.0f * (col[1] - 0.5f), 2.0f * (col[2] - 0.5f)};
+    float n[3];
+    int object = 0;
+    switch (space) {
+    case REL_NORMAL_TANGENT: {
+        if (!sp->has_tangent) {
+            memcpy(out, sp->normal, sizeof n);
+            return;
+        }
+        if (mode & 16u) {
+            /* Blender 4's strength, in tangent space: the slopes scaled, z towards 1. */
+            float s = fmaxf(strength, 0.0f);
+            c[0] *= s;
+            c[1] *= s;
+            c[2] = lerpf(1.0f, c[2], saturatef(s));
+            strength = 1.0f;
+        }
+        float no[3] = {sp->normal_object[0], sp->normal_object[1], sp->normal_object[2]};
+        if (sp->backfacing)
+            no[0] = -no[0], no[1] = -no[1], no[2] = -no[2];
+        const float *t = sp->tangent;
+        float s = sp->tangent_sign;
+        float b[3] = {s * (no[1] * t[2] - no[2] * t[1]), s * (no[2] * t[0] - no[0] * t[2]),
+                      s * (no[0] * t[1] - no[1] * t[0])};
+        for (int k = 0; k < 3; k++)
+            n[k] = c[0] * t[k] + c[1] * b[k] + c[2] * no[k];
+        object = 1;
+        break;
+    }
+    case REL_NORMAL_OBJECT:
+    case REL_NORMAL_BLENDER_OBJECT:
+        memcpy(n, c, sizeof n);
+        if (space == REL_NORMAL_BLENDER_OBJECT)
+            n[1] = -n[1], n[2] = -n[2];
+        object = 1;
+        break;
+    default:
+        memcpy(n, c, sizeof n);
+        if (space == REL_NORMAL_BLENDER_WORLD)
+            n[1] = -n[1], n[2] = -n[2];
+        break;
+    }
+    if (object) {
+        rel_vec3 w = rel_mesh_normal_to_world(m, rel_v3(n[0], n[1], n[2]));
+        n[0] = (float)w.x;
+        n[1] = (float)w.y;
+        n[2] = (float)w.z;
+        if (space == REL_NORMAL_TANGENT && sp->backfacing)
+            n[0] = -n[0], n[1] = -n[1], n[2] = -n[2];
+    }
+    normalize3(n, n);
+    if (strength != 1.0f) {
+        strength = fmaxf(strength, 0.0f);
+        for (int k = 0; k < 3; k++)
+            n[k] = sp->normal[k] + (n[k] - sp->normal[k]) * strength;
+        normalize3(n, n);
+    }
+    if (n[0] == 0.0f && n[1] == 0.0f && n[2] == 0.0f)
+        memcpy(n, sp->normal, sizeof n);
+    memcpy(out, n, sizeof n);
+}
+
+/* Blender's Wave Texture at p (already scaled). */
+static float wave(uint32_t mode, const float *pin, float distortion, float detail, float dscale,
+                  float droughness, float phase)
+{
+    uint32_t kind = mode & 15u, dir = (mode >> 4) & 15u, profile = (mode >> 8) & 15u;
+    float p[3];
+    for (int k = 0; k < 3; k++)
+        p[k] = (pin[k] + 0.000001f) * 0.999999f;
+    float n;
+    if (kind == REL_WAVE_BANDS) {
+        n = dir == REL_WAVE_DIAGONAL ? (p[0] + p[1] + p[2]) * 10.0f : p[dir] * 20.0f;
+    } else {
+        float r[3] = {p[0], p[1], p[2]};
+        if (dir != REL_WAVE_SPHERICAL)
+            r[dir] = 0.0f;
+        n = sqrtf(dot3(r, r)) * 20.0f;
+    }
+    n += phase;
+    if (distortion != 0.0f) {
+        float q[3] = {p[0] * dscale, p[1] * dscale, p[2] * dscale};
+        n += distortion * (rel_fractal_noise3(q, detail, droughness, 2.0f, 1) * 2.0f - 1.0f);
+    }
+    if (profile == REL_WAVE_SAW) {
+        n /= 2.0f * (float)REL_PI;
+        return n - floorf(n);
+    }
+    if (profile == REL_WAVE_TRI) {
+        n /= 2.0f * (float)REL_PI;
+        return fabsf(n - floorf(n + 0.5f)) * 2.0f;
+    }
+    return 0.5f + 0.5f * sinf(n - (float)REL_PI * 0.5f);
+}
+
+/* Blender's Magic Texture at p (already scaled). */
+static void magic(const float *p, int depth, float distortion, float out[3])
+{
+    float x = sinf((p[0] + p[1] + p[2]) * 5.0f);
+    float y = cosf((-p[0] + p[1] - p[2]) * 5.0f);
+    float z = -cosf((-p[0] - p[1] + p[2]) * 5.0f);
+    if (depth > 0) {
+        x *= distortion;
+        y *= distortion;
+        z *= distortion;
+        y = -cosf(x - y + z);
+        y *= distortion;
+        if (depth > 1) {
+            x = cosf(x - y - z);
+            x *= distortion;
+            if (depth > 2) {
+                z = sinf(-x - y - z);
+                z *= distortion;
+                if (depth > 3) {
+                    x = -cosf(-x + y - z);
+                    x *= distortion;
+                    if (depth > 4) {
+                        y = -sinf(-x + y + z);
+                        y *= distortion;
+                        if (depth > 5) {
+                            y = -cosf(-x + y + z);
+                            y *= distortion;
+                            if (depth > 6) {
+                                x = cosf(x + y + z);
+                                x *= distortion;
+                                if (depth > 7) {
+                                    z = sinf(x + y - z);
+                                    z *= distortion;
+                                    if (depth > 8) {
+                                        x = -cosf(-x - y + z);
+                                        x *= distortion;
+                                        if (depth > 9) {
+                                            y = -sinf(x - y + z);
+                                            y *= distortion;
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if (distortion != 0.0f) {
+        distortion *= 2.0f;
+        x /= distortion;
+        y /= distortion;
+        z /= distortion;
+    }
+    out[0] = 0.5f - x;
+    out[1] = 0.5f - y;
+    out[2] = 0.5f - z;
+}
+
+/* Blender's integer noise of a brick's number, in [0, 1). */
+static float brick_noise(uint32_t n)
+{
+    n = (n + 1013u) & 0x7fffffffu;
+    n = (n >> 13) ^ n;
+    uint32_t nn = (n * (n * n * 60493u + 19990303u) + 1376312589u) & 0x7fffffffu;
+    return 0.5f * ((float)nn / 1073741824.0f);
+}
+
+/* Blender's Brick Texture at p (already scaled): the brick's tint and the mortar's share. */
+static void brick(const float *p, float mortar_size, float mortar_smooth, float bias,
+                  float brick_width, float row_height, float offset_amount, int offset_frequency,
+                  float squash_amount, int squash_frequency, float *tint, float *mortar)
+{
+    int rownum = (int)floorf(p[1] / row_height);
+    float offset = 0.0f;
+    if (offset_frequency && squash_frequency) {
+        brick_width *= (rownum % squash_frequency) ? 1.0f : squash_amount;
+        offset = (rownum % offset_frequency) ? 0.0f : (brick_width * offset_amount);
+    }
+    int bricknum = (int)floorf((p[0] + offset) / brick_width);
+    float x = (p[0] + offset) - brick_width * (float)bricknum;
+    float y = p[1] - row_height * (float)rownum;
+    *tint = saturatef(brick_noise(((uint32_t)rownum << 16) + ((uint32_t)bricknum & 0xFFFFu)) +
+                      bias);
+    float min_dist = fminf(fminf(x, y), fminf(brick_width - x, row_height - y));
+    if (min_dist >= mortar_size) {
+        *mortar = 0.0f;
+    } else if (mortar_smooth == 0.0f) {
+        *mortar = 1.0f;
+    } else {
+        min_dist = 1.0f - min_dist / mortar_size;
+        if (min_dist < mortar_smooth) {
+            float f = min_dist / mortar_smooth, ff = f * f;
+            *mortar = 3.0f * ff - 2.0f * ff * f;
+        } else {
+            *mortar = 1.0f;
+        }
+    }
 }
 
 static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32_t kind,
@@ -914,6 +1154,47 @@ void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, cons
             }
             out[0] = fresnel;
             out[1] = 1.0f - facing;
+            break;
+        }
+        case REL_OP_NORMAL_MAP: {
+            if (!sp.ready)
+                shade_point_init(&sp, m, hit);
+            float n[3];
+            normal_map(&sp, m, o->mode, &r[in[0]], r[in[1]], n);
+            memcpy(out, n, sizeof n);
+            break;
+        }
+        case REL_OP_WAVE: {
+            float s = r[in[1]], q[3];
+            for (int k = 0; k < 3; k++)
+                q[k] = r[in[0] + (uint32_t)k] * s;
+            *out = wave(o->mode, q, r[in[2]], r[in[3]], r[in[4]], r[in[5]], o->param[0]);
+            break;
+        }
+        case REL_OP_MAGIC: {
+            float s = r[in[1]], q[3], c[3];
+            for (int k = 0; k < 3; k++)
+                q[k] = r[in[0] + (uint32_t)k] * s;
+            magic(q, (int)o->mode, r[in[2]], c);
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_BRICK: {
+            float s = r[in[4]], q[3], tint, mortar;
+            for (int k = 0; k < 3; k++)
+                q[k] = r[in[0] + (uint32_t)k] * s;
+            const float *a = &r[in[5]];
+            brick(q, a[0], a[1], a[2], a[3], a[4], o->param[0], (int)(o->mode & 0xffffu),
+                  o->param[1], (int)(o->mode >> 16), &tint, &mortar);
+            float c1[3], c[4];
+            for (int k = 0; k < 3; k++) {
+                c1[k] = r[in[1] + (uint32_t)k];
+                if (mortar != 1.0f)
+                    c1[k] = (1.0f - tint) * c1[k] + tint * r[in[2] + (uint32_t)k];
+                c[k] = lerpf(c1[k], r[in[3] + (uint32_t)k], mortar);
+            }
+            c[3] = mortar;
+            memcpy(out, c, sizeof c);
             break;
         }
         default:
