@@ -495,6 +495,53 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     return PyLong_FromUnsignedLong(index);
 }
 
+static PyObject *scene_set_world(scene_object *self, PyObject *args, PyObject *kwargs)
+{
+    static char *kwlist[] = {"name", "program", "data", "registers", "color_register", NULL};
+    const char *name;
+    PyObject *program = Py_None, *data = Py_None;
+    unsigned int registers = 0, color_register = 0;
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "s|OOII:set_world", kwlist, &name, &program,
+                                     &data, &registers, &color_register))
+        return NULL;
+    rel_world_desc d;
+    memset(&d, 0, sizeof d);
+    d.struct_size = sizeof d;
+    d.name = name;
+    rel_node_op *ops = NULL;
+    float *values = NULL;
+    if (program != Py_None) {
+        Py_ssize_t nops, nvalues;
+        if (read_program(name, program, data == Py_None ? program : data, &ops, &nops, &values,
+                         &nvalues) != 0)
+            return NULL;
+        if (nops > UINT32_MAX || nvalues > UINT32_MAX) {
+            PyMem_Free(ops);
+            PyMem_Free(values);
+            return PyErr_Format(PyExc_ValueError, "World '%s': the node program is too long",
+                                name);
+        }
+        d.program = ops;
+        d.program_length = (uint32_t)nops;
+        d.program_data = values;
+        d.program_data_count = (uint32_t)nvalues;
+        d.register_count = registers;
+        d.color_register = color_register;
+    }
+    if (self->busy) {
+        PyMem_Free(ops);
+        PyMem_Free(values);
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return NULL;
+    }
+    rel_result r = rel_scene_set_world(self->scene, &d);
+    PyMem_Free(ops);
+    PyMem_Free(values);
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    Py_RETURN_NONE;
+}
+
 /* The buffer views one call holds, all released together on its single exit path. */
 typedef struct held_views {
     Py_buffer view[8];
@@ -1191,6 +1238,9 @@ out:
 }
 
 static PyMethodDef scene_methods[] = {
+    {"set_world", (PyCFunction)(void (*)(void))scene_set_world, METH_VARARGS | METH_KEYWORDS,
+     "set_world(name, program=None, data=None, registers=0, color_register=0)\n"
+     "Sets the World's node program (rel_world_desc); without a program, clears it."},
     {"add_material", (PyCFunction)(void (*)(void))scene_add_material, METH_VARARGS | METH_KEYWORDS,
      "add_material(name, closures, emission=None, emission_temperature=0) -> index\n"
      "Adds a material: its closures, a sequence of dicts with the fields of rel_closure_desc "
@@ -1252,7 +1302,7 @@ static struct PyModuleDef bridge_module = {
 static const char *const op_names[] = {
     "MATH", "VECTOR_MATH", "MIX", "MIX_VECTOR", "COORD", "MAPPING", "IMAGE", "CHECKER",
     "GRADIENT", "NOISE", "VORONOI", "RAMP", "CURVES", "COLOR", "CONVERT", "MAP_RANGE", "CLAMP",
-    "FRESNEL", "LAYER_WEIGHT", "BIND", "NORMAL_MAP", "WAVE", "MAGIC", "BRICK"};
+    "FRESNEL", "LAYER_WEIGHT", "BIND", "NORMAL_MAP", "WAVE", "MAGIC", "BRICK", "ENVIRONMENT"};
 static const char *const math_names[] = {
     "ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT",
     "INVERSE_SQRT", "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN",
@@ -1288,7 +1338,7 @@ static const char *const normal_space_names[] = {"TANGENT", "OBJECT", "WORLD", "
 
 #define REL_NAMES(kind, names, count)                                                             \
     {kind, names, sizeof names / sizeof names[0], count}
-_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_BRICK + 1, "opcode names");
+_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_ENVIRONMENT + 1, "opcode names");
 
 static int add_node_enums(PyObject *m)
 {
@@ -1297,7 +1347,7 @@ static int add_node_enums(PyObject *m)
         const char *const *names;
         size_t count, expected;
     } kinds[] = {
-        REL_NAMES("op", op_names, REL_OP_BRICK + 1),
+        REL_NAMES("op", op_names, REL_OP_ENVIRONMENT + 1),
         REL_NAMES("math", math_names, REL_MATH_COUNT),
         REL_NAMES("vector_math", vmath_names, REL_VMATH_COUNT),
         REL_NAMES("blend", blend_names, REL_BLEND_COUNT),

@@ -183,6 +183,9 @@ typedef enum rel_node_opcode {
                                phase param[0]; mode rel_wave_kind */
     REL_OP_MAGIC = 22,      /* colour out of vector in[0] times scale in[1], distortion in[2];
                                depth = mode (0..10) */
+    REL_OP_ENVIRONMENT = 24,/* colour out, alpha out + 3 of image `table` along direction in[0]
+                               (equirectangular, as Blender's Environment Texture); mode as
+                               REL_OP_IMAGE's */
     REL_OP_BRICK = 23       /* colour out, factor (mortar) out + 3: vector in[0], colours in[1],
                                in[2], mortar colour in[3], scale in[4]; mortar size, mortar
                                smooth, bias, brick width, row height from the five registers at
@@ -376,6 +379,23 @@ typedef struct rel_material_desc {
 
 /* Fills desc with a material of no closures and no emission (glass index 1.45). */
 REL_API void rel_material_desc_default(rel_material_desc *desc);
+
+/* (since 0.5) The World as a node program: run for every direction the background is seen or
+ * sampled along (lab axes; every coordinate of REL_OP_COORD is that direction, Incoming its
+ * opposite), its colour registers times the render's `background` colour. */
+typedef struct rel_world_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it; 0: this
+                              header's */
+    const char *name;      /* used in messages; copied */
+    const rel_node_op *program; /* copied; no REL_OP_BIND */
+    uint32_t program_length;    /* 0: the World is the render's background colour and image */
+    const float *program_data;
+    uint32_t register_count, program_data_count;
+    uint32_t color_register;    /* the first of the three registers holding the colour */
+} rel_world_desc;
+
+/* Sets (or with program_length 0 clears) the scene's World program. */
+REL_API rel_result rel_scene_set_world(rel_scene_t scene, const rel_world_desc *desc);
 
 /* Adds an image (copied): width * height RGBA floats, rows from the bottom (as Blender's pixels
  * and UVs), scene-linear, or sRGB-encoded when srgb is 1 (then decoded after interpolation, as

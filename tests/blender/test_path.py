@@ -702,4 +702,46 @@ def test_normal_mapped_surface_converges_to_cycles():
     compare_with_cycles(scene, 512, "normal mapped", block=6)
 
 
+def test_rotated_hdri_world_converges_to_cycles():
+    """The World as artists set it up: Texture Coordinate, a Mapping node rotating the sky,
+    an Environment Texture with a small bright sun, its strength from a Math node, mixed with a
+    gradient: the open box it lights, and the sky seen past it, equal Cycles'."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    for name in ("Lamp", "Ceiling"):
+        bpy.data.objects.remove(bpy.data.objects[name])
+    img = bpy.data.images.new("Sun sky", 32, 16, float_buffer=True)
+    img.colorspace_settings.name = harness.LINEAR
+    v = np.linspace(0.0, 1.0, 16)[:, None, None]
+    u = np.linspace(0.0, 1.0, 32)[None, :, None]
+    px = np.ones((16, 32, 4), np.float32)
+    px[..., :3] = 0.15 + 0.8 * v * np.concatenate([u, 1.0 - u, 0.6 + 0.0 * u], axis=2)
+    px[11:13, 6:8, :3] = (40.0, 36.0, 30.0)  # the sun
+    img.pixels.foreach_set(px.reshape(-1))
+    world = sky(scene, "Rotated", (1.0, 1.0, 1.0))
+    tree = world.node_tree
+    tc = tree.nodes.new("ShaderNodeTexCoord")
+    mp = tree.nodes.new("ShaderNodeMapping")
+    mp.inputs["Rotation"].default_value = (0.3, 0.0, 2.1)
+    tree.links.new(tc.outputs["Generated"], mp.inputs["Vector"])
+    env = tree.nodes.new("ShaderNodeTexEnvironment")
+    env.image = img
+    tree.links.new(mp.outputs["Vector"], env.inputs["Vector"])
+    grad = tree.nodes.new("ShaderNodeTexGradient")
+    mix = tree.nodes.new("ShaderNodeMix")
+    mix.data_type, mix.blend_type = 'RGBA', 'MULTIPLY'
+    mix.inputs[0].default_value = 0.4
+    tree.links.new(env.outputs["Color"], mix.inputs[6])
+    tree.links.new(grad.outputs["Color"], mix.inputs[7])
+    tree.links.new(mix.outputs[2], tree.nodes["Background"].inputs["Color"])
+    strength = tree.nodes.new("ShaderNodeMath")
+    strength.operation = 'MULTIPLY'
+    strength.inputs[0].default_value, strength.inputs[1].default_value = 0.5, 3.0
+    tree.links.new(strength.outputs[0], tree.nodes["Background"].inputs["Strength"])
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
+    compare_with_cycles(scene, 1024, "rotated HDRI world")
+
+
 harness.run(globals())

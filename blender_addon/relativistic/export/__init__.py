@@ -60,8 +60,11 @@ class Export:
             # The viewport renders from the view without a (usable) scene camera.
             self.camera = None
             self.warnings.append(str(e))
-        self.background, self.background_image = world_background(scene, self._image_index,
-                                                                  self.warnings)
+        self.background, self.background_image, world = world_background(
+            scene, self._image_index, self.warnings)
+        if world is not None:
+            ops, data, registers = world.finish(lambda n: self._image_index(n, "the World"))
+            self.bridge.set_world(scene.world.name, ops, data, registers, world.world_color)
         self.seconds = time.perf_counter() - t_start
 
     def _material_index(self, mat, user):

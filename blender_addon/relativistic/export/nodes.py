@@ -556,6 +556,22 @@ def _live_to(link):
     return not getattr(link, "is_muted", False)
 
 
+def _environment(p, node, out):
+    """The Environment Texture: an equirectangular image along a direction (in the World, the
+    direction looked along)."""
+    img = node.image
+    if img is None:
+        return 0.0 if out.identifier == "Alpha" else (0.0, 0.0, 0.0)
+    if node.projection != 'EQUIRECTANGULAR':
+        p.note(f"the Environment Texture '{node.name}' is projected {node.projection.lower()}; "
+               "rendered equirectangular")
+    v = texture_vector(p, node, "GENERATED")
+    interp = node.interpolation if node.interpolation in ENUMS["interpolation"] else 'Cubic'
+    mode = enum("interpolation", interp) | (enum("extension", "REPEAT") << 4)
+    r = p.emit("ENVIRONMENT", mode, [v], 4, table=('image', node), widths=(3,))
+    return Reg(r.index + 3, 1) if out.identifier == "Alpha" else Reg(r.index, 3)
+
+
 def _checker(p, node, out):
     v = texture_vector(p, node)
     c1, c2 = v_in(p, node, "Color1"), v_in(p, node, "Color2")
@@ -890,6 +906,7 @@ COMPILERS = {
     'MAP_RANGE': _map_range, 'CLAMP': _clamp, 'FRESNEL': _fresnel,
     'LAYER_WEIGHT': _layer_weight, 'GROUP': _group, 'GROUP_INPUT': _group_input,
     'NORMAL_MAP': _normal_map, 'TEX_WAVE': _wave, 'TEX_MAGIC': _magic, 'TEX_BRICK': _brick,
+    'TEX_ENVIRONMENT': _environment,
 }
 
 

@@ -1,27 +1,42 @@
-"""The World: a background colour, or an equirectangular environment image, at rest in the lab."""
+"""The World: a background colour, an equirectangular environment image, or a node program
+(a rotated HDRI behind a Mapping node, a sky mixed from textures), at rest in the lab."""
+from . import nodes
 
 
 def world_background(scene, image_index, warnings):
-    """The World's background: (colour times strength, 1 + environment image index or 0).
-    An Environment Texture (equirectangular, default mapping) may feed the colour; image_index
-    ships its image. What is not supported is said in `warnings`."""
+    """The World's background: (colour, 1 + environment image index or 0, node program or
+    None). A plain colour or an Environment Texture on default coordinates take the direct
+    route; any other graph feeding the Background node becomes a node program whose colour the
+    engine looks up along every direction (its `color` register). What is not supported is said
+    in `warnings`."""
     world = scene.world
     if world is None:
-        return (0.0, 0.0, 0.0), 0
+        return (0.0, 0.0, 0.0), 0, None
     if not world.use_nodes or world.node_tree is None:
-        return tuple(world.color), 0
-    bg = next((n for n in world.node_tree.nodes if n.type == 'BACKGROUND'), None)
-    if bg is None or bg.inputs['Strength'].is_linked:
-        warnings.append(f"World '{world.name}': its nodes are not supported; black")
-        return (0.0, 0.0, 0.0), 0
-    strength = bg.inputs['Strength'].default_value
-    color = bg.inputs['Color']
-    if not color.is_linked:
-        return tuple(c * strength for c in color.default_value[:3]), 0
-    tex = color.links[0].from_node
-    if tex.type == 'TEX_ENVIRONMENT' and tex.image is not None and \
-            tex.projection == 'EQUIRECTANGULAR' and not tex.inputs['Vector'].is_linked:
-        return (strength, strength, strength), image_index(tex) + 1
-    warnings.append(f"World '{world.name}': a '{tex.name}' node feeds the background; "
-                         "rendered black")
-    return (0.0, 0.0, 0.0), 0
+        return tuple(world.color), 0, None
+    out = next((n for n in world.node_tree.nodes
+                if n.type == 'OUTPUT_WORLD' and n.is_active_output), None)
+    link = nodes._live_link(out.inputs['Surface']) if out is not None else None
+    bg = link.from_node if link is not None else None
+    if bg is None:
+        return (0.0, 0.0, 0.0), 0, None
+    if bg.type != 'BACKGROUND':
+        warnings.append(f"World '{world.name}': a '{bg.name}' node is its surface; only a "
+                        "Background node is rendered; black")
+        return (0.0, 0.0, 0.0), 0, None
+    color, strength = bg.inputs['Color'], bg.inputs['Strength']
+    tex = nodes._live_link(color).from_node if nodes._live_link(color) is not None else None
+    if nodes._live_link(strength) is None and tex is not None and tex.type == 'TEX_ENVIRONMENT' \
+            and tex.image is not None and tex.projection == 'EQUIRECTANGULAR' and \
+            nodes._live_link(tex.inputs['Vector']) is None and tex.interpolation == 'Linear':
+        s = float(strength.default_value)
+        return (s, s, s), image_index(tex) + 1, None
+    notes = []
+    p = nodes.Program(world.name, notes)
+    value = p.scale(p.socket(color, 'vector'), p.socket(strength, 'float'))
+    if notes:
+        warnings.append(f"World '{world.name}': {'; '.join(sorted(set(notes)))}")
+    if not isinstance(value, nodes.Reg):
+        return tuple(float(x) for x in value), 0, None
+    p.world_color = value.index
+    return (1.0, 1.0, 1.0), 0, p

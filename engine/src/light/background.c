@@ -1,5 +1,6 @@
 /* The World: a background at rest in the lab, a colour times an optional equirectangular image. */
 #include "background.h"
+#include "../shade/program.h"
 #include "../shade/surface.h"
 
 #include <math.h>
@@ -17,6 +18,15 @@ void rel_background_lab(const struct rel_scene_s *scene, const rel_render_desc *
                         rel_vec3 lab, float out[3])
 {
     memcpy(out, d->background, 3 * sizeof(float));
+    if (scene->world.register_count) {
+        float regs[REL_MAX_REGISTERS];
+        rel_program_run_direction(&scene->world, scene, lab, regs);
+        for (int c = 0; c < 3; c++) {
+            float v = regs[scene->world_color + (uint32_t)c];
+            out[c] *= isfinite(v) && v > 0.0f ? v : 0.0f;
+        }
+        return;
+    }
     if (!d->background_image)
         return;
     /* Blender's equirectangular mapping: u from the azimuth, v = 1/2 + asin(z) / pi. */
@@ -32,7 +42,7 @@ void rel_background(const struct rel_scene_s *scene, const rel_render_desc *d,
                     const rel_tracer *tracer, rel_vec3 dir, float out[3])
 {
     /* The background is at rest in the lab: look it up along the lab direction. */
-    if (!d->background_image) {
+    if (!d->background_image && !scene->world.register_count) {
         memcpy(out, d->background, 3 * sizeof(float));
         return;
     }

@@ -1,7 +1,9 @@
-/* Sampling the World: a 2-D distribution over the equirectangular image's cells, each weighted
- * by its luminance times its solid angle, drawn row first, then cell. */
+/* Sampling the World: a 2-D distribution over the equirectangular image's cells (or over a grid
+ * on which the World's node program is tabulated), each weighted by its luminance times its
+ * solid angle, drawn row first, then cell. */
 #include "environment.h"
 #include "../scene/context.h"
+#include "../shade/program.h"
 #include "../shade/surface.h"
 
 #include <math.h>
@@ -43,6 +45,46 @@ static double row_z(double v)
     return sin(REL_PI * (v - 0.5));
 }
 
+/* The World program's luminance over cell (i, j) of a w x h equirectangular grid: the mean of
+ * four stratified directions in it. */
+static double program_cell(const struct rel_scene_s *scene, uint32_t i, uint32_t j, uint32_t w,
+                           uint32_t h)
+{
+    static const double at[2] = {0.25, 0.75};
+    float regs[REL_MAX_REGISTERS];
+    double sum = 0.0;
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++) {
+            double u = (i + at[a]) / w, v = (j + at[b]) / h;
+            double z = sin(REL_PI * (v - 0.5)), phi = 2.0 * REL_PI * (0.5 - u);
+            double r = sqrt(fmax(0.0, 1.0 - z * z));
+            rel_program_run_direction(&scene->world, scene, rel_v3(r * cos(phi), r * sin(phi), z),
+                                      regs);
+            const float *c = &regs[scene->world_color];
+            double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+            sum += isfinite(lum) && lum > 0.0 ? lum : 0.0;
+        }
+    return 0.25 * sum;
+}
+
+/* The grid a World program is tabulated on: its largest image's (at most 1024 x 512), or
+ * 256 x 128 for a procedural World. */
+static void program_grid(const struct rel_scene_s *scene, uint32_t *w, uint32_t *h)
+{
+    *w = 256;
+    *h = 128;
+    for (uint32_t i = 0; i < scene->world.op_count; i++) {
+        const rel_node_op *o = &scene->world.ops[i];
+        if (o->op != REL_OP_ENVIRONMENT && o->op != REL_OP_IMAGE)
+            continue;
+        const rel_image *im = &scene->images[o->table];
+        uint32_t iw = im->width < MAX_COLUMNS ? im->width : MAX_COLUMNS;
+        uint32_t ih = im->height < MAX_ROWS ? im->height : MAX_ROWS;
+        *w = iw > *w ? iw : *w;
+        *h = ih > *h ? ih : *h;
+    }
+}
+
 rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s *scene,
                                  const rel_render_desc *d)
 {
@@ -51,14 +93,21 @@ rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s 
                   0.0722 * d->background[2];
     if (!(tint > 0.0))
         return REL_OK;
-    if (!d->background_image) {
+    int program = scene->world.register_count > 0;
+    if (!d->background_image && !program) {
         env->enabled = 1;
         return REL_OK;
     }
-    const rel_image *im = &scene->images[d->background_image - 1];
-    uint32_t bx = (im->width + MAX_COLUMNS - 1) / MAX_COLUMNS;
-    uint32_t by = (im->height + MAX_ROWS - 1) / MAX_ROWS;
-    uint32_t w = (im->width + bx - 1) / bx, h = (im->height + by - 1) / by;
+    const rel_image *im = program ? NULL : &scene->images[d->background_image - 1];
+    uint32_t bx = 1, by = 1, w, h;
+    if (program) {
+        program_grid(scene, &w, &h);
+    } else {
+        bx = (im->width + MAX_COLUMNS - 1) / MAX_COLUMNS;
+        by = (im->height + MAX_ROWS - 1) / MAX_ROWS;
+        w = (im->width + bx - 1) / bx;
+        h = (im->height + by - 1) / by;
+    }
     env->row_cdf = malloc((h + 1) * sizeof(double));
     env->cell_cdf = malloc((size_t)h * (w + 1) * sizeof(double));
     env->density = malloc((size_t)w * h * sizeof(double));
@@ -78,11 +127,15 @@ rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s 
         row[0] = 0.0;
         for (uint32_t i = 0; i < w; i++) {
             double lum = 0.0;
-            uint32_t n = 0;
-            for (uint32_t y = j * by; y < (j + 1) * by && y < im->height; y++)
-                for (uint32_t x = i * bx; x < (i + 1) * bx && x < im->width; x++, n++)
-                    lum += texel_mean(im, x, y);
-            lum = n ? lum / n : 0.0;
+            if (program) {
+                lum = program_cell(scene, i, j, w, h);
+            } else {
+                uint32_t n = 0;
+                for (uint32_t y = j * by; y < (j + 1) * by && y < im->height; y++)
+                    for (uint32_t x = i * bx; x < (i + 1) * bx && x < im->width; x++, n++)
+                        lum += texel_mean(im, x, y);
+                lum = n ? lum / n : 0.0;
+            }
             env->density[(size_t)j * w + i] = lum;
             row[i + 1] = row[i] + lum * solid;
         }

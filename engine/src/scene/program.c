@@ -39,6 +39,7 @@ static const op_shape shapes[] = {
     [REL_OP_WAVE] = {"wave texture", {3, 1, 1, 1, 1, 1}, 1},
     [REL_OP_MAGIC] = {"magic texture", {3, 1, 1}, 3},
     [REL_OP_BRICK] = {"brick texture", {3, 3, 3, 3, 1, 5}, 4},
+    [REL_OP_ENVIRONMENT] = {"environment texture", {3}, 4},
 };
 
 static const uint32_t mode_counts[] = {
@@ -76,9 +77,10 @@ static uint32_t out_width(const rel_node_op *o)
     return shapes[o->op].out;
 }
 
-rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_material_desc *d,
+rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_material_desc *d,
                              uint32_t closure_count, uint32_t image_count, rel_program *out)
 {
+    const char *material = owner; /* "material 'name'" or "World 'name'", for messages */
     memset(out, 0, sizeof *out);
     for (uint32_t c = 0; c < REL_MAX_MATERIAL_CLOSURES; c++)
         for (uint32_t f = 0; f < REL_BIND_COUNT; f++)
@@ -87,28 +89,28 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_
         return REL_OK;
     if (!d->program || !d->program_data)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': a node program needs its operations and data",
+                          "%s: a node program needs its operations and data",
                           material);
     if (d->register_count == 0 || d->register_count > REL_MAX_REGISTERS ||
         d->program_data_count < d->register_count)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': the node program has %u registers (1 to %d, and at "
+                          "%s: the node program has %u registers (1 to %d, and at "
                           "most its %u data values)",
                           material, d->register_count, REL_MAX_REGISTERS, d->program_data_count);
     for (uint32_t i = 0; i < d->program_data_count; i++)
         if (!isfinite(d->program_data[i]))
             return rel_report(ctx, REL_ERROR_NOT_FINITE,
-                              "material '%s': node program value %u is NaN or infinite",
+                              "%s: node program value %u is NaN or infinite",
                               material, i);
     uint32_t runnable = 0;
     for (uint32_t i = 0; i < d->program_length; i++) {
         const rel_node_op *o = &d->program[i];
-        if (o->op > REL_OP_BRICK)
+        if (o->op > REL_OP_ENVIRONMENT)
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                              "material '%s': node program operation %u has an unknown "
+                              "%s: node program operation %u has an unknown "
                               "opcode (%u)", material, i, o->op);
         const char *what = shapes[o->op].name;
-        int mode_ok = o->op == REL_OP_IMAGE
+        int mode_ok = (o->op == REL_OP_IMAGE || o->op == REL_OP_ENVIRONMENT)
                           ? (o->mode & 15u) < REL_INTERP_COUNT && (o->mode >> 4) < REL_EXTEND_COUNT
                       : o->op == REL_OP_VORONOI
                           ? (o->mode & 15u) < REL_VORONOI_COUNT && (o->mode >> 4) < 2
@@ -123,27 +125,27 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_
                              o->mode < mode_counts[o->op]);
         if (!mode_ok)
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                              "material '%s': node program operation %u (%s) has an unknown "
+                              "%s: node program operation %u (%s) has an unknown "
                               "mode (%u)", material, i, what, o->mode);
         for (int k = 0; k < 6; k++) {
             uint32_t w = in_width(o, k);
             if (w && (o->in[k] >= d->register_count || d->register_count - o->in[k] < w))
                 return rel_report(ctx, REL_ERROR_BAD_INDEX,
-                                  "material '%s': node program operation %u (%s) reads register "
+                                  "%s: node program operation %u (%s) reads register "
                                   "%u of %u", material, i, what, o->in[k], d->register_count);
         }
         uint32_t w = out_width(o);
         if (w && (o->out >= d->register_count || d->register_count - o->out < w))
             return rel_report(ctx, REL_ERROR_BAD_INDEX,
-                              "material '%s': node program operation %u (%s) writes register "
+                              "%s: node program operation %u (%s) writes register "
                               "%u of %u", material, i, what, o->out, d->register_count);
         if (!isfinite(o->param[0]) || !isfinite(o->param[1]))
             return rel_report(ctx, REL_ERROR_NOT_FINITE,
-                              "material '%s': node program operation %u (%s) has a NaN or "
+                              "%s: node program operation %u (%s) has a NaN or "
                               "infinite parameter", material, i, what);
-        if (o->op == REL_OP_IMAGE && o->table >= image_count)
+        if ((o->op == REL_OP_IMAGE || o->op == REL_OP_ENVIRONMENT) && o->table >= image_count)
             return rel_report(ctx, REL_ERROR_BAD_INDEX,
-                              "material '%s': node program operation %u reads image %u; the "
+                              "%s: node program operation %u reads image %u; the "
                               "scene has %u", material, i, o->table, image_count);
         if (o->op == REL_OP_RAMP || o->op == REL_OP_CURVES) {
             uint32_t per = o->op == REL_OP_RAMP ? 4u : 3u;
@@ -152,18 +154,18 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_
                 o->table > d->program_data_count ||
                 (d->program_data_count - o->table) / per < entries)
                 return rel_report(ctx, REL_ERROR_BAD_INDEX,
-                                  "material '%s': node program operation %u (%s) has a table of "
+                                  "%s: node program operation %u (%s) has a table of "
                                   "%u entries at %u, outside the data after the registers",
                                   material, i, what, entries, o->table);
             if (o->op == REL_OP_CURVES && !(o->param[1] > o->param[0]))
                 return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                                  "material '%s': node program operation %u (RGB curves) has an "
+                                  "%s: node program operation %u (RGB curves) has an "
                                   "empty range", material, i);
         }
         if (o->op == REL_OP_BIND) {
             if (o->table >= closure_count)
                 return rel_report(ctx, REL_ERROR_BAD_INDEX,
-                                  "material '%s': node program operation %u drives closure %u; "
+                                  "%s: node program operation %u drives closure %u; "
                                   "the material has %u", material, i, o->table, closure_count);
             out->bind[o->table][o->mode] = o->in[0];
         } else {
@@ -174,7 +176,7 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_
     out->data = malloc(d->program_data_count * sizeof *out->data);
     if (!out->ops || !out->data) {
         rel_program_free(out);
-        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "material '%s': out of memory", material);
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "%s: out of memory", material);
     }
     for (uint32_t i = 0; i < d->program_length; i++)
         if (d->program[i].op != REL_OP_BIND)

@@ -5,6 +5,7 @@
 #include "../backend/subdiv.h"
 
 #include <float.h>
+#include <stdio.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -66,6 +67,7 @@ void rel_scene_free_description(rel_scene_t scene)
         rel_program_free(&scene->materials[i].program);
     }
     free(scene->materials);
+    rel_program_free(&scene->world);
     for (uint32_t i = 0; i < scene->mesh_count; i++)
         mesh_release(&scene->meshes[i]);
     for (uint32_t i = 0; i < scene->distant_count; i++)
@@ -332,8 +334,10 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *gi
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': a node program drives a closure list; give one", name);
     rel_program program;
+    char owner[300];
+    snprintf(owner, sizeof owner, "material '%s'", name);
     rel_result checked =
-        rel_program_adopt(ctx, name, desc, count, scene->image_count, &program);
+        rel_program_adopt(ctx, owner, desc, count, scene->image_count, &program);
     if (checked != REL_OK)
         return checked;
     if (grow((void **)&scene->materials, &scene->material_capacity, scene->material_count,
@@ -975,4 +979,44 @@ rel_result rel_scene_add_image8(rel_scene_t scene, const char *name, const uint8
                                 uint32_t width, uint32_t height, int srgb, uint32_t *out_index)
 {
     return add_image(scene, name, NULL, rgba, width, height, srgb, out_index);
+}
+
+rel_result rel_scene_set_world(rel_scene_t scene, const rel_world_desc *given)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!given)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "rel_scene_set_world: desc is NULL");
+    rel_world_desc d;
+    memset(&d, 0, sizeof d);
+    d.struct_size = sizeof d;
+    rel_result adopted = rel_desc_adopt(ctx, "rel_world_desc", &d, sizeof d, given);
+    if (adopted != REL_OK)
+        return adopted;
+    const char *name = d.name ? d.name : "(unnamed)";
+    rel_material_desc md;
+    rel_material_desc_default(&md);
+    md.program = d.program;
+    md.program_length = d.program_length;
+    md.program_data = d.program_data;
+    md.register_count = d.register_count;
+    md.program_data_count = d.program_data_count;
+    rel_program program;
+    char owner[300];
+    snprintf(owner, sizeof owner, "World '%s'", name);
+    rel_result r = rel_program_adopt(ctx, owner, &md, 0, scene->image_count, &program);
+    if (r != REL_OK)
+        return r;
+    if (d.program_length > 0 &&
+        (d.color_register >= d.register_count || d.register_count - d.color_register < 3)) {
+        rel_program_free(&program);
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "World '%s': the colour register %u is outside its %u registers", name,
+                          d.color_register, d.register_count);
+    }
+    rel_program_free(&scene->world);
+    scene->world = program;
+    scene->world_color = d.color_register;
+    return REL_OK;
 }

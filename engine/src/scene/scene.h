@@ -18,9 +18,10 @@ typedef struct rel_program {
     uint32_t bind[REL_MAX_MATERIAL_CLOSURES][REL_BIND_COUNT]; /* register or REL_NO_REGISTER */
 } rel_program;
 
-/* Checks a material's program (every register, table, image and closure in range, every mode
- * known) and copies it into *out; the error names the material and the operation. */
-rel_result rel_program_adopt(rel_context_t ctx, const char *material, const rel_material_desc *d,
+/* Checks a material's or the World's program (every register, table, image and closure in
+ * range, every mode known) and copies it into *out; the error names the owner ("material 'x'")
+ * and the operation. */
+rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_material_desc *d,
                              uint32_t closure_count, uint32_t image_count, rel_program *out);
 
 void rel_program_free(rel_program *p);
@@ -88,6 +89,8 @@ struct rel_scene_s {
     uint32_t image_count, image_capacity;
     rel_material *materials;
     uint32_t material_count, material_capacity;
+    rel_program world;        /* the World's node program (register_count 0: none) */
+    uint32_t world_color;     /* its colour's first register */
     rel_mesh *meshes;
     uint32_t mesh_count, mesh_capacity;
     uint64_t revision;        /* counts changes to the geometry: render-time structures

@@ -951,12 +951,46 @@ static void table_lookup(const float *t, uint32_t n, uint32_t per, float f, int 
             out[c] = (1.0f - frac) * a[c] + frac * a[per + c];
 }
 
+static void run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
+                const rel_hit *hit, shade_point sp, float *r);
+
 void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
                      const rel_hit *hit, float *r)
 {
-    memcpy(r, p->data, p->register_count * sizeof *r);
     shade_point sp;
     sp.ready = 0;
+    run(p, scene, m, hit, sp, r);
+}
+
+void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *scene,
+                               rel_vec3 dir, float *r)
+{
+    shade_point sp;
+    memset(&sp, 0, sizeof sp);
+    float d[3] = {(float)dir.x, (float)dir.y, (float)dir.z};
+    float *same[] = {sp.object, sp.generated, sp.normal_object, sp.position, sp.normal,
+                     sp.true_normal};
+    for (size_t i = 0; i < sizeof same / sizeof same[0]; i++)
+        memcpy(same[i], d, sizeof d);
+    for (int k = 0; k < 3; k++)
+        sp.incoming[k] = -d[k];
+    sp.ready = 1;
+    run(p, scene, NULL, NULL, sp, r);
+}
+
+/* Blender's equirectangular mapping of a direction: u from the azimuth, v = 1/2 + asin(z)/pi. */
+static void equirectangular(const float *dir, float *u, float *v)
+{
+    float len = sqrtf(dot3(dir, dir));
+    float z = len > 0.0f ? dir[2] / len : 0.0f;
+    *u = 0.5f - atan2f(dir[1], dir[0]) / (2.0f * (float)REL_PI);
+    *v = 0.5f + asinf(fminf(fmaxf(z, -1.0f), 1.0f)) / (float)REL_PI;
+}
+
+static void run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
+                const rel_hit *hit, shade_point sp, float *r)
+{
+    memcpy(r, p->data, p->register_count * sizeof *r);
     for (uint32_t i = 0; i < p->op_count; i++) {
         const rel_node_op *o = &p->ops[i];
         const uint32_t *in = o->in;
@@ -1001,6 +1035,13 @@ void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, cons
             float c[4];
             image_sample(&scene->images[o->table], r[in[0]], r[in[0] + 1], o->mode,
                          o->param[0] != 0.0f, c);
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_ENVIRONMENT: {
+            float c[4], u, v;
+            equirectangular(&r[in[0]], &u, &v);
+            image_sample(&scene->images[o->table], u, v, o->mode, o->param[0] != 0.0f, c);
             memcpy(out, c, sizeof c);
             break;
         }

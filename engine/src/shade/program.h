@@ -10,4 +10,8 @@
 void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
                      const rel_hit *hit, float *regs);
 
+/* Runs the World's program along a lab direction (every coordinate is that direction). */
+void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *scene,
+                               rel_vec3 dir, float *regs);
+
 #endif
