@@ -1076,7 +1076,8 @@ static PyObject *scene_add_light(scene_object *self, PyObject *args)
         return NULL;
     static const char *const known[] = {"type", "shape", "color", "power", "radius", "size_x",
                                         "size_y", "spot_angle", "spot_blend", "matrix_world",
-                                        "velocity", "reference_time", "convention", NULL};
+                                        "velocity", "reference_time", "convention", "spread",
+                                        NULL};
     PyObject *dict = dict_snapshot(given, "light", known);
     if (!dict)
         return NULL;
@@ -1101,7 +1102,8 @@ static PyObject *light_from_fields(scene_object *self, const char *name, PyObjec
         dict_double(dict, "spot_blend", &d.spot_blend) ||
         dict_sequence(dict, "matrix_world", d.matrix_world, 16) ||
         dict_sequence(dict, "velocity", d.velocity, 3) ||
-        dict_double(dict, "reference_time", &d.reference_time))
+        dict_double(dict, "reference_time", &d.reference_time) ||
+        dict_double(dict, "spread", &d.spread))
         return NULL;
     d.type = (rel_light_type)type;
     d.shape = (rel_light_shape)shape;

@@ -444,11 +444,7 @@ class RELATIVISTIC_LIGHT_PT_beam_shape(RelativisticLightPanel, bpy.types.Panel):
             col.prop(light, "spot_blend", text="Blend", slider=True)
             col.prop(light, "show_cone")
         elif hasattr(light, "spread"):
-            sub = col.column()
-            sub.active = False
-            sub.prop(light, "spread")
-            _draw_note(col, context, "Spread is not rendered yet: an area light emits into its "
-                                     "whole hemisphere")
+            col.prop(light, "spread")
 
 
 class RELATIVISTIC_LIGHT_PT_nodes(RelativisticLightPanel, bpy.types.Panel):

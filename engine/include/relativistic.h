@@ -499,6 +499,10 @@ typedef struct rel_light_desc {
     double velocity[3];    /* fraction of c, |velocity| < 1 */
     double reference_time; /* lab time of the pose */
     rel_light_convention convention; /* since 0.4: the Blender release's units (0: Cycles 3.x) */
+    double spread;         /* (since 0.5) AREA: Blender's Spread, the full angle in (0, pi]
+                              radians (pi, the default: Lambertian). Narrower, the radiance
+                              falls with the tangent of the angle to the normal, to 0 at half
+                              the spread, the power kept (Cycles' soft-box grid) */
 } rel_light_desc;
 
 /* Fills desc with a white point light of 1000 W and radius 0.1 at the origin, at rest. */

@@ -1,5 +1,6 @@
 """The path tracer through Blender: at rest it must converge to what Cycles renders from the same
 .blend. Run inside headless Blender (see harness)."""
+import math
 import os
 import sys
 
@@ -212,6 +213,14 @@ def compare_with_cycles(scene, samples, label, block=6):
 def test_area_light_converges_to_cycles():
     """A rectangular area light (scaled, tilted), in Blender's watts, against Cycles."""
     compare_with_cycles(lamp_box('AREA'), 1024, "area light")
+
+
+def test_area_light_spread_converges_to_cycles():
+    """An area light of spread 50 degrees (a soft box with a grid): its light narrows to a
+    patch under it, the power kept, as in Cycles."""
+    scene = lamp_box('AREA')
+    bpy.data.lights["Light"].spread = math.radians(50.0)
+    compare_with_cycles(scene, 1024, "area light spread 50")
 
 
 def test_point_light_converges_to_cycles():

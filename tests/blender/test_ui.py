@@ -144,7 +144,7 @@ def test_light_tab_panels():
     data.use_nodes = True
     check(panels_shown("data", object=obj, light=data),
           expected={"RELATIVISTIC_LIGHT_PT_nodes"})
-    # The Beam Shape panel of an area light shows its spread, which the engine does not render.
+    # The Beam Shape panel of an area light shows its spread, which the engine renders.
     assert hasattr(data, "spread")
 
 

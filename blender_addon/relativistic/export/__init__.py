@@ -87,7 +87,7 @@ class Export:
         for c in surf["closures"]:
             c = dict(c)
             node = c.pop("image_node")
-            c.pop("layer_of", None), c.pop("beneath", None)
+            c.pop("layer_of", None), c.pop("beneath", None), c.pop("normal", None)
             c["image"] = self._image_index(node, where) if node is not None else 0
             closures.append(c)
         emits = any(surf["emission"])

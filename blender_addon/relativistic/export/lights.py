@@ -28,7 +28,13 @@ def light_description(light, matrix, velocity, reference_time, notes):
          "velocity": velocity, "reference_time": reference_time,
          "convention": compat.LIGHT_CONVENTION}
     if light.type == 'AREA':
-        d.update(type=_bridge.LIGHT_AREA, shape=AREA_SHAPES[light.shape], size_x=sx, size_y=sy)
+        spread = float(getattr(light, "spread", math.pi))
+        if spread < 1e-3:
+            notes.append("a spread of 0 (a collimated beam) is rendered "
+                         "as 0.06 degrees")
+            spread = 1e-3
+        d.update(type=_bridge.LIGHT_AREA, shape=AREA_SHAPES[light.shape], size_x=sx, size_y=sy,
+                 spread=min(spread, math.pi))
         return d
     if light.type in ('POINT', 'SPOT'):
         d.update(type=_bridge.LIGHT_POINT, radius=float(light.shadow_soft_size))

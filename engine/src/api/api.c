@@ -66,6 +66,7 @@ void rel_light_desc_default(rel_light_desc *d)
     d->size_x = d->size_y = 1.0;
     d->spot_angle = 0.785398163397448;
     d->spot_blend = 0.15;
+    d->spread = 3.14159265358979323846;
     for (int i = 0; i < 4; i++)
         d->matrix_world[5 * i] = 1.0;
 }

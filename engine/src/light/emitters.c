@@ -116,6 +116,16 @@ double rel_light_tri_pdf(double select_prob, double area, rel_vec3 light_normal,
 
 double rel_emission_factor(const rel_mesh *m, rel_vec3 emitted)
 {
+    if (m->spread) {
+        /* Cycles' soft-box grid: the share of the light the slats let through at an angle a
+         * to the axis, falling with tan a to 0 at half the spread, normalised to keep the
+         * power. */
+        double c = rel_v3_dot(emitted, m->spread_axis);
+        if (!(c > 0.0))
+            return 0.0;
+        double tan_a = sqrt(fmax(0.0, 1.0 - c * c)) / c;
+        return fmax((m->spread_tan - tan_a) * m->spread_norm, 0.0);
+    }
     if (!m->spot)
         return 1.0;
     double att;

@@ -127,6 +127,10 @@ static rel_result check_light(rel_context_t ctx, const rel_light_desc *d, const 
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "light '%s': radius must be finite and >= 0 (got %g)", name, d->radius);
     }
+    if (d->type == REL_LIGHT_AREA && !(d->spread > 0.0 && d->spread <= REL_PI))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "light '%s': the spread must be in (0, pi] radians (got %g)", name,
+                          d->spread);
     if ((unsigned)d->convention > REL_LIGHTS_CYCLES_4)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "light '%s': unknown convention %d",
                           name, (int)d->convention);
@@ -194,6 +198,8 @@ rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *given,
         double per_area = d.convention == REL_LIGHTS_CYCLES_4 ? REL_PI : 4.0;
         for (int c = 0; c < 3; c++)
             radiance[c] = (float)(d.color[c] * d.power / (per_area * area));
+        if (d.spread < REL_PI)
+            profile.spread = d.spread;
     } else {
         if (sphere(&shape, fmax(d.radius, 1e-3))) {
             r = rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "light '%s': out of memory", name);

@@ -610,6 +610,26 @@ rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *g
             m.spot_scaled = 1;
         }
     }
+    if (profile && profile->spread > 0.0) {
+        /* The area light's emission axis: its -z, as a normal (the inverse transpose). */
+        double lin[3][3], nrm[3][3];
+        split_transform(d->matrix_world, lin, nrm);
+        rel_vec3 w = rel_v3(-nrm[0][2], -nrm[1][2], -nrm[2][2]);
+        double half = 0.5 * profile->spread;
+        if (!rel_v3_is_finite(w) || !(rel_v3_length(w) > 0.0) || !(half > 0.0) ||
+            !(half < 0.5 * REL_PI)) {
+            mesh_release(&m);
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "light '%s': the spread or the light's axis is not valid", name);
+        }
+        m.spread = 1;
+        m.spread_axis = rel_v3_normalize(w);
+        m.spread_tan = tan(half);
+        /* Power kept: the integral of cos (tan h - tan a) over the cone is pi (tan h - h), so
+         * that the grid's factor averages to 1 against a Lambertian emitter (a series for
+         * small h, where tan h - h loses its digits). */
+        m.spread_norm = half > 0.05 ? 1.0 / (m.spread_tan - half) : 3.0 / (half * half * half);
+    }
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
 }
 

@@ -70,6 +70,9 @@ typedef struct rel_mesh {
     double spot_cos_half, spot_smooth;
     int spot_scaled;           /* Cycles 4: no cosine; the cone stretched by the scale: */
     rel_vec3 spot_u, spot_v, spot_w; /* world axes of the light over its scale on each */
+    int spread;                /* an area light's narrowed emission: */
+    rel_vec3 spread_axis;      /* unit, world axes: the direction it emits along */
+    double spread_tan, spread_norm; /* tan of half the spread; the power's normalisation */
 } rel_mesh;
 
 typedef struct rel_distant_light {
@@ -109,6 +112,8 @@ typedef struct rel_emitter_profile {
     double spot_smooth;   /* (1 - spot_cos_half) times Blender's spot blend */
     int spot_scaled;      /* Cycles 4's cone: no cosine factor, stretched by spot_scale */
     double spot_scale[3]; /* the object's scale along its x, y, z (spot_scaled only) */
+    double spread;        /* 0, or an area light's spread in (0, pi): emission along the
+                             object's -z narrowed (Cycles' soft-box grid) */
 } rel_emitter_profile;
 
 /* rel_scene_add_mesh for a mesh that emits as `profile` says (NULL: as any mesh). */
