@@ -471,4 +471,50 @@ def test_normal_map_matches_cycles():
     compare("normal map", graphs, covered=0.4)
 
 
+def stripe_period(row):
+    """The period in pixels of the strongest sinusoid along an image row."""
+    x = row - row.mean()
+    spectrum = np.abs(np.fft.rfft(x * np.hanning(len(x)), n=16 * len(x)))
+    k = int(np.argmax(spectrum[16:])) + 16
+    return 16 * len(x) / k
+
+
+def test_moving_texture_contracts_with_its_surface():
+    """A texture lives in its surface's rest frame: sine stripes on a plane's object
+    coordinates, the plane moving at 0.8 c along them, seen by an orthographic camera (every
+    ray takes the same time, so the image is a snapshot of the lab): the stripes' period is the
+    rest period over gamma = 5/3, and a plane at rest shows the rest period, 2 pi / 10 units."""
+    periods = {}
+    for beta in (0.0, 0.8):
+        scene = clear_scene(384, 16)
+        scene.render.filter_size = 0.0
+        scene.relativistic.samples = 1
+        # The light seen at frame 1 left the plane (10 units away) when it stood as posed.
+        scene.relativistic.light_speed = 10.0
+        scene.relativistic.reference_time = 1.0 / 24.0 - 10.0 / 10.0
+        g = Graph(f"Stripes {beta}")
+        tc = g.node("ShaderNodeTexCoord")
+        wave = g.node("ShaderNodeTexWave", wave_type='BANDS', bands_direction='X',
+                      wave_profile='SIN')
+        wave.inputs["Scale"].default_value = 0.5
+        wave.inputs["Distortion"].default_value = 0.0
+        g.link(tc.outputs["Object"], wave.inputs["Vector"])
+        g.color(wave.outputs["Color"])
+        obj = add_mesh_object("Plane", [(-4, -1, 0), (4, -1, 0), (4, 1, 0), (-4, 1, 0)],
+                              [(0, 1, 2, 3)], mats=(g.mat,), location=(0, 0, -10))
+        obj["velocity"] = (beta, 0.0, 0.0)
+        add_camera(location=(0, 0, 0), ortho_scale=6.0)
+        scene.relativistic.integrator = 'ALBEDO'
+        img = render_to(os.path.join(tmpdir(), f"stripes_{beta}.exr"))
+        row = img[8, :, 0]
+        assert row.min() < 0.1 and row.max() > 0.9, (row.min(), row.max())
+        periods[beta] = stripe_period(row) * 6.0 / 384  # scene units
+    rest = 2.0 * math.pi / 10.0
+    gamma = 1.0 / math.sqrt(1.0 - 0.8 ** 2)
+    print(f"stripe period at rest {periods[0.0]:.4f} (expected {rest:.4f}); at 0.8 c "
+          f"{periods[0.8]:.4f} (expected {rest / gamma:.4f})")
+    assert abs(periods[0.0] - rest) < 0.005 * rest, periods
+    assert abs(periods[0.8] - rest / gamma) < 0.005 * rest / gamma, periods
+
+
 harness.run(globals())
