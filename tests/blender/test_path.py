@@ -753,4 +753,24 @@ def test_rotated_hdri_world_converges_to_cycles():
     compare_with_cycles(scene, 1024, "rotated HDRI world")
 
 
+def test_artist_scene_matches_cycles():
+    """The scene an artist builds (tests/blender/artist_scene.py: an image behind a Mapping node
+    mixed with a ColorRamp of noise, noise into roughness, a normal map, a Mix shader by a
+    checker, a rotated HDRI sky, a sun with an angle, an area light with a spread) within 3% of
+    Cycles in the median 6 x 6 block."""
+    import artist_scene
+    scene = artist_scene.build(60, 42)
+    ours, theirs = render_ours_and_cycles(scene, 1024, 8)
+    block = 6
+
+    def blocks(img):
+        hb, wb = img.shape[0] // block, img.shape[1] // block
+        return img[:hb * block, :wb * block].reshape(hb, block, wb, block, 3).mean(axis=(1, 3))
+    rel = np.abs(blocks(ours) - blocks(theirs)) / np.maximum(blocks(theirs), 1e-2)
+    print(f"artist scene: mean ours {ours.mean(axis=(0, 1))}, Cycles {theirs.mean(axis=(0, 1))}; "
+          f"block relative difference median {np.median(rel):.3f}, 90th percentile "
+          f"{np.percentile(rel, 90):.3f}")
+    assert np.median(rel) < 0.03 and np.percentile(rel, 90) < 0.12, rel
+
+
 harness.run(globals())
