@@ -142,8 +142,9 @@ typedef enum rel_node_opcode {
     REL_OP_MIX_VECTOR = 3,  /* out = in[1] + (in[2] - in[1]) * factor, per component; the
                                factor is in[0] (a vector when mode = 1); param[1] clamps it */
     REL_OP_COORD = 4,       /* out = the hit's coordinate `mode` (rel_coord_kind) */
-    REL_OP_MAPPING = 5,     /* out = vector in[0] mapped (mode rel_mapping_kind) by location
-                               in[1], Euler XYZ rotation in[2], scale in[3] */
+    REL_OP_MAPPING = 5,     /* out = vector in[0] mapped (mode & 15: rel_mapping_kind) by
+                               location in[1], Euler XYZ rotation in[2] (mode & 16: the
+                               rotation's matrix, nine registers, rows), scale in[3] */
     REL_OP_IMAGE = 6,       /* colour out, alpha out + 3 of image `table` at UV in[0]; mode:
                                rel_image_interpolation | rel_image_extension << 4; param[0] = 1:
                                the colour divided by alpha (unassociated) */
@@ -152,7 +153,8 @@ typedef enum rel_node_opcode {
     REL_OP_GRADIENT = 8,    /* colour out, factor out + 3 of vector in[0], mode rel_gradient_kind */
     REL_OP_NOISE = 9,       /* factor out, colour out + 1: 3-D noise of vector in[0], scale in[1],
                                detail in[2], roughness in[3], distortion in[4], lacunarity in[5];
-                               param[0] = 1: normalized (Blender 4.x) */
+                               param[0] = 1: normalized (Blender 4.x); param[1] = 1: the colour
+                               computed (else it repeats the factor) */
     REL_OP_VORONOI = 10,    /* distance out, colour out + 1, position out + 4: 3-D Voronoi F1 of
                                vector in[0], scale in[1], exponent in[2], randomness in[3]; mode
                                rel_voronoi_metric | hash << 4, hash 0: cells hashed as Blender

@@ -438,6 +438,10 @@ def material_surface(mat):
                     covered += 1
             c["layer"] = covered
         _bound(p, closures)
+        if len(p.values) > _bridge.MAX_REGISTERS:
+            return viewport, (f"Material '{mat.name}': its node graph needs {len(p.values)} "
+                              f"registers, more than the {_bridge.MAX_REGISTERS} a program may "
+                              "have; using the viewport colour")
         s["closures"] = closures
         s["program"] = p if p.used() else None
     if s is None:

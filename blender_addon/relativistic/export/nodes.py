@@ -449,13 +449,25 @@ def _geometry(p, node, out):
     return Reg(r.index, 1) if kind == "BACKFACING" else r
 
 
+def euler_matrix(e):
+    """Blender's XYZ Euler rotation Rz Ry Rx as nine floats, row by row."""
+    cx, cy, cz = (math.cos(a) for a in e)
+    sx, sy, sz = (math.sin(a) for a in e)
+    return [cy * cz, sy * sx * cz - cx * sz, sy * cx * cz + sx * sz,
+            cy * sz, sy * sx * sz + cx * cz, sy * cx * sz - sx * cz,
+            -sy, cy * sx, cy * cx]
+
+
 def _mapping(p, node, out):
     kind = node.vector_type
     v = v_in(p, node, "Vector")
     loc = v_in(p, node, "Location") if kind in ("POINT", "TEXTURE") else (0.0, 0.0, 0.0)
     rot, sc = v_in(p, node, "Rotation"), v_in(p, node, "Scale")
-    return p.emit("MAPPING", enum("mapping", kind), [v, loc or (0.0,) * 3, rot, sc], 3,
-                  widths=(3, 3, 3, 3))
+    mode, width = enum("mapping", kind), 3
+    if not isinstance(rot, Reg):
+        # A constant rotation travels as its matrix: no sines and cosines at each hit.
+        rot, mode, width = p.alloc(9, euler_matrix(rot)), mode | 16, 9
+    return p.emit("MAPPING", mode, [v, loc or (0.0,) * 3, rot, sc], 3, widths=(3, 3, width, 3))
 
 
 def _math(p, node, out):
@@ -599,7 +611,9 @@ def _noise(p, node, out):
     normalize = getattr(node, "normalize", True)
     ins = [v, f_in(p, node, "Scale"), f_in(p, node, "Detail"), f_in(p, node, "Roughness"),
            f_in(p, node, "Distortion"), 2.0 if lac is None else lac]
-    r = p.emit("NOISE", 1 if new else 0, ins, 4, params=(1.0 if normalize else 0.0, 0.0),
+    color = any(_live_to(link) for link in node.outputs["Color"].links)
+    r = p.emit("NOISE", 1 if new else 0, ins, 4,
+               params=(1.0 if normalize else 0.0, 1.0 if color else 0.0),
                widths=(3, 1, 1, 1, 1, 1))
     return Reg(r.index, 1) if out.identifier == "Fac" else Reg(r.index + 1, 3)
 

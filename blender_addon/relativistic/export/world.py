@@ -38,5 +38,9 @@ def world_background(scene, image_index, warnings):
         warnings.append(f"World '{world.name}': {'; '.join(sorted(set(notes)))}")
     if not isinstance(value, nodes.Reg):
         return tuple(float(x) for x in value), 0, None
+    if len(p.values) > nodes._bridge.MAX_REGISTERS:
+        warnings.append(f"World '{world.name}': its node graph needs {len(p.values)} registers, "
+                        f"more than the {nodes._bridge.MAX_REGISTERS} a program may have; black")
+        return (0.0, 0.0, 0.0), 0, None
     p.world_color = value.index
     return (1.0, 1.0, 1.0), 0, p

@@ -68,11 +68,10 @@ static double program_cell(const struct rel_scene_s *scene, uint32_t i, uint32_t
 }
 
 /* The grid a World program is tabulated on: its largest image's (at most 1024 x 512), or
- * 256 x 128 for a procedural World. */
+ * 256 x 128 for a procedural World (or one of tiny images). */
 static void program_grid(const struct rel_scene_s *scene, uint32_t *w, uint32_t *h)
 {
-    *w = 256;
-    *h = 128;
+    *w = *h = 0;
     for (uint32_t i = 0; i < scene->world.op_count; i++) {
         const rel_node_op *o = &scene->world.ops[i];
         if (o->op != REL_OP_ENVIRONMENT && o->op != REL_OP_IMAGE)
@@ -82,6 +81,10 @@ static void program_grid(const struct rel_scene_s *scene, uint32_t *w, uint32_t 
         uint32_t ih = im->height < MAX_ROWS ? im->height : MAX_ROWS;
         *w = iw > *w ? iw : *w;
         *h = ih > *h ? ih : *h;
+    }
+    if (*w < 16 || *h < 8) {
+        *w = 256;
+        *h = 128;
     }
 }
 

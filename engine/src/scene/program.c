@@ -65,6 +65,8 @@ static uint32_t in_width(const rel_node_op *o, int k)
         return o->mode == 1 ? 3 : 1;
     if (o->op == REL_OP_CONVERT && o->mode == REL_CONVERT_COMBINE)
         return k < 3 ? 1 : 0;
+    if (o->op == REL_OP_MAPPING && k == 2)
+        return (o->mode & 16u) ? 9 : 3;
     if (o->op == REL_OP_BIND && k == 0)
         return (o->mode == REL_BIND_COLOR || o->mode == REL_BIND_NORMAL) ? 3 : 1;
     return shapes[o->op].in[k];
@@ -114,6 +116,8 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
                           ? (o->mode & 15u) < REL_INTERP_COUNT && (o->mode >> 4) < REL_EXTEND_COUNT
                       : o->op == REL_OP_VORONOI
                           ? (o->mode & 15u) < REL_VORONOI_COUNT && (o->mode >> 4) < 2
+                      : o->op == REL_OP_MAPPING
+                          ? (o->mode & 15u) < REL_MAPPING_COUNT && (o->mode >> 4) < 2
                       : o->op == REL_OP_NORMAL_MAP
                           ? (o->mode & 15u) < REL_NORMAL_COUNT && (o->mode >> 4) < 2
                       : o->op == REL_OP_WAVE

@@ -159,7 +159,8 @@ static void seed_offset(float seed, float out[3])
 }
 
 void rel_noise_texture3(const float p[3], float detail, float roughness, float lacunarity,
-                        float distortion, int normalize, float *fac, float color[3])
+                        float distortion, int normalize, int with_color, float *fac,
+                        float color[3])
 {
     float q[3] = {p[0], p[1], p[2]};
     if (distortion != 0.0f) {
@@ -175,8 +176,8 @@ void rel_noise_texture3(const float p[3], float detail, float roughness, float l
             q[k] += d[k];
     }
     *fac = rel_fractal_noise3(q, detail, roughness, lacunarity, normalize);
-    color[0] = *fac;
-    for (int c = 1; c < 3; c++) {
+    color[0] = color[1] = color[2] = *fac;
+    for (int c = 1; c < 3 && with_color; c++) {
         float o[3], s[3];
         seed_offset((float)(c + 2), o);
         for (int j = 0; j < 3; j++)

@@ -21,9 +21,11 @@ float rel_snoise3(const float p[3]);
 float rel_fractal_noise3(const float p[3], float detail, float roughness, float lacunarity,
                          int normalize);
 
-/* The Noise Texture: factor and colour at p (already scaled), with distortion. */
+/* The Noise Texture: factor and (with_color) colour at p (already scaled), with distortion;
+ * without colour, color receives the factor thrice. */
 void rel_noise_texture3(const float p[3], float detail, float roughness, float lacunarity,
-                        float distortion, int normalize, float *fac, float color[3]);
+                        float distortion, int normalize, int with_color, float *fac,
+                        float color[3]);
 
 /* The Voronoi Texture's F1 at p (already scaled): the distance to the nearest feature point,
  * that cell's colour and the point's position. metric: rel_voronoi_metric; pcg 0: cells hashed

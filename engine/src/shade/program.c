@@ -391,36 +391,46 @@ static float fresnel_dielectric_cos(float cosi, float eta)
 
 /* ---- images ---- */
 
-/* A texel's channel c, colour premultiplied by alpha in the image's own encoding (as Cycles
- * stores images with straight alpha), 0 outside the image under CLIP. */
-static float fetch(const rel_image *im, long x, long y, int c, int extension)
+/* A texel coordinate wrapped, clamped or mirrored into [0, n), or -1 outside under Clip. */
+static inline long wrap(long x, long n, int extension)
 {
-    long w = (long)im->width, h = (long)im->height;
     switch (extension) {
     case REL_EXTEND_CLIP:
-        if (x < 0 || y < 0 || x >= w || y >= h)
-            return 0.0f;
-        break;
+        return (x < 0 || x >= n) ? -1 : x;
     case REL_EXTEND_EXTEND:
-        x = x < 0 ? 0 : (x >= w ? w - 1 : x);
-        y = y < 0 ? 0 : (y >= h ? h - 1 : y);
-        break;
+        return x < 0 ? 0 : (x >= n ? n - 1 : x);
     case REL_EXTEND_MIRROR: {
-        long px = ((x % (2 * w)) + 2 * w) % (2 * w), py = ((y % (2 * h)) + 2 * h) % (2 * h);
-        x = px < w ? px : 2 * w - 1 - px;
-        y = py < h ? py : 2 * h - 1 - py;
-        break;
+        long p = ((x % (2 * n)) + 2 * n) % (2 * n);
+        return p < n ? p : 2 * n - 1 - p;
     }
     default:
-        x = ((x % w) + w) % w;
-        y = ((y % h) + h) % h;
-        break;
+        if (x >= 0 && x < n)
+            return x;
+        return ((x % n) + n) % n;
     }
-    size_t i = (size_t)y * (size_t)w + (size_t)x;
-    float a = im->rgba ? im->rgba[4 * i + 3] : (float)im->rgba8[4 * i + 3] * (1.0f / 255.0f);
-    float v = im->rgba ? im->rgba[4 * i + (size_t)c]
-                       : (float)im->rgba8[4 * i + (size_t)c] * (1.0f / 255.0f);
-    return c == 3 ? a : v * a;
+}
+
+/* Texel (x, y) (wrapped already; -1: transparent black) as RGBA, the colour premultiplied by
+ * alpha in the image's own encoding (as Cycles stores images with straight alpha). */
+static inline void texel4(const rel_image *im, long x, long y, float out[4])
+{
+    if (x < 0 || y < 0) {
+        out[0] = out[1] = out[2] = out[3] = 0.0f;
+        return;
+    }
+    size_t i = 4 * ((size_t)y * im->width + (size_t)x);
+    if (im->rgba) {
+        const float *t = &im->rgba[i];
+        out[3] = t[3];
+        for (int c = 0; c < 3; c++)
+            out[c] = t[c] * t[3];
+    } else {
+        const uint8_t *t = &im->rgba8[i];
+        float a = (float)t[3] * (1.0f / 255.0f);
+        out[3] = a;
+        for (int c = 0; c < 3; c++)
+            out[c] = (float)t[c] * (1.0f / 255.0f) * a;
+    }
 }
 
 static inline float srgb_to_linear(float v)
@@ -441,40 +451,44 @@ static void image_sample(const rel_image *im, float u, float v, uint32_t mode, i
                          float out[4])
 {
     int interp = (int)(mode & 15u), ext = (int)(mode >> 4);
+    long w = (long)im->width, h = (long)im->height;
     /* Clip: the texels beyond the image are transparent black, blended with the edge's (a
      * soft border half a texel wide under linear interpolation, as in Cycles). */
-    float x = u * (float)im->width, y = v * (float)im->height;
+    float x = u * (float)im->width, y = v * (float)im->height, t[4];
     if (interp == REL_INTERP_CLOSEST) {
-        long ix = (long)floorf(x), iy = (long)floorf(y);
-        for (int c = 0; c < 4; c++)
-            out[c] = fetch(im, ix, iy, c, ext);
+        texel4(im, wrap((long)floorf(x), w, ext), wrap((long)floorf(y), h, ext), out);
     } else if (interp == REL_INTERP_LINEAR) {
         x -= 0.5f;
         y -= 0.5f;
         float fx = floorf(x), fy = floorf(y), tx = x - fx, ty = y - fy;
-        long ix = (long)fx, iy = (long)fy;
-        for (int c = 0; c < 4; c++)
-            out[c] = (1.0f - ty) * ((1.0f - tx) * fetch(im, ix, iy, c, ext) +
-                                    tx * fetch(im, ix + 1, iy, c, ext)) +
-                     ty * ((1.0f - tx) * fetch(im, ix, iy + 1, c, ext) +
-                           tx * fetch(im, ix + 1, iy + 1, c, ext));
+        long x0 = wrap((long)fx, w, ext), x1 = wrap((long)fx + 1, w, ext);
+        long y0 = wrap((long)fy, h, ext), y1 = wrap((long)fy + 1, h, ext);
+        float wgt[4] = {(1.0f - tx) * (1.0f - ty), tx * (1.0f - ty), (1.0f - tx) * ty, tx * ty};
+        long xs[4] = {x0, x1, x0, x1}, ys[4] = {y0, y0, y1, y1};
+        out[0] = out[1] = out[2] = out[3] = 0.0f;
+        for (int k = 0; k < 4; k++) {
+            texel4(im, xs[k], ys[k], t);
+            for (int c = 0; c < 4; c++)
+                out[c] += wgt[k] * t[c];
+        }
     } else {
         x -= 0.5f;
         y -= 0.5f;
         float fx = floorf(x), fy = floorf(y), wx[4], wy[4];
-        long ix = (long)fx, iy = (long)fy;
         bspline(x - fx, wx);
         bspline(y - fy, wy);
-        for (int c = 0; c < 4; c++) {
-            float s = 0.0f;
-            for (int j = 0; j < 4; j++) {
-                float row = 0.0f;
-                for (int i = 0; i < 4; i++)
-                    row += wx[i] * fetch(im, ix - 1 + i, iy - 1 + j, c, ext);
-                s += wy[j] * row;
-            }
-            out[c] = s;
+        long xs[4], ys[4];
+        for (int k = 0; k < 4; k++) {
+            xs[k] = wrap((long)fx - 1 + k, w, ext);
+            ys[k] = wrap((long)fy - 1 + k, h, ext);
         }
+        out[0] = out[1] = out[2] = out[3] = 0.0f;
+        for (int j = 0; j < 4; j++)
+            for (int i = 0; i < 4; i++) {
+                texel4(im, xs[i], ys[j], t);
+                for (int c = 0; c < 4; c++)
+                    out[c] += wx[i] * wy[j] * t[c];
+            }
     }
     if (im->srgb)
         for (int c = 0; c < 3; c++)
@@ -810,47 +824,56 @@ static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32
     memcpy(out, src, 3 * sizeof(float));
 }
 
-/* Blender's Euler XYZ rotation: Rz Ry Rx, applied (or its transpose) to v. */
-static void rotate(const float *e, const float *v, int transposed, float *out)
+/* A 3 x 3 matrix (rows) applied (or its transpose) to v; Blender's Euler XYZ rotation is
+ * Rz Ry Rx. */
+static void transform3(const float *m, const float *v, int transposed, float *out)
 {
-    float cx = cosf(e[0]), cy = cosf(e[1]), cz = cosf(e[2]);
-    float sx = sinf(e[0]), sy = sinf(e[1]), sz = sinf(e[2]);
-    float r[3][3] = {{cy * cz, sy * sx * cz - cx * sz, sy * cx * cz + sx * sz},
-                     {cy * sz, sy * sx * sz + cx * cz, sy * cx * sz - sx * cz},
-                     {-sy, cy * sx, cy * cx}};
     for (int i = 0; i < 3; i++)
-        out[i] = transposed ? r[0][i] * v[0] + r[1][i] * v[1] + r[2][i] * v[2]
-                            : r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2];
+        out[i] = transposed ? m[i] * v[0] + m[3 + i] * v[1] + m[6 + i] * v[2]
+                            : m[3 * i] * v[0] + m[3 * i + 1] * v[1] + m[3 * i + 2] * v[2];
 }
 
-static void mapping(uint32_t kind, const float *v, const float *loc, const float *rot,
+static void mapping(uint32_t mode, const float *v, const float *loc, const float *rot,
                     const float *scale, float *out)
 {
+    uint32_t kind = mode & 15u;
+    /* mode & 16: rot holds the rotation's matrix (9 registers), not its Euler angles. */
+    float m[9];
+    if (mode & 16u) {
+        memcpy(m, rot, sizeof m);
+    } else {
+        float cx = cosf(rot[0]), cy = cosf(rot[1]), cz = cosf(rot[2]);
+        float sx = sinf(rot[0]), sy = sinf(rot[1]), sz = sinf(rot[2]);
+        float r[9] = {cy * cz, sy * sx * cz - cx * sz, sy * cx * cz + sx * sz,
+                      cy * sz, sy * sx * sz + cx * cz, sy * cx * sz - sx * cz,
+                      -sy, cy * sx, cy * cx};
+        memcpy(m, r, sizeof m);
+    }
     float t[3];
     switch (kind) {
     case REL_MAPPING_POINT:
         for (int k = 0; k < 3; k++)
             t[k] = v[k] * scale[k];
-        rotate(rot, t, 0, out);
+        transform3(m, t, 0, out);
         for (int k = 0; k < 3; k++)
             out[k] += loc[k];
         return;
     case REL_MAPPING_TEXTURE:
         for (int k = 0; k < 3; k++)
             t[k] = v[k] - loc[k];
-        rotate(rot, t, 1, out);
+        transform3(m, t, 1, out);
         for (int k = 0; k < 3; k++)
             out[k] = safe_divide(out[k], scale[k]);
         return;
     case REL_MAPPING_VECTOR:
         for (int k = 0; k < 3; k++)
             t[k] = v[k] * scale[k];
-        rotate(rot, t, 0, out);
+        transform3(m, t, 0, out);
         return;
     default:
         for (int k = 0; k < 3; k++)
             t[k] = safe_divide(v[k], scale[k]);
-        rotate(rot, t, 0, out);
+        transform3(m, t, 0, out);
         normalize3(out, out);
         return;
     }
@@ -1068,8 +1091,8 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             for (int k = 0; k < 3; k++)
                 q[k] = r[in[0] + (uint32_t)k] * s;
             float rough = o->mode == 0 ? saturatef(r[in[3]]) : fmaxf(r[in[3]], 0.0f);
-            rel_noise_texture3(q, r[in[2]], rough, r[in[5]], r[in[4]], o->param[0] != 0.0f, &fac,
-                               c);
+            rel_noise_texture3(q, r[in[2]], rough, r[in[5]], r[in[4]], o->param[0] != 0.0f,
+                               o->param[1] != 0.0f, &fac, c);
             out[0] = fac;
             memcpy(out + 1, c, sizeof c);
             break;
