@@ -428,6 +428,33 @@ def test_wave_magic_and_brick_textures_match_cycles():
     compare("wave, magic and brick", graphs, samples=400)  # fine patterns: more antialiasing
 
 
+def test_rgb_curves_match_cycles():
+    """RGB Curves with a bent combined curve and a red curve, over a UV colour ramp, blended by
+    a factor of 0.8."""
+    clear_scene(96, 96)
+    g = Graph("Curves")
+    tc = g.node("ShaderNodeTexCoord")
+    sep = g.node("ShaderNodeSeparateXYZ")
+    g.link(tc.outputs["UV"], sep.inputs["Vector"])
+    comb = g.node("ShaderNodeCombineXYZ")
+    g.link(sep.outputs["X"], comb.inputs[0])
+    g.link(sep.outputs["Y"], comb.inputs[1])
+    comb.inputs[2].default_value = 0.5
+    curves = g.node("ShaderNodeRGBCurve")
+    mapping = curves.mapping
+    combined, red = mapping.curves[3], mapping.curves[0]
+    combined.points.new(0.3, 0.6)
+    red.points.new(0.5, 0.2)
+    red.points[0].location = (0.0, 0.1)
+    mapping.update()
+    curves.inputs["Fac"].default_value = 0.8
+    g.link(comb.outputs[0], curves.inputs["Color"])
+    g.color(curves.outputs["Color"])
+    plane("Plane", g.mat)
+    overhead_camera()
+    compare("RGB curves", [g])
+
+
 def uv_sphere(name, mat, segments=48):
     """A smooth UV sphere with UVs (for tangents)."""
     import bmesh
