@@ -1304,7 +1304,7 @@ static struct PyModuleDef bridge_module = {
 static const char *const op_names[] = {
     "MATH", "VECTOR_MATH", "MIX", "MIX_VECTOR", "COORD", "MAPPING", "IMAGE", "CHECKER",
     "GRADIENT", "NOISE", "VORONOI", "RAMP", "CURVES", "COLOR", "CONVERT", "MAP_RANGE", "CLAMP",
-    "FRESNEL", "LAYER_WEIGHT", "BIND", "NORMAL_MAP", "WAVE", "MAGIC", "BRICK", "ENVIRONMENT"};
+    "FRESNEL", "LAYER_WEIGHT", "BIND", "NORMAL_MAP", "WAVE", "MAGIC", "BRICK", "ENVIRONMENT", "BUMP"};
 static const char *const math_names[] = {
     "ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT",
     "INVERSE_SQRT", "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN",
@@ -1340,7 +1340,7 @@ static const char *const normal_space_names[] = {"TANGENT", "OBJECT", "WORLD", "
 
 #define REL_NAMES(kind, names, count)                                                             \
     {kind, names, sizeof names / sizeof names[0], count}
-_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_ENVIRONMENT + 1, "opcode names");
+_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_BUMP + 1, "opcode names");
 
 static int add_node_enums(PyObject *m)
 {
@@ -1349,7 +1349,7 @@ static int add_node_enums(PyObject *m)
         const char *const *names;
         size_t count, expected;
     } kinds[] = {
-        REL_NAMES("op", op_names, REL_OP_ENVIRONMENT + 1),
+        REL_NAMES("op", op_names, REL_OP_BUMP + 1),
         REL_NAMES("math", math_names, REL_MATH_COUNT),
         REL_NAMES("vector_math", vmath_names, REL_VMATH_COUNT),
         REL_NAMES("blend", blend_names, REL_BLEND_COUNT),

@@ -141,7 +141,8 @@ typedef enum rel_node_opcode {
                                clamped to [0, 1] */
     REL_OP_MIX_VECTOR = 3,  /* out = in[1] + (in[2] - in[1]) * factor, per component; the
                                factor is in[0] (a vector when mode = 1); param[1] clamps it */
-    REL_OP_COORD = 4,       /* out = the hit's coordinate `mode` (rel_coord_kind) */
+    REL_OP_COORD = 4,       /* out = the hit's coordinate `mode` (rel_coord_kind); param[0] =
+                               1 or 2: at the bump steps (REL_OP_BUMP) */
     REL_OP_MAPPING = 5,     /* out = vector in[0] mapped (mode & 15: rel_mapping_kind) by
                                location in[1], Euler XYZ rotation in[2] (mode & 16: the
                                rotation's matrix, nine registers, rows), scale in[3] */
@@ -188,6 +189,11 @@ typedef enum rel_node_opcode {
     REL_OP_ENVIRONMENT = 24,/* colour out, alpha out + 3 of image `table` along direction in[0]
                                (equirectangular, as Blender's Environment Texture); mode as
                                REL_OP_IMAGE's */
+    REL_OP_BUMP = 25,       /* out = the shading normal (world axes) a height gives: heights
+                               in[0] at the hit, in[1] and in[2] a small step along the
+                               surface's two directions away (REL_OP_COORD with param[0] = 1
+                               or 2 reads the coordinates there), strength in[3], distance
+                               in[4], normal in[5]; mode 1: inverted (Blender's Bump node) */
     REL_OP_BRICK = 23       /* colour out, factor (mortar) out + 3: vector in[0], colours in[1],
                                in[2], mortar colour in[3], scale in[4]; mortar size, mortar
                                smooth, bias, brick width, row height from the five registers at

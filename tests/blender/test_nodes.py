@@ -498,6 +498,39 @@ def test_normal_map_matches_cycles():
     compare("normal map", graphs, covered=0.4)
 
 
+def test_bump_matches_cycles():
+    """A Bump node over a smooth noise height (and an inverted one over a wave) on UV spheres,
+    its normal shown as a colour (0.5 + 0.5 n): the height's surface gradient tilts the normal
+    as Cycles' bump does. Cycles differentiates over a step of the pixel's footprint (3.4) or a
+    tenth of it (4.x's Filter Width), the engine over a thousandth of the mesh's size: the
+    heights here are smooth at a pixel's scale, where all of them are the gradient."""
+    clear_scene(96, 48)
+    graphs = []
+    for i, invert in enumerate((False, True)):
+        g = Graph(f"Bump {i}")
+        if invert:
+            height = g.node("ShaderNodeTexWave")
+            height.inputs["Scale"].default_value = 0.3
+        else:
+            height = g.node("ShaderNodeTexNoise")
+            height.inputs["Scale"].default_value = 2.0
+            height.inputs["Detail"].default_value = 0.0
+        bump = g.node("ShaderNodeBump", invert=invert)
+        bump.inputs["Distance"].default_value = 0.3
+        bump.inputs["Strength"].default_value = 0.9
+        g.link(height.outputs["Fac"], bump.inputs["Height"])
+        shown = g.node("ShaderNodeVectorMath", operation='MULTIPLY_ADD')
+        shown.inputs[1].default_value = shown.inputs[2].default_value = (0.5, 0.5, 0.5)
+        g.link(bump.outputs["Normal"], shown.inputs[0])
+        g.color(shown.outputs["Vector"])
+        ball = uv_sphere(f"Ball {i}", g.mat)
+        ball.location = (2.0 * i - 1.0, 0, 0)
+        ball.rotation_euler = (0.5, 0.3, 0.2)
+        graphs.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=4.0)
+    compare("bump", graphs, covered=0.4, mean_tol=0.004, p99_tol=0.05)
+
+
 def stripe_period(row):
     """The period in pixels of the strongest sinusoid along an image row."""
     x = row - row.mean()

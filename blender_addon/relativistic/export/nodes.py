@@ -61,6 +61,7 @@ class Program:
         self._outputs = {}   # (node, output identifier, group path) -> value
         self._depth = 0
         self._groups = []    # the group nodes being compiled through, outermost first
+        self._offset = 0     # 0: at the hit; 1, 2: at a Bump node's steps
 
     # ---- registers ----
 
@@ -180,7 +181,7 @@ class Program:
         """The value of a node's output socket (a constant, a Reg, or None when not
         evaluated)."""
         key = (node.as_pointer(), out_socket.identifier,
-               tuple(g.as_pointer() for g in self._groups))
+               tuple(g.as_pointer() for g in self._groups), self._offset)
         if key in self._outputs:
             return self._outputs[key]
         if self._depth > 64:
@@ -193,6 +194,11 @@ class Program:
             self._depth -= 1
         self._outputs[key] = value
         return value
+
+    def coord(self, kind):
+        """A hit coordinate (rel_coord_kind by name), at the hit or, while a Bump node's height
+        is compiled for its steps, at the step."""
+        return self.emit("COORD", enum("coord", kind), [], 3, params=(float(self._offset), 0.0))
 
     def note(self, text):
         self.notes.append(text)
@@ -398,7 +404,7 @@ def texture_vector(p, node, default="GENERATED"):
     sock = _in(node, "Vector")
     if sock is not None and _live_link(sock) is not None:
         return p.socket(sock, 'vector')
-    return p.emit("COORD", enum("coord", default), [], 3)
+    return p.coord(default)
 
 
 def _value(p, node, out):
@@ -426,13 +432,13 @@ def _tex_coord(p, node, out):
     if kind == "OBJECT" and getattr(node, "object", None) is not None:
         p.note("the Texture Coordinate node's Object output is taken in the surface's own "
                "object, not in another object's")
-    return p.emit("COORD", enum("coord", kind), [], 3)
+    return p.coord(kind)
 
 
 def _uvmap(p, node, out):
     if getattr(node, "uv_map", ""):
         p.note(f"the UV Map node's map '{node.uv_map}' is read as the active render UV map")
-    return p.emit("COORD", enum("coord", "UV"), [], 3)
+    return p.coord("UV")
 
 
 GEOMETRY_OUTPUTS = {"Position": "POSITION", "Normal": "WORLD_NORMAL",
@@ -445,7 +451,7 @@ def _geometry(p, node, out):
     if kind is None:
         p.note(f"the Geometry node's {out.identifier} output is not evaluated")
         return None
-    r = p.emit("COORD", enum("coord", kind), [], 3)
+    r = p.coord(kind)
     return Reg(r.index, 1) if kind == "BACKFACING" else r
 
 
@@ -784,7 +790,7 @@ def _normal_or_shading(p, node):
     sock = _in(node, "Normal")
     if sock is not None and _live_link(sock) is not None:
         return p.socket(sock, 'vector')
-    return p.emit("COORD", enum("coord", "WORLD_NORMAL"), [], 3)
+    return p.coord("WORLD_NORMAL")
 
 
 def _fresnel(p, node, out):
@@ -865,6 +871,29 @@ def _brick(p, node, out):
     return Reg(r.index + 3, 1) if out.identifier == "Fac" else Reg(r.index, 3)
 
 
+def _bump(p, node, out):
+    """The Bump node: the height compiled three times, at the hit and at two steps along the
+    surface, and the normal tilted by its gradient."""
+    normal = _normal_or_shading(p, node)
+    height = _in(node, "Height")
+    if height is None or _live_link(height) is None:
+        return normal
+    hc = p.socket(height, 'float')
+    if is_const(hc):
+        return normal
+    saved = p._offset
+    try:
+        p._offset = 1
+        hx = p.socket(height, 'float')
+        p._offset = 2
+        hy = p.socket(height, 'float')
+    finally:
+        p._offset = saved
+    return p.emit("BUMP", 1 if node.invert else 0,
+                  [hc, hx, hy, f_in(p, node, "Strength"), f_in(p, node, "Distance"), normal], 3,
+                  widths=(1, 1, 1, 1, 1, 3))
+
+
 def _group(p, node, out):
     tree = node.node_tree
     if tree is None:
@@ -920,7 +949,7 @@ COMPILERS = {
     'MAP_RANGE': _map_range, 'CLAMP': _clamp, 'FRESNEL': _fresnel,
     'LAYER_WEIGHT': _layer_weight, 'GROUP': _group, 'GROUP_INPUT': _group_input,
     'NORMAL_MAP': _normal_map, 'TEX_WAVE': _wave, 'TEX_MAGIC': _magic, 'TEX_BRICK': _brick,
-    'TEX_ENVIRONMENT': _environment,
+    'TEX_ENVIRONMENT': _environment, 'BUMP': _bump,
 }
 
 

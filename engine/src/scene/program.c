@@ -40,6 +40,7 @@ static const op_shape shapes[] = {
     [REL_OP_MAGIC] = {"magic texture", {3, 1, 1}, 3},
     [REL_OP_BRICK] = {"brick texture", {3, 3, 3, 3, 1, 5}, 4},
     [REL_OP_ENVIRONMENT] = {"environment texture", {3}, 4},
+    [REL_OP_BUMP] = {"bump", {1, 1, 1, 1, 1, 3}, 3},
 };
 
 static const uint32_t mode_counts[] = {
@@ -107,7 +108,7 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
     uint32_t runnable = 0;
     for (uint32_t i = 0; i < d->program_length; i++) {
         const rel_node_op *o = &d->program[i];
-        if (o->op > REL_OP_ENVIRONMENT)
+        if (o->op > REL_OP_BUMP)
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                               "%s: node program operation %u has an unknown "
                               "opcode (%u)", material, i, o->op);
@@ -116,6 +117,11 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
                           ? (o->mode & 15u) < REL_INTERP_COUNT && (o->mode >> 4) < REL_EXTEND_COUNT
                       : o->op == REL_OP_VORONOI
                           ? (o->mode & 15u) < REL_VORONOI_COUNT && (o->mode >> 4) < 2
+                      : o->op == REL_OP_BUMP
+                          ? o->mode < 2
+                      : o->op == REL_OP_COORD
+                          ? o->mode < REL_COORD_COUNT &&
+                                (o->param[0] == 0.0f || o->param[0] == 1.0f || o->param[0] == 2.0f)
                       : o->op == REL_OP_MAPPING
                           ? (o->mode & 15u) < REL_MAPPING_COUNT && (o->mode >> 4) < 2
                       : o->op == REL_OP_NORMAL_MAP

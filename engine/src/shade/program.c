@@ -510,6 +510,78 @@ typedef struct shade_point {
     float tangent[3], tangent_sign; /* object coordinates */
 } shade_point;
 
+/* The hit and the two bump steps from it: the same surface point moved a small step along two
+ * directions of its triangle (barycentrics extrapolated), for heights differentiated by the
+ * Bump node. */
+typedef struct shade_points {
+    shade_point at[3];
+    int steps;               /* the steps' barycentrics and dP are set */
+    rel_hit step_hit[2];
+    float dp[2][3];          /* world axes: the steps' displacements */
+} shade_points;
+
+/* Sets the two bump steps: along the triangle's first edge and across it, each 1e-3 of the
+ * mesh's size (object units). */
+static void bump_steps(shade_points *s, const rel_mesh *m, const rel_hit *hit)
+{
+    const uint32_t *ix = &m->indices[3 * hit->prim];
+    const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
+                *p2 = &m->positions[3 * ix[2]];
+    double e1[3], e2[3];
+    for (int k = 0; k < 3; k++) {
+        e1[k] = (double)p1[k] - p0[k];
+        e2[k] = (double)p2[k] - p0[k];
+    }
+    double size = fmax(m->bounds_size[0], fmax(m->bounds_size[1], m->bounds_size[2]));
+    double eps = fmax(1e-3 * size, 1e-6);
+    rel_vec3 a = rel_v3(e1[0], e1[1], e1[2]), b = rel_v3(e2[0], e2[1], e2[2]);
+    rel_vec3 n = rel_v3_cross(a, b);
+    rel_vec3 t = rel_v3_normalize(a), u = rel_v3_normalize(rel_v3_cross(n, a));
+    /* Barycentric steps (du, dv) with du e1 + dv e2 = eps d, by the edges' Gram matrix. */
+    double g11 = rel_v3_dot(a, a), g12 = rel_v3_dot(a, b), g22 = rel_v3_dot(b, b);
+    double det = g11 * g22 - g12 * g12;
+    rel_vec3 dirs[2] = {t, u};
+    for (int k = 0; k < 2; k++) {
+        rel_vec3 d = rel_v3_scale(dirs[k], eps);
+        double r1 = rel_v3_dot(a, d), r2 = rel_v3_dot(b, d);
+        double du = det != 0.0 ? (g22 * r1 - g12 * r2) / det : 0.0;
+        double dv = det != 0.0 ? (g11 * r2 - g12 * r1) / det : 0.0;
+        s->step_hit[k] = *hit;
+        s->step_hit[k].u = (float)((double)hit->u + du);
+        s->step_hit[k].v = (float)((double)hit->v + dv);
+        float o[3] = {(float)d.x, (float)d.y, (float)d.z};
+        rel_vec3 w = rel_mesh_offset(m, o);
+        s->dp[k][0] = (float)w.x;
+        s->dp[k][1] = (float)w.y;
+        s->dp[k][2] = (float)w.z;
+    }
+    s->steps = 1;
+}
+
+/* Blender's Bump node: the normal tilted by the height's surface gradient. */
+static void bump(const float *dpdx, const float *dpdy, const float *n, float hc, float hx,
+                 float hy, float strength, float distance, float out[3])
+{
+    float rx[3] = {dpdy[1] * n[2] - dpdy[2] * n[1], dpdy[2] * n[0] - dpdy[0] * n[2],
+                   dpdy[0] * n[1] - dpdy[1] * n[0]};
+    float ry[3] = {n[1] * dpdx[2] - n[2] * dpdx[1], n[2] * dpdx[0] - n[0] * dpdx[2],
+                   n[0] * dpdx[1] - n[1] * dpdx[0]};
+    float det = dpdx[0] * rx[0] + dpdx[1] * rx[1] + dpdx[2] * rx[2];
+    float sign = det > 0.0f ? 1.0f : (det < 0.0f ? -1.0f : 0.0f);
+    float g[3], o[3];
+    for (int k = 0; k < 3; k++) {
+        g[k] = (hx - hc) * rx[k] + (hy - hc) * ry[k];
+        o[k] = fabsf(det) * n[k] - distance * sign * g[k];
+    }
+    float len = sqrtf(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+    strength = fmaxf(strength, 0.0f);
+    for (int k = 0; k < 3; k++)
+        o[k] = strength * (len > 0.0f ? o[k] / len : n[k]) + (1.0f - strength) * n[k];
+    len = sqrtf(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+    for (int k = 0; k < 3; k++)
+        out[k] = len > 0.0f ? o[k] / len : n[k];
+}
+
 static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *hit)
 {
     const uint32_t *ix = &m->indices[3 * hit->prim];
@@ -975,14 +1047,15 @@ static void table_lookup(const float *t, uint32_t n, uint32_t per, float f, int 
 }
 
 static void run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
-                const rel_hit *hit, shade_point sp, float *r);
+                const rel_hit *hit, shade_points *pts, float *r);
 
 void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
                      const rel_hit *hit, float *r)
 {
-    shade_point sp;
-    sp.ready = 0;
-    run(p, scene, m, hit, sp, r);
+    shade_points pts;
+    pts.at[0].ready = pts.at[1].ready = pts.at[2].ready = 0;
+    pts.steps = 0;
+    run(p, scene, m, hit, &pts, r);
 }
 
 void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *scene,
@@ -998,7 +1071,10 @@ void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *s
     for (int k = 0; k < 3; k++)
         sp.incoming[k] = -d[k];
     sp.ready = 1;
-    run(p, scene, NULL, NULL, sp, r);
+    shade_points pts;
+    pts.at[0] = pts.at[1] = pts.at[2] = sp;
+    pts.steps = 0;
+    run(p, scene, NULL, NULL, &pts, r);
 }
 
 /* Blender's equirectangular mapping of a direction: u from the azimuth, v = 1/2 + asin(z)/pi. */
@@ -1011,8 +1087,10 @@ static void equirectangular(const float *dir, float *u, float *v)
 }
 
 static void run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
-                const rel_hit *hit, shade_point sp, float *r)
+                const rel_hit *hit, shade_points *pts, float *r)
 {
+    shade_point *spp = &pts->at[0];
+#define sp (*spp)
     memcpy(r, p->data, p->register_count * sizeof *r);
     for (uint32_t i = 0; i < p->op_count; i++) {
         const rel_node_op *o = &p->ops[i];
@@ -1045,9 +1123,35 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             memcpy(out, c, sizeof c);
             break;
         }
-        case REL_OP_COORD:
-            coord(&sp, m, hit, o->mode, out);
+        case REL_OP_COORD: {
+            int at = (int)o->param[0];
+            if (at == 0) {
+                coord(&pts->at[0], m, hit, o->mode, out);
+                break;
+            }
+            if (!m) { /* the World: no steps */
+                coord(&pts->at[0], m, hit, o->mode, out);
+                break;
+            }
+            if (!pts->steps)
+                bump_steps(pts, m, hit);
+            coord(&pts->at[at], m, &pts->step_hit[at - 1], o->mode, out);
             break;
+        }
+        case REL_OP_BUMP: {
+            float n[3];
+            if (m && !pts->steps)
+                bump_steps(pts, m, hit);
+            if (!m) {
+                memcpy(out, &r[in[5]], sizeof n);
+                break;
+            }
+            float dist = o->mode ? -r[in[4]] : r[in[4]];
+            bump(pts->dp[0], pts->dp[1], &r[in[5]], r[in[0]], r[in[1]], r[in[2]], r[in[3]], dist,
+                 n);
+            memcpy(out, n, sizeof n);
+            break;
+        }
         case REL_OP_MAPPING: {
             float c[3];
             mapping(o->mode, &r[in[0]], &r[in[1]], &r[in[2]], &r[in[3]], c);
@@ -1265,4 +1369,5 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             break;
         }
     }
+#undef sp
 }
