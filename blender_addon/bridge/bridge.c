@@ -495,6 +495,23 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     return PyLong_FromUnsignedLong(index);
 }
 
+static PyObject *scene_set_object_info(scene_object *self, PyObject *args)
+{
+    unsigned int mesh;
+    float color[4], random, pass_index;
+    if (!PyArg_ParseTuple(args, "I(ffff)ff:set_object_info", &mesh, &color[0], &color[1],
+                          &color[2], &color[3], &random, &pass_index))
+        return NULL;
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return NULL;
+    }
+    rel_result r = rel_scene_set_mesh_object_info(self->scene, mesh, color, random, pass_index);
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    Py_RETURN_NONE;
+}
+
 static PyObject *scene_set_world(scene_object *self, PyObject *args, PyObject *kwargs)
 {
     static char *kwlist[] = {"name", "program", "data", "registers", "color_register", NULL};
@@ -1240,6 +1257,9 @@ out:
 }
 
 static PyMethodDef scene_methods[] = {
+    {"set_object_info", (PyCFunction)scene_set_object_info, METH_VARARGS,
+     "set_object_info(mesh, (r, g, b, alpha), random, pass_index)\n"
+     "What the Object Info node reads of a mesh's object (rel_scene_set_mesh_object_info)."},
     {"set_world", (PyCFunction)(void (*)(void))scene_set_world, METH_VARARGS | METH_KEYWORDS,
      "set_world(name, program=None, data=None, registers=0, color_register=0)\n"
      "Sets the World's node program (rel_world_desc); without a program, clears it."},
@@ -1323,7 +1343,7 @@ static const char *const blend_names[] = {
     "SATURATION", "COLOR", "VALUE"};
 static const char *const coord_names[] = {
     "GENERATED", "UV", "OBJECT", "NORMAL", "POSITION", "WORLD_NORMAL", "TRUE_NORMAL",
-    "INCOMING", "REFLECTION", "BACKFACING"};
+    "INCOMING", "REFLECTION", "BACKFACING", "OBJECT_LOCATION", "OBJECT_COLOR", "OBJECT_INFO"};
 static const char *const mapping_names[] = {"POINT", "TEXTURE", "VECTOR", "NORMAL"};
 static const char *const interp_names[] = {"Linear", "Closest", "Cubic"};
 static const char *const extension_names[] = {"REPEAT", "EXTEND", "CLIP", "MIRROR"};

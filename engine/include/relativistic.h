@@ -261,6 +261,9 @@ typedef enum rel_coord_kind {
     REL_COORD_INCOMING,   /* unit, towards where the light goes (the viewer) */
     REL_COORD_REFLECTION, /* the incoming direction mirrored about the shading normal */
     REL_COORD_BACKFACING, /* 1 on a triangle's back, 0 on its front (x only) */
+    REL_COORD_OBJECT_LOCATION, /* the object's origin in world axes, as posed */
+    REL_COORD_OBJECT_COLOR,    /* the object's colour (rel_scene_set_mesh_object_info) */
+    REL_COORD_OBJECT_INFO,     /* its random number in [0, 1], pass index and alpha */
     REL_COORD_COUNT
 } rel_coord_kind;
 
@@ -462,6 +465,12 @@ REL_API void rel_mesh_desc_default(rel_mesh_desc *desc);
 /* Adds a mesh (copied). Meshes with bit-identical velocities share one motion group. */
 REL_API rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *desc,
                                       uint32_t *out_mesh_index);
+
+/* (since 0.5) What Blender's Object Info node reads of the object a mesh belongs to: its
+ * colour and alpha, its random number in [0, 1] and its pass index (all 0 until set). */
+REL_API rel_result rel_scene_set_mesh_object_info(rel_scene_t scene, uint32_t mesh_index,
+                                                  const float color[4], float random,
+                                                  float pass_index);
 
 /* Blender's point, spot and area lights (suns are distant lights). */
 typedef enum rel_light_type {

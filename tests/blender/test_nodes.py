@@ -531,6 +531,33 @@ def test_bump_matches_cycles():
     compare("bump", graphs, covered=0.4, mean_tol=0.004, p99_tol=0.05)
 
 
+def test_object_info_matches_cycles():
+    """Object Info on four planes sharing one material: each object's colour, and its random
+    number and pass index mixed into a second colour, as Cycles reads them."""
+    clear_scene(128, 32)
+    g = Graph("Object info")
+    info = g.node("ShaderNodeObjectInfo")
+    comb = g.node("ShaderNodeCombineXYZ")
+    g.link(info.outputs["Random"], comb.inputs[0])
+    scaled = g.node("ShaderNodeMath", operation='MULTIPLY')
+    scaled.inputs[1].default_value = 0.2
+    g.link(info.outputs["Object Index"], scaled.inputs[0])
+    g.link(scaled.outputs[0], comb.inputs[1])
+    comb.inputs[2].default_value = 0.5
+    mix = g.node("ShaderNodeMix", data_type='RGBA')
+    mix.inputs[0].default_value = 0.5
+    g.link(info.outputs["Color"], mix.inputs[6])
+    g.link(comb.outputs[0], mix.inputs[7])
+    g.link(mix.outputs[2], g.bsdf.inputs["Color"])
+    for i, color in enumerate(((0.9, 0.2, 0.1), (0.1, 0.8, 0.3), (0.2, 0.3, 0.9),
+                               (0.7, 0.7, 0.2))):
+        obj = plane(f"Tile {i}", g.mat, location=(2.0 * i - 3.0, 0, 0))
+        obj.color = (*color, 1.0)
+        obj.pass_index = i + 1
+    add_camera(location=(0, 0, 5), ortho_scale=8.0)
+    compare("object info", [g])
+
+
 def stripe_period(row):
     """The period in pixels of the strongest sinusoid along an image row."""
     x = row - row.mean()

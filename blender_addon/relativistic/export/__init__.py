@@ -13,6 +13,7 @@ from .. import _bridge, compat
 from .camera import camera_description
 from .errors import ExportError
 from .lights import light_description
+from . import nodes
 from .materials import material_surface
 from .meshes import (GEOMETRY_TYPES, CageData, MeshData, _suspended,  # noqa: F401 (re-exported)
                      restore_subdivision, subdivision_modifier, suspend_subdivision)  # noqa: F401
@@ -164,7 +165,7 @@ class Export:
                 continue
             mod = subdivision_modifier(original, self._render)
             if mod is not None:
-                self._export_cage(original, mod, name, inst.matrix_world, velocity)
+                self._export_cage(original, mod, name, inst.matrix_world, velocity, inst)
                 continue
             data = self._mesh_data(obj)
             if data is None or data.triangles == 0:
@@ -181,6 +182,7 @@ class Export:
             except _bridge.Error as e:
                 raise ExportError(f"Object '{name}': {e}") from None
             self.mesh_indices[name] = index
+            self._object_info(index, inst, original)
             self.meshes += 1
             self.triangles += data.triangles
             self.velocities.add(velocity)
@@ -225,7 +227,19 @@ class Export:
         if notes:
             self.warnings.append(f"Light '{original.name}': {'; '.join(notes)}")
 
-    def _export_cage(self, original, mod, name, matrix_world, velocity):
+    def _object_info(self, index, inst, original):
+        """What the Object Info node reads: the object's colour and alpha, its random number
+        as Cycles derives it (an instance's from Blender's random_id, an object's from a hash of
+        its name; over 2^32 - 1), the pass index."""
+        color = tuple(float(c) for c in original.color)
+        if inst is not None and inst.is_instance:
+            rid = inst.random_id & 0xFFFFFFFF
+        else:
+            rid = nodes.hash_uint2(nodes.hash_string(original.name), 0)
+        self.bridge.set_object_info(index, color, rid / float(0xFFFFFFFF),
+                                    float(original.pass_index))
+
+    def _export_cage(self, original, mod, name, matrix_world, velocity, inst=None):
         key = ("cage", original.data.name_full, mod.name)
         cage = self._mesh_cache.get(key)
         if cage is None:
@@ -246,6 +260,7 @@ class Export:
         except _bridge.Error as e:
             raise ExportError(f"Object '{name}': {e}") from None
         self.mesh_indices[name] = index
+        self._object_info(index, inst, original)
         self.meshes += 1
         self.subdivided += 1
         # Each refined level quadruples the quads: 2 triangles per final quad.

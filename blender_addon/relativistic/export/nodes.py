@@ -871,6 +871,49 @@ def _brick(p, node, out):
     return Reg(r.index + 3, 1) if out.identifier == "Fac" else Reg(r.index, 3)
 
 
+def hash_string(text):
+    """Cycles' hash of a name: i = 37 i + c over its bytes, in 32 bits."""
+    h = 0
+    for c in text.encode("utf-8"):
+        h = (h * 37 + c) & 0xFFFFFFFF
+    return h
+
+
+def hash_uint2(kx, ky):
+    """Bob Jenkins' lookup3 hash of two words (its final mix), as Blender hashes them."""
+    def rot(x, k):
+        return ((x << k) | (x >> (32 - k))) & 0xFFFFFFFF
+    m = 0xFFFFFFFF
+    a = b = c = (0xdeadbeef + (2 << 2) + 13) & m
+    b = (b + ky) & m
+    a = (a + kx) & m
+    c ^= b; c = (c - rot(b, 14)) & m
+    a ^= c; a = (a - rot(c, 11)) & m
+    b ^= a; b = (b - rot(a, 25)) & m
+    c ^= b; c = (c - rot(b, 16)) & m
+    a ^= c; a = (a - rot(c, 4)) & m
+    b ^= a; b = (b - rot(a, 14)) & m
+    c ^= b; c = (c - rot(b, 24)) & m
+    return c
+
+
+def _object_info(p, node, out):
+    key = out.identifier
+    if key == "Location":
+        return p.coord("OBJECT_LOCATION")
+    if key == "Color":
+        return p.coord("OBJECT_COLOR")
+    info = p.coord("OBJECT_INFO")
+    if key == "Random":
+        return Reg(info.index, 1)
+    if key == "Object Index":
+        return Reg(info.index + 1, 1)
+    if key == "Alpha":
+        return Reg(info.index + 2, 1)
+    p.note(f"the Object Info node's {out.name} output is not evaluated")
+    return None
+
+
 def _bump(p, node, out):
     """The Bump node: the height compiled three times, at the hit and at two steps along the
     surface, and the normal tilted by its gradient."""
@@ -949,7 +992,7 @@ COMPILERS = {
     'MAP_RANGE': _map_range, 'CLAMP': _clamp, 'FRESNEL': _fresnel,
     'LAYER_WEIGHT': _layer_weight, 'GROUP': _group, 'GROUP_INPUT': _group_input,
     'NORMAL_MAP': _normal_map, 'TEX_WAVE': _wave, 'TEX_MAGIC': _magic, 'TEX_BRICK': _brick,
-    'TEX_ENVIRONMENT': _environment, 'BUMP': _bump,
+    'TEX_ENVIRONMENT': _environment, 'BUMP': _bump, 'OBJECT_INFO': _object_info,
 }
 
 

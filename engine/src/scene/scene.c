@@ -1040,3 +1040,31 @@ rel_result rel_scene_set_world(rel_scene_t scene, const rel_world_desc *given)
     scene->world_color = d.color_register;
     return REL_OK;
 }
+
+rel_result rel_scene_set_mesh_object_info(rel_scene_t scene, uint32_t mesh_index,
+                                          const float color[4], float random, float pass_index)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    if (!color)
+        return rel_report(scene->ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_scene_set_mesh_object_info: color is NULL");
+    if (mesh_index >= scene->mesh_count)
+        return rel_report(scene->ctx, REL_ERROR_BAD_INDEX,
+                          "rel_scene_set_mesh_object_info: mesh %u does not exist (the scene "
+                          "has %u)", mesh_index, scene->mesh_count);
+    rel_mesh *m = &scene->meshes[mesh_index];
+    for (int c = 0; c < 4; c++)
+        if (!isfinite(color[c]))
+            return rel_report(scene->ctx, REL_ERROR_NOT_FINITE,
+                              "mesh '%s': its object colour component %d is not finite", m->name,
+                              c);
+    if (!isfinite(random) || !isfinite(pass_index))
+        return rel_report(scene->ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': its object's random number or pass index is not finite",
+                          m->name);
+    memcpy(m->object_color, color, sizeof m->object_color);
+    m->object_random = random;
+    m->object_pass_index = pass_index;
+    return REL_OK;
+}

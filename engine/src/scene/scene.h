@@ -54,6 +54,8 @@ typedef struct rel_mesh {
     float *vertex_normals;     /* NULL or vertex_count * 3 (used without corner normals) */
     float *corner_uvs;         /* NULL or triangle_count * 6 */
     float *corner_tangents;    /* NULL or triangle_count * 12: tangent (object) and sign */
+    float object_color[4];     /* Object Info: colour and alpha, random, pass index */
+    float object_random, object_pass_index;
     uint32_t *material_indices;/* triangle_count */
     size_t vertex_count, triangle_count;
     double linear[3][3];       /* world from object, without the translation */

@@ -888,6 +888,24 @@ static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32
             out[k] = 2.0f * d * sp->normal[k] - sp->incoming[k];
         return;
     }
+    case REL_COORD_OBJECT_LOCATION:
+        if (m) {
+            out[0] = (float)m->anchor.x;
+            out[1] = (float)m->anchor.y;
+            out[2] = (float)m->anchor.z;
+        } else {
+            out[0] = out[1] = out[2] = 0.0f;
+        }
+        return;
+    case REL_COORD_OBJECT_COLOR:
+        for (int k = 0; k < 3; k++)
+            out[k] = m ? m->object_color[k] : 0.0f;
+        return;
+    case REL_COORD_OBJECT_INFO:
+        out[0] = m ? m->object_random : 0.0f;
+        out[1] = m ? m->object_pass_index : 0.0f;
+        out[2] = m ? m->object_color[3] : 0.0f;
+        return;
     default:
         out[0] = (float)sp->backfacing;
         out[1] = out[2] = 0.0f;
