@@ -610,15 +610,18 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
 {
     static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
                              "reference_time", "corner_normals", "corner_uvs",
-                             "material_indices", "material_index", "corner_tangents", NULL};
+                             "material_indices", "material_index", "corner_tangents",
+                             "corner_attribute", NULL};
     const char *name;
     PyObject *positions, *indices, *matrix, *velocity;
     PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None, *tangents = Py_None;
+    PyObject *attribute = Py_None;
     double reference_time;
     PyObject *material_obj = NULL;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOOO:add_mesh", kwlist, &name,
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOOOO:add_mesh", kwlist, &name,
                                      &positions, &indices, &matrix, &velocity, &reference_time,
-                                     &normals, &uvs, &materials, &material_obj, &tangents))
+                                     &normals, &uvs, &materials, &material_obj, &tangents,
+                                     &attribute))
         return NULL;
     rel_mesh_desc d;
     rel_mesh_desc_default(&d);
@@ -650,6 +653,8 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
                       "corner_uvs") ||
         hold_optional(&held, tangents, (const void **)&d.corner_tangents, "f",
                       d.triangle_count * 12, name, "corner_tangents") ||
+        hold_optional(&held, attribute, (const void **)&d.corner_attribute, "f",
+                      d.triangle_count * 12, name, "corner_attribute") ||
         hold_optional(&held, materials, (const void **)&d.material_indices, "iI",
                       d.triangle_count, name, "material_indices"))
         goto out;
@@ -1278,7 +1283,7 @@ static PyMethodDef scene_methods[] = {
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0, "
-     "corner_tangents=None) -> index\n"
+     "corner_tangents=None, corner_attribute=None) -> index\n"
      "Adds a mesh (copied). positions: float32 (N, 3) object coordinates; indices: int32 (M, 3)."},
     {"add_subdiv_mesh", (PyCFunction)(void (*)(void))scene_add_subdiv_mesh,
      METH_VARARGS | METH_KEYWORDS,
@@ -1343,7 +1348,8 @@ static const char *const blend_names[] = {
     "SATURATION", "COLOR", "VALUE"};
 static const char *const coord_names[] = {
     "GENERATED", "UV", "OBJECT", "NORMAL", "POSITION", "WORLD_NORMAL", "TRUE_NORMAL",
-    "INCOMING", "REFLECTION", "BACKFACING", "OBJECT_LOCATION", "OBJECT_COLOR", "OBJECT_INFO"};
+    "INCOMING", "REFLECTION", "BACKFACING", "OBJECT_LOCATION", "OBJECT_COLOR", "OBJECT_INFO",
+    "ATTRIBUTE", "ATTRIBUTE_ALPHA"};
 static const char *const mapping_names[] = {"POINT", "TEXTURE", "VECTOR", "NORMAL"};
 static const char *const interp_names[] = {"Linear", "Closest", "Cubic"};
 static const char *const extension_names[] = {"REPEAT", "EXTEND", "CLIP", "MIRROR"};

@@ -264,6 +264,8 @@ typedef enum rel_coord_kind {
     REL_COORD_OBJECT_LOCATION, /* the object's origin in world axes, as posed */
     REL_COORD_OBJECT_COLOR,    /* the object's colour (rel_scene_set_mesh_object_info) */
     REL_COORD_OBJECT_INFO,     /* its random number in [0, 1], pass index and alpha */
+    REL_COORD_ATTRIBUTE,       /* the mesh's corner attribute's RGB (0 without one) */
+    REL_COORD_ATTRIBUTE_ALPHA, /* its alpha (x only) */
     REL_COORD_COUNT
 } rel_coord_kind;
 
@@ -457,6 +459,9 @@ typedef struct rel_mesh_desc {
                                         bitangent's sign (Blender's MikkTSpace tangents), for
                                         tangent-space normal maps; without them the engine
                                         takes each triangle's UV gradient */
+    const float *corner_attribute;   /* (since 0.5) optional: triangle_count * 3 * 4, one RGBA
+                                        per corner: the attribute the Attribute and Color
+                                        Attribute nodes read (REL_COORD_ATTRIBUTE) */
 } rel_mesh_desc;
 
 /* Fills desc with an empty mesh: identity transform, at rest, reference time 0. */

@@ -558,6 +558,41 @@ def test_object_info_matches_cycles():
     compare("object info", [g])
 
 
+def test_color_attributes_match_cycles():
+    """A colour attribute painted on a plane's corners (a different colour at each) read by the
+    Color Attribute node, and a float attribute on its points read by the Attribute node,
+    interpolated across the faces as Cycles interpolates them."""
+    clear_scene(96, 48)
+    graphs = []
+    for i, kind in enumerate(("color", "float")):
+        g = Graph(f"Attribute {kind}")
+        if kind == "color":
+            node = g.node("ShaderNodeVertexColor")
+            g.color(node.outputs["Color"])
+        else:
+            node = g.node("ShaderNodeAttribute")
+            node.attribute_name = "Heat"
+            ramp = g.node("ShaderNodeValToRGB")
+            g.link(node.outputs["Fac"], ramp.inputs["Fac"])
+            g.color(ramp.outputs["Color"])
+        obj = add_mesh_object(f"Painted {kind}", [(-1, -1, 0), (0, -1, 0), (1, -1, 0),
+                                                  (-1, 1, 0), (0, 1, 0), (1, 1, 0)],
+                              [(0, 1, 4, 3), (1, 2, 5, 4)], mats=(g.mat,),
+                              location=(2.0 * i - 1.0, 0, 0))
+        mesh = obj.data
+        if kind == "color":
+            attr = mesh.color_attributes.new("Paint", 'FLOAT_COLOR', 'CORNER')
+            rng = np.random.default_rng(3)
+            attr.data.foreach_set("color", rng.uniform(0.05, 0.95, len(mesh.loops) * 4)
+                                  .astype(np.float32))
+        else:
+            attr = mesh.attributes.new("Heat", 'FLOAT', 'POINT')
+            attr.data.foreach_set("value", [0.0, 0.5, 1.0, 0.9, 0.2, 0.6])
+        graphs.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=4.0)
+    compare("colour attributes", graphs, covered=0.4)
+
+
 def stripe_period(row):
     """The period in pixels of the strongest sinusoid along an image row."""
     x = row - row.mean()

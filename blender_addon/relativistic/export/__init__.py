@@ -170,6 +170,8 @@ class Export:
             data = self._mesh_data(obj)
             if data is None or data.triangles == 0:
                 continue
+            if data.attribute_note:
+                self.warnings.append(f"Object '{name}': {data.attribute_note}")
             slots = [self._material_index(s.material, name) for s in obj.material_slots] or \
                 [self._material_index(None, name)]
             lut = np.asarray(slots, np.int32)
@@ -178,7 +180,8 @@ class Export:
                 index = self.bridge.add_mesh(
                     name, data.positions, data.indices, matrix_rows(inst.matrix_world), velocity,
                     self.reference_time, corner_normals=data.normals, corner_uvs=data.uvs,
-                    material_indices=material_indices, corner_tangents=data.tangents)
+                    material_indices=material_indices, corner_tangents=data.tangents,
+                    corner_attribute=data.attribute)
             except _bridge.Error as e:
                 raise ExportError(f"Object '{name}': {e}") from None
             self.mesh_indices[name] = index

@@ -37,7 +37,57 @@ class MeshData:
             self.uvs = loop_uv.reshape(-1, 2)[loops].reshape(-1)
             if nodes.uses_tangents(mesh.materials):
                 self.tangents = _tangents(mesh, uv_layer, loops)
+        self.attribute = self.attribute_note = None
+        names = nodes.attribute_names(mesh.materials) if n_tri else []
+        if names:
+            self.attribute, self.attribute_note = _corner_attribute(mesh, tris, names)
         self.triangles = n_tri
+
+
+def _corner_attribute(mesh, tris, names):
+    """The first named attribute ('' : the render colour attribute) as RGBA per triangle
+    corner, and a note on what is left out (or None)."""
+    name = names[0]
+    colors = getattr(mesh, "color_attributes", None)
+    if not name and colors is not None and len(colors):
+        idx = getattr(colors, "render_color_index", -1)
+        if idx is None or idx < 0:
+            idx = getattr(colors, "active_color_index", 0)
+        name = colors[max(idx, 0)].name
+    attr = mesh.attributes.get(name) if name else None
+    if attr is None:
+        return None, f"attribute '{names[0]}' not found on mesh '{mesh.name}' (read as 0)"
+    kinds = {'FLOAT_COLOR': ("color", 4), 'BYTE_COLOR': ("color", 4),
+             'FLOAT_VECTOR': ("vector", 3), 'FLOAT': ("value", 1)}
+    if attr.data_type not in kinds or attr.domain not in ('POINT', 'CORNER', 'FACE'):
+        return None, (f"attribute '{name}' ({attr.data_type.lower()} on the "
+                      f"{attr.domain.lower()}s) is not read")
+    key, width = kinds[attr.data_type]
+    values = np.empty(len(attr.data) * width, np.float32)
+    attr.data.foreach_get(key, values)
+    values = values.reshape(-1, width)
+    rgba = np.ones((len(values), 4), np.float32)
+    rgba[:, :min(width, 3)] = values[:, :3] if width > 1 else values
+    if width == 1:
+        rgba[:, 1] = rgba[:, 2] = values[:, 0]
+    if width == 4:
+        rgba[:, 3] = values[:, 3]
+    n_tri = len(tris)
+    if attr.domain == 'CORNER':
+        idx = np.empty(n_tri * 3, np.int32)
+        tris.foreach_get("loops", idx)
+    elif attr.domain == 'POINT':
+        idx = np.empty(n_tri * 3, np.int32)
+        tris.foreach_get("vertices", idx)
+    else:
+        poly = np.empty(n_tri, np.int32)
+        tris.foreach_get("polygon_index", poly)
+        idx = np.repeat(poly, 3)
+    note = None
+    if len(set(names)) > 1:
+        note = (f"mesh '{mesh.name}': its materials read several attributes; all read "
+                f"'{name}'")
+    return np.ascontiguousarray(rgba[idx].reshape(-1)), note
 
 
 def _tangents(mesh, uv_layer, loops):

@@ -871,6 +871,45 @@ def _brick(p, node, out):
     return Reg(r.index + 3, 1) if out.identifier == "Fac" else Reg(r.index, 3)
 
 
+def _attribute(p, node, out):
+    """The Attribute node (of the geometry) and the Color Attribute node: the mesh's corner
+    attribute (one per mesh: the first its materials name; meshes.py ships it)."""
+    if node.type == 'ATTRIBUTE' and getattr(node, "attribute_type", 'GEOMETRY') != 'GEOMETRY':
+        p.note(f"the Attribute node '{node.name}' reads an {node.attribute_type.lower()} "
+               "attribute, which is not evaluated")
+        return None
+    if out.identifier == "Alpha":
+        return Reg(p.coord("ATTRIBUTE_ALPHA").index, 1)
+    rgb = p.coord("ATTRIBUTE")
+    if out.identifier == "Fac":
+        s = p.math("ADD", p.math("ADD", Reg(rgb.index, 1), Reg(rgb.index + 1, 1)),
+                   Reg(rgb.index + 2, 1))
+        return p.math("MULTIPLY", s, 1.0 / 3.0)
+    return rgb
+
+
+def attribute_names(materials):
+    """The attribute names the materials' Attribute and Color Attribute nodes read ('' for
+    the mesh's render colour attribute), in the order met."""
+    names, seen = [], set()
+
+    def search(tree):
+        if tree is None or tree.as_pointer() in seen:
+            return
+        seen.add(tree.as_pointer())
+        for n in tree.nodes:
+            if n.type == 'ATTRIBUTE' and getattr(n, "attribute_type", 'GEOMETRY') == 'GEOMETRY':
+                names.append(n.attribute_name)
+            elif n.type == 'VERTEX_COLOR':
+                names.append(n.layer_name)
+            elif n.type == 'GROUP':
+                search(n.node_tree)
+    for m in materials:
+        if m is not None and m.use_nodes:
+            search(m.node_tree)
+    return names
+
+
 def hash_string(text):
     """Cycles' hash of a name: i = 37 i + c over its bytes, in 32 bits."""
     h = 0
@@ -993,6 +1032,7 @@ COMPILERS = {
     'LAYER_WEIGHT': _layer_weight, 'GROUP': _group, 'GROUP_INPUT': _group_input,
     'NORMAL_MAP': _normal_map, 'TEX_WAVE': _wave, 'TEX_MAGIC': _magic, 'TEX_BRICK': _brick,
     'TEX_ENVIRONMENT': _environment, 'BUMP': _bump, 'OBJECT_INFO': _object_info,
+    'ATTRIBUTE': _attribute, 'VERTEX_COLOR': _attribute,
 }
 
 

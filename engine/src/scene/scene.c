@@ -42,6 +42,7 @@ static void mesh_release(rel_mesh *m)
     free(m->vertex_normals);
     free(m->corner_uvs);
     free(m->corner_tangents);
+    free(m->corner_attribute);
     free(m->material_indices);
 }
 
@@ -473,6 +474,10 @@ static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const ch
     if (d->corner_tangents && !floats_finite(d->corner_tangents, d->triangle_count * 12, &bad))
         return rel_report(ctx, REL_ERROR_NOT_FINITE,
                           "mesh '%s': the tangent of triangle %zu is not finite", name, bad / 12);
+    if (d->corner_attribute && !floats_finite(d->corner_attribute, d->triangle_count * 12, &bad))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': the attribute of triangle %zu is not finite", name,
+                          bad / 12);
     if (d->material_indices) {
         for (size_t i = 0; i < d->triangle_count; i++)
             if (d->material_indices[i] >= scene->material_count)
@@ -551,10 +556,14 @@ rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *g
         m.corner_uvs = copy_array(d->corner_uvs, d->triangle_count * 6, sizeof(float));
     if (d->corner_tangents)
         m.corner_tangents = copy_array(d->corner_tangents, d->triangle_count * 12, sizeof(float));
+    if (d->corner_attribute)
+        m.corner_attribute = copy_array(d->corner_attribute, d->triangle_count * 12,
+                                        sizeof(float));
     if (!m.name || !m.positions || !m.indices || !m.material_indices ||
         (d->corner_normals && !m.corner_normals) ||
         (!d->corner_normals && d->vertex_normals && !m.vertex_normals) ||
-        (d->corner_uvs && !m.corner_uvs) || (d->corner_tangents && !m.corner_tangents)) {
+        (d->corner_uvs && !m.corner_uvs) || (d->corner_tangents && !m.corner_tangents) ||
+        (d->corner_attribute && !m.corner_attribute)) {
         mesh_release(&m);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "mesh '%s': out of memory", name);
     }

@@ -54,6 +54,7 @@ typedef struct rel_mesh {
     float *vertex_normals;     /* NULL or vertex_count * 3 (used without corner normals) */
     float *corner_uvs;         /* NULL or triangle_count * 6 */
     float *corner_tangents;    /* NULL or triangle_count * 12: tangent (object) and sign */
+    float *corner_attribute;   /* NULL or triangle_count * 12: RGBA per corner */
     float object_color[4];     /* Object Info: colour and alpha, random, pass index */
     float object_random, object_pass_index;
     uint32_t *material_indices;/* triangle_count */

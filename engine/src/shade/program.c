@@ -901,6 +901,19 @@ static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32
         for (int k = 0; k < 3; k++)
             out[k] = m ? m->object_color[k] : 0.0f;
         return;
+    case REL_COORD_ATTRIBUTE:
+    case REL_COORD_ATTRIBUTE_ALPHA:
+        out[0] = out[1] = out[2] = 0.0f;
+        if (m && m->corner_attribute) {
+            const float *a = &m->corner_attribute[12 * hit->prim];
+            float w0 = 1.0f - hit->u - hit->v, w1 = hit->u, w2 = hit->v;
+            if (kind == REL_COORD_ATTRIBUTE)
+                for (int k = 0; k < 3; k++)
+                    out[k] = w0 * a[k] + w1 * a[4 + k] + w2 * a[8 + k];
+            else
+                out[0] = w0 * a[3] + w1 * a[7] + w2 * a[11];
+        }
+        return;
     case REL_COORD_OBJECT_INFO:
         out[0] = m ? m->object_random : 0.0f;
         out[1] = m ? m->object_pass_index : 0.0f;
