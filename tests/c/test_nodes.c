@@ -338,3 +338,72 @@ REL_TEST(nodes, bad_programs_are_refused_by_name)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* Hostile values inside a program: infinities and NaN made by its own arithmetic (exp of 100,
+ * 0 x inf), huge coordinates into every texture: every operation returns, the closures stay
+ * finite and in range. */
+REL_TEST(nodes, hostile_values_stay_finite)
+{
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    const float px[16] = {1, 0, 0, 1, 0, 1, 0, 1, 0, 0, 1, 1, 1, 1, 1, 0.5f};
+    uint32_t image;
+    CHECK(rel_scene_add_image(scene, "Tiny", px, 2, 2, 0, &image) == REL_OK);
+    rel_closure_desc cl[2] = {diffuse_white(), diffuse_white()};
+    cl[1].type = REL_CLOSURE_GLOSSY;
+    cl[1].roughness = 0.5f;
+    enum { R = 64 };
+    float data[R] = {0};
+    data[1] = 100.0f;  /* exp(100) overflows to inf */
+    data[2] = 1e30f;
+    data[3] = 2.0f;    /* detail, randomness, ... */
+    data[4] = 0.5f;
+    rel_node_op ops[16];
+    uint32_t n = 0;
+    ops[n++] = op(REL_OP_MATH, REL_MATH_EXPONENT, 5, 1, 0, 0);  /* r5 = inf */
+    ops[n++] = op(REL_OP_MATH, REL_MATH_MULTIPLY, 6, 5, 0, 0);  /* r6 = inf * 0 = NaN */
+    ops[n++] = op(REL_OP_COORD, REL_COORD_UV, 7, 0, 0, 0);      /* r7..9 */
+    ops[n++] = op(REL_OP_CONVERT, REL_CONVERT_COMBINE, 10, 2, 5, 6); /* (1e30, inf, NaN) */
+    rel_node_op noise = op(REL_OP_NOISE, 1, 13, 10, 3, 3);
+    noise.in[3] = 4;
+    noise.in[4] = 4;
+    noise.in[5] = 3;
+    noise.param[1] = 1.0f;
+    ops[n++] = noise;                                            /* r13..16 */
+    rel_node_op vor = op(REL_OP_VORONOI, REL_VORONOI_MINKOWSKI | (1u << 4), 17, 10, 3, 4);
+    vor.in[3] = 4;
+    ops[n++] = vor;                                              /* r17..23 */
+    rel_node_op img = op(REL_OP_IMAGE, REL_INTERP_CUBIC | (REL_EXTEND_MIRROR << 4), 24, 10, 0, 0);
+    img.table = image;
+    ops[n++] = img;                                              /* r24..27 */
+    rel_node_op brick = op(REL_OP_BRICK, 2 | (2u << 16), 28, 10, 7, 7);
+    brick.in[3] = 7;
+    brick.in[4] = 2;
+    brick.in[5] = 2;                                             /* five registers from r2 */
+    ops[n++] = brick;                                            /* r28..31 */
+    ops[n++] = op(REL_OP_WAVE, 0x211, 32, 10, 3, 4);             /* rings, y, triangle */
+    ops[n++] = op(REL_OP_MIX, REL_BLEND_DIVIDE, 33, 6, 13, 24);  /* r33..35 */
+    rel_node_op bind = op(REL_OP_BIND, REL_BIND_COLOR, 0, 33, 0, 0);
+    ops[n++] = bind;
+    bind = op(REL_OP_BIND, REL_BIND_ROUGHNESS, 0, 6, 0, 0);
+    bind.table = 1;
+    ops[n++] = bind;
+    bind = op(REL_OP_BIND, REL_BIND_NORMAL, 0, 10, 0, 0);
+    ops[n++] = bind;
+    CHECK(quad_scene(scene, cl, 2, ops, n, data, R, R) == REL_OK);
+    const rel_mesh *m = &scene->meshes[0];
+    rel_hit h = hit_at(0, 0.3f, 0.2f);
+    rel_closure_list list;
+    rel_material_closures(scene, m, &h, NULL, NULL, &list);
+    for (uint32_t i = 0; i < list.count; i++) {
+        for (int c = 0; c < 3; c++)
+            CHECK(isfinite(list.c[i].rgb[c]) && list.c[i].rgb[c] >= 0.0f);
+        CHECK(list.c[i].roughness >= 0.0 && list.c[i].roughness <= 1.0);
+    }
+    CHECK(!list.has_normal || rel_v3_is_finite(list.normal));
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

@@ -77,10 +77,16 @@ static inline float unit(uint32_t h)
     return (float)h / (float)0xFFFFFFFFu;
 }
 
+/* A float's integer part as an int, saturated (a conversion out of range would be undefined). */
+static inline int to_int(float x)
+{
+    return x >= 2147483520.0f ? 2147483520 : (x <= -2147483520.0f ? -2147483520 : (int)x);
+}
+
 /* Integer part (rounded down, as Blender's floorfrac) and the fraction. */
 static inline float floorfrac(float x, int *i)
 {
-    *i = (int)x - (x < 0.0f ? 1 : 0);
+    *i = to_int(x) - (x < 0.0f ? 1 : 0);
     return x - (float)*i;
 }
 
@@ -215,7 +221,7 @@ static void cell_hash_pcg(const float k[3], float out[3])
 {
     uint32_t v[3];
     for (int c = 0; c < 3; c++)
-        v[c] = (uint32_t)(int32_t)k[c] * 1664525u + 1013904223u;
+        v[c] = (uint32_t)to_int(k[c]) * 1664525u + 1013904223u;
     v[0] += v[1] * v[2];
     v[1] += v[2] * v[0];
     v[2] += v[0] * v[1];

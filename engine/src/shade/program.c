@@ -11,6 +11,13 @@
 
 /* ---- Cycles' safe arithmetic ---- */
 
+/* A float as an int, saturated well inside the range (a conversion out of it is undefined;
+ * NaN gives 0). */
+static inline int sat_int(float x)
+{
+    return x >= 1073741824.0f ? 1073741824 : (x <= -1073741824.0f ? -1073741824 : (x == x ? (int)x : 0));
+}
+
 static inline float safe_divide(float a, float b)
 {
     return b != 0.0f ? a / b : 0.0f;
@@ -456,13 +463,13 @@ static void image_sample(const rel_image *im, float u, float v, uint32_t mode, i
      * soft border half a texel wide under linear interpolation, as in Cycles). */
     float x = u * (float)im->width, y = v * (float)im->height, t[4];
     if (interp == REL_INTERP_CLOSEST) {
-        texel4(im, wrap((long)floorf(x), w, ext), wrap((long)floorf(y), h, ext), out);
+        texel4(im, wrap((long)sat_int(floorf(x)), w, ext), wrap((long)sat_int(floorf(y)), h, ext), out);
     } else if (interp == REL_INTERP_LINEAR) {
         x -= 0.5f;
         y -= 0.5f;
         float fx = floorf(x), fy = floorf(y), tx = x - fx, ty = y - fy;
-        long x0 = wrap((long)fx, w, ext), x1 = wrap((long)fx + 1, w, ext);
-        long y0 = wrap((long)fy, h, ext), y1 = wrap((long)fy + 1, h, ext);
+        long x0 = wrap((long)sat_int(fx), w, ext), x1 = wrap((long)sat_int(fx) + 1, w, ext);
+        long y0 = wrap((long)sat_int(fy), h, ext), y1 = wrap((long)sat_int(fy) + 1, h, ext);
         float wgt[4] = {(1.0f - tx) * (1.0f - ty), tx * (1.0f - ty), (1.0f - tx) * ty, tx * ty};
         long xs[4] = {x0, x1, x0, x1}, ys[4] = {y0, y0, y1, y1};
         out[0] = out[1] = out[2] = out[3] = 0.0f;
@@ -479,8 +486,8 @@ static void image_sample(const rel_image *im, float u, float v, uint32_t mode, i
         bspline(y - fy, wy);
         long xs[4], ys[4];
         for (int k = 0; k < 4; k++) {
-            xs[k] = wrap((long)fx - 1 + k, w, ext);
-            ys[k] = wrap((long)fy - 1 + k, h, ext);
+            xs[k] = wrap((long)sat_int(fx) - 1 + k, w, ext);
+            ys[k] = wrap((long)sat_int(fy) - 1 + k, h, ext);
         }
         out[0] = out[1] = out[2] = out[3] = 0.0f;
         for (int j = 0; j < 4; j++)
@@ -840,13 +847,13 @@ static void brick(const float *p, float mortar_size, float mortar_smooth, float 
                   float brick_width, float row_height, float offset_amount, int offset_frequency,
                   float squash_amount, int squash_frequency, float *tint, float *mortar)
 {
-    int rownum = (int)floorf(p[1] / row_height);
+    int rownum = sat_int(floorf(p[1] / row_height));
     float offset = 0.0f;
     if (offset_frequency && squash_frequency) {
         brick_width *= (rownum % squash_frequency) ? 1.0f : squash_amount;
         offset = (rownum % offset_frequency) ? 0.0f : (brick_width * offset_amount);
     }
-    int bricknum = (int)floorf((p[0] + offset) / brick_width);
+    int bricknum = sat_int(floorf((p[0] + offset) / brick_width));
     float x = (p[0] + offset) - brick_width * (float)bricknum;
     float y = p[1] - row_height * (float)rownum;
     *tint = saturatef(brick_noise(((uint32_t)rownum << 16) + ((uint32_t)bricknum & 0xFFFFu)) +
@@ -1207,8 +1214,8 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             float s = r[in[3]], cell[3];
             for (int k = 0; k < 3; k++)
                 cell[k] = (r[in[0] + (uint32_t)k] * s + 0.000001f) * 0.999999f;
-            int xi = abs((int)floorf(cell[0])), yi = abs((int)floorf(cell[1])),
-                zi = abs((int)floorf(cell[2]));
+            int xi = abs(sat_int(floorf(cell[0]))), yi = abs(sat_int(floorf(cell[1]))),
+                zi = abs(sat_int(floorf(cell[2])));
             int first = ((xi % 2) == (yi % 2)) == (zi % 2);
             float c[4];
             memcpy(c, &r[first ? in[1] : in[2]], 3 * sizeof(float));
