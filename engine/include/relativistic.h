@@ -82,8 +82,11 @@ typedef enum rel_closure_type {
                                            by Fresnel (the Principled BSDF's specular) */
     REL_CLOSURE_GLASS = 3,              /* a dielectric of index `ior`: reflection and refraction
                                            by Fresnel, smooth or GGX (Blender's Glass BSDF) */
-    REL_CLOSURE_TRANSPARENT = 4         /* light passes straight through, tinted (Blender's
+    REL_CLOSURE_TRANSPARENT = 4,        /* light passes straight through, tinted (Blender's
                                            Transparent BSDF) */
+    REL_CLOSURE_TRANSLUCENT = 5         /* (since 0.5) Lambertian transmission: light leaves
+                                           the other side, cosine-distributed (Blender's
+                                           Translucent BSDF) */
 } rel_closure_type;
 
 /* Where a closure's colour comes from. */

@@ -223,6 +223,35 @@ def test_area_light_spread_converges_to_cycles():
     compare_with_cycles(scene, 1024, "area light spread 50")
 
 
+def test_translucent_converges_to_cycles():
+    """A Translucent BSDF (Lambertian transmission): tilted panes in front of the camera, a
+    sky behind them brighter on one side than the other (an environment image), and a white
+    floor under them: the light through them, and their shadows, as in Cycles."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    img = bpy.data.images.new("Half sky", 16, 8, float_buffer=True)
+    img.colorspace_settings.name = harness.LINEAR
+    px = np.ones((8, 16, 4), np.float32)
+    u = np.linspace(0.0, 1.0, 16)[None, :]
+    px[..., 0] = 0.2 + 1.5 * u
+    px[..., 1] = 0.3 + 0.8 * u
+    px[..., 2] = 1.2 - 0.8 * u
+    img.pixels.foreach_set(px.reshape(-1))
+    world = sky(scene, "Half", (1.0, 1.0, 1.0))
+    env = world.node_tree.nodes.new("ShaderNodeTexEnvironment")
+    env.image = img
+    world.node_tree.links.new(env.outputs["Color"], world.node_tree.nodes["Background"].inputs["Color"])
+    mat = shader("Translucent", "ShaderNodeBsdfTranslucent", (0.9, 0.6, 0.3))
+    for i, x in enumerate((-1.6, 1.6)):
+        pane = quad(f"Pane {i}", [(-1.2, 0, -1.2), (1.2, 0, -1.2), (1.2, 0, 1.2), (-1.2, 0, 1.2)],
+                    mat)
+        pane.location = (x, 0.0, 0.5)
+        pane.rotation_euler = (0.3, 0.0, 0.5 - i)
+    quad("Floor", [(-8, -8, -1), (8, -8, -1), (8, 8, -1), (-8, 8, -1)], diffuse("White", (0.7,) * 3))
+    add_camera(location=(0.0, -7.0, 1.0), rotation=(1.45, 0.0, 0.0))
+    compare_with_cycles(scene, 1024, "translucent")
+
+
 def test_point_light_converges_to_cycles():
     """A point light with a radius, in Blender's watts, against Cycles. The engine's point light
     is a sphere of that radius (a shape every frame agrees on); Cycles 3.4's is a disk turned

@@ -17,6 +17,7 @@ PRINCIPLED_DIFFUSE = _bridge.CLOSURE_PRINCIPLED_DIFFUSE
 GLOSSY = _bridge.CLOSURE_GLOSSY
 GLASS = _bridge.CLOSURE_GLASS
 TRANSPARENT = _bridge.CLOSURE_TRANSPARENT
+TRANSLUCENT = _bridge.CLOSURE_TRANSLUCENT
 TEXTURE_NONE = _bridge.TEXTURE_NONE
 TEXTURE_CHECKER = _bridge.TEXTURE_CHECKER
 TEXTURE_IMAGE = _bridge.TEXTURE_IMAGE
@@ -338,6 +339,8 @@ def _other_shader(p, node, notes, depth):
                 node.distribution not in ('GGX', 'MULTI_GGX'):
             notes.append(f"the {node.distribution} distribution is rendered as GGX")
         return surface([closure(GLASS, color, roughness, ior=ior)])
+    if kind == 'BSDF_TRANSLUCENT':
+        return surface([closure(TRANSLUCENT, _varying(p, node, 'Color', DEFAULT_COLOR))])
     if kind == 'BSDF_TRANSPARENT':
         return surface([closure(TRANSPARENT, _varying(p, node, 'Color', (1.0, 1.0, 1.0)))])
     if kind == 'EMISSION':
@@ -366,7 +369,7 @@ def _other_shader(p, node, notes, depth):
 def _clamped(c):
     """A closure with its constant colours in the engine's ranges: reflectances in [0, 1],
     diffuse colours >= 0 (the engine clamps what the node program gives)."""
-    top = float('inf') if c["type"] in (DIFFUSE, PRINCIPLED_DIFFUSE) else 1.0
+    top = float('inf') if c["type"] in (DIFFUSE, PRINCIPLED_DIFFUSE) else 1.0  # translucent: 1
     c = dict(c)
     if not isinstance(c["color"], Reg):
         c["color"] = tuple(min(max(x, 0.0), top) for x in c["color"])

@@ -103,6 +103,7 @@ static const char *closure_type_name(rel_closure_type t)
     case REL_CLOSURE_GLOSSY: return "glossy";
     case REL_CLOSURE_GLASS: return "glass";
     case REL_CLOSURE_TRANSPARENT: return "transparent";
+    case REL_CLOSURE_TRANSLUCENT: return "translucent";
     }
     return "unknown";
 }
@@ -112,7 +113,7 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
                                 const rel_closure_desc *c)
 {
     rel_context_t ctx = scene->ctx;
-    if ((unsigned)c->type > REL_CLOSURE_TRANSPARENT)
+    if ((unsigned)c->type > REL_CLOSURE_TRANSLUCENT)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': closure %u has an unknown type (%d)", name, i,
                           (int)c->type);

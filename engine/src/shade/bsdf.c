@@ -281,6 +281,7 @@ uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
     case REL_BSDF_LAMBERT:
     case REL_BSDF_BURLEY:
     case REL_BSDF_GGX:
+    case REL_BSDF_TRANSLUCENT:
         return 2;
     case REL_BSDF_DIELECTRIC:
         return 1;
@@ -337,6 +338,7 @@ double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_ve
     case REL_BSDF_MIRROR:
     case REL_BSDF_DIELECTRIC:
     case REL_BSDF_TRANSPARENT:
+    case REL_BSDF_TRANSLUCENT:
         return 0.0;
     }
     return 0.0;
@@ -389,6 +391,11 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
         out->transmits = 1;
         out->straight = 1;
         return 1;
+    case REL_BSDF_TRANSLUCENT:
+        /* f cos / pdf = colour for the cosine about -n. */
+        out->wo = cosine_direction(rel_v3_scale(n, -1.0), u[0], u[1]);
+        out->transmits = 1;
+        return ci > 0.0;
     case REL_BSDF_DIELECTRIC:
     case REL_BSDF_GGX_DIELECTRIC: {
         /* Reflect with the Fresnel probability, else refract, at the surface normal or at a

@@ -23,7 +23,9 @@ typedef enum rel_bsdf_kind {
     REL_BSDF_MIRROR = 3,         /* ideal reflection (a delta), tinted likewise */
     REL_BSDF_DIELECTRIC = 4,     /* smooth interface of relative index eta: a delta either way */
     REL_BSDF_GGX_DIELECTRIC = 5, /* GGX interface of relative index eta (Walter et al. 2007) */
-    REL_BSDF_TRANSPARENT = 6     /* straight through (a delta) */
+    REL_BSDF_TRANSPARENT = 6,    /* straight through (a delta) */
+    REL_BSDF_TRANSLUCENT = 7     /* colour / pi on the other side (sampled by its cosine only,
+                                    as a closure without a density) */
 } rel_bsdf_kind;
 
 typedef struct rel_closure {

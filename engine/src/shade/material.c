@@ -113,6 +113,9 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
         case REL_CLOSURE_TRANSPARENT:
             c->kind = REL_BSDF_TRANSPARENT;
             break;
+        case REL_CLOSURE_TRANSLUCENT:
+            c->kind = REL_BSDF_TRANSLUCENT;
+            break;
         }
         if (!(c->pick > 0.0))
             continue;
