@@ -364,7 +364,7 @@ static int read_program(const char *name, PyObject *program, PyObject *data, rel
     for (Py_ssize_t i = 0; !failed && i < *nops; i++) {
         PyObject *t = PySequence_Fast_GET_ITEM(seq, i);
         if (!PyTuple_Check(t) || PyTuple_GET_SIZE(t) != 12) {
-            PyErr_Format(PyExc_TypeError, "material '%s': node program operation %zd must be a "
+            PyErr_Format(PyExc_TypeError, "%s: node program operation %zd must be a "
                          "tuple of 12 numbers", name, i);
             failed = 1;
             break;
@@ -374,7 +374,7 @@ static int read_program(const char *name, PyObject *program, PyObject *data, rel
             unsigned long v = PyLong_AsUnsignedLong(PyTuple_GET_ITEM(t, k));
             if (PyErr_Occurred() || v > UINT32_MAX) {
                 PyErr_Clear();
-                PyErr_Format(PyExc_ValueError, "material '%s': node program operation %zd: "
+                PyErr_Format(PyExc_ValueError, "%s: node program operation %zd: "
                              "item %d must be an integer in [0, 2^32)", name, i, k);
                 failed = 1;
             }
@@ -413,6 +413,42 @@ static int read_program(const char *name, PyObject *program, PyObject *data, rel
         *values = NULL;
         return -1;
     }
+    return 0;
+}
+
+/* A node program read from Python for one call, freed by program_release. */
+typedef struct held_program {
+    rel_node_op *ops;
+    float *values;
+    uint32_t length, value_count;
+} held_program;
+
+static void program_release(held_program *h)
+{
+    PyMem_Free(h->ops);
+    PyMem_Free(h->values);
+    h->ops = NULL;
+    h->values = NULL;
+}
+
+/* Reads `program` and its `data` (None: no program) for owner (a message's "material 'x'" or
+ * "World 'x'"). Returns -1 with an exception set. */
+static int program_take(const char *owner, PyObject *program, PyObject *data, held_program *h)
+{
+    memset(h, 0, sizeof *h);
+    if (program == Py_None)
+        return 0;
+    Py_ssize_t nops, nvalues;
+    if (read_program(owner, program, data == Py_None ? program : data, &h->ops, &nops,
+                     &h->values, &nvalues) != 0)
+        return -1;
+    if (nops > UINT32_MAX || nvalues > UINT32_MAX) {
+        program_release(h);
+        PyErr_Format(PyExc_ValueError, "%s: the node program is too long", owner);
+        return -1;
+    }
+    h->length = (uint32_t)nops;
+    h->value_count = (uint32_t)nvalues;
     return 0;
 }
 
@@ -461,35 +497,24 @@ static PyObject *scene_add_material(scene_object *self, PyObject *args, PyObject
     d.emission_temperature = (float)kelvin;
     d.closures = list;
     d.closure_count = (uint32_t)n;
-    rel_node_op *ops = NULL;
-    float *values = NULL;
-    if (program != Py_None) {
-        Py_ssize_t nops, nvalues;
-        if (read_program(name, program, data == Py_None ? program : data, &ops, &nops, &values,
-                         &nvalues) != 0)
-            return NULL;
-        if (nops > UINT32_MAX || nvalues > UINT32_MAX) {
-            PyMem_Free(ops);
-            PyMem_Free(values);
-            return PyErr_Format(PyExc_ValueError, "material '%s': the node program is too long",
-                                name);
-        }
-        d.program = ops;
-        d.program_length = (uint32_t)nops;
-        d.program_data = values;
-        d.program_data_count = (uint32_t)nvalues;
-        d.register_count = registers;
-    }
+    char owner[300];
+    snprintf(owner, sizeof owner, "material '%s'", name);
+    held_program h;
+    if (program_take(owner, program, data, &h) != 0)
+        return NULL;
+    d.program = h.ops;
+    d.program_length = h.length;
+    d.program_data = h.values;
+    d.program_data_count = h.value_count;
+    d.register_count = h.length ? registers : 0;
     uint32_t index;
     if (self->busy) {
-        PyMem_Free(ops);
-        PyMem_Free(values);
+        program_release(&h);
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
         return NULL;
     }
     rel_result r = rel_scene_add_material(self->scene, &d, &index);
-    PyMem_Free(ops);
-    PyMem_Free(values);
+    program_release(&h);
     if (r != REL_OK)
         return raise_engine(self, r);
     return PyLong_FromUnsignedLong(index);
@@ -525,35 +550,24 @@ static PyObject *scene_set_world(scene_object *self, PyObject *args, PyObject *k
     memset(&d, 0, sizeof d);
     d.struct_size = sizeof d;
     d.name = name;
-    rel_node_op *ops = NULL;
-    float *values = NULL;
-    if (program != Py_None) {
-        Py_ssize_t nops, nvalues;
-        if (read_program(name, program, data == Py_None ? program : data, &ops, &nops, &values,
-                         &nvalues) != 0)
-            return NULL;
-        if (nops > UINT32_MAX || nvalues > UINT32_MAX) {
-            PyMem_Free(ops);
-            PyMem_Free(values);
-            return PyErr_Format(PyExc_ValueError, "World '%s': the node program is too long",
-                                name);
-        }
-        d.program = ops;
-        d.program_length = (uint32_t)nops;
-        d.program_data = values;
-        d.program_data_count = (uint32_t)nvalues;
-        d.register_count = registers;
-        d.color_register = color_register;
-    }
+    char owner[300];
+    snprintf(owner, sizeof owner, "World '%s'", name);
+    held_program h;
+    if (program_take(owner, program, data, &h) != 0)
+        return NULL;
+    d.program = h.ops;
+    d.program_length = h.length;
+    d.program_data = h.values;
+    d.program_data_count = h.value_count;
+    d.register_count = h.length ? registers : 0;
+    d.color_register = color_register;
     if (self->busy) {
-        PyMem_Free(ops);
-        PyMem_Free(values);
+        program_release(&h);
         PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
         return NULL;
     }
     rel_result r = rel_scene_set_world(self->scene, &d);
-    PyMem_Free(ops);
-    PyMem_Free(values);
+    program_release(&h);
     if (r != REL_OK)
         return raise_engine(self, r);
     Py_RETURN_NONE;

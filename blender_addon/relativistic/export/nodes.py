@@ -93,9 +93,7 @@ class Program:
                 # A float where a vector is wanted: the same value thrice.
                 return self.emit("CONVERT", enum("convert", "COMBINE"), [v, v, v], 3).index
             # A vector where a float is wanted: its mean (as Blender converts).
-            s = self.math("ADD", self.math("ADD", Reg(v.index, 1), Reg(v.index + 1, 1)),
-                          Reg(v.index + 2, 1))
-            return self.reg(self.math("MULTIPLY", s, 1.0 / 3.0), 1)
+            return self.reg(self.mean3(v), 1)
         return self.const(v, width).index
 
     def emit(self, op, mode, ins, out_width, table=0, params=(0.0, 0.0), widths=None):
@@ -124,6 +122,12 @@ class Program:
                 return a
         return self.emit("MATH", enum("math", operation), [a, b, c], 1,
                          params=(1.0 if clamp else 0.0, 0.0), widths=(1, 1, 1))
+
+    def mean3(self, v):
+        """The mean of a vector's three components (a float register)."""
+        s = self.math("ADD", self.math("ADD", Reg(v.index, 1), Reg(v.index + 1, 1)),
+                      Reg(v.index + 2, 1))
+        return self.math("MULTIPLY", s, 1.0 / 3.0)
 
     def scale(self, v, f):
         """A colour (tuple or Reg) times a float (constant or Reg)."""
@@ -844,11 +848,7 @@ def _magic(p, node, out):
     r = p.emit("MAGIC", max(0, min(int(node.turbulence_depth), 10)),
                [texture_vector(p, node), f_in(p, node, "Scale"), f_in(p, node, "Distortion")], 3,
                widths=(3, 1, 1))
-    if out.identifier == "Fac":
-        s = p.math("ADD", p.math("ADD", Reg(r.index, 1), Reg(r.index + 1, 1)),
-                   Reg(r.index + 2, 1))
-        return p.math("MULTIPLY", s, 1.0 / 3.0)
-    return r
+    return p.mean3(r) if out.identifier == "Fac" else r
 
 
 def _brick(p, node, out):
@@ -881,11 +881,7 @@ def _attribute(p, node, out):
     if out.identifier == "Alpha":
         return Reg(p.coord("ATTRIBUTE_ALPHA").index, 1)
     rgb = p.coord("ATTRIBUTE")
-    if out.identifier == "Fac":
-        s = p.math("ADD", p.math("ADD", Reg(rgb.index, 1), Reg(rgb.index + 1, 1)),
-                   Reg(rgb.index + 2, 1))
-        return p.math("MULTIPLY", s, 1.0 / 3.0)
-    return rgb
+    return p.mean3(rgb) if out.identifier == "Fac" else rgb
 
 
 def attribute_names(materials):
