@@ -252,6 +252,16 @@ def test_translucent_converges_to_cycles():
     compare_with_cycles(scene, 1024, "translucent")
 
 
+def test_translucent_pane_under_an_area_light_converges_to_cycles():
+    """A translucent pane between the area light and the floor: the light found through it by
+    bouncing alone (a translucent closure is not light-sampled) equals Cycles' (it was 4% too
+    bright while a ray going on beyond a light could meet the same triangle again)."""
+    scene = lamp_box('AREA')
+    mat = shader("Translucent", "ShaderNodeBsdfTranslucent", (0.9, 0.6, 0.3))
+    quad("Pane", [(-2.0, -1.0, 2.0), (2.5, -1.0, 2.0), (2.5, 3.0, 2.0), (-2.0, 3.0, 2.0)], mat)
+    compare_with_cycles(scene, 1024, "translucent pane")
+
+
 def test_point_light_converges_to_cycles():
     """A point light with a radius, in Blender's watts, against Cycles. The engine's point light
     is a sphere of that radius (a shape every frame agrees on); Cycles 3.4's is a disk turned

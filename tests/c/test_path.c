@@ -1,5 +1,6 @@
 /* The relativistic path tracer against closed forms and against the principle of relativity. */
 #include "test.h"
+#include "scene/scene.h"
 #include "render_util.h"
 #include "scene_kit.h"
 
@@ -566,5 +567,65 @@ REL_TEST(path, environment_sampling_converges_to_bsdf_sampling)
         test_film_free(&bsdf);
         test_film_free(&ls16);
         test_film_free(&bsdf16);
+    }
+}
+
+/* A floor under one of Blender's area lights (camera-invisible, one-sided), at rest, max bounces
+ * 0, no background, seen from camera_z (0: through the light; -8: between it and the floor). */
+static double area_light_floor(int light_sampling, uint32_t samples, double camera_z)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_context_create(test_print_error, NULL, &ctx);
+    rel_scene_create(ctx, &scene);
+    uint32_t floor_mat;
+    rel_material_desc fm = {.name = "floor", .base_color = {0.8f, 0.8f, 0.8f}, .ior = 1.45f};
+    rel_scene_add_material(scene, &fm, &floor_mat);
+    const double rest[3] = {0, 0, 0}, floor_c[3] = {0, 0, -10};
+    add_square(scene, "Floor", floor_c, 8.0, 0, floor_mat, rest);
+    rel_light_desc ld;
+    rel_light_desc_default(&ld);
+    ld.name = "Area";
+    ld.type = REL_LIGHT_AREA;
+    ld.size_x = ld.size_y = 2.0;
+    ld.power = 200.0;
+    ld.matrix_world[3] = 0.5;
+    ld.matrix_world[11] = -7.0;
+    rel_scene_add_light(scene, &ld, NULL);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.7);
+    cam.matrix_world[11] = camera_z;
+    rel_render_desc rd;
+    test_film f;
+    test_film_alloc(&f, 24, 18);
+    test_render_desc(&rd, f.width, f.height);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 0;
+    rd.light_sampling = light_sampling;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
+    rel_result r = rel_render(scene, &cam, &rd, &f.film, NULL);
+    double sum = 0.0;
+    for (uint32_t i = 0; r == REL_OK && i < f.width * f.height; i++)
+        sum += f.film.rgba[4 * i];
+    double mean = r == REL_OK ? sum / (f.width * f.height) : NAN;
+    test_film_free(&f);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return mean;
+}
+
+/* Bouncing into an area light finds what light sampling finds: a ray that goes on beyond a
+ * light must not meet the same triangle again (its emission was counted twice for a share of
+ * rays, 0.4% too bright here and 2.4% with the camera looking through the light). */
+REL_TEST(path, area_light_found_by_bouncing_as_by_light_sampling)
+{
+    const double camera_z[2] = {0.0, -8.0};
+    for (int k = 0; k < 2; k++) {
+        double nee = area_light_floor(1, 512, camera_z[k]);
+        double bounce = area_light_floor(0, 4096, camera_z[k]);
+        fprintf(stderr, "camera at z %g: light sampling %.5f, bouncing %.5f\n", camera_z[k], nee,
+                bounce);
+        CHECK(fabs(nee - bounce) <= 0.003 * nee);
     }
 }

@@ -4,6 +4,12 @@
 
 #include <math.h>
 
+double rel_beyond(const rel_integrator_ctx *ic, const rel_hit *hit)
+{
+    double size = ic->scene->accel->groups[hit->group].rest.radius;
+    return hit->s + 1e-5 * (fabs(hit->s) + size) + 1e-9;
+}
+
 int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
                      rel_hit *hit, double *lab_stretch, uint64_t *traversals)
 {
@@ -14,7 +20,7 @@ int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel
             return 0;
         if (!ic->scene->meshes[hit->mesh].camera_invisible)
             return 1;
-        ray->s_min = hit->s * (1.0 + 1e-7) + 1e-7;
+        ray->s_min = rel_beyond(ic, hit);
     }
     return 0;
 }

@@ -75,7 +75,7 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         if (m->camera_invisible && lights_left > 0) {
             lights_left--;
             pass--;
-            ray.s_min = sh.s * (1.0 + 1e-7) + 1e-7;
+            ray.s_min = rel_beyond(ic, &sh);
             continue;
         }
         float kt[3];
@@ -90,7 +90,7 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         rel_colour_reflectance(mode, &there, kt, tint);
         for (uint32_t c = 0; c < mode->channels; c++)
             trans[c] *= tint[c];
-        ray.s_min = sh.s * (1.0 + 1e-7) + 1e-7;
+        ray.s_min = rel_beyond(ic, &sh);
     }
     return 0;
 }
@@ -319,7 +319,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             lights_left--;
             cf = cf_ray;
             beta = beta_ray;
-            ray.s_min = hit.s * (1.0 + 1e-7) + 1e-7;
+            ray.s_min = rel_beyond(ic, &hit);
             bounce--;
             continue;
         }

@@ -49,6 +49,12 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
 rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double py,
                                 rel_rng *rng, rel_camera_ray *cr);
 
+/* The ray parameter from which a ray goes on beyond a surface it passes through (a light, a
+ * transparent surface): far enough past the hit that single-precision intersection cannot find
+ * the same triangle again (which counted a light's emission twice, or a tint twice, for a
+ * share of rays), a hundred thousandth of the distance and of the group's size. */
+double rel_beyond(const rel_integrator_ctx *ic, const rel_hit *hit);
+
 /* Traces a camera ray (or one that went on straight through transparent surfaces, with the
  * tracer of the frame it is in), passing through meshes invisible to the camera. */
 int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel_ray *ray,
