@@ -84,13 +84,10 @@ class Export:
 
     def _add_surface(self, name, surf, where=None):
         """Adds a material made of a surface's closures, emission and node program."""
-        closures = []
-        for c in surf["closures"]:
-            c = dict(c)
-            node = c.pop("image_node")
-            c.pop("layer_of", None), c.pop("beneath", None), c.pop("normal", None)
-            c["image"] = self._image_index(node, where) if node is not None else 0
-            closures.append(c)
+        # What the export kept for itself (the layer tokens, a normal the program now binds)
+        # stays here; textures reach the engine through the node program.
+        closures = [{k: v for k, v in c.items() if k not in ("layer_of", "beneath", "normal")}
+                    for c in surf["closures"]]
         emits = any(surf["emission"])
         program = surf.get("program")
         extra = {}

@@ -18,9 +18,6 @@ GLOSSY = _bridge.CLOSURE_GLOSSY
 GLASS = _bridge.CLOSURE_GLASS
 TRANSPARENT = _bridge.CLOSURE_TRANSPARENT
 TRANSLUCENT = _bridge.CLOSURE_TRANSLUCENT
-TEXTURE_NONE = _bridge.TEXTURE_NONE
-TEXTURE_CHECKER = _bridge.TEXTURE_CHECKER
-TEXTURE_IMAGE = _bridge.TEXTURE_IMAGE
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
@@ -35,8 +32,7 @@ def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
             "roughness": roughness if isinstance(roughness, Reg) else float(roughness),
             "ior": float(ior), "fresnel_ior": float(fresnel_ior),
             "grazing": grazing if isinstance(grazing, Reg) else float(grazing),
-            "texture": TEXTURE_NONE, "checker_color": BLACK, "checker_scale": 0.0,
-            "image_node": None, "layer": 0, "layer_of": layer_of, "beneath": tuple(beneath or ()),
+            "layer": 0, "layer_of": layer_of, "beneath": tuple(beneath or ()),
             "multiscatter": int(multiscatter), "film_thickness": float(film[0]),
             "film_ior": float(film[1]), "normal": None}
 
@@ -396,8 +392,6 @@ def _bound(p, closures):
         if any(n.index != normals[0].index for n in normals):
             p.note("the material's shaders have different normals; all of them take the "
                    "first's")
-    for c in closures:
-        c.pop("normal", None)
     for i, c in enumerate(closures):
         if isinstance(c["color"], Reg):
             p.bind(i, "COLOR", c["color"])
@@ -423,7 +417,7 @@ def material_surface(mat):
     if out is None or nodes._live_link(out.inputs['Surface']) is None:
         return viewport, None
     notes = []
-    p = nodes.Program(mat.name, notes)
+    p = nodes.Program(notes)
     s = shader_surface(p, nodes._live_link(out.inputs['Surface']).from_node, notes)
     if s is not None:
         closures = [_clamped(c) for c in _gathered(s["closures"])]

@@ -50,13 +50,11 @@ def to_float(v):
 
 
 class Program:
-    def __init__(self, material_name, notes):
-        self.name = material_name
-        self.notes = notes
+    def __init__(self, notes):
+        self.notes = notes   # what is not evaluated, for the material's or World's warning
         self.values = []     # the registers' initial values
         self.ops = []        # [op, mode, ins(6), out, table, p0, p1]; table may be deferred
         self.tables = []     # float data after the registers
-        self.images = []     # Image Texture nodes, resolved to scene images at finish
         self._consts = {}
         self._outputs = {}   # (node, output identifier, group path) -> value
         self._depth = 0
@@ -184,8 +182,7 @@ class Program:
     def output(self, node, out_socket):
         """The value of a node's output socket (a constant, a Reg, or None when not
         evaluated)."""
-        key = (node.as_pointer(), out_socket.identifier,
-               tuple(g.as_pointer() for g in self._groups), self._offset)
+        key = (node, out_socket.identifier, tuple(self._groups), self._offset)
         if key in self._outputs:
             return self._outputs[key]
         if self._depth > 64:
@@ -254,7 +251,8 @@ def default_of(sock, want):
 
 
 def _live_link(sock):
-    """The link feeding an input, past reroutes; None when unlinked or muted."""
+    """The link feeding an input; None when unlinked, muted or invalid (reroutes are nodes,
+    compiled as such)."""
     if not sock.is_linked:
         return None
     link = sock.links[0]
@@ -887,22 +885,12 @@ def _attribute(p, node, out):
 def attribute_names(materials):
     """The attribute names the materials' Attribute and Color Attribute nodes read ('' for
     the mesh's render colour attribute), in the order met."""
-    names, seen = [], set()
-
-    def search(tree):
-        if tree is None or tree.as_pointer() in seen:
-            return
-        seen.add(tree.as_pointer())
-        for n in tree.nodes:
-            if n.type == 'ATTRIBUTE' and getattr(n, "attribute_type", 'GEOMETRY') == 'GEOMETRY':
-                names.append(n.attribute_name)
-            elif n.type == 'VERTEX_COLOR':
-                names.append(n.layer_name)
-            elif n.type == 'GROUP':
-                search(n.node_tree)
-    for m in materials:
-        if m is not None and m.use_nodes:
-            search(m.node_tree)
+    names = []
+    for n in material_nodes(materials):
+        if n.type == 'ATTRIBUTE' and getattr(n, "attribute_type", 'GEOMETRY') == 'GEOMETRY':
+            names.append(n.attribute_name)
+        elif n.type == 'VERTEX_COLOR':
+            names.append(n.layer_name)
     return names
 
 
@@ -1032,18 +1020,24 @@ COMPILERS = {
 }
 
 
-def uses_tangents(materials):
-    """Whether any of the materials has a tangent-space Normal Map (in its groups too)."""
+def material_nodes(materials):
+    """Every node of the materials' node trees and of the groups in them, each tree once, in
+    the order met (a group's nodes right after the group node)."""
     seen = set()
 
-    def search(tree):
-        if tree is None or tree.as_pointer() in seen:
-            return False
-        seen.add(tree.as_pointer())
+    def walk(tree):
+        if tree is None or tree in seen:
+            return
+        seen.add(tree)
         for n in tree.nodes:
-            if n.type == 'NORMAL_MAP' and n.space == 'TANGENT':
-                return True
-            if n.type == 'GROUP' and search(n.node_tree):
-                return True
-        return False
-    return any(m is not None and m.use_nodes and search(m.node_tree) for m in materials)
+            yield n
+            if n.type == 'GROUP':
+                yield from walk(n.node_tree)
+    for m in materials:
+        if m is not None and m.use_nodes:
+            yield from walk(m.node_tree)
+
+
+def uses_tangents(materials):
+    """Whether any of the materials has a tangent-space Normal Map (in its groups too)."""
+    return any(n.type == 'NORMAL_MAP' and n.space == 'TANGENT' for n in material_nodes(materials))

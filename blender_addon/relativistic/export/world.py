@@ -32,7 +32,7 @@ def world_background(scene, image_index, warnings):
         s = float(strength.default_value)
         return (s, s, s), image_index(tex) + 1, None
     notes = []
-    p = nodes.Program(world.name, notes)
+    p = nodes.Program(notes)
     value = p.scale(p.socket(color, 'vector'), p.socket(strength, 'float'))
     if notes:
         warnings.append(f"World '{world.name}': {'; '.join(sorted(set(notes)))}")

@@ -513,8 +513,7 @@ typedef struct shade_point {
     float object[3], generated[3], uv[3], normal_object[3];
     float position[3], normal[3], true_normal[3], incoming[3];
     int backfacing;
-    int has_tangent;
-    float tangent[3], tangent_sign; /* object coordinates */
+    float tangent[3], tangent_sign; /* object coordinates (shade_point_tangent) */
 } shade_point;
 
 /* The hit and the two bump steps from it: the same surface point moved a small step along two
@@ -633,13 +632,22 @@ static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *
     for (int k = 0; k < 3; k++)
         no[k] = (float)(m->linear[0][k] * ns.x + m->linear[1][k] * ns.y + m->linear[2][k] * ns.z);
     normalize3(no, sp->normal_object);
-    sp->has_tangent = 0;
+    sp->ready = 1;
+}
+
+/* The hit's UV tangent and bitangent sign (object coordinates), for tangent-space normal maps
+ * only: the mesh's MikkTSpace tangents interpolated, or its triangle's UV gradient. Returns 0
+ * when the mesh has neither (no UVs, or UVs without area). */
+static int shade_point_tangent(shade_point *sp, const rel_mesh *m, const rel_hit *hit)
+{
+    const uint32_t *ix = &m->indices[3 * hit->prim];
+    double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
     if (m->corner_tangents) {
         const float *t = &m->corner_tangents[12 * hit->prim];
         for (int k = 0; k < 3; k++)
             sp->tangent[k] = (float)(w0 * t[k] + w1 * t[4 + k] + w2 * t[8 + k]);
         sp->tangent_sign = t[3] < 0.0f ? -1.0f : 1.0f;
-        sp->has_tangent = 1;
+        return 1;
     } else if (m->corner_uvs) {
         /* The triangle's UV gradient dP/du, and the sign that makes sign (n x T) point along
          * dP/dv. */
@@ -665,17 +673,17 @@ static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *
             float c[3] = {nm[1] * t[2] - nm[2] * t[1], nm[2] * t[0] - nm[0] * t[2],
                           nm[0] * t[1] - nm[1] * t[0]};
             sp->tangent_sign = dot3(c, b) < 0.0f ? -1.0f : 1.0f;
-            sp->has_tangent = 1;
+            return 1;
         }
     }
-    sp->ready = 1;
+    return 0;
 }
 
 /* A normal map's colour as a shading normal (world axes, facing the viewer as the shading
  * normal does), as Cycles' Normal Map node: a tangent-space colour spans the UV tangent, the
  * bitangent and the smooth normal in object space. */
-static void normal_map(shade_point *sp, const rel_mesh *m, uint32_t mode, const float *col,
-                       float strength, float out[3])
+static void normal_map(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32_t mode,
+                       const float *col, float strength, float out[3])
 {
     uint32_t space = mode & 15u;
     float c[3] = {2.0f * (col[0] - 0.5f), 2.0f * (col[1] - 0.5f), 2.0f * (col[2] - 0.5f)};
@@ -683,7 +691,7 @@ static void normal_map(shade_point *sp, const rel_mesh *m, uint32_t mode, const 
     int object = 0;
     switch (space) {
     case REL_NORMAL_TANGENT: {
-        if (!sp->has_tangent) {
+        if (!shade_point_tangent(sp, m, hit)) {
             memcpy(out, sp->normal, sizeof n);
             return;
         }
@@ -874,11 +882,18 @@ static void brick(const float *p, float mortar_size, float mortar_smooth, float 
     }
 }
 
-static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32_t kind,
-                  float *out)
+/* The shade point, its coordinates computed on first use. */
+static shade_point *ready(shade_point *sp, const rel_mesh *m, const rel_hit *hit)
 {
     if (!sp->ready)
         shade_point_init(sp, m, hit);
+    return sp;
+}
+
+static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32_t kind,
+                  float *out)
+{
+    ready(sp, m, hit);
     const float *src = NULL;
     switch (kind) {
     case REL_COORD_GENERATED: src = sp->generated; break;
@@ -1127,8 +1142,6 @@ static void equirectangular(const float *dir, float *u, float *v)
 static void run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
                 const rel_hit *hit, shade_points *pts, float *r)
 {
-    shade_point *spp = &pts->at[0];
-#define sp (*spp)
     memcpy(r, p->data, p->register_count * sizeof *r);
     for (uint32_t i = 0; i < p->op_count; i++) {
         const rel_node_op *o = &p->ops[i];
@@ -1163,11 +1176,7 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
         }
         case REL_OP_COORD: {
             int at = (int)o->param[0];
-            if (at == 0) {
-                coord(&pts->at[0], m, hit, o->mode, out);
-                break;
-            }
-            if (!m) { /* the World: no steps */
+            if (at == 0 || !m) { /* at the hit, or in the World (which has no steps) */
                 coord(&pts->at[0], m, hit, o->mode, out);
                 break;
             }
@@ -1338,19 +1347,17 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             break;
         }
         case REL_OP_FRESNEL: {
-            if (!sp.ready)
-                shade_point_init(&sp, m, hit);
+            const shade_point *sp = ready(&pts->at[0], m, hit);
             float eta = fmaxf(r[in[0]], 1e-5f);
-            eta = sp.backfacing ? 1.0f / eta : eta;
-            *out = fresnel_dielectric_cos(dot3(sp.incoming, &r[in[1]]), eta);
+            eta = sp->backfacing ? 1.0f / eta : eta;
+            *out = fresnel_dielectric_cos(dot3(sp->incoming, &r[in[1]]), eta);
             break;
         }
         case REL_OP_LAYER_WEIGHT: {
-            if (!sp.ready)
-                shade_point_init(&sp, m, hit);
-            float blend_v = r[in[0]], d = dot3(sp.incoming, &r[in[1]]);
+            const shade_point *sp = ready(&pts->at[0], m, hit);
+            float blend_v = r[in[0]], d = dot3(sp->incoming, &r[in[1]]);
             float eta = fmaxf(1.0f - blend_v, 1e-5f);
-            eta = sp.backfacing ? eta : 1.0f / eta;
+            eta = sp->backfacing ? eta : 1.0f / eta;
             float fresnel = fresnel_dielectric_cos(d, eta);
             float facing = fabsf(d);
             if (blend_v != 0.5f) {
@@ -1363,10 +1370,8 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             break;
         }
         case REL_OP_NORMAL_MAP: {
-            if (!sp.ready)
-                shade_point_init(&sp, m, hit);
             float n[3];
-            normal_map(&sp, m, o->mode, &r[in[0]], r[in[1]], n);
+            normal_map(ready(&pts->at[0], m, hit), m, hit, o->mode, &r[in[0]], r[in[1]], n);
             memcpy(out, n, sizeof n);
             break;
         }
@@ -1407,5 +1412,4 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             break;
         }
     }
-#undef sp
 }
