@@ -1374,7 +1374,8 @@ static const char *const color_names[] = {"INVERT", "HSV", "BRIGHT_CONTRAST", "G
 static const char *const convert_names[] = {"RGB_TO_BW", "RGB_TO_HSV", "HSV_TO_RGB",
                                             "RGB_TO_HSL", "HSL_TO_RGB", "COMBINE"};
 static const char *const map_range_names[] = {"LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"};
-static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZING", "NORMAL"};
+static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZING", "NORMAL",
+                                         "EMISSION"};
 static const char *const normal_space_names[] = {"TANGENT", "OBJECT", "WORLD", "BLENDER_OBJECT",
                                                  "BLENDER_WORLD"};
 

@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 5
+#define REL_VERSION_MINOR 6
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -327,6 +327,12 @@ typedef enum rel_bind_field {
     REL_BIND_GRAZING,   /* one register: multiplies the grazing colour, clamped to [0, 1] */
     REL_BIND_NORMAL,    /* three registers: the shading normal (world axes) of every closure
                            of the material, replacing the mesh's (any closure may carry it) */
+    REL_BIND_EMISSION,  /* (since 0.6) three registers: multiply the material's emission
+                           (`emission`, a blackbody's strength per channel included), each
+                           clamped to >= 0; `table` must be 0, and the material may have no
+                           closures. Light sampling picks the material's triangles in
+                           proportion to the emission the program gives at a few points of
+                           each, and evaluates it exactly where it lands */
     REL_BIND_COUNT
 } rel_bind_field;
 

@@ -198,6 +198,9 @@ def render_ours_and_cycles(scene, samples, bounces):
 
 def compare_with_cycles(scene, samples, label, block=6):
     ours, theirs = render_ours_and_cycles(scene, samples, 12)
+    keep = os.environ.get("REL_TEST_IMAGES")
+    if keep:  # for looking at a failure: both images
+        np.save(os.path.join(keep, label.replace(" ", "_") + ".npy"), np.stack([ours, theirs]))
 
     def blocks(img):
         h, w = img.shape[0] // block, img.shape[1] // block
@@ -790,6 +793,66 @@ def test_rotated_hdri_world_converges_to_cycles():
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
     compare_with_cycles(scene, 1024, "rotated HDRI world")
+
+
+def test_textured_emission_converges_to_cycles():
+    """Emission that nodes make vary over the surface, lighting the box as Cycles has it: the
+    lamp's Emission colour a Checker Texture and its strength a Gradient Texture through Map
+    Range; the back wall a Mix Shader of diffuse and emission by a Wave Texture; the block a
+    Principled BSDF whose Emission Color is a Checker Texture. Light sampling picks the lamp's
+    triangles by what the nodes give over them and evaluates the nodes where it lands."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    lamp = bpy.data.objects["Lamp"].data.materials[0]
+    nt = lamp.node_tree
+    em = nt.nodes["Emission"]
+    checker = nt.nodes.new("ShaderNodeTexChecker")
+    checker.inputs["Color1"].default_value = (1.0, 0.8, 0.3, 1.0)
+    checker.inputs["Color2"].default_value = (0.2, 0.4, 1.0, 1.0)
+    checker.inputs["Scale"].default_value = 3.0
+    nt.links.new(checker.outputs["Color"], em.inputs["Color"])
+    grad = nt.nodes.new("ShaderNodeTexGradient")
+    ramp = nt.nodes.new("ShaderNodeMapRange")
+    ramp.inputs["To Min"].default_value, ramp.inputs["To Max"].default_value = 1.0, 9.0
+    nt.links.new(grad.outputs["Fac"], ramp.inputs["Value"])
+    nt.links.new(ramp.outputs["Result"], em.inputs["Strength"])
+    # The back wall: diffuse where a Wave Texture is low, glowing where it is high.
+    wall = bpy.data.materials.new("Glowing Wall")
+    wall.use_nodes = True
+    wn = wall.node_tree
+    for n in list(wn.nodes):
+        wn.nodes.remove(n)
+    out, mix = wn.nodes.new("ShaderNodeOutputMaterial"), wn.nodes.new("ShaderNodeMixShader")
+    dif, glow = wn.nodes.new("ShaderNodeBsdfDiffuse"), wn.nodes.new("ShaderNodeEmission")
+    dif.inputs["Color"].default_value = (0.7, 0.7, 0.7, 1.0)
+    glow.inputs["Color"].default_value = (0.3, 1.0, 0.4, 1.0)
+    glow.inputs["Strength"].default_value = 0.6
+    wave = wn.nodes.new("ShaderNodeTexWave")
+    wave.inputs["Scale"].default_value = 2.0
+    wn.links.new(wave.outputs["Fac"], mix.inputs["Fac"])
+    wn.links.new(dif.outputs[0], mix.inputs[1])
+    wn.links.new(glow.outputs[0], mix.inputs[2])
+    wn.links.new(mix.outputs[0], out.inputs["Surface"])
+    bpy.data.objects["Back"].data.materials[0] = wall
+    # The block: a Principled BSDF with a checkered Emission Color.
+    block = bpy.data.materials.new("Glowing Block")
+    block.use_nodes = True
+    bn = block.node_tree
+    pr = bn.nodes["Principled BSDF"]
+    pr.inputs["Base Color"].default_value = (0.5, 0.5, 0.5, 1.0)
+    pr.inputs["Emission Strength"].default_value = 2.0
+    cb = bn.nodes.new("ShaderNodeTexChecker")
+    cb.inputs["Color1"].default_value = (1.0, 0.1, 0.1, 1.0)
+    cb.inputs["Color2"].default_value = (0.0, 0.0, 0.0, 1.0)
+    cb.inputs["Scale"].default_value = 4.0
+    emission_color = "Emission Color" if "Emission Color" in pr.inputs else "Emission"
+    bn.links.new(cb.outputs["Color"], pr.inputs[emission_color])
+    bpy.data.objects["Block"].data.materials[0] = block
+    # Look up at the lamp as well as at the wall and the block.
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, -1.0), (1.75, 0.0, 0.0)
+    compare_with_cycles(scene, 1024, "textured emission")
 
 
 def test_artist_scene_matches_cycles():

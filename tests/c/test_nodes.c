@@ -407,3 +407,112 @@ REL_TEST(nodes, hostile_values_stay_finite)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* A floor lit by a square lamp whose emission a node program drives (a linear gradient across
+ * it, as Blender's Gradient Texture into an Emission shader's colour), looking down from
+ * between them; max bounces 0. */
+static rel_result gradient_lamp_floor(int light_sampling, uint32_t samples, double tan_half,
+                                      test_film *f)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    rel_context_create(test_print_error, NULL, &ctx);
+    rel_scene_create(ctx, &scene);
+    rel_material_desc fm;
+    rel_material_desc_default(&fm);
+    fm.name = "floor";
+    fm.base_color[0] = fm.base_color[1] = fm.base_color[2] = 0.8f;
+    uint32_t floor_mat, lamp_mat;
+    rel_result r = rel_scene_add_material(scene, &fm, &floor_mat);
+    /* Registers: 0..2 generated coordinates, 3..6 the gradient's colour and factor. */
+    float data[7] = {0};
+    rel_node_op ops[3] = {op(REL_OP_COORD, REL_COORD_GENERATED, 0, 0, 0, 0),
+                          op(REL_OP_GRADIENT, REL_GRADIENT_LINEAR, 3, 0, 0, 0),
+                          op(REL_OP_BIND, REL_BIND_EMISSION, 0, 3, 0, 0)};
+    rel_material_desc lm;
+    rel_material_desc_default(&lm);
+    lm.name = "gradient lamp";
+    lm.emission[0] = lm.emission[1] = lm.emission[2] = 3.0f;
+    lm.program = ops;
+    lm.program_length = 3;
+    lm.program_data = data;
+    lm.register_count = lm.program_data_count = 7;
+    if (r == REL_OK)
+        r = rel_scene_add_material(scene, &lm, &lamp_mat);
+    const float floor_pos[12] = {-8, -8, -10, 8, -8, -10, 8, 8, -10, -8, 8, -10};
+    const float lamp_pos[12] = {-2, -2, -6, 2, -2, -6, 2, 2, -6, -2, 2, -6};
+    const uint32_t up[6] = {0, 1, 2, 0, 2, 3}, down[6] = {0, 2, 1, 0, 3, 2};
+    for (int k = 0; k < 2 && r == REL_OK; k++) {
+        rel_mesh_desc m;
+        rel_mesh_desc_default(&m);
+        m.name = k ? "Lamp" : "Floor";
+        m.positions = k ? lamp_pos : floor_pos;
+        m.vertex_count = 4;
+        m.indices = k ? down : up;
+        m.triangle_count = 2;
+        m.material_index = k ? lamp_mat : floor_mat;
+        r = rel_scene_add_mesh(scene, &m, NULL);
+    }
+    rel_camera_desc cam;
+    test_camera_desc(&cam, tan_half);
+    cam.matrix_world[11] = -8.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, f->width, f->height);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = samples;
+    rd.max_bounces = 0;
+    rd.light_sampling = light_sampling;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
+    if (r == REL_OK)
+        r = rel_render(scene, &cam, &rd, &f->film, NULL);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+    return r;
+}
+
+/* Textured emission: the floor under a lamp whose emission runs from 0 at x = -2 to 3 at x = 2
+ * has, at each point, the radiance an independent quadrature of that emission gives, by light
+ * sampling (which picks the lamp's triangles by what the program gives over them and evaluates
+ * it where it lands) and by bouncing alike. A lamp seen as uniform (the program ignored) would
+ * light both halves of the view alike (6% off here); one at its full emission, twice as
+ * bright. */
+REL_TEST(nodes, textured_emission_lights_as_a_quadrature_predicts)
+{
+    const double tan_half = 0.5;
+    test_film f;
+    CHECK(test_film_alloc(&f, 24, 18) == 0);
+    /* Each half of the view: the expected radiance at its pixels' floor points. */
+    double expect[2] = {0.0, 0.0};
+    for (uint32_t y = 0; y < f.height; y++)
+        for (uint32_t x = 0; x < f.width; x++) {
+            double d[3];
+            test_pixel_dir(x, y, f.width, f.height, tan_half, d);
+            double px = d[0] * 2.0 / -d[2], py = d[1] * 2.0 / -d[2];
+            double e = 0.0;
+            const int n = 200;
+            for (int i = 0; i < n; i++)
+                for (int j = 0; j < n; j++) {
+                    double lx = -2.0 + 4.0 * (i + 0.5) / n, ly = -2.0 + 4.0 * (j + 0.5) / n;
+                    double dx = lx - px, dy = ly - py, r2 = dx * dx + dy * dy + 16.0;
+                    e += 3.0 * (lx + 2.0) / 4.0 * 16.0 / (r2 * r2) * (16.0 / (n * n));
+                }
+            expect[x >= f.width / 2] += 0.8 / REL_PI * e / (0.5 * f.width * f.height);
+        }
+    const int sampling[2] = {1, 0};
+    const uint32_t samples[2] = {256, 2048};
+    for (int k = 0; k < 2; k++) {
+        CHECK(gradient_lamp_floor(sampling[k], samples[k], tan_half, &f) == REL_OK);
+        double got[2] = {0.0, 0.0};
+        for (uint32_t y = 0; y < f.height; y++)
+            for (uint32_t x = 0; x < f.width; x++)
+                got[x >= f.width / 2] +=
+                    f.film.rgba[4 * (y * f.width + x)] / (0.5 * f.width * f.height);
+        fprintf(stderr, "%s: left %.5f (quadrature %.5f), right %.5f (%.5f)\n",
+                sampling[k] ? "light sampling" : "bouncing", got[0], expect[0], got[1],
+                expect[1]);
+        for (int h = 0; h < 2; h++)
+            CHECK(fabs(got[h] - expect[h]) <= 0.01 * expect[h]);
+    }
+    CHECK(expect[1] > 1.1 * expect[0]);
+    test_film_free(&f);
+}

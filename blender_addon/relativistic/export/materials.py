@@ -54,7 +54,16 @@ def _with_normal(p, node, s):
 
 
 def surface(closures=(), emission=BLACK, kelvin=0.0):
-    return {"closures": list(closures), "emission": tuple(emission), "kelvin": kelvin}
+    """Closures, an emission (a colour, or a nodes.Reg when it varies over the surface) and the
+    temperature of the blackbody it is (0: none)."""
+    return {"closures": list(closures),
+            "emission": emission if isinstance(emission, Reg) else tuple(emission),
+            "kelvin": kelvin}
+
+
+def _emits(s):
+    """Whether a surface's emission may be above 0 (a varying one may)."""
+    return isinstance(s["emission"], Reg) or any(s["emission"])
 
 
 def _const(p, node, name, notes, default=None):
@@ -81,9 +90,9 @@ def _varying(p, node, name, default=0.0):
 
 
 def _emission_source(p, node, name, notes):
-    """An emission colour input as (colour, blackbody temperature or 0): an unlinked colour, or
-    a Blackbody node with an unlinked temperature (its colour of luminance 1). A colour that
-    varies over the surface is not rendered: its default, with a note."""
+    """An emission colour input as (colour, blackbody temperature or 0): a colour (a Reg when
+    nodes make it vary), or a Blackbody node with an unlinked temperature (white, its exact
+    spectrum given by the temperature)."""
     socket = node.inputs.get(name)
     if socket is None:
         return BLACK, 0.0
@@ -93,12 +102,7 @@ def _emission_source(p, node, name, notes):
         kelvin = float(link.from_node.inputs['Temperature'].default_value)
         # The engine accepts 100 K to 1e7 K; colder is black to the eye in any case.
         return ((1.0, 1.0, 1.0), min(max(kelvin, 100.0), 1e7)) if kelvin > 0.0 else (BLACK, 0.0)
-    value = p.socket(socket, 'vector')
-    if isinstance(value, Reg):
-        notes.append(f"the {node.name} node's {name} varies over the surface (textured "
-                     "emission), which is not rendered; its default colour is used")
-        value = nodes.default_of(socket, 'vector')
-    return value, 0.0
+    return p.socket(socket, 'vector'), 0.0
 
 
 def _mul(p, a, b):
@@ -120,29 +124,27 @@ def _positive(v):
     return isinstance(v, Reg) or v > 0.0
 
 
-def _scaled(p, s, f, emission_f=None):
-    """A surface with every closure weighted by f (a constant or a Reg) and its emission by
-    emission_f (a constant; f when that is one)."""
+def _scaled(p, s, f):
+    """A surface with every closure and its emission weighted by f (a constant or a Reg)."""
     out = []
     for c in s["closures"]:
         c = dict(c)
         c["color"] = p.scale(c["color"], f)
         c["grazing"] = _mul(p, c["grazing"], f)
         out.append(c)
-    ef = f if emission_f is None else emission_f
-    return surface(out, tuple(x * ef for x in s["emission"]), s["kelvin"])
+    return surface(out, p.scale(s["emission"], f), s["kelvin"])
 
 
-def _summed(a, b):
-    """Both surfaces' closures; None when their emissions are of different blackbodies."""
+def _summed(p, a, b):
+    """Both surfaces' closures and emissions; None when their emissions are of different
+    blackbodies."""
     if a is None or b is None:
         return None
-    emits_a, emits_b = any(a["emission"]), any(b["emission"])
+    emits_a, emits_b = _emits(a), _emits(b)
     if emits_a and emits_b and a["kelvin"] != b["kelvin"]:
         return None  # one emission spectrum per material
     kelvin = a["kelvin"] if emits_a else b["kelvin"]
-    return surface(a["closures"] + b["closures"],
-                   tuple(x + y for x, y in zip(a["emission"], b["emission"])), kelvin)
+    return surface(a["closures"] + b["closures"], _cadd(p, a["emission"], b["emission"]), kelvin)
 
 
 def _same_but_colour(a, b):
@@ -187,8 +189,7 @@ def shader_surface(p, node, notes, depth=0):
         # Alpha below 1 mixes the surface with a transparent one, as Cycles does.
         clear = _one_minus(p, alpha)
         clear = p.to_vector(clear) if isinstance(clear, Reg) else (clear,) * 3
-        return _summed(_scaled(p, opaque, alpha, nodes.default_of(node.inputs['Alpha'], 'float')),
-                       surface([closure(TRANSPARENT, clear)]))
+        return _summed(p, _scaled(p, opaque, alpha), surface([closure(TRANSPARENT, clear)]))
     return _with_normal(p, node, _other_shader(p, node, notes, depth))
 
 
@@ -198,8 +199,7 @@ def _principled(p, node, notes):
     c = _varying(p, node, 'Base Color', (0.8, 0.8, 0.8))
     m, t = _varying(p, node, 'Metallic'), _varying(p, node, 'Transmission')
     emission, kelvin = _emission_source(p, node, 'Emission', notes)
-    strength = _const(p, node, 'Emission Strength', notes, 1.0)
-    emitted = tuple(x * strength for x in emission)
+    emitted = p.scale(emission, _varying(p, node, 'Emission Strength', 1.0))
     roughness = _varying(p, node, 'Roughness', 0.5)
     # What the engine's Principled BSDF leaves out, said in the log.
     for layer in ('Subsurface', 'Sheen', 'Clearcoat', 'Anisotropic', 'Transmission Roughness'):
@@ -252,8 +252,7 @@ def _principled_v2(p, node, notes):
     m = p.math("MULTIPLY", m, 1.0, clamp=True)
     t = p.math("MULTIPLY", t, 1.0, clamp=True)
     emission, kelvin = _emission_source(p, node, 'Emission Color', notes)
-    strength = _const(p, node, 'Emission Strength', notes, 0.0)
-    emitted = tuple(x * strength for x in emission)
+    emitted = p.scale(emission, _varying(p, node, 'Emission Strength', 0.0))
     ior = max(float(_const(p, node, 'IOR', notes, 1.5)), 1.0)
     level = max(float(_const(p, node, 'Specular IOR Level', notes, 0.5)), 0.0)
     tint = _const(p, node, 'Specular Tint', notes, (1.0, 1.0, 1.0))
@@ -341,8 +340,7 @@ def _other_shader(p, node, notes, depth):
         return surface([closure(TRANSPARENT, _varying(p, node, 'Color', (1.0, 1.0, 1.0)))])
     if kind == 'EMISSION':
         color, kelvin = _emission_source(p, node, 'Color', notes)
-        strength = _const(p, node, 'Strength', notes, 1.0)
-        return surface([], tuple(x * strength for x in color), kelvin)
+        return surface([], p.scale(color, _varying(p, node, 'Strength', 1.0)), kelvin)
     if kind in ('MIX_SHADER', 'ADD_SHADER'):
         shaders = [s for s in node.inputs if s.type == 'SHADER']
         parts = [shader_surface(p, nodes._live_link(s).from_node, notes, depth + 1)
@@ -350,15 +348,9 @@ def _other_shader(p, node, notes, depth):
         if any(x is None for x in parts):
             return None
         if kind == 'ADD_SHADER':
-            return _summed(parts[0], parts[1])
+            return _summed(p, parts[0], parts[1])
         fac = p.math("MULTIPLY", _varying(p, node, 'Fac', 0.5), 1.0, clamp=True)
-        fac_default = min(max(float(node.inputs['Fac'].default_value), 0.0), 1.0)
-        if isinstance(fac, Reg) and (any(parts[0]["emission"]) or any(parts[1]["emission"])):
-            notes.append(f"the {node.name} node's factor varies over the surface; the emission "
-                         "it mixes is not textured (its default factor is used)")
-        ef = fac_default if isinstance(fac, Reg) else fac
-        return _summed(_scaled(p, parts[0], _one_minus(p, fac), 1.0 - ef),
-                       _scaled(p, parts[1], fac, ef))
+        return _summed(p, _scaled(p, parts[0], _one_minus(p, fac)), _scaled(p, parts[1], fac))
     return None
 
 
@@ -435,6 +427,9 @@ def material_surface(mat):
                     covered += 1
             c["layer"] = covered
         _bound(p, closures)
+        if isinstance(s["emission"], Reg):
+            p.bind(0, "EMISSION", s["emission"])
+            s["emission"] = (1.0, 1.0, 1.0)
         if len(p.values) > _bridge.MAX_REGISTERS:
             return viewport, (f"Material '{mat.name}': its node graph needs {len(p.values)} "
                               f"registers, more than the {_bridge.MAX_REGISTERS} a program may "

@@ -223,7 +223,7 @@ class Program:
         return ops, self.values + self.tables, base
 
     def bind(self, closure_index, field, value):
-        width = 3 if field in ("COLOR", "NORMAL") else 1
+        width = 3 if field in ("COLOR", "NORMAL", "EMISSION") else 1
         self.ops.append([OP["BIND"], enum("bind", field), [self.reg(value, width), 0, 0, 0, 0, 0],
                          0, closure_index, 0.0, 0.0])
 

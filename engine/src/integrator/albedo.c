@@ -65,7 +65,8 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     }
     int reflects = reflect[0] > 0.0f || reflect[1] > 0.0f || reflect[2] > 0.0f;
     int emits;
-    rel_emitter_colour emission = rel_material_emission(ic->scene, m, hit.prim, &emits);
+    float store[6];
+    rel_emitter_colour emission = rel_material_emission(ic->scene, m, &hit, store, &emits);
     float colour[3];
     for (int c = 0; c < 3; c++) {
         float v = reflects ? reflect[c] : emission.rgb[c];

@@ -127,13 +127,24 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
                                            &stretch_es);
     double cos_s = rel_v3_dot(sp->ns, d_s);
     double p_light = rel_light_tri_pdf(prob, lt->area, lt->normal, x_e.x, y, stretch_es);
-    double trans[REL_MAX_CHANNELS];
-    if (!(cos_s > 0.0 && rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0) ||
-        !shadow_through(ic, sp->group, sp->origin, d_s, lt, &y, cf, trans, traversals))
+    if (!(cos_s > 0.0 && rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
         return;
     const rel_mesh *lm = &scene->meshes[lt->mesh];
+    /* The emitter's point as a hit of the shadow ray, for its material's node program. */
+    rel_hit at;
+    memset(&at, 0, sizeof at);
+    at.group = lt->group;
+    at.mesh = lt->mesh;
+    at.prim = lt->prim;
+    at.u = (float)(1.0 - su);
+    at.v = (float)(su * u2);
+    at.dir_group = d_e;
     int emits;
-    rel_emitter_colour e = rel_material_emission(scene, lm, lt->prim, &emits);
+    float store[6];
+    rel_emitter_colour e = rel_material_emission(scene, lm, &at, store, &emits);
+    double trans[REL_MAX_CHANNELS];
+    if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, lt, &y, cf, trans, traversals))
+        return;
     double f[REL_MAX_CHANNELS];
     double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
     w *= rel_emission_factor(lm, rel_v3_scale(d_e, -1.0));
@@ -293,7 +304,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         rel_colour_cross(mode, &cf, &beta, 1.0 / hit.stretch, &cf, &beta);
         const rel_mesh *m = &scene->meshes[hit.mesh];
         int emits;
-        rel_emitter_colour emission = rel_material_emission(scene, m, hit.prim, &emits);
+        float store[6];
+        rel_emitter_colour emission = rel_material_emission(scene, m, &hit, store, &emits);
         if (emits && (!m->one_sided_emission || rel_hit_front(m, &hit))) {
             double w = 1.0;
             if (nee && bounce > 0 && !isinf(prev_bsdf_pdf)) {

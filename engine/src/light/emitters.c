@@ -1,9 +1,11 @@
 /* The emitter table for light sampling. */
 #include "emitters.h"
 #include "../scene/context.h"
+#include "../shade/material.h"
 
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 static double emission_weight(const float e[3])
 {
@@ -28,10 +30,7 @@ static void triangle_in_group(const struct rel_scene_s *scene, const rel_mesh *m
 
 rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical)
 {
-    lights->tris = NULL;
-    lights->cdf = NULL;
-    lights->count = 0;
-    lights->total = 0.0;
+    memset(lights, 0, sizeof *lights);
     size_t n = 0;
     for (uint32_t mi = 0; mi < scene->mesh_count; mi++) {
         const rel_mesh *m = &scene->meshes[mi];
@@ -42,16 +41,21 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
         return REL_OK;
     lights->tris = malloc(n * sizeof(rel_light_tri));
     lights->cdf = malloc(n * sizeof(double));
-    if (!lights->tris || !lights->cdf) {
+    lights->mesh_first = malloc((scene->mesh_count + 1) * sizeof(uint32_t));
+    if (!lights->tris || !lights->cdf || !lights->mesh_first) {
         rel_lights_release(lights);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory listing emitters");
     }
     for (uint32_t mi = 0; mi < scene->mesh_count; mi++) {
         const rel_mesh *m = &scene->meshes[mi];
+        lights->mesh_first[mi] = lights->count;
         for (size_t t = 0; t < m->triangle_count; t++) {
-            double w = emission_weight(scene->materials[m->material_indices[t]].emission);
-            if (!(w > 0.0))
+            if (!(emission_weight(scene->materials[m->material_indices[t]].emission) > 0.0))
                 continue;
+            /* A textured emission weighs what its program gives over the triangle. */
+            double w = rel_material_emission_estimate(scene, m, (uint32_t)t);
+            if (!(w > 0.0))
+                continue; /* (found by bouncing only, where it emits after all) */
             rel_light_tri *lt = &lights->tris[lights->count];
             lt->mesh = mi;
             lt->prim = (uint32_t)t;
@@ -63,6 +67,7 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
             lights->count++;
         }
     }
+    lights->mesh_first[scene->mesh_count] = lights->count;
     return REL_OK;
 }
 
@@ -70,9 +75,8 @@ void rel_lights_release(rel_lights *lights)
 {
     free(lights->tris);
     free(lights->cdf);
-    lights->tris = NULL;
-    lights->cdf = NULL;
-    lights->count = 0;
+    free(lights->mesh_first);
+    memset(lights, 0, sizeof *lights);
 }
 
 const rel_light_tri *rel_lights_pick(const rel_lights *lights, double xi, double *prob)
@@ -97,10 +101,20 @@ double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene
 {
     const rel_mesh *m = &scene->meshes[mesh];
     triangle_in_group(scene, m, prim, classical, tri);
-    double w = emission_weight(scene->materials[m->material_indices[prim]].emission);
-    if (!(lights->total > 0.0) || !(w > 0.0))
+    if (!(lights->total > 0.0) || !lights->mesh_first)
         return 0.0;
-    return w * tri->area / lights->total;
+    /* The mesh's emitters are listed by triangle. */
+    uint32_t lo = lights->mesh_first[mesh], hi = lights->mesh_first[mesh + 1];
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (lights->tris[mid].prim < prim)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    if (lo == lights->mesh_first[mesh + 1] || lights->tris[lo].prim != prim)
+        return 0.0;
+    return lights->tris[lo].weight / lights->total;
 }
 
 double rel_light_tri_pdf(double select_prob, double area, rel_vec3 light_normal, rel_vec3 x_e,

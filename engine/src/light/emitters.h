@@ -11,12 +11,15 @@ typedef struct rel_light_tri {
     rel_vec3 p0, e1, e2;  /* vertex 0 and the two edges, group coordinates */
     rel_vec3 normal;      /* unit normal */
     double area;          /* proper area */
-    double weight;        /* area times the sum of the emission's channels */
+    double weight;        /* area times the sum of the emission's channels (a node
+                             program's averaged over the triangle) */
 } rel_light_tri;
 
 typedef struct rel_lights {
     rel_light_tri *tris;
     double *cdf;          /* cdf[i]: total weight of triangles 0..i */
+    uint32_t *mesh_first; /* mesh_count + 1: where each mesh's triangles start in tris (they
+                             are listed by mesh, then triangle) */
     uint32_t count;
     double total;
 } rel_lights;

@@ -69,7 +69,8 @@ static uint32_t in_width(const rel_node_op *o, int k)
     if (o->op == REL_OP_MAPPING && k == 2)
         return (o->mode & 16u) ? 9 : 3;
     if (o->op == REL_OP_BIND && k == 0)
-        return (o->mode == REL_BIND_COLOR || o->mode == REL_BIND_NORMAL) ? 3 : 1;
+        return (o->mode == REL_BIND_COLOR || o->mode == REL_BIND_NORMAL ||
+                o->mode == REL_BIND_EMISSION) ? 3 : 1;
     return shapes[o->op].in[k];
 }
 
@@ -172,7 +173,14 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
                                   "%s: node program operation %u (RGB curves) has an "
                                   "empty range", material, i);
         }
-        if (o->op == REL_OP_BIND) {
+        if (o->op == REL_OP_BIND && o->mode == REL_BIND_EMISSION) {
+            if (o->table != 0)
+                return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                                  "%s: node program operation %u drives the emission of "
+                                  "closure %u; the emission is the material's (closure 0)",
+                                  material, i, o->table);
+            out->bind[0][o->mode] = o->in[0];
+        } else if (o->op == REL_OP_BIND) {
             if (o->table >= closure_count)
                 return rel_report(ctx, REL_ERROR_BAD_INDEX,
                                   "%s: node program operation %u drives closure %u; "

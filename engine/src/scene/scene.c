@@ -332,9 +332,10 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *gi
         if (r != REL_OK)
             return r;
     }
-    if (desc->program_length > 0 && desc->closure_count == 0)
+    if (desc->program_length > 0 && desc->closure_count == 0 && count > 0)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
-                          "material '%s': a node program drives a closure list; give one", name);
+                          "material '%s': a node program drives a closure list, not the "
+                          "shorthand fields", name);
     rel_program program;
     char owner[300];
     snprintf(owner, sizeof owner, "material '%s'", name);
@@ -1038,6 +1039,12 @@ rel_result rel_scene_set_world(rel_scene_t scene, const rel_world_desc *given)
     rel_result r = rel_program_adopt(ctx, owner, &md, 0, scene->image_count, &program);
     if (r != REL_OK)
         return r;
+    if (program.bind[0][REL_BIND_EMISSION] != REL_NO_REGISTER) {
+        rel_program_free(&program);
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "World '%s': its program binds an emission; the World's colour is "
+                          "its colour register", name);
+    }
     if (d.program_length > 0 &&
         (d.color_register >= d.register_count || d.register_count - d.color_register < 3)) {
         rel_program_free(&program);

@@ -4,6 +4,7 @@
 #include "surface.h"
 
 #include <math.h>
+#include <string.h>
 
 static double max3(const float c[3])
 {
@@ -152,12 +153,61 @@ int rel_material_transparency(const struct rel_scene_s *scene, const rel_mesh *m
 }
 
 rel_emitter_colour rel_material_emission(const struct rel_scene_s *scene, const rel_mesh *m,
-                                         uint32_t prim, int *emits)
+                                         const rel_hit *hit, float store[6], int *emits)
+{
+    const rel_material *mat = rel_hit_material(scene, m, hit);
+    const float *le = mat->emission;
+    rel_emitter_colour e = {mat->emission, mat->emission_filter, mat->emission_kelvin,
+                            mat->emission_scale};
+    *emits = le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f;
+    uint32_t b = mat->program.bind[0][REL_BIND_EMISSION];
+    if (!*emits || b == REL_NO_REGISTER)
+        return e;
+    float regs[REL_MAX_REGISTERS];
+    rel_program_run(&mat->program, scene, m, hit, regs);
+    *emits = 0;
+    for (int k = 0; k < 3; k++) {
+        float f = fmaxf(regs[b + (uint32_t)k], 0.0f); /* NaN: 0 */
+        store[k] = mat->emission[k] * f;
+        store[3 + k] = mat->emission_filter[k] * f;
+        *emits |= store[k] > 0.0f;
+    }
+    e.rgb = store;
+    e.filter = store + 3;
+    return e;
+}
+
+double rel_material_emission_estimate(const struct rel_scene_s *scene, const rel_mesh *m,
+                                      uint32_t prim)
 {
     const rel_material *mat = &scene->materials[m->material_indices[prim]];
     const float *le = mat->emission;
-    *emits = le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f;
-    rel_emitter_colour e = {mat->emission, mat->emission_filter, mat->emission_kelvin,
-                            mat->emission_scale};
-    return e;
+    double full = (double)le[0] + (double)le[1] + (double)le[2];
+    if (!(full > 0.0) || mat->program.bind[0][REL_BIND_EMISSION] == REL_NO_REGISTER)
+        return full;
+    /* The middle, and points halfway from it to each corner and to each edge's middle, seen
+     * head-on from the front. */
+    static const float at[7][2] = {{1.0f / 3, 1.0f / 3}, {1.0f / 6, 1.0f / 6},
+                                   {2.0f / 3, 1.0f / 6}, {1.0f / 6, 2.0f / 3},
+                                   {5.0f / 12, 5.0f / 12}, {1.0f / 6, 5.0f / 12},
+                                   {5.0f / 12, 1.0f / 6}};
+    rel_hit hit;
+    memset(&hit, 0, sizeof hit);
+    hit.prim = prim;
+    hit.mesh = (uint32_t)(m - scene->meshes);
+    rel_vec3 ng, ns;
+    hit.u = hit.v = 1.0f / 3;
+    rel_hit_normals(m, &hit, &ng, &ns);
+    hit.dir_group = rel_v3_scale(ng, -1.0);
+    double sum = 0.0;
+    for (int i = 0; i < 7; i++) {
+        hit.u = at[i][0];
+        hit.v = at[i][1];
+        float store[6];
+        int emits;
+        rel_emitter_colour e = rel_material_emission(scene, m, &hit, store, &emits);
+        if (emits)
+            sum += (double)e.rgb[0] + (double)e.rgb[1] + (double)e.rgb[2];
+    }
+    return sum / 7.0;
 }

@@ -18,10 +18,17 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
 int rel_material_transparency(const struct rel_scene_s *scene, const rel_mesh *m,
                               const rel_hit *hit, float out[3]);
 
-/* What the material of a mesh's triangle emits, in its rest frame; *emits receives 0 when it
- * emits nothing. */
+/* What the material of the triangle hit emits there, in its rest frame (a node program's
+ * emission evaluated at the hit; `store` holds what the result points to); *emits receives 0
+ * when it emits nothing there. */
 rel_emitter_colour rel_material_emission(const struct rel_scene_s *scene, const rel_mesh *m,
-                                         uint32_t prim, int *emits);
+                                         const rel_hit *hit, float store[6], int *emits);
+
+/* The emission of a mesh triangle's material as light sampling weighs it: the sum of its
+ * channels, averaged over a few points of the triangle where a node program drives it (0 for
+ * a material that emits nothing). */
+double rel_material_emission_estimate(const struct rel_scene_s *scene, const rel_mesh *m,
+                                      uint32_t prim);
 
 /* The material of the triangle a hit is on. */
 static inline const rel_material *rel_hit_material(const struct rel_scene_s *scene,
