@@ -1343,7 +1343,8 @@ static struct PyModuleDef bridge_module = {
 static const char *const op_names[] = {
     "MATH", "VECTOR_MATH", "MIX", "MIX_VECTOR", "COORD", "MAPPING", "IMAGE", "CHECKER",
     "GRADIENT", "NOISE", "VORONOI", "RAMP", "CURVES", "COLOR", "CONVERT", "MAP_RANGE", "CLAMP",
-    "FRESNEL", "LAYER_WEIGHT", "BIND", "NORMAL_MAP", "WAVE", "MAGIC", "BRICK", "ENVIRONMENT", "BUMP"};
+    "FRESNEL", "LAYER_WEIGHT", "BIND", "NORMAL_MAP", "WAVE", "MAGIC", "BRICK", "ENVIRONMENT", "BUMP",
+    "LIGHT_PATH", "BLACKBODY", "WAVELENGTH"};
 static const char *const math_names[] = {
     "ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT",
     "INVERSE_SQRT", "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN",
@@ -1378,10 +1379,15 @@ static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZIN
                                          "EMISSION"};
 static const char *const normal_space_names[] = {"TANGENT", "OBJECT", "WORLD", "BLENDER_OBJECT",
                                                  "BLENDER_WORLD"};
+/* The Light Path node's output sockets. */
+static const char *const light_path_names[] = {
+    "Is Camera Ray", "Is Shadow Ray", "Is Diffuse Ray", "Is Glossy Ray", "Is Singular Ray",
+    "Is Reflection Ray", "Is Transmission Ray", "Ray Length", "Ray Depth", "Diffuse Depth",
+    "Glossy Depth", "Transparent Depth", "Transmission Depth"};
 
 #define REL_NAMES(kind, names, count)                                                             \
     {kind, names, sizeof names / sizeof names[0], count}
-_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_BUMP + 1, "opcode names");
+_Static_assert(sizeof op_names / sizeof op_names[0] == REL_OP_WAVELENGTH + 1, "opcode names");
 
 static int add_node_enums(PyObject *m)
 {
@@ -1390,7 +1396,7 @@ static int add_node_enums(PyObject *m)
         const char *const *names;
         size_t count, expected;
     } kinds[] = {
-        REL_NAMES("op", op_names, REL_OP_BUMP + 1),
+        REL_NAMES("op", op_names, REL_OP_WAVELENGTH + 1),
         REL_NAMES("math", math_names, REL_MATH_COUNT),
         REL_NAMES("vector_math", vmath_names, REL_VMATH_COUNT),
         REL_NAMES("blend", blend_names, REL_BLEND_COUNT),
@@ -1405,6 +1411,7 @@ static int add_node_enums(PyObject *m)
         REL_NAMES("map_range", map_range_names, REL_MAP_COUNT),
         REL_NAMES("bind", bind_names, REL_BIND_COUNT),
         REL_NAMES("normal_space", normal_space_names, REL_NORMAL_COUNT),
+        REL_NAMES("light_path", light_path_names, REL_LP_COUNT),
     };
     PyObject *dict = PyDict_New();
     if (!dict)

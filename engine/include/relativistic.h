@@ -197,12 +197,35 @@ typedef enum rel_node_opcode {
                                surface's two directions away (REL_OP_COORD with param[0] = 1
                                or 2 reads the coordinates there), strength in[3], distance
                                in[4], normal in[5]; mode 1: inverted (Blender's Bump node) */
-    REL_OP_BRICK = 23       /* colour out, factor (mortar) out + 3: vector in[0], colours in[1],
+    REL_OP_BRICK = 23,      /* colour out, factor (mortar) out + 3: vector in[0], colours in[1],
                                in[2], mortar colour in[3], scale in[4]; mortar size, mortar
                                smooth, bias, brick width, row height from the five registers at
                                in[5]; offset param[0], squash param[1]; mode: offset frequency |
                                squash frequency << 16 */
+    REL_OP_LIGHT_PATH = 26, /* (since 0.6) out = what the ray the program runs for is, by mode
+                               (rel_light_path_output), as Cycles' Light Path node says it */
+    REL_OP_BLACKBODY = 27,  /* (since 0.6) colour out: a blackbody's at temperature in[0] kelvin
+                               (Blender's Blackbody node: luminance 1, negative channels 0; the
+                               exact Planck colour, clamped to 800 K .. 1e7 K) */
+    REL_OP_WAVELENGTH = 28  /* (since 0.6) colour out of the wavelength in[0] nm (Blender's
+                               Wavelength node: the CIE 1931 observer in Rec.709 over 2.52,
+                               negative channels 0, black outside 380..780 nm) */
 } rel_node_opcode;
+
+/* REL_OP_LIGHT_PATH outputs. A program runs for a camera ray (and one that has gone on
+ * straight through transparent surfaces), for a ray after a diffuse, glossy or singular
+ * reflection or transmission, for a shadow ray passing a surface, for light sampling's look at
+ * an emitter or the World (none of the kinds, one bounce deeper), and for the World's table
+ * (none, depth 0). */
+typedef enum rel_light_path_output {
+    REL_LP_CAMERA, REL_LP_SHADOW, REL_LP_DIFFUSE, REL_LP_GLOSSY, REL_LP_SINGULAR,
+    REL_LP_REFLECTION, REL_LP_TRANSMISSION,
+    REL_LP_RAY_LENGTH,        /* from where the ray left, in that surface's (or the camera's)
+                                 rest frame; 0 for the World */
+    REL_LP_RAY_DEPTH, REL_LP_DIFFUSE_DEPTH, REL_LP_GLOSSY_DEPTH, REL_LP_TRANSPARENT_DEPTH,
+    REL_LP_TRANSMISSION_DEPTH,
+    REL_LP_COUNT
+} rel_light_path_output;
 
 typedef enum rel_normal_map_space {
     REL_NORMAL_TANGENT, REL_NORMAL_OBJECT, REL_NORMAL_WORLD, REL_NORMAL_BLENDER_OBJECT,

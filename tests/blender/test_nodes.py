@@ -274,6 +274,37 @@ def test_colour_nodes_and_every_blend_mode_match_cycles():
     compare("colour nodes and blend modes", graphs)
 
 
+def test_blackbody_and_wavelength_match_cycles():
+    """Blackbody with a varying temperature (1200 K to 12000 K across the plane, through Map
+    Range), scaled by 0.2, and Wavelength (380 nm to 780 nm): ours are the exact Planck colour and
+    the CIE observer's fit, Cycles' a piecewise fit of the first and the tabulated observer, so
+    they agree to within the antialiasing tolerance here (a mean of 0.0017 apart, the 99th
+    percentile 0.017) but not to the last bit."""
+    clear_scene(128, 32)
+    graphs = []
+    for k, (kind, socket, lo, hi) in enumerate((("ShaderNodeBlackbody", "Temperature", 1200.0,
+                                                 12000.0),
+                                                ("ShaderNodeWavelength", "Wavelength", 380.0,
+                                                 780.0))):
+        g = Graph(kind)
+        tc = g.node("ShaderNodeTexCoord")
+        sep = g.node("ShaderNodeSeparateXYZ")
+        g.link(tc.outputs["UV"], sep.inputs["Vector"])
+        mr = g.node("ShaderNodeMapRange")
+        mr.inputs["To Min"].default_value, mr.inputs["To Max"].default_value = lo, hi
+        g.link(sep.outputs["X"], mr.inputs["Value"])
+        n = g.node(kind)
+        g.link(mr.outputs["Result"], n.inputs[socket])
+        scale = g.node("ShaderNodeVectorMath", operation='SCALE')
+        scale.inputs["Scale"].default_value = 0.2 if k == 0 else 1.0
+        g.link(n.outputs[0], scale.inputs[0])
+        g.color(scale.outputs["Vector"])
+        plane(f"Plane {kind}", g.mat, location=(2.0 * k - 1.0, 0, 0))
+        graphs.append(g)
+    add_camera(location=(0, 0, 5), ortho_scale=4.0)
+    compare("blackbody and wavelength", graphs)
+
+
 def test_image_interpolation_and_extension_match_cycles():
     """An 8 x 6 image of random colours behind a Mapping node that shows it beyond [0, 1]:
     Closest with Repeat, Cubic with Extend, Linear with Clip, each on its own plane."""

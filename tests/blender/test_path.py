@@ -196,7 +196,7 @@ def render_ours_and_cycles(scene, samples, bounces):
     return ours, render_to(os.path.join(d, "cycles.exr"))[..., :3]
 
 
-def compare_with_cycles(scene, samples, label, block=6):
+def compare_with_cycles(scene, samples, label, block=6, median_tol=0.05, p90_tol=0.12):
     ours, theirs = render_ours_and_cycles(scene, samples, 12)
     keep = os.environ.get("REL_TEST_IMAGES")
     if keep:  # for looking at a failure: both images
@@ -210,7 +210,7 @@ def compare_with_cycles(scene, samples, label, block=6):
     print(f"{label}: mean ours {mean_ours}, Cycles {mean_theirs}; block relative difference "
           f"median {np.median(rel):.3f}, 90th percentile {np.percentile(rel, 90):.3f}")
     assert np.all(np.abs(mean_ours - mean_theirs) <= 0.03 * mean_theirs), (mean_ours, mean_theirs)
-    assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
+    assert np.median(rel) < median_tol and np.percentile(rel, 90) < p90_tol, rel
 
 
 def test_area_light_converges_to_cycles():
@@ -853,6 +853,74 @@ def test_textured_emission_converges_to_cycles():
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, -1.0), (1.75, 0.0, 0.0)
     compare_with_cycles(scene, 1024, "textured emission")
+
+
+def test_light_path_converges_to_cycles():
+    """The Light Path node as artists use it, against Cycles: a lamp whose strength is (6 - Is
+    Camera Ray) x 1.2 (the camera sees it at 6, the box is lit by 7.2), a block that is transparent to shadow rays
+    (Mix Shader by Is Shadow Ray: it casts no shadow), and a back wall red to the camera and
+    white to diffuse rays (by Is Diffuse Ray: it bleeds no red), its glossy coat dimmed beyond
+    the first bounce by Ray Depth."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    lamp = bpy.data.objects["Lamp"].data.materials[0].node_tree
+    lp = lamp.nodes.new("ShaderNodeLightPath")
+    unseen = lamp.nodes.new("ShaderNodeMath")
+    unseen.operation = 'SUBTRACT'
+    unseen.inputs[0].default_value = 6.0
+    lamp.links.new(lp.outputs["Is Camera Ray"], unseen.inputs[1])
+    mul = lamp.nodes.new("ShaderNodeMath")
+    mul.operation = 'MULTIPLY'
+    mul.inputs[1].default_value = 1.2
+    lamp.links.new(unseen.outputs[0], mul.inputs[0])
+    lamp.links.new(mul.outputs[0], lamp.nodes["Emission"].inputs["Strength"])
+
+    def tree(name):
+        mat = bpy.data.materials.new(name)
+        mat.use_nodes = True
+        nt = mat.node_tree
+        for n in list(nt.nodes):
+            nt.nodes.remove(n)
+        return mat, nt, nt.nodes.new("ShaderNodeOutputMaterial"), nt.nodes.new("ShaderNodeLightPath")
+    block, bt, out, lp = tree("Shadowless Block")
+    mix, dif, clear = (bt.nodes.new(k) for k in ("ShaderNodeMixShader", "ShaderNodeBsdfDiffuse",
+                                                   "ShaderNodeBsdfTransparent"))
+    dif.inputs["Color"].default_value = (0.2, 0.5, 0.8, 1.0)
+    bt.links.new(lp.outputs["Is Shadow Ray"], mix.inputs["Fac"])
+    bt.links.new(dif.outputs[0], mix.inputs[1])
+    bt.links.new(clear.outputs[0], mix.inputs[2])
+    bt.links.new(mix.outputs[0], out.inputs["Surface"])
+    bpy.data.objects["Block"].data.materials[0] = block
+    wall, wt, out, lp = tree("Camera-red Wall")
+    colour = wt.nodes.new("ShaderNodeMixRGB")
+    colour.inputs["Color1"].default_value = (0.8, 0.1, 0.1, 1.0)
+    colour.inputs["Color2"].default_value = (0.8, 0.8, 0.8, 1.0)
+    wt.links.new(lp.outputs["Is Diffuse Ray"], colour.inputs["Fac"])
+    dif = wt.nodes.new("ShaderNodeBsdfDiffuse")
+    wt.links.new(colour.outputs["Color"], dif.inputs["Color"])
+    gloss = wt.nodes.new("ShaderNodeBsdfGlossy")
+    gloss.inputs["Roughness"].default_value = 0.2
+    below = wt.nodes.new("ShaderNodeMath")
+    below.operation = 'LESS_THAN'
+    below.inputs[1].default_value = 1.0
+    wt.links.new(lp.outputs["Ray Depth"], below.inputs[0])
+    scale = wt.nodes.new("ShaderNodeMath")
+    scale.operation = 'MULTIPLY'
+    scale.inputs[1].default_value = 0.3
+    wt.links.new(below.outputs[0], scale.inputs[0])
+    mix = wt.nodes.new("ShaderNodeMixShader")
+    wt.links.new(scale.outputs[0], mix.inputs["Fac"])
+    wt.links.new(dif.outputs[0], mix.inputs[1])
+    wt.links.new(gloss.outputs[0], mix.inputs[2])
+    wt.links.new(mix.outputs[0], out.inputs["Surface"])
+    bpy.data.objects["Back"].data.materials[0] = wall
+    # Look down at the block's (missing) shadow on the floor and at the wall.
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
+    # Tighter than the other comparisons: the shadow the block must not cast covers little of
+    # the view (casting it leaves a 90th percentile of 2.6%; converged, 0.9%).
+    compare_with_cycles(scene, 1024, "light path", median_tol=0.015, p90_tol=0.018)
 
 
 def test_artist_scene_matches_cycles():

@@ -10,6 +10,7 @@
 #include "shade/material.h"
 #include "shade/noise.h"
 #include "shade/program.h"
+#include "physics/spectrum.h"
 
 /* A unit quad in the XY plane (two triangles) with UVs equal to its x, y. */
 static const float quad_positions[] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
@@ -214,7 +215,7 @@ REL_TEST(nodes, ramp_tables_interpolate_and_step)
     memcpy(&data[5], table, sizeof table);
     rel_node_op o = op(REL_OP_RAMP, 2, 1, 0, 0, 0);
     o.table = 5;
-    rel_program p = {&o, 1, data, 5, 13, {{0}}};
+    rel_program p = {&o, 1, data, 5, 13, {{0}}, 0};
     for (int interp = 0; interp < 2; interp++) {
         o.param[0] = (float)interp;
         for (int i = -2; i <= 12; i++) {
@@ -335,6 +336,23 @@ REL_TEST(nodes, bad_programs_are_refused_by_name)
     bind.table = 1;
     CHECK(quad_scene(scene, &cl, 1, &bind, 1, data, 4, 4) == REL_ERROR_BAD_INDEX);
     CHECK(strstr(e.last, "drives closure 1") != NULL);
+    /* The emission is the material's, bound once (table 0), closures or none; never the
+     * World's. */
+    rel_node_op emit = op(REL_OP_BIND, REL_BIND_EMISSION, 0, 0, 0, 0);
+    CHECK(quad_scene(scene, NULL, 0, &emit, 1, data, 4, 4) == REL_OK);
+    emit.table = 1;
+    CHECK(quad_scene(scene, &cl, 1, &emit, 1, data, 4, 4) == REL_ERROR_BAD_INDEX);
+    CHECK(strstr(e.last, "drives the emission of closure 1") != NULL);
+    emit.table = 0;
+    rel_world_desc w;
+    memset(&w, 0, sizeof w);
+    w.name = "Sky";
+    w.program = &emit;
+    w.program_length = 1;
+    w.program_data = data;
+    w.register_count = w.program_data_count = 4;
+    CHECK(rel_scene_set_world(scene, &w) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "World 'Sky'") != NULL && strstr(e.last, "emission") != NULL);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
@@ -515,4 +533,83 @@ REL_TEST(nodes, textured_emission_lights_as_a_quadrature_predicts)
     }
     CHECK(expect[1] > 1.1 * expect[0]);
     test_film_free(&f);
+}
+
+/* The Light Path node's outputs for rays of each kind, as Cycles counts them (a shadow ray and
+ * light sampling's look at an emitter are a bounce deeper than their path); Blackbody against
+ * the exact Planck colour it tabulates; Wavelength against the observer it scales. */
+REL_TEST(nodes, light_path_blackbody_and_wavelength_give_their_closed_forms)
+{
+    test_errors e = {0, REL_OK, ""};
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_error_callback, &e, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    /* Registers: 0..12 the Light Path outputs, 13 a temperature, 14..16 its colour, 17 a
+     * wavelength, 18..20 its colour. */
+    float data[21] = {0};
+    rel_node_op ops[REL_LP_COUNT + 2];
+    for (uint32_t i = 0; i < REL_LP_COUNT; i++)
+        ops[i] = op(REL_OP_LIGHT_PATH, i, i, 0, 0, 0);
+    ops[REL_LP_COUNT] = op(REL_OP_BLACKBODY, 0, 14, 13, 0, 0);
+    ops[REL_LP_COUNT + 1] = op(REL_OP_WAVELENGTH, 0, 18, 17, 0, 0);
+    rel_closure_desc cl = diffuse_white();
+    CHECK(quad_scene(scene, &cl, 1, ops, REL_LP_COUNT + 2, data, 21, 21) == REL_OK);
+    const rel_mesh *m = &scene->meshes[0];
+    const rel_program *p = &scene->materials[0].program;
+    CHECK(p->uses_blackbody && scene->blackbody != NULL);
+    rel_hit h = hit_at(0, 0.2f, 0.3f);
+    h.kind.flags = REL_RAY_GLOSSY | REL_RAY_SINGULAR | REL_RAY_TRANSMIT;
+    h.kind.depth = 3;
+    h.kind.diffuse_depth = 1;
+    h.kind.glossy_depth = 1;
+    h.kind.transparent_depth = 2;
+    h.kind.transmission_depth = 1;
+    h.kind.length = 2.5f;
+    float r[21];
+    rel_program_run(p, scene, m, &h, r);
+    const float want[REL_LP_COUNT] = {0, 0, 0, 1, 1, 0, 1, 2.5f, 3, 1, 1, 2, 1};
+    for (uint32_t i = 0; i < REL_LP_COUNT; i++)
+        CHECK_NEAR(r[i], want[i], 0.0);
+    h.kind.flags = REL_RAY_SHADOW;
+    rel_program_run(p, scene, m, &h, r);
+    CHECK(r[REL_LP_SHADOW] == 1.0f && r[REL_LP_TRANSMISSION] == 0.0f);
+    CHECK_NEAR(r[REL_LP_RAY_DEPTH], 4.0, 0.0);
+    h.kind.flags = REL_RAY_CAMERA;
+    h.kind.depth = 0;
+    rel_program_run(p, scene, m, &h, r);
+    CHECK(r[REL_LP_CAMERA] == 1.0f && r[REL_LP_RAY_DEPTH] == 0.0f);
+    /* The table interpolates the exact colour within 0.2% of its largest channel. */
+    const float kelvin[6] = {100.0f, 850.0f, 1500.0f, 4000.0f, 6504.0f, 25000.0f};
+    for (int i = 0; i < 6; i++) {
+        data[13] = kelvin[i];
+        memcpy(scene->materials[0].program.data, data, sizeof data);
+        rel_program_run(p, scene, m, &h, r);
+        float exact[3];
+        rel_blackbody_rgb(kelvin[i], exact);
+        double top = fmax(exact[0], fmax(exact[1], exact[2]));
+        for (int c = 0; c < 3; c++)
+            CHECK_NEAR(r[14 + c], exact[c], 2e-3 * top);
+        /* Luminance 1. */
+        /* Luminance 1 (the deepest reds are out of gamut: their negative channels clipped). */
+        CHECK_NEAR(0.2126 * r[14] + 0.7152 * r[15] + 0.0722 * r[16], 1.0,
+                   kelvin[i] < 1000.0f ? 0.04 : 0.01);
+        if (kelvin[i] < 800.0f) /* pure red, as Blender's below 965 K */
+            CHECK(r[15] == 0.0f && r[16] == 0.0f && r[14] > 4.5f);
+    }
+    const float nm[4] = {379.0f, 450.0f, 550.0f, 781.0f};
+    for (int i = 0; i < 4; i++) {
+        data[17] = nm[i];
+        memcpy(scene->materials[0].program.data, data, sizeof data);
+        rel_program_run(p, scene, m, &h, r);
+        double xyz[3], rgb[3];
+        rel_cie_xyz(nm[i], xyz);
+        rel_xyz_to_rgb(xyz, rgb);
+        int inside = nm[i] >= 380.0f && nm[i] <= 780.0f;
+        for (int c = 0; c < 3; c++)
+            CHECK_NEAR(r[18 + c], inside ? fmax(rgb[c], 0.0) / 2.52 : 0.0, 1e-6);
+    }
+    CHECK(r[18] == 0.0f); /* 781 nm is black */
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
 }

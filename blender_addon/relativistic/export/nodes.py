@@ -1001,6 +1001,22 @@ def _group_input(p, node, out):
         p._groups = groups
 
 
+def _light_path(p, node, out):
+    """What kind of ray the program runs for, as Cycles' Light Path node says it. There are no
+    volumes or portals: their outputs are 0, as Cycles' are for a surface without them."""
+    if out.identifier not in ENUMS["light_path"]:
+        return 0.0
+    return p.emit("LIGHT_PATH", enum("light_path", out.identifier), [], 1)
+
+
+def _blackbody(p, node, out):
+    return p.emit("BLACKBODY", 0, [f_in(p, node, "Temperature")], 3, widths=(1,))
+
+
+def _wavelength(p, node, out):
+    return p.emit("WAVELENGTH", 0, [f_in(p, node, "Wavelength")], 3, widths=(1,))
+
+
 COMPILERS = {
     'VALUE': _value, 'RGB': _rgb, 'REROUTE': _reroute, 'TEX_COORD': _tex_coord,
     'UVMAP': _uvmap, 'NEW_GEOMETRY': _geometry, 'MAPPING': _mapping, 'MATH': _math,
@@ -1016,7 +1032,8 @@ COMPILERS = {
     'LAYER_WEIGHT': _layer_weight, 'GROUP': _group, 'GROUP_INPUT': _group_input,
     'NORMAL_MAP': _normal_map, 'TEX_WAVE': _wave, 'TEX_MAGIC': _magic, 'TEX_BRICK': _brick,
     'TEX_ENVIRONMENT': _environment, 'BUMP': _bump, 'OBJECT_INFO': _object_info,
-    'ATTRIBUTE': _attribute, 'VERTEX_COLOR': _attribute,
+    'ATTRIBUTE': _attribute, 'VERTEX_COLOR': _attribute, 'LIGHT_PATH': _light_path,
+    'BLACKBODY': _blackbody, 'WAVELENGTH': _wavelength,
 }
 
 

@@ -4,6 +4,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <string.h>
 #include <stdlib.h>
 
 rel_result rel_tracer_init(rel_tracer *tr, const struct rel_scene_s *scene, const rel_frame *source,
@@ -179,6 +180,8 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     ts->best = s_src;
     ts->found = 1;
     hit->s = s_src;
+    memset(&hit->kind, 0, sizeof hit->kind);
+    hit->kind.length = (float)s_src;
     hit->group = gi;
     hit->mesh = grp->meshes[bh.set];
     hit->prim = bh.prim;

@@ -33,6 +33,21 @@ typedef struct rel_ray {
     double s_min, s_max;
 } rel_ray;
 
+/* What kind of ray a node program runs for, as Blender's Light Path node reads it (the
+ * integrator says; rel_trace leaves it zero: no kind, depth 0). */
+enum {
+    REL_RAY_CAMERA = 1u << 0, REL_RAY_SHADOW = 1u << 1, REL_RAY_DIFFUSE = 1u << 2,
+    REL_RAY_GLOSSY = 1u << 3, REL_RAY_SINGULAR = 1u << 4, REL_RAY_REFLECT = 1u << 5,
+    REL_RAY_TRANSMIT = 1u << 6,
+    REL_RAY_EMISSION = 1u << 7 /* light sampling's look at an emitter or the World */
+};
+
+typedef struct rel_path_kind {
+    uint32_t flags;        /* REL_RAY_* */
+    uint32_t depth, diffuse_depth, glossy_depth, transparent_depth, transmission_depth;
+    float length;          /* the ray's length, in the frame it left from */
+} rel_path_kind;
+
 typedef struct rel_hit {
     double s;               /* source-frame ray parameter of the hit */
     uint32_t group, mesh, prim;
@@ -41,6 +56,7 @@ typedef struct rel_hit {
     rel_event event_group;  /* the hit event in the group's coordinates */
     double stretch;         /* group parameter per source parameter = 1 / Doppler factor */
     double t_lab;           /* lab time of the hit event */
+    rel_path_kind kind;     /* the ray's kind, for node programs */
 } rel_hit;
 
 /* Sets up a tracer for rays given in frame `source` (velocity source->boost.u). When the source

@@ -43,13 +43,17 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
             rgba[0] = rgba[1] = rgba[2] = rgba[3] = 0.0f;
         } else {
             float bg[3];
-            rel_background(ic->scene, ic->desc, &ic->tracer, ray.dir, bg);
+            rel_path_kind camera;
+            memset(&camera, 0, sizeof camera);
+            camera.flags = REL_RAY_CAMERA;
+            rel_background(ic->scene, ic->desc, &ic->tracer, ray.dir, &camera, bg);
             seen_colour(ic, 1.0 / lab_stretch, bg, rng, rgba);
             rgba[3] = 1.0f;
         }
         return;
     }
     const rel_mesh *m = &ic->scene->meshes[hit.mesh];
+    hit.kind.flags = REL_RAY_CAMERA;
     /* The surface colour is what its closures reflect and transmit in all (their albedos:
      * a Fresnel-blended mirror counts with what it reflects beyond a dielectric coat of its
      * index, so a plain Principled surface shows its base colour); a pure emitter reflects

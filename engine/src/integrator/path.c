@@ -50,7 +50,8 @@ static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_
  * lit side), or, with target NULL, when it escapes (a distant light is seen). trans receives the
  * product of the tints per channel. */
 static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event origin,
-                          rel_vec3 dir, const rel_light_tri *target, const rel_vec3 *y,
+                          rel_vec3 dir, const rel_path_kind *kind,
+                          const rel_light_tri *target, const rel_vec3 *y,
                           const rel_colour_frame *cf, double trans[REL_MAX_CHANNELS],
                           uint64_t *traversals)
 {
@@ -68,6 +69,11 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         double unused;
         if (!rel_trace(&ic->group_tracers[from], &ray, &sh, &unused, traversals))
             return target == NULL;
+        /* A shadow ray, as Blender's Light Path node sees it (its length as traced). */
+        float length = sh.kind.length;
+        sh.kind = *kind;
+        sh.kind.flags = REL_RAY_SHADOW;
+        sh.kind.length = length;
         const rel_mesh *m = &scene->meshes[sh.mesh];
         if (target && sh.group == target->group && sh.mesh == target->mesh &&
             rel_v3_length(rel_v3_sub(sh.event_group.x, *y)) <= tol)
@@ -101,7 +107,18 @@ typedef struct shading_point {
     rel_vec3 ng, ns, wi;    /* normals and the direction back along the path */
     rel_event origin;       /* where the next rays leave, in the group's coordinates */
     uint32_t group;
+    rel_path_kind kind;     /* the kind of the ray that found it */
 } shading_point;
+
+/* The kind of light sampling's look from a shading point at an emitter or the World, as
+ * Blender's Light Path node sees it. */
+static rel_path_kind emission_kind(const shading_point *sp, double length)
+{
+    rel_path_kind k = sp->kind;
+    k.flags = REL_RAY_EMISSION;
+    k.length = (float)length;
+    return k;
+}
 
 /* Next-event estimation of the emitter triangles: a point y on an emitter, in the emitter's
  * rest frame, and the backward ray from the shading event to where y was when its light left,
@@ -139,11 +156,13 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     at.u = (float)(1.0 - su);
     at.v = (float)(su * u2);
     at.dir_group = d_e;
+    at.kind = emission_kind(sp, rel_v3_length(rel_v3_sub(y, x_e.x)) * stretch_es);
     int emits;
     float store[6];
     rel_emitter_colour e = rel_material_emission(scene, lm, &at, store, &emits);
     double trans[REL_MAX_CHANNELS];
-    if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, lt, &y, cf, trans, traversals))
+    if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, lt, &y, cf, trans,
+                                     traversals))
         return;
     double f[REL_MAX_CHANNELS];
     double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
@@ -178,7 +197,8 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
     /* The map light -> surface has stretch st, so surface -> light 1 / st. */
     double p_light = rel_distant_pdf(l, scene->distant_count, 1.0 / st);
     double trans[REL_MAX_CHANNELS];
-    if (!shadow_through(ic, sp->group, sp->origin, d_s, NULL, NULL, cf, trans, traversals))
+    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, cf, trans,
+                        traversals))
         return;
     double f[REL_MAX_CHANNELS];
     double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
@@ -210,10 +230,12 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
     if (!(cos_s > 0.0 && rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
         return;
     double trans[REL_MAX_CHANNELS];
-    if (!shadow_through(ic, sp->group, sp->origin, d_s, NULL, NULL, cf, trans, traversals))
+    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, cf, trans,
+                        traversals))
         return;
     float bg[3];
-    rel_background_lab(scene, ic->desc, d_lab, bg);
+    rel_path_kind look = emission_kind(sp, 0.0);
+    rel_background_lab(scene, ic->desc, d_lab, &look, bg);
     double f[REL_MAX_CHANNELS];
     double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
     rel_weights wf = *beta;
@@ -221,6 +243,30 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
     rel_weights_scale(mode, &wf, trans, 1.0);
     rel_emitter_colour e = rel_emitter_rgb(bg);
     rel_colour_add_seen(mode, cf, &wf, st, &e, 1.0, L);
+}
+
+/* The path's kind after a scatter by a closure of the given kind, as Cycles counts it: straight
+ * through keeps the kind (a transparent bounce); any other bounce is a reflection or a
+ * transmission, diffuse, glossy or singular (a delta lobe: glossy too). */
+static void next_kind(rel_path_kind *k, rel_bsdf_kind closure, const rel_scatter *bs)
+{
+    if (bs->straight) {
+        k->transparent_depth++;
+        return;
+    }
+    int diffuse = closure == REL_BSDF_LAMBERT || closure == REL_BSDF_BURLEY ||
+                  closure == REL_BSDF_TRANSLUCENT;
+    k->depth++;
+    k->flags = bs->transmits ? REL_RAY_TRANSMIT : REL_RAY_REFLECT;
+    if (bs->transmits)
+        k->transmission_depth++;
+    else if (diffuse)
+        k->diffuse_depth++;
+    else
+        k->glossy_depth++;
+    k->flags |= diffuse ? REL_RAY_DIFFUSE
+                        : (rel_bsdf_has_density(closure) ? REL_RAY_GLOSSY
+                                                         : REL_RAY_GLOSSY | REL_RAY_SINGULAR);
 }
 
 void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
@@ -262,6 +308,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
      * sampling (which sees through transparent surfaces) would have used. */
     double prev_bsdf_pdf = INFINITY, chain_stretch = 1.0;
     size_t lights_left = 2 * (size_t)scene->mesh_count;
+    /* The kind of ray the path is, for Blender's Light Path node (which counts bounces as
+     * Cycles does: transparent ones apart). */
+    rel_path_kind kind;
+    memset(&kind, 0, sizeof kind);
+    kind.flags = REL_RAY_CAMERA;
     for (uint32_t bounce = 0;; bounce++) {
         rel_rng_bounce(rng, bounce);
         rel_hit hit;
@@ -272,6 +323,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                              : rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
         if (bounce == 0 && passes)
             rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
+        if (found) {
+            float length = hit.kind.length;
+            hit.kind = kind;
+            hit.kind.length = length;
+        }
         if (!found) {
             /* The background, at rest in the lab; seen directly it is transparent on a
              * transparent film but still lights the scene. */
@@ -281,7 +337,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             }
             rel_vec3 d_lab = rel_background_dir_in_lab(tracer, ray.dir);
             float bg[3];
-            rel_background_lab(scene, d, d_lab, bg);
+            rel_path_kind escaped = kind;
+            escaped.length = 0.0f;
+            rel_background_lab(scene, d, d_lab, &escaped, bg);
             rel_emitter_colour e = rel_emitter_rgb(bg);
             /* Found by bouncing, where sampling the World could have found it too: MIS, with
              * the World's density carried from the lab into the last shading event's frame. */
@@ -350,6 +408,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         sp.closures = &closures;
         sp.wi = rel_v3_scale(hit.dir_group, -1.0);
         sp.group = hit.group;
+        sp.kind = hit.kind;
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
         /* A normal map's or the program's normal, where it still faces the viewer. */
         if (closures.has_normal && rel_v3_dot(closures.normal, sp.wi) > 0.0)
@@ -413,6 +472,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             transmitted *= (c->rgb[0] + c->rgb[1] + c->rgb[2]) / (3.0 * prob);
         else
             straight = 0;
+        next_kind(&kind, c->kind, &bs);
         rel_weights_scale(mode, &beta, weight, 1.0);
         if (bounce + 1 >= ROULETTE_AFTER) {
             double q = rel_weights_max(mode, &beta);

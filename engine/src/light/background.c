@@ -15,12 +15,12 @@ rel_vec3 rel_background_dir_in_lab(const rel_tracer *tracer, rel_vec3 dir)
 }
 
 void rel_background_lab(const struct rel_scene_s *scene, const rel_render_desc *d,
-                        rel_vec3 lab, float out[3])
+                        rel_vec3 lab, const rel_path_kind *kind, float out[3])
 {
     memcpy(out, d->background, 3 * sizeof(float));
     if (scene->world.register_count) {
         float regs[REL_MAX_REGISTERS];
-        rel_program_run_direction(&scene->world, scene, lab, regs);
+        rel_program_run_direction(&scene->world, scene, lab, kind, regs);
         for (int c = 0; c < 3; c++) {
             float v = regs[scene->world_color + (uint32_t)c];
             out[c] *= isfinite(v) && v > 0.0f ? v : 0.0f;
@@ -39,12 +39,13 @@ void rel_background_lab(const struct rel_scene_s *scene, const rel_render_desc *
 }
 
 void rel_background(const struct rel_scene_s *scene, const rel_render_desc *d,
-                    const rel_tracer *tracer, rel_vec3 dir, float out[3])
+                    const rel_tracer *tracer, rel_vec3 dir, const rel_path_kind *kind,
+                    float out[3])
 {
     /* The background is at rest in the lab: look it up along the lab direction. */
     if (!d->background_image && !scene->world.register_count) {
         memcpy(out, d->background, 3 * sizeof(float));
         return;
     }
-    rel_background_lab(scene, d, rel_background_dir_in_lab(tracer, dir), out);
+    rel_background_lab(scene, d, rel_background_dir_in_lab(tracer, dir), kind, out);
 }

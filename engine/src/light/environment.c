@@ -59,7 +59,7 @@ static double program_cell(const struct rel_scene_s *scene, uint32_t i, uint32_t
             double z = sin(REL_PI * (v - 0.5)), phi = 2.0 * REL_PI * (0.5 - u);
             double r = sqrt(fmax(0.0, 1.0 - z * z));
             rel_program_run_direction(&scene->world, scene, rel_v3(r * cos(phi), r * sin(phi), z),
-                                      regs);
+                                      NULL, regs);
             const float *c = &regs[scene->world_color];
             double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
             sum += isfinite(lum) && lum > 0.0 ? lum : 0.0;

@@ -106,7 +106,10 @@ double rel_blackbody_normalization(double kelvin)
 void rel_blackbody_rgb(double kelvin, float rgb[3])
 {
     double xyz[3], out[3];
-    planck_xyz(kelvin, xyz);
+    /* Colder, the visible glow is the far red end of the spectrum, which the matching
+     * functions' fit does not resolve (at 100 K it came out green): 800 K's colour, pure red
+     * in Rec.709 as Blender's below 965 K. */
+    planck_xyz(kelvin > 800.0 ? kelvin : 800.0, xyz);
     double y = xyz[1];
     for (int k = 0; k < 3; k++)
         xyz[k] = y > 0.0 ? xyz[k] / y : 0.0;

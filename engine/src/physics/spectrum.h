@@ -42,7 +42,7 @@ double rel_white_illuminant(double lambda);
 double rel_blackbody_normalization(double kelvin);
 
 /* The Rec.709 colour of a blackbody at T with luminance Y = 1 (negative channels clamped to 0,
- * as Blender's Blackbody node does). */
+ * as Blender's Blackbody node does); below 800 K, 800 K's (a pure red). */
 void rel_blackbody_rgb(double kelvin, float rgb[3]);
 
 /* Maps u in [0, 1) to a wavelength in the visible range with density rel_wavelength_pdf,

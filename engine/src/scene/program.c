@@ -41,6 +41,9 @@ static const op_shape shapes[] = {
     [REL_OP_BRICK] = {"brick texture", {3, 3, 3, 3, 1, 5}, 4},
     [REL_OP_ENVIRONMENT] = {"environment texture", {3}, 4},
     [REL_OP_BUMP] = {"bump", {1, 1, 1, 1, 1, 3}, 3},
+    [REL_OP_LIGHT_PATH] = {"light path", {0}, 1},
+    [REL_OP_BLACKBODY] = {"blackbody", {1}, 3},
+    [REL_OP_WAVELENGTH] = {"wavelength", {1}, 3},
 };
 
 static const uint32_t mode_counts[] = {
@@ -57,6 +60,8 @@ static const uint32_t mode_counts[] = {
     [REL_OP_BIND] = REL_BIND_COUNT,
     [REL_OP_NORMAL_MAP] = REL_NORMAL_COUNT,
     [REL_OP_WAVE] = 0, [REL_OP_MAGIC] = 11, [REL_OP_BRICK] = 0,
+    [REL_OP_ENVIRONMENT] = 0, [REL_OP_BUMP] = 2,
+    [REL_OP_LIGHT_PATH] = REL_LP_COUNT, [REL_OP_BLACKBODY] = 1, [REL_OP_WAVELENGTH] = 1,
 };
 
 /* The registers input k of op reads (0: none), and those it writes. */
@@ -109,7 +114,7 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
     uint32_t runnable = 0;
     for (uint32_t i = 0; i < d->program_length; i++) {
         const rel_node_op *o = &d->program[i];
-        if (o->op > REL_OP_BUMP)
+        if (o->op > REL_OP_WAVELENGTH)
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                               "%s: node program operation %u has an unknown "
                               "opcode (%u)", material, i, o->op);
@@ -189,6 +194,7 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
         } else {
             runnable++;
         }
+        out->uses_blackbody |= o->op == REL_OP_BLACKBODY;
     }
     out->ops = malloc((runnable ? runnable : 1) * sizeof *out->ops);
     out->data = malloc(d->program_data_count * sizeof *out->data);

@@ -61,6 +61,21 @@ rel_result rel_scene_create(rel_context_t ctx, rel_scene_t *out)
     return REL_OK;
 }
 
+/* Builds the blackbody table the first time a program needs it. */
+static rel_result blackbody_ready(rel_scene_t scene, const rel_program *p, const char *owner)
+{
+    if (!p->uses_blackbody || scene->blackbody)
+        return REL_OK;
+    float *t = malloc(3 * REL_BLACKBODY_NODES * sizeof *t);
+    if (!t)
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "%s: out of memory", owner);
+    double step = log(REL_BLACKBODY_MAX_K / REL_BLACKBODY_MIN_K) / (REL_BLACKBODY_NODES - 1);
+    for (int i = 0; i < REL_BLACKBODY_NODES; i++)
+        rel_blackbody_rgb(REL_BLACKBODY_MIN_K * exp(step * i), &t[3 * i]);
+    scene->blackbody = t;
+    return REL_OK;
+}
+
 void rel_scene_free_description(rel_scene_t scene)
 {
     for (uint32_t i = 0; i < scene->material_count; i++) {
@@ -69,6 +84,8 @@ void rel_scene_free_description(rel_scene_t scene)
     }
     free(scene->materials);
     rel_program_free(&scene->world);
+    free(scene->blackbody);
+    scene->blackbody = NULL;
     for (uint32_t i = 0; i < scene->mesh_count; i++)
         mesh_release(&scene->meshes[i]);
     for (uint32_t i = 0; i < scene->distant_count; i++)
@@ -341,8 +358,12 @@ rel_result rel_scene_add_material(rel_scene_t scene, const rel_material_desc *gi
     snprintf(owner, sizeof owner, "material '%s'", name);
     rel_result checked =
         rel_program_adopt(ctx, owner, desc, count, scene->image_count, &program);
-    if (checked != REL_OK)
+    if (checked == REL_OK)
+        checked = blackbody_ready(scene, &program, owner);
+    if (checked != REL_OK) {
+        rel_program_free(&program);
         return checked;
+    }
     if (grow((void **)&scene->materials, &scene->material_capacity, scene->material_count,
              sizeof(rel_material))) {
         rel_program_free(&program);
@@ -1037,8 +1058,12 @@ rel_result rel_scene_set_world(rel_scene_t scene, const rel_world_desc *given)
     char owner[300];
     snprintf(owner, sizeof owner, "World '%s'", name);
     rel_result r = rel_program_adopt(ctx, owner, &md, 0, scene->image_count, &program);
-    if (r != REL_OK)
+    if (r == REL_OK)
+        r = blackbody_ready(scene, &program, owner);
+    if (r != REL_OK) {
+        rel_program_free(&program);
         return r;
+    }
     if (program.bind[0][REL_BIND_EMISSION] != REL_NO_REGISTER) {
         rel_program_free(&program);
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,

@@ -16,7 +16,14 @@ typedef struct rel_program {
     float *data;               /* the registers' initial values, then the tables */
     uint32_t register_count, data_count;
     uint32_t bind[REL_MAX_MATERIAL_CLOSURES][REL_BIND_COUNT]; /* register or REL_NO_REGISTER */
+    int uses_blackbody;        /* has a REL_OP_BLACKBODY (the scene's table is built) */
 } rel_program;
+
+/* The blackbody colours REL_OP_BLACKBODY interpolates: REL_BLACKBODY_NODES RGB entries at
+ * temperatures evenly spaced in log T from REL_BLACKBODY_MIN_K to REL_BLACKBODY_MAX_K. */
+#define REL_BLACKBODY_NODES 1024
+#define REL_BLACKBODY_MIN_K 800.0
+#define REL_BLACKBODY_MAX_K 1e7
 
 /* Checks a material's or the World's program (every register, table, image and closure in
  * range, every mode known) and copies it into *out; the error names the owner ("material 'x'")
@@ -96,6 +103,8 @@ struct rel_scene_s {
     rel_material *materials;
     uint32_t material_count, material_capacity;
     rel_program world;        /* the World's node program (register_count 0: none) */
+    float *blackbody;         /* NULL, or the blackbody table (built with the first program
+                                 that needs it) */
     uint32_t world_color;     /* its colour's first register */
     rel_mesh *meshes;
     uint32_t mesh_count, mesh_capacity;

@@ -3,6 +3,7 @@
 #include "program.h"
 #include "noise.h"
 #include "surface.h"
+#include "../physics/spectrum.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -1100,7 +1101,7 @@ static void table_lookup(const float *t, uint32_t n, uint32_t per, float f, int 
 }
 
 static void run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
-                const rel_hit *hit, shade_points *pts, float *r);
+                const rel_hit *hit, const rel_path_kind *kind, shade_points *pts, float *r);
 
 void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
                      const rel_hit *hit, float *r)
@@ -1108,11 +1109,13 @@ void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, cons
     shade_points pts;
     pts.at[0].ready = pts.at[1].ready = pts.at[2].ready = 0;
     pts.steps = 0;
-    run(p, scene, m, hit, &pts, r);
+    rel_path_kind none;
+    memset(&none, 0, sizeof none);
+    run(p, scene, m, hit, hit ? &hit->kind : &none, &pts, r);
 }
 
 void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *scene,
-                               rel_vec3 dir, float *r)
+                               rel_vec3 dir, const rel_path_kind *kind, float *r)
 {
     shade_point sp;
     memset(&sp, 0, sizeof sp);
@@ -1127,7 +1130,9 @@ void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *s
     shade_points pts;
     pts.at[0] = pts.at[1] = pts.at[2] = sp;
     pts.steps = 0;
-    run(p, scene, NULL, NULL, &pts, r);
+    rel_path_kind none;
+    memset(&none, 0, sizeof none);
+    run(p, scene, NULL, NULL, kind ? kind : &none, &pts, r);
 }
 
 /* Blender's equirectangular mapping of a direction: u from the azimuth, v = 1/2 + asin(z)/pi. */
@@ -1139,8 +1144,57 @@ static void equirectangular(const float *dir, float *u, float *v)
     *v = 0.5f + asinf(fminf(fmaxf(z, -1.0f), 1.0f)) / (float)REL_PI;
 }
 
+/* Blender's Light Path node: output `which` for a ray of this kind. */
+static float light_path(const rel_path_kind *k, uint32_t which)
+{
+    static const uint32_t flag[REL_LP_RAY_LENGTH] = {
+        REL_RAY_CAMERA, REL_RAY_SHADOW, REL_RAY_DIFFUSE, REL_RAY_GLOSSY,
+        REL_RAY_SINGULAR, REL_RAY_REFLECT, REL_RAY_TRANSMIT};
+    if (which < REL_LP_RAY_LENGTH)
+        return (k->flags & flag[which]) ? 1.0f : 0.0f;
+    switch (which) {
+    case REL_LP_RAY_LENGTH: return k->length;
+    /* Shadow rays and light sampling's looks are a bounce further than their path. */
+    case REL_LP_RAY_DEPTH:
+        return (float)k->depth + ((k->flags & (REL_RAY_SHADOW | REL_RAY_EMISSION)) ? 1.0f : 0.0f);
+    case REL_LP_DIFFUSE_DEPTH: return (float)k->diffuse_depth;
+    case REL_LP_GLOSSY_DEPTH: return (float)k->glossy_depth;
+    case REL_LP_TRANSPARENT_DEPTH: return (float)k->transparent_depth;
+    default: return (float)k->transmission_depth;
+    }
+}
+
+/* The scene's blackbody table at a temperature (clamped to its range), linear in log T. */
+static void blackbody(const float *table, float kelvin, float out[3])
+{
+    double t = isfinite(kelvin) ? fmin(fmax((double)kelvin, REL_BLACKBODY_MIN_K),
+                                       REL_BLACKBODY_MAX_K)
+                                : REL_BLACKBODY_MIN_K;
+    double x = log(t / REL_BLACKBODY_MIN_K) / log(REL_BLACKBODY_MAX_K / REL_BLACKBODY_MIN_K) *
+               (REL_BLACKBODY_NODES - 1);
+    int i = (int)x;
+    i = i < 0 ? 0 : (i > REL_BLACKBODY_NODES - 2 ? REL_BLACKBODY_NODES - 2 : i);
+    float f = (float)(x - i);
+    for (int k = 0; k < 3; k++)
+        out[k] = (1.0f - f) * table[3 * i + k] + f * table[3 * (i + 1) + k];
+}
+
+/* Blender's Wavelength node: the observer's colour of a wavelength, scaled as Blender scales it
+ * to keep every channel of the visible range at most 1. */
+static void wavelength(float nm, float out[3])
+{
+    out[0] = out[1] = out[2] = 0.0f;
+    if (!(nm >= 380.0f && nm <= 780.0f))
+        return;
+    double xyz[3], rgb[3];
+    rel_cie_xyz(nm, xyz);
+    rel_xyz_to_rgb(xyz, rgb);
+    for (int k = 0; k < 3; k++)
+        out[k] = rgb[k] > 0.0 ? (float)(rgb[k] / 2.52) : 0.0f;
+}
+
 static void run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
-                const rel_hit *hit, shade_points *pts, float *r)
+                const rel_hit *hit, const rel_path_kind *kind, shade_points *pts, float *r)
 {
     memcpy(r, p->data, p->register_count * sizeof *r);
     for (uint32_t i = 0; i < p->op_count; i++) {
@@ -1405,6 +1459,21 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
                 c[k] = lerpf(c1[k], r[in[3] + (uint32_t)k], mortar);
             }
             c[3] = mortar;
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_LIGHT_PATH:
+            *out = light_path(kind, o->mode);
+            break;
+        case REL_OP_BLACKBODY: {
+            float c[3];
+            blackbody(scene->blackbody, r[in[0]], c);
+            memcpy(out, c, sizeof c);
+            break;
+        }
+        case REL_OP_WAVELENGTH: {
+            float c[3];
+            wavelength(r[in[0]], c);
             memcpy(out, c, sizeof c);
             break;
         }

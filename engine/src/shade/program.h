@@ -10,8 +10,9 @@
 void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, const rel_mesh *m,
                      const rel_hit *hit, float *regs);
 
-/* Runs the World's program along a lab direction (every coordinate is that direction). */
+/* Runs the World's program along a lab direction (every coordinate is that direction) for a
+ * ray of the given kind (NULL: none, as for the World's table). */
 void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *scene,
-                               rel_vec3 dir, float *regs);
+                               rel_vec3 dir, const rel_path_kind *kind, float *regs);
 
 #endif
