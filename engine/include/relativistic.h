@@ -84,9 +84,15 @@ typedef enum rel_closure_type {
                                            by Fresnel, smooth or GGX (Blender's Glass BSDF) */
     REL_CLOSURE_TRANSPARENT = 4,        /* light passes straight through, tinted (Blender's
                                            Transparent BSDF) */
-    REL_CLOSURE_TRANSLUCENT = 5         /* (since 0.5) Lambertian transmission: light leaves
+    REL_CLOSURE_TRANSLUCENT = 5,        /* (since 0.5) Lambertian transmission: light leaves
                                            the other side, cosine-distributed (Blender's
                                            Translucent BSDF) */
+    REL_CLOSURE_CLEARCOAT = 6           /* (since 0.6) the clear coat of Blender 3.x's
+                                           Principled BSDF: Berry's (GTR1) microfacets of alpha
+                                           = roughness^2 with Smith shadowing of alpha 0.25, an
+                                           ideal mirror at roughness 0; its colour blends
+                                           towards `grazing` by the Fresnel of fresnel_ior, as
+                                           a glossy closure's */
 } rel_closure_type;
 
 /* Where a closure's colour comes from. */

@@ -573,6 +573,27 @@ def test_principled_v2_coat_converges_to_cycles():
                            "Specular IOR Level": 1.0})))
 
 
+def test_principled_clearcoat_and_subsurface_converge_to_cycles():
+    """Blender 3.x: the Principled BSDF's clear coat (Berry's microfacets of index 1.5 added on
+    top, a quarter of Clearcoat strong) over a rough red dielectric and over a rough metal, and
+    Subsurface of a tiny radius (rendered as diffuse reflection of the colour Cycles mixes for
+    it), against Cycles 3.4. Cycles 3.x draws clear-coat directions from GGX's visible normals
+    but weighs them as Berry's, so its coat reflects a little more than the model it evaluates
+    integrates to (alone over black, 4% more of this sky at coat roughness 0.1); ours
+    integrates the model (bsdf.white_furnace), and the spheres stay within 3%."""
+    if harness.VERSION >= (4, 0, 0):
+        harness.skip("the Principled BSDF v1's Clearcoat and Subsurface are Blender 3.x's")
+    principled_spheres_against_cycles(
+        (("Clearcoat", -2.3, {"Base Color": (0.6, 0.1, 0.1, 1.0), "Roughness": 0.6,
+                              "Clearcoat": 1.0, "Clearcoat Roughness": 0.1}),
+         ("Coated Metal", 0.0, {"Base Color": (0.5, 0.5, 0.55, 1.0), "Metallic": 1.0,
+                                "Roughness": 0.5, "Clearcoat": 0.7,
+                                "Clearcoat Roughness": 0.2}),
+         ("Subsurface", 2.3, {"Base Color": (0.7, 0.6, 0.5, 1.0), "Subsurface": 0.6,
+                              "Subsurface Color": (0.9, 0.2, 0.1, 1.0),
+                              "Subsurface Radius": (0.002, 0.001, 0.001)})))
+
+
 def test_principled_v2_thin_film_converges_to_cycles():
     """Blender 4.2+: a thin film (300 and 500 nm, index 1.33) on a smooth black dielectric
     sphere under a white sky, against that release's Cycles: the interference colours of the

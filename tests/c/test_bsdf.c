@@ -96,8 +96,11 @@ static int configs(config out[16])
     out[n++] = (config){"glass a=0.3 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.3, 1.0 / 1.5)};
     out[n++] = (config){"glass a=0.6 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.6, 1.0 / 1.5)};
     out[n++] = (config){"glass a=0.4 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.4, 1.5)};
-    /* The Fresnel-blended glossy lobe has colour 0.04 at normal incidence, white at grazing. */
+    out[n++] = (config){"clear coat a=0.1", make(REL_BSDF_GTR1, 0.1, 0.0)};
+    out[n++] = (config){"clear coat a=0.5 fresnel 1.5", make(REL_BSDF_GTR1, 0.5, 1.5)};
+    /* The Fresnel-blended lobes have colour 0.04 at normal incidence, white at grazing. */
     out[5].c.color[0] = 0.04;
+    out[10].c.color[0] = 0.04;
     return n;
 }
 

@@ -18,6 +18,7 @@ GLOSSY = _bridge.CLOSURE_GLOSSY
 GLASS = _bridge.CLOSURE_GLASS
 TRANSPARENT = _bridge.CLOSURE_TRANSPARENT
 TRANSLUCENT = _bridge.CLOSURE_TRANSLUCENT
+CLEARCOAT = _bridge.CLOSURE_CLEARCOAT
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
@@ -202,10 +203,19 @@ def _principled(p, node, notes):
     emitted = p.scale(emission, _varying(p, node, 'Emission Strength', 1.0))
     roughness = _varying(p, node, 'Roughness', 0.5)
     # What the engine's Principled BSDF leaves out, said in the log.
-    for layer in ('Subsurface', 'Sheen', 'Clearcoat', 'Anisotropic', 'Transmission Roughness'):
+    for layer in ('Sheen', 'Anisotropic', 'Transmission Roughness'):
         v = _varying(p, node, layer)
         if isinstance(v, Reg) or v > 0.0:
             notes.append(f"the Principled BSDF's {layer} is not rendered")
+    # Subsurface scattering as diffuse reflection of the colour Cycles gives its scattering:
+    # the base colour mixed towards Subsurface Color by Subsurface.
+    sub = _varying(p, node, 'Subsurface')
+    diffuse_c = c
+    if _positive(sub):
+        notes.append("the Principled BSDF's Subsurface is rendered as diffuse reflection of its "
+                     "mixed colour (no light travels beneath the surface)")
+        sub_c = _varying(p, node, 'Subsurface Color', (0.8, 0.8, 0.8))
+        diffuse_c = _cadd(p, c, p.scale(_cadd(p, sub_c, p.scale(c, -1.0)), sub))
     if _positive(t) and (isinstance(c, Reg) or any(x != 1.0 for x in c[:3])):
         notes.append("the Principled BSDF's transmission reflects tinted by its base colour")
     # One specular lobe, as Cycles' Principled BSDF has it: its colour at normal incidence runs
@@ -227,7 +237,7 @@ def _principled(p, node, notes):
     tinted = tuple(1.0 - tint + k * tint for k in ctint)
     spec0 = p.scale(_cadd(p, p.scale(tinted, _mul(p, 0.08 * spec, not_m)), p.scale(c, m)),
                     weight)
-    closures = [closure(PRINCIPLED_DIFFUSE, p.scale(c, _mul(p, not_m, _one_minus(p, t))),
+    closures = [closure(PRINCIPLED_DIFFUSE, p.scale(diffuse_c, _mul(p, not_m, _one_minus(p, t))),
                         roughness)]
     if spec > 0.0 or _positive(m):
         sqrt_f0 = min((0.08 * spec) ** 0.5, 0.999)
@@ -237,6 +247,23 @@ def _principled(p, node, notes):
     if _positive(glass):
         closures.append(closure(GLASS, p.scale(c, glass), roughness,
                                 ior=float(_const(p, node, 'IOR', notes, 1.45))))
+    # Cycles 3.x's clear coat: a lobe of Berry's microfacets added on top (nothing beneath it is
+    # dimmed), its colour running from 0.04 at normal incidence to white at grazing by the
+    # Fresnel of index 1.5, weighted by a quarter of Clearcoat.
+    coat = _varying(p, node, 'Clearcoat')
+    if _positive(coat):
+        w = _mul(p, 0.25, coat)
+        closures.append(closure(CLEARCOAT, p.scale((0.04, 0.04, 0.04), w),
+                                _varying(p, node, 'Clearcoat Roughness', 0.03),
+                                fresnel_ior=1.5, grazing=w))
+        coat_normal = node.inputs.get('Clearcoat Normal')
+        if coat_normal is not None and coat_normal.is_linked:
+            notes.append("the Principled BSDF's Clearcoat Normal is not rendered (the clear "
+                         "coat takes the surface's normal)")
+        elif node.inputs['Normal'].is_linked:
+            notes.append("the Principled BSDF's clear coat takes its Normal input's normal "
+                         "(one shading normal per material), where Cycles' keeps the "
+                         "surface's")
     return surface(closures, emitted, kelvin)
 
 

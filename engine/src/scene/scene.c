@@ -121,6 +121,7 @@ static const char *closure_type_name(rel_closure_type t)
     case REL_CLOSURE_GLASS: return "glass";
     case REL_CLOSURE_TRANSPARENT: return "transparent";
     case REL_CLOSURE_TRANSLUCENT: return "translucent";
+    case REL_CLOSURE_CLEARCOAT: return "clear coat";
     }
     return "unknown";
 }
@@ -130,7 +131,7 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
                                 const rel_closure_desc *c)
 {
     rel_context_t ctx = scene->ctx;
-    if ((unsigned)c->type > REL_CLOSURE_TRANSLUCENT)
+    if ((unsigned)c->type > REL_CLOSURE_CLEARCOAT)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': closure %u has an unknown type (%d)", name, i,
                           (int)c->type);
@@ -162,7 +163,7 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
                           name, (double)c->ior);
-    if (c->type == REL_CLOSURE_GLOSSY) {
+    if (c->type == REL_CLOSURE_GLOSSY || c->type == REL_CLOSURE_CLEARCOAT) {
         if (!(c->fresnel_ior == 0.0f || (c->fresnel_ior >= 1.0f && isfinite(c->fresnel_ior))))
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                               "material '%s': the mirror's Fresnel index must be 0 (none) or a "

@@ -44,6 +44,39 @@ static double ggx_g1(double cos_w, double a2)
     return 2.0 / (1.0 + sqrt(1.0 + a2 * tan2));
 }
 
+/* Berry's distribution (Burley's GTR1), of alpha in (0, 1): a long-tailed lobe whose
+ * normalisation is (a2 - 1) / (pi ln a2). */
+static double gtr1_d(double cos_h, double alpha)
+{
+    if (alpha >= 1.0)
+        return 1.0 / REL_PI;
+    double a2 = alpha * alpha, t = 1.0 + (a2 - 1.0) * cos_h * cos_h;
+    return (a2 - 1.0) / (REL_PI * log(a2) * t);
+}
+
+/* The Smith shadowing Blender 3.x's clear coat uses with GTR1: GGX's of alpha 0.25. */
+#define GTR1_SHADOWING_A2 0.0625
+
+/* A microfacet normal about n drawn from GTR1 of alpha, with density D(h) (n . h): the inverse
+ * of its cumulative distribution in cos^2 theta_h. */
+static rel_vec3 gtr1_sample_normal(rel_vec3 n, double alpha, double u1, double u2)
+{
+    double c2 = 1.0;
+    if (alpha < 1.0) {
+        double a2 = alpha * alpha;
+        c2 = (1.0 - pow(a2, 1.0 - u1)) / (1.0 - a2);
+    } else {
+        c2 = 1.0 - u1;
+    }
+    double ch = sqrt(fmin(fmax(c2, 0.0), 1.0)), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
+    rel_vec3 b1, b2;
+    basis(n, &b1, &b2);
+    double phi = 2.0 * REL_PI * u2;
+    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
+                                       rel_v3_add(rel_v3_scale(b1, sh * cos(phi)),
+                                                  rel_v3_scale(b2, sh * sin(phi)))));
+}
+
 /* A microfacet normal about n drawn from GGX of alpha squared a2, with density D(h) (n . h). */
 static rel_vec3 ggx_sample_normal(rel_vec3 n, double a2, double u1, double u2)
 {
@@ -272,7 +305,8 @@ static double dielectric_eval(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel
 
 int rel_bsdf_has_density(rel_bsdf_kind kind)
 {
-    return kind == REL_BSDF_LAMBERT || kind == REL_BSDF_BURLEY || kind == REL_BSDF_GGX;
+    return kind == REL_BSDF_LAMBERT || kind == REL_BSDF_BURLEY || kind == REL_BSDF_GGX ||
+           kind == REL_BSDF_GTR1;
 }
 
 uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
@@ -281,6 +315,7 @@ uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
     case REL_BSDF_LAMBERT:
     case REL_BSDF_BURLEY:
     case REL_BSDF_GGX:
+    case REL_BSDF_GTR1:
     case REL_BSDF_TRANSLUCENT:
         return 2;
     case REL_BSDF_DIELECTRIC:
@@ -312,15 +347,16 @@ double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_ve
             f[j] = c->color[j] * k;
         return co / REL_PI;
     }
-    case REL_BSDF_GGX: {
+    case REL_BSDF_GGX:
+    case REL_BSDF_GTR1: {
         if (!(co > 0.0) || !(ci > 0.0))
             return 0.0;
         rel_vec3 h = rel_v3_normalize(rel_v3_add(wi, wo));
         double ch = rel_v3_dot(n, h), oh = rel_v3_dot(wo, h);
         if (!(ch > 0.0 && oh > 0.0))
             return 0.0;
-        double a2 = c->alpha * c->alpha;
-        double d = ggx_d(ch, a2);
+        double a2 = c->kind == REL_BSDF_GGX ? c->alpha * c->alpha : GTR1_SHADOWING_A2;
+        double d = c->kind == REL_BSDF_GGX ? ggx_d(ch, a2) : gtr1_d(ch, c->alpha);
         double g = ggx_g1(ci, a2) * ggx_g1(co, a2);
         double tint[REL_MAX_CHANNELS];
         glossy_tint(c, channels, oh, tint);
@@ -364,9 +400,12 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
     switch (c->kind) {
     case REL_BSDF_LAMBERT:
     case REL_BSDF_BURLEY:
-    case REL_BSDF_GGX: {
-        if (c->kind == REL_BSDF_GGX) {
-            rel_vec3 h = ggx_sample_normal(n, c->alpha * c->alpha, u[0], u[1]);
+    case REL_BSDF_GGX:
+    case REL_BSDF_GTR1: {
+        if (c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_GTR1) {
+            rel_vec3 h = c->kind == REL_BSDF_GGX
+                             ? ggx_sample_normal(n, c->alpha * c->alpha, u[0], u[1])
+                             : gtr1_sample_normal(n, c->alpha, u[0], u[1]);
             out->wo = rel_v3_madd(rel_v3_scale(wi, -1.0), h, 2.0 * rel_v3_dot(wi, h));
         } else {
             out->wo = cosine_direction(n, u[0], u[1]);
@@ -442,6 +481,7 @@ void rel_closure_albedo(const rel_closure *c, float out[3])
         out[0] = out[1] = out[2] = 0.0f;
         return;
     case REL_BSDF_GGX:
+    case REL_BSDF_GTR1:
     case REL_BSDF_MIRROR:
         if (c->eta > 0.0) {
             /* (less the single-precision rounding of the exported colour) */

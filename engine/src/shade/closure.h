@@ -24,8 +24,10 @@ typedef enum rel_bsdf_kind {
     REL_BSDF_DIELECTRIC = 4,     /* smooth interface of relative index eta: a delta either way */
     REL_BSDF_GGX_DIELECTRIC = 5, /* GGX interface of relative index eta (Walter et al. 2007) */
     REL_BSDF_TRANSPARENT = 6,    /* straight through (a delta) */
-    REL_BSDF_TRANSLUCENT = 7     /* colour / pi on the other side (sampled by its cosine only,
+    REL_BSDF_TRANSLUCENT = 7,    /* colour / pi on the other side (sampled by its cosine only,
                                     as a closure without a density) */
+    REL_BSDF_GTR1 = 8            /* Berry's (GTR1) reflection of alpha, Smith G1(i) G1(o) of
+                                    alpha 0.25, tinted as GGX (Blender 3.x's clear coat) */
 } rel_bsdf_kind;
 
 typedef struct rel_closure {
@@ -33,7 +35,7 @@ typedef struct rel_closure {
     float rgb[3];        /* its colour at the hit (texture applied): what choices and the albedo
                             integrator read */
     double color[REL_MAX_CHANNELS]; /* the same colour in the path's channels */
-    double alpha;        /* GGX kinds: roughness squared */
+    double alpha;        /* GGX kinds and GTR1: roughness squared */
     double roughness;    /* BURLEY */
     double eta;          /* dielectrics: the index on wi's side over the index beyond the surface
                             (1 / ior where light enters the material); GGX and MIRROR: 0, or

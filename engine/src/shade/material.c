@@ -95,8 +95,11 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
             c->kind = REL_BSDF_BURLEY;
             break;
         case REL_CLOSURE_GLOSSY:
-            /* A nearly smooth GGX lobe is too sharp to sample by density: a mirror. */
-            c->kind = c->alpha > 1e-3 ? REL_BSDF_GGX : REL_BSDF_MIRROR;
+        case REL_CLOSURE_CLEARCOAT:
+            /* A nearly smooth lobe is too sharp to sample by density: a mirror. */
+            c->kind = c->alpha > 1e-3
+                          ? (d->type == REL_CLOSURE_GLOSSY ? REL_BSDF_GGX : REL_BSDF_GTR1)
+                          : REL_BSDF_MIRROR;
             if (d->fresnel_ior > 0.0f) {
                 c->eta = d->fresnel_ior;
                 c->grazing = grazing;
