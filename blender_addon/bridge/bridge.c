@@ -293,7 +293,7 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
         if (strcmp(k, "type") == 0) {
             r = closure_uint(value, &u, k, i);
             c->type = (rel_closure_type)u;
-            if (!r && u > (uint32_t)REL_CLOSURE_CLEARCOAT) {
+            if (!r && u > (uint32_t)REL_CLOSURE_HOLDOUT) {
                 PyErr_Format(PyExc_ValueError, "closure %zd: unknown type %u", i, u);
                 r = -1;
             }
@@ -1041,6 +1041,7 @@ static int settings_fields(PyObject *dict, rel_render_desc *d)
         dict_double(dict, "pixel_aspect_y", &d->pixel_aspect_y) ||
         dict_int(dict, "integrator", &integrator) || dict_uint(dict, "samples", &d->samples) ||
         dict_uint(dict, "max_bounces", &d->max_bounces) ||
+        dict_uint(dict, "max_transparent_bounces", &d->max_transparent_bounces) ||
         dict_int(dict, "light_sampling", &d->light_sampling) ||
         dict_uint(dict, "seed", &d->seed) || dict_uint(dict, "threads", &d->threads) ||
         dict_int(dict, "filter", &filter) || dict_double(dict, "filter_width", &d->filter_width) ||
@@ -1092,7 +1093,7 @@ static int parse_settings(PyObject *given, rel_render_desc *d)
         "max_bounces", "light_sampling", "seed", "threads", "filter", "filter_width",
         "light_delay", "film_transparent", "background", "background_image", "doppler",
         "doppler_strength", "searchlight", "wavelengths", "region_x", "region_y", "region_width",
-        "region_height", "sample_offset", "worker_nice", NULL};
+        "region_height", "sample_offset", "worker_nice", "max_transparent_bounces", NULL};
     PyObject *dict = dict_snapshot(given, "settings", known);
     if (!dict)
         return -1;
@@ -1514,6 +1515,8 @@ PyMODINIT_FUNC PyInit__bridge(void)
         {"CLOSURE_TRANSPARENT", REL_CLOSURE_TRANSPARENT},
         {"CLOSURE_TRANSLUCENT", REL_CLOSURE_TRANSLUCENT},
         {"CLOSURE_CLEARCOAT", REL_CLOSURE_CLEARCOAT},
+        {"CLOSURE_REFRACTION", REL_CLOSURE_REFRACTION},
+        {"CLOSURE_HOLDOUT", REL_CLOSURE_HOLDOUT},
         {"TEXTURE_NONE", REL_TEXTURE_NONE},
         {"TEXTURE_CHECKER", REL_TEXTURE_CHECKER},
         {"TEXTURE_IMAGE", REL_TEXTURE_IMAGE},

@@ -36,6 +36,7 @@ def render_settings(scene, export, width, height, samples):
         "integrator": _bridge.INTEGRATOR_PATH if settings.integrator == 'PATH'
         else _bridge.INTEGRATOR_ALBEDO,
         "samples": samples, "max_bounces": settings.max_bounces,
+        "max_transparent_bounces": settings.transparent_max_bounces,
         "light_sampling": int(settings.light_sampling),
         "seed": settings.seed, "threads": settings.threads,
         "filter": pixel_filter(scene), "filter_width": r.filter_size,

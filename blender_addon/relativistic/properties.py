@@ -51,6 +51,11 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         name="Max Bounces",
         description="Longest light path for path tracing (not used by the Albedo integrator)",
         default=8, min=0, soft_max=64)
+    transparent_max_bounces: IntProperty(
+        name="Transparent Bounces",
+        description="Most transparent surfaces (Transparent BSDFs, alpha) a path passes "
+                    "straight through, counted apart from Max Bounces, as in Cycles",
+        default=8, min=0, soft_max=64)
     light_sampling: BoolProperty(
         name="Light Sampling",
         description="Sample emitters directly at every bounce: each connection runs along the past "

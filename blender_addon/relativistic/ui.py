@@ -97,6 +97,7 @@ class RELATIVISTIC_PT_sampling(RelativisticRenderPanel, bpy.types.Panel):
         col = layout.column()
         col.active = s.integrator == 'PATH'
         col.prop(s, "max_bounces")
+        col.prop(s, "transparent_max_bounces")
         col.prop(s, "light_sampling")
         layout.prop(s, "seed")
         layout.prop(s, "threads")

@@ -87,12 +87,21 @@ typedef enum rel_closure_type {
     REL_CLOSURE_TRANSLUCENT = 5,        /* (since 0.5) Lambertian transmission: light leaves
                                            the other side, cosine-distributed (Blender's
                                            Translucent BSDF) */
-    REL_CLOSURE_CLEARCOAT = 6           /* (since 0.6) the clear coat of Blender 3.x's
+    REL_CLOSURE_CLEARCOAT = 6,          /* (since 0.6) the clear coat of Blender 3.x's
                                            Principled BSDF: Berry's (GTR1) microfacets of alpha
                                            = roughness^2 with Smith shadowing of alpha 0.25, an
                                            ideal mirror at roughness 0; its colour blends
                                            towards `grazing` by the Fresnel of fresnel_ior, as
                                            a glossy closure's */
+    REL_CLOSURE_REFRACTION = 7,         /* (since 0.6) a dielectric of index `ior` that only
+                                           refracts, smooth or GGX, tinted by its colour;
+                                           nothing where it cannot (Blender's Refraction
+                                           BSDF) */
+    REL_CLOSURE_HOLDOUT = 8             /* (since 0.6) seen from the camera (straight, or
+                                           through transparent surfaces), the share of the
+                                           pixel its colour's mean gives is left uncovered and
+                                           black, transparent film or not; to other rays it
+                                           absorbs (Blender's Holdout) */
 } rel_closure_type;
 
 /* Where a closure's colour comes from. */
@@ -810,6 +819,10 @@ typedef struct rel_render_desc {
      * live render window) stays responsive while the workers take every idle cycle; 0 leaves
      * it. The image is the same */
     uint32_t worker_nice;
+    /* Since 0.6: path tracing: how many transparent surfaces (Transparent BSDFs, alpha) a path
+     * may pass straight through, counted apart from max_bounces as Cycles counts its
+     * Transparent bounces (default 8); the path ends at the next surface beyond the last */
+    uint32_t max_transparent_bounces;
 } rel_render_desc;
 
 /* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on, Doppler

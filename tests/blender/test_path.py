@@ -177,14 +177,14 @@ def lamp_box(light_type, height=4.5):
     return scene
 
 
-def render_ours_and_cycles(scene, samples, bounces):
+def render_ours_and_cycles(scene, samples, bounces, channels=3):
     """The scene path traced by us and by Cycles with the same samples and bounces, Cycles
     unbiased (no denoising, adaptive sampling, clamping or glossy blur; caustics on): RGB of
-    both."""
+    both (RGBA with channels=4)."""
     s = scene.relativistic
     s.integrator, s.samples, s.max_bounces = 'PATH', samples, bounces
     d = tmpdir()
-    ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
+    ours = render_to(os.path.join(d, "ours.exr"))[..., :channels]
     scene.render.engine = 'CYCLES'
     c = scene.cycles
     c.samples = samples
@@ -193,7 +193,7 @@ def render_ours_and_cycles(scene, samples, bounces):
     c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
     c.blur_glossy = 0.0  # no glossy regularisation: the unbiased result
     c.caustics_reflective = c.caustics_refractive = True
-    return ours, render_to(os.path.join(d, "cycles.exr"))[..., :3]
+    return ours, render_to(os.path.join(d, "cycles.exr"))[..., :channels]
 
 
 def compare_with_cycles(scene, samples, label, block=6, median_tol=0.05, p90_tol=0.12):
@@ -469,7 +469,7 @@ def test_transparency_converges_to_cycles():
     bsdf.inputs["Alpha"].default_value = 0.4
     harness.principled_input(bsdf, "Specular").default_value = 0.0
     block.data.materials[0] = mat
-    scene.cycles.transparent_max_bounces = 12
+    scene.cycles.transparent_max_bounces = scene.relativistic.transparent_max_bounces = 12
     compare_with_cycles(scene, 1024, "transparency")
     assert pane.name == "Pane"
 
@@ -715,6 +715,75 @@ def test_rough_glass_converges_to_cycles():
           f"median {np.median(rel):.3f}, 90th percentile {np.percentile(rel, 90):.3f}")
     assert np.all(np.abs(mean_ours - mean_theirs) <= 0.04 * mean_theirs), (mean_ours, mean_theirs)
     assert np.median(rel) < 0.06 and np.percentile(rel, 90) < 0.15, rel
+
+
+def test_refraction_and_holdout_converge_to_cycles():
+    """Blender's Refraction BSDF (it only refracts: nothing reflected, nothing where light
+    cannot leave), rough (GGX 0.3, tinted) and smooth, as balls before a checker wall under a
+    white sky, and a Holdout mixed 0.6 with a Diffuse BSDF on a card before them (Cycles leaves
+    0.6 of its pixels uncovered and black on an opaque film), seen through a Transparent pane
+    with Max Bounces 0 (transparent passes are counted apart, as Cycles counts them): colour
+    and alpha against Cycles."""
+    import math
+    from harness import add_uv_sphere
+    scene = clear_scene(64, 48)
+    scene.render.film_transparent = False
+    sky(scene, "White Sky", (1.0, 1.0, 1.0))
+    wall = diffuse("Checker Wall", (0.8, 0.8, 0.8))
+    tex = wall.node_tree.nodes.new("ShaderNodeTexChecker")
+    tex.inputs["Color1"].default_value = (0.9, 0.85, 0.8, 1.0)
+    tex.inputs["Color2"].default_value = (0.05, 0.1, 0.2, 1.0)
+    tex.inputs["Scale"].default_value = 4.0
+    wall.node_tree.links.new(tex.outputs["Color"], wall.node_tree.nodes["Diffuse BSDF"].inputs["Color"])
+    quad("Wall", [(-6, 3, -4), (6, 3, -4), (6, 3, 4), (-6, 3, 4)], wall)
+    for name, x, rough in (("Rough Refraction", -1.4, 0.3), ("Sharp Refraction", 1.4, 0.0)):
+        ball = add_uv_sphere(name, 1.2, (x, 0.0, 0.0), segments=48)
+        mat = shader(name, "ShaderNodeBsdfRefraction", (0.9, 0.8, 1.0), Roughness=rough,
+                     IOR=1.45)
+        mat.node_tree.nodes["Refraction BSDF"].distribution = 'GGX'  # 0: sharp
+        ball.data.materials[0] = mat
+        for poly in ball.data.polygons:
+            poly.use_smooth = True
+    held = bpy.data.materials.new("Held")
+    held.use_nodes = True
+    nt = held.node_tree
+    for n in list(nt.nodes):
+        nt.nodes.remove(n)
+    out, mix = nt.nodes.new("ShaderNodeOutputMaterial"), nt.nodes.new("ShaderNodeMixShader")
+    dif, hold = nt.nodes.new("ShaderNodeBsdfDiffuse"), nt.nodes.new("ShaderNodeHoldout")
+    dif.inputs["Color"].default_value = (0.8, 0.3, 0.2, 1.0)
+    mix.inputs["Fac"].default_value = 0.6
+    nt.links.new(dif.outputs[0], mix.inputs[1])
+    nt.links.new(hold.outputs[0], mix.inputs[2])
+    nt.links.new(mix.outputs[0], out.inputs["Surface"])
+    quad("Card", [(-0.8, -2.0, -2.6), (0.8, -2.0, -2.6), (0.8, -2.0, -1.4), (-0.8, -2.0, -1.4)],
+         held)
+    quad("Pane", [(-3.0, -3.0, -3.5), (3.0, -3.0, -3.5), (3.0, -3.0, -0.5), (-3.0, -3.0, -0.5)],
+         shader("Clear Pane", "ShaderNodeBsdfTransparent", (0.8, 0.8, 0.8)))
+    add_camera(location=(0.0, -7.0, 0.0), rotation=(math.radians(90.0), 0.0, 0.0), lens=30.0)
+    ours, theirs = render_ours_and_cycles(scene, 512, 12, channels=4)
+    keep = os.environ.get("REL_TEST_IMAGES")
+    if keep:  # for looking at a failure: both images
+        np.save(os.path.join(keep, "refraction_and_holdout.npy"), np.stack([ours, theirs]))
+
+    def blocks(img, c):
+        return img[:, :, c].reshape(12, 4, 16, 4, len(c)).mean(axis=(1, 3))
+    rel = np.abs(blocks(ours, [0, 1, 2]) - blocks(theirs, [0, 1, 2])) / \
+        np.maximum(blocks(theirs, [0, 1, 2]), 2e-2)
+    alpha_ours, alpha_theirs = ours[..., 3], theirs[..., 3]
+    print(f"refraction and holdout: mean ours {ours.mean(axis=(0, 1))}, Cycles "
+          f"{theirs.mean(axis=(0, 1))}; block relative difference median {np.median(rel):.3f}, "
+          f"90th percentile {np.percentile(rel, 90):.3f}; alpha min ours {alpha_ours.min():.3f}, "
+          f"Cycles {alpha_theirs.min():.3f}")
+    assert alpha_theirs.min() < 0.6, "the holdout shows nowhere: the test would prove nothing"
+    assert np.abs(alpha_ours - alpha_theirs).mean() < 0.005, np.abs(alpha_ours - alpha_theirs).mean()
+    assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
+    # With Max Bounces 0, what is behind the pane is still seen through it, as in Cycles.
+    scene.relativistic.max_bounces = scene.cycles.max_bounces = 0
+    ours0, theirs0 = render_ours_and_cycles(scene, 256, 0, channels=4)
+    print(f"max bounces 0: mean ours {ours0.mean(axis=(0, 1))}, Cycles {theirs0.mean(axis=(0, 1))}")
+    assert np.all(np.abs(ours0.mean(axis=(0, 1)) - theirs0.mean(axis=(0, 1))) <=
+                  0.03 * theirs0.mean(axis=(0, 1)) + 1e-3)
 
 
 def test_textured_roughness_and_metallic_converge_to_cycles():

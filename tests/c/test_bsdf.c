@@ -98,6 +98,9 @@ static int configs(config out[16])
     out[n++] = (config){"glass a=0.4 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.4, 1.5)};
     out[n++] = (config){"clear coat a=0.1", make(REL_BSDF_GTR1, 0.1, 0.0)};
     out[n++] = (config){"clear coat a=0.5 fresnel 1.5", make(REL_BSDF_GTR1, 0.5, 1.5)};
+    out[n++] = (config){"refraction a=0.3 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.3, 1.0 / 1.5)};
+    out[n++] = (config){"refraction a=0.5 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.5, 1.5)};
+    out[n - 2].c.refract_only = out[n - 1].c.refract_only = 1;
     /* The Fresnel-blended lobes have colour 0.04 at normal incidence, white at grazing. */
     out[5].c.color[0] = 0.04;
     out[10].c.color[0] = 0.04;
@@ -181,6 +184,17 @@ REL_TEST(bsdf, smooth_dielectric_fresnel_share)
         CHECK(rel_bsdf_sample(&out, 1, N, polar(0.5, 0.0), u, &s));
         CHECK(!s.transmits);
     }
+    /* Blender's Refraction BSDF: always through, with its colour, and nothing beyond the
+     * critical angle. */
+    c.refract_only = out.refract_only = 1;
+    for (int i = 0; i < 1000; i++) {
+        double u[3] = {uniform(&seed), 0.0, 0.0};
+        rel_scatter s;
+        CHECK(rel_bsdf_sample(&c, 1, N, polar(0.3 + 0.7 * uniform(&seed), 0.4), u, &s));
+        CHECK(s.transmits && s.wo.z < 0.0);
+        CHECK_NEAR(s.weight[0], 1.0, 0.0);
+        CHECK(!rel_bsdf_sample(&out, 1, N, polar(0.5, 0.0), u, &s));
+    }
 }
 
 /* Reflection closures are reciprocal: f(wi, wo) = f(wo, wi). */
@@ -238,7 +252,12 @@ REL_TEST(bsdf, sample_eval_pdf_agree)
                 CHECK(s.transmits == (s.wo.z < 0.0));
                 checked++;
             }
-            CHECK(checked > 1000);
+            /* (Leaving glass near grazing, most microfacets reflect totally: a closure that only
+             * refracts has few samples there.) */
+            int few = cf[k].c.refract_only && cf[k].c.eta > 1.0;
+            if (!(checked > (few ? 100 : 1000)))
+                fprintf(stderr, "%s, cos wi %.2f: %d samples\n", cf[k].name, WI_COS[w], checked);
+            CHECK(checked > (few ? 100 : 1000));
         }
 }
 

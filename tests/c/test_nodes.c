@@ -613,3 +613,81 @@ REL_TEST(nodes, light_path_blackbody_and_wavelength_give_their_closed_forms)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* A holdout seen from the camera leaves its share of the pixel uncovered and black, on an opaque
+ * film too: a floor of 0.6 white diffuse and 0.4 holdout under a white sky is covered 0.6 and
+ * shows 0.6 x the sky; through a pane passing half the light straight through (a Transparent
+ * BSDF), a full holdout leaves half the pixel uncovered. */
+REL_TEST(nodes, holdout_leaves_its_share_of_the_pixel_uncovered)
+{
+    for (int pane = 0; pane < 2; pane++) {
+        rel_context_t ctx;
+        rel_scene_t scene;
+        rel_context_create(test_print_error, NULL, &ctx);
+        rel_scene_create(ctx, &scene);
+        rel_closure_desc cl[2];
+        memset(cl, 0, sizeof cl);
+        cl[0].type = REL_CLOSURE_DIFFUSE;
+        cl[0].color[0] = cl[0].color[1] = cl[0].color[2] = pane ? 0.0f : 0.6f;
+        cl[1].type = REL_CLOSURE_HOLDOUT;
+        cl[1].color[0] = cl[1].color[1] = cl[1].color[2] = pane ? 1.0f : 0.4f;
+        rel_material_desc fm;
+        rel_material_desc_default(&fm);
+        fm.name = "held floor";
+        fm.closures = cl;
+        fm.closure_count = 2;
+        uint32_t floor_mat, pane_mat;
+        CHECK(rel_scene_add_material(scene, &fm, &floor_mat) == REL_OK);
+        rel_closure_desc clear;
+        memset(&clear, 0, sizeof clear);
+        clear.type = REL_CLOSURE_TRANSPARENT;
+        clear.color[0] = clear.color[1] = clear.color[2] = 0.5f;
+        rel_material_desc pm;
+        rel_material_desc_default(&pm);
+        pm.name = "pane";
+        pm.closures = &clear;
+        pm.closure_count = 1;
+        CHECK(rel_scene_add_material(scene, &pm, &pane_mat) == REL_OK);
+        const float floor_pos[12] = {-8, -8, -10, 8, -8, -10, 8, 8, -10, -8, 8, -10};
+        const float pane_pos[12] = {-8, -8, -5, 8, -8, -5, 8, 8, -5, -8, 8, -5};
+        const uint32_t up[6] = {0, 1, 2, 0, 2, 3};
+        for (int k = 0; k <= pane; k++) {
+            rel_mesh_desc m;
+            rel_mesh_desc_default(&m);
+            m.name = k ? "Pane" : "Floor";
+            m.positions = k ? pane_pos : floor_pos;
+            m.vertex_count = 4;
+            m.indices = up;
+            m.triangle_count = 2;
+            m.material_index = k ? pane_mat : floor_mat;
+            CHECK(rel_scene_add_mesh(scene, &m, NULL) == REL_OK);
+        }
+        rel_camera_desc cam;
+        test_camera_desc(&cam, 0.5);
+        rel_render_desc rd;
+        test_film f;
+        CHECK(test_film_alloc(&f, 16, 12) == 0);
+        test_render_desc(&rd, f.width, f.height);
+        rd.integrator = REL_INTEGRATOR_PATH;
+        rd.samples = 64;
+        rd.max_bounces = 0;
+        rd.film_transparent = 0;
+        rd.background[0] = rd.background[1] = rd.background[2] = 1.0f;
+        CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+        double alpha = 0.0, red = 0.0;
+        for (uint32_t i = 0; i < f.width * f.height; i++) {
+            alpha += f.film.rgba[4 * i + 3] / (f.width * f.height);
+            red += f.film.rgba[4 * i] / (f.width * f.height);
+        }
+        fprintf(stderr, "%s: alpha %.4f, red %.4f\n", pane ? "behind a pane" : "floor", alpha,
+                red);
+        CHECK_NEAR(alpha, pane ? 0.5 : 0.6, 1e-5);
+        if (!pane)
+            CHECK_NEAR(red, 0.6, 0.02 * 0.6);
+        else
+            CHECK_NEAR(red, 0.0, 1e-6); /* the pane passes the black holdout and reflects nothing */
+        test_film_free(&f);
+        rel_scene_destroy(scene);
+        rel_context_destroy(ctx);
+    }
+}

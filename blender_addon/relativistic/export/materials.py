@@ -19,6 +19,8 @@ GLASS = _bridge.CLOSURE_GLASS
 TRANSPARENT = _bridge.CLOSURE_TRANSPARENT
 TRANSLUCENT = _bridge.CLOSURE_TRANSLUCENT
 CLEARCOAT = _bridge.CLOSURE_CLEARCOAT
+REFRACTION = _bridge.CLOSURE_REFRACTION
+HOLDOUT = _bridge.CLOSURE_HOLDOUT
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
@@ -353,14 +355,17 @@ def _other_shader(p, node, notes, depth):
             notes.append(f"the {dist} distribution is rendered as GGX")
         roughness = 0.0 if dist == 'SHARP' else _varying(p, node, 'Roughness', 0.5)
         return surface([closure(GLOSSY, color, roughness, multiscatter=dist == 'MULTI_GGX')])
-    if kind == 'BSDF_GLASS':
+    if kind in ('BSDF_GLASS', 'BSDF_REFRACTION'):
         color = _varying(p, node, 'Color', (1.0, 1.0, 1.0))
         ior = float(_const(p, node, 'IOR', notes, 1.45))
         roughness = 0.0 if node.distribution == 'SHARP' else _varying(p, node, 'Roughness', 0.0)
         if (isinstance(roughness, Reg) or roughness > 0.0) and \
                 node.distribution not in ('GGX', 'MULTI_GGX'):
             notes.append(f"the {node.distribution} distribution is rendered as GGX")
-        return surface([closure(GLASS, color, roughness, ior=ior)])
+        return surface([closure(GLASS if kind == 'BSDF_GLASS' else REFRACTION, color, roughness,
+                                ior=ior)])
+    if kind == 'HOLDOUT':
+        return surface([closure(HOLDOUT, (1.0, 1.0, 1.0))])
     if kind == 'BSDF_TRANSLUCENT':
         return surface([closure(TRANSLUCENT, _varying(p, node, 'Color', DEFAULT_COLOR))])
     if kind == 'BSDF_TRANSPARENT':

@@ -103,6 +103,7 @@ void rel_render_desc_default(rel_render_desc *d)
     d->integrator = REL_INTEGRATOR_ALBEDO;
     d->samples = 16;
     d->max_bounces = 8;
+    d->max_transparent_bounces = 8;
     d->light_sampling = 1;
     d->filter = REL_FILTER_BLACKMAN_HARRIS;
     d->filter_width = 1.5;

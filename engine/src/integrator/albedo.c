@@ -77,5 +77,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         colour[c] = reflects ? v : (v < 1.0f ? v : 1.0f);
     }
     seen_colour(ic, 1.0 / hit.stretch, colour, rng, rgba);
-    rgba[3] = 1.0f;
+    /* A holdout leaves its share of the pixel uncovered (premultiplied: what shows is the
+     * rest of the surface). */
+    rgba[3] = (float)(1.0 - fmin(fmax(closures.holdout, 0.0), 1.0));
 }

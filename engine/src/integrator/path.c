@@ -293,6 +293,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         rel_colour_camera_frame(mode, rel_rng_planned(rng, REL_DIM_WAVELENGTHS), &cam_cf);
     cf = cam_cf;
     float alpha = 1.0f;
+    double held = 0.0; /* the share of the pixel holdouts leave uncovered */
     /* While the path has only passed straight through transparent surfaces from the camera,
      * the fraction of the camera ray still transmitted: on a transparent film an escape then
      * leaves that much of the pixel uncovered, as in Cycles. */
@@ -313,16 +314,22 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     rel_path_kind kind;
     memset(&kind, 0, sizeof kind);
     kind.flags = REL_RAY_CAMERA;
-    for (uint32_t bounce = 0;; bounce++) {
-        rel_rng_bounce(rng, bounce);
+    /* Bounces as Cycles counts them, straight passes through transparent surfaces apart; each
+     * step of the path draws from its own dimensions. */
+    uint32_t bounce = 0, transparent_passes = 0;
+    int last_pass = 0; /* the transparent passes are used up: the next surface ends the path */
+    for (uint32_t step = 0;; step++) {
+        rel_rng_bounce(rng, step);
         rel_hit hit;
         double lab_stretch;
         /* Still a camera ray while it has only gone straight through transparent surfaces:
          * lights stay invisible to it, as in Cycles. */
         int found = straight ? rel_trace_camera(ic, tracer, &ray, &hit, &lab_stretch, traversals)
                              : rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
-        if (bounce == 0 && passes)
+        if (step == 0 && passes)
             rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
+        if (found && last_pass)
+            break;
         if (found) {
             float length = hit.kind.length;
             hit.kind = kind;
@@ -390,7 +397,6 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             cf = cf_ray;
             beta = beta_ray;
             ray.s_min = rel_beyond(ic, &hit);
-            bounce--;
             continue;
         }
         /* Bounces as Cycles counts them: light is sampled at every shading event up to
@@ -401,6 +407,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         /* The surface's closures, in this frame's channels. */
         rel_closure_list closures;
         rel_material_closures(scene, m, &hit, mode, &cf, &closures);
+        /* A holdout seen from the camera leaves its share of what still arrives uncovered. */
+        if (straight && closures.holdout > 0.0)
+            held += transmitted * fmin(closures.holdout, 1.0);
         if (closures.count == 0)
             break; /* a pure emitter reflects nothing */
         /* Bounce in the surface's rest frame. */
@@ -474,7 +483,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             straight = 0;
         next_kind(&kind, c->kind, &bs);
         rel_weights_scale(mode, &beta, weight, 1.0);
-        if (bounce + 1 >= ROULETTE_AFTER) {
+        if (!bs.straight && bounce + 1 >= ROULETTE_AFTER) {
             double q = rel_weights_max(mode, &beta);
             q = q < 0.95 ? q : 0.95;
             if (!(rel_rng_dim(rng, REL_SLOT_ROULETTE) < q))
@@ -485,7 +494,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         if (bs.straight) {
             /* Straight through: the ray goes on from the same shading event as before. */
             chain_stretch *= hit.stretch;
+            last_pass = ++transparent_passes >= d->max_transparent_bounces;
         } else {
+            bounce++;
             /* An emitter seen next by a delta bounce cannot be light-sampled: full weight. */
             prev_bsdf_pdf = bsdf_pdf;
             prev_event = origin;
@@ -500,5 +511,5 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     }
     /* Premultiplied: an escaped camera ray on a transparent film contributes nothing. */
     rel_colour_to_rgb(mode, &cam_cf, L, rgba);
-    rgba[3] = alpha;
+    rgba[3] = (float)fmax(0.0, alpha - held);
 }

@@ -122,6 +122,8 @@ static const char *closure_type_name(rel_closure_type t)
     case REL_CLOSURE_TRANSPARENT: return "transparent";
     case REL_CLOSURE_TRANSLUCENT: return "translucent";
     case REL_CLOSURE_CLEARCOAT: return "clear coat";
+    case REL_CLOSURE_REFRACTION: return "refraction";
+    case REL_CLOSURE_HOLDOUT: return "holdout";
     }
     return "unknown";
 }
@@ -131,7 +133,7 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
                                 const rel_closure_desc *c)
 {
     rel_context_t ctx = scene->ctx;
-    if ((unsigned)c->type > REL_CLOSURE_CLEARCOAT)
+    if ((unsigned)c->type > REL_CLOSURE_HOLDOUT)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': closure %u has an unknown type (%d)", name, i,
                           (int)c->type);
@@ -159,7 +161,8 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
         return rel_report(ctx, REL_ERROR_NOT_FINITE,
                           "material '%s': the %s closure has a NaN or infinite index, grazing "
                           "colour or checker scale", name, kind);
-    if (c->type == REL_CLOSURE_GLASS && !(c->ior > 0.0f && isfinite(c->ior)))
+    if ((c->type == REL_CLOSURE_GLASS || c->type == REL_CLOSURE_REFRACTION) &&
+        !(c->ior > 0.0f && isfinite(c->ior)))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
                           name, (double)c->ior);

@@ -291,6 +291,12 @@ static double dielectric_eval(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel
     double g1i = ggx_g1(ci, a2), g1o = ggx_g1(co, a2);
     /* The visible-normal density of h, then the Jacobian of h -> wo. */
     double ph = g1i * ih * d / ci;
+    if (c->refract_only) {
+        /* Blender's Refraction BSDF: every microfacet refracts (none where it cannot). */
+        if (!refracts || fr >= 1.0)
+            return 0.0;
+        fr = 0.0;
+    }
     if (!refracts) {
         *f_over_color = fr * d * g1i * g1o / (4.0 * ci * co);
         return ph * fr / (4.0 * oh);
@@ -448,6 +454,12 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
             return 0; /* the microfacet faces away */
         double cost;
         double fr = fresnel_interface(cosi, c->eta, &cost);
+        if (c->refract_only) {
+            /* Blender's Refraction BSDF: always through, unless it cannot be. */
+            if (fr >= 1.0)
+                return 0;
+            fr = 0.0;
+        }
         if (u[rough ? 2 : 0] < fr) {
             out->wo = rel_v3_madd(rel_v3_scale(wi, -1.0), m, 2.0 * cosi);
         } else {

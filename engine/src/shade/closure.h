@@ -49,6 +49,8 @@ typedef struct rel_closure {
     double film_lambda[REL_MAX_CHANNELS];
     uint32_t layer;      /* GGX and MIRROR: how many of the closures right after it lie
                             beneath it (rel_closures_layer) */
+    int refract_only;    /* dielectrics: 1 refracts only (Blender's Refraction BSDF: nothing
+                            reflected, nothing at total internal reflection) */
 } rel_closure;
 
 typedef struct rel_closure_list {
@@ -58,6 +60,8 @@ typedef struct rel_closure_list {
     double pick_total;   /* sum of the picks */
     int has_normal;      /* 1: the material's node program gives the shading normal: */
     rel_vec3 normal;     /* unit, world axes (of the surface's rest frame) */
+    double holdout;      /* the holdout closures' share: seen from the camera, that much of the
+                            pixel is left uncovered */
 } rel_closure_list;
 
 /* A direction drawn from one closure. */

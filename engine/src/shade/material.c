@@ -47,6 +47,7 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
     out->count = 0;
     out->channels = mode ? mode->channels : 3;
     out->pick_total = 0.0;
+    out->holdout = 0.0;
     int front = -1; /* computed once, when a dielectric needs it */
     float regs_store[REL_MAX_REGISTERS], *regs = NULL;
     out->has_normal = 0;
@@ -83,6 +84,7 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
         c->film_d = d->type == REL_CLOSURE_GLOSSY && d->fresnel_ior > 0.0f ? d->film_thickness
                                                                            : 0.0;
         c->film_n = d->film_ior;
+        c->refract_only = d->type == REL_CLOSURE_REFRACTION;
         c->film_spectral = mode && mode->spectral;
         if (c->film_d > 0.0 && c->film_spectral)
             for (uint32_t k = 0; k < mode->channels; k++)
@@ -109,6 +111,7 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
             }
             break;
         case REL_CLOSURE_GLASS:
+        case REL_CLOSURE_REFRACTION:
             c->kind = c->alpha > 1e-3 ? REL_BSDF_GGX_DIELECTRIC : REL_BSDF_DIELECTRIC;
             if (front < 0)
                 front = rel_hit_front(m, hit);
@@ -120,6 +123,10 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
         case REL_CLOSURE_TRANSLUCENT:
             c->kind = REL_BSDF_TRANSLUCENT;
             break;
+        case REL_CLOSURE_HOLDOUT:
+            /* Not a BSDF: its share of the pixel, for the integrator (as Cycles, the mean). */
+            out->holdout += fmax(0.0, ((double)c->rgb[0] + c->rgb[1] + c->rgb[2]) / 3.0);
+            continue;
         }
         if (!(c->pick > 0.0))
             continue;
