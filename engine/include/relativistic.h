@@ -97,11 +97,15 @@ typedef enum rel_closure_type {
                                            refracts, smooth or GGX, tinted by its colour;
                                            nothing where it cannot (Blender's Refraction
                                            BSDF) */
-    REL_CLOSURE_HOLDOUT = 8             /* (since 0.6) seen from the camera (straight, or
+    REL_CLOSURE_HOLDOUT = 8,            /* (since 0.6) seen from the camera (straight, or
                                            through transparent surfaces), the share of the
                                            pixel its colour's mean gives is left uncovered and
                                            black, transparent film or not; to other rays it
                                            absorbs (Blender's Holdout) */
+    REL_CLOSURE_SHEEN = 9               /* (since 0.6) the sheen of Blender 3.x's Principled
+                                           BSDF: f = colour (1 - wo.h)^5 about the half vector
+                                           h (Burley's, no 1/pi), sampled by the cosine; its
+                                           colour, like a diffuse one, may exceed 1 */
 } rel_closure_type;
 
 /* Where a closure's colour comes from. */

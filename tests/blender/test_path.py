@@ -594,6 +594,21 @@ def test_principled_clearcoat_and_subsurface_converge_to_cycles():
                               "Subsurface Radius": (0.002, 0.001, 0.001)})))
 
 
+def test_principled_sheen_converges_to_cycles():
+    """Blender 3.x: the Principled BSDF's sheen (Burley's grazing lobe, white tinted towards the
+    base colour's hue by Sheen Tint) on a dark red cloth, on a black one without specular (the
+    sheen alone) and under a half-metal, against Cycles 3.4."""
+    if harness.VERSION >= (4, 0, 0):
+        harness.skip("the Principled BSDF v1's Sheen is Blender 3.x's")
+    principled_spheres_against_cycles(
+        (("Cloth", -2.3, {"Base Color": (0.3, 0.02, 0.02, 1.0), "Roughness": 0.8,
+                          "Sheen": 1.0, "Sheen Tint": 0.5}),
+         ("Sheen Alone", 0.0, {"Base Color": (0.0, 0.0, 0.0, 1.0), "Specular": 0.0,
+                               "Sheen": 1.0, "Sheen Tint": 0.0}),
+         ("Half Metal", 2.3, {"Base Color": (0.2, 0.4, 0.7, 1.0), "Metallic": 0.5,
+                              "Roughness": 0.4, "Sheen": 0.8, "Sheen Tint": 1.0})))
+
+
 def test_principled_v2_thin_film_converges_to_cycles():
     """Blender 4.2+: a thin film (300 and 500 nm, index 1.33) on a smooth black dielectric
     sphere under a white sky, against that release's Cycles: the interference colours of the

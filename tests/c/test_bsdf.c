@@ -101,6 +101,7 @@ static int configs(config out[16])
     out[n++] = (config){"refraction a=0.3 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.3, 1.0 / 1.5)};
     out[n++] = (config){"refraction a=0.5 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.5, 1.5)};
     out[n - 2].c.refract_only = out[n - 1].c.refract_only = 1;
+    out[n++] = (config){"sheen", make(REL_BSDF_SHEEN, 0.0, 0.0)};
     /* The Fresnel-blended lobes have colour 0.04 at normal incidence, white at grazing. */
     out[5].c.color[0] = 0.04;
     out[10].c.color[0] = 0.04;

@@ -21,6 +21,7 @@ TRANSLUCENT = _bridge.CLOSURE_TRANSLUCENT
 CLEARCOAT = _bridge.CLOSURE_CLEARCOAT
 REFRACTION = _bridge.CLOSURE_REFRACTION
 HOLDOUT = _bridge.CLOSURE_HOLDOUT
+SHEEN = _bridge.CLOSURE_SHEEN
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
@@ -205,7 +206,7 @@ def _principled(p, node, notes):
     emitted = p.scale(emission, _varying(p, node, 'Emission Strength', 1.0))
     roughness = _varying(p, node, 'Roughness', 0.5)
     # What the engine's Principled BSDF leaves out, said in the log.
-    for layer in ('Sheen', 'Anisotropic', 'Transmission Roughness'):
+    for layer in ('Anisotropic', 'Transmission Roughness'):
         v = _varying(p, node, layer)
         if isinstance(v, Reg) or v > 0.0:
             notes.append(f"the Principled BSDF's {layer} is not rendered")
@@ -249,6 +250,20 @@ def _principled(p, node, notes):
     if _positive(glass):
         closures.append(closure(GLASS, p.scale(c, glass), roughness,
                                 ior=float(_const(p, node, 'IOR', notes, 1.45))))
+    # Cycles 3.x's sheen: Burley's grazing lobe in white tinted towards the base colour's hue
+    # by Sheen Tint, outside the metal and the transmission.
+    sheen = _varying(p, node, 'Sheen')
+    if _positive(sheen):
+        stint = min(max(float(_const(p, node, 'Sheen Tint', notes, 0.5)), 0.0), 1.0)
+        if isinstance(c, Reg) and stint > 0.0:
+            notes.append("the Principled BSDF's Sheen Tint of a textured base colour is not "
+                         "rendered")
+            sheen_c = (1.0, 1.0, 1.0)
+        else:
+            sheen_c = tuple(1.0 - stint + k * stint for k in ctint)
+        closures.append(closure(SHEEN, p.scale(sheen_c, _mul(p, sheen, _mul(p, not_m,
+                                                                           _one_minus(p, t)))),
+                                beneath=()))
     # Cycles 3.x's clear coat: a lobe of Berry's microfacets added on top (nothing beneath it is
     # dimmed), its colour running from 0.04 at normal incidence to white at grazing by the
     # Fresnel of index 1.5, weighted by a quarter of Clearcoat.
@@ -389,7 +404,7 @@ def _other_shader(p, node, notes, depth):
 def _clamped(c):
     """A closure with its constant colours in the engine's ranges: reflectances in [0, 1],
     diffuse colours >= 0 (the engine clamps what the node program gives)."""
-    top = float('inf') if c["type"] in (DIFFUSE, PRINCIPLED_DIFFUSE) else 1.0  # translucent: 1
+    top = float('inf') if c["type"] in (DIFFUSE, PRINCIPLED_DIFFUSE, SHEEN) else 1.0
     c = dict(c)
     if not isinstance(c["color"], Reg):
         c["color"] = tuple(min(max(x, 0.0), top) for x in c["color"])

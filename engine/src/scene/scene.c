@@ -124,6 +124,7 @@ static const char *closure_type_name(rel_closure_type t)
     case REL_CLOSURE_CLEARCOAT: return "clear coat";
     case REL_CLOSURE_REFRACTION: return "refraction";
     case REL_CLOSURE_HOLDOUT: return "holdout";
+    case REL_CLOSURE_SHEEN: return "sheen";
     }
     return "unknown";
 }
@@ -133,7 +134,7 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
                                 const rel_closure_desc *c)
 {
     rel_context_t ctx = scene->ctx;
-    if ((unsigned)c->type > REL_CLOSURE_HOLDOUT)
+    if ((unsigned)c->type > REL_CLOSURE_SHEEN)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': closure %u has an unknown type (%d)", name, i,
                           (int)c->type);
@@ -145,7 +146,8 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
                               "finite", name, kind, k);
     /* (A diffuse colour may exceed 1, as an over-bright albedo always could; the others are
      * reflectances.) */
-    int diffuse = c->type == REL_CLOSURE_DIFFUSE || c->type == REL_CLOSURE_PRINCIPLED_DIFFUSE;
+    int diffuse = c->type == REL_CLOSURE_DIFFUSE || c->type == REL_CLOSURE_PRINCIPLED_DIFFUSE ||
+                  c->type == REL_CLOSURE_SHEEN;
     if (diffuse ? !(c->color[0] >= 0.0f && c->color[1] >= 0.0f && c->color[2] >= 0.0f)
                 : !colour_in_unit(c->color))
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,

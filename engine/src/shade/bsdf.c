@@ -312,7 +312,7 @@ static double dielectric_eval(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel
 int rel_bsdf_has_density(rel_bsdf_kind kind)
 {
     return kind == REL_BSDF_LAMBERT || kind == REL_BSDF_BURLEY || kind == REL_BSDF_GGX ||
-           kind == REL_BSDF_GTR1;
+           kind == REL_BSDF_GTR1 || kind == REL_BSDF_SHEEN;
 }
 
 uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
@@ -322,6 +322,7 @@ uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
     case REL_BSDF_BURLEY:
     case REL_BSDF_GGX:
     case REL_BSDF_GTR1:
+    case REL_BSDF_SHEEN:
     case REL_BSDF_TRANSLUCENT:
         return 2;
     case REL_BSDF_DIELECTRIC:
@@ -351,6 +352,15 @@ double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_ve
             k *= burley_factor(ci, co, rel_v3_dot(wi, wo), c->roughness);
         for (uint32_t j = 0; j < channels; j++)
             f[j] = c->color[j] * k;
+        return co / REL_PI;
+    }
+    case REL_BSDF_SHEEN: {
+        if (!(co > 0.0) || !(ci > 0.0))
+            return 0.0;
+        rel_vec3 h = rel_v3_normalize(rel_v3_add(wi, wo));
+        double m = fmin(fmax(1.0 - rel_v3_dot(wo, h), 0.0), 1.0), m2 = m * m;
+        for (uint32_t j = 0; j < channels; j++)
+            f[j] = c->color[j] * m2 * m2 * m;
         return co / REL_PI;
     }
     case REL_BSDF_GGX:
@@ -406,6 +416,7 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
     switch (c->kind) {
     case REL_BSDF_LAMBERT:
     case REL_BSDF_BURLEY:
+    case REL_BSDF_SHEEN:
     case REL_BSDF_GGX:
     case REL_BSDF_GTR1: {
         if (c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_GTR1) {
@@ -490,6 +501,7 @@ void rel_closure_albedo(const rel_closure *c, float out[3])
     double coat = 0.0;
     switch (c->kind) {
     case REL_BSDF_TRANSPARENT:
+    case REL_BSDF_SHEEN: /* a grazing glow over the surface, not its colour */
         out[0] = out[1] = out[2] = 0.0f;
         return;
     case REL_BSDF_GGX:

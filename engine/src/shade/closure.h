@@ -26,8 +26,10 @@ typedef enum rel_bsdf_kind {
     REL_BSDF_TRANSPARENT = 6,    /* straight through (a delta) */
     REL_BSDF_TRANSLUCENT = 7,    /* colour / pi on the other side (sampled by its cosine only,
                                     as a closure without a density) */
-    REL_BSDF_GTR1 = 8            /* Berry's (GTR1) reflection of alpha, Smith G1(i) G1(o) of
+    REL_BSDF_GTR1 = 8,           /* Berry's (GTR1) reflection of alpha, Smith G1(i) G1(o) of
                                     alpha 0.25, tinted as GGX (Blender 3.x's clear coat) */
+    REL_BSDF_SHEEN = 9           /* colour (1 - wo.h)^5, h the half vector (Blender 3.x's
+                                    Principled sheen), sampled by the cosine */
 } rel_bsdf_kind;
 
 typedef struct rel_closure {

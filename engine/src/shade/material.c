@@ -23,7 +23,8 @@ static void closure_colour(const struct rel_scene_s *scene, const rel_mesh *m,
     if (!regs)
         return;
     const uint32_t *bind = mat->program.bind[i];
-    float top = (d->type == REL_CLOSURE_DIFFUSE || d->type == REL_CLOSURE_PRINCIPLED_DIFFUSE)
+    float top = (d->type == REL_CLOSURE_DIFFUSE || d->type == REL_CLOSURE_PRINCIPLED_DIFFUSE ||
+                 d->type == REL_CLOSURE_SHEEN)
                     ? INFINITY
                     : 1.0f;
     if (bind[REL_BIND_COLOR] != REL_NO_REGISTER)
@@ -122,6 +123,12 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
             break;
         case REL_CLOSURE_TRANSLUCENT:
             c->kind = REL_BSDF_TRANSLUCENT;
+            break;
+        case REL_CLOSURE_SHEEN:
+            /* It reflects a small share of its colour (at most (1/2)^5 of it head-on): drawn
+             * less often than its colour alone would say. */
+            c->kind = REL_BSDF_SHEEN;
+            c->pick *= 0.25;
             break;
         case REL_CLOSURE_HOLDOUT:
             /* Not a BSDF: its share of the pixel, for the integrator (as Cycles, the mean). */
