@@ -13,6 +13,7 @@
 #include "../shade/surface.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 enum { ROULETTE_AFTER = 3 };
@@ -419,8 +420,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         sp.group = hit.group;
         sp.kind = hit.kind;
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
-        /* A normal map's or the program's normal, where it still faces the viewer. */
-        if (closures.has_normal && rel_v3_dot(closures.normal, sp.wi) > 0.0)
+        /* A normal map's or the program's normal, even where the viewer is below it: as in
+         * Cycles, diffuse closures still reflect there and microfacet ones do not (falling
+         * back to the mesh's normal there left a normal-mapped floor 1.4% brighter than
+         * Cycles'). */
+        if (closures.has_normal)
             sp.ns = closures.normal;
         rel_closures_layer(&closures, sp.ns, sp.wi);
         /* The next rays leave the hit event, offset along the geometric normal (to the side they

@@ -345,11 +345,14 @@ double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_ve
     switch (c->kind) {
     case REL_BSDF_LAMBERT:
     case REL_BSDF_BURLEY: {
-        if (!(co > 0.0) || !(ci > 0.0))
+        /* Diffuse light leaves whatever side of the shading normal the viewer is on (a
+         * shading normal can turn away from the viewer where the surface faces it), as in
+         * Cycles: Burley's factor then takes the viewer at grazing. */
+        if (!(co > 0.0))
             return 0.0;
         double k = 1.0 / REL_PI;
         if (c->kind == REL_BSDF_BURLEY)
-            k *= burley_factor(ci, co, rel_v3_dot(wi, wo), c->roughness);
+            k *= burley_factor(fmax(ci, 0.0), co, rel_v3_dot(wi, wo), c->roughness);
         for (uint32_t j = 0; j < channels; j++)
             f[j] = c->color[j] * k;
         return co / REL_PI;
