@@ -1377,7 +1377,7 @@ static const char *const convert_names[] = {"RGB_TO_BW", "RGB_TO_HSV", "HSV_TO_R
                                             "RGB_TO_HSL", "HSL_TO_RGB", "COMBINE"};
 static const char *const map_range_names[] = {"LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"};
 static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZING", "NORMAL",
-                                         "EMISSION"};
+                                         "EMISSION", "TEMPERATURE"};
 static const char *const normal_space_names[] = {"TANGENT", "OBJECT", "WORLD", "BLENDER_OBJECT",
                                                  "BLENDER_WORLD"};
 /* The Light Path node's output sockets. */

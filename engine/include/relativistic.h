@@ -375,6 +375,11 @@ typedef enum rel_bind_field {
                            closures. Light sampling picks the material's triangles in
                            proportion to the emission the program gives at a few points of
                            each, and evaluates it exactly where it lands */
+    REL_BIND_TEMPERATURE, /* (since 0.6) one register: the emission is a blackbody at this
+                           temperature (kelvin, clamped to 800 .. 1e7) of luminance 1 times
+                           `emission` -- its exact Planck spectrum with spectral Doppler, its
+                           colour otherwise -- in place of emission_temperature; `table` must
+                           be 0 */
     REL_BIND_COUNT
 } rel_bind_field;
 

@@ -903,8 +903,10 @@ def test_rotated_hdri_world_converges_to_cycles():
 def test_textured_emission_converges_to_cycles():
     """Emission that nodes make vary over the surface, lighting the box as Cycles has it: the
     lamp's Emission colour a Checker Texture and its strength a Gradient Texture through Map
-    Range; the back wall a Mix Shader of diffuse and emission by a Wave Texture; the block a
-    Principled BSDF whose Emission Color is a Checker Texture. Light sampling picks the lamp's
+    Range; the back wall a Mix Shader of diffuse and emission by a Wave Texture, the emission a
+    Blackbody whose temperature a Gradient Texture runs from 1500 K to 6500 K (an exact Planck
+    spectrum per point, its colour at rest); the block a Principled BSDF whose Emission Color is
+    a Checker Texture. Light sampling picks the lamp's
     triangles by what the nodes give over them and evaluates the nodes where it lands."""
     scene = clear_scene(48, 36)
     scene.render.film_transparent = False
@@ -931,8 +933,13 @@ def test_textured_emission_converges_to_cycles():
     out, mix = wn.nodes.new("ShaderNodeOutputMaterial"), wn.nodes.new("ShaderNodeMixShader")
     dif, glow = wn.nodes.new("ShaderNodeBsdfDiffuse"), wn.nodes.new("ShaderNodeEmission")
     dif.inputs["Color"].default_value = (0.7, 0.7, 0.7, 1.0)
-    glow.inputs["Color"].default_value = (0.3, 1.0, 0.4, 1.0)
     glow.inputs["Strength"].default_value = 0.6
+    hot = wn.nodes.new("ShaderNodeBlackbody")
+    heat = wn.nodes.new("ShaderNodeMapRange")
+    heat.inputs["To Min"].default_value, heat.inputs["To Max"].default_value = 1500.0, 6500.0
+    wn.links.new(wn.nodes.new("ShaderNodeTexGradient").outputs["Fac"], heat.inputs["Value"])
+    wn.links.new(heat.outputs["Result"], hot.inputs["Temperature"])
+    wn.links.new(hot.outputs["Color"], glow.inputs["Color"])
     wave = wn.nodes.new("ShaderNodeTexWave")
     wave.inputs["Scale"].default_value = 2.0
     wn.links.new(wave.outputs["Fac"], mix.inputs["Fac"])

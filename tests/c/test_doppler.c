@@ -12,8 +12,9 @@
 /* A square emitter 40 units wide at z = -5 facing an orthographic camera at the origin, moving
  * along the view axis at `beta_z` (positive: towards the camera). Every camera ray meets it with
  * the same Doppler factor. Returns the image's mean colour. */
-static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode doppler,
-                                 int searchlight, uint32_t samples, double mean[3])
+static rel_result emitter_render_as(double beta_z, float kelvin, rel_doppler_mode doppler,
+                                    int searchlight, uint32_t samples, int programmed,
+                                    double mean[3])
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -24,6 +25,20 @@ static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode d
     uint32_t mat;
     rel_material_desc md = {.name = "glow", .emission = {1.0f, 1.0f, 1.0f},
                             .emission_temperature = kelvin};
+    /* Programmed: the temperature from a node program (Blender's Blackbody node fed by nodes)
+     * instead of the material's. */
+    float data[1] = {kelvin};
+    rel_node_op bind;
+    memset(&bind, 0, sizeof bind);
+    bind.op = REL_OP_BIND;
+    bind.mode = REL_BIND_TEMPERATURE;
+    if (programmed) {
+        md.emission_temperature = 0.0f;
+        md.program = &bind;
+        md.program_length = 1;
+        md.program_data = data;
+        md.register_count = md.program_data_count = 1;
+    }
     if (kelvin == 0.0f) {
         md.emission[0] = 0.9f; /* a colour, lifted with the white illuminant */
         md.emission[1] = 0.5f;
@@ -50,6 +65,36 @@ static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode d
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
     return r;
+}
+
+static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode doppler,
+                                 int searchlight, uint32_t samples, double mean[3])
+{
+    return emitter_render_as(beta_z, kelvin, doppler, searchlight, samples, 0, mean);
+}
+
+/* A blackbody whose temperature a node program gives keeps the exact Planck spectrum: under
+ * spectral Doppler and the searchlight effect it renders as the material's own temperature
+ * does (itself checked against Planck's law below), at rest, approaching and receding, within
+ * its table's interpolation; in RGB it is the same colour. */
+REL_TEST(doppler, programmed_blackbody_keeps_the_exact_spectrum)
+{
+    const double betas[3] = {0.0, 0.5, -0.5};
+    const float kelvins[3] = {1500.0f, 4000.0f, 9000.0f};
+    for (int i = 0; i < 3; i++)
+        for (int k = 0; k < 3; k++)
+            for (int spectral = 0; spectral < 2; spectral++) {
+                rel_doppler_mode mode = spectral ? REL_DOPPLER_SPECTRAL : REL_DOPPLER_OFF;
+                double fixed[3], programmed[3];
+                CHECK(emitter_render_as(betas[i], kelvins[k], mode, spectral, 4, 0, fixed) ==
+                      REL_OK);
+                CHECK(emitter_render_as(betas[i], kelvins[k], mode, spectral, 4, 1,
+                                        programmed) == REL_OK);
+                double top = fmax(fixed[0], fmax(fixed[1], fixed[2]));
+                CHECK(top > 0.0);
+                for (int c = 0; c < 3; c++)
+                    CHECK_NEAR(programmed[c], fixed[c], 2e-3 * top);
+            }
 }
 
 /* Rec.709 to XYZ: the inverse of the engine's matrix, by Cramer's rule. */

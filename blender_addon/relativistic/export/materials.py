@@ -101,9 +101,11 @@ def _emission_source(p, node, name, notes):
     if socket is None:
         return BLACK, 0.0
     link = nodes._live_link(socket)
-    if link is not None and link.from_node.type == 'BLACKBODY' and \
-            not link.from_node.inputs['Temperature'].is_linked:
-        kelvin = float(link.from_node.inputs['Temperature'].default_value)
+    if link is not None and link.from_node.type == 'BLACKBODY':
+        kelvin = p.socket(link.from_node.inputs['Temperature'], 'float')
+        if isinstance(kelvin, Reg):
+            # A temperature nodes make vary: still an exact spectrum (the program binds it).
+            return (1.0, 1.0, 1.0), kelvin
         # The engine accepts 100 K to 1e7 K; colder is black to the eye in any case.
         return ((1.0, 1.0, 1.0), min(max(kelvin, 100.0), 1e7)) if kelvin > 0.0 else (BLACK, 0.0)
     return p.socket(socket, 'vector'), 0.0
@@ -136,7 +138,9 @@ def _scaled(p, s, f):
         c["color"] = p.scale(c["color"], f)
         c["grazing"] = _mul(p, c["grazing"], f)
         out.append(c)
-    return surface(out, p.scale(s["emission"], f), s["kelvin"])
+    # (No emission stays none, whatever weighs it.)
+    emission = s["emission"] if not _emits(s) else p.scale(s["emission"], f)
+    return surface(out, emission, s["kelvin"])
 
 
 def _summed(p, a, b):
@@ -145,7 +149,7 @@ def _summed(p, a, b):
     if a is None or b is None:
         return None
     emits_a, emits_b = _emits(a), _emits(b)
-    if emits_a and emits_b and a["kelvin"] != b["kelvin"]:
+    if emits_a and emits_b and a["kelvin"] is not b["kelvin"] and a["kelvin"] != b["kelvin"]:
         return None  # one emission spectrum per material
     kelvin = a["kelvin"] if emits_a else b["kelvin"]
     return surface(a["closures"] + b["closures"], _cadd(p, a["emission"], b["emission"]), kelvin)
@@ -477,6 +481,9 @@ def material_surface(mat):
         if isinstance(s["emission"], Reg):
             p.bind(0, "EMISSION", s["emission"])
             s["emission"] = (1.0, 1.0, 1.0)
+        if isinstance(s["kelvin"], Reg):
+            p.bind(0, "TEMPERATURE", s["kelvin"])
+            s["kelvin"] = 0.0
         if len(p.values) > _bridge.MAX_REGISTERS:
             return viewport, (f"Material '{mat.name}': its node graph needs {len(p.values)} "
                               f"registers, more than the {_bridge.MAX_REGISTERS} a program may "

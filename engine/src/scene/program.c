@@ -178,7 +178,8 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
                                   "%s: node program operation %u (RGB curves) has an "
                                   "empty range", material, i);
         }
-        if (o->op == REL_OP_BIND && o->mode == REL_BIND_EMISSION) {
+        if (o->op == REL_OP_BIND &&
+            (o->mode == REL_BIND_EMISSION || o->mode == REL_BIND_TEMPERATURE)) {
             if (o->table != 0)
                 return rel_report(ctx, REL_ERROR_BAD_INDEX,
                                   "%s: node program operation %u drives the emission of "
@@ -194,7 +195,8 @@ rel_result rel_program_adopt(rel_context_t ctx, const char *owner, const rel_mat
         } else {
             runnable++;
         }
-        out->uses_blackbody |= o->op == REL_OP_BLACKBODY;
+        out->uses_blackbody |= o->op == REL_OP_BLACKBODY ||
+                               (o->op == REL_OP_BIND && o->mode == REL_BIND_TEMPERATURE);
     }
     out->ops = malloc((runnable ? runnable : 1) * sizeof *out->ops);
     out->data = malloc(d->program_data_count * sizeof *out->data);

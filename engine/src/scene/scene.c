@@ -67,12 +67,20 @@ static rel_result blackbody_ready(rel_scene_t scene, const rel_program *p, const
     if (!p->uses_blackbody || scene->blackbody)
         return REL_OK;
     float *t = malloc(3 * REL_BLACKBODY_NODES * sizeof *t);
-    if (!t)
+    double *n = malloc(REL_BLACKBODY_NODES * sizeof *n);
+    if (!t || !n) {
+        free(t);
+        free(n);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "%s: out of memory", owner);
+    }
     double step = log(REL_BLACKBODY_MAX_K / REL_BLACKBODY_MIN_K) / (REL_BLACKBODY_NODES - 1);
-    for (int i = 0; i < REL_BLACKBODY_NODES; i++)
-        rel_blackbody_rgb(REL_BLACKBODY_MIN_K * exp(step * i), &t[3 * i]);
+    for (int i = 0; i < REL_BLACKBODY_NODES; i++) {
+        double kelvin = REL_BLACKBODY_MIN_K * exp(step * i);
+        rel_blackbody_rgb(kelvin, &t[3 * i]);
+        n[i] = log(rel_blackbody_normalization(kelvin));
+    }
     scene->blackbody = t;
+    scene->blackbody_log_norm = n;
     return REL_OK;
 }
 
@@ -85,7 +93,9 @@ void rel_scene_free_description(rel_scene_t scene)
     free(scene->materials);
     rel_program_free(&scene->world);
     free(scene->blackbody);
+    free(scene->blackbody_log_norm);
     scene->blackbody = NULL;
+    scene->blackbody_log_norm = NULL;
     for (uint32_t i = 0; i < scene->mesh_count; i++)
         mesh_release(&scene->meshes[i]);
     for (uint32_t i = 0; i < scene->distant_count; i++)
@@ -1070,7 +1080,8 @@ rel_result rel_scene_set_world(rel_scene_t scene, const rel_world_desc *given)
         rel_program_free(&program);
         return r;
     }
-    if (program.bind[0][REL_BIND_EMISSION] != REL_NO_REGISTER) {
+    if (program.bind[0][REL_BIND_EMISSION] != REL_NO_REGISTER ||
+        program.bind[0][REL_BIND_TEMPERATURE] != REL_NO_REGISTER) {
         rel_program_free(&program);
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "World '%s': its program binds an emission; the World's colour is "

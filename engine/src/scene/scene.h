@@ -104,7 +104,8 @@ struct rel_scene_s {
     uint32_t material_count, material_capacity;
     rel_program world;        /* the World's node program (register_count 0: none) */
     float *blackbody;         /* NULL, or the blackbody table (built with the first program
-                                 that needs it) */
+                                 that needs it): RGB per node */
+    double *blackbody_log_norm; /* with it: ln of rel_blackbody_normalization per node */
     uint32_t world_color;     /* its colour's first register */
     rel_mesh *meshes;
     uint32_t mesh_count, mesh_capacity;

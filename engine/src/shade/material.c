@@ -178,14 +178,23 @@ rel_emitter_colour rel_material_emission(const struct rel_scene_s *scene, const 
                             mat->emission_scale};
     *emits = le[0] > 0.0f || le[1] > 0.0f || le[2] > 0.0f;
     uint32_t b = mat->program.bind[0][REL_BIND_EMISSION];
-    if (!*emits || b == REL_NO_REGISTER)
+    uint32_t bt = mat->program.bind[0][REL_BIND_TEMPERATURE];
+    if (!*emits || (b == REL_NO_REGISTER && bt == REL_NO_REGISTER))
         return e;
     float regs[REL_MAX_REGISTERS];
     rel_program_run(&mat->program, scene, m, hit, regs);
+    /* A blackbody whose temperature the program gives: the description's emission times its
+     * colour, its Planck spectrum normalised to luminance 1. */
+    float bb[3] = {1.0f, 1.0f, 1.0f};
+    const float *base = mat->emission;
+    if (bt != REL_NO_REGISTER) {
+        e.scale = rel_program_blackbody(scene, regs[bt], bb, &e.kelvin);
+        base = mat->emission_filter;
+    }
     *emits = 0;
     for (int k = 0; k < 3; k++) {
-        float f = fmaxf(regs[b + (uint32_t)k], 0.0f); /* NaN: 0 */
-        store[k] = mat->emission[k] * f;
+        float f = b != REL_NO_REGISTER ? fmaxf(regs[b + (uint32_t)k], 0.0f) : 1.0f; /* NaN: 0 */
+        store[k] = base[k] * bb[k] * f;
         store[3 + k] = mat->emission_filter[k] * f;
         *emits |= store[k] > 0.0f;
     }
@@ -200,7 +209,8 @@ double rel_material_emission_estimate(const struct rel_scene_s *scene, const rel
     const rel_material *mat = &scene->materials[m->material_indices[prim]];
     const float *le = mat->emission;
     double full = (double)le[0] + (double)le[1] + (double)le[2];
-    if (!(full > 0.0) || mat->program.bind[0][REL_BIND_EMISSION] == REL_NO_REGISTER)
+    if (!(full > 0.0) || (mat->program.bind[0][REL_BIND_EMISSION] == REL_NO_REGISTER &&
+                          mat->program.bind[0][REL_BIND_TEMPERATURE] == REL_NO_REGISTER))
         return full;
     /* The middle, and points halfway from it to each corner and to each edge's middle, seen
      * head-on from the front. */

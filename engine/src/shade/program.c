@@ -1165,7 +1165,8 @@ static float light_path(const rel_path_kind *k, uint32_t which)
 }
 
 /* The scene's blackbody table at a temperature (clamped to its range), linear in log T. */
-static void blackbody(const float *table, float kelvin, float out[3])
+double rel_program_blackbody(const struct rel_scene_s *scene, float kelvin, float rgb[3],
+                             double *clamped)
 {
     double t = isfinite(kelvin) ? fmin(fmax((double)kelvin, REL_BLACKBODY_MIN_K),
                                        REL_BLACKBODY_MAX_K)
@@ -1174,9 +1175,13 @@ static void blackbody(const float *table, float kelvin, float out[3])
                (REL_BLACKBODY_NODES - 1);
     int i = (int)x;
     i = i < 0 ? 0 : (i > REL_BLACKBODY_NODES - 2 ? REL_BLACKBODY_NODES - 2 : i);
-    float f = (float)(x - i);
+    double f = x - i;
+    const float *table = scene->blackbody;
     for (int k = 0; k < 3; k++)
-        out[k] = (1.0f - f) * table[3 * i + k] + f * table[3 * (i + 1) + k];
+        rgb[k] = (float)((1.0 - f) * table[3 * i + k] + f * table[3 * (i + 1) + k]);
+    if (clamped)
+        *clamped = t;
+    return exp((1.0 - f) * scene->blackbody_log_norm[i] + f * scene->blackbody_log_norm[i + 1]);
 }
 
 /* Blender's Wavelength node: the observer's colour of a wavelength, scaled as Blender scales it
@@ -1467,7 +1472,7 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
             break;
         case REL_OP_BLACKBODY: {
             float c[3];
-            blackbody(scene->blackbody, r[in[0]], c);
+            rel_program_blackbody(scene, r[in[0]], c, NULL);
             memcpy(out, c, sizeof c);
             break;
         }

@@ -15,4 +15,11 @@ void rel_program_run(const rel_program *p, const struct rel_scene_s *scene, cons
 void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *scene,
                                rel_vec3 dir, const rel_path_kind *kind, float *regs);
 
+/* The scene's blackbody table (built when a program needs it) at a temperature, clamped to its
+ * range (*clamped receives it when not NULL): rgb the colour of luminance 1 (as
+ * rel_blackbody_rgb), and the return value the Planck spectrum's normalisation to luminance 1
+ * (as rel_blackbody_normalization), both interpolated in log T. */
+double rel_program_blackbody(const struct rel_scene_s *scene, float kelvin, float rgb[3],
+                             double *clamped);
+
 #endif
