@@ -1365,7 +1365,7 @@ static const char *const blend_names[] = {
 static const char *const coord_names[] = {
     "GENERATED", "UV", "OBJECT", "NORMAL", "POSITION", "WORLD_NORMAL", "TRUE_NORMAL",
     "INCOMING", "REFLECTION", "BACKFACING", "OBJECT_LOCATION", "OBJECT_COLOR", "OBJECT_INFO",
-    "ATTRIBUTE", "ATTRIBUTE_ALPHA"};
+    "ATTRIBUTE", "ATTRIBUTE_ALPHA", "CAMERA", "WINDOW"};
 static const char *const mapping_names[] = {"POINT", "TEXTURE", "VECTOR", "NORMAL"};
 static const char *const interp_names[] = {"Linear", "Closest", "Cubic"};
 static const char *const extension_names[] = {"REPEAT", "EXTEND", "CLIP", "MIRROR"};

@@ -311,6 +311,12 @@ typedef enum rel_coord_kind {
     REL_COORD_OBJECT_INFO,     /* its random number in [0, 1], pass index and alpha */
     REL_COORD_ATTRIBUTE,       /* the mesh's corner attribute's RGB (0 without one) */
     REL_COORD_ATTRIBUTE_ALPHA, /* its alpha (x only) */
+    REL_COORD_CAMERA,          /* (since 0.6) Position relative to the camera as posed, in its
+                                  axes: x right, y up, z forward (as Cycles' Camera output);
+                                  the World: the direction in those axes */
+    REL_COORD_WINDOW,          /* (since 0.6) where the camera's projection puts Position: (0,
+                                  0) the frame's bottom left, (1, 1) its top right, z 0 (as
+                                  Cycles' Window output); 0 for a panoramic camera */
     REL_COORD_COUNT
 } rel_coord_kind;
 

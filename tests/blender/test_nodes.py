@@ -305,6 +305,31 @@ def test_blackbody_and_wavelength_match_cycles():
     compare("blackbody and wavelength", graphs)
 
 
+def test_camera_and_window_coordinates_match_cycles():
+    """Texture Coordinate's Window (where the camera's projection puts the point) and Camera
+    (the point in the camera's axes, z forward), the latter through a Fraction of 0.8 of it, on
+    two planes seen by a tilted perspective camera with a lens shift."""
+    clear_scene(96, 64)
+    graphs = []
+    for k, output in enumerate(("Window", "Camera")):
+        g = Graph(f"Coordinates {output}")
+        tc = g.node("ShaderNodeTexCoord")
+        if output == "Camera":
+            scale = g.node("ShaderNodeVectorMath", operation='SCALE')
+            scale.inputs["Scale"].default_value = 0.8
+            g.link(tc.outputs[output], scale.inputs[0])
+            frac = g.node("ShaderNodeVectorMath", operation='FRACTION')
+            g.link(scale.outputs["Vector"], frac.inputs[0])
+            g.color(frac.outputs["Vector"])
+        else:
+            g.color(tc.outputs[output])
+        plane(f"Plane {output}", g.mat, location=(2.1 * k - 1.05, 0, 0), size=1.0)
+        graphs.append(g)
+    cam = add_camera(location=(0.3, -3.0, 3.2), rotation=(0.75, 0.0, 0.1), lens=28.0)
+    cam.data.shift_x = 0.05
+    compare("camera and window coordinates", graphs, covered=0.3)
+
+
 def test_image_interpolation_and_extension_match_cycles():
     """An 8 x 6 image of random colours behind a Mapping node that shows it beyond [0, 1]:
     Closest with Repeat, Cubic with Extend, Linear with Clip, each on its own plane."""

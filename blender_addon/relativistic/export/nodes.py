@@ -423,7 +423,7 @@ def _reroute(p, node, out):
 
 
 COORD_OUTPUTS = {"Generated": "GENERATED", "UV": "UV", "Object": "OBJECT", "Normal": "NORMAL",
-                 "Reflection": "REFLECTION"}
+                 "Reflection": "REFLECTION", "Camera": "CAMERA", "Window": "WINDOW"}
 
 
 def _tex_coord(p, node, out):

@@ -42,10 +42,20 @@ enum {
     REL_RAY_EMISSION = 1u << 7 /* light sampling's look at an emitter or the World */
 };
 
+/* The camera as node programs see it (Texture Coordinate's Camera and Window): its pose and
+ * projection. */
+typedef struct rel_view {
+    rel_vec3 position, axis_x, axis_y, axis_z; /* world axes; the camera looks along -axis_z */
+    int projection;        /* 0: none (panoramic), 1: perspective, 2: orthographic */
+    double pixsize, ycor, plane_x0, plane_y0; /* as rel_camera's */
+    uint32_t width, height;
+} rel_view;
+
 typedef struct rel_path_kind {
     uint32_t flags;        /* REL_RAY_* */
     uint32_t depth, diffuse_depth, glossy_depth, transparent_depth, transmission_depth;
     float length;          /* the ray's length, in the frame it left from */
+    const rel_view *view;  /* the render's camera (NULL: none) */
 } rel_path_kind;
 
 typedef struct rel_hit {

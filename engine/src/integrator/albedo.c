@@ -46,6 +46,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
             rel_path_kind camera;
             memset(&camera, 0, sizeof camera);
             camera.flags = REL_RAY_CAMERA;
+            camera.view = &ic->view;
             rel_background(ic->scene, ic->desc, &ic->tracer, ray.dir, &camera, bg);
             seen_colour(ic, 1.0 / lab_stretch, bg, rng, rgba);
             rgba[3] = 1.0f;
@@ -54,6 +55,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     }
     const rel_mesh *m = &ic->scene->meshes[hit.mesh];
     hit.kind.flags = REL_RAY_CAMERA;
+    hit.kind.view = &ic->view;
     /* The surface colour is what its closures reflect and transmit in all (their albedos:
      * a Fresnel-blended mirror counts with what it reflects beyond a dielectric coat of its
      * index, so a plain Principled surface shows its base colour); a pure emitter reflects

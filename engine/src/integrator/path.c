@@ -315,6 +315,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     rel_path_kind kind;
     memset(&kind, 0, sizeof kind);
     kind.flags = REL_RAY_CAMERA;
+    kind.view = &ic->view;
     /* Bounces as Cycles counts them, straight passes through transparent surfaces apart; each
      * step of the path draws from its own dimensions. */
     uint32_t bounce = 0, transparent_passes = 0;

@@ -15,6 +15,7 @@ typedef struct rel_integrator_ctx {
     const struct rel_scene_s *scene;
     const rel_render_desc *desc;
     rel_camera camera;
+    rel_view view;              /* the camera as node programs see it */
     rel_tracer tracer;          /* rays from the camera's frame */
     rel_tracer *group_tracers;  /* path tracing: rays from each group's rest frame */
     rel_lights lights;          /* path tracing with light sampling: the emitters */

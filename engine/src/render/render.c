@@ -394,6 +394,22 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
      * the stats' 256 together: sized so, the compiler can see no truncation. */
     char summary[sizeof stats->effects_summary - 96];
     int delay_times;
+    {
+        const rel_camera *c = &job.ic.camera;
+        rel_view *v = &job.ic.view;
+        v->position = c->position;
+        v->axis_x = c->axis_x;
+        v->axis_y = c->axis_y;
+        v->axis_z = c->axis_z;
+        v->projection = c->type == REL_CAMERA_PANORAMIC ? 0
+                        : c->type == REL_CAMERA_ORTHOGRAPHIC ? 2 : 1;
+        v->pixsize = c->pixsize;
+        v->ycor = c->ycor;
+        v->plane_x0 = c->plane_x0;
+        v->plane_y0 = c->plane_y0;
+        v->width = c->width;
+        v->height = c->height;
+    }
     uint32_t effects = analyse(scene, &job.ic.camera, &effective, &delay_times, summary,
                                sizeof summary);
     desc = &effective;

@@ -891,12 +891,42 @@ static shade_point *ready(shade_point *sp, const rel_mesh *m, const rel_hit *hit
     return sp;
 }
 
+/* Texture Coordinate's Camera (window 0) and Window (window 1) of a position (a direction for
+ * the World, m NULL): in the camera's axes with z forward, or through its projection. */
+static void camera_coord(const rel_view *v, const float *position, int direction, int window,
+                         float *out)
+{
+    out[0] = out[1] = out[2] = 0.0f;
+    if (!v)
+        return;
+    rel_vec3 d = rel_v3(position[0], position[1], position[2]);
+    if (!direction)
+        d = rel_v3_sub(d, v->position);
+    double lx = rel_v3_dot(d, v->axis_x), ly = rel_v3_dot(d, v->axis_y),
+           lz = -rel_v3_dot(d, v->axis_z);
+    if (!window) {
+        out[0] = (float)lx;
+        out[1] = (float)ly;
+        out[2] = (float)lz;
+        return;
+    }
+    if (v->projection == 0 || (v->projection == 1 && !(lz != 0.0)))
+        return;
+    double x = v->projection == 1 ? lx / lz : lx, y = v->projection == 1 ? ly / lz : ly;
+    out[0] = (float)((x - v->plane_x0) / (v->pixsize * v->width));
+    out[1] = (float)((y - v->plane_y0) / (v->ycor * v->pixsize * v->height));
+}
+
 static void coord(shade_point *sp, const rel_mesh *m, const rel_hit *hit, uint32_t kind,
-                  float *out)
+                  const rel_view *view, float *out)
 {
     ready(sp, m, hit);
     const float *src = NULL;
     switch (kind) {
+    case REL_COORD_CAMERA:
+    case REL_COORD_WINDOW:
+        camera_coord(view, sp->position, m == NULL, kind == REL_COORD_WINDOW, out);
+        return;
     case REL_COORD_GENERATED: src = sp->generated; break;
     case REL_COORD_UV: src = sp->uv; break;
     case REL_COORD_OBJECT: src = sp->object; break;
@@ -1236,12 +1266,12 @@ static void run(const rel_program *p, const struct rel_scene_s *scene, const rel
         case REL_OP_COORD: {
             int at = (int)o->param[0];
             if (at == 0 || !m) { /* at the hit, or in the World (which has no steps) */
-                coord(&pts->at[0], m, hit, o->mode, out);
+                coord(&pts->at[0], m, hit, o->mode, kind->view, out);
                 break;
             }
             if (!pts->steps)
                 bump_steps(pts, m, hit);
-            coord(&pts->at[at], m, &pts->step_hit[at - 1], o->mode, out);
+            coord(&pts->at[at], m, &pts->step_hit[at - 1], o->mode, kind->view, out);
             break;
         }
         case REL_OP_BUMP: {
