@@ -314,6 +314,10 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
             r = closure_float(value, &c->film_thickness, k, i);
         } else if (strcmp(k, "film_ior") == 0) {
             r = closure_float(value, &c->film_ior, k, i);
+        } else if (strcmp(k, "aspect") == 0) {
+            r = closure_float(value, &c->aspect, k, i);
+        } else if (strcmp(k, "rotation") == 0) {
+            r = closure_float(value, &c->rotation, k, i);
         } else if (strcmp(k, "color") == 0 || strcmp(k, "checker_color") == 0) {
             r = read_doubles(value, rgb, 3, k);
             float *dst = k[0] == 'c' && k[1] == 'o' ? c->color : c->checker_color;
@@ -1377,7 +1381,7 @@ static const char *const convert_names[] = {"RGB_TO_BW", "RGB_TO_HSV", "HSV_TO_R
                                             "RGB_TO_HSL", "HSL_TO_RGB", "COMBINE"};
 static const char *const map_range_names[] = {"LINEAR", "STEPPED", "SMOOTHSTEP", "SMOOTHERSTEP"};
 static const char *const bind_names[] = {"COLOR", "WEIGHT", "ROUGHNESS", "GRAZING", "NORMAL",
-                                         "EMISSION", "TEMPERATURE"};
+                                         "EMISSION", "TANGENT", "TEMPERATURE"};
 static const char *const normal_space_names[] = {"TANGENT", "OBJECT", "WORLD", "BLENDER_OBJECT",
                                                  "BLENDER_WORLD"};
 /* The Light Path node's output sockets. */

@@ -144,6 +144,12 @@ typedef struct rel_closure_desc {
                                 thickness in nm over the surface, whose interference colours
                                 the reflection (Airy's sum, per wavelength); >= 0 */
     float film_ior;          /* the film's index of refraction, >= 1 (with film_thickness) */
+    float aspect;            /* (since 0.6) GLOSSY: 0 or 1 isotropic; else anisotropic GGX of
+                                alpha / aspect along the surface's tangent and alpha * aspect
+                                across it, > 0 (the tangent: Blender's default, radial about
+                                the object's Z axis, or REL_BIND_TANGENT's) */
+    float rotation;          /* (since 0.6) GLOSSY with aspect: the tangent turned about the
+                                shading normal by this fraction of a turn */
 } rel_closure_desc;
 
 /* (since 0.5) A material's node program: Blender's shader nodes as a flat list of operations
@@ -381,6 +387,8 @@ typedef enum rel_bind_field {
                            closures. Light sampling picks the material's triangles in
                            proportion to the emission the program gives at a few points of
                            each, and evaluates it exactly where it lands */
+    REL_BIND_TANGENT,   /* (since 0.6) three registers: the closure's tangent (world axes)
+                           for its anisotropy, in place of the default radial one */
     REL_BIND_TEMPERATURE, /* (since 0.6) one register: the emission is a blackbody at this
                            temperature (kelvin, clamped to 800 .. 1e7) of luminance 1 times
                            `emission` -- its exact Planck spectrum with spectral Doppler, its

@@ -609,6 +609,67 @@ def test_principled_sheen_converges_to_cycles():
                               "Roughness": 0.4, "Sheen": 0.8, "Sheen Tint": 1.0})))
 
 
+def anisotropic_ball(make_material, label):
+    """A smooth ball of the material make_material() makes (after the scene is cleared) lit by a
+    small lamp before a dim sky, compared block by block with Cycles: its highlight's shape and
+    stretch."""
+    import math
+    from harness import add_uv_sphere
+    scene = clear_scene(48, 48)
+    scene.render.film_transparent = False
+    sky(scene, "Dim Sky", (0.05, 0.05, 0.05))
+    ball = add_uv_sphere("Brushed Ball", 1.0, (0.0, 0.0, 0.0), segments=64)
+    for poly in ball.data.polygons:
+        poly.use_smooth = True
+    ball.data.materials[0] = make_material()
+    lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", 'POINT'))
+    lamp.data.energy, lamp.data.shadow_soft_size = 200.0, 0.1
+    lamp.location = (1.5, -3.0, 2.5)
+    scene.collection.objects.link(lamp)
+    add_camera(location=(0.0, -3.6, 0.6), rotation=(math.radians(80.0), 0.0, 0.0), lens=45.0)
+    compare_with_cycles(scene, 512, label, block=4, median_tol=0.03, p90_tol=0.06)
+
+
+def test_principled_anisotropy_converges_to_cycles():
+    """The Principled BSDF's Anisotropic (with its rotation) about Blender's default tangent,
+    radial about the object's Z axis, against that release's Cycles: the highlight of a small
+    lamp on a brushed metal ball is drawn out across the tangent (rendered isotropic, the
+    blocks' 90th percentile is 0.37, against 0.005 as it is); then the shading of three balls
+    (a brushed metal, a dielectric whose tangent is turned a quarter turn, and a rougher metal
+    stretched the least) under a sun and a sky."""
+    def brushed():
+        mat = bpy.data.materials.new("Brushed")
+        mat.use_nodes = True
+        bsdf = mat.node_tree.nodes["Principled BSDF"]
+        for key, value in {"Base Color": (0.9, 0.7, 0.5, 1.0), "Metallic": 1.0,
+                           "Roughness": 0.3, "Anisotropic": 0.9,
+                           "Anisotropic Rotation": 0.1}.items():
+            harness.principled_input(bsdf, key).default_value = value
+        return mat
+    anisotropic_ball(brushed, "anisotropic highlight")
+    principled_spheres_against_cycles(
+        (("Brushed", -2.3, {"Base Color": (0.9, 0.7, 0.5, 1.0), "Metallic": 1.0,
+                            "Roughness": 0.35, "Anisotropic": 0.9}),
+         ("Turned", 0.0, {"Base Color": (0.1, 0.2, 0.5, 1.0), "Roughness": 0.3,
+                          "Specular": 1.0, "Anisotropic": 0.7, "Anisotropic Rotation": 0.25}),
+         ("Slight", 2.3, {"Base Color": (0.6, 0.6, 0.6, 1.0), "Metallic": 1.0,
+                          "Roughness": 0.6, "Anisotropic": 0.3})))
+
+
+def test_anisotropic_glossy_converges_to_cycles():
+    """A glossy BSDF's Anisotropy and Rotation (3.x: the Anisotropic BSDF; 4.x: the Glossy
+    BSDF's), stretched along the tangent (negative) and across it, against that release's
+    Cycles."""
+    kind = "ShaderNodeBsdfAnisotropic" if harness.VERSION < (4, 0, 0) else "ShaderNodeBsdfGlossy"
+
+    def glossy():
+        mat = shader("Anisotropic Glossy", kind, (0.8, 0.8, 0.85), Roughness=0.3,
+                     Anisotropy=-0.7, Rotation=0.15)
+        mat.node_tree.nodes[-1].distribution = 'GGX'
+        return mat
+    anisotropic_ball(glossy, "anisotropic glossy")
+
+
 def test_principled_v2_thin_film_converges_to_cycles():
     """Blender 4.2+: a thin film (300 and 500 nm, index 1.33) on a smooth black dielectric
     sphere under a white sky, against that release's Cycles: the interference colours of the

@@ -31,6 +31,7 @@ static rel_closure make(rel_bsdf_kind kind, double alpha, double eta)
     c.eta = eta;
     c.grazing = 1.0;
     c.pick = 1.0;
+    c.aspect = 1.0;
     return c;
 }
 
@@ -102,6 +103,15 @@ static int configs(config out[16])
     out[n++] = (config){"refraction a=0.5 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.5, 1.5)};
     out[n - 2].c.refract_only = out[n - 1].c.refract_only = 1;
     out[n++] = (config){"sheen", make(REL_BSDF_SHEEN, 0.0, 0.0)};
+    out[n++] = (config){"anisotropic ggx a=0.3 aspect 2.5", make(REL_BSDF_GGX, 0.3, 0.0)};
+    out[n++] = (config){"anisotropic ggx a=0.5 aspect 0.6 fresnel 1.5", make(REL_BSDF_GGX, 0.5, 1.5)};
+    out[n - 2].c.aspect = 2.5;
+    out[n - 1].c.aspect = 0.6;
+    out[n - 1].c.color[0] = 0.04;
+    for (int k = n - 2; k < n; k++) {
+        out[k].c.tangent = rel_v3(1.0, 0.2, 0.3); /* not perpendicular to n: made so */
+        out[k].c.rotation = 0.7;
+    }
     /* The Fresnel-blended lobes have colour 0.04 at normal incidence, white at grazing. */
     out[5].c.color[0] = 0.04;
     out[10].c.color[0] = 0.04;
@@ -456,4 +466,39 @@ REL_TEST(bsdf, layered_and_multiscatter_conserve_energy)
         CHECK(single < 0.95);
         CHECK_NEAR(compensated, 1.0, 0.02);
     }
+}
+
+/* Anisotropic GGX against its closed form (Heitz 2014: D = 1 / (pi ax ay (x^2/ax^2 + y^2/ay^2 +
+ * z^2)^2) of the half vector's local coordinates, Smith G1 of each direction's projected alpha),
+ * in the frame of the tangent turned by the rotation: its highlight is narrow along the tangent
+ * and wide across it. */
+REL_TEST(bsdf, anisotropic_ggx_follows_its_tangent)
+{
+    rel_closure c = make(REL_BSDF_GGX, 0.3, 0.0);
+    c.aspect = 2.5;
+    c.tangent = rel_v3(1.0, 0.0, 0.0);
+    c.rotation = 0.5 * REL_PI / 3.0; /* a sixth of a half turn: x' = (cos 30, sin 30) */
+    double ax = 0.3 / 2.5, ay = 0.3 * 2.5, cr = cos(c.rotation), sr = sin(c.rotation);
+    rel_vec3 wi = polar(0.8, 0.9);
+    double f[REL_MAX_CHANNELS], spread[2];
+    for (int axis = 0; axis < 2; axis++) {
+        /* wo mirrored about a half vector tilted 0.2 rad along x' (axis 0) or y' (axis 1). */
+        double az = axis == 0 ? c.rotation : c.rotation + 0.5 * REL_PI;
+        rel_vec3 h = polar(cos(0.2), az);
+        rel_vec3 wo = rel_v3_madd(rel_v3_scale(wi, -1.0), h, 2.0 * rel_v3_dot(wi, h));
+        CHECK(wo.z > 0.0);
+        rel_bsdf_eval(&c, 1, N, wi, wo, f);
+        double hx = h.x * cr + h.y * sr, hy = -h.x * sr + h.y * cr;
+        double t = hx * hx / (ax * ax) + hy * hy / (ay * ay) + h.z * h.z;
+        double d = 1.0 / (REL_PI * ax * ay * t * t);
+        double g = 1.0;
+        rel_vec3 ws[2] = {wi, wo};
+        for (int k = 0; k < 2; k++) {
+            double x = ws[k].x * cr + ws[k].y * sr, y = -ws[k].x * sr + ws[k].y * cr;
+            g *= 2.0 / (1.0 + sqrt(1.0 + (x * x * ax * ax + y * y * ay * ay) / (ws[k].z * ws[k].z)));
+        }
+        CHECK_REL(f[0], d * g / (4.0 * wi.z * wo.z), 1e-9);
+        spread[axis] = f[0];
+    }
+    CHECK(spread[1] > 3.0 * spread[0]);
 }

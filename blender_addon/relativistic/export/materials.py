@@ -25,7 +25,7 @@ SHEEN = _bridge.CLOSURE_SHEEN
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
-            layer_of=None, beneath=None, multiscatter=False, film=(0.0, 1.33)):
+            layer_of=None, beneath=None, multiscatter=False, film=(0.0, 1.33), aniso=(1.0, 0.0)):
     """One closure as a dict. Its colour (a tuple, or a nodes.Reg the node program fills),
     roughness and grazing colour (floats or Regs) may vary over the surface. A layer has a token
     (layer_of) that the closures beneath it hold in `beneath` (a tuple): the layer covers the
@@ -38,7 +38,8 @@ def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
             "grazing": grazing if isinstance(grazing, Reg) else float(grazing),
             "layer": 0, "layer_of": layer_of, "beneath": tuple(beneath or ()),
             "multiscatter": int(multiscatter), "film_thickness": float(film[0]),
-            "film_ior": float(film[1]), "normal": None}
+            "film_ior": float(film[1]), "normal": None, "aspect": float(aniso[0]),
+            "rotation": float(aniso[1])}
 
 
 def _with_normal(p, node, s):
@@ -111,6 +112,43 @@ def _emission_source(p, node, name, notes):
     return p.socket(socket, 'vector'), 0.0
 
 
+def _tangent_note(node, notes):
+    """A Tangent input that nodes feed, other than with the default tangent, is named."""
+    sock = node.inputs.get('Tangent')
+    link = nodes._live_link(sock) if sock is not None else None
+    if link is None:
+        return
+    src = link.from_node
+    if src.type == 'TANGENT' and src.direction_type == 'RADIAL' and src.axis == 'Z':
+        return  # the default
+    notes.append(f"the {node.name} node's Tangent is not rendered (the default tangent, radial "
+                 "about the object's Z axis, is used)")
+
+
+def _principled_anisotropy(p, node, notes):
+    """The Principled BSDF's anisotropy as (aspect, rotation) for its specular lobes, as Cycles
+    derives them: alpha / aspect along the tangent and alpha x aspect across it, aspect
+    sqrt(1 - 0.9 x Anisotropic), the tangent turned by Anisotropic Rotation turns."""
+    a = min(max(float(_const(p, node, 'Anisotropic', notes, 0.0)), 0.0), 1.0)
+    if a <= 0.0:
+        return 1.0, 0.0
+    _tangent_note(node, notes)
+    return (1.0 - 0.9 * a) ** 0.5, float(_const(p, node, 'Anisotropic Rotation', notes, 0.0))
+
+
+def _glossy_anisotropy(p, node, notes):
+    """A Glossy (or 3.x Anisotropic) BSDF's anisotropy as (aspect, rotation): Anisotropy a in
+    (-1, 1) stretches alpha by 1 / (1 - a) across the tangent (a > 0) or along it (a < 0)."""
+    if node.inputs.get('Anisotropy') is None:
+        return 1.0, 0.0
+    a = min(max(float(_const(p, node, 'Anisotropy', notes, 0.0)), -0.99), 0.99)
+    if a == 0.0:
+        return 1.0, 0.0
+    _tangent_note(node, notes)
+    return (1.0 / (1.0 - a) if a > 0.0 else 1.0 + a), float(_const(p, node, 'Rotation', notes,
+                                                                     0.0))
+
+
 def _mul(p, a, b):
     return p.math("MULTIPLY", a, b)
 
@@ -157,7 +195,7 @@ def _summed(p, a, b):
 
 def _same_but_colour(a, b):
     keys = ("type", "roughness", "ior", "fresnel_ior", "multiscatter", "film_thickness",
-            "film_ior", "normal")
+            "film_ior", "normal", "aspect", "rotation")
     if any(isinstance(c[k], Reg) for c in (a, b) for k in ("color", "grazing")):
         return False
     return all(a[k] == b[k] for k in keys) and not isinstance(a["roughness"], Reg) and \
@@ -210,7 +248,7 @@ def _principled(p, node, notes):
     emitted = p.scale(emission, _varying(p, node, 'Emission Strength', 1.0))
     roughness = _varying(p, node, 'Roughness', 0.5)
     # What the engine's Principled BSDF leaves out, said in the log.
-    for layer in ('Anisotropic', 'Transmission Roughness'):
+    for layer in ('Transmission Roughness',):
         v = _varying(p, node, layer)
         if isinstance(v, Reg) or v > 0.0:
             notes.append(f"the Principled BSDF's {layer} is not rendered")
@@ -249,7 +287,7 @@ def _principled(p, node, notes):
     if spec > 0.0 or _positive(m):
         sqrt_f0 = min((0.08 * spec) ** 0.5, 0.999)
         closures.append(closure(GLOSSY, spec0, roughness, fresnel_ior=2.0 / (1.0 - sqrt_f0) - 1.0,
-                                grazing=weight))
+                                grazing=weight, aniso=_principled_anisotropy(p, node, notes)))
     glass = _mul(p, not_m, t)
     if _positive(glass):
         closures.append(closure(GLASS, p.scale(c, glass), roughness,
@@ -305,7 +343,8 @@ def _principled_v2(p, node, notes):
     level = max(float(_const(p, node, 'Specular IOR Level', notes, 0.5)), 0.0)
     tint = _const(p, node, 'Specular Tint', notes, (1.0, 1.0, 1.0))
     roughness = _varying(p, node, 'Roughness', 0.5)
-    for layer in ('Sheen Weight', 'Anisotropic', 'Diffuse Roughness'):
+    aniso = _principled_anisotropy(p, node, notes)
+    for layer in ('Sheen Weight', 'Diffuse Roughness'):
         v = _varying(p, node, layer)
         if isinstance(v, Reg) or v > 0.0:
             notes.append(f"the Principled BSDF's {layer} is not rendered")
@@ -348,7 +387,7 @@ def _principled_v2(p, node, notes):
     under = (coat_token,) if coat > 0.0 else ()
     if _positive(m):
         closures.append(closure(GLOSSY, p.scale(c, m), roughness, fresnel_ior=1.5, grazing=m,
-                                beneath=under, multiscatter=ms))
+                                beneath=under, multiscatter=ms, aniso=aniso))
     glass = _mul(p, _one_minus(p, m), t)
     if _positive(glass):
         closures.append(closure(GLASS, p.scale(c, glass), roughness, ior=ior, beneath=under))
@@ -357,7 +396,7 @@ def _principled_v2(p, node, notes):
         closures.append(closure(GLOSSY, p.scale(tuple(f0 * k for k in tint), dielectric),
                                 roughness, fresnel_ior=(1.0 + sqrt_f0) / (1.0 - sqrt_f0),
                                 grazing=dielectric, layer_of=token, beneath=under,
-                                multiscatter=ms, film=film))
+                                multiscatter=ms, film=film, aniso=aniso))
     closures.append(closure(DIFFUSE, p.scale(c, dielectric), beneath=under + (token,)))
     return surface(closures, emitted, kelvin)
 
@@ -373,7 +412,8 @@ def _other_shader(p, node, notes, depth):
         if dist not in ('GGX', 'SHARP', 'MULTI_GGX'):
             notes.append(f"the {dist} distribution is rendered as GGX")
         roughness = 0.0 if dist == 'SHARP' else _varying(p, node, 'Roughness', 0.5)
-        return surface([closure(GLOSSY, color, roughness, multiscatter=dist == 'MULTI_GGX')])
+        return surface([closure(GLOSSY, color, roughness, multiscatter=dist == 'MULTI_GGX',
+                                aniso=_glossy_anisotropy(p, node, notes))])
     if kind in ('BSDF_GLASS', 'BSDF_REFRACTION'):
         color = _varying(p, node, 'Color', (1.0, 1.0, 1.0))
         ior = float(_const(p, node, 'IOR', notes, 1.45))

@@ -75,7 +75,7 @@ static uint32_t in_width(const rel_node_op *o, int k)
         return (o->mode & 16u) ? 9 : 3;
     if (o->op == REL_OP_BIND && k == 0)
         return (o->mode == REL_BIND_COLOR || o->mode == REL_BIND_NORMAL ||
-                o->mode == REL_BIND_EMISSION) ? 3 : 1;
+                o->mode == REL_BIND_EMISSION || o->mode == REL_BIND_TANGENT) ? 3 : 1;
     return shapes[o->op].in[k];
 }
 

@@ -187,6 +187,11 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                               "material '%s': the mirror's grazing colour must be in [0, 1] "
                               "(got %g)", name, (double)c->grazing);
+        if (!(c->aspect >= 0.0f && isfinite(c->aspect)) || !isfinite(c->rotation))
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "material '%s': the glossy closure's anisotropic aspect must be "
+                              "finite and >= 0 (0: none) and its rotation finite (got %g, %g)",
+                              name, (double)c->aspect, (double)c->rotation);
         if (!(c->film_thickness >= 0.0f && isfinite(c->film_thickness)) ||
             (c->film_thickness > 0.0f && !(c->film_ior >= 1.0f && isfinite(c->film_ior))))
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,

@@ -77,6 +77,54 @@ static rel_vec3 gtr1_sample_normal(rel_vec3 n, double alpha, double u1, double u
                                                   rel_v3_scale(b2, sh * sin(phi)))));
 }
 
+/* An anisotropic GGX closure's frame about n: x along its tangent (made perpendicular to n and
+ * turned by its rotation), y = n x x. Returns 0 when the tangent is along n. */
+static int aniso_frame(const rel_closure *c, rel_vec3 n, rel_vec3 *x, rel_vec3 *y)
+{
+    rel_vec3 t = rel_v3_sub(c->tangent, rel_v3_scale(n, rel_v3_dot(n, c->tangent)));
+    double len = rel_v3_length(t);
+    if (!(len > 1e-9))
+        return 0;
+    t = rel_v3_scale(t, 1.0 / len);
+    rel_vec3 b = rel_v3_cross(n, t);
+    double cr = cos(c->rotation), sr = sin(c->rotation);
+    *x = rel_v3_add(rel_v3_scale(t, cr), rel_v3_scale(b, sr));
+    *y = rel_v3_cross(n, *x);
+    return 1;
+}
+
+/* Anisotropic GGX of alphas ax, ay: D of the half vector (local coordinates), and Smith's G1 of
+ * a direction (local), whose projected alpha follows its azimuth. */
+static double ggx_d_aniso(double hx, double hy, double hz, double ax, double ay)
+{
+    double t = hx * hx / (ax * ax) + hy * hy / (ay * ay) + hz * hz;
+    return 1.0 / (REL_PI * ax * ay * t * t);
+}
+
+static double ggx_g1_aniso(double wx, double wy, double wz, double ax, double ay)
+{
+    double z2 = wz * wz;
+    if (!(z2 > 0.0))
+        return 0.0;
+    return 2.0 / (1.0 + sqrt(1.0 + (wx * wx * ax * ax + wy * wy * ay * ay) / z2));
+}
+
+/* A microfacet normal drawn from anisotropic GGX with density D(h) (n . h): the azimuth by
+ * the alphas' ratio, then the slope's length for it. */
+static rel_vec3 ggx_aniso_sample_normal(rel_vec3 n, rel_vec3 x, rel_vec3 y, double ax, double ay,
+                                       double u1, double u2)
+{
+    double phi0 = 2.0 * REL_PI * u2;
+    double phi = atan2(ay * sin(phi0), ax * cos(phi0));
+    double cp = cos(phi), sp = sin(phi);
+    double a = cp * cp / (ax * ax) + sp * sp / (ay * ay);
+    double tan2 = u1 / ((1.0 - u1 > 1e-12 ? 1.0 - u1 : 1e-12) * a);
+    double ch = 1.0 / sqrt(1.0 + tan2), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
+    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
+                                       rel_v3_add(rel_v3_scale(x, sh * cp),
+                                                  rel_v3_scale(y, sh * sp))));
+}
+
 /* A microfacet normal about n drawn from GGX of alpha squared a2, with density D(h) (n . h). */
 static rel_vec3 ggx_sample_normal(rel_vec3 n, double a2, double u1, double u2)
 {
@@ -377,6 +425,13 @@ double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_ve
         double a2 = c->kind == REL_BSDF_GGX ? c->alpha * c->alpha : GTR1_SHADOWING_A2;
         double d = c->kind == REL_BSDF_GGX ? ggx_d(ch, a2) : gtr1_d(ch, c->alpha);
         double g = ggx_g1(ci, a2) * ggx_g1(co, a2);
+        rel_vec3 x, y;
+        if (c->kind == REL_BSDF_GGX && c->aspect != 1.0 && aniso_frame(c, n, &x, &y)) {
+            double ax = c->alpha / c->aspect, ay = c->alpha * c->aspect;
+            d = ggx_d_aniso(rel_v3_dot(h, x), rel_v3_dot(h, y), ch, ax, ay);
+            g = ggx_g1_aniso(rel_v3_dot(wi, x), rel_v3_dot(wi, y), ci, ax, ay) *
+                ggx_g1_aniso(rel_v3_dot(wo, x), rel_v3_dot(wo, y), co, ax, ay);
+        }
         double tint[REL_MAX_CHANNELS];
         glossy_tint(c, channels, oh, tint);
         for (uint32_t j = 0; j < channels; j++)
@@ -423,9 +478,13 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
     case REL_BSDF_GGX:
     case REL_BSDF_GTR1: {
         if (c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_GTR1) {
-            rel_vec3 h = c->kind == REL_BSDF_GGX
-                             ? ggx_sample_normal(n, c->alpha * c->alpha, u[0], u[1])
-                             : gtr1_sample_normal(n, c->alpha, u[0], u[1]);
+            rel_vec3 x, y;
+            rel_vec3 h = c->kind == REL_BSDF_GTR1
+                             ? gtr1_sample_normal(n, c->alpha, u[0], u[1])
+                         : c->aspect != 1.0 && aniso_frame(c, n, &x, &y)
+                             ? ggx_aniso_sample_normal(n, x, y, c->alpha / c->aspect,
+                                                       c->alpha * c->aspect, u[0], u[1])
+                             : ggx_sample_normal(n, c->alpha * c->alpha, u[0], u[1]);
             out->wo = rel_v3_madd(rel_v3_scale(wi, -1.0), h, 2.0 * rel_v3_dot(wi, h));
         } else {
             out->wo = cosine_direction(n, u[0], u[1]);

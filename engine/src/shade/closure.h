@@ -53,6 +53,10 @@ typedef struct rel_closure {
                             beneath it (rel_closures_layer) */
     int refract_only;    /* dielectrics: 1 refracts only (Blender's Refraction BSDF: nothing
                             reflected, nothing at total internal reflection) */
+    double aspect;       /* GGX: 1 isotropic; else alpha_x = alpha / aspect along the tangent,
+                            alpha_y = alpha * aspect */
+    rel_vec3 tangent;    /* with aspect: world axes (made perpendicular to n where used) */
+    double rotation;     /* with aspect: the tangent turned about n, in radians */
 } rel_closure;
 
 typedef struct rel_closure_list {

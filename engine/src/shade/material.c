@@ -86,6 +86,18 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
                                                                            : 0.0;
         c->film_n = d->film_ior;
         c->refract_only = d->type == REL_CLOSURE_REFRACTION;
+        c->aspect = 1.0;
+        if (d->type == REL_CLOSURE_GLOSSY && d->aspect > 0.0f && d->aspect != 1.0f) {
+            /* Anisotropy about the program's tangent or Blender's default radial one. */
+            c->aspect = d->aspect;
+            c->rotation = 2.0 * REL_PI * (double)d->rotation;
+            uint32_t bt = regs ? mat->program.bind[i][REL_BIND_TANGENT] : REL_NO_REGISTER;
+            c->tangent = bt != REL_NO_REGISTER
+                             ? rel_v3(regs[bt], regs[bt + 1], regs[bt + 2])
+                             : rel_hit_radial_tangent(m, hit);
+            if (!rel_v3_is_finite(c->tangent))
+                c->aspect = 1.0;
+        }
         c->film_spectral = mode && mode->spectral;
         if (c->film_d > 0.0 && c->film_spectral)
             for (uint32_t k = 0; k < mode->channels; k++)

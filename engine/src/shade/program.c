@@ -589,23 +589,38 @@ static void bump(const float *dpdx, const float *dpdy, const float *n, float hc,
         out[k] = len > 0.0f ? o[k] / len : n[k];
 }
 
-static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *hit)
+/* The hit's object coordinates and its generated ones: Blender's texture space, the box about
+ * the mesh's middle, its half-size raised to 1e-5 where smaller, and 1 along an axis the mesh
+ * is flat in. */
+static void object_and_generated(const rel_mesh *m, const rel_hit *hit, float p[3], float g[3])
 {
     const uint32_t *ix = &m->indices[3 * hit->prim];
     double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
-    float p[3];
     for (int k = 0; k < 3; k++) {
         p[k] = (float)(w0 * m->positions[3 * ix[0] + k] + w1 * m->positions[3 * ix[1] + k] +
                        w2 * m->positions[3 * ix[2] + k]);
-        sp->object[k] = p[k];
-        /* Blender's texture space: the box about the mesh's middle, its half-size raised to
-         * 1e-5 where smaller, and 1 along an axis the mesh is flat in. */
         double half = 0.5 * (double)m->bounds_size[k];
         half = half == 0.0 ? 1.0 : (half < 1e-5 ? 1e-5 : half);
-        sp->generated[k] =
-            (float)((p[k] - (m->bounds_lo[k] + 0.5 * (double)m->bounds_size[k])) / (2.0 * half) +
-                    0.5);
+        g[k] = (float)((p[k] - (m->bounds_lo[k] + 0.5 * (double)m->bounds_size[k])) /
+                           (2.0 * half) +
+                       0.5);
     }
+}
+
+rel_vec3 rel_hit_radial_tangent(const rel_mesh *m, const rel_hit *hit)
+{
+    float p[3], g[3];
+    object_and_generated(m, hit, p, g);
+    const float t[3] = {-(g[1] - 0.5f), g[0] - 0.5f, 0.0f};
+    return rel_mesh_offset(m, t);
+}
+
+static void shade_point_init(shade_point *sp, const rel_mesh *m, const rel_hit *hit)
+{
+    double w0 = 1.0 - (double)hit->u - (double)hit->v, w1 = hit->u, w2 = hit->v;
+    float p[3];
+    object_and_generated(m, hit, p, sp->generated);
+    memcpy(sp->object, p, sizeof p);
     sp->uv[0] = sp->uv[1] = sp->uv[2] = 0.0f;
     if (m->corner_uvs) {
         const float *uv = &m->corner_uvs[6 * hit->prim];

@@ -19,6 +19,11 @@ void rel_program_run_direction(const rel_program *p, const struct rel_scene_s *s
  * range (*clamped receives it when not NULL): rgb the colour of luminance 1 (as
  * rel_blackbody_rgb), and the return value the Planck spectrum's normalisation to luminance 1
  * (as rel_blackbody_normalization), both interpolated in log T. */
+/* Blender's default tangent at a hit (its Tangent node's Radial about Z): about the object's Z
+ * axis through the middle of its texture space, in world axes (not yet perpendicular to the
+ * normal). */
+rel_vec3 rel_hit_radial_tangent(const rel_mesh *m, const rel_hit *hit);
+
 double rel_program_blackbody(const struct rel_scene_s *scene, float kelvin, float rgb[3],
                              double *clamped);
 
