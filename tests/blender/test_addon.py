@@ -193,16 +193,21 @@ def test_principled_and_mixed_materials_export():
     # Layers the engine leaves out are named.
     coated = bpy.data.materials.new("Coated")
     coated.use_nodes = True
-    # (3.4: anisotropy; 4.0+ renders the coat and leaves out the sheen.)
-    layer = "Sheen" if harness.VERSION >= (4, 0, 0) else "Anisotropic"
-    harness.principled_input(coated.node_tree.nodes["Principled BSDF"], layer).default_value = 0.5
+    # (3.4: a clear coat's own normal; 4.0+ renders the coat and leaves out the sheen.)
+    p = coated.node_tree.nodes["Principled BSDF"]
+    if harness.VERSION >= (4, 0, 0):
+        harness.principled_input(p, "Sheen").default_value = 0.5
+        named = harness.PRINCIPLED_V2_NAMES["Sheen"]
+    else:
+        p.inputs["Clearcoat"].default_value = 0.5
+        bent = coated.node_tree.nodes.new("ShaderNodeNormalMap")
+        link = coated.node_tree.links.new(bent.outputs[0], p.inputs["Clearcoat Normal"])
+        named = "Clearcoat Normal"
     warning = mt.material_surface(coated)[1]
-    named = harness.PRINCIPLED_V2_NAMES[layer] if harness.VERSION >= (4, 0, 0) else layer
     assert warning is not None and named in warning, warning
     if harness.VERSION < (4, 0, 0):
         # 3.4's clear coat and sheen are closures of their own, on top of the others.
-        p = coated.node_tree.nodes["Principled BSDF"]
-        p.inputs["Anisotropic"].default_value = 0.0
+        coated.node_tree.links.remove(link)
         p.inputs["Clearcoat"].default_value, p.inputs["Sheen"].default_value = 0.5, 0.7
         surf, warning = mt.material_surface(coated)
         assert warning is None, warning

@@ -247,11 +247,6 @@ def _principled(p, node, notes):
     emission, kelvin = _emission_source(p, node, 'Emission', notes)
     emitted = p.scale(emission, _varying(p, node, 'Emission Strength', 1.0))
     roughness = _varying(p, node, 'Roughness', 0.5)
-    # What the engine's Principled BSDF leaves out, said in the log.
-    for layer in ('Transmission Roughness',):
-        v = _varying(p, node, layer)
-        if isinstance(v, Reg) or v > 0.0:
-            notes.append(f"the Principled BSDF's {layer} is not rendered")
     # Subsurface scattering as diffuse reflection of the colour Cycles gives its scattering:
     # the base colour mixed towards Subsurface Color by Subsurface.
     sub = _varying(p, node, 'Subsurface')
@@ -261,8 +256,6 @@ def _principled(p, node, notes):
                      "mixed colour (no light travels beneath the surface)")
         sub_c = _varying(p, node, 'Subsurface Color', (0.8, 0.8, 0.8))
         diffuse_c = _cadd(p, c, p.scale(_cadd(p, sub_c, p.scale(c, -1.0)), sub))
-    if _positive(t) and (isinstance(c, Reg) or any(x != 1.0 for x in c[:3])):
-        notes.append("the Principled BSDF's transmission reflects tinted by its base colour")
     # One specular lobe, as Cycles' Principled BSDF has it: its colour at normal incidence runs
     # from 0.08 x Specular (tinted towards the base colour by Specular Tint) for a dielectric to
     # the base colour for a metal, and blends towards white at grazing by the Fresnel of the
@@ -290,8 +283,7 @@ def _principled(p, node, notes):
                                 grazing=weight, aniso=_principled_anisotropy(p, node, notes)))
     glass = _mul(p, not_m, t)
     if _positive(glass):
-        closures.append(closure(GLASS, p.scale(c, glass), roughness,
-                                ior=float(_const(p, node, 'IOR', notes, 1.45))))
+        closures += _principled_glass(p, node, notes, c, glass, roughness, tint)
     # Cycles 3.x's sheen: Burley's grazing lobe in white tinted towards the base colour's hue
     # by Sheen Tint, outside the metal and the transmission.
     sheen = _varying(p, node, 'Sheen')
@@ -324,6 +316,30 @@ def _principled(p, node, notes):
                          "(one shading normal per material), where Cycles' keeps the "
                          "surface's")
     return surface(closures, emitted, kelvin)
+
+
+def _principled_glass(p, node, notes, c, glass, roughness, tint):
+    """Cycles 3.x's transmission of the Principled BSDF. With GGX (or roughness up to 0.05) it
+    is split by the Fresnel reflectance F at the shading normal: a GGX reflection weighted by F,
+    its colour blending from the specular-tinted base colour to white by Fresnel, and a
+    refraction of the base colour weighted by 1 - F, of roughness 1 - (1 - roughness) (1 -
+    Transmission Roughness). With Multiscatter GGX, one rough glass, as Cycles has it there
+    (without the transmission roughness)."""
+    ior = float(_const(p, node, 'IOR', notes, 1.45))
+    multi = getattr(node, "distribution", 'GGX') == 'MULTI_GGX'
+    if multi and (isinstance(roughness, Reg) or roughness > 0.05):
+        if isinstance(c, Reg) or any(x != 1.0 for x in c[:3]):
+            notes.append("the Principled BSDF's transmission reflects tinted by its base colour")
+        return [closure(GLASS, p.scale(c, glass), roughness, ior=ior)]
+    f = p.emit("FRESNEL", 0, [ior, nodes._normal_or_shading(p, node)], 1, widths=(1, 3))
+    reflect = _mul(p, glass, f)
+    cspec0 = _cadd(p, p.scale(c, tint), (1.0 - tint,) * 3)
+    tr = _varying(p, node, 'Transmission Roughness', 0.0)
+    refr_rough = _one_minus(p, _mul(p, _one_minus(p, roughness), _one_minus(p, tr)))
+    return [closure(GLOSSY, p.scale(cspec0, reflect), roughness, fresnel_ior=max(ior, 1.0),
+                    grazing=reflect),
+            closure(REFRACTION, p.scale(c, _mul(p, glass, _one_minus(p, f))), refr_rough,
+                    ior=ior)]
 
 
 def _principled_v2(p, node, notes):
