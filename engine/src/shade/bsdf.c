@@ -589,7 +589,9 @@ double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, 
     double pdf = 0.0;
     for (uint32_t k = 0; k < channels; k++)
         f[k] = 0.0;
-    if (!(rel_v3_dot(n, wo) > 0.0) || !(rel_v3_dot(n, wi) > 0.0))
+    /* (Each closure says whether the viewer below the shading normal sees it: diffuse ones
+     * reflect there, microfacet ones do not.) */
+    if (!(rel_v3_dot(n, wo) > 0.0))
         return 0.0;
     for (uint32_t i = 0; i < list->count; i++) {
         const rel_closure *c = &list->c[i];
