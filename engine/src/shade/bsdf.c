@@ -57,6 +57,16 @@ static double gtr1_d(double cos_h, double alpha)
 /* The Smith shadowing Blender 3.x's clear coat uses with GTR1: GGX's of alpha 0.25. */
 #define GTR1_SHADOWING_A2 0.0625
 
+/* The unit direction at polar cosine ch (sine sh) about n, at azimuth (cos cp, sin sp) from x
+ * towards y (x, y perpendicular to n). */
+static rel_vec3 about_normal(rel_vec3 n, rel_vec3 x, rel_vec3 y, double ch, double sh, double cp,
+                             double sp)
+{
+    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
+                                       rel_v3_add(rel_v3_scale(x, sh * cp),
+                                                  rel_v3_scale(y, sh * sp))));
+}
+
 /* A microfacet normal about n drawn from GTR1 of alpha, with density D(h) (n . h): the inverse
  * of its cumulative distribution in cos^2 theta_h. */
 static rel_vec3 gtr1_sample_normal(rel_vec3 n, double alpha, double u1, double u2)
@@ -72,9 +82,7 @@ static rel_vec3 gtr1_sample_normal(rel_vec3 n, double alpha, double u1, double u
     rel_vec3 b1, b2;
     basis(n, &b1, &b2);
     double phi = 2.0 * REL_PI * u2;
-    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
-                                       rel_v3_add(rel_v3_scale(b1, sh * cos(phi)),
-                                                  rel_v3_scale(b2, sh * sin(phi)))));
+    return about_normal(n, b1, b2, ch, sh, cos(phi), sin(phi));
 }
 
 /* An anisotropic GGX closure's frame about n: x along its tangent (made perpendicular to n and
@@ -120,9 +128,7 @@ static rel_vec3 ggx_aniso_sample_normal(rel_vec3 n, rel_vec3 x, rel_vec3 y, doub
     double a = cp * cp / (ax * ax) + sp * sp / (ay * ay);
     double tan2 = u1 / ((1.0 - u1 > 1e-12 ? 1.0 - u1 : 1e-12) * a);
     double ch = 1.0 / sqrt(1.0 + tan2), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
-    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
-                                       rel_v3_add(rel_v3_scale(x, sh * cp),
-                                                  rel_v3_scale(y, sh * sp))));
+    return about_normal(n, x, y, ch, sh, cp, sp);
 }
 
 /* A microfacet normal about n drawn from GGX of alpha squared a2, with density D(h) (n . h). */
@@ -133,9 +139,7 @@ static rel_vec3 ggx_sample_normal(rel_vec3 n, double a2, double u1, double u2)
     rel_vec3 b1, b2;
     basis(n, &b1, &b2);
     double phi = 2.0 * REL_PI * u2;
-    return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
-                                       rel_v3_add(rel_v3_scale(b1, sh * cos(phi)),
-                                                  rel_v3_scale(b2, sh * sin(phi)))));
+    return about_normal(n, b1, b2, ch, sh, cos(phi), sin(phi));
 }
 
 /* A microfacet normal about n visible from v (unit, on n's side), drawn from GGX's distribution
