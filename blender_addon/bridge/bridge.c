@@ -318,6 +318,8 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
             r = closure_float(value, &c->aspect, k, i);
         } else if (strcmp(k, "rotation") == 0) {
             r = closure_float(value, &c->rotation, k, i);
+        } else if (strcmp(k, "valid_reflection") == 0) {
+            r = closure_uint(value, &c->valid_reflection, k, i);
         } else if (strcmp(k, "color") == 0 || strcmp(k, "checker_color") == 0) {
             r = read_doubles(value, rgb, 3, k);
             float *dst = k[0] == 'c' && k[1] == 'o' ? c->color : c->checker_color;

@@ -9,6 +9,15 @@ VERSION = bpy.app.version
 # sheen and subsurface weights, emission colour white with strength 0 by default).
 PRINCIPLED_V2 = VERSION >= (4, 0, 0)
 
+# Cycles keeps a shading normal from mirroring the viewer below the surface (a normal map's at a
+# grazing view): 3.x turns every shader node's normal so (ensure_valid_reflection); 4.0 and
+# later only the specular closures' (glossy, coat, glass, refraction, translucent), while the
+# diffuse and the sheen keep theirs.
+def keeps_reflection(specular):
+    """1 where Cycles of this release keeps a closure (specular or not) from mirroring the
+    viewer below the surface (rel_closure_desc.valid_reflection), else 0."""
+    return 1 if VERSION < (4, 0, 0) or specular else 0
+
 
 def prepare_split_normals(mesh):
     """Up to 4.0 a mesh's corner normals are computed on request (calc_normals_split); from 4.1

@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 6
+#define REL_VERSION_MINOR 7
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -150,6 +150,13 @@ typedef struct rel_closure_desc {
                                 the object's Z axis, or REL_BIND_TANGENT's) */
     float rotation;          /* (since 0.6) GLOSSY with aspect: the tangent turned about the
                                 shading normal by this fraction of a turn */
+    uint32_t valid_reflection; /* (since 0.7) 1 = where its shading normal would mirror the
+                                  viewer below the surface (a normal map's or a smooth mesh's
+                                  normal at a grazing view), the normal is turned towards the
+                                  geometric one just enough that the mirror direction leaves
+                                  min(0.9 cos, 0.01) above the surface (cos: the view's to the
+                                  geometric normal), as Cycles does (3.x: every closure of a
+                                  shader node; 4.x: the specular ones) */
 } rel_closure_desc;
 
 /* (since 0.5) A material's node program: Blender's shader nodes as a flat list of operations

@@ -40,7 +40,9 @@ SKIP = 125  # the exit code ctest counts as a skipped test
 # 4.0: the Principled BSDF v2 renamed its inputs.
 PRINCIPLED_V2_NAMES = {"Specular": "Specular IOR Level", "Transmission": "Transmission Weight",
                        "Emission": "Emission Color", "Clearcoat": "Coat Weight",
-                       "Subsurface": "Subsurface Weight", "Sheen": "Sheen Weight"}
+                       "Subsurface": "Subsurface Weight", "Sheen": "Sheen Weight",
+                       "Clearcoat Roughness": "Coat Roughness",
+                       "Clearcoat Normal": "Coat Normal"}
 # 5.0: materials and worlds always use nodes (use_nodes is kept, but setting it does nothing).
 NODES_OPTIONAL = VERSION < (5, 0, 0)
 # Blender as a Python module (PyPI's bpy) has no binary and prints no render stats lines.

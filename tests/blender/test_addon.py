@@ -193,25 +193,39 @@ def test_principled_and_mixed_materials_export():
     # Layers the engine leaves out are named.
     coated = bpy.data.materials.new("Coated")
     coated.use_nodes = True
-    # (3.4: a clear coat's own normal; 4.0+ renders the coat and leaves out the sheen.)
+    # (3.4: subsurface scattering, rendered as diffuse; 4.0+ renders the coat and leaves out
+    # the sheen.)
     p = coated.node_tree.nodes["Principled BSDF"]
     if harness.VERSION >= (4, 0, 0):
         harness.principled_input(p, "Sheen").default_value = 0.5
         named = harness.PRINCIPLED_V2_NAMES["Sheen"]
     else:
-        p.inputs["Clearcoat"].default_value = 0.5
-        bent = coated.node_tree.nodes.new("ShaderNodeNormalMap")
-        link = coated.node_tree.links.new(bent.outputs[0], p.inputs["Clearcoat Normal"])
-        named = "Clearcoat Normal"
+        p.inputs["Subsurface"].default_value = 0.5
+        named = "Subsurface"
     warning = mt.material_surface(coated)[1]
     assert warning is not None and named in warning, warning
     if harness.VERSION < (4, 0, 0):
         # 3.4's clear coat and sheen are closures of their own, on top of the others.
-        coated.node_tree.links.remove(link)
+        p.inputs["Subsurface"].default_value = 0.0
         p.inputs["Clearcoat"].default_value, p.inputs["Sheen"].default_value = 0.5, 0.7
         surf, warning = mt.material_surface(coated)
         assert warning is None, warning
         assert mt.CLEARCOAT in kinds(surf) and mt.SHEEN in kinds(surf), kinds(surf)
+        # A clear coat keeps a normal of its own: its input's where nodes drive it, else the
+        # surface's where the base is normal-mapped; the others take the Normal input's.
+        bent = coated.node_tree.nodes.new("ShaderNodeNormalMap")
+        link = coated.node_tree.links.new(bent.outputs[0], p.inputs["Clearcoat Normal"])
+        surf, warning = mt.material_surface(coated)
+        assert warning is None, warning
+        normals = {c["type"]: c.get("normal") for c in surf["closures"]}
+        assert normals[mt.CLEARCOAT] is not None and normals[mt.PRINCIPLED_DIFFUSE] is None
+        coated.node_tree.links.remove(link)
+        coated.node_tree.links.new(bent.outputs[0], p.inputs["Normal"])
+        surf, warning = mt.material_surface(coated)
+        assert warning is None, warning
+        by = {c["type"]: c.get("normal") for c in surf["closures"]}
+        assert by[mt.CLEARCOAT] is not None and by[mt.PRINCIPLED_DIFFUSE] is not None
+        assert by[mt.CLEARCOAT].index != by[mt.PRINCIPLED_DIFFUSE].index, by
     # The bridge refuses what is not a closure, naming it.
     s = _bridge.Scene()
     for bad, kind in (([{"type": 99}], ValueError), ([{"colour": (1, 1, 1)}], KeyError),

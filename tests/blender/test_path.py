@@ -211,6 +211,7 @@ def compare_with_cycles(scene, samples, label, block=6, median_tol=0.05, p90_tol
           f"median {np.median(rel):.3f}, 90th percentile {np.percentile(rel, 90):.3f}")
     assert np.all(np.abs(mean_ours - mean_theirs) <= 0.03 * mean_theirs), (mean_ours, mean_theirs)
     assert np.median(rel) < median_tol and np.percentile(rel, 90) < p90_tol, rel
+    return ours, theirs
 
 
 def test_area_light_converges_to_cycles():
@@ -922,25 +923,73 @@ def test_normal_mapped_surface_converges_to_cycles():
     bsdf = tree.nodes["Principled BSDF"]
     bsdf.inputs["Base Color"].default_value = (0.7, 0.6, 0.5, 1.0)
     bsdf.inputs["Roughness"].default_value = 0.35
+    tree.links.new(wave_normal_map(tree).outputs["Normal"], bsdf.inputs["Normal"])
+    for name in ("Floor", "Block"):
+        with_uvs(bpy.data.objects[name]).data.materials[0] = mat
+    compare_with_cycles(scene, 512, "normal mapped", block=6)
+
+
+def wave_normal_map(tree, bend=0.35):
+    """A tangent-space Normal Map node of a wave texture's colour (blended towards flat, bend
+    its share) in the node tree."""
     wave = tree.nodes.new("ShaderNodeTexWave")
     wave.inputs["Scale"].default_value = 1.5
     mix = tree.nodes.new("ShaderNodeMix")
     mix.data_type = 'RGBA'
-    mix.inputs[0].default_value = 0.35
+    mix.inputs[0].default_value = bend
     mix.inputs[6].default_value = (0.5, 0.5, 1.0, 1.0)
     tree.links.new(wave.outputs["Color"], mix.inputs[7])
     nm = tree.nodes.new("ShaderNodeNormalMap")
     tree.links.new(mix.outputs[2], nm.inputs["Color"])
-    tree.links.new(nm.outputs["Normal"], bsdf.inputs["Normal"])
-    for name in ("Floor", "Block"):
-        obj = bpy.data.objects[name]
-        obj.data.materials[0] = mat
-        if not obj.data.uv_layers:
-            uv = obj.data.uv_layers.new(name="UVMap")
-            n = len(obj.data.loops)
-            uv.data.foreach_set("uv", [c for i in range(n) for c in
-                                       ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))[i % 4]])
-    compare_with_cycles(scene, 512, "normal mapped", block=6)
+    return nm
+
+
+def with_uvs(obj):
+    """The object, given a UV map (each face's corners the unit square's) if it has none."""
+    if not obj.data.uv_layers:
+        uv = obj.data.uv_layers.new(name="UVMap")
+        n = len(obj.data.loops)
+        uv.data.foreach_set("uv", [c for i in range(n) for c in
+                                   ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))[i % 4]])
+    return obj
+
+
+def test_clear_coat_keeps_its_own_normal_as_cycles():
+    """A clear coat shades with a normal of its own, as in Cycles (3.x's Clearcoat Normal,
+    4.x's Coat Normal). Two dark floors mirror an area light at a grazing angle: on the left a
+    normal-mapped base under a smooth coat, whose mirror image of the light stays unbroken; on
+    the right a smooth base under a normal-mapped coat, whose image ripples. At this grazing
+    view the map turns many normals so far that they would mirror the viewer into the floor,
+    which Cycles prevents by turning them back towards the geometric normal (3.x for every
+    closure, 4.x for the specular ones): without that, the left floor is 18% (3.4) to 21% (4.5)
+    darker; with the coat sharing the base's normal, 61% darker on 4.5. Each floor within 3%
+    of that release's Cycles."""
+    scene = clear_scene(64, 48)
+    scene.render.film_transparent = False
+    sky(scene, "Dim Sky", (0.02, 0.02, 0.02))
+    for name, x0, mapped in (("Left", -5.0, "Normal"), ("Right", 1.0, "Clearcoat Normal")):
+        mat = bpy.data.materials.new(f"Coated {name}")
+        mat.use_nodes = True
+        tree = mat.node_tree
+        bsdf = tree.nodes["Principled BSDF"]
+        bsdf.inputs["Base Color"].default_value = (0.06, 0.03, 0.02, 1.0)
+        bsdf.inputs["Roughness"].default_value = 0.6
+        harness.principled_input(bsdf, "Clearcoat").default_value = 1.0
+        tree.links.new(wave_normal_map(tree, 0.7).outputs["Normal"],
+                       harness.principled_input(bsdf, mapped))
+        with_uvs(quad(name, [(x0, -4, 0), (x0 + 4, -4, 0), (x0 + 4, 8, 0), (x0, 8, 0)], mat))
+    for x in (-3.0, 3.0):
+        light = bpy.data.objects.new("Light", bpy.data.lights.new("Light", 'AREA'))
+        light.data.shape, light.data.size, light.data.size_y = 'RECTANGLE', 2.0, 1.0
+        light.data.energy = 200.0
+        light.location, light.rotation_euler = (x, 4.0, 2.0), (math.radians(-68.2), 0.0, 0.0)
+        scene.collection.objects.link(light)
+    add_camera(location=(0.0, -6.0, 2.0), rotation=(math.radians(68.2), 0.0, 0.0), lens=22.0)
+    ours, theirs = compare_with_cycles(scene, 512, "clear coat normal", block=4)
+    for half, cols in (("left", slice(0, 32)), ("right", slice(32, 64))):
+        a, b = ours[:, cols].mean(), theirs[:, cols].mean()
+        print(f"clear coat normal, {half} floor: ours {a:.5f}, Cycles {b:.5f}")
+        assert abs(a - b) <= 0.03 * b, (half, a, b)
 
 
 def test_rotated_hdri_world_converges_to_cycles():

@@ -79,7 +79,8 @@ static double sampled_albedo(const rel_closure *c, rel_vec3 wi, int count, uint6
     return mean;
 }
 
-/* The configurations tested: every kind with a density, at several roughnesses and sides. */
+/* The configurations tested: every kind with a density, at several roughnesses and sides
+ * (but Blender 3.x's clear coat, whose sampler is not its density by design: tested below). */
 typedef struct config {
     const char *name;
     rel_closure c;
@@ -97,8 +98,6 @@ static int configs(config out[16])
     out[n++] = (config){"glass a=0.3 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.3, 1.0 / 1.5)};
     out[n++] = (config){"glass a=0.6 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.6, 1.0 / 1.5)};
     out[n++] = (config){"glass a=0.4 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.4, 1.5)};
-    out[n++] = (config){"clear coat a=0.1", make(REL_BSDF_GTR1, 0.1, 0.0)};
-    out[n++] = (config){"clear coat a=0.5 fresnel 1.5", make(REL_BSDF_GTR1, 0.5, 1.5)};
     out[n++] = (config){"refraction a=0.3 entering", make(REL_BSDF_GGX_DIELECTRIC, 0.3, 1.0 / 1.5)};
     out[n++] = (config){"refraction a=0.5 leaving", make(REL_BSDF_GGX_DIELECTRIC, 0.5, 1.5)};
     out[n - 2].c.refract_only = out[n - 1].c.refract_only = 1;
@@ -114,7 +113,6 @@ static int configs(config out[16])
     }
     /* The Fresnel-blended lobes have colour 0.04 at normal incidence, white at grazing. */
     out[5].c.color[0] = 0.04;
-    out[10].c.color[0] = 0.04;
     return n;
 }
 
@@ -283,11 +281,13 @@ static double chi2_critical(int k)
 
 enum { THETA_BINS = 24, PHI_BINS = 48, SUB = 16 };
 
-/* Pearson's statistic of `count` samples of closure `sampled` against the density of closure
+typedef double (*density_fn)(const rel_closure *model, rel_vec3 wi, rel_vec3 wo);
+
+/* Pearson's statistic of `count` samples of closure `sampled` against a density of closure
  * `model`, over bins in (cos theta, phi); bins expecting fewer than 5 samples are pooled. *dof
  * receives the degrees of freedom. */
-static double chi_square(const rel_closure *sampled, const rel_closure *model, rel_vec3 wi,
-                         int count, uint64_t seed, int *dof)
+static double chi_square_by(const rel_closure *sampled, const rel_closure *model,
+                            density_fn density, rel_vec3 wi, int count, uint64_t seed, int *dof)
 {
     static double observed[THETA_BINS * PHI_BINS], expected[THETA_BINS * PHI_BINS];
     memset(observed, 0, sizeof observed);
@@ -312,7 +312,7 @@ static double chi_square(const rel_closure *sampled, const rel_closure *model, r
                 for (int b = 0; b < SUB; b++) {
                     rel_vec3 wo = polar(-1.0 + dz * (t + (a + 0.5) / SUB),
                                         dphi * (p + (b + 0.5) / SUB));
-                    sum += rel_bsdf_pdf(model, N, wi, wo);
+                    sum += density(model, wi, wo);
                 }
             expected[t * PHI_BINS + p] = sum / (SUB * SUB) * dz * dphi * count;
         }
@@ -335,6 +335,32 @@ static double chi_square(const rel_closure *sampled, const rel_closure *model, r
     }
     *dof = bins - 1;
     return chi2;
+}
+
+/* The closure's own density. */
+static double closure_density(const rel_closure *model, rel_vec3 wi, rel_vec3 wo)
+{
+    return rel_bsdf_pdf(model, N, wi, wo);
+}
+
+static double chi_square(const rel_closure *sampled, const rel_closure *model, rel_vec3 wi,
+                         int count, uint64_t seed, int *dof)
+{
+    return chi_square_by(sampled, model, closure_density, wi, count, seed, dof);
+}
+
+/* The density of reflections about GGX's visible normals of the model's alpha (Heitz 2018):
+ * G1(wi) D(h) / (4 n.wi). */
+static double ggx_visible_density(const rel_closure *model, rel_vec3 wi, rel_vec3 wo)
+{
+    if (!(wo.z > 0.0))
+        return 0.0;
+    rel_vec3 h = rel_v3_normalize(rel_v3_add(wi, wo));
+    double a2 = model->alpha * model->alpha, c2 = h.z * h.z, ci = wi.z;
+    double t = 1.0 + (a2 - 1.0) * c2;
+    double d = a2 / (REL_PI * t * t);
+    double g1 = 2.0 / (1.0 + sqrt(1.0 + a2 * (1.0 - ci * ci) / (ci * ci)));
+    return g1 * d / (4.0 * ci);
 }
 
 REL_TEST(bsdf, chi_square_samplers_match_densities)
@@ -365,6 +391,49 @@ REL_TEST(bsdf, chi_square_samplers_match_densities)
     CHECK(chi2 > chi2_critical(dof));
 }
 
+/* Blender 3.x's clear coat as Cycles 3.x samples and weighs it: its directions follow GGX's
+ * visible normals of the same alpha (chi-square against a GGX lobe's density, and rejected
+ * against Berry's), each weighs G1(o) (alpha 0.25) times the tint, and the density it reports
+ * is G1(i) D_GTR1 / (4 n.wi), so weight = f cos / density as for any closure. */
+REL_TEST(bsdf, clear_coat_is_sampled_and_weighed_as_cycles_3x)
+{
+    uint64_t seed = 41;
+    const double alphas[3] = {0.0009, 0.1, 0.5};
+    for (int a = 0; a < 3; a++)
+        for (int w = 0; w < 3; w++) {
+            rel_closure coat = make(REL_BSDF_GTR1, alphas[a], 0.0);
+            rel_vec3 wi = polar(WI_COS[w], 0.4);
+            for (int i = 0; i < 2000; i++) {
+                double u[3] = {uniform(&seed), uniform(&seed), uniform(&seed)};
+                rel_scatter s;
+                if (!rel_bsdf_sample(&coat, 1, N, wi, u, &s))
+                    continue;
+                double f[REL_MAX_CHANNELS];
+                double pdf = rel_bsdf_eval(&coat, 1, N, wi, s.wo, f);
+                double ci = wi.z, co = s.wo.z, a2 = 0.0625;
+                double g1o = 2.0 / (1.0 + sqrt(1.0 + a2 * (1.0 - co * co) / (co * co)));
+                double g1i = 2.0 / (1.0 + sqrt(1.0 + a2 * (1.0 - ci * ci) / (ci * ci)));
+                rel_vec3 h = rel_v3_normalize(rel_v3_add(wi, s.wo));
+                double al2 = alphas[a] * alphas[a];
+                double d = (al2 - 1.0) / (REL_PI * log(al2) * (1.0 + (al2 - 1.0) * h.z * h.z));
+                CHECK_REL(s.weight[0], g1o, 1e-9);
+                CHECK_REL(pdf, g1i * d / (4.0 * ci), 1e-9);
+                CHECK_REL(s.pdf, pdf, 1e-9);
+                CHECK_REL(s.weight[0], f[0] * co / pdf, 1e-9);
+            }
+            if (a == 0)
+                continue; /* (too sharp for the bins) */
+            int dof;
+            double chi2 = chi_square_by(&coat, &coat, ggx_visible_density, wi, 400000,
+                                        77u + (uint64_t)(a * 3 + w), &dof);
+            CHECK(chi2 < chi2_critical(dof));
+            if (a == 2) {
+                chi2 = chi_square(&coat, &coat, wi, 400000, 99u + (uint64_t)w, &dof);
+                CHECK(chi2 > chi2_critical(dof));
+            }
+        }
+}
+
 /* A list's mixture: its value is the sum of its closures' and its density their densities
  * weighted by their picks, so the mixture's estimate of the albedo is the sum of theirs. */
 REL_TEST(bsdf, mixture_of_closures)
@@ -390,9 +459,27 @@ REL_TEST(bsdf, mixture_of_closures)
         double pdf = rel_closures_eval(&list, N, wi, wo, f);
         double p0 = rel_bsdf_eval(&list.c[0], 1, N, wi, wo, f0);
         double p1 = rel_bsdf_eval(&list.c[1], 1, N, wi, wo, f1);
-        CHECK_REL(f[0], f0[0] + f1[0], 1e-12);
+        CHECK_REL(f[0], (f0[0] + f1[0]) * rel_v3_dot(N, wo), 1e-12);
         CHECK_REL(pdf, 0.5 * p0 + 0.3 * p1, 1e-12);
     }
+    /* A closure with a normal of its own (a clear coat's) shades with it: its cosine and its
+     * hemisphere, not the list's. */
+    rel_vec3 tilted = rel_v3_normalize(rel_v3(0.6, 0.0, 0.8));
+    list.c[0].own_normal = 1;
+    list.c[0].normal = tilted;
+    for (int i = 0; i < 100; i++) {
+        rel_vec3 wo = rel_v3_normalize(rel_v3(2.0 * uniform(&seed) - 1.0,
+                                              2.0 * uniform(&seed) - 1.0,
+                                              2.0 * uniform(&seed) - 1.0));
+        double f[REL_MAX_CHANNELS], f1[REL_MAX_CHANNELS];
+        double pdf = rel_closures_eval(&list, N, wi, wo, f);
+        double p1 = rel_bsdf_eval(&list.c[1], 1, N, wi, wo, f1);
+        double ct = rel_v3_dot(tilted, wo), cn = rel_v3_dot(N, wo);
+        double expect = (ct > 0.0 ? 0.5 / REL_PI * ct : 0.0) + (cn > 0.0 ? f1[0] * cn : 0.0);
+        CHECK_NEAR(f[0], expect, 1e-12);
+        CHECK_NEAR(pdf, 0.5 * (ct > 0.0 ? ct / REL_PI : 0.0) + 0.3 * p1, 1e-12);
+    }
+    list.c[0].own_normal = 0;
     /* Picks choose closures in proportion. */
     int hits[3] = {0, 0, 0};
     for (int i = 0; i < 100000; i++) {

@@ -420,8 +420,8 @@ REL_TEST(nodes, hostile_values_stay_finite)
         for (int c = 0; c < 3; c++)
             CHECK(isfinite(list.c[i].rgb[c]) && list.c[i].rgb[c] >= 0.0f);
         CHECK(list.c[i].roughness >= 0.0 && list.c[i].roughness <= 1.0);
+        CHECK(!list.c[i].own_normal || rel_v3_is_finite(list.c[i].normal));
     }
-    CHECK(!list.has_normal || rel_v3_is_finite(list.normal));
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }

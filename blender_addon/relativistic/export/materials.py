@@ -22,6 +22,9 @@ CLEARCOAT = _bridge.CLOSURE_CLEARCOAT
 REFRACTION = _bridge.CLOSURE_REFRACTION
 HOLDOUT = _bridge.CLOSURE_HOLDOUT
 SHEEN = _bridge.CLOSURE_SHEEN
+# The kinds Cycles 4.x counts as specular where it keeps normals from mirroring the viewer below
+# the surface (compat.keeps_reflection).
+_SPECULAR = (GLOSSY, GLASS, REFRACTION, TRANSLUCENT, CLEARCOAT)
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
@@ -39,7 +42,8 @@ def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
             "layer": 0, "layer_of": layer_of, "beneath": tuple(beneath or ()),
             "multiscatter": int(multiscatter), "film_thickness": float(film[0]),
             "film_ior": float(film[1]), "normal": None, "aspect": float(aniso[0]),
-            "rotation": float(aniso[1])}
+            "rotation": float(aniso[1]),
+            "valid_reflection": compat.keeps_reflection(kind in _SPECULAR)}
 
 
 def _with_normal(p, node, s):
@@ -307,15 +311,22 @@ def _principled(p, node, notes):
         closures.append(closure(CLEARCOAT, p.scale((0.04, 0.04, 0.04), w),
                                 _varying(p, node, 'Clearcoat Roughness', 0.03),
                                 fresnel_ior=1.5, grazing=w))
-        coat_normal = node.inputs.get('Clearcoat Normal')
-        if coat_normal is not None and coat_normal.is_linked:
-            notes.append("the Principled BSDF's Clearcoat Normal is not rendered (the clear "
-                         "coat takes the surface's normal)")
-        elif node.inputs['Normal'].is_linked:
-            notes.append("the Principled BSDF's clear coat takes its Normal input's normal "
-                         "(one shading normal per material), where Cycles' keeps the "
-                         "surface's")
+        closures[-1]["normal"] = _coat_normal(p, node, 'Clearcoat Normal')
     return surface(closures, emitted, kelvin)
+
+
+def _coat_normal(p, node, name):
+    """A clear coat's own shading normal, as Cycles (3.4, 4.5, 5.0) gives it: its input where
+    nodes drive it, else the surface's own normal where the Normal input is driven (the coat
+    stays smooth over a normal-mapped base), else None (the coat shares the base's normal)."""
+    sock = node.inputs.get(name)
+    if sock is not None and nodes._live_link(sock) is not None:
+        n = p.socket(sock, 'vector')
+        if isinstance(n, Reg):
+            return n
+    if nodes._live_link(node.inputs['Normal']) is not None:
+        return p.coord("WORLD_NORMAL")
+    return None
 
 
 def _principled_glass(p, node, notes, c, glass, roughness, tint):
@@ -394,12 +405,10 @@ def _principled_v2(p, node, notes):
         coat_tint = _const(p, node, 'Coat Tint', notes, (1.0, 1.0, 1.0))
         if any(x != 1.0 for x in tuple(coat_tint)[:3]):
             notes.append("the Principled BSDF's Coat Tint is not rendered")
-        if node.inputs.get('Coat Normal') is not None and node.inputs['Coat Normal'].is_linked:
-            notes.append("the Principled BSDF's Coat Normal is not rendered (the coat takes "
-                         "the surface's normal)")
         cf0 = ((coat_ior - 1.0) / (coat_ior + 1.0)) ** 2
         closures.append(closure(GLOSSY, (coat * cf0,) * 3, coat_rough, fresnel_ior=coat_ior,
                                 grazing=coat, layer_of=coat_token, multiscatter=ms))
+        closures[-1]["normal"] = _coat_normal(p, node, 'Coat Normal')
     under = (coat_token,) if coat > 0.0 else ()
     if _positive(m):
         closures.append(closure(GLOSSY, p.scale(c, m), roughness, fresnel_ior=1.5, grazing=m,
@@ -484,14 +493,9 @@ def _gives_something(c):
 def _bound(p, closures):
     """The closures' varying fields as bind operations of the program; the closures keep the
     neutral constants the bound values multiply (or, for roughness, replace)."""
-    normals = [c["normal"] for c in closures if isinstance(c.get("normal"), Reg)]
-    if normals:
-        # One shading normal per material: the first closure's that has one.
-        p.bind(0, "NORMAL", normals[0])
-        if any(n.index != normals[0].index for n in normals):
-            p.note("the material's shaders have different normals; all of them take the "
-                   "first's")
     for i, c in enumerate(closures):
+        if isinstance(c.get("normal"), Reg):
+            p.bind(i, "NORMAL", c["normal"])
         if isinstance(c["color"], Reg):
             p.bind(i, "COLOR", c["color"])
             c["color"] = (1.0, 1.0, 1.0)

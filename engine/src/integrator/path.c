@@ -143,10 +143,13 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     double stretch_es;
     rel_vec3 d_s = rel_tracer_dir_in_group(&ic->group_tracers[lt->group], sp->group, d_e,
                                            &stretch_es);
-    double cos_s = rel_v3_dot(sp->ns, d_s);
     double p_light = rel_light_tri_pdf(prob, lt->area, lt->normal, x_e.x, y, stretch_es);
-    if (!(cos_s > 0.0 && rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
+    if (!(rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
         return;
+    double f[REL_MAX_CHANNELS];
+    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f);
+    if (!(p_bsdf > 0.0))
+        return; /* below every closure's normal */
     const rel_mesh *lm = &scene->meshes[lt->mesh];
     /* The emitter's point as a hit of the shadow ray, for its material's node program. */
     rel_hit at;
@@ -165,12 +168,11 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, lt, &y, cf, trans,
                                      traversals))
         return;
-    double f[REL_MAX_CHANNELS];
-    double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
+    double w = power_heuristic(p_light, p_bsdf);
     w *= rel_emission_factor(lm, rel_v3_scale(d_e, -1.0));
     /* The emitter's light crosses from its frame into this one. */
     rel_weights wf = *beta;
-    rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+    rel_weights_scale(mode, &wf, f, w / p_light);
     rel_weights_scale(mode, &wf, trans, 1.0);
     rel_colour_add_seen(mode, cf, &wf, stretch_es, &e, 1.0, L);
 }
@@ -192,8 +194,11 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
     const rel_boost *target =
         ic->tracer.classical ? NULL : &scene->accel->groups[sp->group].frame.boost;
     rel_vec3 d_s = rel_distant_sample(l, target, u1, u2, &st);
-    double cos_s = rel_v3_dot(sp->ns, d_s);
-    if (!(cos_s > 0.0 && rel_v3_dot(sp->ng, d_s) > 0.0))
+    if (!(rel_v3_dot(sp->ng, d_s) > 0.0))
+        return;
+    double f[REL_MAX_CHANNELS];
+    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f);
+    if (!(p_bsdf > 0.0))
         return;
     /* The map light -> surface has stretch st, so surface -> light 1 / st. */
     double p_light = rel_distant_pdf(l, scene->distant_count, 1.0 / st);
@@ -201,10 +206,9 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
     if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, cf, trans,
                         traversals))
         return;
-    double f[REL_MAX_CHANNELS];
-    double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
+    double w = power_heuristic(p_light, p_bsdf);
     rel_weights wf = *beta;
-    rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+    rel_weights_scale(mode, &wf, f, w / p_light);
     rel_weights_scale(mode, &wf, trans, 1.0);
     rel_emitter_colour e = rel_emitter_rgb(l->radiance);
     rel_colour_add_seen(mode, cf, &wf, st, &e, 1.0, L);
@@ -226,9 +230,12 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
     rel_vec3 d_s = d_lab;
     if (!ic->tracer.classical)
         d_s = rel_boost_backward_dir(&scene->accel->groups[sp->group].frame.boost, d_lab, &st);
-    double cos_s = rel_v3_dot(sp->ns, d_s);
     double p_light = p_lab * st * st;
-    if (!(cos_s > 0.0 && rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
+    if (!(rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
+        return;
+    double f[REL_MAX_CHANNELS];
+    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f);
+    if (!(p_bsdf > 0.0))
         return;
     double trans[REL_MAX_CHANNELS];
     if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, cf, trans,
@@ -237,10 +244,9 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
     float bg[3];
     rel_path_kind look = emission_kind(sp, 0.0);
     rel_background_lab(scene, ic->desc, d_lab, &look, bg);
-    double f[REL_MAX_CHANNELS];
-    double w = power_heuristic(p_light, rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f));
+    double w = power_heuristic(p_light, p_bsdf);
     rel_weights wf = *beta;
-    rel_weights_scale(mode, &wf, f, cos_s / p_light * w);
+    rel_weights_scale(mode, &wf, f, w / p_light);
     rel_weights_scale(mode, &wf, trans, 1.0);
     rel_emitter_colour e = rel_emitter_rgb(bg);
     rel_colour_add_seen(mode, cf, &wf, st, &e, 1.0, L);
@@ -420,13 +426,13 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         sp.wi = rel_v3_scale(hit.dir_group, -1.0);
         sp.group = hit.group;
         sp.kind = hit.kind;
+        /* The mesh's shading normal; a closure the program gives a normal of its own (a
+         * normal map's, a clear coat's) shades with that, even where the viewer is below it:
+         * as in Cycles, diffuse closures still reflect there and microfacet ones do not
+         * (falling back to the mesh's normal there left a normal-mapped floor 1.4% brighter
+         * than Cycles'). */
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
-        /* A normal map's or the program's normal, even where the viewer is below it: as in
-         * Cycles, diffuse closures still reflect there and microfacet ones do not (falling
-         * back to the mesh's normal there left a normal-mapped floor 1.4% brighter than
-         * Cycles'). */
-        if (closures.has_normal)
-            sp.ns = closures.normal;
+        rel_closures_keep_reflections(&closures, sp.ng, sp.ns, sp.wi);
         rel_closures_layer(&closures, sp.ns, sp.wi);
         /* The next rays leave the hit event, offset along the geometric normal (to the side they
          * leave by) by a margin far above single-precision rounding at the group's scale, so they
@@ -466,9 +472,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             bsdf_pdf = rel_closures_eval(&closures, sp.ns, sp.wi, bs.wo, f);
             if (!(bsdf_pdf > 0.0))
                 break;
-            double co = rel_v3_dot(sp.ns, bs.wo);
             for (uint32_t k = 0; k < nch; k++)
-                weight[k] = f[k] * co / bsdf_pdf;
+                weight[k] = f[k] / bsdf_pdf;
         } else {
             if (!ok)
                 break;

@@ -178,6 +178,10 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
                           name, (double)c->ior);
+    if (c->valid_reflection > 1)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': valid_reflection must be 0 or 1 (got %u)", name,
+                          (unsigned)c->valid_reflection);
     if (c->type == REL_CLOSURE_GLOSSY || c->type == REL_CLOSURE_CLEARCOAT) {
         if (!(c->fresnel_ior == 0.0f || (c->fresnel_ior >= 1.0f && isfinite(c->fresnel_ior))))
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,

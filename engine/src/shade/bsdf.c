@@ -67,24 +67,6 @@ static rel_vec3 about_normal(rel_vec3 n, rel_vec3 x, rel_vec3 y, double ch, doub
                                                   rel_v3_scale(y, sh * sp))));
 }
 
-/* A microfacet normal about n drawn from GTR1 of alpha, with density D(h) (n . h): the inverse
- * of its cumulative distribution in cos^2 theta_h. */
-static rel_vec3 gtr1_sample_normal(rel_vec3 n, double alpha, double u1, double u2)
-{
-    double c2 = 1.0;
-    if (alpha < 1.0) {
-        double a2 = alpha * alpha;
-        c2 = (1.0 - pow(a2, 1.0 - u1)) / (1.0 - a2);
-    } else {
-        c2 = 1.0 - u1;
-    }
-    double ch = sqrt(fmin(fmax(c2, 0.0), 1.0)), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
-    rel_vec3 b1, b2;
-    basis(n, &b1, &b2);
-    double phi = 2.0 * REL_PI * u2;
-    return about_normal(n, b1, b2, ch, sh, cos(phi), sin(phi));
-}
-
 /* An anisotropic GGX closure's frame about n: x along its tangent (made perpendicular to n and
  * turned by its rotation), y = n x x. Returns 0 when the tangent is along n. */
 static int aniso_frame(const rel_closure *c, rel_vec3 n, rel_vec3 *x, rel_vec3 *y)
@@ -388,9 +370,16 @@ uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
     return 0;
 }
 
+/* The normal a closure shades with: its own, or the surface's. */
+static rel_vec3 closure_normal(const rel_closure *c, rel_vec3 n)
+{
+    return c->own_normal ? c->normal : n;
+}
+
 double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
                      rel_vec3 wo, double f[REL_MAX_CHANNELS])
 {
+    n = closure_normal(c, n);
     for (uint32_t k = 0; k < channels; k++)
         f[k] = 0.0;
     double ci = rel_v3_dot(n, wi), co = rel_v3_dot(n, wo);
@@ -440,6 +429,11 @@ double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_ve
         glossy_tint(c, channels, oh, tint);
         for (uint32_t j = 0; j < channels; j++)
             f[j] = tint[j] * d * g / (4.0 * ci * co);
+        /* GTR1 reports the density Cycles 3.x gives its clear coat: the visible-normal
+         * density's form with Berry's D and the coat's shadowing, although the sampler draws
+         * GGX's visible normals (rel_bsdf_sample). */
+        if (c->kind == REL_BSDF_GTR1)
+            return ggx_g1(ci, GTR1_SHADOWING_A2) * d / (4.0 * ci);
         return d * ch / (4.0 * oh);
     }
     case REL_BSDF_GGX_DIELECTRIC: {
@@ -469,6 +463,7 @@ double rel_bsdf_pdf(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel_vec3 wo)
 int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
                     const double *u, rel_scatter *out)
 {
+    n = closure_normal(c, n);
     out->transmits = 0;
     out->straight = 0;
     out->pdf = INFINITY;
@@ -484,7 +479,7 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
         if (c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_GTR1) {
             rel_vec3 x, y;
             rel_vec3 h = c->kind == REL_BSDF_GTR1
-                             ? gtr1_sample_normal(n, c->alpha, u[0], u[1])
+                             ? ggx_sample_visible_normal(n, wi, c->alpha, u[0], u[1])
                          : c->aspect != 1.0 && aniso_frame(c, n, &x, &y)
                              ? ggx_aniso_sample_normal(n, x, y, c->alpha / c->aspect,
                                                        c->alpha * c->aspect, u[0], u[1])
@@ -593,21 +588,79 @@ double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, 
     double pdf = 0.0;
     for (uint32_t k = 0; k < channels; k++)
         f[k] = 0.0;
-    /* (Each closure says whether the viewer below the shading normal sees it: diffuse ones
-     * reflect there, microfacet ones do not.) */
-    if (!(rel_v3_dot(n, wo) > 0.0))
-        return 0.0;
+    /* (Each closure says whether the viewer below its normal sees it: diffuse ones reflect
+     * there, microfacet ones do not. Every kind with a density reflects only above its
+     * normal, where the cosine is positive.) */
     for (uint32_t i = 0; i < list->count; i++) {
         const rel_closure *c = &list->c[i];
         if (!rel_bsdf_has_density(c->kind))
             continue;
         double fi[REL_MAX_CHANNELS];
         double p = rel_bsdf_eval(c, channels, n, wi, wo, fi);
+        if (!(p > 0.0))
+            continue;
+        double co = rel_v3_dot(closure_normal(c, n), wo);
         for (uint32_t k = 0; k < channels; k++)
-            f[k] += fi[k];
+            f[k] += fi[k] * co;
         pdf += c->pick / list->pick_total * p;
     }
     return pdf;
+}
+
+rel_vec3 rel_valid_reflection_normal(rel_vec3 ng, rel_vec3 wi, rel_vec3 n)
+{
+    double iz = rel_v3_dot(ng, wi);
+    double t = fmin(0.9 * iz, 0.01);
+    rel_vec3 r = rel_v3_madd(rel_v3_scale(wi, -1.0), n, 2.0 * rel_v3_dot(n, wi));
+    if (rel_v3_dot(ng, r) >= t || !(iz > 0.0))
+        return n;
+    /* In the frame z = ng, x = n's part across ng, n' = (x, z) must satisfy
+     * 2 (n'.wi) z - iz = t. With u = z^2 that is 4 (ix^2 + iz^2) u^2 - 4 (ix^2 + iz (t + iz)) u
+     * + (t + iz)^2 = 0, whose roots are u = (b +- sqrt(ix^2 (a - t^2))) / (2 a), a = ix^2 +
+     * iz^2, b = a + iz t; squaring admits roots of the wrong sign, so each is checked. */
+    rel_vec3 x = rel_v3_sub(n, rel_v3_scale(ng, rel_v3_dot(n, ng)));
+    double len = rel_v3_length(x);
+    if (!(len > 1e-12))
+        return n;
+    x = rel_v3_scale(x, 1.0 / len);
+    double ix = rel_v3_dot(wi, x);
+    double a = ix * ix + iz * iz, b = a + iz * t;
+    double root = sqrt(fmax(0.0, ix * ix * (a - t * t)));
+    rel_vec3 best = ng;
+    double best_err = INFINITY, best_close = -INFINITY;
+    for (int k = 0; k < 2; k++) {
+        double u = (b + (k ? -root : root)) / (2.0 * a);
+        if (!(u > 1e-10 && u <= 1.0 + 1e-9))
+            continue;
+        double z = sqrt(fmin(u, 1.0)), xs = sqrt(fmax(0.0, 1.0 - u));
+        double rz = 2.0 * (xs * ix + z * iz) * z - iz;
+        double err = fabs(rz - t);
+        rel_vec3 cand = rel_v3_normalize(rel_v3_add(rel_v3_scale(x, xs), rel_v3_scale(ng, z)));
+        double close = rel_v3_dot(cand, n);
+        /* The genuine root (its reflection at the threshold); of two, the nearer to n. */
+        if (err < best_err - 1e-9 || (fabs(err - best_err) <= 1e-9 && close > best_close)) {
+            best = cand;
+            best_err = err;
+            best_close = close;
+        }
+    }
+    return best;
+}
+
+void rel_closures_keep_reflections(rel_closure_list *list, rel_vec3 ng, rel_vec3 ns,
+                                   rel_vec3 wi)
+{
+    for (uint32_t i = 0; i < list->count; i++) {
+        rel_closure *c = &list->c[i];
+        if (!c->valid_reflection)
+            continue;
+        rel_vec3 n = closure_normal(c, ns);
+        rel_vec3 v = rel_valid_reflection_normal(ng, wi, n);
+        if (v.x != n.x || v.y != n.y || v.z != n.z) {
+            c->normal = v;
+            c->own_normal = 1;
+        }
+    }
 }
 
 int rel_closures_have_density(const rel_closure_list *list)
@@ -737,14 +790,14 @@ static void compensate(rel_closure *c, uint32_t channels, double mu)
 void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi)
 {
     const uint32_t channels = list->channels;
-    double mu = rel_v3_dot(n, wi);
     for (uint32_t i = 0; i < list->count; i++)
         if (list->c[i].multiscatter && list->c[i].kind == REL_BSDF_GGX)
-            compensate(&list->c[i], channels, mu);
+            compensate(&list->c[i], channels, rel_v3_dot(closure_normal(&list->c[i], n), wi));
     for (uint32_t i = 0; i < list->count; i++) {
         const rel_closure *top = &list->c[i];
         if (!top->layer || (top->kind != REL_BSDF_GGX && top->kind != REL_BSDF_MIRROR))
             continue;
+        double mu = rel_v3_dot(closure_normal(top, n), wi);
         double e[REL_MAX_CHANNELS];
         rel_glossy_albedo(top, channels, mu, e);
         /* The RGB colours (what picks read) take the same factor, from the RGB albedo. */

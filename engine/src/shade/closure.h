@@ -4,7 +4,8 @@
  *
  * Directions are unit vectors of the surface's rest frame, world axes: n the shading normal, on
  * the side the light arrives from (the hit's normals face the incoming ray), wi towards where the
- * light goes next (the viewer, for a backward path), wo towards where it came from. */
+ * light goes next (the viewer, for a backward path), wo towards where it came from. A closure
+ * with a normal of its own (own_normal) uses it in place of n everywhere. */
 #ifndef REL_SHADE_CLOSURE_H
 #define REL_SHADE_CLOSURE_H
 
@@ -27,7 +28,13 @@ typedef enum rel_bsdf_kind {
     REL_BSDF_TRANSLUCENT = 7,    /* colour / pi on the other side (sampled by its cosine only,
                                     as a closure without a density) */
     REL_BSDF_GTR1 = 8,           /* Berry's (GTR1) reflection of alpha, Smith G1(i) G1(o) of
-                                    alpha 0.25, tinted as GGX (Blender 3.x's clear coat) */
+                                    alpha 0.25, tinted as GGX (Blender 3.x's clear coat),
+                                    sampled and weighed as Cycles 3.x does: directions from
+                                    GGX's visible normals of alpha, each of weight G1(o) times
+                                    the tint, and the density it reports G1(i) D / (4 n.wi),
+                                    which is not its sampler's. So what it renders is what
+                                    Cycles 3.x renders, brighter than the lobe's integral
+                                    where light sampling meets its long tail */
     REL_BSDF_SHEEN = 9           /* colour (1 - wo.h)^5, h the half vector (Blender 3.x's
                                     Principled sheen), sampled by the cosine */
 } rel_bsdf_kind;
@@ -57,6 +64,11 @@ typedef struct rel_closure {
                             alpha_y = alpha * aspect */
     rel_vec3 tangent;    /* with aspect: world axes (made perpendicular to n where used) */
     double rotation;     /* with aspect: the tangent turned about n, in radians */
+    int own_normal;      /* 1: the node program gives this closure a shading normal of its own
+                            (a clear coat's), used instead of the n the calls below take: */
+    rel_vec3 normal;     /* unit, world axes (of the surface's rest frame) */
+    int valid_reflection; /* 1: its normal is kept from mirroring the viewer below the surface
+                             (rel_closures_keep_reflections) */
 } rel_closure;
 
 typedef struct rel_closure_list {
@@ -64,8 +76,6 @@ typedef struct rel_closure_list {
     uint32_t count;
     uint32_t channels;   /* channels of every closure's `color` */
     double pick_total;   /* sum of the picks */
-    int has_normal;      /* 1: the material's node program gives the shading normal: */
-    rel_vec3 normal;     /* unit, world axes (of the surface's rest frame) */
     double holdout;      /* the holdout closures' share: seen from the camera, that much of the
                             pixel is left uncovered */
 } rel_closure_list;
@@ -105,8 +115,9 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
  * reflectance at normal incidence; 0 for a transparent closure. */
 void rel_closure_albedo(const rel_closure *c, float out[3]);
 
-/* The list's value and density for light sampling and MIS: f summed over the closures with a
- * density, pdf their densities weighted by their picks. */
+/* The list's value and density for light sampling and MIS: f times the cosine of wo to each
+ * closure's own normal, summed over the closures with a density (the cosine is per closure, as
+ * a clear coat may have a normal of its own), and their densities weighted by their picks. */
 double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, rel_vec3 wo,
                          double f[REL_MAX_CHANNELS]);
 
@@ -123,6 +134,17 @@ void rel_glossy_albedo(const rel_closure *c, uint32_t channels, double mu, doubl
  * the diffuse: each closure with `layer` = k passes on to the k closures after it only what it
  * does not reflect, their colours scaled by 1 - its directional albedo at wi (per channel). */
 void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi);
+
+/* Cycles' remedy for a shading normal n that would mirror wi below the surface of geometric
+ * normal ng (both facing wi): n turned towards ng, in the plane of the two, just enough that
+ * wi's mirror direction leaves min(0.9 ng.wi, 0.01) above the surface; n itself where it
+ * already does. */
+rel_vec3 rel_valid_reflection_normal(rel_vec3 ng, rel_vec3 wi, rel_vec3 n);
+
+/* Per hit, before layering: every closure marked valid_reflection takes the normal
+ * rel_valid_reflection_normal gives for its own normal (or ns), as a normal of its own. */
+void rel_closures_keep_reflections(rel_closure_list *list, rel_vec3 ng, rel_vec3 ns,
+                                   rel_vec3 wi);
 
 /* 1 when a closure with a density is in the list. */
 int rel_closures_have_density(const rel_closure_list *list);

@@ -51,21 +51,9 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
     out->holdout = 0.0;
     int front = -1; /* computed once, when a dielectric needs it */
     float regs_store[REL_MAX_REGISTERS], *regs = NULL;
-    out->has_normal = 0;
     if (mat->program.register_count) {
         regs = regs_store;
         rel_program_run(&mat->program, scene, m, hit, regs);
-        for (uint32_t i = 0; i < mat->closure_count; i++) {
-            uint32_t b = mat->program.bind[i][REL_BIND_NORMAL];
-            if (b == REL_NO_REGISTER)
-                continue;
-            rel_vec3 n = rel_v3(regs[b], regs[b + 1], regs[b + 2]);
-            if (rel_v3_is_finite(n) && rel_v3_length(n) > 0.0) {
-                out->normal = rel_v3_normalize(n);
-                out->has_normal = 1;
-            }
-            break;
-        }
     }
     for (uint32_t i = 0; i < mat->closure_count && out->count < REL_MAX_CLOSURES; i++) {
         const rel_closure_desc *d = &mat->closures[i];
@@ -86,6 +74,17 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
                                                                            : 0.0;
         c->film_n = d->film_ior;
         c->refract_only = d->type == REL_CLOSURE_REFRACTION;
+        /* A normal the program gives this closure (a normal map's, a clear coat's). */
+        c->own_normal = 0;
+        c->valid_reflection = d->valid_reflection != 0;
+        uint32_t bn = regs ? mat->program.bind[i][REL_BIND_NORMAL] : REL_NO_REGISTER;
+        if (bn != REL_NO_REGISTER) {
+            rel_vec3 n = rel_v3(regs[bn], regs[bn + 1], regs[bn + 2]);
+            if (rel_v3_is_finite(n) && rel_v3_length(n) > 0.0) {
+                c->normal = rel_v3_normalize(n);
+                c->own_normal = 1;
+            }
+        }
         c->aspect = 1.0;
         if (d->type == REL_CLOSURE_GLOSSY && d->aspect > 0.0f && d->aspect != 1.0f) {
             /* Anisotropy about the program's tangent or Blender's default radial one. */
@@ -111,10 +110,14 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
             break;
         case REL_CLOSURE_GLOSSY:
         case REL_CLOSURE_CLEARCOAT:
-            /* A nearly smooth lobe is too sharp to sample by density: a mirror. */
-            c->kind = c->alpha > 1e-3
-                          ? (d->type == REL_CLOSURE_GLOSSY ? REL_BSDF_GGX : REL_BSDF_GTR1)
-                          : REL_BSDF_MIRROR;
+            /* A nearly smooth lobe is too sharp to sample by density: a mirror. A clear coat's
+             * long tail reaches far even when its peak is sharp (a third of Berry's normals of
+             * Blender's default roughness 0.03 lie beyond 5 degrees): it is a mirror only
+             * where Cycles 3.x takes it as one, at alpha^2 <= 1e-7. */
+            if (d->type == REL_CLOSURE_GLOSSY)
+                c->kind = c->alpha > 1e-3 ? REL_BSDF_GGX : REL_BSDF_MIRROR;
+            else
+                c->kind = c->alpha * c->alpha > 1e-7 ? REL_BSDF_GTR1 : REL_BSDF_MIRROR;
             if (d->fresnel_ior > 0.0f) {
                 c->eta = d->fresnel_ior;
                 c->grazing = grazing;
