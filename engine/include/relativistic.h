@@ -150,6 +150,9 @@ typedef struct rel_closure_desc {
                                 the object's Z axis, or REL_BIND_TANGENT's) */
     float rotation;          /* (since 0.6) GLOSSY with aspect: the tangent turned about the
                                 shading normal by this fraction of a turn */
+    uint32_t beckmann;       /* (since 0.7) GLOSSY, isotropic: 1 = Beckmann's distribution
+                                instead of GGX (Smith shadowing in Walter et al.'s rational
+                                fit, as Cycles) */
     uint32_t valid_reflection; /* (since 0.7) 1 = where its shading normal would mirror the
                                   viewer below the surface (a normal map's or a smooth mesh's
                                   normal at a grazing view), the normal is turned towards the

@@ -190,6 +190,17 @@ def test_principled_and_mixed_materials_export():
         sharp.node_tree.links.new(node.outputs[0],
                                   sharp.node_tree.nodes["Material Output"].inputs["Surface"])
         assert mt.material_surface(sharp)[0]["closures"][0]["roughness"] == 0.0
+    # A Beckmann Glossy BSDF is Beckmann's lobe; Ashikhmin-Shirley is GGX, and says so.
+    for dist, beckmann, named in (('BECKMANN', 1, None), ('ASHIKHMIN_SHIRLEY', 0, "ASHIKHMIN")):
+        m = bpy.data.materials.new(dist.title())
+        m.use_nodes = True
+        node = m.node_tree.nodes.new("ShaderNodeBsdfGlossy")
+        node.distribution = dist
+        m.node_tree.links.new(node.outputs[0],
+                              m.node_tree.nodes["Material Output"].inputs["Surface"])
+        surf, warning = mt.material_surface(m)
+        assert surf["closures"][0]["beckmann"] == beckmann, surf
+        assert (warning is None) if named is None else (named in warning), warning
     # Layers the engine leaves out are named.
     coated = bpy.data.materials.new("Coated")
     coated.use_nodes = True

@@ -295,18 +295,28 @@ def test_unnormalized_lights_converge_to_cycles():
     compare_with_cycles(scene, 384, "unnormalized lights")
 
 
-def test_rough_glossy_converges_to_cycles():
-    """A rough glossy floor (GGX, roughness 0.3) reflecting an area light, against Cycles (with
-    Cycles' Filter Glossy off, which would otherwise bias it): the highlight's size and falloff
-    follow the microfacet lobe."""
+def rough_glossy_floor(distribution, label, **tolerances):
+    """A rough glossy floor (roughness 0.3) of the distribution reflecting an area light,
+    against Cycles (with Cycles' Filter Glossy off, which would otherwise bias it)."""
     scene = lamp_box('AREA')
     mat = shader("Glossy Floor", "ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), Roughness=0.3)
-    mat.node_tree.nodes["Glossy BSDF"].distribution = 'GGX'
+    mat.node_tree.nodes["Glossy BSDF"].distribution = distribution
     bpy.data.objects["Floor"].data.materials[0] = mat
     # Look along the floor towards the light's reflection.
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, -2.0), (1.45, 0.0, 0.0)
-    compare_with_cycles(scene, 1024, "rough glossy", block=4)
+    return compare_with_cycles(scene, 1024, label, block=4, **tolerances)
+
+
+def test_rough_glossy_converges_to_cycles():
+    """GGX: the highlight's size and falloff follow the microfacet lobe."""
+    rough_glossy_floor('GGX', "rough glossy")
+
+
+def test_beckmann_glossy_converges_to_cycles():
+    """Beckmann's distribution, block by block against that release's Cycles: 90th percentile
+    2.4% (rendered as GGX, whose tail is longer: 14%)."""
+    rough_glossy_floor('BECKMANN', "beckmann glossy", p90_tol=0.05)
 
 
 def mixed(name, first, second, fac=0.5):

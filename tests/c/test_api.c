@@ -317,6 +317,18 @@ REL_TEST(api, silently_accepted_input_is_refused)
     rel_material_desc listed = {.name = "Listed", .closures = &glossy, .closure_count = 1};
     CHECK(rel_scene_add_material(scene, &listed, &mat) == REL_ERROR_NOT_FINITE);
     CHECK(strstr(e.last, "Listed") != NULL);
+    /* Beckmann only for an isotropic glossy lobe that is no layer; flags are 0 or 1. */
+    glossy.ior = 1.45f;
+    glossy.beckmann = 1;
+    glossy.layer = 1;
+    CHECK(rel_scene_add_material(scene, &listed, &mat) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "Listed") != NULL && strstr(e.last, "beckmann") != NULL);
+    glossy.layer = 0;
+    glossy.valid_reflection = 2;
+    CHECK(rel_scene_add_material(scene, &listed, &mat) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "valid_reflection") != NULL);
+    glossy.valid_reflection = 1;
+    CHECK(rel_scene_add_material(scene, &listed, &mat) == REL_OK);
     md.ior = 1.45f;
     CHECK(rel_scene_add_material(scene, &md, &mat) == REL_OK);
 

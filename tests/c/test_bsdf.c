@@ -111,6 +111,9 @@ static int configs(config out[16])
         out[k].c.tangent = rel_v3(1.0, 0.2, 0.3); /* not perpendicular to n: made so */
         out[k].c.rotation = 0.7;
     }
+    out[n++] = (config){"beckmann a=0.3", make(REL_BSDF_BECKMANN, 0.3, 0.0)};
+    out[n++] = (config){"beckmann a=0.6 fresnel 1.5", make(REL_BSDF_BECKMANN, 0.6, 1.5)};
+    out[n - 1].c.color[0] = 0.04;
     /* The Fresnel-blended lobes have colour 0.04 at normal incidence, white at grazing. */
     out[5].c.color[0] = 0.04;
     return n;

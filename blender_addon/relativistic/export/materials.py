@@ -28,7 +28,8 @@ _SPECULAR = (GLOSSY, GLASS, REFRACTION, TRANSLUCENT, CLEARCOAT)
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
-            layer_of=None, beneath=None, multiscatter=False, film=(0.0, 1.33), aniso=(1.0, 0.0)):
+            layer_of=None, beneath=None, multiscatter=False, film=(0.0, 1.33), aniso=(1.0, 0.0),
+            beckmann=False):
     """One closure as a dict. Its colour (a tuple, or a nodes.Reg the node program fills),
     roughness and grazing colour (floats or Regs) may vary over the surface. A layer has a token
     (layer_of) that the closures beneath it hold in `beneath` (a tuple): the layer covers the
@@ -42,7 +43,7 @@ def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
             "layer": 0, "layer_of": layer_of, "beneath": tuple(beneath or ()),
             "multiscatter": int(multiscatter), "film_thickness": float(film[0]),
             "film_ior": float(film[1]), "normal": None, "aspect": float(aniso[0]),
-            "rotation": float(aniso[1]),
+            "rotation": float(aniso[1]), "beckmann": int(beckmann),
             "valid_reflection": compat.keeps_reflection(kind in _SPECULAR)}
 
 
@@ -199,7 +200,7 @@ def _summed(p, a, b):
 
 def _same_but_colour(a, b):
     keys = ("type", "roughness", "ior", "fresnel_ior", "multiscatter", "film_thickness",
-            "film_ior", "normal", "aspect", "rotation")
+            "film_ior", "normal", "aspect", "rotation", "beckmann")
     if any(isinstance(c[k], Reg) for c in (a, b) for k in ("color", "grazing")):
         return False
     return all(a[k] == b[k] for k in keys) and not isinstance(a["roughness"], Reg) and \
@@ -434,11 +435,14 @@ def _other_shader(p, node, notes, depth):
     if kind in ('BSDF_GLOSSY', 'BSDF_ANISOTROPIC'):
         color = _varying(p, node, 'Color', DEFAULT_COLOR)
         dist = node.distribution
-        if dist not in ('GGX', 'SHARP', 'MULTI_GGX'):
-            notes.append(f"the {dist} distribution is rendered as GGX")
+        aniso = _glossy_anisotropy(p, node, notes)
+        beckmann = dist == 'BECKMANN' and aniso[0] == 1.0
+        if dist not in ('GGX', 'SHARP', 'MULTI_GGX') and not beckmann:
+            notes.append(f"the {dist} distribution is rendered as GGX" +
+                         (" (anisotropic)" if dist == 'BECKMANN' else ""))
         roughness = 0.0 if dist == 'SHARP' else _varying(p, node, 'Roughness', 0.5)
         return surface([closure(GLOSSY, color, roughness, multiscatter=dist == 'MULTI_GGX',
-                                aniso=_glossy_anisotropy(p, node, notes))])
+                                aniso=aniso, beckmann=beckmann)])
     if kind in ('BSDF_GLASS', 'BSDF_REFRACTION'):
         color = _varying(p, node, 'Color', (1.0, 1.0, 1.0))
         ior = float(_const(p, node, 'IOR', notes, 1.45))

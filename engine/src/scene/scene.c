@@ -178,6 +178,12 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': glass needs a positive index of refraction (got %g)",
                           name, (double)c->ior);
+    if (c->beckmann > 1 || (c->beckmann && (c->type != REL_CLOSURE_GLOSSY || c->layer ||
+                                            c->multiscatter ||
+                                            (c->aspect > 0.0f && c->aspect != 1.0f))))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': beckmann must be 0 or 1, and 1 only for an isotropic "
+                          "glossy closure that is neither a layer nor multiscatter", name);
     if (c->valid_reflection > 1)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': valid_reflection must be 0 or 1 (got %u)", name,

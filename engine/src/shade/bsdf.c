@@ -44,6 +44,29 @@ static double ggx_g1(double cos_w, double a2)
     return 2.0 / (1.0 + sqrt(1.0 + a2 * tan2));
 }
 
+/* Beckmann's distribution of slopes, of alpha^2 a2. */
+static double beckmann_d(double cos_h, double a2)
+{
+    double c2 = cos_h * cos_h;
+    return exp(-(1.0 - c2) / (c2 * a2)) / (REL_PI * a2 * c2 * c2);
+}
+
+/* Smith's shadowing for Beckmann's distribution in Walter et al.'s (2007) rational fit, as
+ * Cycles takes it: 1 from a = 1 / (alpha tan theta) >= 1.6. */
+static double beckmann_g1(double cos_w, double alpha)
+{
+    double c2 = cos_w * cos_w;
+    double inv_a = alpha * sqrt(fmax(0.0, (1.0 - c2) / c2));
+    if (inv_a < 0.625)
+        return 1.0;
+    double a = 1.0 / inv_a;
+    return (3.535 * a + 2.181 * a * a) / (1.0 + 2.276 * a + 2.577 * a * a);
+}
+
+/* A microfacet normal about n drawn from Beckmann's distribution, with density D(h) (n . h):
+ * tan^2 theta_h = -alpha^2 ln(1 - u1). */
+static rel_vec3 beckmann_sample_normal(rel_vec3 n, double a2, double u1, double u2);
+
 /* Berry's distribution (Burley's GTR1), of alpha in (0, 1): a long-tailed lobe whose
  * normalisation is (a2 - 1) / (pi ln a2). */
 static double gtr1_d(double cos_h, double alpha)
@@ -65,6 +88,16 @@ static rel_vec3 about_normal(rel_vec3 n, rel_vec3 x, rel_vec3 y, double ch, doub
     return rel_v3_normalize(rel_v3_add(rel_v3_scale(n, ch),
                                        rel_v3_add(rel_v3_scale(x, sh * cp),
                                                   rel_v3_scale(y, sh * sp))));
+}
+
+static rel_vec3 beckmann_sample_normal(rel_vec3 n, double a2, double u1, double u2)
+{
+    double t2 = -a2 * log(1.0 - u1);
+    double ch = 1.0 / sqrt(1.0 + t2), sh = sqrt(fmax(0.0, 1.0 - ch * ch));
+    rel_vec3 b1, b2;
+    basis(n, &b1, &b2);
+    double phi = 2.0 * REL_PI * u2;
+    return about_normal(n, b1, b2, ch, sh, cos(phi), sin(phi));
 }
 
 /* An anisotropic GGX closure's frame about n: x along its tangent (made perpendicular to n and
@@ -346,7 +379,7 @@ static double dielectric_eval(const rel_closure *c, rel_vec3 n, rel_vec3 wi, rel
 int rel_bsdf_has_density(rel_bsdf_kind kind)
 {
     return kind == REL_BSDF_LAMBERT || kind == REL_BSDF_BURLEY || kind == REL_BSDF_GGX ||
-           kind == REL_BSDF_GTR1 || kind == REL_BSDF_SHEEN;
+           kind == REL_BSDF_GTR1 || kind == REL_BSDF_SHEEN || kind == REL_BSDF_BECKMANN;
 }
 
 uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
@@ -356,6 +389,7 @@ uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
     case REL_BSDF_BURLEY:
     case REL_BSDF_GGX:
     case REL_BSDF_GTR1:
+    case REL_BSDF_BECKMANN:
     case REL_BSDF_SHEEN:
     case REL_BSDF_TRANSLUCENT:
         return 2;
@@ -408,16 +442,23 @@ double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_ve
         return co / REL_PI;
     }
     case REL_BSDF_GGX:
-    case REL_BSDF_GTR1: {
+    case REL_BSDF_GTR1:
+    case REL_BSDF_BECKMANN: {
         if (!(co > 0.0) || !(ci > 0.0))
             return 0.0;
         rel_vec3 h = rel_v3_normalize(rel_v3_add(wi, wo));
         double ch = rel_v3_dot(n, h), oh = rel_v3_dot(wo, h);
         if (!(ch > 0.0 && oh > 0.0))
             return 0.0;
-        double a2 = c->kind == REL_BSDF_GGX ? c->alpha * c->alpha : GTR1_SHADOWING_A2;
-        double d = c->kind == REL_BSDF_GGX ? ggx_d(ch, a2) : gtr1_d(ch, c->alpha);
-        double g = ggx_g1(ci, a2) * ggx_g1(co, a2);
+        double a2 = c->kind == REL_BSDF_GTR1 ? GTR1_SHADOWING_A2 : c->alpha * c->alpha;
+        double d, g;
+        if (c->kind == REL_BSDF_BECKMANN) {
+            d = beckmann_d(ch, a2);
+            g = beckmann_g1(ci, c->alpha) * beckmann_g1(co, c->alpha);
+        } else {
+            d = c->kind == REL_BSDF_GGX ? ggx_d(ch, a2) : gtr1_d(ch, c->alpha);
+            g = ggx_g1(ci, a2) * ggx_g1(co, a2);
+        }
         rel_vec3 x, y;
         if (c->kind == REL_BSDF_GGX && c->aspect != 1.0 && aniso_frame(c, n, &x, &y)) {
             double ax = c->alpha / c->aspect, ay = c->alpha * c->aspect;
@@ -475,11 +516,15 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
     case REL_BSDF_BURLEY:
     case REL_BSDF_SHEEN:
     case REL_BSDF_GGX:
-    case REL_BSDF_GTR1: {
-        if (c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_GTR1) {
+    case REL_BSDF_GTR1:
+    case REL_BSDF_BECKMANN: {
+        if (c->kind != REL_BSDF_LAMBERT && c->kind != REL_BSDF_BURLEY &&
+            c->kind != REL_BSDF_SHEEN) {
             rel_vec3 x, y;
             rel_vec3 h = c->kind == REL_BSDF_GTR1
                              ? ggx_sample_visible_normal(n, wi, c->alpha, u[0], u[1])
+                         : c->kind == REL_BSDF_BECKMANN
+                             ? beckmann_sample_normal(n, c->alpha * c->alpha, u[0], u[1])
                          : c->aspect != 1.0 && aniso_frame(c, n, &x, &y)
                              ? ggx_aniso_sample_normal(n, x, y, c->alpha / c->aspect,
                                                        c->alpha * c->aspect, u[0], u[1])
@@ -567,6 +612,7 @@ void rel_closure_albedo(const rel_closure *c, float out[3])
         return;
     case REL_BSDF_GGX:
     case REL_BSDF_GTR1:
+    case REL_BSDF_BECKMANN:
     case REL_BSDF_MIRROR:
         if (c->eta > 0.0) {
             /* (less the single-precision rounding of the exported colour) */

@@ -35,8 +35,11 @@ typedef enum rel_bsdf_kind {
                                     which is not its sampler's. So what it renders is what
                                     Cycles 3.x renders, brighter than the lobe's integral
                                     where light sampling meets its long tail */
-    REL_BSDF_SHEEN = 9           /* colour (1 - wo.h)^5, h the half vector (Blender 3.x's
+    REL_BSDF_SHEEN = 9,          /* colour (1 - wo.h)^5, h the half vector (Blender 3.x's
                                     Principled sheen), sampled by the cosine */
+    REL_BSDF_BECKMANN = 10       /* Beckmann reflection of alpha (roughness squared), Smith
+                                    G1(i) G1(o) in Walter et al.'s rational fit, tinted as
+                                    GGX; normals drawn from D (n.h) */
 } rel_bsdf_kind;
 
 typedef struct rel_closure {
@@ -44,7 +47,7 @@ typedef struct rel_closure {
     float rgb[3];        /* its colour at the hit (texture applied): what choices and the albedo
                             integrator read */
     double color[REL_MAX_CHANNELS]; /* the same colour in the path's channels */
-    double alpha;        /* GGX kinds and GTR1: roughness squared */
+    double alpha;        /* GGX kinds, Beckmann and GTR1: roughness squared */
     double roughness;    /* BURLEY */
     double eta;          /* dielectrics: the index on wi's side over the index beyond the surface
                             (1 / ior where light enters the material); GGX and MIRROR: 0, or

@@ -115,7 +115,9 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
              * Blender's default roughness 0.03 lie beyond 5 degrees): it is a mirror only
              * where Cycles 3.x takes it as one, at alpha^2 <= 1e-7. */
             if (d->type == REL_CLOSURE_GLOSSY)
-                c->kind = c->alpha > 1e-3 ? REL_BSDF_GGX : REL_BSDF_MIRROR;
+                c->kind = c->alpha <= 1e-3 ? REL_BSDF_MIRROR
+                          : d->beckmann      ? REL_BSDF_BECKMANN
+                                             : REL_BSDF_GGX;
             else
                 c->kind = c->alpha * c->alpha > 1e-7 ? REL_BSDF_GTR1 : REL_BSDF_MIRROR;
             if (d->fresnel_ior > 0.0f) {
