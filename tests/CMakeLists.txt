@@ -13,6 +13,7 @@ set(REL_TEST_SOURCES
   c/test_doppler.c
   c/test_culling.c
   c/test_effects.c
+  c/test_media.c
   c/test_stability.c
   c/test_nodes.c
   c/render_util.c

@@ -110,7 +110,23 @@ typedef struct trace_state {
     int found;
     rel_hit *hit;
     uint64_t *traversals;
+    double k;           /* the ray's slowness in the source frame (1: vacuum) */
+    rel_event world_lab, wave_lab; /* with k > 1: its world-line and wave 4-vectors per unit
+                                      source parameter, in the lab */
 } trace_state;
+
+/* A slow ray's map into group grp: its unit direction there, the group parameter per source
+ * parameter (*scale), its slowness there (*k) and the frequency ratio (*stretch). */
+static rel_vec3 slow_dir_in_group(const rel_group *grp, const trace_state *ts, double *scale,
+                                  double *k, double *stretch)
+{
+    rel_event w = rel_boost_event(&grp->frame.boost, ts->world_lab);
+    rel_event q = rel_boost_event(&grp->frame.boost, ts->wave_lab);
+    *scale = rel_v3_length(w.x);
+    *k = -w.t / *scale;
+    *stretch = -q.t;
+    return rel_v3_scale(w.x, 1.0 / *scale);
+}
 
 /* Intersects the ray with group gi for source parameters in [s_lo, s_hi]. */
 static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, double s_lo_src,
@@ -120,24 +136,30 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     const rel_group *grp = &tr->scene->accel->groups[gi];
     rel_event og;
     rel_vec3 d;
-    double stretch;
+    /* The group parameter per source parameter, the frequency ratio (the same for light in
+     * vacuum), and the slowness in the group. */
+    double stretch, freq, k = ts->k;
     if (same_frame(tr, gi)) {
         og = ray->origin;
         d = ray->dir;
-        stretch = 1.0;
+        stretch = freq = 1.0;
     } else if (tr->classical || comoving(tr, gi)) {
         /* Light is instantaneous, or the frames move together: directions and parameters are
          * unchanged. */
         og = rel_tracer_event_in_group(tr, gi, ray->origin);
         d = ray->dir;
-        stretch = 1.0;
+        stretch = freq = 1.0;
     } else {
         rel_event e = {rel_v3_add(ts->lab.x, rel_v3_sub(tr->source.origin.x, grp->frame.origin.x)),
                        ts->lab.t + (tr->source.origin.t - grp->frame.origin.t)};
         og = rel_boost_event(&grp->frame.boost, e);
-        double st;
-        d = rel_boost_backward_dir(&grp->frame.boost, ts->d_lab, &st);
-        stretch = ts->stretch_lab * st;
+        if (k > 1.0) {
+            d = slow_dir_in_group(grp, ts, &stretch, &k, &freq);
+        } else {
+            double st;
+            d = rel_boost_backward_dir(&grp->frame.boost, ts->d_lab, &st);
+            stretch = freq = ts->stretch_lab * st;
+        }
     }
     /* Re-centre on the group's bounding sphere in double precision: the closest-approach
      * offset q is formed without the cancellation of |o - c|^2 - r^2. */
@@ -176,7 +198,7 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
      * instantaneous and the event keeps the ray's time. */
     rel_hit *hit = ts->hit;
     hit->event_group.x = rel_v3_madd(og.x, d, s_grp);
-    hit->event_group.t = tr->classical ? og.t : og.t - s_grp;
+    hit->event_group.t = tr->classical ? og.t : og.t - k * s_grp;
     ts->best = s_src;
     ts->found = 1;
     hit->s = s_src;
@@ -188,7 +210,7 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     hit->u = bh.u;
     hit->v = bh.v;
     hit->dir_group = d;
-    hit->stretch = stretch;
+    hit->stretch = freq;
 }
 
 enum { TRACED_MAX = 16 };
@@ -264,15 +286,23 @@ static void trace_culled(const rel_tracer *tr, trace_state *ts)
 int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *lab_stretch,
               uint64_t *traversals)
 {
-    trace_state ts = {ray, ray->origin, ray->dir, 1.0, ray->s_max, 0, hit, traversals};
+    trace_state ts = {ray, ray->origin, ray->dir, 1.0, ray->s_max, 0, hit, traversals,
+                      ray->index > 1.0 ? ray->index : 1.0, {{0, 0, 0}, 0}, {{0, 0, 0}, 0}};
     /* The first half of every frame map (source to lab) is the same for all groups: do it once
      * per ray. The result equals rel_frame_map_event / rel_frame_map_backward_dir exactly. */
     if (!tr->classical) {
         ts.lab = rel_boost_event(&tr->lab_from_source, ray->origin);
         ts.d_lab = rel_boost_backward_dir(&tr->lab_from_source, ray->dir, &ts.stretch_lab);
+        if (ts.k > 1.0) {
+            rel_event w = {ray->dir, -ts.k}, q = {rel_v3_scale(ray->dir, ts.k), -1.0};
+            ts.world_lab = rel_boost_event(&tr->lab_from_source, w);
+            ts.wave_lab = rel_boost_event(&tr->lab_from_source, q);
+            ts.stretch_lab = -ts.wave_lab.t;
+        }
     }
     *lab_stretch = ts.stretch_lab;
-    if (tr->culling)
+    /* (The hierarchy bounds light cones: a slower ray tries every group.) */
+    if (tr->culling && !(ts.k > 1.0 && !tr->classical))
         trace_culled(tr, &ts);
     else
         for (uint32_t gi = 0; gi < tr->group_count; gi++)
@@ -280,10 +310,10 @@ int rel_trace(const rel_tracer *tr, const rel_ray *ray, rel_hit *hit, double *la
     int found = ts.found;
     if (!found)
         return 0;
-    /* The hit event's lab time: in the source frame the event is (x + s d, t - s). */
-    rel_event src = {rel_v3_madd(ray->origin.x, ray->dir, hit->s), ray->origin.t - hit->s};
+    /* The hit event's lab time: in the source frame the event is (x + s d, t - k s). */
+    rel_event src = {rel_v3_madd(ray->origin.x, ray->dir, hit->s), ray->origin.t - ts.k * hit->s};
     if (tr->classical)
-        hit->t_lab = ray->origin.t + tr->source.origin.t - (tr->delay_times ? hit->s : 0.0);
+        hit->t_lab = ray->origin.t + tr->source.origin.t - (tr->delay_times ? ts.k * hit->s : 0.0);
     else
         hit->t_lab = rel_frame_to_lab(&tr->source, src).t;
     return 1;

@@ -26,11 +26,16 @@ typedef struct rel_tracer {
     double culling_offset[4];  /* the source origin in the hierarchy's coordinates */
 } rel_tracer;
 
-/* A backward ray in the source frame: events (origin.x + s dir, origin.t - s), s in [s_min, s_max]. */
+/* A backward ray in the source frame: events (origin.x + s dir, origin.t - k s), s in [s_min,
+ * s_max], k = 1 in vacuum. Inside a dielectric at rest in the source frame light is slower,
+ * c / n: k = `index` = n (0 or 1: vacuum). Such a ray reaches other groups along its world-line
+ * (a time-like one, mapped by the boosts as a 4-vector), and its frequency changes between
+ * frames as its wave 4-vector (n d, -1) does. */
 typedef struct rel_ray {
     rel_event origin;
     rel_vec3 dir;
     double s_min, s_max;
+    double index;
 } rel_ray;
 
 /* What kind of ray a node program runs for, as Blender's Light Path node reads it (the

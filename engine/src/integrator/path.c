@@ -60,7 +60,7 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
     const rel_colour_mode *mode = &ic->colour;
     for (uint32_t c = 0; c < mode->channels; c++)
         trans[c] = 1.0;
-    rel_ray ray = {origin, dir, 0.0, INFINITY};
+    rel_ray ray = {origin, dir, 0.0, INFINITY, 0.0};
     double tol = target ? 1e-4 * (scene->accel->groups[target->group].rest.radius + 1.0) : 0.0;
     /* Lights cast no shadow: crossing one uses up none of the 16 transparent surfaces a shadow
      * ray may pass (a ray crosses each light at most twice). */
@@ -100,6 +100,49 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         ray.s_min = rel_beyond(ic, &sh);
     }
     return 0;
+}
+
+/* The dielectrics a path is inside: closed meshes refracted into and not yet out of,
+ * innermost last. */
+enum { MAX_MEDIA = 8 };
+
+typedef struct path_media {
+    struct {
+        uint32_t mesh, group;
+        double ior;
+    } m[MAX_MEDIA];
+    uint32_t count;
+} path_media;
+
+/* A refraction through dielectric closure c at the hit: into its material, or out of it. */
+static void cross_medium(path_media *pm, const rel_closure *c, const rel_hit *hit)
+{
+    if (c->enters) {
+        if (pm->count < MAX_MEDIA) {
+            pm->m[pm->count].mesh = hit->mesh;
+            pm->m[pm->count].group = hit->group;
+            pm->m[pm->count].ior = c->ior;
+            pm->count++;
+        }
+        return;
+    }
+    for (uint32_t i = pm->count; i-- > 0;)
+        if (pm->m[i].mesh == hit->mesh) {
+            for (uint32_t j = i; j + 1 < pm->count; j++)
+                pm->m[j] = pm->m[j + 1];
+            pm->count--;
+            return;
+        }
+}
+
+/* The index of refraction that slows a ray traced in the rest frame of `group`: the innermost
+ * medium's, when that medium is at rest in the frame (every mesh of a group shares its
+ * velocity); 0 (vacuum) otherwise, or outside every medium. */
+static double medium_index(const path_media *pm, uint32_t group)
+{
+    if (pm->count == 0 || pm->m[pm->count - 1].group != group)
+        return 0.0;
+    return pm->m[pm->count - 1].ior;
 }
 
 /* What a shading event needs for light sampling. */
@@ -326,6 +369,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
      * step of the path draws from its own dimensions. */
     uint32_t bounce = 0, transparent_passes = 0;
     int last_pass = 0; /* the transparent passes are used up: the next surface ends the path */
+    /* Light is slower inside dielectrics: c / n in each medium's rest frame. */
+    path_media media;
+    media.count = 0;
     for (uint32_t step = 0;; step++) {
         rel_rng_bounce(rng, step);
         rel_hit hit;
@@ -492,6 +538,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         else
             straight = 0;
         next_kind(&kind, c->kind, &bs);
+        if (bs.transmits && !bs.straight && m->closed &&
+            (c->kind == REL_BSDF_DIELECTRIC || c->kind == REL_BSDF_GGX_DIELECTRIC))
+            cross_medium(&media, c, &hit);
         rel_weights_scale(mode, &beta, weight, 1.0);
         if (!bs.straight && bounce + 1 >= ROULETTE_AFTER) {
             double q = rel_weights_max(mode, &beta);
@@ -517,6 +566,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         ray.dir = bs.wo;
         ray.s_min = 0.0;
         ray.s_max = INFINITY;
+        ray.index = medium_index(&media, hit.group);
         tracer = &ic->group_tracers[hit.group];
     }
     /* Premultiplied: an escaped camera ray on a transparent film contributes nothing. */

@@ -548,6 +548,38 @@ static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const ch
 
 /* Appends a mesh whose arrays are already allocated (they become the scene's), with its placement
  * (checked by the caller). On failure the arrays are released. */
+static int compare_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* 1 when every edge of the triangles is shared by exactly two of them: a closed surface, which
+ * encloses a volume (a medium light is slower in); 0 when not, or when out of memory. */
+static int triangles_closed(const uint32_t *indices, size_t triangle_count)
+{
+    size_t n = triangle_count * 3;
+    uint64_t *edges = malloc(n * sizeof *edges);
+    if (!edges)
+        return 0;
+    for (size_t t = 0; t < triangle_count; t++)
+        for (int k = 0; k < 3; k++) {
+            uint64_t a = indices[3 * t + k], b = indices[3 * t + (k + 1) % 3];
+            edges[3 * t + k] = a < b ? (a << 32) | b : (b << 32) | a;
+        }
+    qsort(edges, n, sizeof *edges, compare_u64);
+    int closed = 1;
+    for (size_t i = 0; i < n && closed;) {
+        size_t j = i;
+        while (j < n && edges[j] == edges[i])
+            j++;
+        closed = j - i == 2;
+        i = j;
+    }
+    free(edges);
+    return closed;
+}
+
 static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
                              const double velocity[3], double reference_time, uint32_t *out_index)
 {
@@ -557,6 +589,7 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
         return REL_ERROR_OUT_OF_MEMORY;
     }
     split_transform(w, m->linear, m->normal_matrix);
+    m->closed = triangles_closed(m->indices, m->triangle_count);
     /* Adding 0.0 turns -0.0 into +0.0, so that velocities equal as numbers share a group. */
     m->velocity = rel_v3(velocity[0] + 0.0, velocity[1] + 0.0, velocity[2] + 0.0);
     m->anchor = rel_v3(w[3], w[7], w[11]);

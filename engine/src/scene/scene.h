@@ -74,6 +74,9 @@ typedef struct rel_mesh {
     int one_sided_emission;    /* emits only from the front */
     int camera_invisible;      /* a light: camera rays pass through it, and every other ray
                                   goes on beyond it, taking no bounce */
+    int closed;                /* every edge is shared by exactly two of its triangles: it
+                                  encloses a volume (a dielectric's is a medium light is slower
+                                  in; an open one, a pane of one surface, is not) */
     float bounds_lo[3], bounds_size[3]; /* object-space bounding box: generated coordinates */
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */

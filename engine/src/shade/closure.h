@@ -63,6 +63,9 @@ typedef struct rel_closure {
                             beneath it (rel_closures_layer) */
     int refract_only;    /* dielectrics: 1 refracts only (Blender's Refraction BSDF: nothing
                             reflected, nothing at total internal reflection) */
+    int enters;          /* dielectrics: 1 where light refracted by it goes into the material
+                            (the hit is on the front of the surface) */
+    double ior;          /* dielectrics: the material's own index (the medium's, inside) */
     double aspect;       /* GGX: 1 isotropic; else alpha_x = alpha / aspect along the tangent,
                             alpha_y = alpha * aspect */
     rel_vec3 tangent;    /* with aspect: world axes (made perpendicular to n where used) */

@@ -134,6 +134,8 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
             if (front < 0)
                 front = rel_hit_front(m, hit);
             c->eta = front ? 1.0 / d->ior : d->ior;
+            c->enters = front;
+            c->ior = d->ior;
             break;
         case REL_CLOSURE_TRANSPARENT:
             c->kind = REL_BSDF_TRANSPARENT;
