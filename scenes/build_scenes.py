@@ -268,6 +268,60 @@ def panorama_scene(outdir, name, speed):
     save(scene, outdir, name, (1, 96))
 
 
+def glass_material(name, ior):
+    """A clear dielectric: the Glass BSDF of this index, smooth."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out, bsdf = nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeBsdfGlass")
+    bsdf.inputs["IOR"].default_value = ior
+    bsdf.inputs["Roughness"].default_value = 0.0
+    mat.node_tree.links.new(bsdf.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def dielectric_delays_scene(outdir, name, speed=0.5):
+    """Three glowing balls falling side by side at `speed`, behind nothing, a block of glass
+    (index 1.5) and a block of diamond (2.42), each 2 units thick: light crosses them at c/n,
+    so the balls behind them are seen where they were longer ago — higher, by speed (n - 1) d:
+    0.5 and 1.42 units at 0.5c."""
+    scene = reset()
+    glow = bpy.data.materials.new("Glow")
+    glow.use_nodes = True
+    nodes = glow.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out, em = nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeEmission")
+    em.inputs["Color"].default_value = (1.0, 0.55, 0.2, 1.0)
+    em.inputs["Strength"].default_value = 1.0
+    glow.node_tree.links.new(em.outputs[0], out.inputs["Surface"])
+    for i, (label, ior) in enumerate((("Vacuum", None), ("Glass", 1.5), ("Diamond", 2.42))):
+        x = 3.2 * (i - 1)
+        if ior is not None:
+            mesh = bpy.data.meshes.new(label)
+            bm = bmesh.new()
+            bmesh.ops.create_cube(bm, size=1.0)
+            bm.to_mesh(mesh)
+            bm.free()
+            block = bpy.data.objects.new(label, mesh)
+            block.location, block.scale = (x, 0.0, -4.0), (2.8, 9.0, 2.0)
+            mesh.materials.append(glass_material(label, ior))
+            scene.collection.objects.link(block)
+        ball = sphere(f"Ball {label}", 0.6, (x, 0.0, -9.0), glow)
+        ball["velocity"] = (0.0, -speed, 0.0)
+    cam = camera((0.0, 0.0, 0.0), (0.0, 0.0, -1.0))
+    cam.data.type = 'ORTHO'
+    cam.data.ortho_scale = 11.0
+    scene.relativistic.integrator = 'PATH'
+    scene.relativistic.max_bounces = 8
+    scene.relativistic.samples = 64
+    # The balls pass y = 0 at frame 24 (t = 1 s) as the camera sees them without glass.
+    scene.relativistic.reference_time = 1.0 - 0.9
+    save(scene, outdir, name, (1, 48))
+
+
 def main():
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
     outdir = os.path.abspath(argv[0] if argv else "scenes_out")
@@ -290,6 +344,7 @@ def main():
     ship_scene(outdir, "ship_0.8c", 0.8)
     panorama_scene(outdir, "panorama_rest", 0.0)
     panorama_scene(outdir, "panorama_0.9c", 0.9)
+    dielectric_delays_scene(outdir, "dielectric_delays")
 
 
 if __name__ == "__main__":
