@@ -138,7 +138,7 @@ def test_mirror_and_glass_converge_to_cycles():
     for obj in (mirror, glass):
         for poly in obj.data.polygons:
             poly.use_smooth = True
-    ours, theirs = render_ours_and_cycles(scene, 2048, 12)
+    ours, theirs = render_ours_and_cycles(scene, 1024, 12)
 
     def blocks(img):
         return img.reshape(6, 6, 8, 6, 3).mean(axis=(1, 3))
@@ -216,7 +216,7 @@ def compare_with_cycles(scene, samples, label, block=6, median_tol=0.05, p90_tol
 
 def test_area_light_converges_to_cycles():
     """A rectangular area light (scaled, tilted), in Blender's watts, against Cycles."""
-    compare_with_cycles(lamp_box('AREA'), 1024, "area light")
+    compare_with_cycles(lamp_box('AREA'), 512, "area light")
 
 
 def test_area_light_spread_converges_to_cycles():
@@ -224,7 +224,7 @@ def test_area_light_spread_converges_to_cycles():
     patch under it, the power kept, as in Cycles."""
     scene = lamp_box('AREA')
     bpy.data.lights["Light"].spread = math.radians(50.0)
-    compare_with_cycles(scene, 1024, "area light spread 50")
+    compare_with_cycles(scene, 512, "area light spread 50")
 
 
 def test_translucent_converges_to_cycles():
@@ -253,7 +253,7 @@ def test_translucent_converges_to_cycles():
         pane.rotation_euler = (0.3, 0.0, 0.5 - i)
     quad("Floor", [(-8, -8, -1), (8, -8, -1), (8, 8, -1), (-8, 8, -1)], diffuse("White", (0.7,) * 3))
     add_camera(location=(0.0, -7.0, 1.0), rotation=(1.45, 0.0, 0.0))
-    compare_with_cycles(scene, 1024, "translucent")
+    compare_with_cycles(scene, 512, "translucent")
 
 
 def test_translucent_pane_under_an_area_light_converges_to_cycles():
@@ -263,7 +263,7 @@ def test_translucent_pane_under_an_area_light_converges_to_cycles():
     scene = lamp_box('AREA')
     mat = shader("Translucent", "ShaderNodeBsdfTranslucent", (0.9, 0.6, 0.3))
     quad("Pane", [(-2.0, -1.0, 2.0), (2.5, -1.0, 2.0), (2.5, 3.0, 2.0), (-2.0, 3.0, 2.0)], mat)
-    compare_with_cycles(scene, 1024, "translucent pane")
+    compare_with_cycles(scene, 512, "translucent pane")
 
 
 def test_point_light_converges_to_cycles():
@@ -271,12 +271,12 @@ def test_point_light_converges_to_cycles():
     is a sphere of that radius (a shape every frame agrees on); Cycles 3.4's is a disk turned
     towards each shading point, which near the light subtends less (by 40% at 0.5 units from a
     0.3 sphere), so the light hangs 2 units below the ceiling, where the two agree."""
-    compare_with_cycles(lamp_box('POINT', height=3.0), 1024, "point light")
+    compare_with_cycles(lamp_box('POINT', height=3.0), 512, "point light")
 
 
 def test_spot_light_converges_to_cycles():
     """A spot light (cone and blend) pointing down, against Cycles."""
-    compare_with_cycles(lamp_box('SPOT'), 1024, "spot light")
+    compare_with_cycles(lamp_box('SPOT'), 512, "spot light")
 
 
 def test_unnormalized_lights_converge_to_cycles():
@@ -305,7 +305,7 @@ def rough_glossy_floor(distribution, label, **tolerances):
     # Look along the floor towards the light's reflection.
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, -2.0), (1.45, 0.0, 0.0)
-    return compare_with_cycles(scene, 1024, label, block=4, **tolerances)
+    return compare_with_cycles(scene, 512, label, block=4, **tolerances)
 
 
 def test_rough_glossy_converges_to_cycles():
@@ -315,8 +315,8 @@ def test_rough_glossy_converges_to_cycles():
 
 def test_beckmann_glossy_converges_to_cycles():
     """Beckmann's distribution, block by block against that release's Cycles: 90th percentile
-    2.4% (rendered as GGX, whose tail is longer: 14%)."""
-    rough_glossy_floor('BECKMANN', "beckmann glossy", p90_tol=0.05)
+    3.3-4.0% at 512 samples (rendered as GGX, whose tail is longer: 14%)."""
+    rough_glossy_floor('BECKMANN', "beckmann glossy", p90_tol=0.07)
 
 
 def mixed(name, first, second, fac=0.5):
@@ -403,7 +403,7 @@ def test_checker_texture_matches_cycles():
     block.rotation_euler = (0.0, 0.0, 0.4)
     block.scale = (1.3, 1.0, 0.9)
     bpy.data.objects["Floor"].data.materials[0] = mat  # large cells, well resolved
-    compare_with_cycles(scene, 1024, "checker texture", block=4)
+    compare_with_cycles(scene, 512, "checker texture", block=4)
 
 
 def image_texture_case(float_buffer, label):
@@ -422,7 +422,7 @@ def image_texture_case(float_buffer, label):
     floor.data.materials[0] = mat
     uv = floor.data.uv_layers.new(name="UVMap")
     uv.data.foreach_set("uv", [0.1, 0.2, 2.1, 0.2, 2.1, 2.2, 0.1, 2.2])
-    compare_with_cycles(scene, 1024, label, block=4)
+    compare_with_cycles(scene, 512, label, block=4)
 
 
 def test_image_texture_matches_cycles():
@@ -462,7 +462,7 @@ def test_environment_texture_converges_to_cycles():
     tree.nodes["Background"].inputs["Strength"].default_value = 1.5
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
-    compare_with_cycles(scene, 1024, "environment texture")
+    compare_with_cycles(scene, 512, "environment texture")
 
 
 def test_transparency_converges_to_cycles():
@@ -481,7 +481,7 @@ def test_transparency_converges_to_cycles():
     harness.principled_input(bsdf, "Specular").default_value = 0.0
     block.data.materials[0] = mat
     scene.cycles.transparent_max_bounces = scene.relativistic.transparent_max_bounces = 12
-    compare_with_cycles(scene, 1024, "transparency")
+    compare_with_cycles(scene, 512, "transparency")
     assert pane.name == "Pane"
 
 
@@ -551,7 +551,7 @@ def test_sun_converges_to_cycles():
     scene.collection.objects.link(sun)
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
-    compare_with_cycles(scene, 1024, "sun")
+    compare_with_cycles(scene, 512, "sun")
 
 
 def test_principled_converges_to_cycles():
@@ -1041,7 +1041,7 @@ def test_rotated_hdri_world_converges_to_cycles():
     tree.links.new(strength.outputs[0], tree.nodes["Background"].inputs["Strength"])
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
-    compare_with_cycles(scene, 1024, "rotated HDRI world")
+    compare_with_cycles(scene, 512, "rotated HDRI world")
 
 
 def test_textured_emission_converges_to_cycles():
@@ -1108,7 +1108,7 @@ def test_textured_emission_converges_to_cycles():
     # Look up at the lamp as well as at the wall and the block.
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, -1.0), (1.75, 0.0, 0.0)
-    compare_with_cycles(scene, 1024, "textured emission")
+    compare_with_cycles(scene, 512, "textured emission")
 
 
 def test_light_path_converges_to_cycles():

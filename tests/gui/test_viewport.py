@@ -193,7 +193,8 @@ def window_shot(win, name):
 
 
 def test_f12_shows_partial_images():
-    scene = setup(samples=32, integrator='PATH')
+    # (long enough that a screenshot falls inside the render on a busy machine)
+    scene = setup(samples=48, integrator='PATH')
     scene.render.resolution_percentage = 150
     area = gui.find_area('VIEW_3D')
     started = time.perf_counter()
