@@ -1,7 +1,7 @@
 /* Light is slower in glass: c / n in the medium's rest frame. An orthographic camera looks down
  * -z through a glass slab at an emitting half-plane; where the half-plane's edge appears shows
  * when its light left it (the half-plane moving) or where the light went inside the slab (the
- * slab moving). Each case is compared with the same slab of index 1, and the shift with the
+ * slab moving), and the Emission Time pass, which sees through clear glass, says when. Each case is compared with the same slab of index 1, and the shift with the
  * closed forms of special relativity (docs/physics.md, "Light in moving media"). */
 #include "test.h"
 #include "render_util.h"
@@ -63,6 +63,7 @@ static rel_result add_half_plane(rel_scene_t scene, uint32_t material, double x0
  * time 0, half-plane at z = -8 moving at edge_v, its edge where it is seen about x = 0) and
  * returns the edge's apparent x. */
 static double depth = 1.0; /* the slab's thickness */
+static double seen_time;   /* the Emission Time pass at the film's right end, averaged */
 
 static double edge_seen(rel_test_state *ts, double n, const double slab_v[3], double z_front,
                         const double edge_v[3])
@@ -118,6 +119,10 @@ static double edge_seen(rel_test_state *ts, double n, const double slab_v[3], do
     for (int x = lo; x < hi; x++)
         dark += 1.0 - row[x] / bright;
     double seen = -2.0 + 4.0 * (lo + dark) / MW; /* 4 units wide */
+    seen_time = 0.0;
+    for (int y = 0; y < MH; y++)
+        for (int x = MW - 10; x < MW; x++)
+            seen_time += f.film.emission_time[y * MW + x] / (10.0 * MH);
     test_film_free(&f);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
@@ -132,11 +137,17 @@ REL_TEST(media, light_in_glass_at_rest_is_late_by_n_minus_one_d)
 {
     const double v[3] = {0.5, 0.0, 0.0};
     const double n = 1.5, d = 1.0;
-    double vacuum = edge_seen(ts, 1.0, REST, -2.0, v), glass = edge_seen(ts, n, REST, -2.0, v);
+    double vacuum = edge_seen(ts, 1.0, REST, -2.0, v), t_vacuum = seen_time;
+    double glass = edge_seen(ts, n, REST, -2.0, v), t_glass = seen_time;
     double predicted = -v[0] * (n - 1.0) * d;
-    fprintf(stderr, "edge behind glass at rest: shift %.5f, predicted %.5f\n", glass - vacuum,
-            predicted);
+    fprintf(stderr, "edge behind glass at rest: shift %.5f, predicted %.5f; Emission Time "
+            "%.6f, %.6f through index 1\n", glass - vacuum, predicted, t_glass, t_vacuum);
     CHECK(fabs((glass - vacuum) - predicted) <= 0.01 * fabs(predicted));
+    /* The Emission Time pass sees through clear glass: the light left the half-plane at
+     * t0 - 8 through index 1 (the camera at z = 0 observing at t0 = 0), (n - 1) d earlier
+     * through the glass (to 1e-3: rays leave each surface 1e-5 of the slab's size beyond it). */
+    CHECK_NEAR(t_vacuum, -8.0, 1e-3);
+    CHECK_NEAR(t_glass - t_vacuum, -(n - 1.0) * d, 1e-3);
 }
 
 /* The slab moves along the line of sight at u, towards the camera: inside it light moves at the
@@ -152,13 +163,16 @@ REL_TEST(media, light_in_glass_moving_along_the_ray_follows_the_velocity_sum)
         const double slab[3] = {0.0, 0.0, u};
         /* (the front face well ahead of the camera when the light reaches it) */
         double z_front = -1.5;
-        double vacuum = edge_seen(ts, 1.0, slab, z_front, v), glass = edge_seen(ts, n, slab, z_front, v);
+        double vacuum = edge_seen(ts, 1.0, slab, z_front, v), t_vacuum = seen_time;
+        double glass = edge_seen(ts, n, slab, z_front, v), t_glass = seen_time;
         double w = (1.0 / n + u) / (1.0 + u / n);
         double late = (d / gamma) / (w - u) * (1.0 - w);
         double predicted = -v[0] * late;
         fprintf(stderr, "edge behind glass moving at %.1f along the ray: shift %.5f, predicted "
-                "%.5f (at rest %.5f)\n", u, glass - vacuum, predicted, -v[0] * (n - 1.0) * d);
+                "%.5f (at rest %.5f); Emission Time later by %.6f, predicted %.6f\n", u,
+                glass - vacuum, predicted, -v[0] * (n - 1.0) * d, t_vacuum - t_glass, late);
         CHECK(fabs((glass - vacuum) - predicted) <= 0.01 * fabs(predicted));
+        CHECK_NEAR(t_vacuum - t_glass, late, 1e-3);
     }
 }
 

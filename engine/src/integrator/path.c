@@ -145,6 +145,64 @@ static double medium_index(const path_media *pm, uint32_t group)
     return pm->m[pm->count - 1].ior;
 }
 
+enum { SEE_THROUGH_MAX = 16 };
+
+/* The Emission Time pass through clear glass. Where the camera ray's first hit is clear (every
+ * closure a smooth dielectric or transparent), the pass follows the light seen through it: the
+ * refraction (the reflection past the critical angle), straight on through transparent
+ * surfaces, slowed inside closed media as the paths are, up to the first surface that is not
+ * clear, whose event's lab time it gives (0 where the light comes from the background). */
+static void see_through_clear(const rel_integrator_ctx *ic, const rel_hit *first,
+                              rel_sample_passes *passes, uint64_t *traversals)
+{
+    const struct rel_scene_s *scene = ic->scene;
+    rel_hit hit = *first;
+    path_media media;
+    media.count = 0;
+    for (int k = 0; k < SEE_THROUGH_MAX; k++) {
+        const rel_mesh *m = &scene->meshes[hit.mesh];
+        rel_closure_list list;
+        rel_material_closures(scene, m, &hit, NULL, NULL, &list);
+        const rel_closure *c = NULL;
+        int clear = list.count > 0;
+        for (uint32_t i = 0; i < list.count && clear; i++) {
+            rel_bsdf_kind kind = list.c[i].kind;
+            clear = kind == REL_BSDF_DIELECTRIC || kind == REL_BSDF_TRANSPARENT;
+            if (clear && (!c || kind == REL_BSDF_DIELECTRIC))
+                c = &list.c[i];
+        }
+        if (!clear) {
+            passes->emission_time = (float)hit.t_lab;
+            return;
+        }
+        rel_vec3 ng, ns;
+        rel_hit_normals(m, &hit, &ng, &ns);
+        rel_vec3 wi = rel_v3_scale(hit.dir_group, -1.0);
+        /* Refraction unless it cannot be (the choice's number above every Fresnel share). */
+        const double u[3] = {1.0 - 1e-12, 0.5, 1.0 - 1e-12};
+        rel_scatter bs;
+        if (!rel_bsdf_sample(c, 3, ns, wi, u, &bs))
+            return;
+        if (bs.transmits && !bs.straight && m->closed && c->kind == REL_BSDF_DIELECTRIC)
+            cross_medium(&media, c, &hit);
+        const rel_group *g = &scene->accel->groups[hit.group];
+        double eps = 1e-5 * g->rest.radius + 1e-9;
+        rel_ray ray;
+        ray.origin.x = rel_v3_madd(hit.event_group.x, ng, bs.transmits ? -eps : eps);
+        ray.origin.t = hit.event_group.t;
+        ray.dir = bs.wo;
+        ray.s_min = 0.0;
+        ray.s_max = INFINITY;
+        ray.index = medium_index(&media, hit.group);
+        double lab_stretch;
+        if (!rel_trace_camera(ic, &ic->group_tracers[hit.group], &ray, &hit, &lab_stretch,
+                              traversals)) {
+            passes->emission_time = 0.0f;
+            return;
+        }
+    }
+}
+
 /* What a shading event needs for light sampling. */
 typedef struct shading_point {
     const rel_closure_list *closures;
@@ -380,8 +438,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
          * lights stay invisible to it, as in Cycles. */
         int found = straight ? rel_trace_camera(ic, tracer, &ray, &hit, &lab_stretch, traversals)
                              : rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
-        if (step == 0 && passes)
+        if (step == 0 && passes) {
             rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
+            if (found)
+                see_through_clear(ic, &hit, passes, traversals);
+        }
         if (found && last_pass)
             break;
         if (found) {
