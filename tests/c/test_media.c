@@ -11,29 +11,27 @@
 
 enum { MW = 400, MH = 8 };
 
-/* A box x, y in [-10, 10], z in [z_front - depth, z_front], moving at v; with depth 0 only its
+/* A box x, y in [-w, w], z in [z_front - depth, z_front], moving at v; with depth 0 only its
  * front face (an open surface, a pane of one face: no medium). */
-static rel_result add_slab(rel_scene_t scene, uint32_t material, double z_front, double depth,
-                           const double v[3])
+static rel_result add_box(rel_scene_t scene, const char *name, uint32_t material, double w,
+                          double z_front, double depth, const double v[3])
 {
     float pos[24];
     for (int i = 0; i < 8; i++) {
-        pos[3 * i + 0] = (i & 1) ? 10.0f : -10.0f;
-        pos[3 * i + 1] = (i & 2) ? 10.0f : -10.0f;
+        pos[3 * i + 0] = (float)((i & 1) ? w : -w);
+        pos[3 * i + 1] = (float)((i & 2) ? w : -w);
         pos[3 * i + 2] = (i & 4) ? (float)z_front : (float)(z_front - depth);
     }
-    /* Outward-facing triangles of the six faces. */
+    /* Outward-facing triangles of the six faces, the face at z_front second. */
     const uint32_t idx[36] = {0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4,
                               2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5};
     rel_mesh_desc m;
     rel_mesh_desc_default(&m);
-    m.name = "Slab";
+    m.name = name;
     m.positions = pos;
     m.vertex_count = 8;
-    m.indices = idx;
+    m.indices = depth > 0.0 ? idx : idx + 6;
     m.triangle_count = depth > 0.0 ? 12 : 2;
-    if (depth <= 0.0)
-        m.indices = idx + 6; /* the face at z_front */
     m.material_index = material;
     memcpy(m.velocity, v, sizeof m.velocity);
     return rel_scene_add_mesh(scene, &m, NULL);
@@ -64,6 +62,9 @@ static rel_result add_half_plane(rel_scene_t scene, uint32_t material, double x0
  * returns the edge's apparent x. */
 static double depth = 1.0; /* the slab's thickness */
 static double seen_time;   /* the Emission Time pass at the film's right end, averaged */
+static double seen_rgb[3]; /* the colour there */
+static int spectral;       /* 1: spectral Doppler with the searchlight effect */
+static double inner_n;     /* > 0: a box of this index inside the slab, half its thickness */
 
 static double edge_seen(rel_test_state *ts, double n, const double slab_v[3], double z_front,
                         const double edge_v[3])
@@ -78,7 +79,17 @@ static double edge_seen(rel_test_state *ts, double n, const double slab_v[3], do
     uint32_t gi, li;
     CHECK(rel_scene_add_material(scene, &gm, &gi) == REL_OK);
     CHECK(rel_scene_add_material(scene, &lm, &li) == REL_OK);
-    CHECK(add_slab(scene, gi, z_front, depth, slab_v) == REL_OK);
+    CHECK(add_box(scene, "Slab", gi, 10.0, z_front, depth, slab_v) == REL_OK);
+    if (inner_n > 0.0) {
+        /* (inside it: x, y in [-5, 5], the middle half of the slab's depth) */
+        rel_closure_desc water = {.type = REL_CLOSURE_GLASS, .color = {1, 1, 1},
+                                  .ior = (float)inner_n};
+        rel_material_desc wm = {.name = "Water", .closures = &water, .closure_count = 1};
+        uint32_t wi;
+        CHECK(rel_scene_add_material(scene, &wm, &wi) == REL_OK);
+        CHECK(add_box(scene, "Inner", wi, 5.0, z_front - 0.25 * depth, 0.5 * depth, slab_v) ==
+              REL_OK);
+    }
     /* (its light leaves it about t = -8) */
     CHECK(add_half_plane(scene, li, 8.0 * edge_v[0], -8.0, edge_v) == REL_OK);
     rel_camera_desc cam;
@@ -91,6 +102,10 @@ static double edge_seen(rel_test_state *ts, double n, const double slab_v[3], do
     rd.filter_width = 1.0;
     rd.max_bounces = 6;
     rd.background[0] = rd.background[1] = rd.background[2] = 0.0f;
+    if (spectral) {
+        rd.doppler = REL_DOPPLER_SPECTRAL;
+        rd.searchlight = 1;
+    }
     test_film f;
     CHECK(test_film_alloc(&f, MW, MH) == 0);
     CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
@@ -119,10 +134,13 @@ static double edge_seen(rel_test_state *ts, double n, const double slab_v[3], do
     for (int x = lo; x < hi; x++)
         dark += 1.0 - row[x] / bright;
     double seen = -2.0 + 4.0 * (lo + dark) / MW; /* 4 units wide */
-    seen_time = 0.0;
+    seen_time = seen_rgb[0] = seen_rgb[1] = seen_rgb[2] = 0.0;
     for (int y = 0; y < MH; y++)
-        for (int x = MW - 10; x < MW; x++)
-            seen_time += f.film.emission_time[y * MW + x] / (10.0 * MH);
+        for (int x = MW - 100; x < MW; x++) {
+            seen_time += f.film.emission_time[y * MW + x] / (100.0 * MH);
+            for (int c = 0; c < 3; c++)
+                seen_rgb[c] += f.film.rgba[4 * (y * MW + x) + c] / (100.0 * MH);
+        }
     test_film_free(&f);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
@@ -204,4 +222,41 @@ REL_TEST(media, an_open_surface_of_glass_is_no_medium)
     depth = 1.0;
     fprintf(stderr, "edge behind one face of glass: shift %.5f\n", glass - vacuum);
     CHECK(fabs(glass - vacuum) <= 0.004);
+}
+
+/* Frequency is invariant across an interface in the interface's rest frame: an emitter and a
+ * camera at rest see each other through glass moving along the line of sight at 0.6c (a
+ * Doppler factor of 2 into the glass's frame and back) in the colour and brightness they see
+ * through the same glass at rest, with spectral Doppler and the searchlight effect (normal
+ * incidence in both frames: the same Fresnel transmission). */
+REL_TEST(media, colour_through_moving_glass_is_unchanged)
+{
+    spectral = 1;
+    const double slab[3] = {0.0, 0.0, 0.6};
+    edge_seen(ts, 1.5, REST, -1.5, REST);
+    double still[3] = {seen_rgb[0], seen_rgb[1], seen_rgb[2]};
+    edge_seen(ts, 1.5, slab, -1.5, REST);
+    spectral = 0;
+    fprintf(stderr, "through glass at rest %.5f %.5f %.5f, moving at 0.6c %.5f %.5f %.5f\n",
+            still[0], still[1], still[2], seen_rgb[0], seen_rgb[1], seen_rgb[2]);
+    for (int c = 0; c < 3; c++)
+        CHECK(fabs(seen_rgb[c] - still[c]) <= 0.01 * still[c] && still[c] > 0.5);
+}
+
+/* Nested media (a glass of water): each segment is slowed by the medium it is in. A box of
+ * index 1.33 fills the middle half of a slab of index 1.5: the light is late by
+ * (1.5 - 1) d / 2 + (1.33 - 1) d / 2. */
+REL_TEST(media, nested_media_each_slow_their_own_segment)
+{
+    const double v[3] = {0.5, 0.0, 0.0};
+    const double d = 1.0;
+    double vacuum = edge_seen(ts, 1.0, REST, -2.0, v);
+    inner_n = 1.33;
+    double nested = edge_seen(ts, 1.5, REST, -2.0, v), t_nested = seen_time;
+    inner_n = 0.0;
+    double late = 0.5 * d * (1.5 - 1.0) + 0.5 * d * (1.33 - 1.0);
+    fprintf(stderr, "edge behind glass holding water: shift %.5f, predicted %.5f\n",
+            nested - vacuum, -v[0] * late);
+    CHECK(fabs((nested - vacuum) + v[0] * late) <= 0.01 * v[0] * late);
+    CHECK_NEAR(t_nested, -8.0 - late, 1e-3);
 }
