@@ -169,6 +169,7 @@ rel_result rel_accel_prepare(rel_scene_t scene)
      * geometry build it precedes. */
     for (uint32_t i = 0; i < scene->mesh_count; i++) {
         rel_mesh *m = &scene->meshes[i];
+        rel_mesh_find_closed(scene, m);
         uint32_t gi = 0;
         while (gi < a->group_count && !rel_v3_equal(a->groups[gi].frame.boost.u, m->velocity))
             gi++;

@@ -554,6 +554,24 @@ static int compare_u64(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* 1 when a material of the mesh has a dielectric closure (its inside may be a medium). */
+static int mesh_has_dielectric(const struct rel_scene_s *scene, const rel_mesh *m)
+{
+    uint32_t last = UINT32_MAX;
+    for (size_t t = 0; t < m->triangle_count; t++) {
+        uint32_t mi = m->material_indices[t];
+        if (mi == last || mi >= scene->material_count)
+            continue;
+        last = mi;
+        const rel_material *mat = &scene->materials[mi];
+        for (uint32_t c = 0; c < mat->closure_count; c++)
+            if (mat->closures[c].type == REL_CLOSURE_GLASS ||
+                mat->closures[c].type == REL_CLOSURE_REFRACTION)
+                return 1;
+    }
+    return 0;
+}
+
 /* 1 when every edge of the triangles is shared by exactly two of them: a closed surface, which
  * encloses a volume (a medium light is slower in); 0 when not, or when out of memory. */
 static int triangles_closed(const uint32_t *indices, size_t triangle_count)
@@ -580,6 +598,11 @@ static int triangles_closed(const uint32_t *indices, size_t triangle_count)
     return closed;
 }
 
+void rel_mesh_find_closed(struct rel_scene_s *scene, rel_mesh *m)
+{
+    m->closed = mesh_has_dielectric(scene, m) && triangles_closed(m->indices, m->triangle_count);
+}
+
 static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
                              const double velocity[3], double reference_time, uint32_t *out_index)
 {
@@ -589,7 +612,6 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
         return REL_ERROR_OUT_OF_MEMORY;
     }
     split_transform(w, m->linear, m->normal_matrix);
-    m->closed = triangles_closed(m->indices, m->triangle_count);
     /* Adding 0.0 turns -0.0 into +0.0, so that velocities equal as numbers share a group. */
     m->velocity = rel_v3(velocity[0] + 0.0, velocity[1] + 0.0, velocity[2] + 0.0);
     m->anchor = rel_v3(w[3], w[7], w[11]);

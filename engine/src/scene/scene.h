@@ -74,9 +74,11 @@ typedef struct rel_mesh {
     int one_sided_emission;    /* emits only from the front */
     int camera_invisible;      /* a light: camera rays pass through it, and every other ray
                                   goes on beyond it, taking no bounce */
-    int closed;                /* every edge is shared by exactly two of its triangles: it
-                                  encloses a volume (a dielectric's is a medium light is slower
-                                  in; an open one, a pane of one surface, is not) */
+    int closed;                /* a dielectric's mesh whose every edge is shared by exactly
+                                  two of its triangles: it encloses a medium light is slower in
+                                  (an open one, a pane of one surface, does not); set by
+                                  rel_mesh_find_closed when the render-time structures are
+                                  built, 0 for every other mesh */
     float bounds_lo[3], bounds_size[3]; /* object-space bounding box: generated coordinates */
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */
@@ -136,6 +138,9 @@ typedef struct rel_emitter_profile {
 rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *desc,
                                        const rel_emitter_profile *profile,
                                        uint32_t *out_mesh_index);
+
+/* Sets m->closed: whether the mesh is a dielectric's closed surface (a medium). */
+void rel_mesh_find_closed(struct rel_scene_s *scene, rel_mesh *m);
 
 /* Frees everything the description owns (not the render-time structures) and the scene. */
 void rel_scene_free_description(rel_scene_t scene);
