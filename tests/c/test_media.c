@@ -260,3 +260,23 @@ REL_TEST(media, nested_media_each_slow_their_own_segment)
     CHECK(fabs((nested - vacuum) + v[0] * late) <= 0.01 * v[0] * late);
     CHECK_NEAR(t_nested, -8.0 - late, 1e-3);
 }
+
+/* An emitter moving through a medium at rest: the edge of a half-plane moving sideways at 0.5c
+ * inside a box of water (index 1.33, from z = -2 to -12; the half-plane at z = -8) is reached
+ * along the light's world-line through the water, mapped into the half-plane's own frame: it is
+ * seen where it was (n - 1) 6 earlier than through a box of index 1. */
+REL_TEST(media, a_moving_emitter_inside_water_is_seen_late)
+{
+    const double v[3] = {0.5, 0.0, 0.0};
+    const double n = 1.33;
+    depth = 10.0;
+    double vacuum = edge_seen(ts, 1.0, REST, -2.0, v), t_vacuum = seen_time;
+    double water = edge_seen(ts, n, REST, -2.0, v), t_water = seen_time;
+    depth = 1.0;
+    double late = (n - 1.0) * 6.0;
+    fprintf(stderr, "edge moving inside water: shift %.5f, predicted %.5f; Emission Time "
+            "earlier by %.6f, predicted %.6f\n", water - vacuum, -v[0] * late, t_vacuum - t_water,
+            late);
+    CHECK(fabs((water - vacuum) + v[0] * late) <= 0.01 * v[0] * late);
+    CHECK_NEAR(t_vacuum - t_water, late, 1e-3);
+}

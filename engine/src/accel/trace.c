@@ -155,6 +155,10 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
         og = rel_boost_event(&grp->frame.boost, e);
         if (k > 1.0) {
             d = slow_dir_in_group(grp, ts, &stretch, &k, &freq);
+            /* A group moving with the light in the medium sees it stand still: it meets
+             * nothing there. */
+            if (!(stretch > 1e-12) || !rel_v3_is_finite(d))
+                return;
         } else {
             double st;
             d = rel_boost_backward_dir(&grp->frame.boost, ts->d_lab, &st);
