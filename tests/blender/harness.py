@@ -216,6 +216,22 @@ def material(name, color):
     return mat
 
 
+def shader(name, kind, color, **inputs):
+    """A material whose output is one shader node of the given kind, colour and inputs."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out = nodes.new("ShaderNodeOutputMaterial")
+    node = nodes.new(kind)
+    node.inputs["Color"].default_value = (*color, 1.0)
+    for key, value in inputs.items():
+        node.inputs[key].default_value = value
+    mat.node_tree.links.new(node.outputs[0], out.inputs["Surface"])
+    return mat
+
+
 def add_mesh_object(name, verts, faces, mats=(), location=(0, 0, 0), material_indices=None):
     mesh = bpy.data.meshes.new(name)
     mesh.from_pydata(verts, [], faces)

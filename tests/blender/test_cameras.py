@@ -18,16 +18,7 @@ CUBE_F = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), 
 
 
 def emitter(name, color):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    for n in list(nodes):
-        nodes.remove(n)
-    out, em = nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeEmission")
-    em.inputs["Color"].default_value = (*color, 1.0)
-    em.inputs["Strength"].default_value = 1.0
-    mat.node_tree.links.new(em.outputs[0], out.inputs["Surface"])
-    return mat
+    return harness.shader(name, "ShaderNodeEmission", color, Strength=1.0)
 
 
 def cube(name, location, size, color):

@@ -80,17 +80,7 @@ def world_color(scene, color):
 
 
 def emission_material(name, color):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    for node in list(nodes):
-        if node.type != 'OUTPUT_MATERIAL':
-            nodes.remove(node)
-    emit = nodes.new("ShaderNodeEmission")
-    emit.inputs["Color"].default_value = (*color, 1.0)
-    emit.inputs["Strength"].default_value = 1.0
-    mat.node_tree.links.new(emit.outputs[0], nodes["Material Output"].inputs["Surface"])
-    return mat
+    return harness.shader(name, "ShaderNodeEmission", color, Strength=1.0)
 
 
 def save(directory, name):

@@ -9,33 +9,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import harness  # noqa: E402
-from harness import add_camera, clear_scene, render_to, tmpdir  # noqa: E402
-
-
-def glass(name, ior):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    for n in list(nodes):
-        nodes.remove(n)
-    out, bsdf = nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeBsdfGlass")
-    bsdf.inputs["IOR"].default_value = ior
-    bsdf.inputs["Roughness"].default_value = 0.0
-    bsdf.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
-    mat.node_tree.links.new(bsdf.outputs[0], out.inputs["Surface"])
-    return mat
-
-
-def glow(name):
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    for n in list(nodes):
-        nodes.remove(n)
-    out, em = nodes.new("ShaderNodeOutputMaterial"), nodes.new("ShaderNodeEmission")
-    em.inputs["Strength"].default_value = 2.0
-    mat.node_tree.links.new(em.outputs[0], out.inputs["Surface"])
-    return mat
+from harness import add_camera, clear_scene, render_to, shader, tmpdir  # noqa: E402
 
 
 def test_falling_balls_are_seen_late_behind_glass_and_diamond():
@@ -57,11 +31,13 @@ def test_falling_balls_are_seen_late_behind_glass_and_diamond():
         bpy.ops.mesh.primitive_cube_add(size=1.0, location=(x, 0.0, -4.0))
         block = bpy.context.object
         block.scale = (2.8, 6.0, d)
-        block.data.materials.append(glass(f"Index {n}", n))
+        block.data.materials.append(shader(f"Index {n}", "ShaderNodeBsdfGlass", (1, 1, 1),
+                                           IOR=n, Roughness=0.0))
         bpy.ops.mesh.primitive_uv_sphere_add(radius=0.6, location=(x, 0.0, -8.0), segments=32,
                                              ring_count=16)
         ball = bpy.context.object
-        ball.data.materials.append(glow(f"Glow {i}"))
+        ball.data.materials.append(shader(f"Glow {i}", "ShaderNodeEmission", (1, 1, 1),
+                                          Strength=2.0))
         ball["velocity"] = (0.0, -v, 0.0)
     # The balls are at y = 0 at reference time 0; their light reaches the camera plane 8 units
     # (and the delay) later.

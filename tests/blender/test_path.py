@@ -9,23 +9,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import harness  # noqa: E402
-from harness import add_camera, add_mesh_object, clear_scene, render_to, tmpdir  # noqa: E402
-
-
-def shader(name, kind, color, **inputs):
-    """A material whose output is one shader node of the given kind, colour and inputs."""
-    mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
-    nodes = mat.node_tree.nodes
-    for n in list(nodes):
-        nodes.remove(n)
-    out = nodes.new("ShaderNodeOutputMaterial")
-    node = nodes.new(kind)
-    node.inputs["Color"].default_value = (*color, 1.0)
-    for key, value in inputs.items():
-        node.inputs[key].default_value = value
-    mat.node_tree.links.new(node.outputs[0], out.inputs["Surface"])
-    return mat
+from harness import add_camera, add_mesh_object, clear_scene, render_to, shader, tmpdir  # noqa: E402,E501
 
 
 def diffuse(name, color):
