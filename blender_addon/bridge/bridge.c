@@ -318,6 +318,8 @@ static int read_closure(PyObject *item, rel_closure_desc *c, Py_ssize_t i)
             r = closure_float(value, &c->aspect, k, i);
         } else if (strcmp(k, "rotation") == 0) {
             r = closure_float(value, &c->rotation, k, i);
+        } else if (strcmp(k, "bump_shadowing") == 0) {
+            r = closure_uint(value, &c->bump_shadowing, k, i);
         } else if (strcmp(k, "beckmann") == 0) {
             r = closure_uint(value, &c->beckmann, k, i);
         } else if (strcmp(k, "valid_reflection") == 0) {

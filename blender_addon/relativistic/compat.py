@@ -19,6 +19,12 @@ def keeps_reflection(specular):
     return 1 if VERSION < (4, 0, 0) or specular else 0
 
 
+# How Cycles softens a bumped diffuse closure towards the shadow terminator
+# (rel_closure_desc.bump_shadowing): 3.x Chiang, Li and Burley's term (1); 4.5 and 5.0, measured
+# against them, Conty Estevez, Lecocq and Stein's microfacet shadowing (2).
+BUMP_SHADOWING = 1 if VERSION < (4, 0, 0) else 2
+
+
 def prepare_split_normals(mesh):
     """Up to 4.0 a mesh's corner normals are computed on request (calc_normals_split); from 4.1
     they are always there (Mesh.corner_normals, read through the loop triangles' split_normals)."""

@@ -160,6 +160,10 @@ typedef struct rel_closure_desc {
                                   min(0.9 cos, 0.01) above the surface (cos: the view's to the
                                   geometric normal), as Cycles does (3.x: every closure of a
                                   shader node; 4.x: the specular ones) */
+    uint32_t bump_shadowing;   /* (since 0.7) 1 = with a normal of its own (a normal map's, a
+                                  bump's), the closure's value is softened towards the shadow
+                                  terminator of the mesh's normal by Chiang, Li and Burley's
+                                  (2019) term, as Cycles softens its diffuse closures */
 } rel_closure_desc;
 
 /* (since 0.5) A material's node program: Blender's shader nodes as a flat list of operations

@@ -920,7 +920,9 @@ def test_normal_mapped_surface_converges_to_cycles():
     tree.links.new(wave_normal_map(tree).outputs["Normal"], bsdf.inputs["Normal"])
     for name in ("Floor", "Block"):
         with_uvs(bpy.data.objects[name]).data.materials[0] = mat
-    compare_with_cycles(scene, 512, "normal mapped", block=6)
+    # (Without Cycles' softening of bumped diffuse light towards the shadow terminator, the
+    # median block is 1.4% off and the box 2.2-2.5% too bright.)
+    compare_with_cycles(scene, 512, "normal mapped", block=6, median_tol=0.01, p90_tol=0.025)
 
 
 def wave_normal_map(tree, bend=0.35):
@@ -1183,4 +1185,5 @@ def test_artist_scene_matches_cycles():
     assert np.median(rel) < 0.03 and np.percentile(rel, 90) < 0.12, rel
 
 
-harness.run(globals())
+if __name__ == "__main__":
+    harness.run(globals())

@@ -25,6 +25,9 @@ SHEEN = _bridge.CLOSURE_SHEEN
 # The kinds Cycles 4.x counts as specular where it keeps normals from mirroring the viewer below
 # the surface (compat.keeps_reflection).
 _SPECULAR = (GLOSSY, GLASS, REFRACTION, TRANSLUCENT, CLEARCOAT)
+# The kinds Cycles softens towards the shadow terminator where they are bumped (its diffuse
+# closures).
+_DIFFUSE_LIKE = (DIFFUSE, PRINCIPLED_DIFFUSE, SHEEN)
 
 
 def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
@@ -44,7 +47,8 @@ def closure(kind, color, roughness=0.0, ior=1.45, fresnel_ior=0.0, grazing=0.0,
             "multiscatter": int(multiscatter), "film_thickness": float(film[0]),
             "film_ior": float(film[1]), "normal": None, "aspect": float(aniso[0]),
             "rotation": float(aniso[1]), "beckmann": int(beckmann),
-            "valid_reflection": compat.keeps_reflection(kind in _SPECULAR)}
+            "valid_reflection": compat.keeps_reflection(kind in _SPECULAR),
+            "bump_shadowing": compat.BUMP_SHADOWING if kind in _DIFFUSE_LIKE else 0}
 
 
 def _with_normal(p, node, s):

@@ -184,6 +184,10 @@ static rel_result check_closure(rel_scene_t scene, const char *name, uint32_t i,
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': beckmann must be 0 or 1, and 1 only for an isotropic "
                           "glossy closure that is neither a layer nor multiscatter", name);
+    if (c->bump_shadowing > 2)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "material '%s': bump_shadowing must be 0, 1 or 2 (got %u)", name,
+                          (unsigned)c->bump_shadowing);
     if (c->valid_reflection > 1)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "material '%s': valid_reflection must be 0 or 1 (got %u)", name,

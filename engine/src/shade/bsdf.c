@@ -404,16 +404,62 @@ uint32_t rel_bsdf_sample_dims(rel_bsdf_kind kind)
     return 0;
 }
 
+static double bsdf_eval_at(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
+                           rel_vec3 wo, double f[REL_MAX_CHANNELS]);
+
 /* The normal a closure shades with: its own, or the surface's. */
 static rel_vec3 closure_normal(const rel_closure *c, rel_vec3 n)
 {
     return c->own_normal ? c->normal : n;
 }
 
+/* Chiang, Li and Burley's (2019) softening of the shadow terminator of a bumped diffuse
+ * closure, as Cycles applies it: with g = (ns.wo) / ((nb.wo) (ns.nb)) for the surface's normal
+ * ns and the bumped one nb, 1 from g >= 1, 0 below 0, -g^3 + g^2 + g between. */
+static double bump_shadowing(rel_vec3 ns, rel_vec3 nb, rel_vec3 wo)
+{
+    double d = rel_v3_dot(nb, wo) * rel_v3_dot(ns, nb);
+    double g = d != 0.0 ? rel_v3_dot(ns, wo) / d : 0.0;
+    if (g >= 1.0)
+        return 1.0;
+    if (!(g >= 0.0))
+        return 0.0;
+    return g + g * g - g * g * g;
+}
+
+/* Conty Estevez, Lecocq and Stein's (2019) microfacet shadowing of a bumped diffuse closure,
+ * as Cycles 4.x applies it: nothing where wo is on the other side of ns than nb's hemisphere
+ * says, else Smith's GGX shadowing at |ns.wo| of alpha^2 = min(tan^2(ns, nb) / 8, 1). */
+static double bump_shadowing_microfacet(rel_vec3 ns, rel_vec3 nb, rel_vec3 wo)
+{
+    double cos_si = rel_v3_dot(ns, wo), cos_sb = rel_v3_dot(ns, nb);
+    if (cos_si * cos_sb * rel_v3_dot(nb, wo) < 0.0)
+        return 0.0;
+    double ci = fabs(cos_si), cd = fabs(cos_sb);
+    if (cd >= 1.0 || ci >= 1.0)
+        return 1.0;
+    if (ci < 1e-6)
+        return 0.0;
+    double a2 = fmin(0.125 * (1.0 / (cd * cd) - 1.0), 1.0);
+    return ggx_g1(ci, a2);
+}
+
 double rel_bsdf_eval(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
                      rel_vec3 wo, double f[REL_MAX_CHANNELS])
 {
-    n = closure_normal(c, n);
+    double pdf = bsdf_eval_at(c, channels, closure_normal(c, n), wi, wo, f);
+    if (c->bump_shadowing && c->own_normal && rel_v3_dot(wo, c->normal) > 0.0) {
+        double k = c->bump_shadowing == 2 ? bump_shadowing_microfacet(n, c->normal, wo)
+                                          : bump_shadowing(n, c->normal, wo);
+        for (uint32_t j = 0; j < channels; j++)
+            f[j] *= k;
+    }
+    return pdf;
+}
+
+static double bsdf_eval_at(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec3 wi,
+                           rel_vec3 wo, double f[REL_MAX_CHANNELS])
+{
     for (uint32_t k = 0; k < channels; k++)
         f[k] = 0.0;
     double ci = rel_v3_dot(n, wi), co = rel_v3_dot(n, wo);

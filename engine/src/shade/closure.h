@@ -75,6 +75,9 @@ typedef struct rel_closure {
     rel_vec3 normal;     /* unit, world axes (of the surface's rest frame) */
     int valid_reflection; /* 1: its normal is kept from mirroring the viewer below the surface
                              (rel_closures_keep_reflections) */
+    int bump_shadowing;  /* 1: with a normal of its own, its value is softened towards the
+                            shadow terminator of the surface's normal as Cycles softens a
+                            bumped diffuse closure's (Chiang, Li and Burley 2019) */
 } rel_closure;
 
 typedef struct rel_closure_list {

@@ -77,6 +77,7 @@ void rel_material_closures(const struct rel_scene_s *scene, const rel_mesh *m, c
         /* A normal the program gives this closure (a normal map's, a clear coat's). */
         c->own_normal = 0;
         c->valid_reflection = d->valid_reflection != 0;
+        c->bump_shadowing = (int)d->bump_shadowing;
         uint32_t bn = regs ? mat->program.bind[i][REL_BIND_NORMAL] : REL_NO_REGISTER;
         if (bn != REL_NO_REGISTER) {
             rel_vec3 n = rel_v3(regs[bn], regs[bn + 1], regs[bn + 2]);
