@@ -437,6 +437,43 @@ REL_TEST(bsdf, clear_coat_is_sampled_and_weighed_as_cycles_3x)
         }
 }
 
+/* A bumped diffuse closure softened towards the shadow terminator as Cycles softens it, against
+ * the two published terms written out here: Chiang, Li and Burley's (2019, Cycles 3.x) and Conty
+ * Estevez, Lecocq and Stein's microfacet shadowing (2019, Cycles 4.5 and 5.0). Unbumped, or with
+ * the term off, the value is the plain Lambertian one. */
+REL_TEST(bsdf, bumped_diffuse_is_softened_towards_the_terminator)
+{
+    rel_vec3 nb = rel_v3_normalize(rel_v3(0.5, 0.0, 0.8)); /* the bumped normal; N the mesh's */
+    rel_vec3 wi = polar(0.7, 0.3);
+    uint64_t seed = 5;
+    int softened = 0;
+    for (int i = 0; i < 400; i++) {
+        rel_vec3 wo = rel_v3_normalize(rel_v3(2.0 * uniform(&seed) - 1.0, 2.0 * uniform(&seed) - 1.0,
+                                              uniform(&seed)));
+        double plain = fmax(rel_v3_dot(nb, wo), 0.0) > 0.0 ? 1.0 / REL_PI : 0.0;
+        double cs = wo.z, cb = rel_v3_dot(nb, wo), csb = nb.z;
+        /* Chiang et al.: g = cos(ns, wo) / (cos(nb, wo) cos(ns, nb)), -g^3 + g^2 + g below 1. */
+        double g = cs / (cb * csb);
+        double chiang = g >= 1.0 ? 1.0 : g < 0.0 ? 0.0 : -g * g * g + g * g + g;
+        /* Conty et al.: GGX's G1 at |cos(ns, wo)| of alpha^2 = tan^2(ns, nb) / 8. */
+        double a2 = fmin(0.125 * (1.0 / (csb * csb) - 1.0), 1.0), c2 = cs * cs;
+        double conty = cs * csb * cb < 0.0 ? 0.0
+                       : 2.0 / (1.0 + sqrt(1.0 + a2 * (1.0 - c2) / c2));
+        for (int mode = 0; mode <= 2; mode++) {
+            rel_closure c = make(REL_BSDF_LAMBERT, 0.0, 0.0);
+            c.own_normal = 1;
+            c.normal = nb;
+            c.bump_shadowing = mode;
+            double f[REL_MAX_CHANNELS];
+            rel_bsdf_eval(&c, 1, N, wi, wo, f);
+            double k = mode == 0 ? 1.0 : mode == 1 ? chiang : conty;
+            CHECK_NEAR(f[0], plain * k, 1e-12);
+            softened += mode > 0 && plain > 0.0 && k < 0.999;
+        }
+    }
+    CHECK(softened > 20); /* (the directions reach the terminator) */
+}
+
 /* A list's mixture: its value is the sum of its closures' and its density their densities
  * weighted by their picks, so the mixture's estimate of the albedo is the sum of theirs. */
 REL_TEST(bsdf, mixture_of_closures)
