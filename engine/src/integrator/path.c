@@ -114,9 +114,14 @@ typedef struct path_media {
     uint32_t count;
 } path_media;
 
-/* A refraction through dielectric closure c at the hit: into its material, or out of it. */
-static void cross_medium(path_media *pm, const rel_closure *c, const rel_hit *hit)
+/* A scatter bs by closure c at the hit on mesh m: where it refracts through a dielectric whose
+ * mesh is closed, the path goes into that medium or out of it. */
+static void cross_medium(path_media *pm, const rel_mesh *m, const rel_closure *c,
+                         const rel_scatter *bs, const rel_hit *hit)
 {
+    if (!bs->transmits || bs->straight || !m->closed ||
+        (c->kind != REL_BSDF_DIELECTRIC && c->kind != REL_BSDF_GGX_DIELECTRIC))
+        return;
     if (c->enters) {
         if (pm->count < MAX_MEDIA) {
             pm->m[pm->count].mesh = hit->mesh;
@@ -143,6 +148,19 @@ static double medium_index(const path_media *pm, uint32_t group)
     if (pm->count == 0 || pm->m[pm->count - 1].group != group)
         return 0.0;
     return pm->m[pm->count - 1].ior;
+}
+
+/* The event the next rays leave a hit from, in its group's coordinates: offset along the
+ * geometric normal ng (towards the side they leave by; `through`: the other side) by a margin
+ * far above single-precision rounding at the group's scale, so that they cannot hit their own
+ * triangle again. */
+static rel_event leaving_event(const struct rel_scene_s *scene, const rel_hit *hit, rel_vec3 ng,
+                               int through)
+{
+    double eps = 1e-5 * scene->accel->groups[hit->group].rest.radius + 1e-9;
+    rel_event e = {rel_v3_madd(hit->event_group.x, ng, through ? -eps : eps),
+                   hit->event_group.t};
+    return e;
 }
 
 enum { SEE_THROUGH_MAX = 16 };
@@ -183,13 +201,9 @@ static void see_through_clear(const rel_integrator_ctx *ic, const rel_hit *first
         rel_scatter bs;
         if (!rel_bsdf_sample(c, 3, ns, wi, u, &bs))
             return;
-        if (bs.transmits && !bs.straight && m->closed && c->kind == REL_BSDF_DIELECTRIC)
-            cross_medium(&media, c, &hit);
-        const rel_group *g = &scene->accel->groups[hit.group];
-        double eps = 1e-5 * g->rest.radius + 1e-9;
+        cross_medium(&media, m, c, &bs, &hit);
         rel_ray ray;
-        ray.origin.x = rel_v3_madd(hit.event_group.x, ng, bs.transmits ? -eps : eps);
-        ray.origin.t = hit.event_group.t;
+        ray.origin = leaving_event(scene, &hit, ng, bs.transmits);
         ray.dir = bs.wo;
         ray.s_min = 0.0;
         ray.s_max = INFINITY;
@@ -541,13 +555,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
         rel_closures_keep_reflections(&closures, sp.ng, sp.ns, sp.wi);
         rel_closures_layer(&closures, sp.ns, sp.wi);
-        /* The next rays leave the hit event, offset along the geometric normal (to the side they
-         * leave by) by a margin far above single-precision rounding at the group's scale, so they
-         * cannot hit their own triangle again. */
-        const rel_group *g = &scene->accel->groups[hit.group];
-        double eps = 1e-5 * g->rest.radius + 1e-9;
-        sp.origin.x = rel_v3_madd(hit.event_group.x, sp.ng, eps);
-        sp.origin.t = hit.event_group.t;
+        /* The next rays leave the hit event, just off the surface. */
+        sp.origin = leaving_event(scene, &hit, sp.ng, 0);
         int has_density = rel_closures_have_density(&closures);
         if (nee && has_density)
             sample_emitters(ic, &sp, rng, &cf, &beta, L, traversals);
@@ -587,9 +596,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             for (uint32_t k = 0; k < nch; k++)
                 weight[k] = bs.weight[k] / prob;
         }
-        rel_event origin = sp.origin;
-        if (bs.transmits)
-            origin.x = rel_v3_madd(hit.event_group.x, sp.ng, -eps); /* through the surface */
+        rel_event origin = bs.transmits ? leaving_event(scene, &hit, sp.ng, 1) : sp.origin;
         /* A reflection must leave on the incoming side, a refraction on the other. */
         double side = rel_v3_dot(bs.wo, sp.ng);
         if (!(bs.transmits ? side < 0.0 : side > 0.0))
@@ -599,9 +606,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         else
             straight = 0;
         next_kind(&kind, c->kind, &bs);
-        if (bs.transmits && !bs.straight && m->closed &&
-            (c->kind == REL_BSDF_DIELECTRIC || c->kind == REL_BSDF_GGX_DIELECTRIC))
-            cross_medium(&media, c, &hit);
+        cross_medium(&media, m, c, &bs, &hit);
         rel_weights_scale(mode, &beta, weight, 1.0);
         if (!bs.straight && bounce + 1 >= ROULETTE_AFTER) {
             double q = rel_weights_max(mode, &beta);

@@ -550,8 +550,6 @@ static rel_result check_mesh(rel_scene_t scene, const rel_mesh_desc *d, const ch
     return REL_OK;
 }
 
-/* Appends a mesh whose arrays are already allocated (they become the scene's), with its placement
- * (checked by the caller). On failure the arrays are released. */
 static int compare_u64(const void *a, const void *b)
 {
     uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
@@ -607,6 +605,8 @@ void rel_mesh_find_closed(struct rel_scene_s *scene, rel_mesh *m)
     m->closed = mesh_has_dielectric(scene, m) && triangles_closed(m->indices, m->triangle_count);
 }
 
+/* Appends a mesh whose arrays are already allocated (they become the scene's), with its placement
+ * (checked by the caller). On failure the arrays are released. */
 static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
                              const double velocity[3], double reference_time, uint32_t *out_index)
 {

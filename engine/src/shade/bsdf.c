@@ -63,10 +63,6 @@ static double beckmann_g1(double cos_w, double alpha)
     return (3.535 * a + 2.181 * a * a) / (1.0 + 2.276 * a + 2.577 * a * a);
 }
 
-/* A microfacet normal about n drawn from Beckmann's distribution, with density D(h) (n . h):
- * tan^2 theta_h = -alpha^2 ln(1 - u1). */
-static rel_vec3 beckmann_sample_normal(rel_vec3 n, double a2, double u1, double u2);
-
 /* Berry's distribution (Burley's GTR1), of alpha in (0, 1): a long-tailed lobe whose
  * normalisation is (a2 - 1) / (pi ln a2). */
 static double gtr1_d(double cos_h, double alpha)
@@ -90,6 +86,8 @@ static rel_vec3 about_normal(rel_vec3 n, rel_vec3 x, rel_vec3 y, double ch, doub
                                                   rel_v3_scale(y, sh * sp))));
 }
 
+/* A microfacet normal about n drawn from Beckmann's distribution, with density D(h) (n . h):
+ * tan^2 theta_h = -alpha^2 ln(1 - u1). */
 static rel_vec3 beckmann_sample_normal(rel_vec3 n, double a2, double u1, double u2)
 {
     double t2 = -a2 * log(1.0 - u1);
@@ -748,7 +746,7 @@ void rel_closures_keep_reflections(rel_closure_list *list, rel_vec3 ng, rel_vec3
             continue;
         rel_vec3 n = closure_normal(c, ns);
         rel_vec3 v = rel_valid_reflection_normal(ng, wi, n);
-        if (v.x != n.x || v.y != n.y || v.z != n.z) {
+        if (!rel_v3_equal(v, n)) {
             c->normal = v;
             c->own_normal = 1;
         }
