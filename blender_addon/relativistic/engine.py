@@ -51,6 +51,15 @@ def render_settings(scene, export, width, height, samples):
     }
 
 
+def stamp_samples(result, layer, offset, samples, seed):
+    """Records in the render's metadata (`result`: the engine's whole result, as get_result()
+    gives it, not a result begun for a layer) which of the pixels' samples the layer holds: Blender
+    writes it into the header of an OpenEXR (and PNG) output, where `relativistic-merge` reads
+    it to combine renders of one frame split by samples (docs/farm.md)."""
+    for key, value in (("samples", samples), ("sample_offset", offset), ("seed", seed)):
+        result.stamp_data_add_field(f"relativistic.{layer}.{key}", str(value))
+
+
 # F12 shows a new partial image about this often (seconds of work per round).
 RENDER_ROUND_SECONDS = 1.0
 # ... and updates its progress bar and stats about this often.
@@ -207,8 +216,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         layer = result.layers[0]
         live = not bpy.app.background and not self.is_preview
         # With a window: rounds of samples, each shown; headless: every sample in one call.
+        offset = 0 if self.is_preview else scene.relativistic.sample_offset
         rounds = Rounds(export.bridge, camera, render_settings_, samples,
-                        RENDER_ROUND_SECONDS if live else None)
+                        RENDER_ROUND_SECONDS if live else None, offset=offset)
 
         # The render window redraws its header and image after every stats or progress
         # update: they go out a few times a second, while cancellation is asked about every
@@ -241,6 +251,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             self._end_result(result, cancel=True)
             self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
             return
+        stamp_samples(self.get_result(), layer.name, offset, rounds.done,
+                      scene.relativistic.seed)
         if rounds.cancelled:
             # Esc: what was rendered stays in the render window, as Cycles leaves it.
             self._end_result(result, cancel=not rounds.done)

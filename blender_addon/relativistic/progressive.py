@@ -11,17 +11,19 @@ import numpy as np
 
 
 class Rounds:
-    """Renders `total` samples of one frame in rounds whose length aims at `round_seconds` of
-    work each (None: every sample in one call); `on_round(mean_rgba, done)` is called after
+    """Renders `total` samples of one frame, numbers `offset` .. `offset + total - 1` of each
+    pixel's sequence, in rounds whose length aims at `round_seconds` of work each (None: every
+    sample in one call); `on_round(mean_rgba, done)` is called after
     each round, `progress(fraction)` about every 20 ms while the engine works, the whole
     frame's fraction done: a true return stops the render at once, as with the bridge's own
     progress callback."""
 
-    def __init__(self, bridge, camera, settings, total, round_seconds):
+    def __init__(self, bridge, camera, settings, total, round_seconds, offset=0):
         self.bridge = bridge
         self.camera = camera
         self.settings = settings
         self.total = total
+        self.offset = offset
         self.round_seconds = round_seconds
         self.done = 0
         self.started = None
@@ -31,7 +33,7 @@ class Rounds:
 
     def run(self, rgba, on_round=None, progress=None, passes=None):
         """Renders into rgba (the mean of every sample done); passes (a dict of the bridge's
-        pass buffers) are filled by the first round, that is by the frame's first sample as
+        pass buffers) are filled by the first round, that is by the range's first sample as
         the single render fills them. Returns the last round's stats."""
         one_call = self.round_seconds is None or self.total == 1
         total_sum = None if one_call else np.zeros(rgba.size, np.float64)
@@ -48,7 +50,7 @@ class Rounds:
                 count = int(self.round_seconds / max(seconds_per_sample, 1e-9))
                 # Grow at most fourfold: the first rounds' timing is rough.
                 count = max(1, min(count, 4 * self.done, remaining))
-            settings = dict(self.settings, samples=count, sample_offset=self.done)
+            settings = dict(self.settings, samples=count, sample_offset=self.offset + self.done)
             base = self.done
 
             def report(fraction, base=base, count=count):

@@ -35,6 +35,13 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         name="Samples",
         description="Camera samples per pixel; more samples give smoother edges and less noise",
         default=16, min=1, soft_max=4096)
+    sample_offset: IntProperty(
+        name="Sample Offset",
+        description="Renders the pixels' samples from this number on (as Cycles' Sample "
+                    "Offset): renders of consecutive ranges of one frame, made on different "
+                    "machines, average (weighted by their sample counts) to the render of them "
+                    "all. The EXR output records each range",
+        default=0, min=0, max=2**31 - 1, soft_max=1 << 24)
     preview_samples: IntProperty(
         name="Viewport Samples",
         description="Samples per pixel the viewport's Rendered shading refines to; a first "

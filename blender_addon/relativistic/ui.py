@@ -100,6 +100,7 @@ class RELATIVISTIC_PT_sampling(RelativisticRenderPanel, bpy.types.Panel):
         col.prop(s, "transparent_max_bounces")
         col.prop(s, "light_sampling")
         layout.prop(s, "seed")
+        layout.prop(s, "sample_offset")
         layout.prop(s, "threads")
 
 
