@@ -60,6 +60,7 @@ add_subdirectory(engine)
 add_subdirectory(scenes)
 add_subdirectory(bench)
 add_subdirectory(blender_addon)
+add_subdirectory(tools)
 
 enable_testing()
 add_subdirectory(tests)
