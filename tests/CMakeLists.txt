@@ -137,6 +137,19 @@ foreach(REL_BPY_VERSION ${REL_BPY_VERSIONS})
   endforeach()
 endforeach()
 
+# Render farm tests: every `def test_NAME` in tests/farm/test_farm.py runs as farm.NAME with the
+# system Python, each on a single-node Slurm cluster of its own (skipped, exit 77, where one
+# cannot start). One at a time: each cluster takes the machine's cores.
+set(REL_FARM_SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/farm/test_farm.py)
+file(STRINGS ${REL_FARM_SCRIPT} farm_lines REGEX "^def test_")
+foreach(line ${farm_lines})
+  string(REGEX REPLACE "^def test_([a-z_0-9]+)\\(.*" "\\1" name "${line}")
+  add_test(NAME farm.${name} COMMAND ${REL_PYTHON3} ${REL_FARM_SCRIPT} ${name})
+  set_tests_properties(farm.${name} PROPERTIES TIMEOUT 600 LABELS "blender;farm"
+    SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm ENVIRONMENT "REL_BUILD=${CMAKE_BINARY_DIR}")
+endforeach()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${REL_FARM_SCRIPT})
+
 # GUI tests: every `def test_NAME` in tests/gui/test_*.py runs as gui.NAME in a real Blender
 # window on a virtual X server (tests/gui/run_gui_test.sh, tests/gui/gui_harness.py); their
 # screenshots go to tests/gui-shots/ in the build tree.
