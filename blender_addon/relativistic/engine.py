@@ -53,9 +53,10 @@ def render_settings(scene, export, width, height, samples):
 
 def stamp_samples(result, layer, offset, samples, seed):
     """Records in the render's metadata (`result`: the engine's whole result, as get_result()
-    gives it, not a result begun for a layer) which of the pixels' samples the layer holds: Blender
-    writes it into the header of an OpenEXR (and PNG) output, where `relativistic-merge` reads
-    it to combine renders of one frame split by samples (docs/farm.md)."""
+    gives it, not a result begun for a layer) which of the pixels' samples the layer holds.
+    Blender writes it into the header of an OpenEXR (and PNG) output, whatever the Metadata
+    panel's switches, where `relativistic-merge` reads it to combine renders of one frame split
+    by samples (docs/farm.md)."""
     for key, value in (("samples", samples), ("sample_offset", offset), ("seed", seed)):
         result.stamp_data_add_field(f"relativistic.{layer}.{key}", str(value))
 

@@ -323,8 +323,8 @@ static int check_pieces(image *pieces, int count)
 {
     const image *a = &pieces[0];
     if (a->layer_count == 0) {
-        fail("%s: records no sample range: render it with the Relativistic engine and save it "
-             "as OpenEXR with Metadata on", a->path);
+        fail("%s: records no sample range: not a render of the Relativistic engine saved by "
+             "Blender as OpenEXR", a->path);
         return -1;
     }
     for (int k = 0; k < count; k++) {
