@@ -27,7 +27,7 @@ def test_registration_contract():
         "light_speed": 'FLOAT', "reference_time": 'FLOAT', "integrator": 'ENUM',
         "samples": 'INT', "max_bounces": 'INT', "light_sampling": 'BOOLEAN', "seed": 'INT',
         "light_delay": 'BOOLEAN', "doppler": 'ENUM', "doppler_strength": 'FLOAT',
-        "searchlight": 'BOOLEAN',
+        "searchlight": 'BOOLEAN', "sample_offset": 'INT',
     }
     props = s.bl_rna.properties
     for name, kind in expected.items():
@@ -433,6 +433,66 @@ def test_animation_frames_move_and_single_frame_matches():
     # The cube moves right (+x) across the image: its centroid column grows frame by frame.
     cols = [np.nonzero(f[..., 3] > 0.5)[1].mean() for f in frames]
     assert cols[0] < cols[1] < cols[2], cols
+
+
+def exr_string_attributes(path):
+    """The string attributes of an OpenEXR file's header, read from the file's bytes by the
+    format's layout (name, type, size, value), independently of Blender and of our tools."""
+    import struct
+    with open(path, "rb") as f:
+        data = f.read(1 << 20)
+    assert data[:4] == b"\x76\x2f\x31\x01", f"{path} is not an OpenEXR file"
+    at, out = 8, {}
+    while data[at] != 0:
+        name_end = data.index(b"\0", at)
+        type_end = data.index(b"\0", name_end + 1)
+        name, kind = data[at:name_end].decode(), data[name_end + 1:type_end].decode()
+        (size,) = struct.unpack_from("<i", data, type_end + 1)
+        value = data[type_end + 5:type_end + 5 + size]
+        if kind == "string":
+            out[name] = value.decode()
+        at = type_end + 5 + size
+    return out
+
+
+def test_sample_offset_ranges_average_to_the_whole():
+    """Renders of consecutive sample ranges (scene.relativistic.sample_offset), weighted by
+    their sample counts, average to the render of them all within float rounding; the EXR
+    header records each range; a range alone is a different, noisier image."""
+    scene = clear_scene(48, 36)
+    scene.relativistic.integrator = 'PATH'
+    scene.relativistic.max_bounces = 2
+    sky = bpy.data.worlds.new("Sky")
+    sky.use_nodes = True
+    sky.node_tree.nodes["Background"].inputs["Color"].default_value = (0.8, 0.9, 1.0, 1.0)
+    scene.world = sky
+    add_camera((0, -6, 2), (math.radians(75), 0, 0), lens=35.0)
+    add_mesh_object("Floor", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)], [(0, 1, 2, 3)],
+                    mats=[material("Grey", (0.5, 0.5, 0.5))])
+    add_uv_sphere("Ball", 1.0, (0, 0, 1), segments=24)["velocity"] = (0.5, 0.0, 0.0)
+    d = tmpdir()
+    layer = bpy.context.view_layer.name
+
+    def render(offset, samples):
+        scene.relativistic.sample_offset, scene.relativistic.samples = offset, samples
+        path = os.path.join(d, f"r_{offset}_{samples}.exr")
+        image = render_to(path)
+        fields = exr_string_attributes(path)
+        prefix = f"relativistic.{layer}."
+        assert fields.get(prefix + "sample_offset") == str(offset), fields
+        assert fields.get(prefix + "samples") == str(samples), fields
+        assert fields.get(prefix + "seed") == str(scene.relativistic.seed), fields
+        return image.astype(np.float64)
+
+    whole = render(0, 8)
+    pieces = [(render(0, 3), 3), (render(3, 1), 1), (render(4, 4), 4)]
+    merged = sum(img * n for img, n in pieces) / 8
+    scale = np.maximum(np.abs(whole), 1e-6)
+    worst = (np.abs(merged - whole) / scale).max()
+    assert worst < 1e-6, f"merged pieces differ from the whole by {worst:.3g} relative"
+    # The comparison can fail: each range alone is a different estimate.
+    for img, n in pieces:
+        assert np.abs(img - whole)[..., :3].max() > 0.01, f"a {n}-sample range equals the whole"
 
 
 def expect_render_error(build, words, name):
