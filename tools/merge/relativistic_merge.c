@@ -166,6 +166,16 @@ static int read_ranges(image *im)
     return 0;
 }
 
+/* The caller's side of a coding channel: float values, one plane per channel, rows of width
+ * values (OpenEXRCore converts from and to the file's half or float). */
+static void use_float_rows(exr_coding_channel_info_t *ch, int32_t width)
+{
+    ch->user_bytes_per_element = sizeof(float);
+    ch->user_data_type = EXR_PIXEL_FLOAT;
+    ch->user_pixel_stride = sizeof(float);
+    ch->user_line_stride = (int32_t)(sizeof(float) * (size_t)width);
+}
+
 static int read_pixels(image *im)
 {
     int32_t lines = 0;
@@ -203,10 +213,7 @@ static int read_pixels(image *im)
             exr_coding_channel_info_t *ch = &dec.channels[c];
             size_t row = (size_t)(cinfo.start_y - im->data_window.min.y);
             ch->decode_to_ptr = (uint8_t *)(im->channels[c].plane + row * (size_t)im->width);
-            ch->user_bytes_per_element = sizeof(float);
-            ch->user_data_type = EXR_PIXEL_FLOAT;
-            ch->user_pixel_stride = sizeof(float);
-            ch->user_line_stride = (int32_t)(sizeof(float) * (size_t)im->width);
+            use_float_rows(ch, im->width);
         }
         if (first && (rv = exr_decoding_choose_default_routines(im->ctxt, 0, &dec)) !=
                          EXR_ERR_SUCCESS) {
@@ -468,10 +475,7 @@ static int write_image(const char *path, const image *head, const channel *chann
             size_t row = (size_t)(cinfo.start_y - head->data_window.min.y);
             ch->encode_from_ptr =
                 (const uint8_t *)(channels[c].plane + row * (size_t)head->width);
-            ch->user_bytes_per_element = sizeof(float);
-            ch->user_data_type = EXR_PIXEL_FLOAT;
-            ch->user_pixel_stride = sizeof(float);
-            ch->user_line_stride = (int32_t)(sizeof(float) * (size_t)head->width);
+            use_float_rows(ch, head->width);
         }
         if (first && (rv = exr_encoding_choose_default_routines(ctxt, part, &enc)) !=
                          EXR_ERR_SUCCESS)
