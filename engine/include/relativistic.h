@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 7
+#define REL_VERSION_MINOR 8
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -554,6 +554,40 @@ REL_API void rel_mesh_desc_default(rel_mesh_desc *desc);
 /* Adds a mesh (copied). Meshes with bit-identical velocities share one motion group. */
 REL_API rel_result rel_scene_add_mesh(rel_scene_t scene, const rel_mesh_desc *desc,
                                       uint32_t *out_mesh_index);
+
+/* (since 0.8) Another placement of a mesh already added: the same triangles, normals, UVs,
+ * attributes and materials (shared, not copied), with a pose, velocity and reference time of
+ * its own, which mean what they mean for rel_mesh_desc. The geometry's acceleration structure
+ * is built once and placed by transform wherever its placements are, whatever their motion
+ * groups. The instance is a mesh for everything else (its own index, Object Info, light). */
+typedef struct rel_instance_desc {
+    uint32_t struct_size;  /* sizeof this struct as the caller was built with it (the *_default
+                              functions set it); 0 means this header's */
+    const char *name;      /* used in messages; copied */
+    uint32_t mesh;         /* the mesh whose geometry it places (an instance's: that one's own) */
+    double matrix_world[16]; /* row-major 4x4, world from object, invertible affine */
+    double velocity[3];    /* fraction of c, |velocity| < 1 */
+    double reference_time; /* lab time of the pose */
+} rel_instance_desc;
+
+/* Fills desc with an instance of mesh 0: identity transform, at rest, reference time 0. */
+REL_API void rel_instance_desc_default(rel_instance_desc *desc);
+
+/* Adds an instance; *out_mesh_index receives its mesh index. A light's mesh cannot be
+ * instanced (add each light itself). */
+REL_API rel_result rel_scene_add_instance(rel_scene_t scene, const rel_instance_desc *desc,
+                                          uint32_t *out_mesh_index);
+
+/* (since 0.8) What the scene holds, for memory reports: the meshes (instances included), the
+ * instances among them, the triangles stored once (shared geometry counted once), the
+ * triangles placed (each instance's counted), and the bytes of the description's arrays. */
+typedef struct rel_scene_stats {
+    uint64_t meshes, instances;
+    uint64_t stored_triangles, placed_triangles;
+    uint64_t description_bytes;
+} rel_scene_stats;
+
+REL_API rel_result rel_scene_get_stats(rel_scene_t scene, rel_scene_stats *out);
 
 /* (since 0.5) What Blender's Object Info node reads of the object a mesh belongs to: its
  * colour and alpha, its random number in [0, 1] and its pass index (all 0 until set). */

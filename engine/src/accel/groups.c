@@ -5,6 +5,7 @@
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 static void geometry_release(rel_group_geometry *g)
 {
@@ -26,6 +27,11 @@ static void groups_release(rel_accel *a)
     free(a->groups);
     a->groups = NULL;
     a->group_count = 0;
+    for (uint32_t i = 0; a->protos && i < a->proto_count; i++)
+        rel_bvh_destroy(a->protos[i]);
+    free(a->protos);
+    a->protos = NULL;
+    a->proto_count = 0;
     free(a->mesh_group);
     a->mesh_group = NULL;
     a->built = 0;
@@ -58,8 +64,95 @@ rel_vec3 rel_mesh_vertex_in_group(const struct rel_scene_s *scene, const rel_mes
     return rel_v3_add(anchor_in_group(g, m, classical), rel_mesh_offset(m, &m->positions[3 * vertex]));
 }
 
+/* Whether a mesh is placed by instancing its source's structure rather than copied into its
+ * group's: an instance, or a mesh some instance borrows from. */
+static int placed_by_instance(const rel_mesh *m)
+{
+    return m->borrowed || m->instances > 0;
+}
+
+/* The object-space structure of a mesh that instances place, built on first use and shared by
+ * every group (and both coordinate sets). */
+static rel_result prototype(rel_scene_t scene, uint32_t source, const rel_bvh **out)
+{
+    rel_accel *a = scene->accel;
+    if (!a->protos[source]) {
+        const rel_mesh *m = &scene->meshes[source];
+        char err[256];
+        rel_bvh *bvh;
+        if (rel_bvh_create(scene->ctx->bvh_device, &bvh, err, sizeof err))
+            return rel_report(scene->ctx, REL_ERROR_BACKEND, "%s", err);
+        if (rel_bvh_add_triangles(bvh, m->positions, m->vertex_count, m->indices,
+                                  m->triangle_count, err, sizeof err) ||
+            rel_bvh_commit(bvh, err, sizeof err)) {
+            rel_bvh_destroy(bvh);
+            return rel_report(scene->ctx, REL_ERROR_BACKEND, "mesh '%s': %s", m->name, err);
+        }
+        a->protos[source] = bvh;
+    }
+    *out = a->protos[source];
+    return REL_OK;
+}
+
+/* The bounding box, in group coordinates, of mesh m placed at anchor a: from every vertex, or
+ * for an instanced mesh from the corners of its object-space box (which holds every vertex
+ * exactly), without a pass over the shared vertices. */
+static void mesh_box(const rel_mesh *m, rel_vec3 a, rel_vec3 *lo, rel_vec3 *hi)
+{
+    *lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX);
+    *hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
+    if (placed_by_instance(m)) {
+        for (int c = 0; c < 8; c++) {
+            float p[3];
+            for (int k = 0; k < 3; k++)
+                p[k] = m->bounds_lo[k] + ((c >> k) & 1 ? m->bounds_size[k] : 0.0f);
+            rel_vec3 v = rel_v3_add(a, rel_mesh_offset(m, p));
+            *lo = rel_v3(fmin(lo->x, v.x), fmin(lo->y, v.y), fmin(lo->z, v.z));
+            *hi = rel_v3(fmax(hi->x, v.x), fmax(hi->y, v.y), fmax(hi->z, v.z));
+        }
+        /* The box's far corner is lo + size, rounded in single precision: widen it by that. */
+        rel_vec3 pad = rel_v3_scale(rel_v3_sub(*hi, *lo), 4.0 * FLT_EPSILON);
+        *lo = rel_v3_sub(*lo, pad);
+        *hi = rel_v3_add(*hi, pad);
+        return;
+    }
+    for (size_t i = 0; i < m->vertex_count; i++) {
+        rel_vec3 v = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
+        *lo = rel_v3(fmin(lo->x, v.x), fmin(lo->y, v.y), fmin(lo->z, v.z));
+        *hi = rel_v3(fmax(hi->x, v.x), fmax(hi->y, v.y), fmax(hi->z, v.z));
+    }
+}
+
+/* Places an instanced mesh in a group's structure: the transform from its source's object
+ * coordinates to the group's, relative to `centre`, in single precision. Returns the largest
+ * distance by which the placed triangles can stand off their exact places: the transform's
+ * rounding, and Embree's own single-precision map of each ray into object space (bounded by
+ * the condition number of the linear part times the size of the placed box and the offset). */
+static double place_instance(const rel_mesh *m, rel_vec3 a, rel_vec3 centre, rel_vec3 lo,
+                             rel_vec3 hi, const rel_bvh *proto, rel_bvh *bvh, char *err,
+                             size_t err_size, int *failed)
+{
+    rel_vec3 t = rel_v3_sub(a, centre);
+    double tv[3] = {t.x, t.y, t.z};
+    float xfm[12];
+    double lin_f = 0.0, inv_f = 0.0;
+    for (int r = 0; r < 3; r++) {
+        for (int c = 0; c < 3; c++) {
+            xfm[4 * r + c] = (float)m->linear[r][c];
+            lin_f += m->linear[r][c] * m->linear[r][c];
+            inv_f += m->normal_matrix[r][c] * m->normal_matrix[r][c];
+        }
+        xfm[4 * r + 3] = (float)tv[r];
+    }
+    *failed = rel_bvh_add_instance(bvh, proto, xfm, err, err_size) != 0;
+    double reach = rel_v3_length(t) + rel_v3_length(rel_v3_sub(hi, lo)) +
+                   rel_v3_length(rel_v3_sub(rel_v3_scale(rel_v3_add(lo, hi), 0.5), centre));
+    return 8.0 * FLT_EPSILON * (1.0 + sqrt(lin_f * inv_f)) * reach;
+}
+
 /* Builds one geometry of a group: vertex = anchor_in_group + linear * p, in double, then stored
- * in single precision relative to the bounding-sphere centre. */
+ * in single precision relative to the bounding-sphere centre; an instanced mesh is placed there
+ * by its transform instead. */
 static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
                                  rel_group_geometry *out)
 {
@@ -68,20 +161,22 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     rel_vec3 lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX), hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
     size_t max_vertices = 0;
     out->mesh_spheres = malloc(g->mesh_count * sizeof *out->mesh_spheres);
-    if (!out->mesh_spheres)
+    double (*boxes)[6] = malloc(g->mesh_count * sizeof *boxes);
+    if (!out->mesh_spheres || !boxes) {
+        free(boxes);
+        free(out->mesh_spheres);
+        out->mesh_spheres = NULL;
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building a motion group");
+    }
     for (uint32_t k = 0; k < g->mesh_count; k++) {
         const rel_mesh *m = &scene->meshes[g->meshes[k]];
         rel_vec3 a = anchor_in_group(g, m, classical);
-        if (m->vertex_count > max_vertices)
+        if (!placed_by_instance(m) && m->vertex_count > max_vertices)
             max_vertices = m->vertex_count;
-        rel_vec3 m_lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX);
-        rel_vec3 m_hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
-        for (size_t i = 0; i < m->vertex_count; i++) {
-            rel_vec3 v = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
-            m_lo = rel_v3(fmin(m_lo.x, v.x), fmin(m_lo.y, v.y), fmin(m_lo.z, v.z));
-            m_hi = rel_v3(fmax(m_hi.x, v.x), fmax(m_hi.y, v.y), fmax(m_hi.z, v.z));
-        }
+        rel_vec3 m_lo, m_hi;
+        mesh_box(m, a, &m_lo, &m_hi);
+        double box[6] = {m_lo.x, m_lo.y, m_lo.z, m_hi.x, m_hi.y, m_hi.z};
+        memcpy(boxes[k], box, sizeof box);
         rel_vec3 c = rel_v3_scale(rel_v3_add(m_lo, m_hi), 0.5);
         double *sphere = out->mesh_spheres[k];
         sphere[0] = c.x;
@@ -93,14 +188,16 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     }
     out->centre = rel_v3_scale(rel_v3_add(lo, hi), 0.5);
     out->radius = 0.5 * rel_v3_length(rel_v3_sub(hi, lo));
-    float *buf = malloc(max_vertices * 3 * sizeof(float));
-    if (!buf) {
+    float *buf = max_vertices ? malloc(max_vertices * 3 * sizeof(float)) : NULL;
+    if (max_vertices && !buf) {
+        free(boxes);
         free(out->mesh_spheres);
         out->mesh_spheres = NULL;
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building a motion group");
     }
     if (rel_bvh_create(ctx->bvh_device, &out->bvh, err, sizeof err)) {
         free(buf);
+        free(boxes);
         free(out->mesh_spheres);
         out->mesh_spheres = NULL;
         return rel_report(ctx, REL_ERROR_BACKEND, "%s", err);
@@ -109,6 +206,29 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     for (uint32_t k = 0; k < g->mesh_count; k++) {
         const rel_mesh *m = &scene->meshes[g->meshes[k]];
         rel_vec3 a = anchor_in_group(g, m, classical);
+        if (placed_by_instance(m)) {
+            const rel_bvh *proto;
+            rel_result r = prototype(scene, m->borrowed ? m->source : g->meshes[k], &proto);
+            if (r != REL_OK) {
+                free(buf);
+                free(boxes);
+                geometry_release(out);
+                return r;
+            }
+            int failed;
+            rel_vec3 b_lo = rel_v3(boxes[k][0], boxes[k][1], boxes[k][2]);
+            rel_vec3 b_hi = rel_v3(boxes[k][3], boxes[k][4], boxes[k][5]);
+            double dev = place_instance(m, a, out->centre, b_lo, b_hi, proto, out->bvh, err,
+                                        sizeof err, &failed);
+            if (failed) {
+                free(buf);
+                free(boxes);
+                geometry_release(out);
+                return rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", m->name, err);
+            }
+            max_dev = dev > max_dev ? dev : max_dev;
+            continue;
+        }
         for (size_t i = 0; i < m->vertex_count; i++) {
             rel_vec3 vv = rel_v3_add(a, rel_mesh_offset(m, &m->positions[3 * i]));
             double v[3] = {vv.x, vv.y, vv.z};
@@ -123,11 +243,13 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
         if (rel_bvh_add_triangles(out->bvh, buf, m->vertex_count, m->indices, m->triangle_count,
                                   err, sizeof err)) {
             free(buf);
+            free(boxes);
             geometry_release(out);
             return rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", m->name, err);
         }
     }
     free(buf);
+    free(boxes);
     /* Pad the sphere by the largest single-precision rounding of any vertex, and a little more
      * for the rounding of the sphere test itself, so that no stored triangle pokes out. */
     out->radius += 2.0 * max_dev * sqrt(3.0) + out->radius * 1e-9 + 1e-30;
@@ -161,7 +283,9 @@ rel_result rel_accel_prepare(rel_scene_t scene)
     }
     a->groups = calloc(scene->mesh_count, sizeof(rel_group));
     a->mesh_group = calloc(scene->mesh_count, sizeof(uint32_t));
-    if (!a->groups || !a->mesh_group) {
+    a->protos = calloc(scene->mesh_count, sizeof(rel_bvh *));
+    a->proto_count = a->protos ? scene->mesh_count : 0;
+    if (!a->groups || !a->mesh_group || !a->protos) {
         groups_release(a);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory grouping meshes");
     }

@@ -32,6 +32,9 @@ typedef struct rel_accel {
     rel_group *groups;
     uint32_t group_count;
     uint32_t *mesh_group;     /* per scene mesh: its motion group */
+    rel_bvh **protos;         /* per scene mesh: NULL, or its object-space structure, which
+                                 its instances place (built on first use) */
+    uint32_t proto_count;
     uint64_t revision;        /* the scene revision the groups were built for */
     int built;
 } rel_accel;

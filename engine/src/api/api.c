@@ -79,6 +79,14 @@ void rel_mesh_desc_default(rel_mesh_desc *d)
         d->matrix_world[5 * i] = 1.0;
 }
 
+void rel_instance_desc_default(rel_instance_desc *d)
+{
+    memset(d, 0, sizeof *d);
+    d->struct_size = sizeof *d;
+    for (int i = 0; i < 4; i++)
+        d->matrix_world[5 * i] = 1.0;
+}
+
 void rel_subdiv_desc_default(rel_subdiv_desc *d)
 {
     memset(d, 0, sizeof *d);

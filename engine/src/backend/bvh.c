@@ -111,6 +111,33 @@ int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
     return 0;
 }
 
+int rel_bvh_add_instance(rel_bvh *bvh, const rel_bvh *proto, const float xfm[12], char *err,
+                         size_t err_size)
+{
+    RTCGeometry geom = rtcNewGeometry(bvh->device, RTC_GEOMETRY_TYPE_INSTANCE);
+    if (!geom) {
+        fail(err, err_size, "rtcNewGeometry", bvh->device);
+        return -1;
+    }
+    rtcSetGeometryInstancedScene(geom, proto->scene);
+    /* Embree's 3x4 layout is column-major: the three columns of the linear part, then the
+     * translation. */
+    float cols[12];
+    for (int c = 0; c < 4; c++)
+        for (int r = 0; r < 3; r++)
+            cols[3 * c + r] = xfm[4 * r + c];
+    rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, cols);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
+    bvh->set_count++;
+    rtcReleaseGeometry(geom);
+    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
+        snprintf(err, err_size, "Embree: adding an instance failed");
+        return -1;
+    }
+    return 0;
+}
+
 int rel_bvh_commit(rel_bvh *bvh, char *err, size_t err_size)
 {
     rtcCommitScene(bvh->scene);
@@ -147,7 +174,9 @@ int rel_bvh_intersect(const rel_bvh *bvh, const float org[3], const float dir[3]
     hit->t = rh.ray.tfar;
     hit->u = rh.hit.u;
     hit->v = rh.hit.v;
-    hit->set = rh.hit.geomID;
+    /* A hit inside an instance names the instance (its set here) and the triangle within the
+     * instanced structure's one set. */
+    hit->set = rh.hit.instID[0] != RTC_INVALID_GEOMETRY_ID ? rh.hit.instID[0] : rh.hit.geomID;
     hit->prim = rh.hit.primID;
     return 1;
 }

@@ -29,6 +29,12 @@ int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
                           const uint32_t *indices, size_t triangle_count, char *err,
                           size_t err_size);
 
+/* Adds a placement of another, committed structure (an instance, numbered as a set): a point
+ * p of `proto` is at xfm * (p, 1) here, xfm a row-major 3x4 matrix. A hit on it reports this
+ * structure's set number and the triangle within proto. proto must outlive this structure. */
+int rel_bvh_add_instance(rel_bvh *bvh, const rel_bvh *proto, const float xfm[12], char *err,
+                         size_t err_size);
+
 /* Builds the structure; call once after the last add. */
 int rel_bvh_commit(rel_bvh *bvh, char *err, size_t err_size);
 

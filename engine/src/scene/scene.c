@@ -36,6 +36,8 @@ static int grow(void **array, uint32_t *capacity, uint32_t count, size_t elem)
 static void mesh_release(rel_mesh *m)
 {
     free(m->name);
+    if (m->borrowed)
+        return;
     free(m->positions);
     free(m->indices);
     free(m->corner_normals);
@@ -602,6 +604,11 @@ static int triangles_closed(const uint32_t *indices, size_t triangle_count)
 
 void rel_mesh_find_closed(struct rel_scene_s *scene, rel_mesh *m)
 {
+    /* An instance has its source's triangles and materials; the source comes first. */
+    if (m->borrowed) {
+        m->closed = scene->meshes[m->source].closed;
+        return;
+    }
     m->closed = mesh_has_dielectric(scene, m) && triangles_closed(m->indices, m->triangle_count);
 }
 
@@ -753,6 +760,78 @@ rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *g
         m.spread_norm = half > 0.05 ? 1.0 / (m.spread_tan - half) : 3.0 / (half * half * half);
     }
     return adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
+}
+
+rel_result rel_scene_add_instance(rel_scene_t scene, const rel_instance_desc *given,
+                                  uint32_t *out_mesh_index)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!given)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "rel_scene_add_instance: desc is NULL");
+    rel_instance_desc local;
+    rel_instance_desc_default(&local);
+    rel_result adopted = rel_desc_adopt(ctx, "rel_instance_desc", &local, sizeof local, given);
+    if (adopted != REL_OK)
+        return adopted;
+    const rel_instance_desc *d = &local;
+    const char *name = d->name ? d->name : "(unnamed)";
+    if (d->mesh >= scene->mesh_count)
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "instance '%s': mesh %u does not exist (the scene has %u)", name,
+                          d->mesh, scene->mesh_count);
+    uint32_t source = scene->meshes[d->mesh].borrowed ? scene->meshes[d->mesh].source : d->mesh;
+    const rel_mesh *src = &scene->meshes[source];
+    /* A light's mesh carries world-axis data of its own pose (spot, spread). */
+    if (src->camera_invisible || src->spot || src->spread)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "instance '%s': mesh '%s' is a light, which cannot be instanced (add "
+                          "the light again instead)", name, src->name);
+    rel_result r = check_placement(ctx, name, d->matrix_world, d->velocity, d->reference_time);
+    if (r != REL_OK)
+        return r;
+    rel_mesh m = *src;
+    m.name = dup_name(d->name);
+    if (!m.name)
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "instance '%s': out of memory", name);
+    m.borrowed = 1;
+    m.source = source;
+    m.instances = 0;
+    m.closed = 0;
+    memset(m.object_color, 0, sizeof m.object_color);
+    m.object_random = m.object_pass_index = 0.0f;
+    r = adopt_mesh(scene, &m, d->matrix_world, d->velocity, d->reference_time, out_mesh_index);
+    if (r == REL_OK)
+        scene->meshes[source].instances++;
+    return r;
+}
+
+rel_result rel_scene_get_stats(rel_scene_t scene, rel_scene_stats *out)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    if (!out)
+        return rel_report(scene->ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_scene_get_stats: out is NULL");
+    memset(out, 0, sizeof *out);
+    for (uint32_t i = 0; i < scene->mesh_count; i++) {
+        const rel_mesh *m = &scene->meshes[i];
+        out->meshes++;
+        out->placed_triangles += m->triangle_count;
+        out->description_bytes += sizeof *m + (m->name ? strlen(m->name) + 1 : 0);
+        if (m->borrowed) {
+            out->instances++;
+            continue;
+        }
+        out->stored_triangles += m->triangle_count;
+        size_t t = m->triangle_count, v = m->vertex_count;
+        size_t floats = 3 * v + (m->corner_normals ? 9 * t : 0) +
+                        (m->vertex_normals ? 3 * v : 0) + (m->corner_uvs ? 6 * t : 0) +
+                        (m->corner_tangents ? 12 * t : 0) + (m->corner_attribute ? 12 * t : 0);
+        out->description_bytes += floats * sizeof(float) + 4 * t * sizeof(uint32_t);
+    }
+    return REL_OK;
 }
 
 /* The arrays of a cage without its loose vertices (all NULL when it has none). */

@@ -55,6 +55,9 @@ typedef struct rel_image {
 
 typedef struct rel_mesh {
     char *name;
+    int borrowed;              /* an instance: the arrays below are `source`'s, not its own */
+    uint32_t source;           /* with borrowed: the mesh that owns them (never an instance) */
+    uint32_t instances;        /* how many instances borrow this mesh's arrays */
     float *positions;          /* vertex_count * 3, object coordinates of the proper shape */
     uint32_t *indices;         /* triangle_count * 3 */
     float *corner_normals;     /* NULL or triangle_count * 9, object coordinates */
