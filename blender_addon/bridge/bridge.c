@@ -704,6 +704,52 @@ out:
     return result;
 }
 
+static PyObject *scene_add_instance(scene_object *self, PyObject *args)
+{
+    const char *name;
+    unsigned int mesh;
+    PyObject *matrix, *velocity;
+    double reference_time;
+    if (!PyArg_ParseTuple(args, "sIOOd:add_instance", &name, &mesh, &matrix, &velocity,
+                          &reference_time))
+        return NULL;
+    rel_instance_desc d;
+    rel_instance_desc_default(&d);
+    d.name = name;
+    d.mesh = mesh;
+    d.reference_time = reference_time;
+    if (read_doubles(matrix, d.matrix_world, 16, "matrix_world") != 0 ||
+        read_doubles(velocity, d.velocity, 3, "velocity") != 0)
+        return NULL;
+    if (claim(self) != 0)
+        return NULL;
+    self->message[0] = '\0';
+    uint32_t index;
+    rel_result r = rel_scene_add_instance(self->scene, &d, &index);
+    self->busy = 0;
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    return PyLong_FromUnsignedLong(index);
+}
+
+static PyObject *scene_stats(scene_object *self, PyObject *unused)
+{
+    (void)unused;
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "the scene is in use by another call");
+        return NULL;
+    }
+    rel_scene_stats st;
+    rel_result r = rel_scene_get_stats(self->scene, &st);
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    return Py_BuildValue("{s:K,s:K,s:K,s:K,s:K}", "meshes", (unsigned long long)st.meshes,
+                         "instances", (unsigned long long)st.instances, "stored_triangles",
+                         (unsigned long long)st.stored_triangles, "placed_triangles",
+                         (unsigned long long)st.placed_triangles, "description_bytes",
+                         (unsigned long long)st.description_bytes);
+}
+
 static PyObject *scene_add_subdiv_mesh(scene_object *self, PyObject *args, PyObject *kwargs)
 {
     static char *kwlist[] = {"name", "positions", "face_sizes", "face_vertices", "matrix_world",
@@ -1310,6 +1356,13 @@ static PyMethodDef scene_methods[] = {
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0, "
      "corner_tangents=None, corner_attribute=None) -> index\n"
      "Adds a mesh (copied). positions: float32 (N, 3) object coordinates; indices: int32 (M, 3)."},
+    {"add_instance", (PyCFunction)scene_add_instance, METH_VARARGS,
+     "add_instance(name, mesh, matrix_world, velocity, reference_time) -> index\n"
+     "Places mesh `mesh`'s geometry (shared, not copied) again with its own pose and velocity "
+     "(rel_scene_add_instance); the instance is a mesh of its own index."},
+    {"stats", (PyCFunction)scene_stats, METH_NOARGS,
+     "stats() -> dict\nmeshes, instances, stored_triangles, placed_triangles, description_bytes "
+     "(rel_scene_get_stats)."},
     {"add_subdiv_mesh", (PyCFunction)(void (*)(void))scene_add_subdiv_mesh,
      METH_VARARGS | METH_KEYWORDS,
      "add_subdiv_mesh(name, positions, face_sizes, face_vertices, matrix_world, velocity, "

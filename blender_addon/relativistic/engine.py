@@ -181,7 +181,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
 
         summary = (f"{settings.integrator.title()} | {samples} samples | "
                    f"{len(export.velocities)} motion groups | "
-                   f"{export.meshes} objects, {export.triangles} triangles")
+                   f"{export.meshes} objects"
+                   f"{f' ({export.instances} instanced)' if export.instances else ''}, "
+                   f"{export.triangles} triangles")
         if not self.is_preview:
             for note in export.warnings:
                 # Where users look (the Info editor and the status bar), and the terminal.

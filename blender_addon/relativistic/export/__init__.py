@@ -45,13 +45,16 @@ class Export:
         self.triangles = 0
         self.subdivided = 0
         self.lights = 0
-        self.mesh_indices = {}  # object (or instance) name -> engine mesh index
+        self.instances = 0  # meshes placed as instances of geometry already shipped
         self._render = depsgraph.mode == 'RENDER'
         self.velocities = set()
         self._materials = {}
         self._images = {}
         self._mesh_cache = {}
+        self._placed = {}  # (geometry key, material indices) -> (engine mesh, triangles)
         self._export_objects(depsgraph)
+        # The engine holds its own copy: the arrays are not kept.
+        self._mesh_cache = self._placed = None
         try:
             self.camera = camera_description(depsgraph, scene, self.reference_time,
                                              self.light_speed)
@@ -140,6 +143,10 @@ class Export:
 
     def _export_objects(self, depsgraph):
         for inst in depsgraph.object_instances:
+            # An instancer may hide itself and show only what it instances (a particle
+            # emitter's Show Emitter off, a dupli-verts parent): as Cycles, honour it.
+            if not inst.show_self:
+                continue
             obj = inst.object
             if obj.type == 'LIGHT':
                 self._export_light(inst)
@@ -147,6 +154,10 @@ class Export:
             if obj.type not in GEOMETRY_TYPES:
                 continue
             original = obj.original
+            # A geometry-nodes instance comes as its instancer's object holding the instanced
+            # mesh: its materials are the mesh's own, and it is named after the mesh.
+            generated = inst.is_instance and inst.parent is not None and \
+                original == inst.parent.original
             # An instance moves with its instancer (a collection-instance empty or a particle
             # system's object) when that carries a velocity, else with its own object.
             mover = original
@@ -154,23 +165,35 @@ class Export:
                     VELOCITY_KEY in inst.parent.original.keys():
                 mover = inst.parent.original
             velocity = read_velocity(mover)
-            name = original.name if not inst.is_instance else \
-                f"{original.name} (instanced by {inst.parent.original.name})"
+            if not inst.is_instance:
+                name = original.name
+            else:
+                own = obj.data.name if generated and obj.data is not None else original.name
+                name = f"{own} (instanced by {inst.parent.original.name})"
             if collapsed(inst.matrix_world):
                 self.warnings.append(f"Object '{name}' is scaled to zero: it covers no pixel "
                                      "and is left out")
                 continue
-            mod = subdivision_modifier(original, self._render)
+            mod = None if generated else subdivision_modifier(original, self._render)
             if mod is not None:
                 self._export_cage(original, mod, name, inst.matrix_world, velocity, inst)
                 continue
-            data = self._mesh_data(obj)
+            if generated:
+                mats = [m for m in obj.data.materials] if obj.data is not None else []
+            else:
+                mats = [s.material for s in obj.material_slots]
+            slots = tuple(self._material_index(m, name) for m in mats) or \
+                (self._material_index(None, name),)
+            key = self._geometry_key(obj)
+            if key is not None and (key, slots) in self._placed:
+                # The same evaluated mesh with the same materials: placed again, not copied.
+                self._add_instance(self._placed[key, slots], name, inst, original, velocity)
+                continue
+            data = self._mesh_data(obj, key)
             if data is None or data.triangles == 0:
                 continue
             if data.attribute_note:
                 self.warnings.append(f"Object '{name}': {data.attribute_note}")
-            slots = [self._material_index(s.material, name) for s in obj.material_slots] or \
-                [self._material_index(None, name)]
             lut = np.asarray(slots, np.int32)
             material_indices = lut[np.clip(data.material_indices, 0, len(slots) - 1)]
             try:
@@ -181,11 +204,26 @@ class Export:
                     corner_attribute=data.attribute)
             except _bridge.Error as e:
                 raise ExportError(f"Object '{name}': {e}") from None
-            self.mesh_indices[name] = index
+            if key is not None:
+                self._placed[key, slots] = (index, data.triangles)
             self._object_info(index, inst, original)
             self.meshes += 1
             self.triangles += data.triangles
             self.velocities.add(velocity)
+
+    def _add_instance(self, placed, name, inst, original, velocity):
+        """Places a mesh already shipped (its engine index and triangle count) once more."""
+        index, triangles = placed
+        try:
+            index = self.bridge.add_instance(name, index, matrix_rows(inst.matrix_world),
+                                             velocity, self.reference_time)
+        except _bridge.Error as e:
+            raise ExportError(f"Object '{name}': {e}") from None
+        self._object_info(index, inst, original)
+        self.meshes += 1
+        self.instances += 1
+        self.triangles += triangles
+        self.velocities.add(velocity)
 
     def _export_light(self, inst):
         original = inst.object.original
@@ -219,7 +257,6 @@ class Export:
             index = self.bridge.add_light(original.name, desc)
         except _bridge.Error as e:
             raise ExportError(f"Light '{original.name}': {e}") from None
-        self.mesh_indices[original.name] = index
         self.lights += 1
         self.velocities.add(velocity)
 
@@ -240,13 +277,21 @@ class Export:
                                     float(original.pass_index))
 
     def _export_cage(self, original, mod, name, matrix_world, velocity, inst=None):
-        key = ("cage", original.data.name_full, mod.name)
+        # One cage per mesh and refinement (the modifier's settings are part of its arrays).
+        key = ("cage", original.data.name_full, mod.render_levels if self._render else mod.levels,
+               mod.boundary_smooth, mod.uv_smooth, mod.use_limit_surface, mod.quality,
+               mod.use_creases)
         cage = self._mesh_cache.get(key)
         if cage is None:
             cage = CageData(original.data, mod, self._render)
             self._mesh_cache[key] = cage
-        slots = [self._material_index(s.material, name) for s in original.material_slots] or \
-            [self._material_index(None, name)]
+        slots = tuple(self._material_index(s.material, name) for s in original.material_slots) \
+            or (self._material_index(None, name),)
+        triangles = int(cage.face_sizes.sum()) * 2 * 4 ** (cage.level - 1)
+        if (key, slots) in self._placed:
+            self._add_instance(self._placed[key, slots], name, inst, original, velocity)
+            self.subdivided += 1
+            return
         lut = np.asarray(slots, np.int32)
         materials = lut[np.clip(cage.face_materials, 0, len(slots) - 1)]
         try:
@@ -259,21 +304,26 @@ class Export:
                 face_materials=materials, quality=cage.quality)
         except _bridge.Error as e:
             raise ExportError(f"Object '{name}': {e}") from None
-        self.mesh_indices[name] = index
+        # (Each refined level quadruples the quads: 2 triangles per final quad.)
+        self._placed[key, slots] = (index, triangles)
         self._object_info(index, inst, original)
         self.meshes += 1
         self.subdivided += 1
-        # Each refined level quadruples the quads: 2 triangles per final quad.
-        self.triangles += int(cage.face_sizes.sum()) * 2 * 4 ** (cage.level - 1)
+        self.triangles += triangles
         self.velocities.add(velocity)
 
-    def _mesh_data(self, obj):
-        # Linked duplicates and instances share one evaluated mesh: triangulate it once. With
-        # modifiers the evaluated mesh belongs to the object.
-        key = None
+    @staticmethod
+    def _geometry_key(obj):
+        """What identifies an evaluated mesh object's geometry: its evaluated mesh. Linked
+        duplicates without modifiers, and every instance of one object or of one
+        geometry-nodes mesh, share it; an object with modifiers has its own. None for other
+        types (converted to a temporary mesh each time)."""
         if obj.type == 'MESH' and obj.data is not None:
-            key = ("object", obj.original.name_full) if len(obj.modifiers) else \
-                ("mesh", obj.data.name_full)
+            return ("mesh", obj.data.as_pointer())
+        return None
+
+    def _mesh_data(self, obj, key):
+        """Triangulated arrays of an object's evaluated geometry, once per key."""
         if key is not None and key in self._mesh_cache:
             return self._mesh_cache[key]
         if obj.type == 'MESH':
