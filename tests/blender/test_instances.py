@@ -62,7 +62,9 @@ def scatter(instance, size=8.0, points=6, realize=False, collection=False):
     grow.data_type = 'FLOAT'
     grow.inputs[2].default_value, grow.inputs[3].default_value = 0.6, 1.4  # Min, Max (float)
     links.new(gi.outputs[0], iop.inputs['Points'])
-    links.new(info.outputs['Geometry'], iop.inputs['Instance'])
+    # (4.x names Collection Info's output Instances.)
+    geometry = info.outputs.get('Geometry') or info.outputs['Instances']
+    links.new(geometry, iop.inputs['Instance'])
     links.new(turn.outputs['Value'], iop.inputs['Rotation'])
     links.new(grow.outputs[1], iop.inputs['Scale'])
     out = iop.outputs['Instances']
@@ -73,6 +75,14 @@ def scatter(instance, size=8.0, points=6, realize=False, collection=False):
     links.new(out, go.inputs[0])
     ground.modifiers.new("Scatter", 'NODES').node_group = ng
     return ground
+
+
+def sky(scene, color):
+    """A World of one colour (its Background node's), made the scene's."""
+    world = bpy.data.worlds.new("Sky")
+    scene.world = world
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (*color, 1.0)
 
 
 def top_camera(width):
@@ -133,9 +143,7 @@ def test_instanced_and_realized_render_the_same():
         s = scene.relativistic
         s.integrator, s.samples, s.max_bounces = 'PATH', 4, 2
         scene.render.film_transparent = False
-        world = bpy.data.worlds.new("Sky")
-        world.color = (0.6, 0.7, 0.9)
-        scene.world = world
+        sky(scene, (0.6, 0.7, 0.9))
         box = tree()
         n = len(scatter(box, realize=realize).data.vertices)
         cam = top_camera(10.0)
@@ -216,9 +224,7 @@ def test_instances_with_own_velocities_match_copies():
         s.integrator, s.samples, s.max_bounces = 'PATH', 4, 1
         s.doppler = 'SPECTRAL'
         scene.render.film_transparent = False
-        world = bpy.data.worlds.new("Sky")
-        world.color = (0.5, 0.5, 0.5)
-        scene.world = world
+        sky(scene, (0.5, 0.5, 0.5))
         box = tree("Box", (0, 0, 0), (0.8, 0.5, 0.3))
         box.scale = (2.0, 2.0, 2.0)
         if instanced:

@@ -46,6 +46,7 @@ class Export:
         self.subdivided = 0
         self.lights = 0
         self.instances = 0  # meshes placed as instances of geometry already shipped
+        self.mesh_indices = {}  # object (or instance) name -> engine mesh index
         self._render = depsgraph.mode == 'RENDER'
         self.velocities = set()
         self._materials = {}
@@ -206,6 +207,7 @@ class Export:
                 raise ExportError(f"Object '{name}': {e}") from None
             if key is not None:
                 self._placed[key, slots] = (index, data.triangles)
+            self.mesh_indices[name] = index
             self._object_info(index, inst, original)
             self.meshes += 1
             self.triangles += data.triangles
@@ -219,6 +221,7 @@ class Export:
                                              velocity, self.reference_time)
         except _bridge.Error as e:
             raise ExportError(f"Object '{name}': {e}") from None
+        self.mesh_indices[name] = index
         self._object_info(index, inst, original)
         self.meshes += 1
         self.instances += 1
@@ -306,6 +309,7 @@ class Export:
             raise ExportError(f"Object '{name}': {e}") from None
         # (Each refined level quadruples the quads: 2 triangles per final quad.)
         self._placed[key, slots] = (index, triangles)
+        self.mesh_indices[name] = index
         self._object_info(index, inst, original)
         self.meshes += 1
         self.subdivided += 1
