@@ -743,11 +743,14 @@ static PyObject *scene_stats(scene_object *self, PyObject *unused)
     rel_result r = rel_scene_get_stats(self->scene, &st);
     if (r != REL_OK)
         return raise_engine(self, r);
-    return Py_BuildValue("{s:K,s:K,s:K,s:K,s:K}", "meshes", (unsigned long long)st.meshes,
-                         "instances", (unsigned long long)st.instances, "stored_triangles",
+    return Py_BuildValue("{s:K,s:K,s:K,s:K,s:K,s:K,s:K}", "meshes",
+                         (unsigned long long)st.meshes, "instances",
+                         (unsigned long long)st.instances, "stored_triangles",
                          (unsigned long long)st.stored_triangles, "placed_triangles",
                          (unsigned long long)st.placed_triangles, "description_bytes",
-                         (unsigned long long)st.description_bytes);
+                         (unsigned long long)st.description_bytes, "geometry_bytes",
+                         (unsigned long long)st.geometry_bytes, "accel_bytes",
+                         (unsigned long long)st.accel_bytes);
 }
 
 static PyObject *scene_add_subdiv_mesh(scene_object *self, PyObject *args, PyObject *kwargs)
@@ -1361,8 +1364,8 @@ static PyMethodDef scene_methods[] = {
      "Places mesh `mesh`'s geometry (shared, not copied) again with its own pose and velocity "
      "(rel_scene_add_instance); the instance is a mesh of its own index."},
     {"stats", (PyCFunction)scene_stats, METH_NOARGS,
-     "stats() -> dict\nmeshes, instances, stored_triangles, placed_triangles, description_bytes "
-     "(rel_scene_get_stats)."},
+     "stats() -> dict\nmeshes, instances, stored_triangles, placed_triangles, description_bytes, "
+     "geometry_bytes, accel_bytes (rel_scene_get_stats)."},
     {"add_subdiv_mesh", (PyCFunction)(void (*)(void))scene_add_subdiv_mesh,
      METH_VARARGS | METH_KEYWORDS,
      "add_subdiv_mesh(name, positions, face_sizes, face_vertices, matrix_world, velocity, "

@@ -580,11 +580,15 @@ REL_API rel_result rel_scene_add_instance(rel_scene_t scene, const rel_instance_
 
 /* (since 0.8) What the scene holds, for memory reports: the meshes (instances included), the
  * instances among them, the triangles stored once (shared geometry counted once), the
- * triangles placed (each instance's counted), and the bytes of the description's arrays. */
+ * triangles placed (each instance's counted), the bytes of the description (geometry_bytes of
+ * it in the meshes' arrays, the rest in one record per mesh or instance), and the bytes the
+ * ray-tracing backend holds now for the context's acceleration structures (every scene of
+ * the context; the scene's are built by its first render). */
 typedef struct rel_scene_stats {
     uint64_t meshes, instances;
     uint64_t stored_triangles, placed_triangles;
-    uint64_t description_bytes;
+    uint64_t description_bytes, geometry_bytes;
+    uint64_t accel_bytes;
 } rel_scene_stats;
 
 REL_API rel_result rel_scene_get_stats(rel_scene_t scene, rel_scene_stats *out);

@@ -121,7 +121,8 @@ def compare_coverage(ours, theirs, label, least):
 def test_geometry_nodes_instances_render_as_cycles_renders_them():
     """A box scattered over a grid by Instance on Points (about 40 turned and scaled instances of an
     object that itself stands out of view): every instance is there, where Cycles puts it; the
-    engine stores the box's triangles twice (the object and the nodes' mesh), not once each."""
+    engine stores the box's triangles once (the object's and the nodes' equal meshes are found
+    equal), not once for each."""
     scene = clear_scene(96, 96)
     box = tree()
     n = len(scatter(box).data.vertices)
@@ -129,8 +130,8 @@ def test_geometry_nodes_instances_render_as_cycles_renders_them():
     ex = export.Export(bpy.context.evaluated_depsgraph_get())
     stats = ex.bridge.stats()
     print("export:", ex.meshes, "meshes,", ex.instances, "instanced,", stats)
-    assert n >= 36 and ex.meshes == n + 1 and ex.instances == n - 1, (n, ex.meshes, ex.instances)
-    assert stats["stored_triangles"] == 24 and stats["placed_triangles"] == (n + 1) * 12, stats
+    assert n >= 36 and ex.meshes == n + 1 and ex.instances == n, (n, ex.meshes, ex.instances)
+    assert stats["stored_triangles"] == 12 and stats["placed_triangles"] == (n + 1) * 12, stats
     compare_coverage(*ours_and_cycles_alpha(scene, tmpdir()), "geometry-nodes instances", 1500)
 
 
@@ -149,7 +150,7 @@ def test_instanced_and_realized_render_the_same():
         cam = top_camera(10.0)
         cam["velocity"] = (0.3, 0.0, -0.2)
         ex = export.Export(bpy.context.evaluated_depsgraph_get())
-        assert ex.instances == (0 if realize else n - 1), (realize, n, ex.instances)
+        assert ex.instances == (0 if realize else n), (realize, n, ex.instances)
         images.append(render_to(os.path.join(tmpdir(), f"realize_{realize}.exr")))
     a, b = images
     diff = np.abs(a - b)[..., :3]
@@ -243,8 +244,10 @@ def test_instances_with_own_velocities_match_copies():
         else:
             box.location = places[0]
             for i, (p, v) in enumerate(zip(places, velocities)):
-                # Each copy its own mesh: nothing for the export to share.
+                # Each copy its own mesh, one vertex moved by a micrometre so that the export
+                # finds nothing to share.
                 obj = box if i == 0 else bpy.data.objects.new(f"Copy {i}", box.data.copy())
+                obj.data.vertices[0].co.x += 1e-6 * i
                 if i:
                     obj.scale = box.scale
                     scene.collection.objects.link(obj)

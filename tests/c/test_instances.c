@@ -130,8 +130,20 @@ static void check_like_copies(rel_test_state *ts, int light_delay, double camera
     test_film_alloc(&a, w, h);
     test_film_alloc(&b, w, h);
     rel_render_stats sa, sb;
+    rel_scene_stats before, after_copies, after_both;
+    CHECK(rel_scene_get_stats(copies, &before) == REL_OK);
     CHECK(rel_render(copies, &cam, &rd, &a.film, &sa) == REL_OK);
+    CHECK(rel_scene_get_stats(copies, &after_copies) == REL_OK);
     CHECK(rel_render(instances, &cam, &rd, &b.film, &sb) == REL_OK);
+    CHECK(rel_scene_get_stats(instances, &after_both) == REL_OK);
+    /* The backend's bytes (the context's): the instanced field's structures are a fraction of
+     * the copied field's. */
+    uint64_t copy_bytes = after_copies.accel_bytes - before.accel_bytes;
+    uint64_t inst_bytes = after_both.accel_bytes - after_copies.accel_bytes;
+    fprintf(stderr, "acceleration structures: %llu bytes for copies, %llu for instances\n",
+            (unsigned long long)copy_bytes, (unsigned long long)inst_bytes);
+    CHECK(after_copies.accel_bytes > before.accel_bytes);
+    CHECK(inst_bytes * 3 < copy_bytes);
     /* The same motion groups: instances join their velocity's group like any mesh. */
     CHECK(sa.motion_groups == sb.motion_groups);
     CHECK(sa.motion_groups == (uint32_t)((count + fleet - 1) / fleet + 2));
@@ -176,6 +188,11 @@ static void check_like_copies(rel_test_state *ts, int light_delay, double camera
     fprintf(stderr, "description: %llu bytes as copies, %llu as instances\n",
             (unsigned long long)ca.description_bytes, (unsigned long long)cb.description_bytes);
     CHECK(cb.description_bytes * 5 < ca.description_bytes);
+    /* Copies store the rock's arrays `count` times and the lamp's twice; instances once each:
+     * ca = count R + 2 L and cb = R + L for whole, positive R and L. */
+    uint64_t rock_bytes = (ca.geometry_bytes - 2 * cb.geometry_bytes) / (uint64_t)(count - 2);
+    CHECK(rock_bytes * (uint64_t)(count - 2) == ca.geometry_bytes - 2 * cb.geometry_bytes);
+    CHECK(rock_bytes > 0 && cb.geometry_bytes > rock_bytes);
     test_film_free(&a);
     test_film_free(&b);
     rel_scene_destroy(copies);

@@ -52,7 +52,9 @@ class Export:
         self._materials = {}
         self._images = {}
         self._mesh_cache = {}
-        self._placed = {}  # (geometry key, material indices) -> (engine mesh, triangles)
+        # (geometry: a mesh's content digest or a cage's key, material indices) -> (engine
+        # mesh, triangles): what was shipped, which a repeat places again
+        self._placed = {}
         self._export_objects(depsgraph)
         # The engine holds its own copy: the arrays are not kept.
         self._mesh_cache = self._placed = None
@@ -186,12 +188,13 @@ class Export:
             slots = tuple(self._material_index(m, name) for m in mats) or \
                 (self._material_index(None, name),)
             key = self._geometry_key(obj)
-            if key is not None and (key, slots) in self._placed:
-                # The same evaluated mesh with the same materials: placed again, not copied.
-                self._add_instance(self._placed[key, slots], name, inst, original, velocity)
-                continue
             data = self._mesh_data(obj, key)
             if data is None or data.triangles == 0:
+                continue
+            if data.digest is not None and (data.digest, slots) in self._placed:
+                # The same geometry with the same materials: placed again, not copied.
+                self._add_instance(self._placed[data.digest, slots], name, inst, original,
+                                   velocity)
                 continue
             if data.attribute_note:
                 self.warnings.append(f"Object '{name}': {data.attribute_note}")
@@ -205,8 +208,8 @@ class Export:
                     corner_attribute=data.attribute)
             except _bridge.Error as e:
                 raise ExportError(f"Object '{name}': {e}") from None
-            if key is not None:
-                self._placed[key, slots] = (index, data.triangles)
+            if data.digest is not None:
+                self._placed[data.digest, slots] = (index, data.triangles)
             self.mesh_indices[name] = index
             self._object_info(index, inst, original)
             self.meshes += 1
@@ -318,10 +321,12 @@ class Export:
 
     @staticmethod
     def _geometry_key(obj):
-        """What identifies an evaluated mesh object's geometry: its evaluated mesh. Linked
-        duplicates without modifiers, and every instance of one object or of one
-        geometry-nodes mesh, share it; an object with modifiers has its own. None for other
-        types (converted to a temporary mesh each time)."""
+        """What identifies an evaluated mesh object's geometry here: its evaluated mesh.
+        Linked duplicates without modifiers, and every instance of one object or of one
+        geometry-nodes mesh, share it; an object with modifiers has its own (and equal
+        geometry of different evaluated meshes, such as one object instanced by the geometry
+        nodes of two objects, is found equal by the digest of its arrays). None for other types
+        (converted to a temporary mesh each time)."""
         if obj.type == 'MESH' and obj.data is not None:
             return ("mesh", obj.data.as_pointer())
         return None

@@ -1,5 +1,7 @@
 """Mesh data and subdivision cages: evaluated meshes through foreach_get into typed arrays (no
 per-vertex Python loops), and the Subdivision Surface modifiers the engine refines itself."""
+import hashlib
+
 import numpy as np
 
 from .. import _bridge, compat
@@ -42,6 +44,17 @@ class MeshData:
         if names:
             self.attribute, self.attribute_note = _corner_attribute(mesh, tris, names)
         self.triangles = n_tri
+        self.digest = self._digest()
+
+    def _digest(self):
+        """A digest of every array shipped: meshes with equal digests are the same geometry,
+        which the export ships once and places as instances."""
+        h = hashlib.blake2b(digest_size=20)
+        for a in (self.positions, self.indices, self.normals, self.material_indices, self.uvs,
+                  self.tangents, self.attribute):
+            h.update(b"-" if a is None else memoryview(np.ascontiguousarray(a)).cast("B"))
+            h.update(len(a).to_bytes(8, "little") if a is not None else b"")
+        return h.digest()
 
 
 def _corner_attribute(mesh, tris, names):

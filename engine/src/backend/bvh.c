@@ -2,13 +2,31 @@
 #include "bvh.h"
 
 #include <embree3/rtcore.h>
+#include <stdbool.h>
 #include <stdio.h>
+#include <sys/types.h>
 #include <stdlib.h>
 #include <string.h>
 
 struct rel_bvh_device {
     RTCDevice device;
+    _Atomic long long bytes; /* what Embree holds now, as its memory monitor reports */
 };
+
+/* Embree's memory monitor: every allocation and release, counted; never refused. */
+static bool count_bytes(void *user, ssize_t bytes, bool post)
+{
+    (void)post;
+    rel_bvh_device *dev = user;
+    dev->bytes += (long long)bytes;
+    return true;
+}
+
+size_t rel_bvh_device_bytes(const rel_bvh_device *dev)
+{
+    long long b = dev->bytes;
+    return b > 0 ? (size_t)b : 0;
+}
 
 struct rel_bvh {
     RTCDevice device;
@@ -37,6 +55,7 @@ int rel_bvh_device_create(rel_bvh_device **out, char *err, size_t err_size)
         free(dev);
         return -1;
     }
+    rtcSetDeviceMemoryMonitorFunction(dev->device, count_bytes, dev);
     *out = dev;
     return 0;
 }

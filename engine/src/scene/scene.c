@@ -2,6 +2,7 @@
 #include "scene.h"
 #include "../physics/spectrum.h"
 #include "context.h"
+#include "../backend/bvh.h"
 #include "../backend/subdiv.h"
 
 #include <float.h>
@@ -829,8 +830,10 @@ rel_result rel_scene_get_stats(rel_scene_t scene, rel_scene_stats *out)
         size_t floats = 3 * v + (m->corner_normals ? 9 * t : 0) +
                         (m->vertex_normals ? 3 * v : 0) + (m->corner_uvs ? 6 * t : 0) +
                         (m->corner_tangents ? 12 * t : 0) + (m->corner_attribute ? 12 * t : 0);
-        out->description_bytes += floats * sizeof(float) + 4 * t * sizeof(uint32_t);
+        out->geometry_bytes += floats * sizeof(float) + 4 * t * sizeof(uint32_t);
     }
+    out->description_bytes += out->geometry_bytes;
+    out->accel_bytes = rel_bvh_device_bytes(scene->ctx->bvh_device);
     return REL_OK;
 }
 
