@@ -1,6 +1,6 @@
 """A forest of instances: export time, memory and render time. Run through the launcher:
 
-    relativistic-blender -b --factory-startup --python bench/forest_bench.py -- OUT.md [N]
+    relativistic-blender -b --factory-startup --python bench/forest_bench.py -- OUT.md [N [IMAGE]]
 
 Builds a tree of about 100,000 triangles and scatters it with geometry nodes (Instance on
 Points, turned and scaled at random) over two grounds of N / 2 points each (N = 10,000 by
@@ -8,7 +8,7 @@ default: 10^9 instanced triangles); one ground is a platform moving at 0.5c, whi
 instances. Times the export (the add-on's Export of the evaluated depsgraph, best of 2), a full
 F12 render at 640 x 360 through Blender, and reads the process's peak resident memory. The
 bench checks its own targets (peak memory under 2 GiB, export under 2 s) and says which it
-missed. Writes a Markdown section."""
+missed. Writes a Markdown section (and with IMAGE, the render as a PNG)."""
 import os
 import resource
 import sys
@@ -117,8 +117,8 @@ def main():
     rss_empty = current_rss()
     tree = tree_object()
     ng = scatter_group(tree)
-    side = int(round((count / 2) ** 0.5))
-    nx, ny = side, max(1, count // 2 // side)
+    nx = min(100, max(1, count // 2))
+    ny = max(1, count // 2 // nx)
     ground("Still Forest", nx, ny, 1.0, (-0.5 * nx - 1.0, 0, 0), ng)
     platform = ground("Moving Platform", nx, ny, 1.0, (0.5 * nx + 1.0, 0, 0), ng)
     platform["velocity"] = (0.5, 0.0, 0.0)
@@ -153,8 +153,12 @@ def main():
     tree.data.calc_loop_triangles()
     tree_tris = len(tree.data.loop_triangles)
     del ex
+    image = args[2] if len(args) > 2 else None
+    if image:
+        scene.render.filepath = image
+        scene.render.image_settings.file_format = 'PNG'
     t = time.perf_counter()
-    bpy.ops.render.render()
+    bpy.ops.render.render(write_still=bool(image))
     t_render = time.perf_counter() - t
     peak = peak_rss()
     placed, stored = stats["placed_triangles"], stats["stored_triangles"]
@@ -190,6 +194,10 @@ def main():
         f"structure (both over every mesh); per stored triangle "
         f"{stats['geometry_bytes'] / stored:.0f} bytes of arrays. Embree builds one structure per "
         "tree and one over the instances of each motion group.",
+        "",
+        "![The forest: the still trees on the left, the platform at 0.5c seen where it was when "
+        "the light left it, blue where its trees approach the line of sight and red where they "
+        "recede](images/forest.png)",
         "",
     ]
     emit(lines, out)

@@ -52,12 +52,15 @@ class Export:
         self._materials = {}
         self._images = {}
         self._mesh_cache = {}
-        # (geometry: a mesh's content digest or a cage's key, material indices) -> (engine
-        # mesh, triangles): what was shipped, which a repeat places again
+        # (geometry: a mesh's arrays, by identity, or a cage's key; material indices) ->
+        # (engine mesh, triangles): what was shipped, which a repeat places again
         self._placed = {}
+        # (shape, material indices) -> the meshes shipped with them (held, so that their ids
+        # stay theirs)
+        self._shapes = {}
         self._export_objects(depsgraph)
         # The engine holds its own copy: the arrays are not kept.
-        self._mesh_cache = self._placed = None
+        self._mesh_cache = self._placed = self._shapes = None
         try:
             self.camera = camera_description(depsgraph, scene, self.reference_time,
                                              self.light_speed)
@@ -191,10 +194,10 @@ class Export:
             data = self._mesh_data(obj, key)
             if data is None or data.triangles == 0:
                 continue
-            if data.digest is not None and (data.digest, slots) in self._placed:
+            placed = self._shipped(data, slots)
+            if placed is not None:
                 # The same geometry with the same materials: placed again, not copied.
-                self._add_instance(self._placed[data.digest, slots], name, inst, original,
-                                   velocity)
+                self._add_instance(placed, name, inst, original, velocity)
                 continue
             if data.attribute_note:
                 self.warnings.append(f"Object '{name}': {data.attribute_note}")
@@ -208,13 +211,30 @@ class Export:
                     corner_attribute=data.attribute)
             except _bridge.Error as e:
                 raise ExportError(f"Object '{name}': {e}") from None
-            if data.digest is not None:
-                self._placed[data.digest, slots] = (index, data.triangles)
+            self._placed[id(data), slots] = (index, data.triangles)
+            self._shapes.setdefault((data.shape, slots), []).append(data)
             self.mesh_indices[name] = index
             self._object_info(index, inst, original)
             self.meshes += 1
             self.triangles += data.triangles
             self.velocities.add(velocity)
+
+    def _shipped(self, data, slots):
+        """The engine mesh (and its triangle count) already holding this geometry with these
+        materials, or None: the same arrays, or equal ones (only meshes of the same size are
+        compared, by the digests of their arrays)."""
+        placed = self._placed.get((id(data), slots))
+        if placed is not None:
+            return placed
+        same_shape = self._shapes.get((data.shape, slots), [])
+        for other in same_shape:
+            if other.digest == data.digest:
+                placed = self._placed[id(other), slots]
+                # (Listed as well, which keeps it alive: no later mesh can take its id.)
+                same_shape.append(data)
+                self._placed[id(data), slots] = placed
+                return placed
+        return None
 
     def _add_instance(self, placed, name, inst, original, velocity):
         """Places a mesh already shipped (its engine index and triangle count) once more."""

@@ -44,11 +44,22 @@ class MeshData:
         if names:
             self.attribute, self.attribute_note = _corner_attribute(mesh, tris, names)
         self.triangles = n_tri
-        self.digest = self._digest()
+        self._digest = None
 
-    def _digest(self):
-        """A digest of every array shipped: meshes with equal digests are the same geometry,
-        which the export ships once and places as instances."""
+    @property
+    def shape(self):
+        """What two meshes must share to be the same geometry, known without reading them."""
+        return (len(self.positions), self.triangles)
+
+    @property
+    def digest(self):
+        """A digest of every array shipped (computed on first use): meshes with equal digests
+        are the same geometry, which the export ships once and places as instances."""
+        if self._digest is None:
+            self._digest = self._compute_digest()
+        return self._digest
+
+    def _compute_digest(self):
         h = hashlib.blake2b(digest_size=20)
         for a in (self.positions, self.indices, self.normals, self.material_indices, self.uvs,
                   self.tangents, self.attribute):
