@@ -635,17 +635,17 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
     static char *kwlist[] = {"name", "positions", "indices", "matrix_world", "velocity",
                              "reference_time", "corner_normals", "corner_uvs",
                              "material_indices", "material_index", "corner_tangents",
-                             "corner_attribute", NULL};
+                             "corner_attribute", "vertex_normals", NULL};
     const char *name;
     PyObject *positions, *indices, *matrix, *velocity;
     PyObject *normals = Py_None, *uvs = Py_None, *materials = Py_None, *tangents = Py_None;
-    PyObject *attribute = Py_None;
+    PyObject *attribute = Py_None, *vnormals = Py_None;
     double reference_time;
     PyObject *material_obj = NULL;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOOOO:add_mesh", kwlist, &name,
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "sOOOOd|OOOOOOO:add_mesh", kwlist, &name,
                                      &positions, &indices, &matrix, &velocity, &reference_time,
                                      &normals, &uvs, &materials, &material_obj, &tangents,
-                                     &attribute))
+                                     &attribute, &vnormals))
         return NULL;
     rel_mesh_desc d;
     rel_mesh_desc_default(&d);
@@ -679,6 +679,8 @@ static PyObject *scene_add_mesh(scene_object *self, PyObject *args, PyObject *kw
                       d.triangle_count * 12, name, "corner_tangents") ||
         hold_optional(&held, attribute, (const void **)&d.corner_attribute, "f",
                       d.triangle_count * 12, name, "corner_attribute") ||
+        hold_optional(&held, vnormals, (const void **)&d.vertex_normals, "f",
+                      d.vertex_count * 3, name, "vertex_normals") ||
         hold_optional(&held, materials, (const void **)&d.material_indices, "iI",
                       d.triangle_count, name, "material_indices"))
         goto out;
@@ -1357,7 +1359,7 @@ static PyMethodDef scene_methods[] = {
     {"add_mesh", (PyCFunction)(void (*)(void))scene_add_mesh, METH_VARARGS | METH_KEYWORDS,
      "add_mesh(name, positions, indices, matrix_world, velocity, reference_time, "
      "corner_normals=None, corner_uvs=None, material_indices=None, material_index=0, "
-     "corner_tangents=None, corner_attribute=None) -> index\n"
+     "corner_tangents=None, corner_attribute=None, vertex_normals=None) -> index\n"
      "Adds a mesh (copied). positions: float32 (N, 3) object coordinates; indices: int32 (M, 3)."},
     {"add_instance", (PyCFunction)scene_add_instance, METH_VARARGS,
      "add_instance(name, mesh, matrix_world, velocity, reference_time) -> index\n"

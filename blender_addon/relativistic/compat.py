@@ -32,6 +32,32 @@ def prepare_split_normals(mesh):
         mesh.calc_normals_split()
 
 
+def normals_domain(mesh):
+    """Where a mesh's normals vary: 'POINT' (every face smooth, nothing sharp: one normal per
+    vertex), 'FACE' (every face flat) or 'CORNER' (split normals). From 4.1 Blender says so
+    itself (Mesh.normals_domain); up to 4.0 it follows from the faces' smooth flags, auto
+    smooth and custom normals, 'CORNER' whenever in doubt."""
+    domain = getattr(mesh, "normals_domain", None)
+    if domain is not None:
+        return domain
+    if mesh.has_custom_normals or not len(mesh.polygons):
+        return 'CORNER'
+    smooth = np.empty(len(mesh.polygons), bool)
+    mesh.polygons.foreach_get("use_smooth", smooth)
+    if not smooth.any():
+        return 'FACE'
+    if smooth.all() and not getattr(mesh, "use_auto_smooth", False):
+        return 'POINT'
+    return 'CORNER'
+
+
+def vertex_normals(mesh):
+    """The mesh's vertex normals as float32 (x, y, z) per vertex."""
+    n = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertex_normals.foreach_get("vector", n)
+    return n
+
+
 def _float_attribute(mesh, name, domain, count):
     attr = mesh.attributes.get(name)
     if attr is None or attr.domain != domain or attr.data_type != 'FLOAT':

@@ -50,6 +50,7 @@ class Export:
         self._render = depsgraph.mode == 'RENDER'
         self.velocities = set()
         self._materials = {}
+        self._reads_uvs = {}  # engine material -> whether its node program reads UVs
         self._images = {}
         self._mesh_cache = {}
         # (geometry: a mesh's arrays, by identity, or a cage's key; material indices) ->
@@ -103,8 +104,10 @@ class Export:
         if program is not None:
             ops, data, registers = program.finish(lambda n: self._image_index(n, where))
             extra = {"program": ops, "data": data, "registers": registers}
-        return self.bridge.add_material(name, closures, surf["emission"],
-                                        surf["kelvin"] if emits else 0.0, **extra)
+        index = self.bridge.add_material(name, closures, surf["emission"],
+                                         surf["kelvin"] if emits else 0.0, **extra)
+        self._reads_uvs[index] = program is not None and "UV" in program.coords
+        return index
 
     def _image_index(self, node, where=None):
         """Ships an Image Texture's image once, as linear RGBA floats. An image whose pixels
@@ -190,8 +193,10 @@ class Export:
                 mats = [s.material for s in obj.material_slots]
             slots = tuple(self._material_index(m, name) for m in mats) or \
                 (self._material_index(None, name),)
+            # UVs only for materials that read them (a mesh's cache entry says which it has).
+            uvs = any(self._reads_uvs.get(i, True) for i in slots)
             key = self._geometry_key(obj)
-            data = self._mesh_data(obj, key)
+            data = self._mesh_data(obj, None if key is None else (*key, uvs), uvs)
             if data is None or data.triangles == 0:
                 continue
             placed = self._shipped(data, slots)
@@ -206,7 +211,8 @@ class Export:
             try:
                 index = self.bridge.add_mesh(
                     name, data.positions, data.indices, matrix_rows(inst.matrix_world), velocity,
-                    self.reference_time, corner_normals=data.normals, corner_uvs=data.uvs,
+                    self.reference_time, corner_normals=data.normals,
+                    vertex_normals=data.vertex_normals, corner_uvs=data.uvs,
                     material_indices=material_indices, corner_tangents=data.tangents,
                     corner_attribute=data.attribute)
             except _bridge.Error as e:
@@ -351,16 +357,17 @@ class Export:
             return ("mesh", obj.data.as_pointer())
         return None
 
-    def _mesh_data(self, obj, key):
-        """Triangulated arrays of an object's evaluated geometry, once per key."""
+    def _mesh_data(self, obj, key, uvs=True):
+        """Triangulated arrays of an object's evaluated geometry (with UVs if `uvs`), once per
+        key."""
         if key is not None and key in self._mesh_cache:
             return self._mesh_cache[key]
         if obj.type == 'MESH':
-            data = MeshData(obj.data)
+            data = MeshData(obj.data, uvs)
         else:
             mesh = obj.to_mesh()
             try:
-                data = MeshData(mesh) if mesh is not None else None
+                data = MeshData(mesh, uvs) if mesh is not None else None
             finally:
                 obj.to_mesh_clear()
         if key is not None:

@@ -11,33 +11,47 @@ GEOMETRY_TYPES = {'MESH', 'CURVE', 'SURFACE', 'FONT', 'META'}
 
 
 class MeshData:
-    """Triangulated arrays of one evaluated mesh, shared by all its instances."""
+    """Triangulated arrays of one evaluated mesh, shared by all its instances.
 
-    def __init__(self, mesh):
+    Index arrays are read as unsigned 32-bit integers, the type Blender stores them in, which
+    lets foreach_get copy them whole (as signed integers it converts them one by one, 5-7
+    times slower). Normals travel as Blender keeps them: per vertex for a mesh that is all
+    smooth, none for one that is all flat (the engine then takes each triangle's own normal,
+    as Cycles does), per corner only when they differ between a vertex's faces. UVs are read
+    only when `uvs` says a material reads them."""
+
+    def __init__(self, mesh, uvs=True):
         mesh.calc_loop_triangles()
         tris = mesh.loop_triangles
         n_tri, n_vert = len(tris), len(mesh.vertices)
         self.positions = np.empty(n_vert * 3, np.float32)
         mesh.vertices.foreach_get("co", self.positions)
-        self.indices = np.empty(n_tri * 3, np.int32)
+        self.indices = np.empty(n_tri * 3, np.uint32)
         tris.foreach_get("vertices", self.indices)
-        # Split normals honour smooth and flat faces, auto smooth and custom normals alike.
-        compat.prepare_split_normals(mesh)
-        self.normals = np.empty(n_tri * 9, np.float32)
-        tris.foreach_get("split_normals", self.normals)
+        self.normals = self.vertex_normals = None
+        domain = compat.normals_domain(mesh)
+        if domain == 'POINT':
+            self.vertex_normals = compat.vertex_normals(mesh)
+        elif domain == 'CORNER':
+            # Split normals honour smooth and flat faces, auto smooth and custom normals alike.
+            compat.prepare_split_normals(mesh)
+            self.normals = np.empty(n_tri * 9, np.float32)
+            tris.foreach_get("split_normals", self.normals)
         # One slot or none: every triangle uses slot 0, and the copy can be skipped.
         self.material_indices = np.zeros(n_tri, np.int32)
         if len(mesh.materials) > 1:
             tris.foreach_get("material_index", self.material_indices)
         self.uvs = self.tangents = None
         uv_layer = mesh.uv_layers.active
-        if uv_layer is not None and n_tri:
+        tangents = uv_layer is not None and nodes.uses_tangents(mesh.materials)
+        if uv_layer is not None and n_tri and (uvs or tangents):
             loop_uv = np.empty(len(mesh.loops) * 2, np.float32)
             uv_layer.data.foreach_get("uv", loop_uv)
-            loops = np.empty(n_tri * 3, np.int32)
+            loops = np.empty(n_tri * 3, np.uint32)
             tris.foreach_get("loops", loops)
-            self.uvs = loop_uv.reshape(-1, 2)[loops].reshape(-1)
-            if nodes.uses_tangents(mesh.materials):
+            # A corner's (u, v) as one 8-byte item: one gather instead of a 2-D one.
+            self.uvs = loop_uv.view(np.uint64)[loops].view(np.float32)
+            if tangents:
                 self.tangents = _tangents(mesh, uv_layer, loops)
         self.attribute = self.attribute_note = None
         names = nodes.attribute_names(mesh.materials) if n_tri else []
@@ -61,8 +75,8 @@ class MeshData:
 
     def _compute_digest(self):
         h = hashlib.blake2b(digest_size=20)
-        for a in (self.positions, self.indices, self.normals, self.material_indices, self.uvs,
-                  self.tangents, self.attribute):
+        for a in (self.positions, self.indices, self.normals, self.vertex_normals,
+                  self.material_indices, self.uvs, self.tangents, self.attribute):
             h.update(b"-" if a is None else memoryview(np.ascontiguousarray(a)).cast("B"))
             h.update(len(a).to_bytes(8, "little") if a is not None else b"")
         return h.digest()

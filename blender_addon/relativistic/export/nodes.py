@@ -60,6 +60,7 @@ class Program:
         self._depth = 0
         self._groups = []    # the group nodes being compiled through, outermost first
         self._offset = 0     # 0: at the hit; 1, 2: at a Bump node's steps
+        self.coords = set()  # the hit coordinates read (rel_coord_kind names)
 
     # ---- registers ----
 
@@ -199,6 +200,7 @@ class Program:
     def coord(self, kind):
         """A hit coordinate (rel_coord_kind by name), at the hit or, while a Bump node's height
         is compiled for its steps, at the step."""
+        self.coords.add(kind)
         return self.emit("COORD", enum("coord", kind), [], 3, params=(float(self._offset), 0.0))
 
     def note(self, text):
