@@ -1308,6 +1308,8 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
     progress_state ps = {progress == Py_None ? NULL : progress, 0, NULL, NULL, NULL};
     rd.progress = on_progress;
     rd.progress_user = &ps;
+    rel_render_timing timing = {0.0, 0.0};
+    rd.timing = &timing;
     rel_render_stats st;
     memset(&st, 0, sizeof st);
     rel_result r;
@@ -1326,10 +1328,12 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
         raise_engine(self, r);
         goto out;
     }
-    result = Py_BuildValue("{s:I,s:I,s:K,s:K,s:d,s:O,s:I,s:s}", "motion_groups",
+    result = Py_BuildValue("{s:I,s:I,s:K,s:K,s:d,s:d,s:d,s:O,s:I,s:s}", "motion_groups",
                            st.motion_groups, "threads", st.threads, "camera_rays",
                            (unsigned long long)st.camera_rays, "group_traversals",
                            (unsigned long long)st.group_traversals, "seconds", st.seconds,
+                           "prepare_seconds", timing.prepare_seconds, "sample_seconds",
+                           timing.sample_seconds,
                            "cancelled", r == REL_ERROR_CANCELLED ? Py_True : Py_False,
                            "effects", st.effects, "effects_summary", st.effects_summary);
 out:

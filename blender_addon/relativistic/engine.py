@@ -82,6 +82,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         super().__init__(*args, **kwargs)
         self._export = None
         self._error = None
+        self._render_state = None
+        self.kept = False  # this frame renders the previous frame's export (Persistent Data)
         self._session = None
         self._view_export = None
         self._view_error = None
@@ -115,8 +117,21 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             return None, f"Scene '{depsgraph.scene.name}': {e}"
 
     def update(self, data, depsgraph):
+        """Before each frame of a render: the scene, exported. With Persistent Data (Render >
+        Performance, as Cycles honours it) a frame whose depsgraph reports nothing changed but
+        the frame (the usual relativistic animation: the motion is in the velocities, and the
+        observation time comes from the frame) keeps the previous frame's export, and with it
+        the engine's structures; anything else exports the scene anew."""
+        scene = depsgraph.scene
+        state = self._scene_state(depsgraph)
+        self.kept = (scene.render.use_persistent_data and not self.is_preview and
+                     self._export is not None and self._error is None and
+                     state == self._render_state and self._only_frame_changed(depsgraph))
+        if self.kept:
+            return
         self._export = None
         self._export, self._error = self._export_scene(depsgraph)
+        self._render_state = state
 
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", 'COLOR')
@@ -179,6 +194,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         doppler = np.empty(n, np.float32)
         emission = np.empty(n, np.float32)
 
+        if self.kept:
+            print(f"Relativistic: persistent data: frame {scene.frame_current} renders the "
+                  "scene kept from the frame before (nothing but the frame changed)")
         summary = (f"{settings.integrator.title()} | {samples} samples | "
                    f"{len(export.velocities)} motion groups | "
                    f"{export.meshes} objects"
@@ -273,8 +291,15 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self._end_result(result)
         # The summary, in the log of a headless render; the render window shows it until
         # Blender writes its own line for the finished render.
+        shipped = "scene kept (persistent data)" if self.kept else \
+            f"export {export.seconds:.2f} s"
+        if not self.is_preview:
+            print(f"Relativistic: frame {scene.frame_current}: "
+                  f"{'scene kept' if self.kept else f'export {export.seconds:.3f} s'}, "
+                  f"before sampling {stats['prepare_seconds']:.3f} s, sampling "
+                  f"{stats['sample_seconds']:.3f} s")
         self.update_stats(f"Relativistic | {summary} | {stats['effects_summary']} | "
-                          f"export {export.seconds:.2f} s, render {rounds.seconds:.2f} s", "")
+                          f"{shipped}, render {rounds.seconds:.2f} s", "")
 
     # The viewport's Rendered shading.
 
@@ -294,17 +319,23 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                 scene.world.name if scene.world else None,
                 tuple(sorted(o.name for o in depsgraph.objects)))
 
-    def _export_still_valid(self, depsgraph, state):
-        """Whether the viewport's export shows the scene as it is after this update: only the
-        scene itself was reported, with nothing of its geometry, transforms or shading (a
-        selection, a frame change without animation, a render setting: view_draw restarts
-        the render when a setting it uses changed), and what the export read (`state`, as
-        _scene_state gives it) is unchanged."""
-        if self._view_export is None or state != self._view_state:
-            return False
+    @staticmethod
+    def _only_frame_changed(depsgraph):
+        """Whether the depsgraph's updates leave an export as it is: only the scene itself was
+        reported, with nothing of its geometry, transforms or shading (a selection, a frame
+        change without animation, a render setting; the settings an export reads are
+        compared apart, by _scene_state)."""
         return all(isinstance(u.id, bpy.types.Scene) and not (
             u.is_updated_geometry or u.is_updated_transform or u.is_updated_shading)
             for u in depsgraph.updates)
+
+    def _export_still_valid(self, depsgraph, state):
+        """Whether the viewport's export shows the scene as it is after this update (view_draw
+        restarts the render when a setting it uses changed), and what the export read
+        (`state`, as _scene_state gives it) is unchanged."""
+        if self._view_export is None or state != self._view_state:
+            return False
+        return self._only_frame_changed(depsgraph)
 
     def view_update(self, context, depsgraph):
         """A change of the scene: unless it leaves the export as it is (a selection, say), the

@@ -898,7 +898,16 @@ typedef struct rel_render_desc {
      * may pass straight through, counted apart from max_bounces as Cycles counts its
      * Transparent bounces (default 8); the path ends at the next surface beyond the last */
     uint32_t max_transparent_bounces;
+    /* Since 0.8: NULL, or where the render reports how its wall time divides: the part before
+     * the first sample (the scene's structures when its geometry changed since the last
+     * render, and what every render builds: the culling hierarchy, the light and environment
+     * tables) and the part that samples */
+    struct rel_render_timing *timing;
 } rel_render_desc;
+
+typedef struct rel_render_timing {
+    double prepare_seconds, sample_seconds;
+} rel_render_timing;
 
 /* Fills desc with defaults: 64x64, 16 samples, Blackman-Harris 1.5 px, light delay on, Doppler
  * off, searchlight off, strength 1, 4 hero wavelengths, spacetime culling on. */

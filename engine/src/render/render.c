@@ -496,6 +496,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     pthread_mutex_init(&job.lock, NULL);
     pthread_cond_init(&job.finished, NULL);
 
+    double t_prepared = now_seconds();
     uint32_t wanted = thread_count(desc), started = 0;
     pthread_t threads[MAX_THREADS];
     job.lower_priority = desc->worker_nice > 0;
@@ -525,6 +526,10 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
      * has nothing left to stop. */
     if (!cancelled && desc->progress)
         (void)desc->progress(desc->progress_user, 1.0);
+    if (desc->timing) {
+        desc->timing->prepare_seconds = t_prepared - t_start;
+        desc->timing->sample_seconds = now_seconds() - t_prepared;
+    }
     pthread_cond_destroy(&job.finished);
     pthread_mutex_destroy(&job.lock);
     rel_tracer_release(&job.ic.tracer);
