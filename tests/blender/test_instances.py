@@ -213,6 +213,39 @@ def test_nested_collection_particle_and_vertex_instances_render_as_cycles():
                      "nested, collection, particle and vertex instances", 800)
 
 
+def test_subdivided_instances_share_one_refinement():
+    """A subdivided object (Subdivision Surface, level 2) in a collection instanced three times:
+    the engine refines the cage once and places it three times, where Cycles draws the
+    three."""
+    scene = clear_scene(96, 64)
+    parts = bpy.data.collections.new("Parts")
+    scene.collection.children.link(parts)
+    pebble = tree("Pebble", (0, 0, 0), (0.7, 0.7, 0.6))
+    pebble.modifiers.new("Subdivision", 'SUBSURF').render_levels = 2
+    pebble.modifiers["Subdivision"].levels = 2
+    scene.collection.objects.unlink(pebble)
+    parts.objects.link(pebble)
+    bpy.context.view_layer.layer_collection.children["Parts"].exclude = True
+    for i, x in enumerate((-2.5, 0.0, 2.5)):
+        e = bpy.data.objects.new(f"Pebbles {i}", None)
+        e.instance_type = 'COLLECTION'
+        e.instance_collection = parts
+        e.location = (x, 0.3 * i, 0)
+        e.rotation_euler = (0.3 * i, 0.2, 0.5 * i)
+        e.scale = (1.5, 1.5, 1.5)
+        scene.collection.objects.link(e)
+    top_camera(8.0)
+    ex = export.Export(bpy.context.evaluated_depsgraph_get())
+    stats = ex.bridge.stats()
+    print("export:", ex.meshes, "meshes,", ex.instances, "instanced,", ex.subdivided,
+          "subdivided,", stats)
+    assert ex.subdivided == 3 and ex.instances == 2, (ex.subdivided, ex.instances)
+    # A cube's 6 quads at level 2: 6 x 16 quads, 2 triangles each, stored once.
+    assert stats["stored_triangles"] == 6 * 16 * 2, stats
+    assert stats["placed_triangles"] == 3 * 6 * 16 * 2, stats
+    compare_coverage(*ours_and_cycles_alpha(scene, tmpdir()), "subdivided instances", 120)
+
+
 def test_instances_with_own_velocities_match_copies():
     """Collection instances of one box, each empty with its own velocity up to 0.7c, seen with
     light delay and Doppler: the same image as real copies of the box moving the same way."""

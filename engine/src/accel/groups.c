@@ -95,8 +95,8 @@ static rel_result prototype(rel_scene_t scene, uint32_t source, const rel_bvh **
 }
 
 /* The bounding box, in group coordinates, of mesh m placed at anchor a: from every vertex, or
- * for an instanced mesh from the corners of its object-space box (which holds every vertex
- * exactly), without a pass over the shared vertices. */
+ * for an instanced mesh from the corners of its object-space box (which holds every vertex),
+ * without a pass over the shared vertices. */
 static void mesh_box(const rel_mesh *m, rel_vec3 a, rel_vec3 *lo, rel_vec3 *hi)
 {
     *lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX);
@@ -105,15 +105,11 @@ static void mesh_box(const rel_mesh *m, rel_vec3 a, rel_vec3 *lo, rel_vec3 *hi)
         for (int c = 0; c < 8; c++) {
             float p[3];
             for (int k = 0; k < 3; k++)
-                p[k] = m->bounds_lo[k] + ((c >> k) & 1 ? m->bounds_size[k] : 0.0f);
+                p[k] = (c >> k) & 1 ? m->box_hi[k] : m->box_lo[k];
             rel_vec3 v = rel_v3_add(a, rel_mesh_offset(m, p));
             *lo = rel_v3(fmin(lo->x, v.x), fmin(lo->y, v.y), fmin(lo->z, v.z));
             *hi = rel_v3(fmax(hi->x, v.x), fmax(hi->y, v.y), fmax(hi->z, v.z));
         }
-        /* The box's far corner is lo + size, rounded in single precision: widen it by that. */
-        rel_vec3 pad = rel_v3_scale(rel_v3_sub(*hi, *lo), 4.0 * FLT_EPSILON);
-        *lo = rel_v3_sub(*lo, pad);
-        *hi = rel_v3_add(*hi, pad);
         return;
     }
     for (size_t i = 0; i < m->vertex_count; i++) {

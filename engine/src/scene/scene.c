@@ -624,6 +624,16 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
         return REL_ERROR_OUT_OF_MEMORY;
     }
     split_transform(w, m->linear, m->normal_matrix);
+    if (!m->borrowed) {
+        for (int k = 0; k < 3; k++)
+            m->box_lo[k] = m->box_hi[k] = m->positions[k];
+        for (size_t i = 1; i < m->vertex_count; i++)
+            for (int k = 0; k < 3; k++) {
+                float v = m->positions[3 * i + k];
+                m->box_lo[k] = v < m->box_lo[k] ? v : m->box_lo[k];
+                m->box_hi[k] = v > m->box_hi[k] ? v : m->box_hi[k];
+            }
+    }
     /* Adding 0.0 turns -0.0 into +0.0, so that velocities equal as numbers share a group. */
     m->velocity = rel_v3(velocity[0] + 0.0, velocity[1] + 0.0, velocity[2] + 0.0);
     m->anchor = rel_v3(w[3], w[7], w[11]);

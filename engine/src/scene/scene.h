@@ -83,6 +83,8 @@ typedef struct rel_mesh {
                                   rel_mesh_find_closed when the render-time structures are
                                   built, 0 for every other mesh */
     float bounds_lo[3], bounds_size[3]; /* object-space bounding box: generated coordinates */
+    float box_lo[3], box_hi[3];/* the vertices' object-space bounding box (every mesh's, set
+                                  when it is added): where instances of it can be */
     int spot;                  /* emission shaped by a spot cone */
     rel_vec3 spot_axis;        /* unit, world axes */
     double spot_cos_half, spot_smooth;
