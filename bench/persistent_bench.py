@@ -45,7 +45,7 @@ def build_scene(frames):
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=708, y_subdivisions=708, size=40.0)
     mesh = bpy.data.meshes.new("Sphere")
     bm = bmesh.new()
-    bmesh.ops.create_uvsphere(bm, u_segments=1000, v_segments=334, radius=3.0)
+    bmesh.ops.create_uvsphere(bm, u_segments=1000, v_segments=500, radius=3.0)
     bm.to_mesh(mesh)
     bm.free()
     mesh.polygons.foreach_set("use_smooth", [True] * len(mesh.polygons))

@@ -107,18 +107,18 @@ int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
         fail(err, err_size, "rtcNewGeometry", bvh->device);
         return -1;
     }
-    /* Embree-allocated buffers carry the padding its SIMD loads need past the last vertex. */
+    /* An Embree-allocated vertex buffer carries the padding its SIMD loads need past the last
+     * vertex; the indices are the caller's own, shared (index buffers need no padding). */
     float *v = rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                        3 * sizeof(float), vertex_count);
-    unsigned *ix = rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                           3 * sizeof(unsigned), triangle_count);
-    if (!v || !ix) {
+    if (!v) {
         fail(err, err_size, "rtcSetNewGeometryBuffer", bvh->device);
         rtcReleaseGeometry(geom);
         return -1;
     }
     memcpy(v, xyz, vertex_count * 3 * sizeof(float));
-    memcpy(ix, indices, triangle_count * 3 * sizeof(unsigned));
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, indices, 0,
+                               3 * sizeof(unsigned), triangle_count);
     rtcCommitGeometry(geom);
     rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
     bvh->set_count++;

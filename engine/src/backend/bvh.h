@@ -26,8 +26,9 @@ size_t rel_bvh_device_bytes(const rel_bvh_device *dev);
 int rel_bvh_create(rel_bvh_device *dev, rel_bvh **out, char *err, size_t err_size);
 void rel_bvh_destroy(rel_bvh *bvh);
 
-/* Adds a triangle set (copied): xyz holds vertex_count * 3 floats, indices triangle_count * 3.
- * Sets are numbered 0, 1, ... in the order added. */
+/* Adds a triangle set: xyz holds vertex_count * 3 floats (copied), indices triangle_count * 3
+ * (shared, not copied: they must outlive the structure). Sets are numbered 0, 1, ... in the
+ * order added. */
 int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
                           const uint32_t *indices, size_t triangle_count, char *err,
                           size_t err_size);

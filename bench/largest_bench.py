@@ -1,0 +1,81 @@
+"""How many unique triangles render on this machine. Run through the launcher, once per size:
+
+    relativistic-blender -b --factory-startup --python bench/largest_bench.py -- OUT.md MILLIONS
+
+Builds MILLIONS million unique triangles as tiles of two million (ground grids of 1000 x 1000
+quads, each with heights of its own, so that no two are equal and nothing is instanced), then
+renders one F12 frame at 640 x 360 (path tracing, 4 samples, 2 bounces, a sun and a sky) and
+reads the process's peak resident memory. Writes one Markdown table row:
+| million triangles | export s | F12 s | peak GiB | peak bytes per triangle |."""
+import os
+import resource
+import sys
+import time
+
+import bpy
+import numpy as np
+
+from relativistic import export
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from benchlib import emit, script_args  # noqa: E402
+
+
+def tiles(count):
+    rng = np.random.default_rng(1)
+    side = int(np.ceil(np.sqrt(count)))
+    for i in range(count):
+        bpy.ops.mesh.primitive_grid_add(x_subdivisions=1000, y_subdivisions=1000, size=10.0,
+                                        location=(10.0 * (i % side), 10.0 * (i // side), 0.0))
+        mesh = bpy.context.object.data
+        co = np.empty(len(mesh.vertices) * 3, np.float32)
+        mesh.vertices.foreach_get("co", co)
+        co[2::3] = rng.random(len(mesh.vertices), dtype=np.float32) * 0.05
+        mesh.vertices.foreach_set("co", co)
+        mesh.update()
+    return side
+
+
+def main():
+    args = script_args()
+    out = args[0] if args else None
+    millions = float(args[1]) if len(args) > 1 else 4.0
+    scene = bpy.context.scene
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+    scene.render.engine = 'RELATIVISTIC'
+    scene.render.resolution_x, scene.render.resolution_y = 640, 360
+    scene.render.resolution_percentage = 100
+    s = scene.relativistic
+    s.integrator, s.samples, s.max_bounces = 'PATH', 4, 2
+    world = bpy.data.worlds.new("Sky")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.5, 0.6, 0.8, 1.0)
+    scene.world = world
+    count = max(1, int(round(millions / 2.0)))
+    side = tiles(count)
+    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
+    sun.rotation_euler = (0.6, 0.2, 0.8)
+    scene.collection.objects.link(sun)
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    cam.location = (5.0 * side - 5.0, -10.0, 4.0 * side)
+    cam.rotation_euler = (0.8, 0.0, 0.0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    dg = bpy.context.evaluated_depsgraph_get()
+    t = time.perf_counter()
+    ex = export.Export(dg)
+    t_export = time.perf_counter() - t
+    stats = ex.bridge.stats()
+    del ex
+    t = time.perf_counter()
+    bpy.ops.render.render()
+    t_render = time.perf_counter() - t
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+    tris = stats["placed_triangles"]
+    assert stats["instances"] == 0, stats
+    emit([f"| {tris / 1e6:.0f} | {t_export:.1f} | {t_render:.1f} | {peak / 2 ** 30:.1f} | "
+          f"{peak / tris:.0f} |"], out)
+
+
+main()
