@@ -7,15 +7,16 @@ quads, each with heights of its own, so that no two are equal and nothing is ins
 renders one F12 frame at 640 x 360 (path tracing, 4 samples, 2 bounces, a sun and a sky) and
 reads the process's peak resident memory. Writes one Markdown table row:
 | million triangles | export s | F12 s | peak GiB | peak bytes per triangle |."""
+import contextlib
+import io
 import os
+import re
 import resource
 import sys
 import time
 
 import bpy
 import numpy as np
-
-from relativistic import export
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from benchlib import emit, script_args  # noqa: E402
@@ -62,18 +63,23 @@ def main():
     cam.rotation_euler = (0.8, 0.0, 0.0)
     scene.collection.objects.link(cam)
     scene.camera = cam
+    tris = 0
     dg = bpy.context.evaluated_depsgraph_get()
+    for obj in scene.objects:
+        if obj.type == 'MESH':
+            mesh = obj.evaluated_get(dg).data
+            mesh.calc_loop_triangles()
+            tris += len(mesh.loop_triangles)
+    # The render's own export (its time from the engine's log): the peak is F12's alone.
+    log = io.StringIO()
     t = time.perf_counter()
-    ex = export.Export(dg)
-    t_export = time.perf_counter() - t
-    stats = ex.bridge.stats()
-    del ex
-    t = time.perf_counter()
-    bpy.ops.render.render()
+    with contextlib.redirect_stdout(log):
+        bpy.ops.render.render()
     t_render = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
-    tris = stats["placed_triangles"]
-    assert stats["instances"] == 0, stats
+    found = re.search(r"frame \d+: export ([0-9.]+) s", log.getvalue())
+    assert found and "instanced" not in log.getvalue(), log.getvalue()
+    t_export = float(found.group(1))
     emit([f"| {tris / 1e6:.0f} | {t_export:.1f} | {t_render:.1f} | {peak / 2 ** 30:.1f} | "
           f"{peak / tris:.0f} |"], out)
 
