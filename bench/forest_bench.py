@@ -21,7 +21,7 @@ import numpy as np
 from relativistic import export
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from benchlib import emit, script_args  # noqa: E402
+from benchlib import add_object, emit, empty_scene, script_args  # noqa: E402
 
 MIB = 1024.0 * 1024.0
 
@@ -101,19 +101,9 @@ def main():
     args = script_args()
     out = args[0] if args else None
     count = int(args[1]) if len(args) > 1 else 10000
-    scene = bpy.context.scene
-    for obj in list(bpy.data.objects):
-        bpy.data.objects.remove(obj)
-    scene.render.engine = 'RELATIVISTIC'
-    scene.render.resolution_x, scene.render.resolution_y = 640, 360
-    scene.render.resolution_percentage = 100
-    s = scene.relativistic
-    s.integrator, s.samples, s.max_bounces = 'PATH', 4, 2
-    s.light_speed = 10.0  # the forest is 100 units deep: 10 s of light delay across it
-    world = bpy.data.worlds.new("Sky")
-    world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.6, 0.7, 0.9, 1.0)
-    scene.world = world
+    scene = empty_scene(640, 360, 4, 2, sky=(0.6, 0.7, 0.9))
+    # The forest is 100 units deep: 10 s of light delay across it.
+    scene.relativistic.light_speed = 10.0
     rss_empty = current_rss()
     tree = tree_object()
     ng = scatter_group(tree)
@@ -124,15 +114,10 @@ def main():
     platform["velocity"] = (0.5, 0.0, 0.0)
     sun = bpy.data.lights.new("Sun", 'SUN')
     sun.energy = 3.0
-    sun_obj = bpy.data.objects.new("Sun", sun)
-    sun_obj.rotation_euler = (0.6, 0.2, 0.8)
-    scene.collection.objects.link(sun_obj)
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    cam.location = (0.0, -0.5 * ny - 12.0, 9.0)
-    cam.rotation_euler = (1.1, 0.0, 0.0)
-    cam.data.lens = 24.0
-    scene.collection.objects.link(cam)
-    scene.camera = cam
+    add_object(scene, "Sun", sun, rotation=(0.6, 0.2, 0.8))
+    scene.camera = add_object(scene, "Camera", bpy.data.cameras.new("Camera"),
+                              location=(0.0, -0.5 * ny - 12.0, 9.0), rotation=(1.1, 0.0, 0.0))
+    scene.camera.data.lens = 24.0
     t = time.perf_counter()
     depsgraph = bpy.context.evaluated_depsgraph_get()
     t_eval = time.perf_counter() - t

@@ -19,7 +19,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from benchlib import emit, script_args  # noqa: E402
+from benchlib import add_object, emit, empty_scene, scene_triangles, script_args  # noqa: E402,E501
 
 
 def tiles(count):
@@ -41,35 +41,14 @@ def main():
     args = script_args()
     out = args[0] if args else None
     millions = float(args[1]) if len(args) > 1 else 4.0
-    scene = bpy.context.scene
-    for obj in list(bpy.data.objects):
-        bpy.data.objects.remove(obj)
-    scene.render.engine = 'RELATIVISTIC'
-    scene.render.resolution_x, scene.render.resolution_y = 640, 360
-    scene.render.resolution_percentage = 100
-    s = scene.relativistic
-    s.integrator, s.samples, s.max_bounces = 'PATH', 4, 2
-    world = bpy.data.worlds.new("Sky")
-    world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.5, 0.6, 0.8, 1.0)
-    scene.world = world
+    scene = empty_scene(640, 360, 4, 2)
     count = max(1, int(round(millions / 2.0)))
     side = tiles(count)
-    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
-    sun.rotation_euler = (0.6, 0.2, 0.8)
-    scene.collection.objects.link(sun)
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    cam.location = (5.0 * side - 5.0, -10.0, 4.0 * side)
-    cam.rotation_euler = (0.8, 0.0, 0.0)
-    scene.collection.objects.link(cam)
-    scene.camera = cam
-    tris = 0
-    dg = bpy.context.evaluated_depsgraph_get()
-    for obj in scene.objects:
-        if obj.type == 'MESH':
-            mesh = obj.evaluated_get(dg).data
-            mesh.calc_loop_triangles()
-            tris += len(mesh.loop_triangles)
+    add_object(scene, "Sun", bpy.data.lights.new("Sun", 'SUN'), rotation=(0.6, 0.2, 0.8))
+    scene.camera = add_object(scene, "Camera", bpy.data.cameras.new("Camera"),
+                              location=(5.0 * side - 5.0, -10.0, 4.0 * side),
+                              rotation=(0.8, 0.0, 0.0))
+    tris = scene_triangles(scene)
     # The render's own export (its time from the engine's log): the peak is F12's alone.
     log = io.StringIO()
     t = time.perf_counter()

@@ -24,24 +24,13 @@ import bmesh
 import bpy
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from benchlib import emit, script_args  # noqa: E402
+from benchlib import add_object, emit, empty_scene, scene_triangles, script_args  # noqa: E402,E501
 
 
 def build_scene(frames):
-    for obj in list(bpy.data.objects):
-        bpy.data.objects.remove(obj)
-    scene = bpy.context.scene
-    scene.render.engine = 'RELATIVISTIC'
-    scene.render.resolution_x, scene.render.resolution_y = 480, 270
-    scene.render.resolution_percentage = 100
+    scene = empty_scene(480, 270, 8, 4)
     scene.render.image_settings.file_format = 'PNG'
-    s = scene.relativistic
-    s.integrator, s.samples, s.max_bounces = 'PATH', 8, 4
-    s.light_speed = 5.0
-    world = bpy.data.worlds.new("Sky")
-    world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.5, 0.6, 0.8, 1.0)
-    scene.world = world
+    scene.relativistic.light_speed = 5.0
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=708, y_subdivisions=708, size=40.0)
     mesh = bpy.data.meshes.new("Sphere")
     bm = bmesh.new()
@@ -55,24 +44,12 @@ def build_scene(frames):
     for i, v in enumerate(((0.6, 0, 0), (-0.5, 0.2, 0), (0, -0.4, 0.1))):
         bpy.ops.mesh.primitive_cube_add(size=1.5, location=(-6 + 6 * i, 0, 1))
         bpy.context.object["velocity"] = v
-    sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", 'SUN'))
-    sun.rotation_euler = (0.5, 0.3, 0.4)
-    scene.collection.objects.link(sun)
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    cam.location = (0, -18, 8)
-    cam.rotation_euler = (1.2, 0, 0)
-    cam["velocity"] = (0.1, 0.0, 0.0)
-    scene.collection.objects.link(cam)
-    scene.camera = cam
+    add_object(scene, "Sun", bpy.data.lights.new("Sun", 'SUN'), rotation=(0.5, 0.3, 0.4))
+    scene.camera = add_object(scene, "Camera", bpy.data.cameras.new("Camera"),
+                              location=(0, -18, 8), rotation=(1.2, 0, 0))
+    scene.camera["velocity"] = (0.1, 0.0, 0.0)
     scene.frame_start, scene.frame_end = 1, frames
-    triangles = 0
-    dg = bpy.context.evaluated_depsgraph_get()
-    for obj in scene.objects:
-        if obj.type == 'MESH':
-            m = obj.evaluated_get(dg).data
-            m.calc_loop_triangles()
-            triangles += len(m.loop_triangles)
-    return scene, triangles
+    return scene, scene_triangles(scene)
 
 
 FRAME_LINE = re.compile(r"Relativistic: frame (\d+): (?:scene kept|export ([0-9.]+) s), "

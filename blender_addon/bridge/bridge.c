@@ -734,6 +734,28 @@ static PyObject *scene_add_instance(scene_object *self, PyObject *args)
     return PyLong_FromUnsignedLong(index);
 }
 
+static PyObject *scene_set_placement(scene_object *self, PyObject *args)
+{
+    unsigned int mesh;
+    PyObject *matrix, *velocity;
+    double reference_time;
+    if (!PyArg_ParseTuple(args, "IOOd:set_placement", &mesh, &matrix, &velocity,
+                          &reference_time))
+        return NULL;
+    double w[16], v[3];
+    if (read_doubles(matrix, w, 16, "matrix_world") != 0 ||
+        read_doubles(velocity, v, 3, "velocity") != 0)
+        return NULL;
+    if (claim(self) != 0)
+        return NULL;
+    self->message[0] = '\0';
+    rel_result r = rel_scene_set_mesh_placement(self->scene, mesh, w, v, reference_time);
+    self->busy = 0;
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    Py_RETURN_NONE;
+}
+
 static PyObject *scene_stats(scene_object *self, PyObject *unused)
 {
     (void)unused;
@@ -1369,6 +1391,10 @@ static PyMethodDef scene_methods[] = {
      "add_instance(name, mesh, matrix_world, velocity, reference_time) -> index\n"
      "Places mesh `mesh`'s geometry (shared, not copied) again with its own pose and velocity "
      "(rel_scene_add_instance); the instance is a mesh of its own index."},
+    {"set_placement", (PyCFunction)scene_set_placement, METH_VARARGS,
+     "set_placement(mesh, matrix_world, velocity, reference_time)\n"
+     "Moves a mesh or instance already added (rel_scene_set_mesh_placement): the next render "
+     "rebuilds only its motion group's structures."},
     {"stats", (PyCFunction)scene_stats, METH_NOARGS,
      "stats() -> dict\nmeshes, instances, stored_triangles, placed_triangles, description_bytes, "
      "geometry_bytes, accel_bytes (rel_scene_get_stats)."},

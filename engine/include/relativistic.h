@@ -578,6 +578,16 @@ REL_API void rel_instance_desc_default(rel_instance_desc *desc);
 REL_API rel_result rel_scene_add_instance(rel_scene_t scene, const rel_instance_desc *desc,
                                           uint32_t *out_mesh_index);
 
+/* (since 0.8) Moves a mesh (or an instance) already added: a new pose, velocity and reference
+ * time, which mean what they mean for rel_mesh_desc; its geometry stays. The next render
+ * rebuilds only the structures of the motion groups the mesh is in (every group when its
+ * velocity changes which group it belongs to). A light's mesh cannot be moved (add the scene
+ * again). */
+REL_API rel_result rel_scene_set_mesh_placement(rel_scene_t scene, uint32_t mesh_index,
+                                                const double matrix_world[16],
+                                                const double velocity[3],
+                                                double reference_time);
+
 /* (since 0.8) What the scene holds, for memory reports: the meshes (instances included), the
  * instances among them, the triangles stored once (shared geometry counted once), the
  * triangles placed (each instance's counted), the bytes of the description (geometry_bytes of

@@ -4,6 +4,7 @@
 #include "test.h"
 #include "render_util.h"
 #include "scene_kit.h"
+#include "accel/groups.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -340,4 +341,100 @@ REL_TEST(instances, bad_instances_are_refused_by_name)
     CHECK(st.instances == 2 && st.stored_triangles == 12 + (st.placed_triangles - 36));
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
+}
+
+/* Moving meshes and instances (rel_scene_set_mesh_placement) renders what a scene built with
+ * them there from the start renders, bit for bit: within their groups (only those rebuilt) and
+ * into another group (a new velocity: regrouped), with light delay and without. */
+/* The pose and velocity `field` gives rock `index` (its sequence replayed). */
+static void rock_placement(int index, int fleet, double w[16], double v[3])
+{
+    uint64_t s = 7;
+    double u[3] = {0.0, 0.0, 0.0};
+    for (int i = 0; i <= index; i++) {
+        rock_pose(&s, w);
+        if (i % fleet == 0)
+            for (int k = 0; k < 3; k++)
+                u[k] = 0.5 * (unit(&s) - 0.5);
+    }
+    memcpy(v, u, sizeof u);
+}
+
+static void check_moves(rel_test_state *ts, int light_delay)
+{
+    const uint32_t w = 64, h = 48;
+    const int count = 24, fleet = 4;
+    rel_context_t ctx;
+    rel_context_create(test_print_error, NULL, &ctx);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    cam.observation_time = 4.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, w, h);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = 2;
+    rd.max_bounces = 2;
+    rd.film_transparent = 0;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.2f;
+    rd.light_delay = light_delay;
+    for (int regroup = 0; regroup < 2; regroup++) {
+        rel_scene_t moved = field(ctx, count, fleet, 1);
+        test_film a, b, before;
+        test_film_alloc(&a, w, h);
+        test_film_alloc(&b, w, h);
+        test_film_alloc(&before, w, h);
+        rel_render_stats st;
+        CHECK(rel_render(moved, &cam, &rd, &before.film, &st) == REL_OK);
+        /* Rock 0 (the mesh the instances borrow from) and rock 5 (an instance) shifted. */
+        double pose0[16], pose5[16], v0[3], v5[3];
+        rock_placement(0, fleet, pose0, v0);
+        rock_placement(5, fleet, pose5, v5);
+        pose0[3] += 1.5;
+        pose5[7] -= 2.0;
+        if (regroup)
+            v5[0] += 0.05; /* a velocity no group has */
+        /* Which structures the move rebuilds: only the moved meshes' groups, unless one
+         * changes group. */
+        const rel_accel *acc = moved->accel;
+        uint32_t g0 = acc->mesh_group[0], g5 = acc->mesh_group[5], other = acc->mesh_group[9];
+        const rel_bvh *kept = acc->groups[other].rest.bvh;
+        CHECK(rel_scene_set_mesh_placement(moved, 0, pose0, v0, 0.0) == REL_OK);
+        CHECK(rel_scene_set_mesh_placement(moved, 5, pose5, v5, 0.0) == REL_OK);
+        CHECK(rel_render(moved, &cam, &rd, &a.film, &st) == REL_OK);
+        if (!regroup) {
+            CHECK(moved->accel->groups == acc->groups);
+            CHECK(acc->mesh_group[0] == g0 && acc->mesh_group[5] == g5);
+            CHECK(acc->groups[other].rest.bvh == kept);
+        }
+        /* The same field built with the two there from the start. */
+        rel_scene_t fresh = field(ctx, count, fleet, 1);
+        CHECK(rel_scene_set_mesh_placement(fresh, 0, pose0, v0, 0.0) == REL_OK);
+        CHECK(rel_scene_set_mesh_placement(fresh, 5, pose5, v5, 0.0) == REL_OK);
+        CHECK(rel_render(fresh, &cam, &rd, &b.film, &st) == REL_OK);
+        size_t differ = 0, changed = 0;
+        for (size_t i = 0; i < (size_t)w * h * 4; i++) {
+            differ += a.film.rgba[i] != b.film.rgba[i];
+            changed += a.film.rgba[i] != before.film.rgba[i];
+        }
+        fprintf(stderr, "moves (delay %d, regroup %d): %zu values differ from the fresh scene's; "
+                "%zu changed by the move\n", light_delay, regroup, differ, changed);
+        CHECK(differ == 0);
+        CHECK(changed > 20);
+        test_film_free(&a);
+        test_film_free(&b);
+        test_film_free(&before);
+        rel_scene_destroy(moved);
+        rel_scene_destroy(fresh);
+    }
+    rel_context_destroy(ctx);
+}
+
+REL_TEST(instances, moved_meshes_render_as_if_placed_there)
+{
+    check_moves(ts, 1);
+}
+
+REL_TEST(instances, moved_meshes_render_as_if_placed_there_without_light_delay)
+{
+    check_moves(ts, 0);
 }

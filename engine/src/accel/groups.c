@@ -260,6 +260,47 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     return REL_OK;
 }
 
+/* After meshes were placed anew (their geometry unchanged): rebuilds the structures of the
+ * groups they are in and keeps every other. Returns 1 when a moved mesh's velocity is no
+ * longer its group's (the meshes must be grouped again), else 0, or -1 with an error
+ * reported. */
+static int rebuild_moved(rel_scene_t scene, rel_result *error)
+{
+    rel_accel *a = scene->accel;
+    for (uint32_t i = 0; i < scene->mesh_count; i++) {
+        const rel_mesh *m = &scene->meshes[i];
+        if (m->moved && !rel_v3_equal(a->groups[a->mesh_group[i]].frame.boost.u, m->velocity))
+            return 1;
+    }
+    for (uint32_t gi = 0; gi < a->group_count; gi++) {
+        rel_group *g = &a->groups[gi];
+        int moved = 0;
+        for (uint32_t k = 0; k < g->mesh_count && !moved; k++)
+            moved = scene->meshes[g->meshes[k]].moved;
+        if (!moved)
+            continue;
+        const rel_mesh *first = &scene->meshes[g->meshes[0]];
+        g->frame.origin.x = first->anchor;
+        g->frame.origin.t = first->reference_time;
+        if (g->classical_built && !g->at_rest)
+            geometry_release(&g->classical);
+        g->classical_built = 0;
+        geometry_release(&g->rest);
+        rel_result r = build_geometry(scene, g, 0, &g->rest);
+        if (r != REL_OK) {
+            *error = r;
+            return -1;
+        }
+        if (g->at_rest) {
+            g->classical = g->rest;
+            g->classical_built = 1;
+        }
+    }
+    for (uint32_t i = 0; i < scene->mesh_count; i++)
+        scene->meshes[i].moved = 0;
+    return 0;
+}
+
 rel_result rel_accel_prepare(rel_scene_t scene)
 {
     rel_context_t ctx = scene->ctx;
@@ -269,9 +310,24 @@ rel_result rel_accel_prepare(rel_scene_t scene)
             return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory grouping meshes");
     }
     rel_accel *a = scene->accel;
-    if (a->built && a->revision == scene->revision)
-        return REL_OK;
+    if (a->built && a->revision == scene->revision) {
+        if (a->placements == scene->placements)
+            return REL_OK;
+        rel_result error = REL_OK;
+        int regroup = rebuild_moved(scene, &error);
+        if (regroup < 0) {
+            groups_release(a);
+            return error;
+        }
+        if (!regroup) {
+            a->placements = scene->placements;
+            return REL_OK;
+        }
+    }
     groups_release(a);
+    for (uint32_t i = 0; i < scene->mesh_count; i++)
+        scene->meshes[i].moved = 0;
+    a->placements = scene->placements;
     if (scene->mesh_count == 0) {
         a->built = 1;
         a->revision = scene->revision;

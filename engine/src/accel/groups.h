@@ -36,11 +36,13 @@ typedef struct rel_accel {
                                  its instances place (built on first use) */
     uint32_t proto_count;
     uint64_t revision;        /* the scene revision the groups were built for */
+    uint64_t placements;      /* and its count of meshes placed anew */
     int built;
 } rel_accel;
 
 /* Groups the meshes by velocity and builds every group's rest-frame geometry, unless already
- * built for the scene's current revision. */
+ * built for the scene's current revision; after meshes were only placed anew, rebuilds just
+ * their groups (all, when one changed group). */
 rel_result rel_accel_prepare(rel_scene_t scene);
 
 /* Builds the classical geometry of every group, if not yet built. Requires a prepared scene. */

@@ -818,6 +818,36 @@ rel_result rel_scene_add_instance(rel_scene_t scene, const rel_instance_desc *gi
     return r;
 }
 
+rel_result rel_scene_set_mesh_placement(rel_scene_t scene, uint32_t mesh_index,
+                                        const double matrix_world[16], const double velocity[3],
+                                        double reference_time)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (!matrix_world || !velocity)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "rel_scene_set_mesh_placement: matrix_world or velocity is NULL");
+    if (mesh_index >= scene->mesh_count)
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "rel_scene_set_mesh_placement: mesh %u does not exist (the scene has "
+                          "%u)", mesh_index, scene->mesh_count);
+    rel_mesh *m = &scene->meshes[mesh_index];
+    if (m->camera_invisible || m->spot || m->spread)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "mesh '%s' is a light, which cannot be moved (add it again)", m->name);
+    rel_result r = check_placement(ctx, m->name, matrix_world, velocity, reference_time);
+    if (r != REL_OK)
+        return r;
+    split_transform(matrix_world, m->linear, m->normal_matrix);
+    m->velocity = rel_v3(velocity[0] + 0.0, velocity[1] + 0.0, velocity[2] + 0.0);
+    m->anchor = rel_v3(matrix_world[3], matrix_world[7], matrix_world[11]);
+    m->reference_time = reference_time;
+    m->moved = 1;
+    scene->placements++;
+    return REL_OK;
+}
+
 rel_result rel_scene_get_stats(rel_scene_t scene, rel_scene_stats *out)
 {
     if (!scene)

@@ -58,6 +58,8 @@ typedef struct rel_mesh {
     int borrowed;              /* an instance: the arrays below are `source`'s, not its own */
     uint32_t source;           /* with borrowed: the mesh that owns them (never an instance) */
     uint32_t instances;        /* how many instances borrow this mesh's arrays */
+    int moved;                 /* placed anew (rel_scene_set_mesh_placement) since its group's
+                                  structures were built */
     float *positions;          /* vertex_count * 3, object coordinates of the proper shape */
     uint32_t *indices;         /* triangle_count * 3 */
     float *corner_normals;     /* NULL or triangle_count * 9, object coordinates */
@@ -121,6 +123,7 @@ struct rel_scene_s {
     uint32_t mesh_count, mesh_capacity;
     uint64_t revision;        /* counts changes to the geometry: render-time structures
                                  built for an older revision are rebuilt */
+    uint64_t placements;      /* counts meshes placed anew: their groups are rebuilt */
     struct rel_accel *accel;  /* the render-time structures (accel/groups.h), owned by that
                                  layer; the description never looks inside */
 };
