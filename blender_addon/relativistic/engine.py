@@ -84,6 +84,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self._error = None
         self._render_state = None
         self.kept = False  # this frame renders the previous frame's export (Persistent Data)
+        self.moved = 0     # ... with this many of its meshes placed anew
         self._session = None
         self._view_export = None
         self._view_error = None
@@ -124,11 +125,21 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         the engine's structures; anything else exports the scene anew."""
         scene = depsgraph.scene
         state = self._scene_state(depsgraph)
-        self.kept = (scene.render.use_persistent_data and not self.is_preview and
-                     self._export is not None and self._error is None and
-                     state == self._render_state and self._only_frame_changed(depsgraph))
-        if self.kept:
-            return
+        self.kept, self.moved = False, 0
+        if (scene.render.use_persistent_data and not self.is_preview and
+                self._export is not None and self._error is None and
+                state == self._render_state):
+            if self._only_frame_changed(depsgraph):
+                self.kept = True
+                return
+            if self._only_moves(depsgraph):
+                try:
+                    moved = self._export.moves(depsgraph)
+                except (ExportError, _bridge.Error):
+                    moved = None  # (the full export below reports it)
+                if moved is not None:
+                    self.kept, self.moved = True, moved
+                    return
         self._export = None
         self._export, self._error = self._export_scene(depsgraph)
         self._render_state = state
@@ -195,8 +206,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         emission = np.empty(n, np.float32)
 
         if self.kept:
+            what = f"with {self.moved} of its objects moved" if self.moved else \
+                "(nothing but the frame changed)"
             print(f"Relativistic: persistent data: frame {scene.frame_current} renders the "
-                  "scene kept from the frame before (nothing but the frame changed)")
+                  f"scene kept from the frame before {what}")
         summary = (f"{settings.integrator.title()} | {samples} samples | "
                    f"{len(export.velocities)} motion groups | "
                    f"{export.meshes} objects"
@@ -291,7 +304,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self._end_result(result)
         # The summary, in the log of a headless render; the render window shows it until
         # Blender writes its own line for the finished render.
-        shipped = "scene kept (persistent data)" if self.kept else \
+        shipped = ("scene kept (persistent data" +
+                   (f", {self.moved} moved)" if self.moved else ")")) if self.kept else \
             f"export {export.seconds:.2f} s"
         if not self.is_preview:
             print(f"Relativistic: frame {scene.frame_current}: "
@@ -328,6 +342,23 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         return all(isinstance(u.id, bpy.types.Scene) and not (
             u.is_updated_geometry or u.is_updated_transform or u.is_updated_shading)
             for u in depsgraph.updates)
+
+    @staticmethod
+    def _only_moves(depsgraph):
+        """Whether the depsgraph's updates can be only objects moving: objects (their
+        transforms, the shading flag that comes with an animated transform) and their actions,
+        but no geometry, and no other data (meshes, materials, the World, lights' data); the
+        export's moves() then finds what moved, or that something else changed."""
+        for u in depsgraph.updates:
+            if isinstance(u.id, bpy.types.Object):
+                if u.is_updated_geometry:
+                    return False
+            elif isinstance(u.id, bpy.types.Scene):
+                if u.is_updated_geometry or u.is_updated_shading:
+                    return False
+            elif not isinstance(u.id, bpy.types.Action):
+                return False
+        return True
 
     def _export_still_valid(self, depsgraph, state):
         """Whether the viewport's export shows the scene as it is after this update (view_draw

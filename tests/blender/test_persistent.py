@@ -1,6 +1,8 @@
 """Persistent Data (Render > Performance): an animation whose frames differ only in observation
-time keeps its export and the engine's structures from frame to frame, and every frame equals
-the frame rendered from scratch, bit for bit; a frame where something changed exports anew."""
+time keeps its export and the engine's structures from frame to frame; one where objects only
+move places them anew in the kept scene (the engine rebuilds only their motion groups); every
+frame equals the frame rendered from scratch, bit for bit; a frame where anything else changed
+exports anew."""
 import contextlib
 import io
 import os
@@ -60,9 +62,10 @@ def animation(scene, persistent):
     return frames, log.getvalue()
 
 
-def kept_frames(log):
+def kept_frames(log, moved=False):
+    """The frames the engine says it rendered from the scene kept (with objects moved)."""
     return [int(line.split("frame ")[1].split()[0]) for line in log.splitlines()
-            if "persistent data: frame" in line]
+            if "persistent data: frame" in line and ("moved" in line) == moved]
 
 
 def test_frames_kept_equal_frames_from_scratch():
@@ -81,18 +84,39 @@ def test_frames_kept_equal_frames_from_scratch():
     assert np.abs(kept[0] - kept[3]).mean() > 1e-3
 
 
-def test_a_changed_frame_exports_anew():
-    """A box whose location is keyframed changes every frame: no frame keeps the previous one,
-    and the frames equal those rendered without Persistent Data."""
+def test_moving_objects_are_placed_anew():
+    """A box whose location is keyframed and a box whose rotation is: each frame moves them in
+    the scene kept from the frame before (nothing is exported again), and the frames equal
+    those rendered without Persistent Data, bit for bit."""
     scene, boxes = movers()
-    box = boxes[1]
     for frame, z in ((1, -8.0), (4, -6.0)):
-        box.location.z = z
-        box.keyframe_insert("location", frame=frame)
+        boxes[1].location.z = z
+        boxes[1].keyframe_insert("location", frame=frame)
+    for frame, angle in ((1, 0.0), (4, 0.8)):
+        boxes[0].rotation_euler.z = angle
+        boxes[0].keyframe_insert("rotation_euler", frame=frame)
     kept, log = animation(scene, True)
     fresh, _ = animation(scene, False)
-    print("kept:", kept_frames(log))
-    assert kept_frames(log) == [], log
+    print("moved:", kept_frames(log, moved=True), "kept:", kept_frames(log))
+    assert kept_frames(log, moved=True) == [2, 3, 4] and kept_frames(log) == [], log
+    assert "with 2 of its objects moved" in log, log
+    for f, (a, b) in enumerate(zip(kept, fresh), start=1):
+        assert np.array_equal(a, b), (f, np.abs(a - b).max())
+
+
+def test_a_changed_frame_exports_anew():
+    """A material whose colour is keyframed changes every frame: no frame keeps the previous
+    one's scene, and the frames equal those rendered without Persistent Data."""
+    scene, boxes = movers()
+    paint = boxes[1].data.materials[0]
+    color = harness.principled_input(paint.node_tree.nodes["Principled BSDF"], "Base Color")
+    for frame, c in ((1, (0.8, 0.5, 0.2, 1.0)), (4, (0.2, 0.4, 0.9, 1.0))):
+        color.default_value = c
+        color.keyframe_insert("default_value", frame=frame)
+    kept, log = animation(scene, True)
+    fresh, _ = animation(scene, False)
+    print("kept:", kept_frames(log), "moved:", kept_frames(log, moved=True))
+    assert kept_frames(log) == [] and kept_frames(log, moved=True) == [], log
     for f, (a, b) in enumerate(zip(kept, fresh), start=1):
         assert np.array_equal(a, b), (f, np.abs(a - b).max())
 

@@ -59,6 +59,8 @@ class Export:
         # (shape, material indices) -> the meshes shipped with them (held, so that their ids
         # stay theirs)
         self._shapes = {}
+        self._walk = []  # per instance looked at: [identity, engine mesh, pose, velocity]
+        self._light_velocities = set()
         self._export_objects(depsgraph)
         # The engine holds its own copy: the arrays are not kept.
         self._mesh_cache = self._placed = self._shapes = None
@@ -77,6 +79,52 @@ class Export:
             ops, data, registers = world.finish(lambda n: self._image_index(n, "the World"))
             self.bridge.set_world(scene.world.name, ops, data, registers, world.world_color)
         self.seconds = time.perf_counter() - t_start
+
+    def moves(self, depsgraph):
+        """Brings the export up to a later evaluation of the same scene in which objects only
+        moved (new poses or velocities; nothing added, removed, reshaped or reshaded): each
+        mesh that moved is placed anew (the engine rebuilds only its motion group), and the
+        camera is read again. Returns how many moved, or None when the scene changed in any
+        other way (then it must be exported anew)."""
+        scene = depsgraph.scene
+        pending = []
+        seen = 0
+        # (One pass: an object instance is valid only while the depsgraph iterates it.)
+        for inst, ident in self._exported_instances(depsgraph):
+            if seen == len(self._walk) or ident != self._walk[seen][0]:
+                return None
+            entry = self._walk[seen]
+            seen += 1
+            rows = matrix_rows(inst.matrix_world)
+            velocity = read_velocity(inst.object.original if entry[1] == -1 else
+                                     self._mover(inst))
+            info = self._info_key(inst.object.original)
+            if info != entry[4]:
+                if entry[1] is None or entry[1] == -1:
+                    return None
+                # The Object Info node's colour or pass index (animated): read again.
+                self._object_info(entry[1], inst, inst.object.original)
+                entry[4] = info
+            if rows == entry[2] and velocity == entry[3]:
+                continue
+            # A light, or an instance the export left out (or would now): exported anew.
+            if entry[1] is None or entry[1] == -1 or collapsed(inst.matrix_world):
+                return None
+            pending.append((entry, rows, velocity))
+        if seen != len(self._walk):
+            return None
+        camera = camera_description(depsgraph, scene, self.reference_time, self.light_speed)
+        for entry, rows, velocity in pending:
+            try:
+                self.bridge.set_placement(entry[1], rows, velocity, self.reference_time)
+            except _bridge.Error as e:
+                raise ExportError(f"Scene '{scene.name}': {e}") from None
+            entry[2], entry[3] = rows, velocity
+        self.camera = camera
+        if pending:
+            self.velocities = {e[3] for e in self._walk if e[1] is not None and e[1] != -1} | \
+                self._light_velocities
+        return len(pending)
 
     def _material_index(self, mat, user):
         """The engine index of a material, added on first use (by object `user`, which
@@ -150,30 +198,49 @@ class Export:
         except RuntimeError:
             return False
 
-    def _export_objects(self, depsgraph):
+    @staticmethod
+    def _exported_instances(depsgraph):
+        """The depsgraph's object instances the export looks at, each with what identifies it
+        from one evaluation to the next."""
         for inst in depsgraph.object_instances:
             # An instancer may hide itself and show only what it instances (a particle
             # emitter's Show Emitter off, a dupli-verts parent): as Cycles, honour it.
             if not inst.show_self:
                 continue
             obj = inst.object
-            if obj.type == 'LIGHT':
-                self._export_light(inst)
+            if obj.type != 'LIGHT' and obj.type not in GEOMETRY_TYPES:
                 continue
-            if obj.type not in GEOMETRY_TYPES:
+            parent = inst.parent.original.name_full if inst.is_instance and inst.parent else None
+            yield inst, (obj.original.name_full, obj.type, parent,
+                         tuple(inst.persistent_id) if inst.is_instance else ())
+
+    @staticmethod
+    def _mover(inst):
+        """The object whose velocity an instance moves with: its instancer (a collection
+        instance's empty, a particle system's object) when that carries one, else its own."""
+        if inst.is_instance and inst.parent is not None and \
+                VELOCITY_KEY in inst.parent.original.keys():
+            return inst.parent.original
+        return inst.object.original
+
+    def _export_objects(self, depsgraph):
+        for inst, ident in self._exported_instances(depsgraph):
+            obj = inst.object
+            # What moves() compares in a later evaluation: the instance, its engine mesh (None:
+            # none; -1: a light), its pose and velocity.
+            entry = [ident, None, matrix_rows(inst.matrix_world), None,
+                     self._info_key(obj.original)]
+            self._walk.append(entry)
+            if obj.type == 'LIGHT':
+                entry[1], entry[3] = -1, read_velocity(obj.original)
+                self._export_light(inst)
                 continue
             original = obj.original
             # A geometry-nodes instance comes as its instancer's object holding the instanced
             # mesh: its materials are the mesh's own, and it is named after the mesh.
             generated = inst.is_instance and inst.parent is not None and \
                 original == inst.parent.original
-            # An instance moves with its instancer (a collection-instance empty or a particle
-            # system's object) when that carries a velocity, else with its own object.
-            mover = original
-            if inst.is_instance and inst.parent is not None and \
-                    VELOCITY_KEY in inst.parent.original.keys():
-                mover = inst.parent.original
-            velocity = read_velocity(mover)
+            velocity = entry[3] = read_velocity(self._mover(inst))
             if not inst.is_instance:
                 name = original.name
             else:
@@ -185,7 +252,8 @@ class Export:
                 continue
             mod = None if generated else subdivision_modifier(original, self._render)
             if mod is not None:
-                self._export_cage(original, mod, name, inst.matrix_world, velocity, inst)
+                entry[1] = self._export_cage(original, mod, name, inst.matrix_world, velocity,
+                                             inst)
                 continue
             if generated:
                 mats = [m for m in obj.data.materials] if obj.data is not None else []
@@ -202,7 +270,7 @@ class Export:
             placed = self._shipped(data, slots)
             if placed is not None:
                 # The same geometry with the same materials: placed again, not copied.
-                self._add_instance(placed, name, inst, original, velocity)
+                entry[1] = self._add_instance(placed, name, inst, original, velocity)
                 continue
             if data.attribute_note:
                 self.warnings.append(f"Object '{name}': {data.attribute_note}")
@@ -220,6 +288,7 @@ class Export:
             self._placed[id(data), slots] = (index, data.triangles)
             self._shapes.setdefault((data.shape, slots), []).append(data)
             self.mesh_indices[name] = index
+            entry[1] = index
             self._object_info(index, inst, original)
             self.meshes += 1
             self.triangles += data.triangles
@@ -256,6 +325,7 @@ class Export:
         self.instances += 1
         self.triangles += triangles
         self.velocities.add(velocity)
+        return index
 
     def _export_light(self, inst):
         original = inst.object.original
@@ -291,10 +361,16 @@ class Export:
             raise ExportError(f"Light '{original.name}': {e}") from None
         self.lights += 1
         self.velocities.add(velocity)
+        self._light_velocities.add(velocity)
 
     def _light_notes(self, original, notes):
         if notes:
             self.warnings.append(f"Light '{original.name}': {'; '.join(notes)}")
+
+    @staticmethod
+    def _info_key(original):
+        """What _object_info reads of an object that can change from frame to frame."""
+        return (tuple(original.color), original.pass_index)
 
     def _object_info(self, index, inst, original):
         """What the Object Info node reads: the object's colour and alpha, its random number
@@ -321,9 +397,8 @@ class Export:
             or (self._material_index(None, name),)
         triangles = int(cage.face_sizes.sum()) * 2 * 4 ** (cage.level - 1)
         if (key, slots) in self._placed:
-            self._add_instance(self._placed[key, slots], name, inst, original, velocity)
             self.subdivided += 1
-            return
+            return self._add_instance(self._placed[key, slots], name, inst, original, velocity)
         lut = np.asarray(slots, np.int32)
         materials = lut[np.clip(cage.face_materials, 0, len(slots) - 1)]
         try:
@@ -344,6 +419,7 @@ class Export:
         self.subdivided += 1
         self.triangles += triangles
         self.velocities.add(velocity)
+        return index
 
     @staticmethod
     def _geometry_key(obj):
