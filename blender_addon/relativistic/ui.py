@@ -124,6 +124,18 @@ class RELATIVISTIC_PT_relativity(RelativisticRenderPanel, bpy.types.Panel):
         layout.prop(s, "searchlight")
 
 
+class RELATIVISTIC_PT_performance(RelativisticRenderPanel, bpy.types.Panel):
+    bl_label = "Performance"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(context.scene.render, "use_persistent_data", text="Persistent Data")
+        _draw_note(layout, context, "Keeps the scene between the frames of an animation: a "
+                   "frame where only the time or objects' poses change exports nothing again")
+
+
 class RELATIVISTIC_PT_film(RelativisticRenderPanel, bpy.types.Panel):
     bl_label = "Film"
 
@@ -587,7 +599,8 @@ class RELATIVISTIC_PT_motion(RelativisticPanel, bpy.types.Panel):
             layout.label(text=f"|v| = {speed:.6g} c    \u03b3 = {gamma:.6g}")
 
 
-classes = [RELATIVISTIC_PT_sampling, RELATIVISTIC_PT_relativity, RELATIVISTIC_PT_film,
+classes = [RELATIVISTIC_PT_sampling, RELATIVISTIC_PT_relativity, RELATIVISTIC_PT_performance,
+           RELATIVISTIC_PT_film,
            RELATIVISTIC_PT_motion_blur, RELATIVISTIC_PT_motion_blur_curve,
            RELATIVISTIC_PT_passes,
            RELATIVISTIC_MATERIAL_PT_context, RELATIVISTIC_MATERIAL_PT_preview,

@@ -173,6 +173,7 @@ def test_render_tab_panels():
     scene = bpy.context.scene
     check(panels_shown("render", scene=scene),
           expected={"RELATIVISTIC_PT_sampling", "RELATIVISTIC_PT_relativity",
+                    "RELATIVISTIC_PT_performance",
                     "RELATIVISTIC_PT_film", "RELATIVISTIC_PT_motion_blur",
                     "RELATIVISTIC_PT_motion_blur_curve", "RENDER_PT_color_management",
                     "RENDER_PT_color_management_curves"},
