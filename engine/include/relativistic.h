@@ -592,8 +592,8 @@ REL_API rel_result rel_scene_set_mesh_placement(rel_scene_t scene, uint32_t mesh
  * instances among them, the triangles stored once (shared geometry counted once), the
  * triangles placed (each instance's counted), the bytes of the description (geometry_bytes of
  * it in the meshes' arrays, the rest in one record per mesh or instance), and the bytes the
- * ray-tracing backend holds now for the context's acceleration structures (every scene of
- * the context; the scene's are built by its first render). */
+ * ray-tracing backend holds now for acceleration structures (every scene of every context in
+ * the process; a scene's are built by its first render). */
 typedef struct rel_scene_stats {
     uint64_t meshes, instances;
     uint64_t stored_triangles, placed_triangles;

@@ -137,7 +137,7 @@ static void check_like_copies(rel_test_state *ts, int light_delay, double camera
     CHECK(rel_scene_get_stats(copies, &after_copies) == REL_OK);
     CHECK(rel_render(instances, &cam, &rd, &b.film, &sb) == REL_OK);
     CHECK(rel_scene_get_stats(instances, &after_both) == REL_OK);
-    /* The backend's bytes (the context's): the instanced field's structures are a fraction of
+    /* The backend's bytes (the process's): the instanced field's structures are a fraction of
      * the copied field's. */
     uint64_t copy_bytes = after_copies.accel_bytes - before.accel_bytes;
     uint64_t inst_bytes = after_both.accel_bytes - after_copies.accel_bytes;

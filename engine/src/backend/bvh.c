@@ -10,21 +10,25 @@
 
 struct rel_bvh_device {
     RTCDevice device;
-    _Atomic long long bytes; /* what Embree holds now, as its memory monitor reports */
 };
+
+/* What Embree holds now in this process, as its memory monitor reports it. Static, so that
+ * every access is atomic (Embree calls the monitor from TBB's worker threads, whose
+ * synchronisation ThreadSanitizer cannot see: a counter zeroed by calloc would look raced). */
+static _Atomic long long backend_bytes;
 
 /* Embree's memory monitor: every allocation and release, counted; never refused. */
 static bool count_bytes(void *user, ssize_t bytes, bool post)
 {
+    (void)user;
     (void)post;
-    rel_bvh_device *dev = user;
-    dev->bytes += (long long)bytes;
+    backend_bytes += (long long)bytes;
     return true;
 }
 
-size_t rel_bvh_device_bytes(const rel_bvh_device *dev)
+size_t rel_bvh_process_bytes(void)
 {
-    long long b = dev->bytes;
+    long long b = backend_bytes;
     return b > 0 ? (size_t)b : 0;
 }
 
@@ -55,7 +59,7 @@ int rel_bvh_device_create(rel_bvh_device **out, char *err, size_t err_size)
         free(dev);
         return -1;
     }
-    rtcSetDeviceMemoryMonitorFunction(dev->device, count_bytes, dev);
+    rtcSetDeviceMemoryMonitorFunction(dev->device, count_bytes, NULL);
     *out = dev;
     return 0;
 }

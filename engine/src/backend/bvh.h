@@ -19,8 +19,8 @@ typedef struct rel_bvh_hit {
 int rel_bvh_device_create(rel_bvh_device **out, char *err, size_t err_size);
 void rel_bvh_device_destroy(rel_bvh_device *dev);
 
-/* The bytes the backend holds now for every structure of the device. */
-size_t rel_bvh_device_bytes(const rel_bvh_device *dev);
+/* The bytes the backend holds now for every structure of every device of the process. */
+size_t rel_bvh_process_bytes(void);
 
 /* Creates an empty acceleration structure. */
 int rel_bvh_create(rel_bvh_device *dev, rel_bvh **out, char *err, size_t err_size);

@@ -873,7 +873,7 @@ rel_result rel_scene_get_stats(rel_scene_t scene, rel_scene_stats *out)
         out->geometry_bytes += floats * sizeof(float) + 4 * t * sizeof(uint32_t);
     }
     out->description_bytes += out->geometry_bytes;
-    out->accel_bytes = rel_bvh_device_bytes(scene->ctx->bvh_device);
+    out->accel_bytes = rel_bvh_process_bytes();
     return REL_OK;
 }
 
