@@ -84,7 +84,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self._error = None
         self._render_state = None
         self.kept = False  # this frame renders the previous frame's export (Persistent Data)
-        self.moved = 0     # ... with this many of its meshes placed anew
+        self.moved = None  # ... with this many of its meshes placed anew (None: none looked)
         self._session = None
         self._view_export = None
         self._view_error = None
@@ -125,7 +125,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         the engine's structures; anything else exports the scene anew."""
         scene = depsgraph.scene
         state = self._scene_state(depsgraph)
-        self.kept, self.moved = False, 0
+        self.kept, self.moved = False, None
         if (scene.render.use_persistent_data and not self.is_preview and
                 self._export is not None and self._error is None and
                 state == self._render_state):
@@ -206,8 +206,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         emission = np.empty(n, np.float32)
 
         if self.kept:
-            what = f"with {self.moved} of its objects moved" if self.moved else \
-                "(nothing but the frame changed)"
+            what = "(nothing but the frame changed)" if self.moved is None else \
+                f"with {self.moved} of its objects moved (the camera read again)"
             print(f"Relativistic: persistent data: frame {scene.frame_current} renders the "
                   f"scene kept from the frame before {what}")
         summary = (f"{settings.integrator.title()} | {samples} samples | "
@@ -305,7 +305,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         # The summary, in the log of a headless render; the render window shows it until
         # Blender writes its own line for the finished render.
         shipped = ("scene kept (persistent data" +
-                   (f", {self.moved} moved)" if self.moved else ")")) if self.kept else \
+                   (")" if self.moved is None else f", {self.moved} moved)")) if self.kept else \
             f"export {export.seconds:.2f} s"
         if not self.is_preview:
             print(f"Relativistic: frame {scene.frame_current}: "
