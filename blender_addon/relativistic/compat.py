@@ -32,6 +32,16 @@ def prepare_split_normals(mesh):
         mesh.calc_normals_split()
 
 
+def mesh_identity(mesh):
+    """What tells evaluated meshes apart while the depsgraph holds them: Blender's session id
+    of the data block where the API has it (ID.session_uid: 4.5 and 5.0 here; unique in the
+    session and kept across renames; an evaluated copy keeps its original's). 3.4 exposes no
+    identifier but the data block's address, used there only: names do not do (geometry nodes
+    give different generated meshes the same name)."""
+    uid = getattr(mesh, "session_uid", None)
+    return uid if uid is not None else ("address", mesh.as_pointer())
+
+
 def normals_domain(mesh):
     """Where a mesh's normals vary: 'POINT' (every face smooth, nothing sharp: one normal per
     vertex), 'FACE' (every face flat) or 'CORNER' (split normals). From 4.1 Blender says so

@@ -423,15 +423,20 @@ class Export:
 
     @staticmethod
     def _geometry_key(obj):
-        """What identifies an evaluated mesh object's geometry here: its evaluated mesh.
-        Linked duplicates without modifiers, and every instance of one object or of one
-        geometry-nodes mesh, share it; an object with modifiers has its own (and equal
-        geometry of different evaluated meshes, such as one object instanced by the geometry
-        nodes of two objects, is found equal by the digest of its arrays). None for other types
-        (converted to a temporary mesh each time)."""
-        if obj.type == 'MESH' and obj.data is not None:
-            return ("mesh", obj.data.as_pointer())
-        return None
+        """What identifies an evaluated mesh object's geometry here: its mesh's identity
+        (compat.mesh_identity), for the object when its modifiers made that mesh
+        (evaluated meshes keep their original's id; a geometry-nodes instance comes with its
+        instancer's modifiers). Linked duplicates without modifiers, and every instance of one
+        object or of one geometry-nodes mesh, share it; equal geometry under different keys,
+        such as one object instanced by the geometry nodes of two objects, is found equal by
+        the digest of its arrays. None for other types (converted to a temporary mesh each
+        time)."""
+        if obj.type != 'MESH' or obj.data is None:
+            return None
+        uid = compat.mesh_identity(obj.data)
+        if len(obj.modifiers):
+            return ("evaluated", obj.original.name_full, uid)
+        return ("mesh", uid)
 
     def _mesh_data(self, obj, key, uvs=True):
         """Triangulated arrays of an object's evaluated geometry (with UVs if `uvs`), once per
