@@ -108,6 +108,19 @@ static rel_scene_t field(rel_context_t ctx, int count, int fleet, int instanced)
     return scene;
 }
 
+/* How the field is rendered: path tracing over a grey background. */
+static void field_render_desc(rel_render_desc *rd, uint32_t w, uint32_t h, uint32_t samples,
+                              uint32_t max_bounces, int light_delay)
+{
+    test_render_desc(rd, w, h);
+    rd->integrator = REL_INTEGRATOR_PATH;
+    rd->samples = samples;
+    rd->max_bounces = max_bounces;
+    rd->film_transparent = 0;
+    rd->background[0] = rd->background[1] = rd->background[2] = 0.2f;
+    rd->light_delay = light_delay;
+}
+
 static void check_like_copies(rel_test_state *ts, int light_delay, double camera_speed)
 {
     const uint32_t w = 96, h = 72;
@@ -120,13 +133,7 @@ static void check_like_copies(rel_test_state *ts, int light_delay, double camera
     cam.velocity[2] = -camera_speed;
     cam.observation_time = 4.0;
     rel_render_desc rd;
-    test_render_desc(&rd, w, h);
-    rd.integrator = REL_INTEGRATOR_PATH;
-    rd.samples = 8;
-    rd.max_bounces = 3;
-    rd.film_transparent = 0;
-    rd.background[0] = rd.background[1] = rd.background[2] = 0.2f;
-    rd.light_delay = light_delay;
+    field_render_desc(&rd, w, h, 8, 3, light_delay);
     test_film a, b;
     test_film_alloc(&a, w, h);
     test_film_alloc(&b, w, h);
@@ -370,13 +377,7 @@ static void check_moves(rel_test_state *ts, int light_delay)
     test_camera_desc(&cam, 0.8);
     cam.observation_time = 4.0;
     rel_render_desc rd;
-    test_render_desc(&rd, w, h);
-    rd.integrator = REL_INTEGRATOR_PATH;
-    rd.samples = 2;
-    rd.max_bounces = 2;
-    rd.film_transparent = 0;
-    rd.background[0] = rd.background[1] = rd.background[2] = 0.2f;
-    rd.light_delay = light_delay;
+    field_render_desc(&rd, w, h, 2, 2, light_delay);
     for (int regroup = 0; regroup < 2; regroup++) {
         rel_scene_t moved = field(ctx, count, fleet, 1);
         test_film a, b, before;
