@@ -59,7 +59,9 @@ class Export:
         # (shape, material indices) -> the meshes shipped with them (held, so that their ids
         # stay theirs)
         self._shapes = {}
-        self._walk = []  # per instance looked at: [identity, engine mesh, pose, velocity]
+        # per instance looked at: [identity, engine mesh (None: none; -1: a light), pose,
+        # velocity, Object Info key], which moves() compares with a later evaluation
+        self._walk = []
         self._light_velocities = set()
         self._export_objects(depsgraph)
         # The engine holds its own copy: the arrays are not kept.
@@ -226,8 +228,6 @@ class Export:
     def _export_objects(self, depsgraph):
         for inst, ident in self._exported_instances(depsgraph):
             obj = inst.object
-            # What moves() compares in a later evaluation: the instance, its engine mesh (None:
-            # none; -1: a light), its pose and velocity.
             entry = [ident, None, matrix_rows(inst.matrix_world), None,
                      self._info_key(obj.original)]
             self._walk.append(entry)
