@@ -64,6 +64,19 @@ rel_vec3 rel_mesh_vertex_in_group(const struct rel_scene_s *scene, const rel_mes
     return rel_v3_add(anchor_in_group(g, m, classical), rel_mesh_offset(m, &m->positions[3 * vertex]));
 }
 
+rel_vec3 rel_sphere_hit_normal(float u, float v)
+{
+    double n[3];
+    rel_bvh_sphere_normal(u, v, n);
+    return rel_v3(n[0], n[1], n[2]);
+}
+
+rel_vec3 rel_mesh_origin_in_group(const struct rel_scene_s *scene, const rel_mesh *m,
+                                  int classical)
+{
+    return anchor_in_group(&scene->accel->groups[rel_mesh_group(scene, m)], m, classical);
+}
+
 /* Whether a mesh is placed by instancing its source's structure rather than copied into its
  * group's: an instance, or a mesh some instance borrows from. */
 static int placed_by_instance(const rel_mesh *m)
@@ -99,6 +112,13 @@ static rel_result prototype(rel_scene_t scene, uint32_t source, const rel_bvh **
  * without a pass over the shared vertices. */
 static void mesh_box(const rel_mesh *m, rel_vec3 a, rel_vec3 *lo, rel_vec3 *hi)
 {
+    if (m->sphere_radius > 0.0) {
+        /* A sphere light is its centre and radius, whatever its rotation. */
+        rel_vec3 r = rel_v3(m->sphere_radius, m->sphere_radius, m->sphere_radius);
+        *lo = rel_v3_sub(a, r);
+        *hi = rel_v3_add(a, r);
+        return;
+    }
     *lo = rel_v3(DBL_MAX, DBL_MAX, DBL_MAX);
     *hi = rel_v3(-DBL_MAX, -DBL_MAX, -DBL_MAX);
     if (placed_by_instance(m)) {
@@ -223,6 +243,23 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
                 return rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", m->name, err);
             }
             max_dev = dev > max_dev ? dev : max_dev;
+            continue;
+        }
+        if (m->sphere_radius > 0.0) {
+            /* A sphere light, traced exactly about its centre (stored like a vertex). */
+            double c[3] = {a.x - out->centre.x, a.y - out->centre.y, a.z - out->centre.z};
+            float cf[3];
+            for (int j = 0; j < 3; j++) {
+                cf[j] = (float)c[j];
+                double dev = fabs((double)cf[j] - c[j]);
+                max_dev = dev > max_dev ? dev : max_dev;
+            }
+            if (rel_bvh_add_sphere(out->bvh, cf, (float)m->sphere_radius, err, sizeof err)) {
+                free(buf);
+                free(boxes);
+                geometry_release(out);
+                return rel_report(ctx, REL_ERROR_BACKEND, "mesh '%s': %s", m->name, err);
+            }
             continue;
         }
         for (size_t i = 0; i < m->vertex_count; i++) {

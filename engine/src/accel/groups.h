@@ -63,4 +63,12 @@ static inline uint32_t rel_mesh_group(const struct rel_scene_s *scene, const rel
 rel_vec3 rel_mesh_vertex_in_group(const struct rel_scene_s *scene, const rel_mesh *m,
                                   uint32_t vertex, int classical);
 
+/* A sphere light's unit outward normal at a hit (world axes), from the parameters u, v its
+ * intersection reports. */
+rel_vec3 rel_sphere_hit_normal(float u, float v);
+
+/* The mesh's object origin in its motion group's coordinates (a sphere light's centre). */
+rel_vec3 rel_mesh_origin_in_group(const struct rel_scene_s *scene, const rel_mesh *m,
+                                  int classical);
+
 #endif

@@ -2,6 +2,7 @@
 #include "bvh.h"
 
 #include <embree3/rtcore.h>
+#include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <sys/types.h>
@@ -32,10 +33,19 @@ size_t rel_bvh_process_bytes(void)
     return b > 0 ? (size_t)b : 0;
 }
 
+static const double BVH_PI = 3.14159265358979323846;
+
+/* A sphere the structure holds (user geometry reads it through its pointer). */
+typedef struct bvh_sphere {
+    double c[3], r;
+    struct bvh_sphere *next;
+} bvh_sphere;
+
 struct rel_bvh {
     RTCDevice device;
     RTCScene scene;
     unsigned set_count;
+    bvh_sphere *spheres; /* owned, freed with the structure */
 };
 
 static void fail(char *err, size_t err_size, const char *what, RTCDevice device)
@@ -99,6 +109,11 @@ void rel_bvh_destroy(rel_bvh *bvh)
     if (!bvh)
         return;
     rtcReleaseScene(bvh->scene);
+    while (bvh->spheres) {
+        bvh_sphere *next = bvh->spheres->next;
+        free(bvh->spheres);
+        bvh->spheres = next;
+    }
     free(bvh);
 }
 
@@ -132,6 +147,131 @@ int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
         return -1;
     }
     return 0;
+}
+
+static void sphere_bounds(const struct RTCBoundsFunctionArguments *args)
+{
+    const bvh_sphere *s = args->geometryUserPtr;
+    /* Outward by a little more than single-precision rounding of the box itself. */
+    double pad = s->r * (1.0 + 1e-6) + 1e-30;
+    struct RTCBounds *b = args->bounds_o;
+    b->lower_x = (float)(s->c[0] - pad) - 1e-7f * fabsf((float)s->c[0]);
+    b->lower_y = (float)(s->c[1] - pad) - 1e-7f * fabsf((float)s->c[1]);
+    b->lower_z = (float)(s->c[2] - pad) - 1e-7f * fabsf((float)s->c[2]);
+    b->upper_x = (float)(s->c[0] + pad) + 1e-7f * fabsf((float)s->c[0]);
+    b->upper_y = (float)(s->c[1] + pad) + 1e-7f * fabsf((float)s->c[1]);
+    b->upper_z = (float)(s->c[2] + pad) + 1e-7f * fabsf((float)s->c[2]);
+}
+
+/* The nearest parameter in (tnear, tfar] at which the ray meets the sphere, or -1. The roots
+ * are taken about the ray's closest approach to the centre, which keeps their digits when the
+ * ray starts far off or just off the surface. */
+static double sphere_hit(const bvh_sphere *s, const float o[3], const float d[3], double tnear,
+                         double tfar)
+{
+    double oc[3] = {o[0] - s->c[0], o[1] - s->c[1], o[2] - s->c[2]};
+    double dd[3] = {d[0], d[1], d[2]};
+    double a = dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2];
+    if (!(a > 0.0))
+        return -1.0;
+    double mid = -(oc[0] * dd[0] + oc[1] * dd[1] + oc[2] * dd[2]) / a;
+    double q[3] = {oc[0] + mid * dd[0], oc[1] + mid * dd[1], oc[2] + mid * dd[2]};
+    double h2 = s->r * s->r - (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]);
+    if (!(h2 >= 0.0))
+        return -1.0;
+    double half = sqrt(h2 / a);
+    double t0 = mid - half, t1 = mid + half;
+    if (t0 > tnear && t0 <= tfar)
+        return t0;
+    if (t1 > tnear && t1 <= tfar)
+        return t1;
+    return -1.0;
+}
+
+static void sphere_intersect(const struct RTCIntersectFunctionNArguments *args)
+{
+    /* Only rtcIntersect1 traces here: one ray, laid out as an RTCRayHit. */
+    if (args->N != 1 || !args->valid[0])
+        return;
+    const bvh_sphere *s = args->geometryUserPtr;
+    struct RTCRayHit *rh = (struct RTCRayHit *)args->rayhit;
+    const float o[3] = {rh->ray.org_x, rh->ray.org_y, rh->ray.org_z};
+    const float d[3] = {rh->ray.dir_x, rh->ray.dir_y, rh->ray.dir_z};
+    double t = sphere_hit(s, o, d, rh->ray.tnear, rh->ray.tfar);
+    if (!(t >= 0.0) || (float)t > rh->ray.tfar)
+        return;
+    double n[3];
+    for (int k = 0; k < 3; k++)
+        n[k] = (double)o[k] + t * d[k] - s->c[k];
+    double len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(len > 0.0))
+        return;
+    for (int k = 0; k < 3; k++)
+        n[k] /= len;
+    double phi = atan2(n[1], n[0]) / (2.0 * BVH_PI);
+    rh->ray.tfar = (float)t;
+    rh->hit.u = (float)(phi < 0.0 ? phi + 1.0 : phi);
+    rh->hit.v = (float)(0.5 * (1.0 - n[2]));
+    rh->hit.Ng_x = (float)n[0];
+    rh->hit.Ng_y = (float)n[1];
+    rh->hit.Ng_z = (float)n[2];
+    rh->hit.primID = args->primID;
+    rh->hit.geomID = args->geomID;
+    rh->hit.instID[0] = args->context->instID[0];
+}
+
+static void sphere_occluded(const struct RTCOccludedFunctionNArguments *args)
+{
+    if (args->N != 1 || !args->valid[0])
+        return;
+    const bvh_sphere *s = args->geometryUserPtr;
+    struct RTCRay *ray = (struct RTCRay *)args->ray;
+    const float o[3] = {ray->org_x, ray->org_y, ray->org_z};
+    const float d[3] = {ray->dir_x, ray->dir_y, ray->dir_z};
+    if (sphere_hit(s, o, d, ray->tnear, ray->tfar) >= 0.0)
+        ray->tfar = -INFINITY;
+}
+
+int rel_bvh_add_sphere(rel_bvh *bvh, const float c[3], float r, char *err, size_t err_size)
+{
+    bvh_sphere *s = calloc(1, sizeof *s);
+    if (!s) {
+        snprintf(err, err_size, "out of memory adding a sphere");
+        return -1;
+    }
+    for (int k = 0; k < 3; k++)
+        s->c[k] = c[k];
+    s->r = r;
+    s->next = bvh->spheres;
+    bvh->spheres = s;
+    RTCGeometry geom = rtcNewGeometry(bvh->device, RTC_GEOMETRY_TYPE_USER);
+    if (!geom) {
+        fail(err, err_size, "rtcNewGeometry", bvh->device);
+        return -1;
+    }
+    rtcSetGeometryUserPrimitiveCount(geom, 1);
+    rtcSetGeometryUserData(geom, s);
+    rtcSetGeometryBoundsFunction(geom, sphere_bounds, NULL);
+    rtcSetGeometryIntersectFunction(geom, sphere_intersect);
+    rtcSetGeometryOccludedFunction(geom, sphere_occluded);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
+    bvh->set_count++;
+    rtcReleaseGeometry(geom);
+    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
+        snprintf(err, err_size, "Embree: adding a sphere failed");
+        return -1;
+    }
+    return 0;
+}
+
+void rel_bvh_sphere_normal(float u, float v, double n[3])
+{
+    double phi = 2.0 * BVH_PI * (double)u, z = 1.0 - 2.0 * (double)v;
+    double s = sqrt(fmax(0.0, 1.0 - z * z));
+    n[0] = s * cos(phi);
+    n[1] = s * sin(phi);
+    n[2] = z;
 }
 
 int rel_bvh_add_instance(rel_bvh *bvh, const rel_bvh *proto, const float xfm[12], char *err,

@@ -33,6 +33,14 @@ int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
                           const uint32_t *indices, size_t triangle_count, char *err,
                           size_t err_size);
 
+/* Adds a sphere (a set of one primitive) of centre c and radius r, intersected exactly: a hit
+ * reports u = phi / (2 pi) and v = (1 - cos theta) / 2 of the outward normal at the hit, in the
+ * structure's axes (rel_bvh_sphere_normal decodes them), as Cycles parameterises a sphere. */
+int rel_bvh_add_sphere(rel_bvh *bvh, const float c[3], float r, char *err, size_t err_size);
+
+/* The unit outward normal a sphere hit's u, v stand for. */
+void rel_bvh_sphere_normal(float u, float v, double n[3]);
+
 /* Adds a placement of another, committed structure (an instance, numbered as a set): a point
  * p of `proto` is at xfm * (p, 1) here, xfm a row-major 3x4 matrix. A hit on it reports this
  * structure's set number and the triangle within proto. proto must outlive this structure. */

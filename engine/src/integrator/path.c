@@ -47,12 +47,12 @@ static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_
 
 /* Follows a shadow ray of group `from`'s frame through transparent surfaces, as Cycles does:
  * each multiplies the light by its transparent tint, evaluated in its own rest frame; any other
- * surface blocks. Returns 1 when the ray reaches point y of emitter triangle `target` (its
+ * surface blocks. Returns 1 when the ray reaches point y of emitter `target` (its
  * lit side), or, with target NULL, when it escapes (a distant light is seen). trans receives the
  * product of the tints per channel. */
 static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event origin,
                           rel_vec3 dir, const rel_path_kind *kind,
-                          const rel_light_tri *target, const rel_vec3 *y,
+                          const rel_emitter *target, const rel_vec3 *y,
                           const rel_colour_frame *cf, double trans[REL_MAX_CHANNELS],
                           uint64_t *traversals)
 {
@@ -236,9 +236,9 @@ static rel_path_kind emission_kind(const shading_point *sp, double length)
     return k;
 }
 
-/* Next-event estimation of the emitter triangles: a point y on an emitter, in the emitter's
- * rest frame, and the backward ray from the shading event to where y was when its light left,
- * weighted against the closures' sampling by MIS. */
+/* Next-event estimation of the emitters: a point y on an emitter, drawn in the emitter's rest
+ * frame as seen from the shading event there, and the backward ray from the shading event to
+ * where y was when its light left, weighted against the closures' sampling by MIS. */
 static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *sp, rel_rng *rng,
                             const rel_colour_frame *cf, const rel_weights *beta,
                             double L[REL_MAX_CHANNELS], uint64_t *traversals)
@@ -246,19 +246,22 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     const struct rel_scene_s *scene = ic->scene;
     const rel_colour_mode *mode = &ic->colour;
     double prob;
-    const rel_light_tri *lt = rel_lights_pick(&ic->lights,
-                                              rel_rng_dim(rng, REL_SLOT_EMITTER_PICK), &prob);
+    const rel_emitter *lt = rel_lights_pick(&ic->lights,
+                                            rel_rng_dim(rng, REL_SLOT_EMITTER_PICK), &prob);
     double u1, u2;
     rel_rng_dim2(rng, REL_SLOT_EMITTER_POINT, &u1, &u2);
-    double su = sqrt(u1);
-    rel_vec3 y = rel_v3_madd(rel_v3_madd(lt->p0, lt->e1, 1.0 - su), lt->e2, su * u2);
     rel_event x_e = rel_tracer_event_in_group(&ic->group_tracers[sp->group], lt->group,
                                               sp->origin);
+    rel_vec3 y;
+    double pdf_e;
+    float at_u, at_v;
+    if (!rel_emitter_sample(lt, x_e.x, u1, u2, &y, &pdf_e, &at_u, &at_v))
+        return;
     rel_vec3 d_e = rel_v3_normalize(rel_v3_sub(y, x_e.x));
     double stretch_es;
     rel_vec3 d_s = rel_tracer_dir_in_group(&ic->group_tracers[lt->group], sp->group, d_e,
                                            &stretch_es);
-    double p_light = rel_light_tri_pdf(prob, lt->area, lt->normal, x_e.x, y, stretch_es);
+    double p_light = prob * pdf_e * stretch_es * stretch_es;
     if (!(rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
         return;
     double f[REL_MAX_CHANNELS];
@@ -272,8 +275,8 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     at.group = lt->group;
     at.mesh = lt->mesh;
     at.prim = lt->prim;
-    at.u = (float)(1.0 - su);
-    at.v = (float)(su * u2);
+    at.u = at_u;
+    at.v = at_v;
     at.dir_group = d_e;
     at.kind = emission_kind(sp, rel_v3_length(rel_v3_sub(y, x_e.x)) * stretch_es);
     int emits;
@@ -505,14 +508,15 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             if (nee && bounce > 0 && !isinf(prev_bsdf_pdf)) {
                 /* Found by bouncing, but light sampling could have found it too (after a
                  * specular bounce it could not: full weight). */
-                rel_light_tri t;
+                rel_emitter t;
                 double prob = rel_lights_prob(&ic->lights, scene, hit.mesh, hit.prim, classical,
                                               &t);
                 rel_event x_e = rel_tracer_event_in_group(&ic->group_tracers[prev_group],
                                                           hit.group, prev_event);
-                double p_light = rel_light_tri_pdf(prob, t.area, t.normal, x_e.x,
-                                                   hit.event_group.x,
-                                                   1.0 / (chain_stretch * hit.stretch));
+                double st = 1.0 / (chain_stretch * hit.stretch);
+                double p_light = prob > 0.0 ? prob * rel_emitter_pdf(&t, x_e.x,
+                                                                     hit.event_group.x) * st * st
+                                            : 0.0;
                 w = power_heuristic(prev_bsdf_pdf, p_light);
             }
             w *= rel_emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));

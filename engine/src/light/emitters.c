@@ -1,4 +1,4 @@
-/* The emitter table for light sampling. */
+/* The emitter table for light sampling, and how each kind of emitter is drawn. */
 #include "emitters.h"
 #include "../scene/context.h"
 #include "../shade/material.h"
@@ -14,18 +14,67 @@ static double emission_weight(const float e[3])
 
 /* A triangle in group coordinates, with its proper area (the mesh is static in its group). */
 static void triangle_in_group(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t prim,
-                              int classical, rel_light_tri *t)
+                              int classical, rel_emitter *t)
 {
     const uint32_t *ix = &m->indices[3 * prim];
     rel_vec3 a = rel_mesh_vertex_in_group(scene, m, ix[0], classical);
     rel_vec3 b = rel_mesh_vertex_in_group(scene, m, ix[1], classical);
     rel_vec3 c = rel_mesh_vertex_in_group(scene, m, ix[2], classical);
+    t->kind = REL_EMITTER_TRIANGLE;
     t->p0 = a;
     t->e1 = rel_v3_sub(b, a);
     t->e2 = rel_v3_sub(c, a);
     rel_vec3 n = rel_v3_cross(t->e1, t->e2);
     t->area = 0.5 * rel_v3_length(n);
     t->normal = rel_v3_normalize(n);
+    t->radius = 0.0;
+}
+
+/* A rectangle light's two triangles (0 2 1 and 0 3 2 over corners 0..3 in order) as one
+ * rectangle, when its sides are perpendicular (a sheared one stays two triangles). */
+static int rectangle_in_group(const struct rel_scene_s *scene, const rel_mesh *m, int classical,
+                              rel_emitter *t)
+{
+    if (!m->rectangle || m->triangle_count != 2 || m->vertex_count != 4)
+        return 0;
+    rel_vec3 v0 = rel_mesh_vertex_in_group(scene, m, 0, classical);
+    rel_vec3 v1 = rel_mesh_vertex_in_group(scene, m, 1, classical);
+    rel_vec3 v2 = rel_mesh_vertex_in_group(scene, m, 2, classical);
+    rel_vec3 v3 = rel_mesh_vertex_in_group(scene, m, 3, classical);
+    rel_vec3 ex = rel_v3_sub(v1, v0), ey = rel_v3_sub(v3, v0);
+    double lx = rel_v3_length(ex), ly = rel_v3_length(ey);
+    if (!(lx > 0.0 && ly > 0.0) || fabs(rel_v3_dot(ex, ey)) > 1e-6 * lx * ly)
+        return 0;
+    t->kind = REL_EMITTER_RECTANGLE;
+    t->p0 = v0;
+    t->e1 = ex;
+    t->e2 = ey;
+    /* The lit side, as triangle 0's winding says. */
+    t->normal = rel_v3_normalize(rel_v3_cross(rel_v3_sub(v2, v0), ex));
+    t->area = lx * ly;
+    t->radius = 0.0;
+    return 1;
+}
+
+static void sphere_in_group(const struct rel_scene_s *scene, const rel_mesh *m, int classical,
+                            rel_emitter *t)
+{
+    t->kind = REL_EMITTER_SPHERE;
+    t->p0 = rel_mesh_origin_in_group(scene, m, classical);
+    t->e1 = t->e2 = t->normal = rel_v3(0.0, 0.0, 0.0);
+    t->radius = m->sphere_radius;
+    t->area = 4.0 * REL_PI * t->radius * t->radius;
+}
+
+/* The emitter a whole mesh is (a sphere or a rectangle light), if it is one. */
+static int whole_mesh_emitter(const struct rel_scene_s *scene, const rel_mesh *m, int classical,
+                              rel_emitter *t)
+{
+    if (m->sphere_radius > 0.0) {
+        sphere_in_group(scene, m, classical, t);
+        return 1;
+    }
+    return rectangle_in_group(scene, m, classical, t);
 }
 
 rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical)
@@ -39,16 +88,18 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
     }
     if (n == 0)
         return REL_OK;
-    lights->tris = malloc(n * sizeof(rel_light_tri));
+    lights->emitters = malloc(n * sizeof(rel_emitter));
     lights->cdf = malloc(n * sizeof(double));
     lights->mesh_first = malloc((scene->mesh_count + 1) * sizeof(uint32_t));
-    if (!lights->tris || !lights->cdf || !lights->mesh_first) {
+    if (!lights->emitters || !lights->cdf || !lights->mesh_first) {
         rel_lights_release(lights);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory listing emitters");
     }
     for (uint32_t mi = 0; mi < scene->mesh_count; mi++) {
         const rel_mesh *m = &scene->meshes[mi];
         lights->mesh_first[mi] = lights->count;
+        rel_emitter whole;
+        int is_whole = whole_mesh_emitter(scene, m, classical, &whole);
         for (size_t t = 0; t < m->triangle_count; t++) {
             if (!(emission_weight(scene->materials[m->material_indices[t]].emission) > 0.0))
                 continue;
@@ -56,15 +107,20 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
             double w = rel_material_emission_estimate(scene, m, (uint32_t)t);
             if (!(w > 0.0))
                 continue; /* (found by bouncing only, where it emits after all) */
-            rel_light_tri *lt = &lights->tris[lights->count];
-            lt->mesh = mi;
-            lt->prim = (uint32_t)t;
-            lt->group = rel_mesh_group(scene, m);
-            triangle_in_group(scene, m, (uint32_t)t, classical, lt);
-            lt->weight = w * lt->area;
-            lights->total += lt->weight;
+            rel_emitter *em = &lights->emitters[lights->count];
+            if (is_whole)
+                *em = whole;
+            else
+                triangle_in_group(scene, m, (uint32_t)t, classical, em);
+            em->mesh = mi;
+            em->prim = (uint32_t)t;
+            em->group = rel_mesh_group(scene, m);
+            em->weight = w * em->area;
+            lights->total += em->weight;
             lights->cdf[lights->count] = lights->total;
             lights->count++;
+            if (is_whole)
+                break; /* (a light's material is one: its first triangle's) */
         }
     }
     lights->mesh_first[scene->mesh_count] = lights->count;
@@ -73,13 +129,13 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
 
 void rel_lights_release(rel_lights *lights)
 {
-    free(lights->tris);
+    free(lights->emitters);
     free(lights->cdf);
     free(lights->mesh_first);
     memset(lights, 0, sizeof *lights);
 }
 
-const rel_light_tri *rel_lights_pick(const rel_lights *lights, double xi, double *prob)
+const rel_emitter *rel_lights_pick(const rel_lights *lights, double xi, double *prob)
 {
     if (lights->count == 0 || !(lights->total > 0.0))
         return NULL;
@@ -92,40 +148,206 @@ const rel_light_tri *rel_lights_pick(const rel_lights *lights, double xi, double
         else
             lo = mid + 1;
     }
-    *prob = lights->tris[lo].weight / lights->total;
-    return &lights->tris[lo];
+    *prob = lights->emitters[lo].weight / lights->total;
+    return &lights->emitters[lo];
 }
 
 double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene, uint32_t mesh,
-                       uint32_t prim, int classical, rel_light_tri *tri)
+                       uint32_t prim, int classical, rel_emitter *em)
 {
     const rel_mesh *m = &scene->meshes[mesh];
-    triangle_in_group(scene, m, prim, classical, tri);
     if (!(lights->total > 0.0) || !lights->mesh_first)
         return 0.0;
-    /* The mesh's emitters are listed by triangle. */
     uint32_t lo = lights->mesh_first[mesh], hi = lights->mesh_first[mesh + 1];
+    if (lo < hi && lights->emitters[lo].kind != REL_EMITTER_TRIANGLE) {
+        *em = lights->emitters[lo];
+        return em->weight / lights->total;
+    }
+    triangle_in_group(scene, m, prim, classical, em);
+    /* The mesh's emitters are listed by triangle. */
     while (lo < hi) {
         uint32_t mid = lo + (hi - lo) / 2;
-        if (lights->tris[mid].prim < prim)
+        if (lights->emitters[mid].prim < prim)
             lo = mid + 1;
         else
             hi = mid;
     }
-    if (lo == lights->mesh_first[mesh + 1] || lights->tris[lo].prim != prim)
+    if (lo == lights->mesh_first[mesh + 1] || lights->emitters[lo].prim != prim)
         return 0.0;
-    return lights->tris[lo].weight / lights->total;
+    return lights->emitters[lo].weight / lights->total;
 }
 
-double rel_light_tri_pdf(double select_prob, double area, rel_vec3 light_normal, rel_vec3 x_e,
-                         rel_vec3 y, double stretch_es)
+/* An orthonormal frame about unit w. */
+static void frame_about(rel_vec3 w, rel_vec3 *a, rel_vec3 *b)
 {
-    rel_vec3 d = rel_v3_sub(y, x_e);
-    double r2 = rel_v3_dot(d, d);
-    double cos_y = fabs(rel_v3_dot(light_normal, d)) / sqrt(r2);
-    if (!(cos_y > 1e-12) || !(area > 0.0))
+    rel_vec3 h = fabs(w.x) > 0.9 ? rel_v3(0.0, 1.0, 0.0) : rel_v3(1.0, 0.0, 0.0);
+    *a = rel_v3_normalize(rel_v3_cross(h, w));
+    *b = rel_v3_cross(w, *a);
+}
+
+/* The cone a sphere fills seen from x: 1 - cos of its half-angle, without cancellation
+ * (sin^2 / (1 + cos)); 0 where x is inside. *to receives the unit direction to the centre,
+ * *dist the distance. */
+static double sphere_cone(const rel_emitter *em, rel_vec3 x, rel_vec3 *to, double *dist)
+{
+    rel_vec3 d = rel_v3_sub(em->p0, x);
+    double d2 = rel_v3_dot(d, d), r2 = em->radius * em->radius;
+    if (!(d2 > r2))
         return 0.0;
-    return select_prob * r2 / (area * cos_y) * stretch_es * stretch_es;
+    *dist = sqrt(d2);
+    *to = rel_v3_scale(d, 1.0 / *dist);
+    double sin2 = r2 / d2;
+    return sin2 / (1.0 + sqrt(1.0 - sin2));
+}
+
+/* The spherical rectangle of Urena, Fajardo and King (2013): rectangle em seen from x, in the
+ * frame of its sides, with its solid angle. */
+typedef struct sph_rect {
+    rel_vec3 o, x, y, z;
+    double x0, y0, z0, x1, y1;
+    double b0, b1, k, S;
+} sph_rect;
+
+/* Solid angles below this are drawn by area: the rectangle's angles no longer resolve them. */
+static const double SPH_RECT_MIN = 1e-5;
+
+static int sph_rect_init(const rel_emitter *em, rel_vec3 x, sph_rect *q)
+{
+    double lx = rel_v3_length(em->e1), ly = rel_v3_length(em->e2);
+    q->o = x;
+    q->x = rel_v3_scale(em->e1, 1.0 / lx);
+    q->y = rel_v3_scale(em->e2, 1.0 / ly);
+    q->z = rel_v3_cross(q->x, q->y);
+    rel_vec3 d = rel_v3_sub(em->p0, x);
+    q->z0 = rel_v3_dot(d, q->z);
+    if (q->z0 > 0.0) {
+        q->z = rel_v3_scale(q->z, -1.0);
+        q->z0 = -q->z0;
+    }
+    q->x0 = rel_v3_dot(d, q->x);
+    q->y0 = rel_v3_dot(d, q->y);
+    q->x1 = q->x0 + lx;
+    q->y1 = q->y0 + ly;
+    if (!(q->z0 < 0.0))
+        return 0; /* in the rectangle's plane */
+    rel_vec3 v00 = rel_v3(q->x0, q->y0, q->z0), v01 = rel_v3(q->x0, q->y1, q->z0);
+    rel_vec3 v10 = rel_v3(q->x1, q->y0, q->z0), v11 = rel_v3(q->x1, q->y1, q->z0);
+    rel_vec3 n0 = rel_v3_normalize(rel_v3_cross(v00, v10));
+    rel_vec3 n1 = rel_v3_normalize(rel_v3_cross(v10, v11));
+    rel_vec3 n2 = rel_v3_normalize(rel_v3_cross(v11, v01));
+    rel_vec3 n3 = rel_v3_normalize(rel_v3_cross(v01, v00));
+    double g0 = acos(fmax(-1.0, fmin(1.0, -rel_v3_dot(n0, n1))));
+    double g1 = acos(fmax(-1.0, fmin(1.0, -rel_v3_dot(n1, n2))));
+    double g2 = acos(fmax(-1.0, fmin(1.0, -rel_v3_dot(n2, n3))));
+    double g3 = acos(fmax(-1.0, fmin(1.0, -rel_v3_dot(n3, n0))));
+    q->b0 = n0.z;
+    q->b1 = n2.z;
+    q->k = 2.0 * REL_PI - g2 - g3;
+    q->S = g0 + g1 - q->k;
+    return q->S > SPH_RECT_MIN;
+}
+
+static rel_vec3 sph_rect_point(const sph_rect *q, double u, double v)
+{
+    double au = u * q->S + q->k;
+    double fu = (cos(au) * q->b0 - q->b1) / sin(au);
+    double cu = (fu > 0.0 ? 1.0 : -1.0) / sqrt(fu * fu + q->b0 * q->b0);
+    cu = fmax(-1.0, fmin(1.0, cu));
+    double xu = -(cu * q->z0) / sqrt(fmax(1e-300, 1.0 - cu * cu));
+    xu = fmax(q->x0, fmin(q->x1, xu));
+    double d = sqrt(xu * xu + q->z0 * q->z0);
+    double h0 = q->y0 / sqrt(d * d + q->y0 * q->y0), h1 = q->y1 / sqrt(d * d + q->y1 * q->y1);
+    double hv = h0 + v * (h1 - h0), hv2 = hv * hv;
+    double yv = hv2 < 1.0 - 1e-12 ? hv * d / sqrt(1.0 - hv2) : q->y1;
+    yv = fmax(q->y0, fmin(q->y1, yv));
+    return rel_v3_madd(rel_v3_madd(rel_v3_madd(q->o, q->x, xu), q->y, yv), q->z, q->z0);
+}
+
+/* The area density of a point y of a flat emitter as a solid-angle density at x. */
+static double area_to_solid(const rel_emitter *em, rel_vec3 x, rel_vec3 y)
+{
+    rel_vec3 d = rel_v3_sub(y, x);
+    double r2 = rel_v3_dot(d, d);
+    double cos_y = fabs(rel_v3_dot(em->normal, d)) / sqrt(r2);
+    if (!(cos_y > 1e-12) || !(em->area > 0.0))
+        return 0.0;
+    return r2 / (em->area * cos_y);
+}
+
+/* Whether x is on the lit side of a flat emitter (a one-sided light). */
+static int lit_side(const rel_emitter *em, rel_vec3 x)
+{
+    return rel_v3_dot(rel_v3_sub(x, em->p0), em->normal) > 0.0;
+}
+
+int rel_emitter_sample(const rel_emitter *em, rel_vec3 x, double u1, double u2, rel_vec3 *y,
+                       double *pdf, float *u, float *v)
+{
+    if (em->kind == REL_EMITTER_SPHERE) {
+        rel_vec3 w, a, b;
+        double dist;
+        double one_minus_max = sphere_cone(em, x, &w, &dist);
+        if (!(one_minus_max > 0.0))
+            return 0; /* inside: the sphere's lit side faces away */
+        double one_minus = u1 * one_minus_max, cos_t = 1.0 - one_minus;
+        double sin_t = sqrt(fmax(0.0, one_minus * (2.0 - one_minus)));
+        double phi = 2.0 * REL_PI * u2;
+        frame_about(w, &a, &b);
+        rel_vec3 dir = rel_v3_add(rel_v3_scale(w, cos_t),
+                                  rel_v3_add(rel_v3_scale(a, sin_t * cos(phi)),
+                                             rel_v3_scale(b, sin_t * sin(phi))));
+        /* Where the direction meets the sphere (about the closest approach to the centre; a
+         * grazing one, lost to rounding, touches it there). */
+        double mid = dist * cos_t;
+        double h2 = em->radius * em->radius - dist * dist * sin_t * sin_t;
+        double t = mid - sqrt(fmax(0.0, h2));
+        *y = rel_v3_madd(x, dir, t);
+        rel_vec3 n = rel_v3_normalize(rel_v3_sub(*y, em->p0));
+        double ph = atan2(n.y, n.x) / (2.0 * REL_PI);
+        *u = (float)(ph < 0.0 ? ph + 1.0 : ph);
+        *v = (float)(0.5 * (1.0 - n.z));
+        *pdf = 1.0 / (2.0 * REL_PI * one_minus_max);
+        return 1;
+    }
+    if (em->kind == REL_EMITTER_RECTANGLE) {
+        if (!lit_side(em, x))
+            return 0; /* (a light: it emits from its front only) */
+        sph_rect q;
+        if (sph_rect_init(em, x, &q)) {
+            *y = sph_rect_point(&q, u1, u2);
+            *pdf = 1.0 / q.S;
+        } else {
+            *y = rel_v3_madd(rel_v3_madd(em->p0, em->e1, u1), em->e2, u2);
+            *pdf = area_to_solid(em, x, *y);
+        }
+        /* (a rectangle light's material reads no surface parameters) */
+        *u = *v = 0.0f;
+        return *pdf > 0.0;
+    }
+    double su = sqrt(u1);
+    *u = (float)(1.0 - su);
+    *v = (float)(su * u2);
+    *y = rel_v3_madd(rel_v3_madd(em->p0, em->e1, 1.0 - su), em->e2, su * u2);
+    *pdf = area_to_solid(em, x, *y);
+    return *pdf > 0.0;
+}
+
+double rel_emitter_pdf(const rel_emitter *em, rel_vec3 x, rel_vec3 y)
+{
+    if (em->kind == REL_EMITTER_SPHERE) {
+        rel_vec3 w;
+        double dist;
+        double one_minus_max = sphere_cone(em, x, &w, &dist);
+        return one_minus_max > 0.0 ? 1.0 / (2.0 * REL_PI * one_minus_max) : 0.0;
+    }
+    if (em->kind == REL_EMITTER_RECTANGLE) {
+        sph_rect q;
+        if (!lit_side(em, x))
+            return 0.0;
+        if (sph_rect_init(em, x, &q))
+            return 1.0 / q.S;
+    }
+    return area_to_solid(em, x, y);
 }
 
 double rel_emission_factor(const rel_mesh *m, rel_vec3 emitted)

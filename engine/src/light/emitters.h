@@ -1,51 +1,66 @@
-/* Emitters for next-event estimation: every emissive triangle, in its group's rest frame, chosen
- * with probability proportional to proper area times emitted power; their densities and
- * emission profiles. */
+/* Emitters for next-event estimation, in their groups' rest frames: every emissive triangle,
+ * every sphere light and every rectangle light (its two triangles as one), chosen with
+ * probability proportional to proper area times emitted power; how a point on each is drawn as
+ * seen from a shading event, with its density; and the emission profiles. */
 #ifndef REL_LIGHT_EMITTERS_H
 #define REL_LIGHT_EMITTERS_H
 
 #include "../accel/groups.h"
 
-typedef struct rel_light_tri {
-    uint32_t mesh, prim, group;
-    rel_vec3 p0, e1, e2;  /* vertex 0 and the two edges, group coordinates */
-    rel_vec3 normal;      /* unit normal */
+typedef enum rel_emitter_kind {
+    REL_EMITTER_TRIANGLE = 0, /* a point uniform in its area */
+    REL_EMITTER_SPHERE,       /* a direction uniform in the cone the sphere fills */
+    REL_EMITTER_RECTANGLE     /* a direction uniform in its spherical rectangle (by area where
+                                 that is too small to measure) */
+} rel_emitter_kind;
+
+typedef struct rel_emitter {
+    uint32_t mesh, prim, group; /* prim: the triangle (0 for a sphere or a rectangle) */
+    rel_emitter_kind kind;
+    rel_vec3 p0, e1, e2;  /* group coordinates: a triangle's vertex 0 and two edges; a
+                             rectangle's corner and its two (perpendicular) sides; a sphere's
+                             centre (p0) */
+    rel_vec3 normal;      /* unit normal of the lit side (triangle, rectangle) */
+    double radius;        /* sphere */
     double area;          /* proper area */
     double weight;        /* area times the sum of the emission's channels (a node
                              program's averaged over the triangle) */
-} rel_light_tri;
+} rel_emitter;
 
 typedef struct rel_lights {
-    rel_light_tri *tris;
-    double *cdf;          /* cdf[i]: total weight of triangles 0..i */
-    uint32_t *mesh_first; /* mesh_count + 1: where each mesh's triangles start in tris (they
-                             are listed by mesh, then triangle) */
+    rel_emitter *emitters;
+    double *cdf;          /* cdf[i]: total weight of emitters 0..i */
+    uint32_t *mesh_first; /* mesh_count + 1: where each mesh's emitters start (they are listed
+                             by mesh, then triangle) */
     uint32_t count;
     double total;
 } rel_lights;
 
-/* Collects the emissive triangles of a prepared scene. */
+/* Collects the emitters of a prepared scene. */
 rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical);
 void rel_lights_release(rel_lights *lights);
 
-/* Picks a triangle for xi in [0, 1); *prob receives its selection probability. */
-const rel_light_tri *rel_lights_pick(const rel_lights *lights, double xi, double *prob);
+/* Picks an emitter for xi in [0, 1); *prob receives its selection probability. */
+const rel_emitter *rel_lights_pick(const rel_lights *lights, double xi, double *prob);
 
-/* The selection probability of triangle prim of mesh (0 for a non-emitter); *tri receives the
- * triangle in its group's coordinates (area and normal included). */
+/* The selection probability of the emitter that triangle prim of mesh belongs to (0 for a
+ * non-emitter); *em receives that emitter. */
 double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene, uint32_t mesh,
-                       uint32_t prim, int classical, rel_light_tri *tri);
+                       uint32_t prim, int classical, rel_emitter *em);
 
-/* The solid-angle density, in the shading surface's frame, with which light sampling picks
- * point y of an emitter triangle (area `area`, unit normal `light_normal`, both in the emitter's
- * rest frame, chosen with probability select_prob) from the shading event x_e (the same event,
- * in the emitter's coordinates):
- *     p_e = P(triangle) r^2 / (A |cos theta_y|)          in the emitter's rest frame,
- *     p_s = p_e * stretch_es^2                            in the shading surface's frame,
- * where stretch_es is the ray-parameter scale of the map from the emitter's frame to the shading
- * frame: solid angles change by dOmega_e / dOmega_s = stretch_es^2 (docs/physics.md). */
-double rel_light_tri_pdf(double select_prob, double area, rel_vec3 light_normal, rel_vec3 x_e,
-                         rel_vec3 y, double stretch_es);
+/* Draws a point *y of the emitter seen from x (both in the emitter's rest frame) for (u1, u2)
+ * in [0, 1)^2, with *pdf its solid-angle density at x in that frame (the selection not
+ * included); *u, *v receive the point's surface parameters (a triangle's barycentrics).
+ * Returns 0 where x cannot see the emitter's lit side (nothing drawn). */
+int rel_emitter_sample(const rel_emitter *em, rel_vec3 x, double u1, double u2, rel_vec3 *y,
+                       double *pdf, float *u, float *v);
+
+/* The solid-angle density, in the emitter's rest frame, with which rel_emitter_sample draws
+ * point y of the emitter from x (0 where it cannot). Light sampling's density in the shading
+ * surface's frame is that times the selection probability times stretch_es^2, stretch_es the
+ * ray-parameter scale of the map from the emitter's frame to the shading frame: solid angles
+ * change by dOmega_e / dOmega_s = stretch_es^2 (docs/physics.md). */
+double rel_emitter_pdf(const rel_emitter *em, rel_vec3 x, rel_vec3 y);
 
 /* How much of its emission a mesh sends along `emitted` (a unit direction in its rest frame,
  * away from it): 1, or the spot cone's attenuation as Cycles computes it. */

@@ -1,6 +1,8 @@
-/* Blender's point, spot and area lights, checked and described as emitters: today each becomes
- * an emissive mesh in its own rest frame (a polygonal sphere, rectangle or ellipse), fully
- * transparent and invisible to the camera, with the radiance that gives the light its power. */
+/* Blender's point, spot and area lights, checked and described as emitters: each becomes an
+ * emissive mesh in its own rest frame, fully transparent and invisible to the camera, with the
+ * radiance that gives the light its power: an exact sphere (point and spot lights, traced and
+ * sampled analytically), a rectangle (two triangles sampled as one spherical rectangle) or an
+ * inscribed polygon of an ellipse. */
 #include "scene.h"
 #include "context.h"
 
@@ -9,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-enum { SPHERE_SEGMENTS = 32, SPHERE_RINGS = 16, ELLIPSE_SIDES = 64 };
+enum { ELLIPSE_SIDES = 64 };
 
 /* The geometry of a light in its object coordinates. */
 typedef struct light_shape {
@@ -27,29 +29,18 @@ static int shape_alloc(light_shape *s, size_t vertices, size_t triangles)
     return s->positions && s->indices ? 0 : -1;
 }
 
-/* A UV sphere of radius r: rings + 1 rows of segments + 1 vertices (the seams and poles
- * repeated), two triangles per cell, outward winding. */
+/* A sphere of radius r stands as its bounding box's two corners and one placeholder triangle
+ * (what the mesh's bounds and material need); the sphere itself is traced exactly. */
 static int sphere(light_shape *s, double r)
 {
-    const int n = SPHERE_SEGMENTS, rings = SPHERE_RINGS;
-    if (shape_alloc(s, (size_t)(rings + 1) * (n + 1), (size_t)rings * n * 2))
+    if (shape_alloc(s, 2, 1))
         return -1;
-    for (int j = 0; j <= rings; j++)
-        for (int i = 0; i <= n; i++) {
-            double t = REL_PI * j / rings, p = 2.0 * REL_PI * i / n;
-            float *v = &s->positions[3 * (j * (n + 1) + i)];
-            v[0] = (float)(sin(t) * cos(p) * r);
-            v[1] = (float)(sin(t) * sin(p) * r);
-            v[2] = (float)(cos(t) * r);
-        }
-    uint32_t *ix = s->indices;
-    for (int j = 0; j < rings; j++)
-        for (int i = 0; i < n; i++) {
-            uint32_t a = (uint32_t)(j * (n + 1) + i), b = a + 1, c = a + (uint32_t)n + 1;
-            uint32_t tri[6] = {a, c, c + 1, a, c + 1, b};
-            memcpy(ix, tri, sizeof tri);
-            ix += 6;
-        }
+    for (int k = 0; k < 3; k++) {
+        s->positions[k] = (float)-r;
+        s->positions[3 + k] = (float)r;
+    }
+    s->indices[0] = 0;
+    s->indices[1] = s->indices[2] = 1;
     return 0;
 }
 
@@ -85,21 +76,6 @@ static int flat(light_shape *s, rel_light_shape kind, double sx, double sy, doub
     /* The polygon's own area, so that the emitted power is exact for the mesh. */
     *area = 0.5 * n * (sx / 2) * (sy / 2) * sin(2.0 * REL_PI / n);
     return 0;
-}
-
-/* The area of a shape's triangles, in double precision from its stored vertices. */
-static double mesh_area(const light_shape *s)
-{
-    double total = 0.0;
-    for (size_t t = 0; t < s->triangle_count; t++) {
-        const float *a = &s->positions[3 * s->indices[3 * t]];
-        const float *b = &s->positions[3 * s->indices[3 * t + 1]];
-        const float *c = &s->positions[3 * s->indices[3 * t + 2]];
-        rel_vec3 e1 = rel_v3((double)b[0] - a[0], (double)b[1] - a[1], (double)b[2] - a[2]);
-        rel_vec3 e2 = rel_v3((double)c[0] - a[0], (double)c[1] - a[1], (double)c[2] - a[2]);
-        total += 0.5 * rel_v3_length(rel_v3_cross(e1, e2));
-    }
-    return total;
 }
 
 static rel_result check_light(rel_context_t ctx, const rel_light_desc *d, const char *name)
@@ -200,8 +176,10 @@ rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *given,
             radiance[c] = (float)(d.color[c] * d.power / (per_area * area));
         if (d.spread < REL_PI)
             profile.spread = d.spread;
+        profile.rectangle = d.shape == REL_LIGHT_RECTANGLE;
     } else {
-        if (sphere(&shape, fmax(d.radius, 1e-3))) {
+        double r_light = fmax(d.radius, 1e-3);
+        if (sphere(&shape, r_light)) {
             r = rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "light '%s': out of memory", name);
             goto out;
         }
@@ -218,12 +196,11 @@ rel_result rel_scene_add_light(rel_scene_t scene, const rel_light_desc *given,
             for (int row = 0; row < 3; row++)
                 m.matrix_world[4 * row + col] = w[4 * row + col] / len;
         }
-        /* The emitted power P / (4 pi^2 r^2) * pi * 4 pi r^2 = P for a true sphere; the polygonal
-         * sphere is a little smaller (0.992 of the area), so its radiance is raised to emit
-         * exactly P, as the ellipse's is. */
-        double area = mesh_area(&shape);
+        /* The sphere's radiance P / (4 pi^2 r^2) emits P: pi L over its area 4 pi r^2. */
+        profile.sphere_radius = r_light;
         for (int c = 0; c < 3; c++)
-            radiance[c] = (float)(d.color[c] * d.power / (REL_PI * area));
+            radiance[c] =
+                (float)(d.color[c] * d.power / (4.0 * REL_PI * REL_PI * r_light * r_light));
         if (d.type == REL_LIGHT_SPOT) {
             /* Cycles' spot: no light outside the cone, the cosine of the angle inside, faded by
              * smoothstep over the blend; it shines along its local -Z. */

@@ -702,6 +702,8 @@ rel_result rel_scene_add_mesh_emitting(rel_scene_t scene, const rel_mesh_desc *g
         m.material_indices[i] = d->material_indices ? d->material_indices[i] : d->material_index;
     m.one_sided_emission = profile && profile->one_sided;
     m.camera_invisible = profile && profile->camera_invisible;
+    m.sphere_radius = profile ? profile->sphere_radius : 0.0;
+    m.rectangle = profile && profile->rectangle;
     /* Blender's generated texture coordinates span the mesh's own bounding box. */
     for (int k = 0; k < 3; k++) {
         float lo = m.positions[k], hi = m.positions[k];

@@ -79,6 +79,12 @@ typedef struct rel_mesh {
     int one_sided_emission;    /* emits only from the front */
     int camera_invisible;      /* a light: camera rays pass through it, and every other ray
                                   goes on beyond it, taking no bounce */
+    double sphere_radius;      /* > 0: a sphere light, intersected exactly: a sphere of this
+                                  radius about the object's origin (its positions are only its
+                                  bounding box's corners, its one triangle a placeholder that is
+                                  never traced) */
+    int rectangle;             /* a rectangle light: its two triangles (0 1 2, 0 2 3) are one
+                                  emitter, sampled by solid angle */
     int closed;                /* a dielectric's mesh whose every edge is shared by exactly
                                   two of its triangles: it encloses a medium light is slower in
                                   (an open one, a pane of one surface, does not); set by
@@ -138,6 +144,8 @@ typedef struct rel_emitter_profile {
     double spot_smooth;   /* (1 - spot_cos_half) times Blender's spot blend */
     int spot_scaled;      /* Cycles 4's cone: no cosine factor, stretched by spot_scale */
     double spot_scale[3]; /* the object's scale along its x, y, z (spot_scaled only) */
+    double sphere_radius; /* > 0: the mesh stands for a sphere of this radius (see rel_mesh) */
+    int rectangle;        /* the mesh is a rectangle light's two triangles */
     double spread;        /* 0, or an area light's spread in (0, pi): emission along the
                              object's -z narrowed (Cycles' soft-box grid) */
 } rel_emitter_profile;

@@ -13,9 +13,22 @@ static rel_vec3 interpolate(const float *n0, const float *n1, const float *n2, c
                   w0 * n0[2] + w1 * n1[2] + w2 * n2[2]);
 }
 
+/* A sphere light's outward normal at a hit, from the parameters its intersection reports. */
+static rel_vec3 sphere_normal(const rel_hit *hit)
+{
+    return rel_sphere_hit_normal(hit->u, hit->v);
+}
+
 void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
                      rel_vec3 *shading)
 {
+    if (m->sphere_radius > 0.0) {
+        rel_vec3 n = sphere_normal(hit);
+        if (rel_v3_dot(n, hit->dir_group) > 0.0)
+            n = rel_v3_scale(n, -1.0);
+        *geometric = *shading = n;
+        return;
+    }
     const uint32_t *ix = &m->indices[3 * hit->prim];
     const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
                 *p2 = &m->positions[3 * ix[2]];
@@ -45,6 +58,8 @@ void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
 
 int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
 {
+    if (m->sphere_radius > 0.0)
+        return rel_v3_dot(sphere_normal(hit), hit->dir_group) < 0.0;
     const uint32_t *ix = &m->indices[3 * hit->prim];
     const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
                 *p2 = &m->positions[3 * ix[2]];
