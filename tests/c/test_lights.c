@@ -5,6 +5,7 @@
  * straight down; only direct light reaches it (one bounce, nothing else in the scene). */
 #include "test.h"
 #include "render_util.h"
+#include "light/emitters.h"
 #include "light/environment.h"
 
 #include <math.h>
@@ -402,4 +403,101 @@ REL_TEST(lights, environment_distribution_matches_its_density)
     rel_environment_release(&env);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
+}
+
+/* The emitter samplers against closed forms: from points all round a sphere light and a
+ * rectangle light (near, far, grazing, tiny), the mean of cos / pdf over drawn points is the
+ * form-factor integral of a receiver there (the integral of the cosine to its normal over the
+ * solid angle the light fills), every drawn point lies on the light, and the density reported
+ * with it is the density rel_emitter_pdf gives for it (what MIS weighs bounce hits by). */
+static double sample_form_factor(const rel_emitter *em, rel_vec3 x, rel_vec3 n, int draws,
+                                 uint64_t *seed, double *worst_on, double *worst_pdf)
+{
+    double sum = 0.0;
+    for (int k = 0; k < draws; k++) {
+        rel_vec3 y;
+        double p;
+        float u, v;
+        if (!rel_emitter_sample(em, x, uniform01(seed), uniform01(seed), &y, &p, &u, &v))
+            continue;
+        double off;
+        if (em->kind == REL_EMITTER_SPHERE) {
+            off = fabs(rel_v3_length(rel_v3_sub(y, em->p0)) - em->radius) / em->radius;
+        } else {
+            rel_vec3 q = rel_v3_sub(y, em->p0);
+            double a = rel_v3_dot(q, em->e1) / rel_v3_dot(em->e1, em->e1);
+            double b = rel_v3_dot(q, em->e2) / rel_v3_dot(em->e2, em->e2);
+            off = fabs(rel_v3_dot(q, em->normal)) / rel_v3_length(em->e1) +
+                  fmax(0.0, fmax(-a, a - 1.0)) + fmax(0.0, fmax(-b, b - 1.0));
+        }
+        *worst_on = fmax(*worst_on, off);
+        *worst_pdf = fmax(*worst_pdf, fabs(rel_emitter_pdf(em, x, y) / p - 1.0));
+        rel_vec3 d = rel_v3_normalize(rel_v3_sub(y, x));
+        sum += fmax(0.0, rel_v3_dot(d, n)) / p;
+    }
+    return sum / draws;
+}
+
+REL_TEST(lights, emitter_samplers_integrate_the_form_factor)
+{
+    uint64_t seed = 5;
+    double worst_on = 0.0, worst_pdf = 0.0, worst = 0.0;
+    /* A sphere of radius r at the origin, seen from distance d along a direction at angle b to
+     * the receiver's normal (the sphere wholly above the receiver's horizon): pi (r/d)^2 cos b. */
+    rel_emitter sphere;
+    memset(&sphere, 0, sizeof sphere);
+    sphere.kind = REL_EMITTER_SPHERE;
+    sphere.radius = 0.3;
+    sphere.area = 4.0 * REL_PI_TEST * 0.09;
+    const double dists[] = {0.31, 0.5, 3.0, 4000.0};
+    for (int i = 0; i < 4; i++) {
+        double d = dists[i], b = 0.2 + 0.3 * i;
+        rel_vec3 x = rel_v3(d * 0.6, -d * 0.8, 0.0);
+        rel_vec3 to = rel_v3_normalize(rel_v3_scale(x, -1.0)), side = rel_v3(0.0, 0.0, 1.0);
+        rel_vec3 n = rel_v3_add(rel_v3_scale(to, cos(b)), rel_v3_scale(side, sin(b)));
+        double expect = REL_PI_TEST * (0.09 / (d * d)) * cos(b);
+        if (asin(0.3 / d) + b >= 0.5 * REL_PI_TEST)
+            continue; /* (part of it below the horizon: no simple closed form) */
+        double got = sample_form_factor(&sphere, x, n, 200000, &seed, &worst_on, &worst_pdf);
+        printf("sphere from %g: %.6g, closed form %.6g\n", d, got, expect);
+        worst = fmax(worst, fabs(got / expect - 1.0));
+    }
+    /* Inside the sphere nothing is drawn (its lit side faces away). */
+    rel_vec3 y;
+    double p;
+    float u, v;
+    CHECK(!rel_emitter_sample(&sphere, rel_v3(0.1, 0.0, 0.0), 0.5, 0.5, &y, &p, &u, &v));
+    CHECK(rel_emitter_pdf(&sphere, rel_v3(0.1, 0.0, 0.0), rel_v3(0.3, 0.0, 0.0)) == 0.0);
+    /* A 2 x 1 rectangle in z = 0 lit side up, over receivers facing it at height h: the corner
+     * formula of the area-light test, over the four corner rectangles about the foot point. */
+    rel_emitter rect;
+    memset(&rect, 0, sizeof rect);
+    rect.kind = REL_EMITTER_RECTANGLE;
+    rect.p0 = rel_v3(-1.0, -0.5, 0.0);
+    rect.e1 = rel_v3(2.0, 0.0, 0.0);
+    rect.e2 = rel_v3(0.0, 1.0, 0.0);
+    rect.normal = rel_v3(0.0, 0.0, 1.0);
+    rect.area = 2.0;
+    const double spots[][3] = {{0.0, 0.0, 0.05}, {0.3, 0.2, 1.0}, {2.5, -1.0, 0.7},
+                               {0.2, 0.1, 30.0}, {0.0, 0.0, 900.0}};
+    for (int i = 0; i < 5; i++) {
+        double fx = spots[i][0], fy = spots[i][1], h = spots[i][2];
+        double xs[2] = {1.0 - fx, 1.0 + fx}, ys[2] = {0.5 - fy, 0.5 + fy}, e = 0.0;
+        for (int a = 0; a < 2; a++)
+            for (int b = 0; b < 2; b++)
+                e += corner(xs[a], ys[b], h); /* (signed: odd in each side) */
+        double expect = e;
+        double got = sample_form_factor(&rect, rel_v3(fx, fy, h), rel_v3(0.0, 0.0, -1.0), 200000,
+                                        &seed, &worst_on, &worst_pdf);
+        printf("rectangle from (%g, %g, %g): %.6g, closed form %.6g\n", fx, fy, h, got, expect);
+        worst = fmax(worst, fabs(got / expect - 1.0));
+    }
+    /* Behind its lit side a rectangle light gives nothing. */
+    CHECK(!rel_emitter_sample(&rect, rel_v3(0.0, 0.0, -1.0), 0.5, 0.5, &y, &p, &u, &v));
+    CHECK(rel_emitter_pdf(&rect, rel_v3(0.0, 0.0, -1.0), rel_v3(0.0, 0.0, 0.0)) == 0.0);
+    printf("emitter samplers: worst form factor %.2e, point off the light %.2e, density "
+           "mismatch %.2e\n", worst, worst_on, worst_pdf);
+    CHECK(worst < 0.003);
+    CHECK(worst_on < 1e-6);
+    CHECK(worst_pdf < 1e-6);
 }

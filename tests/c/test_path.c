@@ -232,10 +232,41 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
     return rel_scene_add_mesh(scene, &m, NULL);
 }
 
-/* Renders a floor lit by a moving square lamp past a moving occluder, looking down. */
-static rel_result lamp_scene_range(int light_sampling, uint32_t offset, uint32_t samples,
-                                   int light_delay, rel_doppler_mode doppler, int pane,
-                                   test_film *f)
+/* What the moving lamp is: an emissive square mesh, or one of Blender's lights (a sphere, a
+ * rectangle), each sampled by its own strategy. */
+typedef enum lamp_kind { LAMP_MESH, LAMP_SPHERE, LAMP_RECTANGLE } lamp_kind;
+
+static rel_result add_lamp(rel_scene_t scene, lamp_kind kind, const double c[3],
+                           const double v[3], uint32_t lamp_mat)
+{
+    if (kind == LAMP_MESH)
+        return add_square(scene, "Lamp", c, 1.5, 1, lamp_mat, v);
+    rel_light_desc l;
+    rel_light_desc_default(&l);
+    l.name = "Lamp";
+    l.color[0] = 1.0f;
+    l.color[1] = 0.85f;
+    l.color[2] = 0.7f;
+    if (kind == LAMP_SPHERE) {
+        l.radius = 1.0;
+        l.power = 3000.0;
+    } else {
+        l.type = REL_LIGHT_AREA;
+        l.shape = REL_LIGHT_RECTANGLE;
+        l.size_x = 1.5;
+        l.size_y = 1.0;
+        l.power = 600.0;
+    }
+    for (int i = 0; i < 3; i++)
+        l.matrix_world[4 * i + 3] = c[i];
+    memcpy(l.velocity, v, sizeof l.velocity);
+    return rel_scene_add_light(scene, &l, NULL);
+}
+
+/* Renders a floor lit by a moving lamp past a moving occluder, looking down. */
+static rel_result lamp_scene_kind(lamp_kind lamp, int light_sampling, uint32_t offset,
+                                  uint32_t samples, int light_delay, rel_doppler_mode doppler,
+                                  int pane, test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -254,7 +285,7 @@ static rel_result lamp_scene_range(int light_sampling, uint32_t offset, uint32_t
     const double floor_c[3] = {0, 0, -10}, lamp_c[3] = {-3.0, -1.0, -5.5};
     r = add_square(scene, "Floor", floor_c, 8.0, 0, floor_mat, rest);
     if (r == REL_OK)
-        r = add_square(scene, "Lamp", lamp_c, 1.5, 1, lamp_mat, lamp_v);
+        r = add_lamp(scene, lamp, lamp_c, lamp_v, lamp_mat);
     rel_mesh_desc blk;
     const double block_c[3] = {1.5, 0.5, -8.0};
     scene_kit_checkered_cube(&blk, block_c, 0.8, 1, block_mat, block_mat);
@@ -293,10 +324,12 @@ static rel_result lamp_scene_range(int light_sampling, uint32_t offset, uint32_t
     return r;
 }
 
-static rel_result lamp_scene(int light_sampling, uint32_t samples, int light_delay,
-                             rel_doppler_mode doppler, int pane, test_film *f)
+static rel_result lamp_scene_range(int light_sampling, uint32_t offset, uint32_t samples,
+                                   int light_delay, rel_doppler_mode doppler, int pane,
+                                   test_film *f)
 {
-    return lamp_scene_range(light_sampling, 0, samples, light_delay, doppler, pane, f);
+    return lamp_scene_kind(LAMP_MESH, light_sampling, offset, samples, light_delay, doppler,
+                           pane, f);
 }
 
 /* Samples rendered in pieces (as progressive refinement and split frames render them) are the
@@ -344,15 +377,18 @@ REL_TEST(path, sample_ranges_merge_into_the_whole)
 /* Light sampling proves itself: with a lamp moving at 0.63c and an occluder at 0.58c, sampling
  * the lamp on the past light cone of each shading point (with the solid-angle Jacobian between
  * the lamp's frame and the floor's) converges to the image that bouncing alone converges to. */
-static void check_lamp_convergence(rel_test_state *ts, int light_delay, rel_doppler_mode doppler,
-                                   int pane)
+static void check_kind_convergence(rel_test_state *ts, lamp_kind lamp, int light_delay,
+                                   rel_doppler_mode doppler, int pane)
 {
     const uint32_t w = 48, h = 36, bw = 6;
     test_film a, b;
     test_film_alloc(&a, w, h);
     test_film_alloc(&b, w, h);
-    CHECK(lamp_scene(1, 256, light_delay, doppler, pane, &a) == REL_OK);
-    CHECK(lamp_scene(0, 4096, light_delay, doppler, pane, &b) == REL_OK);
+    CHECK(lamp_scene_kind(lamp, 1, 0, 256, light_delay, doppler, pane, &a) == REL_OK);
+    /* Bouncing finds Blender's lights (the sphere shines up as well as down) seldom in the
+     * blocks the occluder shadows: their references need more samples there. */
+    uint32_t reference = lamp == LAMP_SPHERE ? 12288 : lamp == LAMP_RECTANGLE ? 8192 : 4096;
+    CHECK(lamp_scene_kind(lamp, 0, 0, reference, light_delay, doppler, pane, &b) == REL_OK);
     /* Compare 6 x 6 pixel blocks of the red channel: noise averages out, structure stays. */
     double worst = 0.0, sum_a = 0.0, sum_b = 0.0;
     int blocks = 0, lit = 0;
@@ -381,6 +417,12 @@ static void check_lamp_convergence(rel_test_state *ts, int light_delay, rel_dopp
     test_film_free(&b);
 }
 
+static void check_lamp_convergence(rel_test_state *ts, int light_delay, rel_doppler_mode doppler,
+                                   int pane)
+{
+    check_kind_convergence(ts, LAMP_MESH, light_delay, doppler, pane);
+}
+
 REL_TEST(path, light_sampling_converges_to_bsdf_sampling)
 {
     check_lamp_convergence(ts, 1, REL_DOPPLER_OFF, 0);
@@ -405,6 +447,19 @@ REL_TEST(path, light_sampling_converges_through_a_moving_pane)
 REL_TEST(path, light_sampling_converges_in_the_classical_snapshot)
 {
     check_lamp_convergence(ts, 0, REL_DOPPLER_OFF, 0);
+}
+
+/* Blender's lights moving at 0.63c: a sphere light drawn by the cone it fills and a rectangle
+ * light drawn as a spherical rectangle, each in its own rest frame from the shading event
+ * mapped there, converge to what bouncing into them finds (exact intersections, one-sided). */
+REL_TEST(path, sphere_light_sampling_converges_to_bsdf_sampling)
+{
+    check_kind_convergence(ts, LAMP_SPHERE, 1, REL_DOPPLER_SPECTRAL, 0);
+}
+
+REL_TEST(path, rectangle_light_sampling_converges_to_bsdf_sampling)
+{
+    check_kind_convergence(ts, LAMP_RECTANGLE, 1, REL_DOPPLER_SPECTRAL, 1);
 }
 
 /* A floor moving at 0.7c under a sun at rest in the lab: the sun's disk is aberrated in the
