@@ -1,11 +1,12 @@
-"""Equal-time quality against Cycles (CPU) under an HDRI sky with a small bright sun in it (how
-most artists light): both engines render the same scene at 16, 64 and 256 samples; each image's
-relative mean squared error against a converged Cycles reference, times its render time, is the
-figure to compare (lower is better), and the ratio of Cycles' to ours is the table's last column.
-Ours is measured with light sampling (the World sampled by its luminance) and, for comparison,
-with BSDF sampling alone. Run through the launcher:
+"""Equal-time quality against Cycles (CPU) in five set-ups: an area light in a Cornell box, a
+point light of small radius in the same box, a sun over an open scene, an HDRI sky with a small
+bright sun in it (how most artists light), and 500 small coloured point lights over a floor. In
+each, both engines render the same scene at 16, 64 and 256 samples; each image's relative mean
+squared error against a converged Cycles reference, times its render time, is the figure to
+compare (lower is better), and the ratio of Cycles' to ours is the table's last column. Run
+through the launcher (set-ups by name, all when none are given):
 
-    relativistic-blender -b --factory-startup --python bench/equal_time_bench.py -- OUT.md
+    relativistic-blender -b --factory-startup --python bench/equal_time_bench.py -- OUT.md [area point sun hdri lights500]
 """
 import os
 import sys
@@ -42,26 +43,8 @@ def sky_image():
     return img
 
 
-def build_scene():
-    scene = harness.clear_scene(WIDTH, HEIGHT)
+def settings(scene):
     scene.render.film_transparent = False
-    world = bpy.data.worlds.new("HDRI")
-    world.use_nodes = True
-    scene.world = world
-    tree = world.node_tree
-    env = tree.nodes.new("ShaderNodeTexEnvironment")
-    env.image = sky_image()
-    tree.links.new(env.outputs["Color"], tree.nodes["Background"].inputs["Color"])
-    grey = harness.material("Grey", (0.6, 0.6, 0.6))
-    harness.add_mesh_object("Floor", [(-20, -20, 0), (20, -20, 0), (20, 20, 0), (-20, 20, 0)],
-                            [(0, 1, 2, 3)], mats=(grey,))
-    verts = [(x, y, z) for x in (-1.5, 0.5) for y in (-0.5, 1.5) for z in (0.0, 2.0)]
-    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    harness.add_mesh_object("Block", verts, faces, mats=(harness.material("Red", (0.7, 0.2, 0.1)),))
-    ball = harness.add_uv_sphere("Ball", 1.0, (2.0, -1.0, 1.0), segments=48)
-    for p in ball.data.polygons:
-        p.use_smooth = True
-    harness.add_camera(location=(0.0, -9.0, 4.0), rotation=(1.15, 0.0, 0.0), lens=30.0)
     c = scene.cycles
     c.use_denoising = c.use_adaptive_sampling = False
     c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = BOUNCES
@@ -70,6 +53,118 @@ def build_scene():
     s = scene.relativistic
     s.integrator, s.max_bounces = 'PATH', BOUNCES
     return scene
+
+
+def world_colour(scene, colour):
+    world = bpy.data.worlds.new("World")
+    world.use_nodes = True
+    world.node_tree.nodes["Background"].inputs["Color"].default_value = (*colour, 1.0)
+    scene.world = world
+
+
+def add_light(name, kind, location, rotation=(0.0, 0.0, 0.0), **props):
+    data = bpy.data.lights.new(name, kind)
+    for key, value in props.items():
+        setattr(data, key, value)
+    obj = bpy.data.objects.new(name, data)
+    obj.location, obj.rotation_euler = location, rotation
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def block_and_ball():
+    verts = [(x, y, z) for x in (-1.5, 0.5) for y in (-0.5, 1.5) for z in (0.0, 2.0)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    harness.add_mesh_object("Block", verts, faces,
+                            mats=(harness.material("Red", (0.7, 0.2, 0.1)),))
+    ball = harness.add_uv_sphere("Ball", 1.0, (2.0, -1.0, 1.0), segments=48)
+    for p in ball.data.polygons:
+        p.use_smooth = True
+
+
+def open_floor():
+    grey = harness.material("Grey", (0.6, 0.6, 0.6))
+    harness.add_mesh_object("Floor", [(-20, -20, 0), (20, -20, 0), (20, 20, 0), (-20, 20, 0)],
+                            [(0, 1, 2, 3)], mats=(grey,))
+    block_and_ball()
+    harness.add_camera(location=(0.0, -9.0, 4.0), rotation=(1.15, 0.0, 0.0), lens=30.0)
+
+
+def box():
+    """A closed 10 x 10 x 10 box of Diffuse BSDF walls (red left, green right) and a block,
+    seen from inside; lit by what the set-up adds under the ceiling."""
+    def diffuse(name, colour):
+        return harness.shader(name, "ShaderNodeBsdfDiffuse", colour)
+    white = diffuse("White", (0.7, 0.7, 0.7))
+    red, green = diffuse("Left", (0.7, 0.1, 0.1)), diffuse("Right", (0.15, 0.6, 0.15))
+    h = 5.0
+    quads = {
+        "Floor": ([(-h, -h, -h), (h, -h, -h), (h, h, -h), (-h, h, -h)], white),
+        "Ceiling": ([(-h, -h, h), (-h, h, h), (h, h, h), (h, -h, h)], white),
+        "Back": ([(-h, h, -h), (h, h, -h), (h, h, h), (-h, h, h)], white),
+        "Front": ([(-h, -h, -h), (-h, -h, h), (h, -h, h), (h, -h, -h)], white),
+        "Left": ([(-h, -h, -h), (-h, h, -h), (-h, h, h), (-h, -h, h)], red),
+        "Right": ([(h, -h, -h), (h, -h, h), (h, h, h), (h, h, -h)], green),
+    }
+    for name, (verts, mat) in quads.items():
+        harness.add_mesh_object(name, verts, [(0, 1, 2, 3)], mats=(mat,))
+    verts = [(x, y, z) for x in (-1.5, 0.5) for y in (-0.5, 1.5) for z in (-h, -h + 3.0)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    harness.add_mesh_object("Block", verts, faces, mats=(white,))
+    harness.add_camera(location=(0.0, -4.5, 0.0), rotation=(1.5708, 0.0, 0.0), lens=18.0)
+
+
+def area_scene(scene):
+    box()
+    add_light("Panel", 'AREA', (0.0, 0.0, 4.9), shape='RECTANGLE', size=3.0, size_y=2.0,
+              energy=600.0, color=(1.0, 0.9, 0.8))
+
+
+def point_scene(scene):
+    box()
+    add_light("Bulb", 'POINT', (0.5, 0.5, 3.5), shadow_soft_size=0.05, energy=400.0,
+              color=(1.0, 0.9, 0.8))
+
+
+def sun_scene(scene):
+    world_colour(scene, (0.02, 0.025, 0.035))
+    open_floor()
+    add_light("Sun", 'SUN', (0.0, 0.0, 10.0), rotation=(0.6, 0.2, 0.8), angle=0.0, energy=3.0)
+
+
+def hdri_scene(scene):
+    world = bpy.data.worlds.new("HDRI")
+    world.use_nodes = True
+    scene.world = world
+    tree = world.node_tree
+    env = tree.nodes.new("ShaderNodeTexEnvironment")
+    env.image = sky_image()
+    tree.links.new(env.outputs["Color"], tree.nodes["Background"].inputs["Color"])
+    open_floor()
+
+
+def lights500_scene(scene):
+    """500 point lights of radius 0.02 in a 20 x 20 grid of 25 x 20 cells, 0.3 to 1.5 above
+    the floor, of six colours, over the floor, the block and the ball."""
+    world_colour(scene, (0.0, 0.0, 0.0))
+    open_floor()
+    rng = np.random.default_rng(5)
+    colours = [(1.0, 0.3, 0.2), (0.3, 1.0, 0.3), (0.3, 0.4, 1.0), (1.0, 0.9, 0.4),
+               (1.0, 0.4, 1.0), (0.4, 1.0, 1.0)]
+    for i in range(500):
+        x, y = -10.0 + 20.0 * (i % 25 + 0.5) / 25, -10.0 + 20.0 * (i // 25 + 0.5) / 20
+        add_light(f"Light {i}", 'POINT', (x, y, float(rng.uniform(0.3, 1.5))),
+                  shadow_soft_size=0.02, energy=float(rng.uniform(5.0, 20.0)),
+                  color=colours[i % len(colours)])
+
+
+SETUPS = {
+    "area": ("an area light in a Cornell box", area_scene),
+    "point": ("a point light of radius 0.05 in the box", point_scene),
+    "sun": ("a sun (angle 0) over an open scene", sun_scene),
+    "hdri": ("an HDRI sky with a small sun", hdri_scene),
+    "lights500": ("500 small coloured point lights over a floor", lights500_scene),
+}
 
 
 def render(scene, engine, samples, light_sampling=True):
@@ -85,44 +180,68 @@ def render(scene, engine, samples, light_sampling=True):
     return harness.read_image(path)[..., :3], seconds
 
 
-def main():
-    args = script_args()
-    out = args[0] if args else None
-    scene = build_scene()
-    # The reference must not share samples with the images it judges: another seed.
+def measure(name):
+    """The set-up's rows: per sample count, (seconds, error, error-time) for Cycles and ours."""
+    title, build = SETUPS[name]
+    scene = settings(harness.clear_scene(WIDTH, HEIGHT))
+    build(scene)
+    # The reference must not share samples with the images it judges: another seed. It may be
+    # kept between runs (REL_BENCH_CACHE: a folder) as long as the set-up is unchanged.
     scene.cycles.seed = 7919
-    ref, ref_seconds = render(scene, 'CYCLES', REFERENCE_SAMPLES)
+    cache = os.environ.get("REL_BENCH_CACHE")
+    cached = os.path.join(cache, f"equal-time-{name}-{bpy.app.version_string}.npy") if cache \
+        else None
+    if cached and os.path.exists(cached):
+        ref, ref_seconds = np.load(cached), float("nan")
+    else:
+        ref, ref_seconds = render(scene, 'CYCLES', REFERENCE_SAMPLES)
+        if cached:
+            os.makedirs(cache, exist_ok=True)
+            np.save(cached, ref)
     scene.cycles.seed = 0
     norm = float((ref ** 2).mean())
     rows = []
     for spp in SAMPLES:
         row = {"samples": spp}
-        for key, engine, ls in (("cycles", 'CYCLES', True), ("ours", 'RELATIVISTIC', True),
-                                ("bsdf", 'RELATIVISTIC', False)):
-            img, seconds = render(scene, engine, spp, ls)
+        for key, engine in (("cycles", 'CYCLES'), ("ours", 'RELATIVISTIC')):
+            img, seconds = render(scene, engine, spp)
             rel_mse = float(((img - ref) ** 2).mean()) / norm
             row[key] = (seconds, rel_mse, rel_mse * seconds)
         rows.append(row)
     mean_ours = float(render(scene, 'RELATIVISTIC', 1024)[0].mean())
+    print(f"{name}: reference {ref_seconds:.1f} s, means ours {mean_ours:.4f}, "
+          f"Cycles {float(ref.mean()):.4f}", flush=True)
+    return title, ref_seconds, rows, mean_ours, float(ref.mean())
+
+
+def main():
+    args = script_args()
+    out = args[0] if args else None
+    names = args[1:] or list(SETUPS)
     lines = [
-        "## Equal-time quality against Cycles: an HDRI sky with a small sun",
+        "## Equal-time quality against Cycles",
         "",
-        f"{WIDTH}x{HEIGHT}, {BOUNCES} bounces, a 256x128 sky whose 4x4-texel sun gives most of the "
-        f"light, a floor, a block and a ball; reference: Cycles at {REFERENCE_SAMPLES} samples "
-        f"({ref_seconds:.1f} s, another seed than the images it judges). Error: mean squared difference to the reference over the "
-        "reference's mean square; error-time: error times render time (lower is better). "
-        "(`bench/equal_time_bench.py`)",
+        f"{WIDTH}x{HEIGHT}, {BOUNCES} bounces, every set-up at rest. Reference: Cycles at "
+        f"{REFERENCE_SAMPLES} samples with another seed than the images it judges. Error: mean "
+        "squared difference to the reference over the reference's mean square; error-time: "
+        "error times render time (export included, as an artist waits for it; lower is better). "
+        "The last column is Cycles' error-time over ours: above 1, ours leaves less error in the "
+        "same time. (`bench/equal_time_bench.py`)",
         "",
-        "| samples | Cycles time | Cycles error | ours time | ours error | ratio Cycles/ours "
-        "error-time | ours, BSDF sampling only: error | its ratio |",
-        "|---|---|---|---|---|---|---|---|",
+        "| set-up | samples | Cycles time | Cycles error | ours time | ours error | "
+        "ratio Cycles/ours error-time |",
+        "|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
-        c, o, b = r["cycles"], r["ours"], r["bsdf"]
-        lines.append(f"| {r['samples']} | {c[0]:.2f} s | {c[1]:.4f} | {o[0]:.2f} s | {o[1]:.4f} | "
-                     f"{c[2] / o[2]:.2f} | {b[1]:.4f} | {c[2] / b[2]:.2f} |")
-    lines += ["", f"Mean of ours at 1024 samples {mean_ours:.4f}, of the reference "
-              f"{float(ref.mean()):.4f}.", ""]
+    notes = []
+    for name in names:
+        title, ref_seconds, rows, mean_ours, mean_ref = measure(name)
+        for r in rows:
+            c, o = r["cycles"], r["ours"]
+            lines.append(f"| {title} | {r['samples']} | {c[0]:.2f} s | {c[1]:.5f} | "
+                         f"{o[0]:.2f} s | {o[1]:.5f} | {c[2] / o[2]:.2f} |")
+        notes.append(f"- {title}: reference {ref_seconds:.1f} s; mean of ours at 1024 samples "
+                     f"{mean_ours:.4f}, of the reference {mean_ref:.4f}.")
+    lines += [""] + notes + [""]
     emit(lines, out)
 
 

@@ -613,10 +613,13 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         cross_medium(&media, m, c, &bs, &hit);
         rel_weights_scale(mode, &beta, weight, 1.0);
         if (!bs.straight && bounce + 1 >= ROULETTE_AFTER) {
-            double q = rel_weights_max(mode, &beta);
-            q = q < 0.95 ? q : 0.95;
-            if (!(rel_rng_dim(rng, REL_SLOT_ROULETTE) < q))
+            /* Russian roulette by the square root of the path's weight (as Cycles does): paths
+             * live longer than with the weight itself, which costs time per sample but leaves
+             * less noise in the same time in scenes lit mostly indirectly. */
+            double q = sqrt(rel_weights_max(mode, &beta));
+            if (q < 1.0 && !(rel_rng_dim(rng, REL_SLOT_ROULETTE) < q))
                 break;
+            q = q < 1.0 ? q : 1.0;
             rel_weights_scale(mode, &beta, NULL, 1.0 / q);
             transmitted /= q;
         }
