@@ -33,8 +33,6 @@ size_t rel_bvh_process_bytes(void)
     return b > 0 ? (size_t)b : 0;
 }
 
-static const double BVH_PI = 3.14159265358979323846;
-
 /* A sphere the structure holds (user geometry reads it through its pointer). */
 typedef struct bvh_sphere {
     double c[3], r;
@@ -188,6 +186,22 @@ static double sphere_hit(const bvh_sphere *s, const float o[3], const float d[3]
     return -1.0;
 }
 
+/* A unit vector as a point of the octahedron unfolded onto [-1, 1]^2 (no trigonometry either
+ * way; a few 1e-7 of error in single precision). */
+static void octahedral(const double n[3], float uv[2])
+{
+    double l1 = fabs(n[0]) + fabs(n[1]) + fabs(n[2]);
+    double x = n[0] / l1, y = n[1] / l1;
+    if (n[2] < 0.0) {
+        double fx = (1.0 - fabs(y)) * (x < 0.0 ? -1.0 : 1.0);
+        double fy = (1.0 - fabs(x)) * (y < 0.0 ? -1.0 : 1.0);
+        x = fx;
+        y = fy;
+    }
+    uv[0] = (float)x;
+    uv[1] = (float)y;
+}
+
 static void sphere_intersect(const struct RTCIntersectFunctionNArguments *args)
 {
     /* Only rtcIntersect1 traces here: one ray, laid out as an RTCRayHit. */
@@ -208,10 +222,11 @@ static void sphere_intersect(const struct RTCIntersectFunctionNArguments *args)
         return;
     for (int k = 0; k < 3; k++)
         n[k] /= len;
-    double phi = atan2(n[1], n[0]) / (2.0 * BVH_PI);
+    float uv[2];
+    octahedral(n, uv);
     rh->ray.tfar = (float)t;
-    rh->hit.u = (float)(phi < 0.0 ? phi + 1.0 : phi);
-    rh->hit.v = (float)(0.5 * (1.0 - n[2]));
+    rh->hit.u = uv[0];
+    rh->hit.v = uv[1];
     rh->hit.Ng_x = (float)n[0];
     rh->hit.Ng_y = (float)n[1];
     rh->hit.Ng_z = (float)n[2];
@@ -267,11 +282,17 @@ int rel_bvh_add_sphere(rel_bvh *bvh, const float c[3], float r, char *err, size_
 
 void rel_bvh_sphere_normal(float u, float v, double n[3])
 {
-    double phi = 2.0 * BVH_PI * (double)u, z = 1.0 - 2.0 * (double)v;
-    double s = sqrt(fmax(0.0, 1.0 - z * z));
-    n[0] = s * cos(phi);
-    n[1] = s * sin(phi);
-    n[2] = z;
+    double x = u, y = v, z = 1.0 - fabs(x) - fabs(y);
+    if (z < 0.0) {
+        double fx = (1.0 - fabs(y)) * (x < 0.0 ? -1.0 : 1.0);
+        double fy = (1.0 - fabs(x)) * (y < 0.0 ? -1.0 : 1.0);
+        x = fx;
+        y = fy;
+    }
+    double len = sqrt(x * x + y * y + z * z);
+    n[0] = x / len;
+    n[1] = y / len;
+    n[2] = z / len;
 }
 
 int rel_bvh_add_instance(rel_bvh *bvh, const rel_bvh *proto, const float xfm[12], char *err,

@@ -34,8 +34,8 @@ int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
                           size_t err_size);
 
 /* Adds a sphere (a set of one primitive) of centre c and radius r, intersected exactly: a hit
- * reports u = phi / (2 pi) and v = (1 - cos theta) / 2 of the outward normal at the hit, in the
- * structure's axes (rel_bvh_sphere_normal decodes them), as Cycles parameterises a sphere. */
+ * reports as u, v the outward unit normal at the hit, in the structure's axes, folded onto the
+ * octahedron (rel_bvh_sphere_normal unfolds it). */
 int rel_bvh_add_sphere(rel_bvh *bvh, const float c[3], float r, char *err, size_t err_size);
 
 /* The unit outward normal a sphere hit's u, v stand for. */

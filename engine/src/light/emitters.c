@@ -302,10 +302,7 @@ int rel_emitter_sample(const rel_emitter *em, rel_vec3 x, double u1, double u2, 
         double h2 = em->radius * em->radius - dist * dist * sin_t * sin_t;
         double t = mid - sqrt(fmax(0.0, h2));
         *y = rel_v3_madd(x, dir, t);
-        rel_vec3 n = rel_v3_normalize(rel_v3_sub(*y, em->p0));
-        double ph = atan2(n.y, n.x) / (2.0 * REL_PI);
-        *u = (float)(ph < 0.0 ? ph + 1.0 : ph);
-        *v = (float)(0.5 * (1.0 - n.z));
+        *u = *v = 0.0f; /* (a light's material reads no surface parameters) */
         *pdf = 1.0 / (2.0 * REL_PI * one_minus_max);
         return 1;
     }

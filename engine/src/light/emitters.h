@@ -50,7 +50,8 @@ double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene
 
 /* Draws a point *y of the emitter seen from x (both in the emitter's rest frame) for (u1, u2)
  * in [0, 1)^2, with *pdf its solid-angle density at x in that frame (the selection not
- * included); *u, *v receive the point's surface parameters (a triangle's barycentrics).
+ * included); *u, *v receive the point's surface parameters: a triangle's barycentrics (0 on
+ * a sphere or rectangle light, whose materials read none).
  * Returns 0 where x cannot see the emitter's lit side (nothing drawn). */
 int rel_emitter_sample(const rel_emitter *em, rel_vec3 x, double u1, double u2, rel_vec3 *y,
                        double *pdf, float *u, float *v);
