@@ -6,6 +6,7 @@
 #include "test.h"
 #include "render_util.h"
 #include "light/emitters.h"
+#include "scene_kit.h"
 #include "light/environment.h"
 
 #include <math.h>
@@ -500,4 +501,101 @@ REL_TEST(lights, emitter_samplers_integrate_the_form_factor)
     CHECK(worst < 0.003);
     CHECK(worst_on < 1e-6);
     CHECK(worst_pdf < 1e-6);
+}
+
+/* The light tree: from shading points near single lights, between them and far off, the
+ * probabilities of picking every emitter (two motion groups: 60 lights at rest, 40 moving at
+ * 0.5c, and an emissive mesh's triangles) sum to 1, each pick reports the probability that
+ * rel_lights_prob gives the same emitter (what MIS weighs bounce hits by), the picks fall on the
+ * emitters in those proportions (chi-square), and a light beside the shading point is picked far
+ * more often than by power alone. */
+REL_TEST(lights, light_tree_picks_match_their_probabilities)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_print_error, NULL, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    uint64_t seed = 17;
+    for (int i = 0; i < 100; i++) {
+        rel_light_desc l;
+        rel_light_desc_default(&l);
+        l.name = "Bulb";
+        l.radius = 0.02 + 0.05 * uniform01(&seed);
+        l.power = 10.0 + 90.0 * uniform01(&seed);
+        l.matrix_world[3] = -10.0 + 20.0 * uniform01(&seed);
+        l.matrix_world[7] = -10.0 + 20.0 * uniform01(&seed);
+        l.matrix_world[11] = 0.3 + 1.2 * uniform01(&seed);
+        if (i >= 60)
+            l.velocity[0] = 0.5;
+        CHECK(rel_scene_add_light(scene, &l, NULL) == REL_OK);
+    }
+    uint32_t glow;
+    rel_material_desc gm = {.name = "glow", .emission = {2.0f, 1.0f, 0.5f}, .ior = 1.45f};
+    CHECK(rel_scene_add_material(scene, &gm, &glow) == REL_OK);
+    rel_mesh_desc strip;
+    const double c[3] = {0.0, 3.0, 2.0};
+    scene_kit_checkered_cube(&strip, c, 0.4, 1, glow, glow);
+    strip.name = "Glow";
+    CHECK(rel_scene_add_mesh(scene, &strip, NULL) == REL_OK);
+    scene_kit_mesh_free(&strip);
+    CHECK(rel_accel_prepare(scene) == REL_OK);
+    rel_lights lights;
+    CHECK(rel_lights_build(&lights, scene, 0) == REL_OK);
+    CHECK(lights.count == 100 + 12 && lights.lit_count == 2);
+    const rel_vec3 spots[] = {rel_v3(0.0, 0.0, 0.0), rel_v3(5.0, -3.0, 0.5),
+                              rel_v3(0.0, 3.0, 2.5), rel_v3(300.0, 40.0, 20.0)};
+    double worst_sum = 0.0, worst_report = 0.0, worst_chi = 0.0, best_gain = 0.0;
+    static int hits[112];
+    for (int s = 0; s < 4; s++) {
+        /* (The same coordinates stand for the point in both groups: this checks that picks and
+         * probabilities agree, not where the groups are.) */
+        rel_vec3 x = spots[s];
+        double sum = 0.0, prob[112];
+        for (uint32_t e = 0; e < lights.count; e++) {
+            rel_emitter em;
+            const rel_emitter *le = &lights.emitters[e];
+            prob[e] = rel_lights_prob(&lights, scene, le->mesh, le->prim, 0, x, &em);
+            sum += prob[e];
+        }
+        worst_sum = fmax(worst_sum, fabs(sum - 1.0));
+        memset(hits, 0, sizeof hits);
+        const int draws = 100000;
+        for (int k = 0; k < draws; k++) {
+            double xi = uniform01(&seed), pg, pt;
+            uint32_t g = rel_lights_pick_group(&lights, &xi, &pg);
+            const rel_emitter *em = rel_lights_pick(&lights, g, x, xi, &pt);
+            uint32_t e = (uint32_t)(em - lights.emitters);
+            worst_report = fmax(worst_report, fabs(pg * pt / prob[e] - 1.0));
+            hits[e]++;
+        }
+        double chi2 = 0.0;
+        for (uint32_t e = 0; e < lights.count; e++) {
+            double expect = draws * prob[e], d = hits[e] - expect;
+            chi2 += expect > 0.0 ? d * d / expect : 0.0;
+        }
+        worst_chi = fmax(worst_chi, chi2);
+        /* The emitter nearest the point: how much more often than by power alone. */
+        uint32_t near = 0;
+        double nd = INFINITY;
+        for (uint32_t e = 0; e < lights.count; e++) {
+            double d = rel_v3_length(rel_v3_sub(lights.emitters[e].p0, x));
+            if (d < nd) {
+                nd = d;
+                near = e;
+            }
+        }
+        double gain = prob[near] / (lights.emitters[near].weight / lights.total);
+        if (s < 2)
+            best_gain = fmax(best_gain, gain);
+        printf("light tree from (%g, %g, %g): probabilities sum to %.12f, chi-square %.1f over "
+               "%u emitters, nearest emitter picked %.1fx as often as by power\n", x.x, x.y, x.z,
+               sum, chi2, lights.count, gain);
+    }
+    CHECK(worst_sum < 1e-9);
+    CHECK(worst_report < 1e-9);
+    CHECK(worst_chi < 180.0); /* 111 degrees of freedom: the 0.9999 quantile is about 170 */
+    CHECK(best_gain > 5.0);
+    rel_lights_release(&lights);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
 }

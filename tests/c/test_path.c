@@ -234,13 +234,35 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
 
 /* What the moving lamp is: an emissive square mesh, or one of Blender's lights (a sphere, a
  * rectangle), each sampled by its own strategy. */
-typedef enum lamp_kind { LAMP_MESH, LAMP_SPHERE, LAMP_RECTANGLE } lamp_kind;
+typedef enum lamp_kind { LAMP_MESH, LAMP_SPHERE, LAMP_RECTANGLE, LAMP_MANY } lamp_kind;
 
 static rel_result add_lamp(rel_scene_t scene, lamp_kind kind, const double c[3],
                            const double v[3], uint32_t lamp_mat)
 {
     if (kind == LAMP_MESH)
         return add_square(scene, "Lamp", c, 1.5, 1, lamp_mat, v);
+    if (kind == LAMP_MANY) {
+        /* Twelve sphere lights in a ring, every other one moving with the lamp's velocity and
+         * the rest at rest: two motion groups, each with its light tree. */
+        rel_result r = REL_OK;
+        for (int i = 0; i < 12 && r == REL_OK; i++) {
+            rel_light_desc l;
+            rel_light_desc_default(&l);
+            l.name = "Bulb";
+            l.radius = 0.5;
+            l.power = 150.0 + 40.0 * (i % 3);
+            l.color[0] = i % 2 ? 1.0f : 0.6f;
+            l.color[2] = i % 2 ? 0.5f : 1.0f;
+            double a = 2.0 * 3.14159265358979323846 * i / 12.0;
+            l.matrix_world[3] = c[0] + 3.0 + 3.5 * cos(a);
+            l.matrix_world[7] = c[1] + 1.0 + 3.5 * sin(a);
+            l.matrix_world[11] = c[2] + 0.5 * (i % 2);
+            if (i % 2)
+                memcpy(l.velocity, v, sizeof l.velocity);
+            r = rel_scene_add_light(scene, &l, NULL);
+        }
+        return r;
+    }
     rel_light_desc l;
     rel_light_desc_default(&l);
     l.name = "Lamp";
@@ -387,7 +409,8 @@ static void check_kind_convergence(rel_test_state *ts, lamp_kind lamp, int light
     CHECK(lamp_scene_kind(lamp, 1, 0, 256, light_delay, doppler, pane, &a) == REL_OK);
     /* Bouncing finds Blender's lights (the sphere shines up as well as down) seldom in the
      * blocks the occluder shadows: their references need more samples there. */
-    uint32_t reference = lamp == LAMP_SPHERE ? 12288 : lamp == LAMP_RECTANGLE ? 8192 : 4096;
+    uint32_t reference = lamp == LAMP_SPHERE || lamp == LAMP_MANY ? 12288
+                         : lamp == LAMP_RECTANGLE ? 8192 : 4096;
     CHECK(lamp_scene_kind(lamp, 0, 0, reference, light_delay, doppler, pane, &b) == REL_OK);
     /* Compare 6 x 6 pixel blocks of the red channel: noise averages out, structure stays. */
     double worst = 0.0, sum_a = 0.0, sum_b = 0.0;
@@ -460,6 +483,14 @@ REL_TEST(path, sphere_light_sampling_converges_to_bsdf_sampling)
 REL_TEST(path, rectangle_light_sampling_converges_to_bsdf_sampling)
 {
     check_kind_convergence(ts, LAMP_RECTANGLE, 1, REL_DOPPLER_SPECTRAL, 1);
+}
+
+/* Twelve sphere lights in two motion groups (one at 0.63c): the choice of group by power and
+ * of light by each group's light tree, seen from the shading event mapped into that group,
+ * converges to what bouncing into them finds. */
+REL_TEST(path, light_tree_sampling_converges_to_bsdf_sampling)
+{
+    check_kind_convergence(ts, LAMP_MANY, 1, REL_DOPPLER_SPECTRAL, 0);
 }
 
 /* A floor moving at 0.7c under a sun at rest in the lab: the sun's disk is aberrated in the

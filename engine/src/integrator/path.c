@@ -245,13 +245,15 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
 {
     const struct rel_scene_s *scene = ic->scene;
     const rel_colour_mode *mode = &ic->colour;
-    double prob;
-    const rel_emitter *lt = rel_lights_pick(&ic->lights,
-                                            rel_rng_dim(rng, REL_SLOT_EMITTER_PICK), &prob);
+    /* A motion group by its emitters' power, then one of its emitters by the light tree, as
+     * seen from the shading event mapped into the group's frame. */
+    double xi = rel_rng_dim(rng, REL_SLOT_EMITTER_PICK), p_group, p_tree;
+    uint32_t g = rel_lights_pick_group(&ic->lights, &xi, &p_group);
+    rel_event x_e = rel_tracer_event_in_group(&ic->group_tracers[sp->group], g, sp->origin);
+    const rel_emitter *lt = rel_lights_pick(&ic->lights, g, x_e.x, xi, &p_tree);
+    double prob = p_group * p_tree;
     double u1, u2;
     rel_rng_dim2(rng, REL_SLOT_EMITTER_POINT, &u1, &u2);
-    rel_event x_e = rel_tracer_event_in_group(&ic->group_tracers[sp->group], lt->group,
-                                              sp->origin);
     rel_vec3 y;
     double pdf_e;
     float at_u, at_v;
@@ -509,10 +511,10 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 /* Found by bouncing, but light sampling could have found it too (after a
                  * specular bounce it could not: full weight). */
                 rel_emitter t;
-                double prob = rel_lights_prob(&ic->lights, scene, hit.mesh, hit.prim, classical,
-                                              &t);
                 rel_event x_e = rel_tracer_event_in_group(&ic->group_tracers[prev_group],
                                                           hit.group, prev_event);
+                double prob = rel_lights_prob(&ic->lights, scene, hit.mesh, hit.prim, classical,
+                                              x_e.x, &t);
                 double st = 1.0 / (chain_stretch * hit.stretch);
                 double p_light = prob > 0.0 ? prob * rel_emitter_pdf(&t, x_e.x,
                                                                      hit.event_group.x) * st * st

@@ -77,6 +77,148 @@ static int whole_mesh_emitter(const struct rel_scene_s *scene, const rel_mesh *m
     return rectangle_in_group(scene, m, classical, t);
 }
 
+static double component(rel_vec3 v, int k)
+{
+    return k == 0 ? v.x : k == 1 ? v.y : v.z;
+}
+
+/* The box of an emitter in its group's coordinates. */
+static void emitter_box(const rel_emitter *em, double lo[3], double hi[3])
+{
+    rel_vec3 pts[4];
+    int n = 0;
+    if (em->kind == REL_EMITTER_SPHERE) {
+        rel_vec3 r = rel_v3(em->radius, em->radius, em->radius);
+        pts[n++] = rel_v3_sub(em->p0, r);
+        pts[n++] = rel_v3_add(em->p0, r);
+    } else {
+        pts[n++] = em->p0;
+        pts[n++] = rel_v3_add(em->p0, em->e1);
+        pts[n++] = rel_v3_add(em->p0, em->e2);
+        if (em->kind == REL_EMITTER_RECTANGLE)
+            pts[n++] = rel_v3_add(pts[1], em->e2);
+    }
+    for (int k = 0; k < 3; k++)
+        lo[k] = hi[k] = component(pts[0], k);
+    for (int i = 1; i < n; i++)
+        for (int k = 0; k < 3; k++) {
+            double v = component(pts[i], k);
+            lo[k] = fmin(lo[k], v);
+            hi[k] = fmax(hi[k], v);
+        }
+}
+
+typedef struct keyed {
+    double key;
+    uint32_t index;
+} keyed;
+
+static int compare_keyed(const void *a, const void *b)
+{
+    const keyed *x = a, *y = b;
+    if (x->key != y->key)
+        return x->key < y->key ? -1 : 1;
+    return x->index < y->index ? -1 : x->index > y->index;
+}
+
+/* Builds the subtree over emitters items[0..n) (their indices into lights->emitters), each
+ * split at the median of the box centres along the widest axis of the centres; returns its
+ * node. scratch holds n entries. */
+static int32_t build_tree(rel_lights *lights, keyed *items, uint32_t n, int32_t parent,
+                          double (*centres)[3])
+{
+    int32_t id = (int32_t)lights->node_count++;
+    rel_light_node *node = &lights->nodes[id];
+    node->parent = parent;
+    node->child[0] = node->child[1] = -1;
+    if (n == 1) {
+        uint32_t e = items[0].index;
+        node->emitter = e;
+        node->weight = lights->emitters[e].weight;
+        emitter_box(&lights->emitters[e], node->lo, node->hi);
+        lights->leaf[e] = (uint32_t)id;
+        return id;
+    }
+    double clo[3], chi[3];
+    for (int k = 0; k < 3; k++)
+        clo[k] = chi[k] = centres[items[0].index][k];
+    for (uint32_t i = 1; i < n; i++)
+        for (int k = 0; k < 3; k++) {
+            clo[k] = fmin(clo[k], centres[items[i].index][k]);
+            chi[k] = fmax(chi[k], centres[items[i].index][k]);
+        }
+    int axis = 0;
+    for (int k = 1; k < 3; k++)
+        if (chi[k] - clo[k] > chi[axis] - clo[axis])
+            axis = k;
+    for (uint32_t i = 0; i < n; i++)
+        items[i].key = centres[items[i].index][axis];
+    qsort(items, n, sizeof *items, compare_keyed);
+    uint32_t half = n / 2;
+    int32_t left = build_tree(lights, items, half, id, centres);
+    int32_t right = build_tree(lights, items + half, n - half, id, centres);
+    node = &lights->nodes[id]; /* (the array does not move: it was sized for every node) */
+    node->child[0] = left;
+    node->child[1] = right;
+    const rel_light_node *l = &lights->nodes[left], *r = &lights->nodes[right];
+    node->weight = l->weight + r->weight;
+    for (int k = 0; k < 3; k++) {
+        node->lo[k] = fmin(l->lo[k], r->lo[k]);
+        node->hi[k] = fmax(l->hi[k], r->hi[k]);
+    }
+    return id;
+}
+
+/* Builds every group's tree and the choice among groups. */
+static int build_trees(rel_lights *lights, uint32_t group_count)
+{
+    uint32_t n = lights->count;
+    lights->group_count = group_count;
+    lights->nodes = malloc((2 * (size_t)n) * sizeof *lights->nodes);
+    lights->leaf = malloc(n * sizeof *lights->leaf);
+    lights->group_root = malloc(group_count * sizeof *lights->group_root);
+    lights->group_weight = calloc(group_count, sizeof *lights->group_weight);
+    lights->lit_groups = malloc(group_count * sizeof *lights->lit_groups);
+    lights->lit_cdf = malloc(group_count * sizeof *lights->lit_cdf);
+    keyed *items = malloc(n * sizeof *items);
+    double (*centres)[3] = malloc(n * sizeof *centres);
+    uint32_t *count = calloc(group_count, sizeof *count);
+    if (!lights->nodes || !lights->leaf || !lights->group_root || !lights->group_weight ||
+        !lights->lit_groups || !lights->lit_cdf || !items || !centres || !count) {
+        free(items);
+        free(centres);
+        free(count);
+        return -1;
+    }
+    for (uint32_t e = 0; e < n; e++) {
+        double lo[3], hi[3];
+        emitter_box(&lights->emitters[e], lo, hi);
+        for (int k = 0; k < 3; k++)
+            centres[e][k] = 0.5 * (lo[k] + hi[k]);
+        count[lights->emitters[e].group]++;
+    }
+    double running = 0.0;
+    for (uint32_t g = 0; g < group_count; g++) {
+        lights->group_root[g] = -1;
+        if (count[g] == 0)
+            continue;
+        uint32_t m = 0;
+        for (uint32_t e = 0; e < n; e++)
+            if (lights->emitters[e].group == g)
+                items[m++].index = e;
+        lights->group_root[g] = build_tree(lights, items, m, -1, centres);
+        lights->group_weight[g] = lights->nodes[lights->group_root[g]].weight;
+        running += lights->group_weight[g];
+        lights->lit_groups[lights->lit_count] = g;
+        lights->lit_cdf[lights->lit_count] = running;
+        lights->lit_count++;
+    }
+    free(items);
+    free(centres);
+    free(count);
+    return 0;
+}
+
 rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical)
 {
     memset(lights, 0, sizeof *lights);
@@ -89,9 +231,8 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
     if (n == 0)
         return REL_OK;
     lights->emitters = malloc(n * sizeof(rel_emitter));
-    lights->cdf = malloc(n * sizeof(double));
     lights->mesh_first = malloc((scene->mesh_count + 1) * sizeof(uint32_t));
-    if (!lights->emitters || !lights->cdf || !lights->mesh_first) {
+    if (!lights->emitters || !lights->mesh_first) {
         rel_lights_release(lights);
         return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory listing emitters");
     }
@@ -117,64 +258,139 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
             em->group = rel_mesh_group(scene, m);
             em->weight = w * em->area;
             lights->total += em->weight;
-            lights->cdf[lights->count] = lights->total;
             lights->count++;
             if (is_whole)
                 break; /* (a light's material is one: its first triangle's) */
         }
     }
     lights->mesh_first[scene->mesh_count] = lights->count;
+    if (lights->count > 0 && build_trees(lights, scene->accel->group_count) != 0) {
+        rel_lights_release(lights);
+        return rel_report(scene->ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory building the "
+                          "light tree");
+    }
     return REL_OK;
 }
 
 void rel_lights_release(rel_lights *lights)
 {
     free(lights->emitters);
-    free(lights->cdf);
     free(lights->mesh_first);
+    free(lights->nodes);
+    free(lights->leaf);
+    free(lights->group_root);
+    free(lights->group_weight);
+    free(lights->lit_groups);
+    free(lights->lit_cdf);
     memset(lights, 0, sizeof *lights);
 }
 
-const rel_emitter *rel_lights_pick(const rel_lights *lights, double xi, double *prob)
+uint32_t rel_lights_pick_group(const rel_lights *lights, double *xi, double *prob)
 {
-    if (lights->count == 0 || !(lights->total > 0.0))
-        return NULL;
-    double target = xi * lights->total;
-    uint32_t lo = 0, hi = lights->count - 1;
+    double total = lights->lit_cdf[lights->lit_count - 1], target = *xi * total;
+    uint32_t lo = 0, hi = lights->lit_count - 1;
     while (lo < hi) {
         uint32_t mid = lo + (hi - lo) / 2;
-        if (lights->cdf[mid] > target)
+        if (lights->lit_cdf[mid] > target)
             hi = mid;
         else
             lo = mid + 1;
     }
-    *prob = lights->emitters[lo].weight / lights->total;
-    return &lights->emitters[lo];
+    double below = lo > 0 ? lights->lit_cdf[lo - 1] : 0.0, w = lights->lit_cdf[lo] - below;
+    uint32_t g = lights->lit_groups[lo];
+    *prob = lights->group_weight[g] / total;
+    *xi = w > 0.0 ? fmin((target - below) / w, 1.0 - 1e-16) : 0.5;
+    return g;
+}
+
+/* How much light a node may send to x: its weight over the squared distance to its box's
+ * centre, that distance no less than the box's half-diagonal (inside or near the box every
+ * emitter in it may be close). */
+static double importance(const rel_light_node *node, rel_vec3 x)
+{
+    double d2 = 0.0, h2 = 0.0;
+    double p[3] = {x.x, x.y, x.z};
+    for (int k = 0; k < 3; k++) {
+        double c = 0.5 * (node->lo[k] + node->hi[k]), e = node->hi[k] - node->lo[k];
+        d2 += (p[k] - c) * (p[k] - c);
+        h2 += 0.25 * e * e;
+    }
+    return node->weight / fmax(fmax(d2, h2), 1e-300);
+}
+
+/* The probability of descending from inner node `node` to its first child, seen from x. */
+static double first_child_prob(const rel_lights *lights, const rel_light_node *node, rel_vec3 x)
+{
+    const rel_light_node *a = &lights->nodes[node->child[0]], *b = &lights->nodes[node->child[1]];
+    double ia = importance(a, x), ib = importance(b, x);
+    double p = ia / (ia + ib);
+    if (!(p >= 0.0 && p <= 1.0))
+        p = a->weight / (a->weight + b->weight); /* (out of range: by weight alone) */
+    return p;
+}
+
+const rel_emitter *rel_lights_pick(const rel_lights *lights, uint32_t g, rel_vec3 x, double xi,
+                                   double *prob)
+{
+    int32_t id = lights->group_root[g];
+    double p = 1.0;
+    while (lights->nodes[id].child[0] >= 0) {
+        const rel_light_node *node = &lights->nodes[id];
+        double first = first_child_prob(lights, node, x);
+        if (xi < first) {
+            xi = first > 0.0 ? xi / first : 0.5;
+            p *= first;
+            id = node->child[0];
+        } else {
+            xi = first < 1.0 ? (xi - first) / (1.0 - first) : 0.5;
+            p *= 1.0 - first;
+            id = node->child[1];
+        }
+        xi = fmin(fmax(xi, 0.0), 1.0 - 1e-16);
+    }
+    *prob = p;
+    return &lights->emitters[lights->nodes[id].emitter];
+}
+
+/* The probability that rel_lights_pick reaches emitter e of group g from x. */
+static double tree_prob(const rel_lights *lights, uint32_t e, rel_vec3 x)
+{
+    int32_t id = (int32_t)lights->leaf[e];
+    double p = 1.0;
+    while (lights->nodes[id].parent >= 0) {
+        const rel_light_node *parent = &lights->nodes[lights->nodes[id].parent];
+        double first = first_child_prob(lights, parent, x);
+        p *= parent->child[0] == id ? first : 1.0 - first;
+        id = lights->nodes[id].parent;
+    }
+    return p;
 }
 
 double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene, uint32_t mesh,
-                       uint32_t prim, int classical, rel_emitter *em)
+                       uint32_t prim, int classical, rel_vec3 x, rel_emitter *em)
 {
     const rel_mesh *m = &scene->meshes[mesh];
-    if (!(lights->total > 0.0) || !lights->mesh_first)
+    if (!(lights->total > 0.0) || !lights->mesh_first || lights->count == 0)
         return 0.0;
     uint32_t lo = lights->mesh_first[mesh], hi = lights->mesh_first[mesh + 1];
     if (lo < hi && lights->emitters[lo].kind != REL_EMITTER_TRIANGLE) {
         *em = lights->emitters[lo];
-        return em->weight / lights->total;
+    } else {
+        triangle_in_group(scene, m, prim, classical, em);
+        /* The mesh's emitters are listed by triangle. */
+        while (lo < hi) {
+            uint32_t mid = lo + (hi - lo) / 2;
+            if (lights->emitters[mid].prim < prim)
+                lo = mid + 1;
+            else
+                hi = mid;
+        }
+        if (lo == lights->mesh_first[mesh + 1] || lights->emitters[lo].prim != prim)
+            return 0.0;
     }
-    triangle_in_group(scene, m, prim, classical, em);
-    /* The mesh's emitters are listed by triangle. */
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (lights->emitters[mid].prim < prim)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    if (lo == lights->mesh_first[mesh + 1] || lights->emitters[lo].prim != prim)
-        return 0.0;
-    return lights->emitters[lo].weight / lights->total;
+    const rel_emitter *found = &lights->emitters[lo];
+    double total = lights->lit_cdf[lights->lit_count - 1];
+    return lights->group_weight[found->group] / total * tree_prob(lights, lo, x);
 }
 
 /* An orthonormal frame about unit w. */

@@ -27,26 +27,56 @@ typedef struct rel_emitter {
                              program's averaged over the triangle) */
 } rel_emitter;
 
+/* A node of a motion group's light tree: the box of its emitters (group coordinates) and their
+ * total weight; an inner node has two children, a leaf one emitter. */
+typedef struct rel_light_node {
+    double lo[3], hi[3];
+    double weight;
+    int32_t child[2];     /* -1 -1: a leaf */
+    int32_t parent;       /* -1: a root */
+    uint32_t emitter;     /* a leaf's */
+} rel_light_node;
+
+/* The emitters, and per motion group a light tree over the group's emitters: a group is chosen
+ * by its emitters' total weight, then an emitter by descending its tree, each child in
+ * proportion to its importance seen from the shading point (weight over squared distance to
+ * its box, the distance no less than the box's half-diagonal: the light-BVH idea of Conty
+ * Estevez and Kulla 2018, without orientation bounds). */
 typedef struct rel_lights {
     rel_emitter *emitters;
-    double *cdf;          /* cdf[i]: total weight of emitters 0..i */
     uint32_t *mesh_first; /* mesh_count + 1: where each mesh's emitters start (they are listed
                              by mesh, then triangle) */
     uint32_t count;
     double total;
+    rel_light_node *nodes;
+    uint32_t node_count;
+    uint32_t *leaf;       /* per emitter: its leaf node */
+    uint32_t group_count; /* the scene's motion groups: */
+    int32_t *group_root;  /* per group: its tree's root node, or -1 (no emitter) */
+    double *group_weight; /* per group: its emitters' total weight */
+    uint32_t lit_count;   /* the groups with emitters, */
+    uint32_t *lit_groups; /* in order, */
+    double *lit_cdf;      /* and the running total of their weights */
 } rel_lights;
 
 /* Collects the emitters of a prepared scene. */
 rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical);
 void rel_lights_release(rel_lights *lights);
 
-/* Picks an emitter for xi in [0, 1); *prob receives its selection probability. */
-const rel_emitter *rel_lights_pick(const rel_lights *lights, double xi, double *prob);
+/* Picks a motion group for xi in [0, 1), by its emitters' weight; *prob receives the
+ * probability and *xi is rescaled to [0, 1) for the next choice. */
+uint32_t rel_lights_pick_group(const rel_lights *lights, double *xi, double *prob);
 
-/* The selection probability of the emitter that triangle prim of mesh belongs to (0 for a
- * non-emitter); *em receives that emitter. */
+/* Picks an emitter of group g as seen from point x of the group's coordinates, for xi in
+ * [0, 1); *prob receives its probability within the group. */
+const rel_emitter *rel_lights_pick(const rel_lights *lights, uint32_t g, rel_vec3 x, double xi,
+                                   double *prob);
+
+/* The selection probability (group and emitter) of the emitter that triangle prim of mesh
+ * belongs to, seen from point x of its group's coordinates (0 for a non-emitter); *em receives
+ * that emitter. */
 double rel_lights_prob(const rel_lights *lights, const struct rel_scene_s *scene, uint32_t mesh,
-                       uint32_t prim, int classical, rel_emitter *em);
+                       uint32_t prim, int classical, rel_vec3 x, rel_emitter *em);
 
 /* Draws a point *y of the emitter seen from x (both in the emitter's rest frame) for (u1, u2)
  * in [0, 1)^2, with *pdf its solid-angle density at x in that frame (the selection not
