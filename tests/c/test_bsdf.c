@@ -523,8 +523,9 @@ REL_TEST(bsdf, mixture_of_closures)
     /* Picks choose closures in proportion. */
     int hits[3] = {0, 0, 0};
     for (int i = 0; i < 100000; i++) {
-        double prob;
-        const rel_closure *c = rel_closures_pick(&list, uniform(&seed), &prob);
+        double prob, xi = uniform(&seed);
+        const rel_closure *c = rel_closures_pick(&list, &xi, &prob);
+        CHECK(xi >= 0.0 && xi < 1.0);
         hits[c - list.c]++;
         CHECK_NEAR(prob, c->pick, 1e-15);
     }

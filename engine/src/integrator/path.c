@@ -571,16 +571,13 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         if (ic->env.enabled && has_density)
             sample_environment(ic, &sp, rng, &cf, &beta, L, traversals);
 
-        /* One closure draws the next direction, chosen by its share. */
+        /* One closure draws the next direction, chosen by its share of the first number of
+         * the lobe's pair, which then, rescaled, draws the direction with the second. */
         double prob;
-        const rel_closure *c = rel_closures_pick(&closures, rel_rng_dim(rng, REL_SLOT_LOBE_PICK),
-                                                 &prob);
         double u[3] = {0.0, 0.0, 0.0};
+        rel_rng_dim2(rng, REL_SLOT_LOBE, &u[0], &u[1]);
+        const rel_closure *c = rel_closures_pick(&closures, &u[0], &prob);
         uint32_t dims = rel_bsdf_sample_dims(c->kind);
-        if (dims >= 2)
-            rel_rng_dim2(rng, REL_SLOT_LOBE, &u[0], &u[1]);
-        else if (dims == 1)
-            u[0] = rel_rng_dim(rng, REL_SLOT_LOBE);
         if (dims == 3)
             u[2] = rel_rng_dim(rng, REL_SLOT_LOBE + 2);
         rel_scatter bs;

@@ -58,23 +58,24 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
 {
     const rel_render_desc *desc = job->desc;
     uint32_t h = rel_hash_pixel(x, y, desc->seed);
-    double ox = rel_unit_from_bits(h), oy = rel_unit_from_bits(rel_hash_u32(h));
     int centre_only = desc->samples == 1 && desc->filter_width == 0.0;
     double sum[4] = {0.0, 0.0, 0.0, 0.0};
     rel_sample_passes passes;
     const uint32_t first = desc->sample_offset;
     for (uint32_t s = first; s < first + desc->samples; s++) {
-        double dx = 0.0, dy = 0.0;
-        if (!centre_only) {
-            double u, v;
-            rel_r2_point(s, ox, oy, &u, &v);
-            dx = rel_filter_sample(&job->filter, u);
-            dy = rel_filter_sample(&job->filter, v);
-        }
         /* Each sample's random numbers depend on the pixel, the seed and the sample index
          * only: frames are the same whatever the tiles and threads. */
         rel_rng rng;
         rel_rng_start(&rng, h, s, (uint64_t)y * desc->width + x);
+        double dx = 0.0, dy = 0.0;
+        if (!centre_only) {
+            /* The pixel filter's point: the sequence's first pair, a (0, 2)-sequence over the
+             * pixel's samples (a rank-1 lattice here left 3 times Cycles' variance at edges). */
+            double u, v;
+            rel_rng_planned2(&rng, REL_DIM_PIXEL, &u, &v);
+            dx = rel_filter_sample(&job->filter, u);
+            dy = rel_filter_sample(&job->filter, v);
+        }
         float rgba[4];
         job->sample(&job->ic, (double)x + 0.5 + dx, (double)y + 0.5 + dy, &rng, rgba,
                     s == first ? &passes : NULL, traversals);

@@ -1,5 +1,5 @@
-/* Deterministic sample points: a hash per pixel, a rank-1 lattice per sample for the pixel
- * filter, and an Owen-scrambled Sobol' sequence for the paths. */
+/* Deterministic sample points: a hash per pixel, and an Owen-scrambled Sobol' sequence for
+ * the pixel filter and the paths. */
 #ifndef REL_RENDER_SAMPLER_H
 #define REL_RENDER_SAMPLER_H
 
@@ -28,19 +28,6 @@ static inline double rel_unit_from_bits(uint32_t bits)
     return (double)bits * (1.0 / 4294967296.0);
 }
 
-/* The i-th point of the R2 sequence (the 2-D golden-ratio lattice), shifted by a per-pixel
- * rotation (ox, oy) so that neighbouring pixels decorrelate while each pixel stays well
- * stratified. */
-static inline void rel_r2_point(uint32_t i, double ox, double oy, double *u, double *v)
-{
-    /* 1/g and 1/g^2 for the plastic number g, the root of x^3 = x + 1. */
-    const double a1 = 0.7548776662466927, a2 = 0.5698402909980532;
-    double x = ox + a1 * (double)i;
-    double y = oy + a2 * (double)i;
-    *u = x - (double)(int64_t)x;
-    *v = y - (double)(int64_t)y;
-}
-
 /* A camera sample's numbers. Planned dimensions (rel_rng_dim) come from an Owen-scrambled
  * Sobol' sequence, padded in pairs: dimensions 2k and 2k + 1 are the first two Sobol'
  * dimensions of the sample index shuffled by a nested uniform scramble of its own, each
@@ -59,20 +46,21 @@ typedef struct rel_rng {
 /* The dimension plan: a path's own dimensions, then REL_DIMS_PER_BOUNCE per bounce, laid out
  * so that each 2-D decision (a lens point, an emitter point, a direction) is one pair. */
 enum {
-    REL_DIM_LENS = 0,          /* 2: the lens point */
-    REL_DIM_SHUTTER = 2,       /* the instant of the exposure */
-    REL_DIM_WAVELENGTHS = 3,   /* the hero wavelengths */
-    REL_DIM_FIRST_BOUNCE = 4,
+    REL_DIM_PIXEL = 0,         /* 2: the point in the pixel filter */
+    REL_DIM_LENS = 2,          /* 2: the lens point */
+    REL_DIM_SHUTTER = 4,       /* the instant of the exposure */
+    REL_DIM_WAVELENGTHS = 5,   /* the hero wavelengths */
+    REL_DIM_FIRST_BOUNCE = 6,
     REL_DIMS_PER_BOUNCE = 14
 };
 enum {
-    REL_SLOT_EMITTER_PICK = 0, /* pair (0, 1): which emitter triangle, which distant light */
+    REL_SLOT_EMITTER_PICK = 0, /* pair (0, 1): which emitter, which distant light */
     REL_SLOT_DISTANT_PICK = 1,
     REL_SLOT_EMITTER_POINT = 2, /* 2: a point on it */
     REL_SLOT_DISTANT_POINT = 4, /* 2: a direction in the sun's disk */
     REL_SLOT_WORLD = 6,         /* 2: a direction of the World */
-    REL_SLOT_LOBE = 8,          /* 3: the closure's own numbers (8, 9, 10) */
-    REL_SLOT_LOBE_PICK = 11,    /* which closure */
+    REL_SLOT_LOBE = 8,          /* 3: which closure, then (the first number rescaled) its own
+                                   numbers (8, 9, 10); 11 is unused */
     REL_SLOT_ROULETTE = 12
 };
 

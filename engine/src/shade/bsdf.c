@@ -24,10 +24,22 @@ static rel_vec3 cosine_direction(rel_vec3 n, double u1, double u2)
 {
     rel_vec3 b1, b2;
     basis(n, &b1, &b2);
-    double r = sqrt(u1), phi = 2.0 * REL_PI * u2;
-    double z = sqrt(1.0 - u1 > 0.0 ? 1.0 - u1 : 0.0);
-    return rel_v3_normalize(rel_v3_add(rel_v3_add(rel_v3_scale(b1, r * cos(phi)),
-                                                  rel_v3_scale(b2, r * sin(phi))),
+    /* The square onto the disk by Shirley and Chiu's concentric map (1997), which keeps areas
+     * and bends stratified points little, then lifted onto the hemisphere (Malley). */
+    double a = 2.0 * u1 - 1.0, b = 2.0 * u2 - 1.0, r, phi;
+    if (a == 0.0 && b == 0.0) {
+        r = phi = 0.0;
+    } else if (fabs(a) > fabs(b)) {
+        r = a;
+        phi = 0.25 * REL_PI * (b / a);
+    } else {
+        r = b;
+        phi = 0.5 * REL_PI - 0.25 * REL_PI * (a / b);
+    }
+    double x = r * cos(phi), y = r * sin(phi);
+    double z2 = 1.0 - x * x - y * y;
+    double z = sqrt(z2 > 0.0 ? z2 : 0.0);
+    return rel_v3_normalize(rel_v3_add(rel_v3_add(rel_v3_scale(b1, x), rel_v3_scale(b2, y)),
                                        rel_v3_scale(n, z)));
 }
 
@@ -761,18 +773,22 @@ int rel_closures_have_density(const rel_closure_list *list)
     return 0;
 }
 
-const rel_closure *rel_closures_pick(const rel_closure_list *list, double xi, double *prob)
+const rel_closure *rel_closures_pick(const rel_closure_list *list, double *xi, double *prob)
 {
     if (list->count == 0 || !(list->pick_total > 0.0))
         return NULL;
-    double target = xi * list->pick_total, acc = 0.0;
+    double target = *xi * list->pick_total, acc = 0.0, below = 0.0;
     uint32_t i = 0;
     for (; i + 1 < list->count; i++) {
+        below = acc;
         acc += list->c[i].pick;
         if (target < acc)
             break;
+        below = acc;
     }
-    *prob = list->c[i].pick / list->pick_total;
+    double w = list->c[i].pick;
+    *prob = w / list->pick_total;
+    *xi = w > 0.0 ? fmin(fmax((target - below) / w, 0.0), 1.0 - 1e-16) : 0.5;
     return &list->c[i];
 }
 

@@ -158,7 +158,9 @@ void rel_closures_keep_reflections(rel_closure_list *list, rel_vec3 ng, rel_vec3
 /* 1 when a closure with a density is in the list. */
 int rel_closures_have_density(const rel_closure_list *list);
 
-/* The closure whose share of the choice holds xi in [0, 1): *prob receives its probability. */
-const rel_closure *rel_closures_pick(const rel_closure_list *list, double xi, double *prob);
+/* The closure whose share of the choice holds *xi in [0, 1): *prob receives its probability,
+ * and *xi becomes its place within that share, rescaled to [0, 1), so that the same number can
+ * go on to draw the closure's direction (the pair it belongs to stays stratified). */
+const rel_closure *rel_closures_pick(const rel_closure_list *list, double *xi, double *prob);
 
 #endif
