@@ -363,7 +363,9 @@ REL_TEST(lights, environment_distribution_matches_its_density)
     rd.background_image = index + 1;
     rel_environment env;
     CHECK(rel_environment_build(&env, scene, &rd) == REL_OK);
-    CHECK(env.enabled && env.width == IW && env.height == IH);
+    /* Four cells per texel each way: the distribution follows the bilinear lookup. */
+    CHECK(env.enabled && env.width == 4 * IW && env.height == 4 * IH);
+    const uint32_t EW = env.width, EH = env.height;
     /* The density over the sphere, by quadrature in (z, phi). */
     double total = 0.0;
     const int n = 400;
@@ -378,7 +380,7 @@ REL_TEST(lights, environment_distribution_matches_its_density)
     /* Draws: their reported density is the density of where they land, and the cells are hit
      * in proportion. */
     uint64_t seed = 99;
-    static int hits[IW * IH];
+    static int hits[16 * IW * IH];
     memset(hits, 0, sizeof hits);
     const int draws = 200000;
     for (int k = 0; k < draws; k++) {
@@ -387,20 +389,21 @@ REL_TEST(lights, environment_distribution_matches_its_density)
         CHECK_REL(p, rel_environment_pdf(&env, d), 1e-9);
         double u = 0.5 - atan2(d.y, d.x) / (2.0 * REL_PI), v = 0.5 + asin(d.z) / REL_PI;
         u -= floor(u);
-        int cx = (int)(u * IW), cy = (int)(v * IH);
-        hits[(cy < IH ? cy : IH - 1) * IW + (cx < IW ? cx : IW - 1)]++;
+        uint32_t cx = (uint32_t)(u * EW), cy = (uint32_t)(v * EH);
+        hits[(cy < EH ? cy : EH - 1) * EW + (cx < EW ? cx : EW - 1)]++;
     }
     double chi2 = 0.0;
-    for (int y = 0; y < IH; y++) {
-        double z0 = sin(REL_PI * ((double)y / IH - 0.5)), z1 = sin(REL_PI * ((double)(y + 1) / IH - 0.5));
-        for (int x = 0; x < IW; x++) {
-            double expect = draws * env.density[y * IW + x] * (2.0 * REL_PI / IW) * (z1 - z0);
-            double d = hits[y * IW + x] - expect;
+    for (uint32_t y = 0; y < EH; y++) {
+        double z0 = sin(REL_PI * ((double)y / EH - 0.5)), z1 = sin(REL_PI * ((double)(y + 1) / EH - 0.5));
+        for (uint32_t x = 0; x < EW; x++) {
+            double expect = draws * env.density[y * EW + x] * (2.0 * REL_PI / EW) * (z1 - z0);
+            double d = hits[y * EW + x] - expect;
             chi2 += expect > 0.0 ? d * d / expect : 0.0;
         }
     }
-    printf("environment: integral %.5f, chi-square %.1f over %d cells\n", total, chi2, IW * IH);
-    CHECK(chi2 < 190.0); /* 127 degrees of freedom: the 0.9999 quantile is about 190 */
+    double dof = EW * EH - 1.0;
+    printf("environment: integral %.5f, chi-square %.1f over %u cells\n", total, chi2, EW * EH);
+    CHECK(chi2 < dof + 4.0 * sqrt(2.0 * dof)); /* about the 0.9999 quantile */
     rel_environment_release(&env);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);

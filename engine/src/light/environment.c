@@ -1,6 +1,6 @@
-/* Sampling the World: a 2-D distribution over the equirectangular image's cells (or over a grid
- * on which the World's node program is tabulated), each weighted by its luminance times its
- * solid angle, drawn row first, then cell. */
+/* Sampling the World: a 2-D distribution over a grid of the equirectangular image (finer than
+ * its texels where it is small) or over a grid on which the World's node program is tabulated,
+ * each cell weighted by its luminance times its solid angle, drawn row first, then cell. */
 #include "environment.h"
 #include "../scene/context.h"
 #include "../shade/program.h"
@@ -45,30 +45,36 @@ static double row_z(double v)
     return sin(REL_PI * (v - 0.5));
 }
 
-/* The World program's luminance over cell (i, j) of a w x h equirectangular grid: the mean of
- * four stratified directions in it. */
+/* The World program's luminance at the middle of cell (i, j) of a w x h equirectangular
+ * grid. */
 static double program_cell(const struct rel_scene_s *scene, uint32_t i, uint32_t j, uint32_t w,
                            uint32_t h)
 {
-    static const double at[2] = {0.25, 0.75};
     float regs[REL_MAX_REGISTERS];
-    double sum = 0.0;
-    for (int a = 0; a < 2; a++)
-        for (int b = 0; b < 2; b++) {
-            double u = (i + at[a]) / w, v = (j + at[b]) / h;
-            double z = sin(REL_PI * (v - 0.5)), phi = 2.0 * REL_PI * (0.5 - u);
-            double r = sqrt(fmax(0.0, 1.0 - z * z));
-            rel_program_run_direction(&scene->world, scene, rel_v3(r * cos(phi), r * sin(phi), z),
-                                      NULL, regs);
-            const float *c = &regs[scene->world_color];
-            double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
-            sum += isfinite(lum) && lum > 0.0 ? lum : 0.0;
-        }
-    return 0.25 * sum;
+    double u = (i + 0.5) / w, v = (j + 0.5) / h;
+    double z = sin(REL_PI * (v - 0.5)), phi = 2.0 * REL_PI * (0.5 - u);
+    double r = sqrt(fmax(0.0, 1.0 - z * z));
+    rel_program_run_direction(&scene->world, scene, rel_v3(r * cos(phi), r * sin(phi), z), NULL,
+                              regs);
+    const float *c = &regs[scene->world_color];
+    double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    return isfinite(lum) && lum > 0.0 ? lum : 0.0;
 }
 
-/* The grid a World program is tabulated on: its largest image's (at most 1024 x 512), or
- * 256 x 128 for a procedural World (or one of tiny images). */
+/* The luminance of an image as looked up (bilinear between texel centres) at the middle of
+ * cell (i, j) of a w x h grid. */
+static double image_cell(const rel_image *im, uint32_t i, uint32_t j, uint32_t w, uint32_t h)
+{
+    float c[3];
+    rel_image_lookup(im, (i + 0.5) / w, (j + 0.5) / h, c);
+    double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    return isfinite(lum) && lum > 0.0 ? lum : 0.0;
+}
+
+/* The grid a World program is tabulated on: twice its largest image's resolution each way (at
+ * most 1024 x 512; cells of half a texel lie between texel centres, where the bilinear lookup
+ * is linear, so their middles give their means), or 256 x 128 for a procedural World (or one
+ * of tiny images). */
 static void program_grid(const struct rel_scene_s *scene, uint32_t *w, uint32_t *h)
 {
     *w = *h = 0;
@@ -77,8 +83,8 @@ static void program_grid(const struct rel_scene_s *scene, uint32_t *w, uint32_t 
         if (o->op != REL_OP_ENVIRONMENT && o->op != REL_OP_IMAGE)
             continue;
         const rel_image *im = &scene->images[o->table];
-        uint32_t iw = im->width < MAX_COLUMNS ? im->width : MAX_COLUMNS;
-        uint32_t ih = im->height < MAX_ROWS ? im->height : MAX_ROWS;
+        uint32_t iw = 2 * im->width < MAX_COLUMNS ? 2 * im->width : MAX_COLUMNS;
+        uint32_t ih = 2 * im->height < MAX_ROWS ? 2 * im->height : MAX_ROWS;
         *w = iw > *w ? iw : *w;
         *h = ih > *h ? ih : *h;
     }
@@ -102,7 +108,7 @@ rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s 
         return REL_OK;
     }
     const rel_image *im = program ? NULL : &scene->images[d->background_image - 1];
-    uint32_t bx = 1, by = 1, w, h;
+    uint32_t bx = 1, by = 1, w, h, fine = 0;
     if (program) {
         program_grid(scene, &w, &h);
     } else {
@@ -110,6 +116,20 @@ rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s 
         by = (im->height + MAX_ROWS - 1) / MAX_ROWS;
         w = (im->width + bx - 1) / bx;
         h = (im->height + by - 1) / by;
+        /* An image within the limits is tabulated at up to four cells per texel each way, as
+         * looked up: a bright sun's edge texels fade bilinearly into the sky, and a cell per
+         * texel (its mean) drew their bright and dark parts alike (8 times Cycles' variance on
+         * a floor lit by a small sun in the sky). */
+        if (bx == 1 && by == 1) {
+            uint32_t k = 4;
+            while (k > 1 && (im->width * k > MAX_COLUMNS || im->height * k > MAX_ROWS))
+                k /= 2;
+            if (k > 1) {
+                fine = 1;
+                w = im->width * k;
+                h = im->height * k;
+            }
+        }
     }
     env->row_cdf = malloc((h + 1) * sizeof(double));
     env->cell_cdf = malloc((size_t)h * (w + 1) * sizeof(double));
@@ -132,6 +152,8 @@ rel_result rel_environment_build(rel_environment *env, const struct rel_scene_s 
             double lum = 0.0;
             if (program) {
                 lum = program_cell(scene, i, j, w, h);
+            } else if (fine) {
+                lum = image_cell(im, i, j, w, h);
             } else {
                 uint32_t n = 0;
                 for (uint32_t y = j * by; y < (j + 1) * by && y < im->height; y++)
