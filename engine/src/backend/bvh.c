@@ -115,6 +115,20 @@ void rel_bvh_destroy(rel_bvh *bvh)
     free(bvh);
 }
 
+/* Commits a new geometry and attaches it as the next set; `what` names it in an error. */
+static int attach(rel_bvh *bvh, RTCGeometry geom, const char *what, char *err, size_t err_size)
+{
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
+    bvh->set_count++;
+    rtcReleaseGeometry(geom);
+    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
+        snprintf(err, err_size, "Embree: adding %s failed", what);
+        return -1;
+    }
+    return 0;
+}
+
 int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
                           const uint32_t *indices, size_t triangle_count, char *err,
                           size_t err_size)
@@ -136,15 +150,9 @@ int rel_bvh_add_triangles(rel_bvh *bvh, const float *xyz, size_t vertex_count,
     memcpy(v, xyz, vertex_count * 3 * sizeof(float));
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, indices, 0,
                                3 * sizeof(unsigned), triangle_count);
-    rtcCommitGeometry(geom);
-    rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
-    bvh->set_count++;
-    rtcReleaseGeometry(geom);
-    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
-        snprintf(err, err_size, "Embree: adding %zu triangles failed", triangle_count);
-        return -1;
-    }
-    return 0;
+    char what[64];
+    snprintf(what, sizeof what, "%zu triangles", triangle_count);
+    return attach(bvh, geom, what, err, err_size);
 }
 
 static void sphere_bounds(const struct RTCBoundsFunctionArguments *args)
@@ -188,16 +196,22 @@ static double sphere_hit(const bvh_sphere *s, const float o[3], const float d[3]
 
 /* A unit vector as a point of the octahedron unfolded onto [-1, 1]^2 (no trigonometry either
  * way; a few 1e-7 of error in single precision). */
+/* Reflects a point of the octahedron's lower half across the square's inner diamond (its own
+ * inverse). */
+static void fold(double *x, double *y)
+{
+    double fx = (1.0 - fabs(*y)) * (*x < 0.0 ? -1.0 : 1.0);
+    double fy = (1.0 - fabs(*x)) * (*y < 0.0 ? -1.0 : 1.0);
+    *x = fx;
+    *y = fy;
+}
+
 static void octahedral(const double n[3], float uv[2])
 {
     double l1 = fabs(n[0]) + fabs(n[1]) + fabs(n[2]);
     double x = n[0] / l1, y = n[1] / l1;
-    if (n[2] < 0.0) {
-        double fx = (1.0 - fabs(y)) * (x < 0.0 ? -1.0 : 1.0);
-        double fy = (1.0 - fabs(x)) * (y < 0.0 ? -1.0 : 1.0);
-        x = fx;
-        y = fy;
-    }
+    if (n[2] < 0.0)
+        fold(&x, &y);
     uv[0] = (float)x;
     uv[1] = (float)y;
 }
@@ -269,26 +283,14 @@ int rel_bvh_add_sphere(rel_bvh *bvh, const float c[3], float r, char *err, size_
     rtcSetGeometryBoundsFunction(geom, sphere_bounds, NULL);
     rtcSetGeometryIntersectFunction(geom, sphere_intersect);
     rtcSetGeometryOccludedFunction(geom, sphere_occluded);
-    rtcCommitGeometry(geom);
-    rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
-    bvh->set_count++;
-    rtcReleaseGeometry(geom);
-    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
-        snprintf(err, err_size, "Embree: adding a sphere failed");
-        return -1;
-    }
-    return 0;
+    return attach(bvh, geom, "a sphere", err, err_size);
 }
 
 void rel_bvh_sphere_normal(float u, float v, double n[3])
 {
     double x = u, y = v, z = 1.0 - fabs(x) - fabs(y);
-    if (z < 0.0) {
-        double fx = (1.0 - fabs(y)) * (x < 0.0 ? -1.0 : 1.0);
-        double fy = (1.0 - fabs(x)) * (y < 0.0 ? -1.0 : 1.0);
-        x = fx;
-        y = fy;
-    }
+    if (z < 0.0)
+        fold(&x, &y);
     double len = sqrt(x * x + y * y + z * z);
     n[0] = x / len;
     n[1] = y / len;
@@ -311,15 +313,7 @@ int rel_bvh_add_instance(rel_bvh *bvh, const rel_bvh *proto, const float xfm[12]
         for (int r = 0; r < 3; r++)
             cols[3 * c + r] = xfm[4 * r + c];
     rtcSetGeometryTransform(geom, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, cols);
-    rtcCommitGeometry(geom);
-    rtcAttachGeometryByID(bvh->scene, geom, bvh->set_count);
-    bvh->set_count++;
-    rtcReleaseGeometry(geom);
-    if (rtcGetDeviceError(bvh->device) != RTC_ERROR_NONE) {
-        snprintf(err, err_size, "Embree: adding an instance failed");
-        return -1;
-    }
-    return 0;
+    return attach(bvh, geom, "an instance", err, err_size);
 }
 
 int rel_bvh_commit(rel_bvh *bvh, char *err, size_t err_size)

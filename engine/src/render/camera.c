@@ -2,6 +2,7 @@
  * Cycles reproduces: the sensor width (or height, for vertical fit) spans the fitted image
  * dimension, lens shift is in units of that dimension, and the view plane is uniform in pixels. */
 #include "camera.h"
+#include "../physics/warp.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -237,20 +238,7 @@ static void aperture_point(const rel_camera *cam, const double *u, double *ax, d
 {
     double x, y;
     if (cam->blades == 0) {
-        /* Concentric mapping of the square onto the disk (area-preserving). */
-        double a = 2.0 * u[0] - 1.0, b = 2.0 * u[1] - 1.0, r, phi;
-        if (a == 0.0 && b == 0.0) {
-            r = 0.0;
-            phi = 0.0;
-        } else if (fabs(a) > fabs(b)) {
-            r = a;
-            phi = 0.25 * REL_PI * (b / a);
-        } else {
-            r = b;
-            phi = 0.5 * REL_PI - 0.25 * REL_PI * (a / b);
-        }
-        x = r * cos(phi);
-        y = r * sin(phi);
+        rel_concentric_disk(u[0], u[1], &x, &y);
     } else {
         /* A triangle of the polygon (centre and one side), then a point in it. */
         double k = floor(u[0] * cam->blades);

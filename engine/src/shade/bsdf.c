@@ -7,6 +7,7 @@
  * colour times G1(o) whichever way it goes. Refraction carries no (n_t / n_i)^2 radiance factor,
  * as in Cycles: what a path gains entering glass it loses leaving it. */
 #include "closure.h"
+#include "../physics/warp.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -24,19 +25,10 @@ static rel_vec3 cosine_direction(rel_vec3 n, double u1, double u2)
 {
     rel_vec3 b1, b2;
     basis(n, &b1, &b2);
-    /* The square onto the disk by Shirley and Chiu's concentric map (1997), which keeps areas
-     * and bends stratified points little, then lifted onto the hemisphere (Malley). */
-    double a = 2.0 * u1 - 1.0, b = 2.0 * u2 - 1.0, r, phi;
-    if (a == 0.0 && b == 0.0) {
-        r = phi = 0.0;
-    } else if (fabs(a) > fabs(b)) {
-        r = a;
-        phi = 0.25 * REL_PI * (b / a);
-    } else {
-        r = b;
-        phi = 0.5 * REL_PI - 0.25 * REL_PI * (a / b);
-    }
-    double x = r * cos(phi), y = r * sin(phi);
+    /* The square onto the disk by the concentric map, then lifted onto the hemisphere
+     * (Malley). */
+    double x, y;
+    rel_concentric_disk(u1, u2, &x, &y);
     double z2 = 1.0 - x * x - y * y;
     double z = sqrt(z2 > 0.0 ? z2 : 0.0);
     return rel_v3_normalize(rel_v3_add(rel_v3_add(rel_v3_scale(b1, x), rel_v3_scale(b2, y)),
