@@ -194,8 +194,6 @@ static double sphere_hit(const bvh_sphere *s, const float o[3], const float d[3]
     return -1.0;
 }
 
-/* A unit vector as a point of the octahedron unfolded onto [-1, 1]^2 (no trigonometry either
- * way; a few 1e-7 of error in single precision). */
 /* Reflects a point of the octahedron's lower half across the square's inner diamond (its own
  * inverse). */
 static void fold(double *x, double *y)
@@ -206,6 +204,8 @@ static void fold(double *x, double *y)
     *y = fy;
 }
 
+/* A unit vector as a point of the octahedron unfolded onto [-1, 1]^2 (no trigonometry either
+ * way; a few 1e-7 of error in single precision). */
 static void octahedral(const double n[3], float uv[2])
 {
     double l1 = fabs(n[0]) + fabs(n[1]) + fabs(n[2]);

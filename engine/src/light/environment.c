@@ -39,6 +39,14 @@ static double texel_mean(const rel_image *im, uint32_t x, uint32_t y)
     return sum;
 }
 
+/* The luminance of a looked-up colour, where it is a usable weight (0 for negative or
+ * non-finite ones). */
+static double colour_weight(const float c[3])
+{
+    double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    return isfinite(lum) && lum > 0.0 ? lum : 0.0;
+}
+
 /* z of the row boundary v. */
 static double row_z(double v)
 {
@@ -56,9 +64,7 @@ static double program_cell(const struct rel_scene_s *scene, uint32_t i, uint32_t
     double r = sqrt(fmax(0.0, 1.0 - z * z));
     rel_program_run_direction(&scene->world, scene, rel_v3(r * cos(phi), r * sin(phi), z), NULL,
                               regs);
-    const float *c = &regs[scene->world_color];
-    double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
-    return isfinite(lum) && lum > 0.0 ? lum : 0.0;
+    return colour_weight(&regs[scene->world_color]);
 }
 
 /* The luminance of an image as looked up (bilinear between texel centres) at the middle of
@@ -67,8 +73,7 @@ static double image_cell(const rel_image *im, uint32_t i, uint32_t j, uint32_t w
 {
     float c[3];
     rel_image_lookup(im, (i + 0.5) / w, (j + 0.5) / h, c);
-    double lum = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
-    return isfinite(lum) && lum > 0.0 ? lum : 0.0;
+    return colour_weight(c);
 }
 
 /* The grid a World program is tabulated on: twice its largest image's resolution each way (at
