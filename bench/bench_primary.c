@@ -70,7 +70,7 @@ int main(int argc, char **argv)
     float *rgba = malloc((size_t)WIDTH * HEIGHT * 4 * sizeof(float));
     if (!rgba)
         return 1;
-    rel_film film = {rgba, NULL, NULL, NULL, NULL};
+    rel_film film = {.rgba = rgba};
     const int ks[] = {1, 4, 16};
     int status = 0;
     printf("| speed | motion groups K | triangles | mode | coverage | Mrays/s (best of %d) | traversals per ray |\n", repeats);

@@ -58,7 +58,8 @@ static int render_case(rel_context_t ctx, const char *dir, const char *name, con
     etime = malloc(n * sizeof(float));
     if (!rgba || !depth || !normal || !doppler || !etime)
         goto out;
-    rel_film film = {rgba, depth, normal, doppler, etime};
+    rel_film film = {.rgba = rgba, .depth = depth, .normal = normal, .doppler = doppler,
+                     .emission_time = etime};
     rel_render_stats st;
     if (rel_render(scene, &cam, &rd, &film, &st) != REL_OK)
         goto out;

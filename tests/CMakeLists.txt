@@ -17,6 +17,7 @@ set(REL_TEST_SOURCES
   c/test_stability.c
   c/test_nodes.c
   c/test_instances.c
+  c/test_denoising.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)

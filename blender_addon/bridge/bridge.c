@@ -1277,13 +1277,15 @@ static int on_progress(void *user, double fraction)
 static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwargs)
 {
     static char *kwlist[] = {"camera", "settings", "rgba", "depth", "normal", "doppler",
-                             "emission_time", "progress", NULL};
+                             "emission_time", "progress", "denoising_albedo",
+                             "denoising_normal", NULL};
+    enum { PASSES = 6 };
     PyObject *camera, *settings, *rgba;
-    PyObject *bufs[4] = {Py_None, Py_None, Py_None, Py_None};
+    PyObject *bufs[PASSES] = {Py_None, Py_None, Py_None, Py_None, Py_None, Py_None};
     PyObject *progress = Py_None;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOO|OOOOO:render", kwlist, &camera,
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOO|OOOOOOO:render", kwlist, &camera,
                                      &settings, &rgba, &bufs[0], &bufs[1], &bufs[2], &bufs[3],
-                                     &progress))
+                                     &progress, &bufs[4], &bufs[5]))
         return NULL;
     rel_camera_desc cam;
     rel_render_desc rd;
@@ -1294,8 +1296,9 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
         PyErr_SetString(PyExc_TypeError, "progress must be callable or None");
         return NULL;
     }
-    static const char *const names[4] = {"depth", "normal", "doppler", "emission_time"};
-    static const uint32_t channels[4] = {1, 3, 1, 1};
+    static const char *const names[PASSES] = {"depth", "normal", "doppler", "emission_time",
+                                              "denoising_albedo", "denoising_normal"};
+    static const uint32_t channels[PASSES] = {1, 3, 1, 1, 3, 3};
     held_views held = {.count = 0};
     PyObject *result = NULL;
     /* The film holds the region's pixels (the whole frame without one). */
@@ -1309,9 +1312,10 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
                      pixels * 4, pixels, rv->len / 4);
         goto out;
     }
-    rel_film film = {rv->buf, NULL, NULL, NULL, NULL};
-    float **slots[4] = {&film.depth, &film.normal, &film.doppler, &film.emission_time};
-    for (int i = 0; i < 4; i++) {
+    rel_film film = {.rgba = rv->buf};
+    float **slots[PASSES] = {&film.depth,         &film.normal,           &film.doppler,
+                             &film.emission_time, &film.denoising_albedo, &film.denoising_normal};
+    for (int i = 0; i < PASSES; i++) {
         if (bufs[i] == Py_None)
             continue;
         Py_buffer *v = hold(&held, bufs[i], "f", 1, names[i]);
@@ -1416,8 +1420,9 @@ static PyMethodDef scene_methods[] = {
      "coordinates; refined ones for a subdivision surface)."},
     {"render", (PyCFunction)(void (*)(void))scene_render, METH_VARARGS | METH_KEYWORDS,
      "render(camera, settings, rgba, depth=None, normal=None, doppler=None, emission_time=None, "
-     "progress=None) -> stats\nRenders into float32 buffers (rows bottom to top, as Blender's "
-     "passes). progress(fraction) is called about every 20 ms; returning True cancels."},
+     "progress=None, denoising_albedo=None, denoising_normal=None) -> stats\nRenders into "
+     "float32 buffers (rows bottom to top, as Blender's passes). progress(fraction) is called "
+     "about every 20 ms; returning True cancels."},
     {NULL, NULL, 0, NULL}};
 
 static PyTypeObject scene_type = {

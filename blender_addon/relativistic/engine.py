@@ -51,6 +51,13 @@ def render_settings(scene, export, width, height, samples):
     }
 
 
+def wants_denoising_data(view_layer):
+    """Whether the view layer asks for the denoiser's passes (View Layer > Passes > Denoising
+    Data)."""
+    settings = getattr(view_layer, "relativistic", None)
+    return bool(settings is not None and settings.denoising_store_passes)
+
+
 def stamp_samples(result, layer, offset, samples, seed):
     """Records in the render's metadata (`result`: the engine's whole result, as get_result()
     gives it, not a result begun for a layer) which of the pixels' samples the layer holds.
@@ -152,6 +159,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", 'VECTOR')
         self.register_pass(scene, renderlayer, "Doppler", 1, "X", 'VALUE')
         self.register_pass(scene, renderlayer, "Emission Time", 1, "X", 'VALUE')
+        if wants_denoising_data(renderlayer):
+            self.register_pass(scene, renderlayer, "Denoising Normal", 3, "XYZ", 'VECTOR')
+            self.register_pass(scene, renderlayer, "Denoising Albedo", 3, "RGB", 'COLOR')
 
     def render(self, depsgraph):
         scene = depsgraph.scene
@@ -204,6 +214,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         normal = np.empty(n * 3, np.float32) if view_layer.use_pass_normal else None
         doppler = np.empty(n, np.float32)
         emission = np.empty(n, np.float32)
+        # The denoiser's data are means over the samples, as the colour is (not a preview's).
+        denoise = wants_denoising_data(view_layer) and not self.is_preview
+        means = {"denoising_albedo": np.empty(n * 3, np.float32),
+                 "denoising_normal": np.empty(n * 3, np.float32)} if denoise else {}
 
         if self.kept:
             what = "(nothing but the frame changed)" if self.moved is None else \
@@ -230,7 +244,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                   "emission_time": emission}
         try:
             self._render_result(result, scene, export, camera, render_settings_, samples,
-                                summary + warned, rgba, passes)
+                                summary + warned, rgba, passes, means)
         except Exception as e:
             # Whatever went wrong, Blender gets its result back (a result left open crashes
             # Blender 5.0) and the user an error naming the scene.
@@ -244,7 +258,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self.end_result(result, cancel=cancel)
 
     def _render_result(self, result, scene, export, camera, render_settings_, samples, summary,
-                       rgba, passes):
+                       rgba, passes, means):
         """Renders into the result begun for it, showing rounds in the render window, then
         writes every pass; ends the result."""
         layer = result.layers[0]
@@ -280,7 +294,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
 
         try:
             stats = rounds.run(rgba, on_round=on_round if live else None, progress=progress,
-                               passes=passes)
+                               passes=passes, means=means)
         except (_bridge.Error, ValueError, TypeError) as e:
             self._end_result(result, cancel=True)
             self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
@@ -301,6 +315,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                               ("Emission Time", "emission_time")):
                 if passes[key] is not None:
                     compat.write_pass(layer.passes[name], passes[key])
+            for name, key in (("Denoising Albedo", "denoising_albedo"),
+                              ("Denoising Normal", "denoising_normal")):
+                if key in means:
+                    compat.write_pass(layer.passes[name], means[key])
         self._end_result(result)
         # The summary, in the log of a headless render; the render window shows it until
         # Blender writes its own line for the finished render.

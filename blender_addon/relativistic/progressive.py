@@ -31,13 +31,18 @@ class Rounds:
         self.cancelled = False
         self.seconds = 0.0  # wall time of the rounds so far
 
-    def run(self, rgba, on_round=None, progress=None, passes=None):
+    def run(self, rgba, on_round=None, progress=None, passes=None, means=None):
         """Renders into rgba (the mean of every sample done); passes (a dict of the bridge's
         pass buffers) are filled by the first round, that is by the range's first sample as
-        the single render fills them. Returns the last round's stats."""
+        the single render fills them; means (another such dict) hold means over every sample
+        done, as rgba does. Returns the last round's stats."""
+        means = means or {}
         one_call = self.round_seconds is None or self.total == 1
-        total_sum = None if one_call else np.zeros(rgba.size, np.float64)
-        piece = rgba if one_call else np.empty(rgba.size, np.float32)
+        # The colour and each mean pass: the buffer to fill, the round's piece, its sum.
+        folds = [(rgba, *self._fold(rgba, one_call))] + \
+            [(buf, *self._fold(buf, one_call)) for buf in means.values()]
+        pieces = {key: fold[1] for key, fold in zip(means, folds[1:])}
+        piece = folds[0][1]
         self.started = time.perf_counter()
         seconds_per_sample = None
         while self.done < self.total:
@@ -58,7 +63,7 @@ class Rounds:
 
             t0 = time.perf_counter()
             stats = self.bridge.render(self.camera, settings, piece, progress=report,
-                                       **(passes if passes and base == 0 else {}))
+                                       **(passes if passes and base == 0 else {}), **pieces)
             self.seconds = time.perf_counter() - self.started
             if stats["cancelled"]:
                 self.cancelled = True
@@ -67,12 +72,21 @@ class Rounds:
             seconds_per_sample = (time.perf_counter() - t0) / count
             self.done += count
             self.stats = stats
-            if total_sum is not None:
-                total_sum += piece.astype(np.float64) * count
-                np.divide(total_sum, self.done, out=rgba, casting='same_kind')
+            if not one_call:
+                for target, part, total_sum in folds:
+                    total_sum += part.astype(np.float64) * count
+                    np.divide(total_sum, self.done, out=target, casting='same_kind')
             if on_round is not None:
                 on_round(rgba, self.done)
         return self.stats
+
+    @staticmethod
+    def _fold(buf, one_call):
+        """A round's piece of a buffer and the running sum it folds into (in one call the
+        buffer itself, and no sum)."""
+        if one_call:
+            return buf, None
+        return np.empty(buf.size, np.float32), np.zeros(buf.size, np.float64)
 
     def remaining_seconds(self):
         """A forecast of the time left, from the time per sample so far."""

@@ -176,15 +176,35 @@ def speed_and_gamma(obj):
     return speed, gamma
 
 
-classes = [RelativisticSceneSettings, RELATIVISTIC_OT_add_velocity,
-           RELATIVISTIC_OT_remove_velocity]
+def _update_render_passes(self, context):
+    # The compositor's Render Layers node shows the passes the engine registers.
+    view_layer = getattr(context, "view_layer", None)
+    if view_layer is not None:
+        view_layer.update_render_passes()
+
+
+class RelativisticViewLayerSettings(bpy.types.PropertyGroup):
+    denoising_store_passes: BoolProperty(
+        name="Denoising Data",
+        description="Store the passes a denoiser reads beside the image, as Cycles writes "
+                    "them: Denoising Albedo and Denoising Normal (for the compositor's Denoise "
+                    "node)",
+        default=False, update=_update_render_passes)
+
+
+classes = [RelativisticSceneSettings, RelativisticViewLayerSettings,
+           RELATIVISTIC_OT_add_velocity, RELATIVISTIC_OT_remove_velocity]
 
 
 def register():
     bpy.types.Scene.relativistic = PointerProperty(
         type=RelativisticSceneSettings, name="Relativistic",
         description="Settings of the Relativistic render engine")
+    bpy.types.ViewLayer.relativistic = PointerProperty(
+        type=RelativisticViewLayerSettings, name="Relativistic",
+        description="The view layer's settings of the Relativistic render engine")
 
 
 def unregister():
+    del bpy.types.ViewLayer.relativistic
     del bpy.types.Scene.relativistic

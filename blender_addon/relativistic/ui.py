@@ -207,6 +207,7 @@ class RELATIVISTIC_PT_passes(RelativisticPanel, bpy.types.Panel):
         layout.use_property_split = True
         layout.prop(vl, "use_pass_z")
         layout.prop(vl, "use_pass_normal")
+        layout.prop(vl.relativistic, "denoising_store_passes")
         layout.label(text="Doppler and Emission Time are always written")
 
 

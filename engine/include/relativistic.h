@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 8
+#define REL_VERSION_MINOR 9
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -925,8 +925,8 @@ REL_API void rel_render_desc_default(rel_render_desc *desc);
 
 /* Caller-owned output buffers, width*height pixels each (the region's size with a render
  * region), row 0 at the top (at the bottom with rel_render_desc.rows_bottom_up). rgba is required; every
- * pass is optional (NULL = not computed). Like Cycles' depth pass, each pass holds the value of
- * the pixel's first sample (no averaging across edges). */
+ * pass is optional (NULL = not computed). Like Cycles' depth pass, each of depth .. emission_time
+ * holds the value of the pixel's first sample (no averaging across edges). */
 typedef struct rel_film {
     float *rgba;          /* 4 floats per pixel, scene-linear Rec.709, premultiplied alpha */
     float *depth;         /* camera-frame distance along the view axis to the first hit; 1e10 on miss */
@@ -934,6 +934,19 @@ typedef struct rel_film {
     float *doppler;       /* nu_observed / nu_emitted at the first hit; on a miss, that of the
                              background (at rest in the lab) */
     float *emission_time; /* lab time of the first-hit event (engine time units); 0 on miss */
+    /* Since 0.9: what a denoiser (Blender's Denoise node) reads beside the image, gathered as
+     * Cycles gathers its Denoising Albedo and Denoising Normal passes; unlike the passes above,
+     * each is the mean of the pixel's samples. Both are taken at the first surface along the
+     * path that is not mostly specular-like (a delta or a microfacet lobe of roughness squared
+     * 0.075 or less holding three quarters or more of the closures' shares), seen through the
+     * specular ones before it. */
+    float *denoising_albedo; /* 3 floats: that surface's diffuse-like colour (in its rest
+                                frame) times the specular colours before it, plus the light of
+                                emitters and the background met on the way, as the image shows
+                                it (Doppler-shifted); with the albedo integrator, the image */
+    float *denoising_normal; /* 3 floats: the closures' shading normals there, weighted by their
+                                shares, in the camera's axes (x right, y up, z along the view):
+                                rest-frame normals, turned but not boosted; 0 on a miss */
 } rel_film;
 
 /* What a render simulated (rel_render_stats.effects). */
@@ -968,7 +981,7 @@ REL_API rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera,
                               rel_render_stats *stats);
 
 /* Writes the film to an OpenEXR file: layers RGBA, and Depth.Z, Normal.XYZ, Doppler.Y,
- * EmissionTime.Y for each pass present. */
+ * EmissionTime.Y, Denoising Albedo.RGB, Denoising Normal.XYZ for each pass present. */
 REL_API rel_result rel_film_write_exr(rel_context_t ctx, const char *path, uint32_t width,
                                       uint32_t height, const rel_film *film);
 

@@ -495,6 +495,46 @@ def test_sample_offset_ranges_average_to_the_whole():
         assert np.abs(img - whole)[..., :3].max() > 0.01, f"a {n}-sample range equals the whole"
 
 
+def test_live_rounds_fold_denoising_data_as_the_colour():
+    """The live render window's rounds (progressive.Rounds: consecutive sample ranges, each
+    folded into running means) give the colour and the Denoising Albedo and Normal the one
+    render of every sample gives, within float rounding."""
+    from relativistic.progressive import Rounds
+    scene = clear_scene(40, 30)
+    scene.relativistic.integrator = 'PATH'
+    add_camera((0, -6, 2), (math.radians(75), 0, 0), lens=35.0)
+    add_mesh_object("Floor", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)], [(0, 1, 2, 3)],
+                    mats=[material("Grey", (0.5, 0.5, 0.5))])
+    add_uv_sphere("Ball", 1.0, (0, 0, 1), segments=24)["velocity"] = (0.5, 0.0, 0.0)
+    sky = bpy.data.worlds.new("Sky")
+    sky.use_nodes = True
+    sky.node_tree.nodes["Background"].inputs["Color"].default_value = (0.8, 0.9, 1.0, 1.0)
+    scene.world = sky
+    ex = export.Export(bpy.context.evaluated_depsgraph_get())
+    camera = dict(ex.camera, observation_time=export.observation_time(scene) * ex.light_speed)
+    settings = engine.render_settings(scene, ex, 40, 30, 13)
+    n = 40 * 30
+
+    def render(round_seconds):
+        rgba = np.empty(n * 4, np.float32)
+        means = {"denoising_albedo": np.empty(n * 3, np.float32),
+                 "denoising_normal": np.empty(n * 3, np.float32)}
+        rounds = Rounds(ex.bridge, camera, settings, 13, round_seconds)
+        counts = []
+        rounds.run(rgba, on_round=lambda mean, done: counts.append(done), means=means)
+        return [rgba] + list(means.values()), counts
+
+    whole, _ = render(None)
+    # Long rounds: one sample, then growing at most fourfold each time (1, 4 and 8 samples).
+    folded, counts = render(10.0)
+    assert counts == [1, 5, 13], counts
+    for name, a, b in zip(("colour", "albedo", "normal"), whole, folded):
+        worst = np.abs(a - b).max()
+        print(f"rounds {counts}: {name} differs from one render by {worst:.3g} of "
+              f"{np.abs(a).max():.3g}")
+        assert np.abs(a).max() > 0.1 and worst <= 1e-6 * np.abs(a).max(), (name, worst)
+
+
 def expect_render_error(build, words, name):
     """Saves a scene made by build(), renders frame 1 through the launcher, and checks that the
     render stopped with an error containing every one of `words` and wrote no image."""

@@ -134,6 +134,114 @@ def test_mirror_and_glass_converge_to_cycles():
     assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
 
 
+def test_denoising_data_match_cycles():
+    """View Layer > Passes > Denoising Data: the Denoising Albedo and Denoising Normal passes
+    against Cycles' own on the box with a mirror ball and a glass ball (a denoiser sees through
+    both), a rough glossy block (diffuse-like) and the lamp (its light is its albedo)."""
+    scene = clear_scene(48, 36)
+    scene.render.film_transparent = False
+    cornell_box()
+    block = bpy.data.objects["Block"]
+    block.data.materials[0] = shader("Rough Metal", "ShaderNodeBsdfGlossy", (0.9, 0.6, 0.3),
+                                     Roughness=0.5)
+    from harness import add_uv_sphere
+    mirror = add_uv_sphere("Mirror Ball", 1.2, (-2.6, 1.5, -3.8), segments=48)
+    mirror.data.materials[0] = shader("Mirror", "ShaderNodeBsdfGlossy", (0.9, 0.8, 0.7),
+                                      Roughness=0.0)
+    glass = add_uv_sphere("Glass Ball", 1.2, (2.4, 0.0, -3.8), segments=48)
+    glass.data.materials[0] = shader("Glass", "ShaderNodeBsdfGlass", (1.0, 1.0, 1.0),
+                                     Roughness=0.0, IOR=1.45)
+    for obj in (mirror, glass):
+        for poly in obj.data.polygons:
+            poly.use_smooth = True
+    layer = scene.view_layers[0]
+    layer.relativistic.denoising_store_passes = True
+    layer.cycles.denoising_store_passes = True
+    d = tmpdir()
+    names = ("Denoising Albedo", "Denoising Normal")
+    got = {}
+    for engine in ('RELATIVISTIC', 'CYCLES'):
+        scene.render.engine = engine
+        layer.update_render_passes()
+        tree = harness.compositor_tree(scene)
+        rl = tree.nodes.new("CompositorNodeRLayers")
+        folder = os.path.join(d, engine.lower())
+        out = harness.FileOutput(tree, folder)
+        for name in names:
+            out.add(rl.outputs[name], name.replace(" ", "_"))
+        out.finish(rl.outputs["Image"])
+        scene.relativistic.integrator, scene.relativistic.samples = 'PATH', 64
+        scene.cycles.samples = 64
+        scene.cycles.use_denoising = scene.cycles.use_adaptive_sampling = False
+        render_to(os.path.join(folder, "image.exr"))
+        got[engine] = [harness.read_image(out.path(folder, n.replace(" ", "_"),
+                                                   scene.frame_current))[..., :3]
+                       for n in names]
+    (ours_a, ours_n), (cyc_a, cyc_n) = got['RELATIVISTIC'], got['CYCLES']
+    da = np.abs(ours_a - cyc_a)
+    dn = np.linalg.norm(ours_n - cyc_n, axis=2)
+    print(f"denoising albedo: mean ours {ours_a.mean(axis=(0, 1))}, Cycles "
+          f"{cyc_a.mean(axis=(0, 1))}; per pixel |difference| median {np.median(da):.4f}, "
+          f"90th percentile {np.percentile(da, 90):.4f}; normal: median {np.median(dn):.4f}, "
+          f"90th percentile {np.percentile(dn, 90):.4f}; mean normal ours "
+          f"{ours_n.mean(axis=(0, 1))}, Cycles {cyc_n.mean(axis=(0, 1))}")
+    keep = os.environ.get("REL_TEST_IMAGES")
+    if keep:
+        np.save(os.path.join(keep, "denoising.npy"), np.stack([ours_a, cyc_a, ours_n, cyc_n]))
+    assert np.all(np.abs(ours_a.mean(axis=(0, 1)) - cyc_a.mean(axis=(0, 1))) <=
+                  0.03 * cyc_a.mean(axis=(0, 1))), (ours_a.mean(axis=(0, 1)),
+                                                    cyc_a.mean(axis=(0, 1)))
+    assert np.median(da) < 0.01 and np.percentile(da, 90) < 0.05
+    assert np.median(dn) < 0.01 and np.percentile(dn, 90) < 0.1
+
+
+def test_denoise_node_reads_the_denoising_data():
+    """Blender's Denoise node (in builds with Open Image Denoise: PyPI's, not Debian's) fed our
+    Denoising Normal and Albedo: a 16-sample box comes much closer to the converged image, and
+    closer than the node makes it from the image alone."""
+    scene = clear_scene(64, 48)
+    scene.render.film_transparent = False
+    cornell_box()
+    layer = scene.view_layers[0]
+    layer.relativistic.denoising_store_passes = True
+    layer.update_render_passes()
+    tree = harness.compositor_tree(scene)
+    rl = tree.nodes.new("CompositorNodeRLayers")
+    d = tmpdir()
+    out = harness.FileOutput(tree, d)
+    guided, alone = tree.nodes.new("CompositorNodeDenoise"), tree.nodes.new("CompositorNodeDenoise")
+    for node in (guided, alone):
+        tree.links.new(rl.outputs["Image"], node.inputs["Image"])
+    tree.links.new(rl.outputs["Denoising Normal"], guided.inputs["Normal"])
+    tree.links.new(rl.outputs["Denoising Albedo"], guided.inputs["Albedo"])
+    for name, socket in (("guided", guided.outputs[0]), ("alone", alone.outputs[0]),
+                         ("noisy", rl.outputs["Image"])):
+        out.add(socket, name)
+    out.finish(rl.outputs["Image"])
+    s = scene.relativistic
+    s.integrator, s.max_bounces = 'PATH', 8
+    images = {}
+    for samples in (16, 1024):
+        s.samples = samples
+        render_to(os.path.join(d, f"image{samples}.exr"))
+        for name in ("guided", "alone", "noisy"):
+            images[name, samples] = harness.read_image(
+                out.path(d, name, scene.frame_current))[..., :3]
+    if np.array_equal(images["alone", 16], images["noisy", 16]):
+        harness.skip("this Blender's Denoise node denoises nothing (built without Open Image "
+                     "Denoise)")
+    reference = images["noisy", 1024]
+
+    def error(name):
+        a = images[name, 16]
+        return float(np.mean((a - reference) ** 2 / (reference ** 2 + 1e-2)))
+    e = {name: error(name) for name in ("noisy", "alone", "guided")}
+    print("relative MSE at 16 samples against 1024: " +
+          ", ".join(f"{name} {v:.3g}" for name, v in e.items()))
+    assert e["guided"] < e["noisy"] / 8, e
+    assert e["guided"] < 0.85 * e["alone"], e
+
+
 def lamp_box(light_type, height=4.5):
     """The diffuse box without its emissive quad, lit by a Blender light under the ceiling (its
     centre at `height`; the ceiling is at 5)."""

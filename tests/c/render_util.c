@@ -18,8 +18,10 @@ int test_film_alloc(test_film *f, uint32_t width, uint32_t height)
     f->film.normal = calloc(n * 3, sizeof(float));
     f->film.doppler = calloc(n, sizeof(float));
     f->film.emission_time = calloc(n, sizeof(float));
+    f->film.denoising_albedo = calloc(n * 3, sizeof(float));
+    f->film.denoising_normal = calloc(n * 3, sizeof(float));
     if (!f->film.rgba || !f->film.depth || !f->film.normal || !f->film.doppler ||
-        !f->film.emission_time) {
+        !f->film.emission_time || !f->film.denoising_albedo || !f->film.denoising_normal) {
         test_film_free(f);
         return -1;
     }
@@ -33,6 +35,8 @@ void test_film_free(test_film *f)
     free(f->film.normal);
     free(f->film.doppler);
     free(f->film.emission_time);
+    free(f->film.denoising_albedo);
+    free(f->film.denoising_normal);
     memset(f, 0, sizeof *f);
 }
 
@@ -196,7 +200,9 @@ int test_film_finite(const test_film *f)
             if (!isfinite(f->film.rgba[4 * i + c]))
                 return 0;
         for (int c = 0; c < 3; c++)
-            if (f->film.normal && !isfinite(f->film.normal[3 * i + c]))
+            if ((f->film.normal && !isfinite(f->film.normal[3 * i + c])) ||
+                (f->film.denoising_albedo && !isfinite(f->film.denoising_albedo[3 * i + c])) ||
+                (f->film.denoising_normal && !isfinite(f->film.denoising_normal[3 * i + c])))
                 return 0;
         if ((f->film.depth && !isfinite(f->film.depth[i])) ||
             (f->film.doppler && !isfinite(f->film.doppler[i])) ||

@@ -495,7 +495,7 @@ static float *render_quads(const ref_config *c)
     rgba = malloc((size_t)c->width * c->height * 4 * sizeof *rgba);
     if (!rgba)
         goto out;
-    rel_film film = {rgba, NULL, NULL, NULL, NULL};
+    rel_film film = {.rgba = rgba};
     if (rel_render(scene, &c->camera, &desc, &film, NULL) != REL_OK)
         goto out;
     ok = 1;

@@ -365,26 +365,40 @@ REL_TEST(path, sample_ranges_merge_into_the_whole)
     test_film whole, part;
     CHECK(test_film_alloc(&whole, w, h) == 0 && test_film_alloc(&part, w, h) == 0);
     CHECK(lamp_scene_range(1, 0, n, 1, REL_DOPPLER_SPECTRAL, 1, &whole) == REL_OK);
-    size_t count = (size_t)w * h * 4;
-    double *sum = calloc(count, sizeof *sum);
+    /* The colour and the denoiser's data (means over the samples, like the colour). */
+    size_t count = (size_t)w * h * 4, fcount = (size_t)w * h * 3;
+    double *sum = calloc(count + 2 * fcount, sizeof *sum);
     CHECK(sum != NULL);
     for (int k = 0; k < 3 && sum; k++) {
         uint32_t m = cuts[k + 1] - cuts[k];
         CHECK(lamp_scene_range(1, cuts[k], m, 1, REL_DOPPLER_SPECTRAL, 1, &part) == REL_OK);
         for (size_t i = 0; i < count; i++)
             sum[i] += (double)part.film.rgba[i] * m;
+        for (size_t i = 0; i < fcount; i++) {
+            sum[count + i] += (double)part.film.denoising_albedo[i] * m;
+            sum[count + fcount + i] += (double)part.film.denoising_normal[i] * m;
+        }
         if (k == 0)
             CHECK(memcmp(part.film.depth, whole.film.depth, (size_t)w * h * sizeof(float)) == 0);
     }
-    double worst = 0.0, peak = 0.0;
+    double worst = 0.0, peak = 0.0, worst_f = 0.0, moved_f = 0.0;
     for (size_t i = 0; sum && i < count; i++) {
         double merged = sum[i] / n, single = whole.film.rgba[i];
         worst = fmax(worst, fabs(merged - single));
         peak = fmax(peak, fabs(single));
     }
-    fprintf(stderr, "sample ranges: worst difference %.3g of a peak %.3g\n", worst, peak);
+    for (size_t i = 0; sum && i < 2 * fcount; i++) {
+        double single = i < fcount ? whole.film.denoising_albedo[i]
+                                   : whole.film.denoising_normal[i - fcount];
+        worst_f = fmax(worst_f, fabs(sum[count + i] / n - single));
+        moved_f = fmax(moved_f, fabs(single));
+    }
+    fprintf(stderr, "sample ranges: worst difference %.3g of a peak %.3g; denoising data %.3g "
+            "of %.3g\n", worst, peak, worst_f, moved_f);
     CHECK(peak > 0.1);
     CHECK(worst <= 4e-7 * peak);
+    CHECK(moved_f > 0.1);
+    CHECK(worst_f <= 1e-6 * moved_f);
     /* The pieces are other samples, not repeats: the first piece alone differs. */
     CHECK(lamp_scene_range(1, 0, 1, 1, REL_DOPPLER_SPECTRAL, 1, &part) == REL_OK);
     double moved = 0.0;

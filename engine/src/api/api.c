@@ -135,7 +135,11 @@ rel_result rel_film_write_exr(rel_context_t ctx, const char *path, uint32_t widt
     static const char *const normal_names[] = {"Normal.X", "Normal.Y", "Normal.Z"};
     static const char *const doppler_names[] = {"Doppler.Y"};
     static const char *const time_names[] = {"EmissionTime.Y"};
-    rel_exr_layer layers[5];
+    static const char *const albedo_names[] = {"Denoising Albedo.R", "Denoising Albedo.G",
+                                               "Denoising Albedo.B"};
+    static const char *const dnormal_names[] = {"Denoising Normal.X", "Denoising Normal.Y",
+                                                "Denoising Normal.Z"};
+    rel_exr_layer layers[7];
     size_t n = 0;
     layers[n++] = (rel_exr_layer){film->rgba, 4, rgba_names};
     if (film->depth)
@@ -146,6 +150,10 @@ rel_result rel_film_write_exr(rel_context_t ctx, const char *path, uint32_t widt
         layers[n++] = (rel_exr_layer){film->doppler, 1, doppler_names};
     if (film->emission_time)
         layers[n++] = (rel_exr_layer){film->emission_time, 1, time_names};
+    if (film->denoising_albedo)
+        layers[n++] = (rel_exr_layer){film->denoising_albedo, 3, albedo_names};
+    if (film->denoising_normal)
+        layers[n++] = (rel_exr_layer){film->denoising_normal, 3, dnormal_names};
     char err[512];
     if (rel_exr_write(path, width, height, layers, n, err, sizeof err) != 0)
         return rel_report(ctx, REL_ERROR_IO, "%s", err);

@@ -3,6 +3,7 @@
 #include "../render/integrator.h"
 #include "../light/background.h"
 #include "../shade/material.h"
+#include "../shade/surface.h"
 
 #include <math.h>
 
@@ -26,10 +27,13 @@ static void seen_colour(const rel_integrator_ctx *ic, double doppler, const floa
 }
 
 void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
-                       float rgba[4], rel_sample_passes *passes, uint64_t *traversals)
+                       float rgba[4], rel_sample_passes *passes, rel_sample_features *features,
+                       uint64_t *traversals)
 {
     rel_camera_ray cr;
     rel_ray ray = rel_camera_backward_ray(ic, px, py, rng, &cr);
+    if (features)
+        memset(features, 0, sizeof *features);
     if (rel_camera_ray_sees_nothing(ic, &cr, rgba, passes))
         return;
     rel_hit hit;
@@ -50,6 +54,8 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
             rel_background(ic->scene, ic->desc, &ic->tracer, ray.dir, &camera, bg);
             seen_colour(ic, 1.0 / lab_stretch, bg, rng, rgba);
             rgba[3] = 1.0f;
+            if (features)
+                memcpy(features->albedo, rgba, sizeof features->albedo);
         }
         return;
     }
@@ -79,6 +85,13 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         colour[c] = reflects ? v : (v < 1.0f ? v : 1.0f);
     }
     seen_colour(ic, 1.0 / hit.stretch, colour, rng, rgba);
+    if (features) {
+        /* The image is the albedo: the denoiser sees it, and the surface's shading normal. */
+        rel_vec3 ng, ns;
+        rel_hit_normals(m, &hit, &ng, &ns);
+        memcpy(features->albedo, rgba, sizeof features->albedo);
+        rel_features_normal(ic, ns, features->normal);
+    }
     /* A holdout leaves its share of the pixel uncovered (premultiplied: what shows is the
      * rest of the surface). */
     rgba[3] = (float)(1.0 - fmin(fmax(closures.holdout, 0.0), 1.0));

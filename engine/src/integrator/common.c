@@ -3,6 +3,7 @@
 #include "../shade/surface.h"
 
 #include <math.h>
+#include <string.h>
 
 double rel_beyond(const rel_integrator_ctx *ic, const rel_hit *hit)
 {
@@ -84,4 +85,68 @@ int rel_camera_ray_sees_nothing(const rel_integrator_ctx *ic, const rel_camera_r
     rgba[0] = rgba[1] = rgba[2] = 0.0f;
     rgba[3] = 1.0f;
     return 1;
+}
+
+void rel_features_begin(rel_feature_path *fp, rel_sample_features *out)
+{
+    memset(fp, 0, sizeof *fp);
+    fp->out = out;
+    fp->active = out != NULL;
+    fp->through[0] = fp->through[1] = fp->through[2] = 1.0f;
+    if (out)
+        memset(out, 0, sizeof *out);
+}
+
+void rel_features_normal(const rel_integrator_ctx *ic, rel_vec3 n, float out[3])
+{
+    const rel_camera *cam = &ic->camera;
+    out[0] = (float)rel_v3_dot(n, cam->axis_x);
+    out[1] = (float)rel_v3_dot(n, cam->axis_y);
+    out[2] = (float)-rel_v3_dot(n, cam->axis_z); /* (the camera looks along its -z) */
+}
+
+void rel_features_surface(const rel_integrator_ctx *ic, rel_feature_path *fp,
+                          const rel_closure_list *list, rel_vec3 n, rel_vec3 wi)
+{
+    if (!fp->active)
+        return;
+    rel_vec3 normal = {0.0, 0.0, 0.0};
+    float diffuse[3] = {0.0f, 0.0f, 0.0f}, specular[3] = {0.0f, 0.0f, 0.0f};
+    double total = 0.0, rough = 0.0;
+    for (uint32_t i = 0; i < list->count; i++) {
+        const rel_closure *c = &list->c[i];
+        rel_vec3 cn = c->own_normal ? c->normal : n;
+        float a[3];
+        int spec = rel_closure_denoising_albedo(c, rel_v3_dot(cn, wi), a);
+        normal = rel_v3_add(normal, rel_v3_scale(cn, c->pick));
+        total += c->pick;
+        if (!spec)
+            rough += c->pick;
+        for (int k = 0; k < 3; k++)
+            (spec ? specular : diffuse)[k] += a[k];
+    }
+    if (total > 0.0 && 4.0 * rough <= total) {
+        /* Mostly specular: the denoiser is shown what lies beyond. */
+        for (int k = 0; k < 3; k++)
+            fp->through[k] *= specular[k];
+        return;
+    }
+    if (total > 0.0)
+        normal = rel_v3_scale(normal, 1.0 / total);
+    rel_sample_features *out = fp->out;
+    rel_features_normal(ic, normal, out->normal);
+    for (int k = 0; k < 3; k++)
+        out->albedo[k] = fp->through[k] * diffuse[k];
+    fp->active = 0;
+}
+
+void rel_features_end(const rel_integrator_ctx *ic, rel_feature_path *fp,
+                      const rel_colour_frame *camera)
+{
+    if (!fp->out)
+        return;
+    float rgb[3];
+    rel_colour_to_rgb(&ic->colour, camera, fp->seen, rgb);
+    for (int k = 0; k < 3; k++)
+        fp->out->albedo[k] += isfinite(rgb[k]) ? rgb[k] : 0.0f;
 }

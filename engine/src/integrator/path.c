@@ -397,7 +397,8 @@ static void next_kind(rel_path_kind *k, rel_bsdf_kind closure, const rel_scatter
 }
 
 void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng *rng,
-                     float rgba[4], rel_sample_passes *passes, uint64_t *traversals)
+                     float rgba[4], rel_sample_passes *passes, rel_sample_features *features,
+                     uint64_t *traversals)
 {
     const rel_render_desc *d = ic->desc;
     const struct rel_scene_s *scene = ic->scene;
@@ -405,6 +406,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     const int nee = d->light_sampling && ic->lights.count > 0;
     rel_camera_ray cr;
     rel_ray ray = rel_camera_backward_ray(ic, px, py, rng, &cr);
+    rel_feature_path fp;
+    rel_features_begin(&fp, features);
     if (rel_camera_ray_sees_nothing(ic, &cr, rgba, passes))
         return;
     const rel_tracer *tracer = &ic->tracer;
@@ -490,10 +493,16 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 w = power_heuristic(prev_bsdf_pdf, rel_environment_pdf(&ic->env, d_lab) / (s * s));
             }
             rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, w, L);
+            if (fp.active)
+                rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, w, fp.seen);
             /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
-            if (!straight)
-                add_distant(ic, classical ? NULL : &tracer->lab_from_source, ray.dir,
-                            prev_bsdf_pdf, chain_stretch, &cf, &beta, L);
+            if (!straight) {
+                const rel_boost *from = classical ? NULL : &tracer->lab_from_source;
+                add_distant(ic, from, ray.dir, prev_bsdf_pdf, chain_stretch, &cf, &beta, L);
+                if (fp.active)
+                    add_distant(ic, from, ray.dir, prev_bsdf_pdf, chain_stretch, &cf, &beta,
+                                fp.seen);
+            }
             break;
         }
         /* Into the rest frame of the surface hit (kept as it was for a ray that goes on through
@@ -523,6 +532,8 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             }
             w *= rel_emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
             rel_colour_add_seen(mode, &cf, &beta, 1.0, &emission, w, L);
+            if (fp.active)
+                rel_colour_add_seen(mode, &cf, &beta, 1.0, &emission, w, fp.seen);
         }
         if (m->camera_invisible && lights_left > 0) {
             /* A light casts no shadow and takes no bounce: the ray goes on beyond it, in the
@@ -545,8 +556,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         /* A holdout seen from the camera leaves its share of what still arrives uncovered. */
         if (straight && closures.holdout > 0.0)
             held += transmitted * fmin(closures.holdout, 1.0);
-        if (closures.count == 0)
+        if (closures.count == 0) {
+            rel_features_surface(ic, &fp, &closures, rel_v3_scale(hit.dir_group, -1.0),
+                                 rel_v3_scale(hit.dir_group, -1.0));
             break; /* a pure emitter reflects nothing */
+        }
         /* Bounce in the surface's rest frame. */
         shading_point sp;
         sp.closures = &closures;
@@ -561,6 +575,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
         rel_closures_keep_reflections(&closures, sp.ng, sp.ns, sp.wi);
         rel_closures_layer(&closures, sp.ns, sp.wi);
+        rel_features_surface(ic, &fp, &closures, sp.ns, sp.wi);
         /* The next rays leave the hit event, just off the surface. */
         sp.origin = leaving_event(scene, &hit, sp.ng, 0);
         int has_density = rel_closures_have_density(&closures);
@@ -643,5 +658,6 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     }
     /* Premultiplied: an escaped camera ray on a transparent film contributes nothing. */
     rel_colour_to_rgb(mode, &cam_cf, L, rgba);
+    rel_features_end(ic, &fp, &cam_cf);
     rgba[3] = (float)fmax(0.0, alpha - held);
 }

@@ -61,6 +61,9 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
     int centre_only = desc->samples == 1 && desc->filter_width == 0.0;
     double sum[4] = {0.0, 0.0, 0.0, 0.0};
     rel_sample_passes passes;
+    const rel_film *film = job->film;
+    const int gather = film->denoising_albedo || film->denoising_normal;
+    double feature_sum[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     const uint32_t first = desc->sample_offset;
     for (uint32_t s = first; s < first + desc->samples; s++) {
         /* Each sample's random numbers depend on the pixel, the seed and the sample index
@@ -77,16 +80,21 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
             dy = rel_filter_sample(&job->filter, v);
         }
         float rgba[4];
+        rel_sample_features features;
         job->sample(&job->ic, (double)x + 0.5 + dx, (double)y + 0.5 + dy, &rng, rgba,
-                    s == first ? &passes : NULL, traversals);
+                    s == first ? &passes : NULL, gather ? &features : NULL, traversals);
         for (int c = 0; c < 4; c++)
             sum[c] += rgba[c];
+        if (gather)
+            for (int c = 0; c < 3; c++) {
+                feature_sum[c] += features.albedo[c];
+                feature_sum[3 + c] += features.normal[c];
+            }
     }
     *rays += desc->samples;
     uint32_t lx = x - job->x0, ly = y - job->y0;
     uint32_t row = desc->rows_bottom_up ? job->h - 1 - ly : ly;
     size_t idx = (size_t)row * job->w + lx;
-    const rel_film *film = job->film;
     for (int c = 0; c < 4; c++)
         film->rgba[4 * idx + c] = (float)(sum[c] / desc->samples);
     if (film->depth)
@@ -97,6 +105,12 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
         film->doppler[idx] = passes.doppler;
     if (film->emission_time)
         film->emission_time[idx] = passes.emission_time;
+    for (int c = 0; c < 3; c++) {
+        if (film->denoising_albedo)
+            film->denoising_albedo[3 * idx + c] = (float)(feature_sum[c] / desc->samples);
+        if (film->denoising_normal)
+            film->denoising_normal[3 * idx + c] = (float)(feature_sum[3 + c] / desc->samples);
+    }
 }
 
 /* Lowers the calling worker thread's priority (Linux keeps a nice value per thread). Best

@@ -675,6 +675,41 @@ void rel_closure_albedo(const rel_closure *c, float out[3])
         out[k] = (float)fmax(0.0, c->rgb[k] - coat);
 }
 
+int rel_closure_denoising_albedo(const rel_closure *c, double mu, float out[3])
+{
+    /* Cycles' rule: a closure whose roughness squared (alpha_x alpha_y, alpha here) is at most
+     * 0.075^2 is specular-like; diffuse kinds count as rough. */
+    int specular = 0;
+    double blend = 0.0, scale = 1.0;
+    switch (c->kind) {
+    case REL_BSDF_MIRROR:
+    case REL_BSDF_DIELECTRIC:
+    case REL_BSDF_TRANSPARENT:
+        specular = 1;
+        break;
+    case REL_BSDF_GGX:
+    case REL_BSDF_GGX_DIELECTRIC:
+    case REL_BSDF_BECKMANN:
+    case REL_BSDF_GTR1:
+        specular = c->alpha <= 0.075;
+        break;
+    case REL_BSDF_SHEEN:
+        /* Its value with the half vector on the normal, times the cosine: a glow of the
+         * order it reflects towards this viewer. */
+        scale = mu > 0.0 ? pow(1.0 - mu, 5.0) * mu : 0.0;
+        break;
+    default:
+        break;
+    }
+    /* A Fresnel-blended colour, at the viewer's cosine (the half vector on the normal). */
+    if ((c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_MIRROR || c->kind == REL_BSDF_GTR1 ||
+         c->kind == REL_BSDF_BECKMANN) && c->eta > 0.0)
+        blend = fresnel_blend(fmax(mu, 0.0), c->eta);
+    for (int k = 0; k < 3; k++)
+        out[k] = (float)(scale * (c->rgb[k] + (c->grazing - c->rgb[k]) * blend));
+    return specular;
+}
+
 double rel_closures_eval(const rel_closure_list *list, rel_vec3 n, rel_vec3 wi, rel_vec3 wo,
                          double f[REL_MAX_CHANNELS])
 {

@@ -124,6 +124,12 @@ int rel_bsdf_sample(const rel_closure *c, uint32_t channels, rel_vec3 n, rel_vec
  * reflectance at normal incidence; 0 for a transparent closure. */
 void rel_closure_albedo(const rel_closure *c, float out[3]);
 
+/* What the closure shows a denoiser, as Cycles' Denoising Albedo counts it, for a viewer at
+ * cosine mu to its normal: its colour (a Fresnel-blended one at that cosine; a sheen as much as
+ * it glows towards the viewer). Returns 1 for a specular-like closure (a delta, or a microfacet
+ * lobe of alpha 0.075 or less), through which a denoiser sees what lies beyond. */
+int rel_closure_denoising_albedo(const rel_closure *c, double mu, float out[3]);
+
 /* The list's value and density for light sampling and MIS: f times the cosine of wo to each
  * closure's own normal, summed over the closures with a density (the cosine is per closure, as
  * a clear coat may have a normal of its own), and their densities weighted by their picks. */
