@@ -129,6 +129,13 @@ def test_camera_tab_panorama():
             "longitude_max"} <= out["rec"].drawn_props(pano)
 
 
+def test_view_layer_tab_passes():
+    passes = ui.RELATIVISTIC_PT_passes
+    out = yield from show('VIEW_LAYER', None, passes)
+    assert {"use_pass_z", "use_pass_normal", "denoising_store_passes"} <= \
+        out["rec"].drawn_props(passes), out["rec"].drawn_props(passes)
+
+
 def test_object_tab_motion():
     cube = bpy.data.objects["Cube"]
     cube["velocity"] = (0.6, 0.0, 0.0)
