@@ -11,10 +11,11 @@
 
 /* A square emitter 40 units wide at z = -5 facing an orthographic camera at the origin, moving
  * along the view axis at `beta_z` (positive: towards the camera). Every camera ray meets it with
- * the same Doppler factor. Returns the image's mean colour. */
+ * the same Doppler factor. Returns the image's mean colour, and the film in *keep when keep is
+ * not NULL (the caller frees it). */
 static rel_result emitter_render_as(double beta_z, float kelvin, rel_doppler_mode doppler,
                                     int searchlight, uint32_t samples, int programmed,
-                                    double mean[3])
+                                    double mean[3], test_film *keep)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -61,7 +62,10 @@ static rel_result emitter_render_as(double beta_z, float kelvin, rel_doppler_mod
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f.film, NULL);
     test_film_mean(&f, mean);
-    test_film_free(&f);
+    if (keep)
+        *keep = f;
+    else
+        test_film_free(&f);
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
     return r;
@@ -70,7 +74,7 @@ static rel_result emitter_render_as(double beta_z, float kelvin, rel_doppler_mod
 static rel_result emitter_render(double beta_z, float kelvin, rel_doppler_mode doppler,
                                  int searchlight, uint32_t samples, double mean[3])
 {
-    return emitter_render_as(beta_z, kelvin, doppler, searchlight, samples, 0, mean);
+    return emitter_render_as(beta_z, kelvin, doppler, searchlight, samples, 0, mean, NULL);
 }
 
 /* A blackbody whose temperature a node program gives keeps the exact Planck spectrum: under
@@ -86,10 +90,10 @@ REL_TEST(doppler, programmed_blackbody_keeps_the_exact_spectrum)
             for (int spectral = 0; spectral < 2; spectral++) {
                 rel_doppler_mode mode = spectral ? REL_DOPPLER_SPECTRAL : REL_DOPPLER_OFF;
                 double fixed[3], programmed[3];
-                CHECK(emitter_render_as(betas[i], kelvins[k], mode, spectral, 4, 0, fixed) ==
-                      REL_OK);
-                CHECK(emitter_render_as(betas[i], kelvins[k], mode, spectral, 4, 1,
-                                        programmed) == REL_OK);
+                CHECK(emitter_render_as(betas[i], kelvins[k], mode, spectral, 4, 0, fixed,
+                                        NULL) == REL_OK);
+                CHECK(emitter_render_as(betas[i], kelvins[k], mode, spectral, 4, 1, programmed,
+                                        NULL) == REL_OK);
                 double top = fmax(fixed[0], fmax(fixed[1], fixed[2]));
                 CHECK(top > 0.0);
                 for (int c = 0; c < 3; c++)
@@ -193,19 +197,27 @@ REL_TEST(doppler, off_keeps_colour)
 /* Spectral transport at rest reproduces the RGB colour of an emitter (the uplift round-trips);
  * moving, the image is the lifted spectrum shifted, L_r(lambda) = D^5 L_s(lambda D), integrated
  * here by quadrature. */
+/* The emitter's colour seen with Doppler factor d and the searchlight effect: its lifted
+ * spectrum, shifted, through the colour-matching functions on 0.25 nm. */
+static void shifted_colour(const float colour[3], double d, double rgb[3])
+{
+    double xyz[3] = {0.0, 0.0, 0.0};
+    for (double l = REL_VISIBLE_MIN_NM; l <= REL_VISIBLE_MAX_NM; l += 0.25) {
+        double c[3], e = rel_white_illuminant(l * d) * rel_rgb_spectrum(colour, l * d);
+        rel_cie_xyz(l, c);
+        for (int k = 0; k < 3; k++)
+            xyz[k] += 0.25 * pow(d, 5.0) * e * c[k];
+    }
+    rel_xyz_to_rgb(xyz, rgb);
+}
+
 REL_TEST(doppler, spectral_rgb_emitter)
 {
     const float colour[3] = {0.9f, 0.5f, 0.2f};
     const double betas[] = {0.0, -0.2, 0.3};
     for (int i = 0; i < 3; i++) {
-        double d = head_on_doppler(betas[i]), xyz[3] = {0.0, 0.0, 0.0}, expect[3], got[3];
-        for (double l = REL_VISIBLE_MIN_NM; l <= REL_VISIBLE_MAX_NM; l += 0.25) {
-            double c[3], e = rel_white_illuminant(l * d) * rel_rgb_spectrum(colour, l * d);
-            rel_cie_xyz(l, c);
-            for (int k = 0; k < 3; k++)
-                xyz[k] += 0.25 * pow(d, 5.0) * e * c[k];
-        }
-        rel_xyz_to_rgb(xyz, expect);
+        double d = head_on_doppler(betas[i]), expect[3], got[3];
+        shifted_colour(colour, d, expect);
         CHECK(emitter_render(betas[i], 0.0f, REL_DOPPLER_SPECTRAL, 1, 16, got) == REL_OK);
         fprintf(stderr, "D = %.3f: (%.4f %.4f %.4f) expect (%.4f %.4f %.4f)\n", d, got[0],
                 got[1], got[2], expect[0], expect[1], expect[2]);
@@ -215,6 +227,47 @@ REL_TEST(doppler, spectral_rgb_emitter)
             for (int c = 0; c < 3; c++)
                 CHECK_REL(got[c], colour[c], 0.01);
     }
+}
+
+/* The hero wavelengths are stratified: within a sample they are spaced evenly through the
+ * sampling distribution, and the first of them is a component of the pixel's Owen-scrambled
+ * Sobol' sequence, so over the pixel's samples they stratify again. Each pixel of an emitter
+ * seen with one Doppler factor varies only by the wavelengths drawn; its error against the
+ * closed form then falls much faster than the 1/sqrt(N) of independent wavelengths (a factor
+ * of 4 from 4 to 64 samples). */
+REL_TEST(doppler, hero_wavelengths_are_stratified)
+{
+    const float colour[3] = {0.9f, 0.5f, 0.2f};
+    const double beta = -0.3;
+    double expect[3], rms[2];
+    shifted_colour(colour, head_on_doppler(beta), expect);
+    const uint32_t counts[2] = {4, 64};
+    for (int k = 0; k < 2; k++) {
+        double mean[3], sum = 0.0;
+        test_film f;
+        CHECK(emitter_render_as(beta, 0.0f, REL_DOPPLER_SPECTRAL, 1, counts[k], 0, mean, &f) ==
+              REL_OK);
+        /* (the systematic part: the colour table's interpolation, the same at every count) */
+        double bias[3];
+        for (int c = 0; c < 3; c++)
+            bias[c] = mean[c] - expect[c];
+        for (size_t i = 0; i < (size_t)f.width * f.height; i++)
+            for (int c = 0; c < 3; c++) {
+                double e = f.film.rgba[4 * i + c] - mean[c];
+                sum += e * e;
+            }
+        rms[k] = sqrt(sum / (3.0 * f.width * f.height));
+        fprintf(stderr, "%u samples: pixel RMS spread %.3g of a colour (%.3f %.3f %.3f); the "
+                "mean off the closed form by (%.2g %.2g %.2g)\n", counts[k], rms[k], expect[0],
+                expect[1], expect[2], bias[0], bias[1], bias[2]);
+        for (int c = 0; c < 3; c++)
+            CHECK(fabs(bias[c]) < 0.01 * (expect[0] + expect[1] + expect[2]));
+        test_film_free(&f);
+    }
+    fprintf(stderr, "4 to 64 samples: the spread falls %.1fx (independent wavelengths: 4x)\n",
+            rms[0] / rms[1]);
+    CHECK(rms[1] > 0.0);
+    CHECK(rms[0] > 12.0 * rms[1]);
 }
 
 /* A long ship passing the camera sideways at 0.5c: its approaching end (left: light from it
