@@ -3,10 +3,15 @@ point light of small radius in the same box, a sun over an open scene, an HDRI s
 bright sun in it (how most artists light), and 500 small coloured point lights over a floor. In
 each, both engines render the same scene at 16, 64 and 256 samples; each image's relative mean
 squared error against a converged Cycles reference, times its render time, is the figure to
-compare (lower is better), and the ratio of Cycles' to ours is the table's last column. Run
-through the launcher (set-ups by name, all when none are given):
+compare (lower is better), and the ratio of Cycles' to ours is the table's last column.
 
-    relativistic-blender -b --factory-startup --python bench/equal_time_bench.py -- OUT.md [area point sun hdri lights500]
+Two moving set-ups follow, where Cycles cannot go: lights and the camera at 0.5c over the open
+scene, and the camera at 0.5c under the HDRI sky, with spectral Doppler and the searchlight
+effect. There the reference is ours, converged (another seed), and the comparison is with our
+own bounce-only sampling (light sampling off): what the light, sky and light-tree samplers buy
+once every frame moves. Run through the launcher (set-ups by name, all when none are given):
+
+    relativistic-blender -b --factory-startup --python bench/equal_time_bench.py -- OUT.md [area point sun hdri lights500 moving_lights moving_hdri]
 """
 import os
 import sys
@@ -158,12 +163,53 @@ def lights500_scene(scene):
                   color=colours[i % len(colours)])
 
 
+def moving(obj, velocity):
+    obj["velocity"] = velocity
+    return obj
+
+
+def relativistic_look(scene):
+    """What the add-on's defaults simulate: light delay, spectral Doppler, the searchlight."""
+    s = scene.relativistic
+    s.light_delay, s.doppler, s.searchlight = True, 'SPECTRAL', True
+
+
+def moving_lights_scene(scene):
+    """The open scene under a dim sky, lit by three point lights of radius 0.1 and an area
+    light, each moving at 0.5c its own way; the camera at 0.5c, forwards and to the right."""
+    world_colour(scene, (0.01, 0.012, 0.02))
+    open_floor()
+    relativistic_look(scene)
+    moving(scene.camera, (0.2, 0.458, 0.0))
+    for i, (location, velocity, colour) in enumerate((
+            ((-3.0, 0.0, 3.0), (0.0, 0.5, 0.0), (1.0, 0.5, 0.3)),
+            ((3.0, 1.0, 2.5), (-0.5, 0.0, 0.0), (0.4, 0.6, 1.0)),
+            ((0.0, 3.0, 4.0), (0.3, -0.3, 0.2828), (1.0, 1.0, 0.9)))):
+        moving(add_light(f"Bulb {i}", 'POINT', location, shadow_soft_size=0.1, energy=300.0,
+                         color=colour), velocity)
+    moving(add_light("Panel", 'AREA', (0.0, -2.0, 6.0), shape='RECTANGLE', size=2.0,
+                     size_y=1.0, energy=400.0), (0.0, 0.0, -0.5))
+
+
+def moving_hdri_scene(scene):
+    """The HDRI set-up seen by a camera moving at 0.5c along its view: the sky aberrated
+    towards the front and shifted blue."""
+    hdri_scene(scene)
+    relativistic_look(scene)
+    moving(scene.camera, (0.0, 0.46, -0.2))
+
+
 SETUPS = {
     "area": ("an area light in a Cornell box", area_scene),
     "point": ("a point light of radius 0.05 in the box", point_scene),
     "sun": ("a sun (angle 0) over an open scene", sun_scene),
     "hdri": ("an HDRI sky with a small sun", hdri_scene),
     "lights500": ("500 small coloured point lights over a floor", lights500_scene),
+}
+MOVING = {
+    "moving_lights": ("four lights and the camera at 0.5c over the open scene",
+                      moving_lights_scene),
+    "moving_hdri": ("the camera at 0.5c under the HDRI sky", moving_hdri_scene),
 }
 
 
@@ -214,10 +260,70 @@ def measure(name):
     return title, ref_seconds, rows, mean_ours, float(ref.mean())
 
 
+def measure_moving(name):
+    """A moving set-up's rows: per sample count, (seconds, error, error-time) of bounce-only
+    sampling and of ours, against ours converged with another seed."""
+    title, build = MOVING[name]
+    scene = settings(harness.clear_scene(WIDTH, HEIGHT))
+    build(scene)
+    scene.relativistic.seed = 7919
+    cache = os.environ.get("REL_BENCH_CACHE")
+    cached = os.path.join(cache, f"equal-time-{name}-ours.npy") if cache else None
+    if cached and os.path.exists(cached):
+        ref, ref_seconds = np.load(cached), float("nan")
+    else:
+        ref, ref_seconds = render(scene, 'RELATIVISTIC', REFERENCE_SAMPLES)
+        if cached:
+            os.makedirs(cache, exist_ok=True)
+            np.save(cached, ref)
+    scene.relativistic.seed = 0
+    norm = float((ref ** 2).mean())
+    rows = []
+    for spp in SAMPLES:
+        row = {"samples": spp}
+        for key, sampling in (("bounce", False), ("ours", True)):
+            img, seconds = render(scene, 'RELATIVISTIC', spp, light_sampling=sampling)
+            rel_mse = float(((img - ref) ** 2).mean()) / norm
+            row[key] = (seconds, rel_mse, rel_mse * seconds)
+        rows.append(row)
+    print(f"{name}: reference {ref_seconds:.1f} s, mean {float(ref.mean()):.4f}", flush=True)
+    return title, ref_seconds, rows
+
+
+def moving_table(names):
+    lines = [
+        "## Equal-time quality in moving scenes",
+        "",
+        f"{WIDTH}x{HEIGHT}, {BOUNCES} bounces, light delay, spectral Doppler and the "
+        f"searchlight effect. Reference: ours with every sampler at {REFERENCE_SAMPLES} "
+        "samples and another seed. Bounce only: light sampling off (emitters, suns and the "
+        "sky found only by bouncing). The last column is bounce-only's error-time over ours. "
+        "(`bench/equal_time_bench.py`)",
+        "",
+        "| set-up | samples | bounce-only time | bounce-only error | ours time | ours error | "
+        "ratio bounce-only/ours error-time |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    notes = []
+    for name in names:
+        title, ref_seconds, rows = measure_moving(name)
+        for r in rows:
+            b, o = r["bounce"], r["ours"]
+            lines.append(f"| {title} | {r['samples']} | {b[0]:.2f} s | {b[1]:.5f} | "
+                         f"{o[0]:.2f} s | {o[1]:.5f} | {b[2] / o[2]:.2f} |")
+        notes.append(f"- {title}: reference {ref_seconds:.1f} s.")
+    return lines + [""] + notes + [""]
+
+
 def main():
     args = script_args()
     out = args[0] if args else None
-    names = args[1:] or list(SETUPS)
+    names = args[1:] or list(SETUPS) + list(MOVING)
+    moving_names = [n for n in names if n in MOVING]
+    names = [n for n in names if n not in MOVING]
+    if not names:
+        emit(moving_table(moving_names), out)
+        return
     lines = [
         "## Equal-time quality against Cycles",
         "",
@@ -242,6 +348,8 @@ def main():
         notes.append(f"- {title}: reference {ref_seconds:.1f} s; mean of ours at 1024 samples "
                      f"{mean_ours:.4f}, of the reference {mean_ref:.4f}.")
     lines += [""] + notes + [""]
+    if moving_names:
+        lines += moving_table(moving_names)
     emit(lines, out)
 
 

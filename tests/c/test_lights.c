@@ -427,6 +427,11 @@ static double sample_form_factor(const rel_emitter *em, rel_vec3 x, rel_vec3 n, 
         double off;
         if (em->kind == REL_EMITTER_SPHERE) {
             off = fabs(rel_v3_length(rel_v3_sub(y, em->p0)) - em->radius) / em->radius;
+        } else if (em->kind == REL_EMITTER_TRIANGLE) {
+            /* The point its barycentrics name, and those inside the triangle. */
+            rel_vec3 at = rel_v3_madd(rel_v3_madd(em->p0, em->e1, u), em->e2, v);
+            off = rel_v3_length(rel_v3_sub(at, y)) / rel_v3_length(em->e1) +
+                  fmax(0.0, -u) + fmax(0.0, -v) + fmax(0.0, u + v - 1.0 - 1e-7);
         } else {
             rel_vec3 q = rel_v3_sub(y, em->p0);
             double a = rel_v3_dot(q, em->e1) / rel_v3_dot(em->e1, em->e1);
@@ -495,6 +500,62 @@ REL_TEST(lights, emitter_samplers_integrate_the_form_factor)
                                         &seed, &worst_on, &worst_pdf);
         printf("rectangle from (%g, %g, %g): %.6g, closed form %.6g\n", fx, fy, h, got, expect);
         worst = fmax(worst, fabs(got / expect - 1.0));
+    }
+    /* A triangle of an emissive mesh, over receivers facing it: Lambert's formula for a
+     * polygon, half the sum over its edges of the edge's angle times the cosine between the
+     * receiver's normal and the normal of the plane through the edge and the receiver. Near
+     * it (closer to its plane than its longest edge) it is drawn as a spherical triangle. */
+    rel_emitter tri;
+    memset(&tri, 0, sizeof tri);
+    tri.kind = REL_EMITTER_TRIANGLE;
+    tri.p0 = rel_v3(0.0, 0.0, 0.0);
+    tri.e1 = rel_v3(2.0, 0.0, 0.0);
+    tri.e2 = rel_v3(0.5, 1.5, 0.0);
+    tri.normal = rel_v3(0.0, 0.0, 1.0);
+    tri.area = 1.5;
+    const double tspots[][3] = {{0.8, 0.5, 0.02}, {0.8, 0.5, 1.0}, {3.0, -1.0, 0.7},
+                                {0.5, 0.5, 1.9}, {0.5, 0.5, 30.0}, {1.0, 0.3, -0.5}};
+    for (int i = 0; i < 6; i++) {
+        rel_vec3 x = rel_v3(tspots[i][0], tspots[i][1], tspots[i][2]);
+        rel_vec3 n = rel_v3(0.0, 0.0, x.z > 0.0 ? -1.0 : 1.0);
+        rel_vec3 r[3] = {rel_v3_sub(tri.p0, x), rel_v3_sub(rel_v3_add(tri.p0, tri.e1), x),
+                         rel_v3_sub(rel_v3_add(tri.p0, tri.e2), x)};
+        double e = 0.0;
+        for (int k = 0; k < 3; k++) {
+            rel_vec3 a = rel_v3_normalize(r[k]), b = rel_v3_normalize(r[(k + 1) % 3]);
+            double theta = acos(fmax(-1.0, fmin(1.0, rel_v3_dot(a, b))));
+            e += 0.5 * theta * rel_v3_dot(n, rel_v3_normalize(rel_v3_cross(a, b)));
+        }
+        double expect = fabs(e);
+        double got = sample_form_factor(&tri, x, n, 200000, &seed, &worst_on, &worst_pdf);
+        printf("triangle from (%g, %g, %g): %.6g, closed form %.6g\n", x.x, x.y, x.z, got,
+               expect);
+        worst = fmax(worst, fabs(got / expect - 1.0));
+    }
+    /* Where it pays: just above the triangle, the estimate's variance by spherical triangle
+     * is a small fraction of drawing by area's (1/r^2 has a spike there). */
+    {
+        rel_vec3 x = rel_v3(0.8, 0.5, 0.02);
+        double m[2] = {0.0, 0.0}, m2[2] = {0.0, 0.0};
+        const int draws = 100000;
+        for (int k = 0; k < draws; k++) {
+            double u1 = uniform01(&seed), u2 = uniform01(&seed), su = sqrt(u1), pdf;
+            rel_vec3 ya = rel_v3_madd(rel_v3_madd(tri.p0, tri.e1, 1.0 - su), tri.e2, su * u2);
+            rel_vec3 da = rel_v3_sub(ya, x), ys;
+            float fu, fv;
+            double r2 = rel_v3_dot(da, da), c = -da.z / sqrt(r2);
+            double f[2] = {c * c * tri.area / r2, 0.0};
+            if (rel_emitter_sample(&tri, x, u1, u2, &ys, &pdf, &fu, &fv))
+                f[1] = -rel_v3_normalize(rel_v3_sub(ys, x)).z / pdf;
+            for (int j = 0; j < 2; j++) {
+                m[j] += f[j] / draws;
+                m2[j] += f[j] * f[j] / draws;
+            }
+        }
+        double var_area = m2[0] - m[0] * m[0], var_sph = m2[1] - m[1] * m[1];
+        printf("just above the triangle: variance by area %.4g, by spherical triangle %.4g\n",
+               var_area, var_sph);
+        CHECK(var_sph < 0.05 * var_area);
     }
     /* Behind its lit side a rectangle light gives nothing. */
     CHECK(!rel_emitter_sample(&rect, rel_v3(0.0, 0.0, -1.0), 0.5, 0.5, &y, &p, &u, &v));

@@ -479,6 +479,91 @@ static rel_vec3 sph_rect_point(const sph_rect *q, double u, double v)
     return rel_v3_madd(rel_v3_madd(rel_v3_madd(q->o, q->x, xu), q->y, yv), q->z, q->z0);
 }
 
+/* A triangle seen from x as a spherical triangle (Arvo 1995): the unit directions to its
+ * corners, the angles at the first two, the cosine of the arc between those, and its solid
+ * angle. Used where x is near: closer to the triangle's plane than its longest edge is long
+ * (farther off, drawing by area is as good and cheaper), and the solid angle measurable. */
+typedef struct sph_tri {
+    rel_vec3 a, b, c;
+    double alpha, cos_c, S;
+} sph_tri;
+
+static const double SPH_TRI_MIN = 1e-5;
+
+/* The angle at corner p of the spherical triangle p, q, r (unit vectors): between the great
+ * circles to q and to r. */
+static double corner_angle(rel_vec3 p, rel_vec3 q, rel_vec3 r)
+{
+    rel_vec3 nq = rel_v3_cross(p, q), nr = rel_v3_cross(p, r);
+    double lq = rel_v3_length(nq), lr = rel_v3_length(nr);
+    if (!(lq > 0.0 && lr > 0.0))
+        return 0.0;
+    return acos(fmax(-1.0, fmin(1.0, rel_v3_dot(nq, nr) / (lq * lr))));
+}
+
+static int sph_tri_init(const rel_emitter *em, rel_vec3 x, sph_tri *t)
+{
+    rel_vec3 p1 = rel_v3_add(em->p0, em->e1), p2 = rel_v3_add(em->p0, em->e2);
+    double plane = fabs(rel_v3_dot(rel_v3_sub(x, em->p0), em->normal));
+    rel_vec3 e3 = rel_v3_sub(em->e2, em->e1);
+    double longest = fmax(rel_v3_dot(em->e1, em->e1),
+                          fmax(rel_v3_dot(em->e2, em->e2), rel_v3_dot(e3, e3)));
+    if (!(plane * plane < longest) || !(plane > 0.0))
+        return 0;
+    t->a = rel_v3_normalize(rel_v3_sub(em->p0, x));
+    t->b = rel_v3_normalize(rel_v3_sub(p1, x));
+    t->c = rel_v3_normalize(rel_v3_sub(p2, x));
+    t->alpha = corner_angle(t->a, t->b, t->c);
+    double beta = corner_angle(t->b, t->c, t->a), gamma = corner_angle(t->c, t->a, t->b);
+    t->cos_c = rel_v3_dot(t->a, t->b);
+    t->S = t->alpha + beta + gamma - REL_PI;
+    return t->S > SPH_TRI_MIN;
+}
+
+/* The direction of (u1, u2): a sub-triangle of area u1 S cut off by a point C' on arc AC, then
+ * a point on arc BC' uniform in the solid angle's measure. */
+static rel_vec3 sph_tri_dir(const sph_tri *t, double u1, double u2)
+{
+    double area = u1 * t->S;
+    double s = sin(area - t->alpha), c = cos(area - t->alpha);
+    double ca = cos(t->alpha), sa = sin(t->alpha);
+    double uu = c - ca, vv = s + sa * t->cos_c;
+    double q = ((vv * c - uu * s) * ca - vv) / ((vv * s + uu * c) * sa);
+    q = fmax(-1.0, fmin(1.0, q));
+    rel_vec3 ortho = rel_v3_sub(t->c, rel_v3_scale(t->a, rel_v3_dot(t->c, t->a)));
+    rel_vec3 cp = rel_v3_add(rel_v3_scale(t->a, q),
+                             rel_v3_scale(rel_v3_normalize(ortho), sqrt(fmax(0.0, 1.0 - q * q))));
+    double z = 1.0 - u2 * (1.0 - rel_v3_dot(cp, t->b));
+    rel_vec3 ob = rel_v3_sub(cp, rel_v3_scale(t->b, rel_v3_dot(cp, t->b)));
+    double lob = rel_v3_length(ob);
+    if (!(lob > 0.0))
+        return t->b;
+    return rel_v3_add(rel_v3_scale(t->b, z),
+                      rel_v3_scale(ob, sqrt(fmax(0.0, 1.0 - z * z)) / lob));
+}
+
+/* Where the direction dir from x meets triangle em's plane, kept on the triangle; its
+ * barycentrics (the weights of e1 and e2) in *u, *v. */
+static rel_vec3 triangle_point(const rel_emitter *em, rel_vec3 x, rel_vec3 dir, float *u, float *v)
+{
+    double t = rel_v3_dot(rel_v3_sub(em->p0, x), em->normal) / rel_v3_dot(dir, em->normal);
+    rel_vec3 d = rel_v3_sub(rel_v3_madd(x, dir, t), em->p0);
+    double d00 = rel_v3_dot(em->e1, em->e1), d01 = rel_v3_dot(em->e1, em->e2);
+    double d11 = rel_v3_dot(em->e2, em->e2), d20 = rel_v3_dot(d, em->e1);
+    double d21 = rel_v3_dot(d, em->e2), det = d00 * d11 - d01 * d01;
+    double b1 = (d11 * d20 - d01 * d21) / det, b2 = (d00 * d21 - d01 * d20) / det;
+    b1 = fmax(0.0, b1);
+    b2 = fmax(0.0, b2);
+    if (b1 + b2 > 1.0) {
+        double sum = b1 + b2;
+        b1 /= sum;
+        b2 /= sum;
+    }
+    *u = (float)b1;
+    *v = (float)b2;
+    return rel_v3_madd(rel_v3_madd(em->p0, em->e1, b1), em->e2, b2);
+}
+
 /* The area density of a point y of a flat emitter as a solid-angle density at x. */
 static double area_to_solid(const rel_emitter *em, rel_vec3 x, rel_vec3 y)
 {
@@ -537,6 +622,12 @@ int rel_emitter_sample(const rel_emitter *em, rel_vec3 x, double u1, double u2, 
         *u = *v = 0.0f;
         return *pdf > 0.0;
     }
+    sph_tri t;
+    if (sph_tri_init(em, x, &t)) {
+        *y = triangle_point(em, x, sph_tri_dir(&t, u1, u2), u, v);
+        *pdf = 1.0 / t.S;
+        return 1;
+    }
     double su = sqrt(u1);
     *u = (float)(1.0 - su);
     *v = (float)(su * u2);
@@ -559,6 +650,10 @@ double rel_emitter_pdf(const rel_emitter *em, rel_vec3 x, rel_vec3 y)
             return 0.0;
         if (sph_rect_init(em, x, &q))
             return 1.0 / q.S;
+    } else if (em->kind == REL_EMITTER_TRIANGLE) {
+        sph_tri t;
+        if (sph_tri_init(em, x, &t))
+            return 1.0 / t.S;
     }
     return area_to_solid(em, x, y);
 }

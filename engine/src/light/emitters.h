@@ -8,7 +8,9 @@
 #include "../accel/groups.h"
 
 typedef enum rel_emitter_kind {
-    REL_EMITTER_TRIANGLE = 0, /* a point uniform in its area */
+    REL_EMITTER_TRIANGLE = 0, /* a direction uniform in its spherical triangle where the
+                                 shading point is near (closer to its plane than its longest
+                                 edge is long), else a point uniform in its area */
     REL_EMITTER_SPHERE,       /* a direction uniform in the cone the sphere fills */
     REL_EMITTER_RECTANGLE     /* a direction uniform in its spherical rectangle (by area where
                                  that is too small to measure) */
