@@ -958,4 +958,22 @@ void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi)
             c->pick *= keep;
         }
     }
+    /* A Fresnel-blended glossy closure is chosen by what it reflects towards this viewer (its
+     * colour blended at the viewer's cosine), as Cycles weighs it: a dielectric coat seen
+     * head-on reflects a few percent, and drawing it by its grazing colour took directions
+     * from the diffuse beneath (1.37 times Cycles' variance of once-bounced light). */
+    for (uint32_t i = 0; i < list->count; i++) {
+        rel_closure *c = &list->c[i];
+        if (!(c->eta > 0.0) || (c->kind != REL_BSDF_GGX && c->kind != REL_BSDF_MIRROR &&
+                                c->kind != REL_BSDF_BECKMANN && c->kind != REL_BSDF_GTR1))
+            continue;
+        double blend = fresnel_blend(fmax(0.0, rel_v3_dot(closure_normal(c, n), wi)), c->eta);
+        double pick = 0.0;
+        for (int k = 0; k < 3; k++)
+            pick = fmax(pick, c->rgb[k] + (c->grazing - c->rgb[k]) * blend);
+        if (pick > 0.0) {
+            list->pick_total += pick - c->pick;
+            c->pick = pick;
+        }
+    }
 }
