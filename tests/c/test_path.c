@@ -525,7 +525,7 @@ static void floor_view(rel_camera_desc *cam, rel_render_desc *rd, const test_fil
     rd->seed = seed;
 }
 
-static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
+static rel_result sun_scene(int light_sampling, uint32_t samples, int sky, test_film *f)
 {
     rel_context_t ctx;
     rel_scene_t scene;
@@ -545,6 +545,12 @@ static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
     rel_camera_desc cam;
     rel_render_desc rd;
     floor_view(&cam, &rd, f, samples, 2, light_sampling, light_sampling ? 3u : 5u);
+    if (sky) {
+        /* A bright sky as well. */
+        rd.background[0] = 0.3f;
+        rd.background[1] = 0.4f;
+        rd.background[2] = 0.6f;
+    }
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f->film, NULL);
     rel_scene_destroy(scene);
@@ -552,25 +558,38 @@ static rel_result sun_scene(int light_sampling, uint32_t samples, test_film *f)
     return r;
 }
 
+/* With a sky as well, sampled beside the sun at every shading event (choosing one of the two
+ * by their shares of the light left 12 times the variance of direct light: a sun of angle 0
+ * is found by nothing else), each weighted by MIS against bouncing: still the same image as
+ * bouncing alone. */
 REL_TEST(path, sun_sampling_on_a_moving_floor)
 {
-    test_film a, b;
-    test_film_alloc(&a, 24, 18);
-    test_film_alloc(&b, 24, 18);
-    CHECK(sun_scene(1, 64, &a) == REL_OK);
-    CHECK(sun_scene(0, 8192, &b) == REL_OK);
-    double ma = 0.0, mb = 0.0;
-    for (size_t i = 0; i < 24 * 18; i++) {
-        ma += a.film.rgba[4 * i] / (24.0 * 18.0);
-        mb += b.film.rgba[4 * i] / (24.0 * 18.0);
+    for (int sky = 0; sky < 2; sky++) {
+        test_film a, b;
+        test_film_alloc(&a, 24, 18);
+        test_film_alloc(&b, 24, 18);
+        CHECK(sun_scene(1, 64, sky, &a) == REL_OK);
+        CHECK(sun_scene(0, 8192, sky, &b) == REL_OK);
+        double ma[3] = {0.0, 0.0, 0.0}, mb[3] = {0.0, 0.0, 0.0};
+        for (size_t i = 0; i < 24 * 18; i++)
+            for (int c = 0; c < 3; c++) {
+                ma[c] += a.film.rgba[4 * i + c] / (24.0 * 18.0);
+                mb[c] += b.film.rgba[4 * i + c] / (24.0 * 18.0);
+            }
+        /* At rest the floor would be E rho / pi cos(theta) = 5 * 0.8 / pi * 0.937 = 1.19; the
+         * aberrated sun gives a different value, the same with either sampling. */
+        fprintf(stderr, "moving floor under the sun%s: light sampling (%.4f %.4f %.4f), "
+                "bouncing (%.4f %.4f %.4f)\n", sky ? " and a sky" : "", ma[0], ma[1], ma[2],
+                mb[0], mb[1], mb[2]);
+        for (int c = 0; c < 3; c++) {
+            CHECK(mb[c] > 0.1);
+            CHECK(fabs(ma[c] - mb[c]) <= 0.03 * mb[c]);
+        }
+        if (sky) /* (the sky's blue is in the image) */
+            CHECK(mb[2] > 1.1 * mb[0]);
+        test_film_free(&a);
+        test_film_free(&b);
     }
-    /* At rest the floor would be E rho / pi cos(theta) = 5 * 0.8 / pi * 0.937 = 1.19; the
-     * aberrated sun gives a different value, the same with either sampling. */
-    fprintf(stderr, "moving floor under the sun: light sampling %.4f, bouncing %.4f\n", ma, mb);
-    CHECK(mb > 0.1);
-    CHECK(fabs(ma - mb) <= 0.03 * mb);
-    test_film_free(&a);
-    test_film_free(&b);
 }
 
 /* An equirectangular sky of radiance 0.3 with a small sun of radiance 300 (a 4 x 4 texel patch,
