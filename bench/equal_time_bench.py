@@ -54,6 +54,9 @@ def settings(scene):
     c.use_denoising = c.use_adaptive_sampling = False
     c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = BOUNCES
     c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    # Unbiased, as ours: Filter Glossy (on by default) widens glossy lobes after the first
+    # bounce, which darkened Cycles' Principled box by 3.4%.
+    c.blur_glossy = 0.0
     c.device = 'CPU'
     s = scene.relativistic
     s.integrator, s.max_bounces = 'PATH', BOUNCES
@@ -235,8 +238,8 @@ def measure(name):
     # kept between runs (REL_BENCH_CACHE: a folder) as long as the set-up is unchanged.
     scene.cycles.seed = 7919
     cache = os.environ.get("REL_BENCH_CACHE")
-    cached = os.path.join(cache, f"equal-time-{name}-{bpy.app.version_string}.npy") if cache \
-        else None
+    cached = os.path.join(cache, f"equal-time-{name}-{bpy.app.version_string}-unbiased.npy") \
+        if cache else None
     if cached and os.path.exists(cached):
         ref, ref_seconds = np.load(cached), float("nan")
     else:

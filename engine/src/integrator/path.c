@@ -23,6 +23,22 @@ static double power_heuristic(double a, double b)
     return a * a / (a * a + b * b);
 }
 
+/* Whether shading events of `group` sample the World. A World of one colour seen from a
+ * surface at rest in the lab (or in the classical snapshot, where nothing is boosted) is left
+ * to the closures' own sampling: nothing is better matched to a uniform radiance, and drawing
+ * its directions uniformly over the sphere besides cost a shadow ray per shading event for no
+ * less noise. Seen from a moving surface it is not uniform (aberrated forwards, and brighter
+ * there with the searchlight effect), and the lab's uniform directions, mapped into the
+ * surface's frame, crowd where it is bright. */
+static int samples_world(const rel_integrator_ctx *ic, uint32_t group)
+{
+    if (!ic->env.enabled)
+        return 0;
+    if (ic->env.width > 0)
+        return 1;
+    return !ic->tracer.classical && !ic->scene->accel->groups[group].at_rest;
+}
+
 /* Radiance from the distant lights seen along an escaping ray, with its MIS weight. */
 static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_source,
                         rel_vec3 dir, double prev_bsdf_pdf, double chain_stretch,
@@ -488,7 +504,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             /* Found by bouncing, where sampling the World could have found it too: MIS, with
              * the World's density carried from the lab into the last shading event's frame. */
             double w = 1.0;
-            if (ic->env.enabled && !straight && !isinf(prev_bsdf_pdf)) {
+            if (!straight && !isinf(prev_bsdf_pdf) && samples_world(ic, prev_group)) {
                 double s = chain_stretch * lab_stretch;
                 w = power_heuristic(prev_bsdf_pdf, rel_environment_pdf(&ic->env, d_lab) / (s * s));
             }
@@ -583,7 +599,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             sample_emitters(ic, &sp, rng, &cf, &beta, L, traversals);
         if (d->light_sampling && has_density && scene->distant_count > 0)
             sample_distant(ic, &sp, rng, &cf, &beta, L, traversals);
-        if (ic->env.enabled && has_density)
+        if (has_density && samples_world(ic, sp.group))
             sample_environment(ic, &sp, rng, &cf, &beta, L, traversals);
 
         /* One closure draws the next direction, chosen by its share of the first number of
