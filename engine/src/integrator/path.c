@@ -64,11 +64,14 @@ static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_
 /* Follows a shadow ray of group `from`'s frame through transparent surfaces, as Cycles does:
  * each multiplies the light by its transparent tint, evaluated in its own rest frame; any other
  * surface blocks. Returns 1 when the ray reaches point y of emitter `target` (its
- * lit side), or, with target NULL, when it escapes (a distant light is seen). trans receives the
- * product of the tints per channel. */
+ * lit side), or, with target NULL, when it escapes (a distant light is seen). With a target,
+ * s_end is where the ray would meet y (its parameter in this frame), or INFINITY: a ray that
+ * meets nothing before just short of it has reached it, and the traversal stops there instead
+ * of finding the emitter itself (for an emitter whose lit side the sampler has already made
+ * sure of). trans receives the product of the tints per channel. */
 static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event origin,
                           rel_vec3 dir, const rel_path_kind *kind,
-                          const rel_emitter *target, const rel_vec3 *y,
+                          const rel_emitter *target, const rel_vec3 *y, double s_end,
                           const rel_colour_frame *cf, double trans[REL_MAX_CHANNELS],
                           uint64_t *traversals)
 {
@@ -76,7 +79,8 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
     const rel_colour_mode *mode = &ic->colour;
     for (uint32_t c = 0; c < mode->channels; c++)
         trans[c] = 1.0;
-    rel_ray ray = {origin, dir, 0.0, INFINITY, 0.0};
+    /* (short of y by far more than single precision's rounding of the hit, 1e-7) */
+    rel_ray ray = {origin, dir, 0.0, isinf(s_end) ? INFINITY : s_end * (1.0 - 1e-5), 0.0};
     double tol = target ? 1e-4 * (scene->accel->groups[target->group].rest.radius + 1.0) : 0.0;
     /* Lights cast no shadow: crossing one uses up none of the 16 transparent surfaces a shadow
      * ray may pass (a ray crosses each light at most twice). */
@@ -85,7 +89,7 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         rel_hit sh;
         double unused;
         if (!rel_trace(&ic->group_tracers[from], &ray, &sh, &unused, traversals))
-            return target == NULL;
+            return target == NULL || !isinf(s_end);
         /* A shadow ray, as Blender's Light Path node sees it (its length as traced). */
         float length = sh.kind.length;
         sh.kind = *kind;
@@ -301,8 +305,13 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     float store[6];
     rel_emitter_colour e = rel_material_emission(scene, lm, &at, store, &emits);
     double trans[REL_MAX_CHANNELS];
-    if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, lt, &y, cf, trans,
-                                     traversals))
+    /* Where the shadow ray meets y: its distance in the emitter's frame, stretched into this
+     * one; the whole way for a one-sided emissive triangle, whose side the hit tells. */
+    double s_end = lt->kind == REL_EMITTER_TRIANGLE && lm->one_sided_emission
+                       ? INFINITY
+                       : rel_v3_length(rel_v3_sub(y, x_e.x)) * stretch_es;
+    if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, lt, &y, s_end, cf,
+                                  trans, traversals))
         return;
     double w = power_heuristic(p_light, p_bsdf);
     w *= rel_emission_factor(lm, rel_v3_scale(d_e, -1.0));
@@ -339,8 +348,8 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
     /* The map light -> surface has stretch st, so surface -> light 1 / st. */
     double p_light = rel_distant_pdf(l, scene->distant_count, 1.0 / st);
     double trans[REL_MAX_CHANNELS];
-    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, cf, trans,
-                        traversals))
+    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, INFINITY, cf,
+                        trans, traversals))
         return;
     double w = power_heuristic(p_light, p_bsdf);
     rel_weights wf = *beta;
@@ -374,8 +383,8 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
     if (!(p_bsdf > 0.0))
         return;
     double trans[REL_MAX_CHANNELS];
-    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, cf, trans,
-                        traversals))
+    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, INFINITY, cf,
+                        trans, traversals))
         return;
     float bg[3];
     rel_path_kind look = emission_kind(sp, 0.0);

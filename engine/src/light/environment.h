@@ -1,6 +1,7 @@
 /* The World as a light to sample: directions drawn in the lab, where the World is at rest, in
  * proportion to its radiance (an equirectangular image's luminance over the sphere, or uniformly
- * for a constant colour), for next-event estimation combined with BSDF sampling by MIS. */
+ * for a constant colour, which only moving surfaces sample), for next-event estimation combined
+ * with BSDF sampling by MIS. */
 #ifndef REL_LIGHT_ENVIRONMENT_H
 #define REL_LIGHT_ENVIRONMENT_H
 
