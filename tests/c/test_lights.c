@@ -663,3 +663,72 @@ REL_TEST(lights, light_tree_picks_match_their_probabilities)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* The light tree knows which way lights face: from below a row of area lights (rectangles) and
+ * disk lights (one-sided triangles) of equal power, half facing down and half up, the ones
+ * facing up (which cannot light the point) are picked far less often than by power alone;
+ * probabilities still sum to 1 and match the picks, and from above the roles swap. */
+REL_TEST(lights, light_tree_knows_where_lights_face)
+{
+    rel_context_t ctx;
+    rel_scene_t scene;
+    CHECK(rel_context_create(test_print_error, NULL, &ctx) == REL_OK);
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    for (int i = 0; i < 24; i++) {
+        rel_light_desc l;
+        rel_light_desc_default(&l);
+        l.name = i % 2 ? "Up" : "Down";
+        l.type = REL_LIGHT_AREA;
+        l.shape = i < 12 ? REL_LIGHT_RECTANGLE : REL_LIGHT_ELLIPSE;
+        l.power = 100.0;
+        l.size_x = l.size_y = 0.4;
+        l.matrix_world[3] = -6.0 + 0.5 * i;
+        l.matrix_world[11] = 3.0;
+        if (i % 2) {
+            /* Turned half a turn about x: it emits up (+z). */
+            l.matrix_world[5] = -1.0;
+            l.matrix_world[10] = -1.0;
+        }
+        CHECK(rel_scene_add_light(scene, &l, NULL) == REL_OK);
+    }
+    CHECK(rel_accel_prepare(scene) == REL_OK);
+    rel_lights lights;
+    CHECK(rel_lights_build(&lights, scene, 0) == REL_OK);
+    uint64_t seed = 23;
+    const rel_vec3 spots[2] = {rel_v3(0.3, 0.2, 0.0), rel_v3(-0.4, 0.1, 6.0)};
+    for (int s = 0; s < 2; s++) {
+        /* (world coordinates into the lights' group's: at rest, the lab's less its origin) */
+        rel_vec3 x = rel_v3_sub(spots[s], scene->accel->groups[0].frame.origin.x);
+        double sum = 0.0, wrong_way = 0.0, wrong_power = 0.0, worst_report = 0.0;
+        static double prob[1024];
+        CHECK(lights.count <= 1024);
+        for (uint32_t e = 0; e < lights.count && e < 1024; e++) {
+            rel_emitter em;
+            const rel_emitter *le = &lights.emitters[e];
+            prob[e] = rel_lights_prob(&lights, scene, le->mesh, le->prim, 0, x, &em);
+            sum += prob[e];
+            /* Which way it shines: down for the even lights, up for the odd. */
+            int up = strcmp(scene->meshes[le->mesh].name, "Up") == 0;
+            if (up == (s == 0)) {
+                wrong_way += prob[e];
+                wrong_power += le->weight / lights.total;
+            }
+        }
+        for (int k = 0; k < 20000; k++) {
+            double xi = uniform01(&seed), pg, pt;
+            uint32_t g = rel_lights_pick_group(&lights, &xi, &pg);
+            const rel_emitter *em = rel_lights_pick(&lights, g, x, xi, &pt);
+            uint32_t e = (uint32_t)(em - lights.emitters);
+            worst_report = fmax(worst_report, fabs(pg * pt / prob[e] - 1.0));
+        }
+        printf("from (%g, %g, %g): probabilities sum to %.12f; the lights facing away %.4f of "
+               "the picks (%.2f of the power)\n", x.x, x.y, x.z, sum, wrong_way, wrong_power);
+        CHECK(fabs(sum - 1.0) < 1e-9);
+        CHECK(worst_report < 1e-9);
+        CHECK(wrong_power > 0.4);
+        CHECK(wrong_way < 0.05);
+    }
+    rel_lights_release(&lights);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

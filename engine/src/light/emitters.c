@@ -108,6 +108,54 @@ static void emitter_box(const rel_emitter *em, double lo[3], double hi[3])
         }
 }
 
+/* The cone of directions an emitter's lit side faces: one-sided flat emitters their normal's
+ * (half-angle 0), the others every way. */
+static void emitter_cone(const rel_emitter *em, double axis[3], double *theta)
+{
+    rel_vec3 n = rel_v3_scale(em->normal, em->facing >= 0 ? 1.0 : -1.0);
+    axis[0] = n.x;
+    axis[1] = n.y;
+    axis[2] = n.z;
+    *theta = em->facing != 0 ? 0.0 : REL_PI;
+}
+
+/* The smallest cone (of this construction) holding cones a and b: *out may be either. */
+static void cone_union(const double a[3], double ta, const double b[3], double tb,
+                       double axis[3], double *theta)
+{
+    if (ta >= REL_PI || tb >= REL_PI) {
+        *theta = REL_PI;
+        axis[0] = 0.0, axis[1] = 0.0, axis[2] = 1.0;
+        return;
+    }
+    rel_vec3 va = rel_v3(a[0], a[1], a[2]), vb = rel_v3(b[0], b[1], b[2]);
+    double d = acos(fmax(-1.0, fmin(1.0, rel_v3_dot(va, vb))));
+    if (ta >= d + tb) {
+        memcpy(axis, a, 3 * sizeof *axis);
+        *theta = ta;
+        return;
+    }
+    if (tb >= d + ta) {
+        memcpy(axis, b, 3 * sizeof *axis);
+        *theta = tb;
+        return;
+    }
+    double t = 0.5 * (ta + d + tb);
+    rel_vec3 perp = rel_v3_sub(vb, rel_v3_scale(va, rel_v3_dot(va, vb)));
+    double lp = rel_v3_length(perp);
+    if (t >= REL_PI || !(lp > 1e-12)) {
+        *theta = REL_PI;
+        axis[0] = 0.0, axis[1] = 0.0, axis[2] = 1.0;
+        return;
+    }
+    /* The axis turned from a towards b by what the half-angle grows. */
+    double phi = t - ta;
+    rel_vec3 v = rel_v3_add(rel_v3_scale(va, cos(phi)), rel_v3_scale(perp, sin(phi) / lp));
+    v = rel_v3_normalize(v);
+    axis[0] = v.x, axis[1] = v.y, axis[2] = v.z;
+    *theta = t;
+}
+
 typedef struct keyed {
     double key;
     uint32_t index;
@@ -136,6 +184,7 @@ static int32_t build_tree(rel_lights *lights, keyed *items, uint32_t n, int32_t 
         node->emitter = e;
         node->weight = lights->emitters[e].weight;
         emitter_box(&lights->emitters[e], node->lo, node->hi);
+        emitter_cone(&lights->emitters[e], node->axis, &node->theta);
         lights->leaf[e] = (uint32_t)id;
         return id;
     }
@@ -162,6 +211,7 @@ static int32_t build_tree(rel_lights *lights, keyed *items, uint32_t n, int32_t 
     node->child[1] = right;
     const rel_light_node *l = &lights->nodes[left], *r = &lights->nodes[right];
     node->weight = l->weight + r->weight;
+    cone_union(l->axis, l->theta, r->axis, r->theta, node->axis, &node->theta);
     for (int k = 0; k < 3; k++) {
         node->lo[k] = fmin(l->lo[k], r->lo[k]);
         node->hi[k] = fmax(l->hi[k], r->hi[k]);
@@ -219,6 +269,25 @@ static int build_trees(rel_lights *lights, uint32_t group_count)
     return 0;
 }
 
+/* Which side of a flat emitter shines: a rectangle light's lit side is its normal's; a
+ * triangle of a one-sided emitter (a disk light's) shines on its front, the side its mesh's
+ * normal faces, which the edges' cross product in group coordinates gives only up to the sign
+ * of a mirroring transform. */
+static int emitter_facing(const rel_mesh *m, const rel_emitter *em)
+{
+    if (em->kind == REL_EMITTER_RECTANGLE)
+        return 1;
+    if (em->kind != REL_EMITTER_TRIANGLE || !m->one_sided_emission)
+        return 0;
+    const uint32_t *ix = &m->indices[3 * em->prim];
+    const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
+                *p2 = &m->positions[3 * ix[2]];
+    rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
+    rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
+    rel_vec3 front = rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2));
+    return rel_v3_dot(front, em->normal) >= 0.0 ? 1 : -1;
+}
+
 rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical)
 {
     memset(lights, 0, sizeof *lights);
@@ -257,6 +326,7 @@ rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene,
             em->prim = (uint32_t)t;
             em->group = rel_mesh_group(scene, m);
             em->weight = w * em->area;
+            em->facing = emitter_facing(m, em);
             lights->total += em->weight;
             lights->count++;
             if (is_whole)
@@ -315,7 +385,23 @@ static double importance(const rel_light_node *node, rel_vec3 x)
         d2 += (p[k] - c) * (p[k] - c);
         h2 += 0.25 * e * e;
     }
-    return node->weight / fmax(fmax(d2, h2), 1e-300);
+    double bound = 1.0;
+    if (node->theta < REL_PI) {
+        /* The angle between the cone's axis and the direction to x from the box's middle,
+         * less the cone's half-angle and the half-angle the box's bounding sphere fills from
+         * x: no emitter in the node faces x more closely than that. */
+        double d = sqrt(d2), h = sqrt(h2);
+        if (d > h) {
+            double c[3], cos_t = 0.0;
+            for (int k = 0; k < 3; k++) {
+                c[k] = 0.5 * (node->lo[k] + node->hi[k]);
+                cos_t += node->axis[k] * (p[k] - c[k]) / d;
+            }
+            double off = acos(fmax(-1.0, fmin(1.0, cos_t))) - node->theta - asin(h / d);
+            bound = off <= 0.0 ? 1.0 : off < 0.5 * REL_PI ? cos(off) : 0.0;
+        }
+    }
+    return bound * node->weight / fmax(fmax(d2, h2), 1e-300);
 }
 
 /* The probability of descending from inner node `node` to its first child, seen from x. */

@@ -27,12 +27,16 @@ typedef struct rel_emitter {
     double area;          /* proper area */
     double weight;        /* area times the sum of the emission's channels (a node
                              program's averaged over the triangle) */
+    int facing;           /* a flat emitter that emits from one side only: +1 the side
+                             `normal` points to, -1 the other; 0 both sides (or a sphere) */
 } rel_emitter;
 
-/* A node of a motion group's light tree: the box of its emitters (group coordinates) and their
+/* A node of a motion group's light tree: the box of its emitters (group coordinates), the cone
+ * of the directions their lit sides face (axis and half-angle; pi or more: every way), and their
  * total weight; an inner node has two children, a leaf one emitter. */
 typedef struct rel_light_node {
     double lo[3], hi[3];
+    double axis[3], theta;
     double weight;
     int32_t child[2];     /* -1 -1: a leaf */
     int32_t parent;       /* -1: a root */
@@ -41,9 +45,10 @@ typedef struct rel_light_node {
 
 /* The emitters, and per motion group a light tree over the group's emitters: a group is chosen
  * by its emitters' total weight, then an emitter by descending its tree, each child in
- * proportion to its importance seen from the shading point (weight over squared distance to
- * its box, the distance no less than the box's half-diagonal: the light-BVH idea of Conty
- * Estevez and Kulla 2018, without orientation bounds). */
+ * proportion to its importance seen from the shading point: weight over squared distance to
+ * its box (no less than the box's half-diagonal), times the cosine by which the shading point
+ * may lie off its emitters' cone of facing directions (zero beyond a right angle: one-sided
+ * emitters all facing away). The light-BVH of Conty Estevez and Kulla 2018. */
 typedef struct rel_lights {
     rel_emitter *emitters;
     uint32_t *mesh_first; /* mesh_count + 1: where each mesh's emitters start (they are listed
