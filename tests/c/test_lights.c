@@ -567,6 +567,190 @@ REL_TEST(lights, emitter_samplers_integrate_the_form_factor)
     CHECK(worst_pdf < 1e-6);
 }
 
+/* The solid angle of triangle a, b, c seen from x (Van Oosterom and Strackee 1983). */
+static double triangle_solid_angle(rel_vec3 x, rel_vec3 a, rel_vec3 b, rel_vec3 c)
+{
+    rel_vec3 ra = rel_v3_sub(a, x), rb = rel_v3_sub(b, x), rc = rel_v3_sub(c, x);
+    double la = rel_v3_length(ra), lb = rel_v3_length(rb), lc = rel_v3_length(rc);
+    double num = fabs(rel_v3_dot(ra, rel_v3_cross(rb, rc)));
+    double den = la * lb * lc + rel_v3_dot(ra, rb) * lc + rel_v3_dot(ra, rc) * lb +
+                 rel_v3_dot(rb, rc) * la;
+    return 2.0 * atan2(num, den);
+}
+
+enum { CHI_DRAWS = 100000, CHI_GRID = 8, CHI_TRI = 6 };
+
+/* Chi-square of a flat emitter's draws from x over cells of its surface: a rectangle's
+ * CHI_GRID x CHI_GRID cells, a triangle's CHI_TRI^2 sub-triangles. Each cell expects the
+ * draws' share that the sampler's density integrates to over it: its solid angle over the
+ * emitter's where the sampler draws by solid angle (its reported density is the same
+ * everywhere), its area over the emitter's where it draws by area. *cells receives the count. */
+static double flat_chi_square(const rel_emitter *em, rel_vec3 x, uint64_t *seed, int *cells)
+{
+    /* (a triangle's cells: (i, j, upward or downward) for i + j < CHI_TRI, some unused) */
+    static int hits[2 * CHI_GRID * CHI_GRID];
+    static double expect[2 * CHI_GRID * CHI_GRID];
+    int tri = em->kind == REL_EMITTER_TRIANGLE;
+    int n = tri ? 2 * CHI_TRI * CHI_TRI : CHI_GRID * CHI_GRID;
+    memset(hits, 0, sizeof hits);
+    double p_first = 0.0, p_spread = 0.0;
+    for (int k = 0; k < CHI_DRAWS; k++) {
+        rel_vec3 y;
+        double p;
+        float u, v;
+        if (!rel_emitter_sample(em, x, uniform01(seed), uniform01(seed), &y, &p, &u, &v))
+            continue;
+        if (k == 0)
+            p_first = p;
+        p_spread = fmax(p_spread, fabs(p / p_first - 1.0));
+        rel_vec3 q = rel_v3_sub(y, em->p0);
+        int cell;
+        if (tri) {
+            double b1 = u * CHI_TRI, b2 = v * CHI_TRI;
+            int i = (int)fmin(b1, CHI_TRI - 1), j = (int)fmin(b2, CHI_TRI - 1);
+            int down = (b1 - i) + (b2 - j) >= 1.0;
+            cell = 2 * (i * CHI_TRI + j) + down;
+        } else {
+            double a = rel_v3_dot(q, em->e1) / rel_v3_dot(em->e1, em->e1);
+            double b = rel_v3_dot(q, em->e2) / rel_v3_dot(em->e2, em->e2);
+            int i = (int)fmin(fmax(a * CHI_GRID, 0.0), CHI_GRID - 1);
+            int j = (int)fmin(fmax(b * CHI_GRID, 0.0), CHI_GRID - 1);
+            cell = i * CHI_GRID + j;
+        }
+        hits[cell < n ? cell : n - 1]++;
+    }
+    /* By solid angle (a constant density) or by area. */
+    int by_angle = p_spread < 1e-9;
+    double total = 0.0;
+    for (int c = 0; c < n; c++)
+        expect[c] = 0.0;
+    if (tri) {
+        for (int i = 0; i < CHI_TRI; i++)
+            for (int j = 0; i + j < CHI_TRI; j++)
+                for (int down = 0; down < 2; down++) {
+                    if (down && i + j > CHI_TRI - 2)
+                        continue;
+                    double c0[2] = {i + (double)down, (double)j}, c1[2] = {i + 1.0, j + (double)down},
+                           c2[2] = {(double)i, j + 1.0};
+                    rel_vec3 pts[3];
+                    const double *cs[3] = {c0, c1, c2};
+                    for (int k = 0; k < 3; k++)
+                        pts[k] = rel_v3_madd(rel_v3_madd(em->p0, em->e1, cs[k][0] / CHI_TRI),
+                                             em->e2, cs[k][1] / CHI_TRI);
+                    int cell = 2 * (i * CHI_TRI + j) + down;
+                    expect[cell] = by_angle ? triangle_solid_angle(x, pts[0], pts[1], pts[2])
+                                            : 1.0;
+                }
+    } else {
+        for (int i = 0; i < CHI_GRID; i++)
+            for (int j = 0; j < CHI_GRID; j++) {
+                rel_vec3 c00 = rel_v3_madd(rel_v3_madd(em->p0, em->e1, (double)i / CHI_GRID),
+                                           em->e2, (double)j / CHI_GRID);
+                rel_vec3 c10 = rel_v3_madd(c00, em->e1, 1.0 / CHI_GRID);
+                rel_vec3 c01 = rel_v3_madd(c00, em->e2, 1.0 / CHI_GRID);
+                rel_vec3 c11 = rel_v3_madd(c10, em->e2, 1.0 / CHI_GRID);
+                expect[i * CHI_GRID + j] =
+                    by_angle ? triangle_solid_angle(x, c00, c10, c11) +
+                                   triangle_solid_angle(x, c00, c11, c01)
+                             : 1.0;
+            }
+    }
+    for (int c = 0; c < n; c++)
+        total += expect[c];
+    double chi2 = 0.0;
+    *cells = 0;
+    for (int c = 0; c < n; c++) {
+        if (!(expect[c] > 0.0)) {
+            chi2 += hits[c] > 0 ? INFINITY : 0.0; /* (a draw off the emitter's cells) */
+            continue;
+        }
+        double e = CHI_DRAWS * expect[c] / total, d = hits[c] - e;
+        chi2 += d * d / e;
+        ++*cells;
+    }
+    return chi2;
+}
+
+/* Chi-square tests of the shape samplers against their densities: a sphere light's draws over
+ * cells of its cone (uniform in 1 - cos and in azimuth), and rectangle and triangle draws over
+ * cells of their surfaces, from near (by solid angle) and far (a rectangle still by solid
+ * angle at 30, by area at 900; a triangle by area at 30). */
+REL_TEST(lights, shape_samplers_chi_square)
+{
+    uint64_t seed = 41;
+    double worst = 0.0;
+    rel_emitter sphere;
+    memset(&sphere, 0, sizeof sphere);
+    sphere.kind = REL_EMITTER_SPHERE;
+    sphere.radius = 0.3;
+    const double dists[] = {0.32, 3.0};
+    for (int t = 0; t < 2; t++) {
+        rel_vec3 x = rel_v3(dists[t] * 0.6, -dists[t] * 0.8, 0.0);
+        rel_vec3 w = rel_v3_normalize(rel_v3_scale(x, -1.0)), a = rel_v3(0.0, 0.0, 1.0);
+        rel_vec3 b = rel_v3_cross(w, a);
+        double cos_max = sqrt(1.0 - 0.09 / (dists[t] * dists[t]));
+        static int hits[CHI_GRID * CHI_GRID];
+        memset(hits, 0, sizeof hits);
+        for (int k = 0; k < CHI_DRAWS; k++) {
+            rel_vec3 y;
+            double p;
+            float u, v;
+            CHECK(rel_emitter_sample(&sphere, x, uniform01(&seed), uniform01(&seed), &y, &p, &u,
+                                     &v));
+            rel_vec3 d = rel_v3_normalize(rel_v3_sub(y, x));
+            double s = (1.0 - rel_v3_dot(d, w)) / (1.0 - cos_max);
+            double phi = atan2(rel_v3_dot(d, b), rel_v3_dot(d, a)) / (2.0 * REL_PI_TEST) + 0.5;
+            int i = (int)fmin(fmax(s * CHI_GRID, 0.0), CHI_GRID - 1);
+            int j = (int)fmin(fmax(phi * CHI_GRID, 0.0), CHI_GRID - 1);
+            hits[i * CHI_GRID + j]++;
+        }
+        double chi2 = 0.0, e = (double)CHI_DRAWS / (CHI_GRID * CHI_GRID);
+        for (int c = 0; c < CHI_GRID * CHI_GRID; c++)
+            chi2 += (hits[c] - e) * (hits[c] - e) / e;
+        printf("sphere from %g: chi-square %.1f over %d cells\n", dists[t], chi2,
+               CHI_GRID * CHI_GRID);
+        worst = fmax(worst, chi2 / (CHI_GRID * CHI_GRID - 1));
+        CHECK(chi2 < 115.0); /* 63 degrees of freedom: the 0.9999 quantile is about 111 */
+    }
+    rel_emitter rect;
+    memset(&rect, 0, sizeof rect);
+    rect.kind = REL_EMITTER_RECTANGLE;
+    rect.p0 = rel_v3(-1.0, -0.5, 0.0);
+    rect.e1 = rel_v3(2.0, 0.0, 0.0);
+    rect.e2 = rel_v3(0.0, 1.0, 0.0);
+    rect.normal = rel_v3(0.0, 0.0, 1.0);
+    rect.area = 2.0;
+    const double rspots[][3] = {{0.3, 0.2, 0.05}, {2.5, -1.0, 0.7}, {0.2, 0.1, 30.0},
+                                {0.0, 0.0, 900.0}};
+    for (int t = 0; t < 4; t++) {
+        int cells;
+        double chi2 = flat_chi_square(&rect, rel_v3(rspots[t][0], rspots[t][1], rspots[t][2]),
+                                      &seed, &cells);
+        printf("rectangle from (%g, %g, %g): chi-square %.1f over %d cells\n", rspots[t][0],
+               rspots[t][1], rspots[t][2], chi2, cells);
+        CHECK(chi2 < 115.0);
+    }
+    rel_emitter tri;
+    memset(&tri, 0, sizeof tri);
+    tri.kind = REL_EMITTER_TRIANGLE;
+    tri.p0 = rel_v3(0.0, 0.0, 0.0);
+    tri.e1 = rel_v3(2.0, 0.0, 0.0);
+    tri.e2 = rel_v3(0.5, 1.5, 0.0);
+    tri.normal = rel_v3(0.0, 0.0, 1.0);
+    tri.area = 1.5;
+    const double tspots[][3] = {{0.8, 0.5, 0.02}, {3.0, -1.0, 0.7}, {0.5, 0.5, 30.0}};
+    for (int t = 0; t < 3; t++) {
+        int cells;
+        double chi2 = flat_chi_square(&tri, rel_v3(tspots[t][0], tspots[t][1], tspots[t][2]),
+                                      &seed, &cells);
+        printf("triangle from (%g, %g, %g): chi-square %.1f over %d cells\n", tspots[t][0],
+               tspots[t][1], tspots[t][2], chi2, cells);
+        CHECK(chi2 < 75.0); /* 35 degrees of freedom: the 0.9999 quantile is about 71 */
+    }
+    printf("shape samplers: sphere cells' worst chi-square per degree of freedom %.2f\n",
+           worst);
+}
+
 /* The light tree: from shading points near single lights, between them and far off, the
  * probabilities of picking every emitter (two motion groups: 60 lights at rest, 40 moving at
  * 0.5c, and an emissive mesh's triangles) sum to 1, each pick reports the probability that
