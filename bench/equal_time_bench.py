@@ -229,6 +229,36 @@ def render(scene, engine, samples, light_sampling=True):
     return harness.read_image(path)[..., :3], seconds
 
 
+def reference(scene, engine, file_name):
+    """The converged reference (REFERENCE_SAMPLES, the seed the caller set) and its render
+    time; kept between runs in REL_BENCH_CACHE (a folder) as file_name when that is set, as
+    long as the set-up is unchanged (the time is then unknown: nan)."""
+    cache = os.environ.get("REL_BENCH_CACHE")
+    cached = os.path.join(cache, file_name) if cache else None
+    if cached and os.path.exists(cached):
+        return np.load(cached), float("nan")
+    ref, seconds = render(scene, engine, REFERENCE_SAMPLES)
+    if cached:
+        os.makedirs(cache, exist_ok=True)
+        np.save(cached, ref)
+    return ref, seconds
+
+
+def compare(scene, ref, variants):
+    """Per sample count, for each (key, engine, light sampling) of variants: (seconds, error,
+    error-time) against ref."""
+    norm = float((ref ** 2).mean())
+    rows = []
+    for spp in SAMPLES:
+        row = {"samples": spp}
+        for key, engine, sampling in variants:
+            img, seconds = render(scene, engine, spp, light_sampling=sampling)
+            rel_mse = float(((img - ref) ** 2).mean()) / norm
+            row[key] = (seconds, rel_mse, rel_mse * seconds)
+        rows.append(row)
+    return rows
+
+
 def measure(name):
     """The set-up's rows: per sample count, (seconds, error, error-time) for Cycles and ours."""
     title, build = SETUPS[name]
@@ -237,26 +267,10 @@ def measure(name):
     # The reference must not share samples with the images it judges: another seed. It may be
     # kept between runs (REL_BENCH_CACHE: a folder) as long as the set-up is unchanged.
     scene.cycles.seed = 7919
-    cache = os.environ.get("REL_BENCH_CACHE")
-    cached = os.path.join(cache, f"equal-time-{name}-{bpy.app.version_string}-unbiased.npy") \
-        if cache else None
-    if cached and os.path.exists(cached):
-        ref, ref_seconds = np.load(cached), float("nan")
-    else:
-        ref, ref_seconds = render(scene, 'CYCLES', REFERENCE_SAMPLES)
-        if cached:
-            os.makedirs(cache, exist_ok=True)
-            np.save(cached, ref)
+    ref, ref_seconds = reference(scene, 'CYCLES',
+                                 f"equal-time-{name}-{bpy.app.version_string}-unbiased.npy")
     scene.cycles.seed = 0
-    norm = float((ref ** 2).mean())
-    rows = []
-    for spp in SAMPLES:
-        row = {"samples": spp}
-        for key, engine in (("cycles", 'CYCLES'), ("ours", 'RELATIVISTIC')):
-            img, seconds = render(scene, engine, spp)
-            rel_mse = float(((img - ref) ** 2).mean()) / norm
-            row[key] = (seconds, rel_mse, rel_mse * seconds)
-        rows.append(row)
+    rows = compare(scene, ref, (("cycles", 'CYCLES', True), ("ours", 'RELATIVISTIC', True)))
     mean_ours = float(render(scene, 'RELATIVISTIC', 1024)[0].mean())
     print(f"{name}: reference {ref_seconds:.1f} s, means ours {mean_ours:.4f}, "
           f"Cycles {float(ref.mean()):.4f}", flush=True)
@@ -270,25 +284,10 @@ def measure_moving(name):
     scene = settings(harness.clear_scene(WIDTH, HEIGHT))
     build(scene)
     scene.relativistic.seed = 7919
-    cache = os.environ.get("REL_BENCH_CACHE")
-    cached = os.path.join(cache, f"equal-time-{name}-ours.npy") if cache else None
-    if cached and os.path.exists(cached):
-        ref, ref_seconds = np.load(cached), float("nan")
-    else:
-        ref, ref_seconds = render(scene, 'RELATIVISTIC', REFERENCE_SAMPLES)
-        if cached:
-            os.makedirs(cache, exist_ok=True)
-            np.save(cached, ref)
+    ref, ref_seconds = reference(scene, 'RELATIVISTIC', f"equal-time-{name}-ours.npy")
     scene.relativistic.seed = 0
-    norm = float((ref ** 2).mean())
-    rows = []
-    for spp in SAMPLES:
-        row = {"samples": spp}
-        for key, sampling in (("bounce", False), ("ours", True)):
-            img, seconds = render(scene, 'RELATIVISTIC', spp, light_sampling=sampling)
-            rel_mse = float(((img - ref) ** 2).mean()) / norm
-            row[key] = (seconds, rel_mse, rel_mse * seconds)
-        rows.append(row)
+    rows = compare(scene, ref, (("bounce", 'RELATIVISTIC', False),
+                                ("ours", 'RELATIVISTIC', True)))
     print(f"{name}: reference {ref_seconds:.1f} s, mean {float(ref.mean()):.4f}", flush=True)
     return title, ref_seconds, rows
 

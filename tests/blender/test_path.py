@@ -105,6 +105,21 @@ def test_bounce_limits_count_as_cycles_counts_them():
         assert means[bounces + 1][1] > 1.05 * means[bounces][1], means
 
 
+def mirror_and_glass_balls(radius, mirror_at, glass_at, mirror_colour):
+    """A smooth mirror ball (Glossy BSDF of roughness 0) and a smooth glass ball (IOR 1.45) of
+    the given radius, smooth-shaded."""
+    from harness import add_uv_sphere
+    mirror = add_uv_sphere("Mirror Ball", radius, mirror_at, segments=48)
+    mirror.data.materials[0] = shader("Mirror", "ShaderNodeBsdfGlossy", mirror_colour,
+                                      Roughness=0.0)
+    glass = add_uv_sphere("Glass Ball", radius, glass_at, segments=48)
+    glass.data.materials[0] = shader("Glass", "ShaderNodeBsdfGlass", (1.0, 1.0, 1.0),
+                                     Roughness=0.0, IOR=1.45)
+    for obj in (mirror, glass):
+        for poly in obj.data.polygons:
+            poly.use_smooth = True
+
+
 def test_mirror_and_glass_converge_to_cycles():
     """A mirror ball and a glass ball (smooth Glossy and Glass shaders) in the box: reflections,
     refraction and caustics against Cycles at rest."""
@@ -112,16 +127,7 @@ def test_mirror_and_glass_converge_to_cycles():
     scene.render.film_transparent = False
     cornell_box()
     bpy.data.objects.remove(bpy.data.objects["Block"])
-    from harness import add_uv_sphere
-    mirror = add_uv_sphere("Mirror Ball", 1.4, (-2.0, 1.5, -3.6), segments=48)
-    mirror.data.materials[0] = shader("Mirror", "ShaderNodeBsdfGlossy", (0.9, 0.9, 0.9),
-                                      Roughness=0.0)
-    glass = add_uv_sphere("Glass Ball", 1.4, (2.0, 0.0, -3.6), segments=48)
-    glass.data.materials[0] = shader("Glass", "ShaderNodeBsdfGlass", (1.0, 1.0, 1.0),
-                                     Roughness=0.0, IOR=1.45)
-    for obj in (mirror, glass):
-        for poly in obj.data.polygons:
-            poly.use_smooth = True
+    mirror_and_glass_balls(1.4, (-2.0, 1.5, -3.6), (2.0, 0.0, -3.6), (0.9, 0.9, 0.9))
     ours, theirs = render_ours_and_cycles(scene, 1024, 12)
 
     def blocks(img):
@@ -144,16 +150,7 @@ def test_denoising_data_match_cycles():
     block = bpy.data.objects["Block"]
     block.data.materials[0] = shader("Rough Metal", "ShaderNodeBsdfGlossy", (0.9, 0.6, 0.3),
                                      Roughness=0.5)
-    from harness import add_uv_sphere
-    mirror = add_uv_sphere("Mirror Ball", 1.2, (-2.6, 1.5, -3.8), segments=48)
-    mirror.data.materials[0] = shader("Mirror", "ShaderNodeBsdfGlossy", (0.9, 0.8, 0.7),
-                                      Roughness=0.0)
-    glass = add_uv_sphere("Glass Ball", 1.2, (2.4, 0.0, -3.8), segments=48)
-    glass.data.materials[0] = shader("Glass", "ShaderNodeBsdfGlass", (1.0, 1.0, 1.0),
-                                     Roughness=0.0, IOR=1.45)
-    for obj in (mirror, glass):
-        for poly in obj.data.polygons:
-            poly.use_smooth = True
+    mirror_and_glass_balls(1.2, (-2.6, 1.5, -3.8), (2.4, 0.0, -3.8), (0.9, 0.8, 0.7))
     layer = scene.view_layers[0]
     layer.relativistic.denoising_store_passes = True
     layer.cycles.denoising_store_passes = True

@@ -409,6 +409,34 @@ REL_TEST(lights, environment_distribution_matches_its_density)
     rel_context_destroy(ctx);
 }
 
+/* The emitters the sampler tests draw from: a 2 x 1 rectangle in z = 0, lit side up, and a
+ * triangle in z = 0 of edges (2, 0, 0) and (0.5, 1.5, 0). */
+static rel_emitter test_rectangle(void)
+{
+    rel_emitter rect;
+    memset(&rect, 0, sizeof rect);
+    rect.kind = REL_EMITTER_RECTANGLE;
+    rect.p0 = rel_v3(-1.0, -0.5, 0.0);
+    rect.e1 = rel_v3(2.0, 0.0, 0.0);
+    rect.e2 = rel_v3(0.0, 1.0, 0.0);
+    rect.normal = rel_v3(0.0, 0.0, 1.0);
+    rect.area = 2.0;
+    return rect;
+}
+
+static rel_emitter test_triangle(void)
+{
+    rel_emitter tri;
+    memset(&tri, 0, sizeof tri);
+    tri.kind = REL_EMITTER_TRIANGLE;
+    tri.p0 = rel_v3(0.0, 0.0, 0.0);
+    tri.e1 = rel_v3(2.0, 0.0, 0.0);
+    tri.e2 = rel_v3(0.5, 1.5, 0.0);
+    tri.normal = rel_v3(0.0, 0.0, 1.0);
+    tri.area = 1.5;
+    return tri;
+}
+
 /* The emitter samplers against closed forms: from points all round a sphere light and a
  * rectangle light (near, far, grazing, tiny), the mean of cos / pdf over drawn points is the
  * form-factor integral of a receiver there (the integral of the cosine to its normal over the
@@ -479,14 +507,7 @@ REL_TEST(lights, emitter_samplers_integrate_the_form_factor)
     CHECK(rel_emitter_pdf(&sphere, rel_v3(0.1, 0.0, 0.0), rel_v3(0.3, 0.0, 0.0)) == 0.0);
     /* A 2 x 1 rectangle in z = 0 lit side up, over receivers facing it at height h: the corner
      * formula of the area-light test, over the four corner rectangles about the foot point. */
-    rel_emitter rect;
-    memset(&rect, 0, sizeof rect);
-    rect.kind = REL_EMITTER_RECTANGLE;
-    rect.p0 = rel_v3(-1.0, -0.5, 0.0);
-    rect.e1 = rel_v3(2.0, 0.0, 0.0);
-    rect.e2 = rel_v3(0.0, 1.0, 0.0);
-    rect.normal = rel_v3(0.0, 0.0, 1.0);
-    rect.area = 2.0;
+    const rel_emitter rect = test_rectangle();
     const double spots[][3] = {{0.0, 0.0, 0.05}, {0.3, 0.2, 1.0}, {2.5, -1.0, 0.7},
                                {0.2, 0.1, 30.0}, {0.0, 0.0, 900.0}};
     for (int i = 0; i < 5; i++) {
@@ -505,14 +526,7 @@ REL_TEST(lights, emitter_samplers_integrate_the_form_factor)
      * polygon, half the sum over its edges of the edge's angle times the cosine between the
      * receiver's normal and the normal of the plane through the edge and the receiver. Near
      * it (closer to its plane than its longest edge) it is drawn as a spherical triangle. */
-    rel_emitter tri;
-    memset(&tri, 0, sizeof tri);
-    tri.kind = REL_EMITTER_TRIANGLE;
-    tri.p0 = rel_v3(0.0, 0.0, 0.0);
-    tri.e1 = rel_v3(2.0, 0.0, 0.0);
-    tri.e2 = rel_v3(0.5, 1.5, 0.0);
-    tri.normal = rel_v3(0.0, 0.0, 1.0);
-    tri.area = 1.5;
+    const rel_emitter tri = test_triangle();
     const double tspots[][3] = {{0.8, 0.5, 0.02}, {0.8, 0.5, 1.0}, {3.0, -1.0, 0.7},
                                 {0.5, 0.5, 1.9}, {0.5, 0.5, 30.0}, {1.0, 0.3, -0.5}};
     for (int i = 0; i < 6; i++) {
@@ -712,14 +726,7 @@ REL_TEST(lights, shape_samplers_chi_square)
         worst = fmax(worst, chi2 / (CHI_GRID * CHI_GRID - 1));
         CHECK(chi2 < 115.0); /* 63 degrees of freedom: the 0.9999 quantile is about 111 */
     }
-    rel_emitter rect;
-    memset(&rect, 0, sizeof rect);
-    rect.kind = REL_EMITTER_RECTANGLE;
-    rect.p0 = rel_v3(-1.0, -0.5, 0.0);
-    rect.e1 = rel_v3(2.0, 0.0, 0.0);
-    rect.e2 = rel_v3(0.0, 1.0, 0.0);
-    rect.normal = rel_v3(0.0, 0.0, 1.0);
-    rect.area = 2.0;
+    const rel_emitter rect = test_rectangle();
     const double rspots[][3] = {{0.3, 0.2, 0.05}, {2.5, -1.0, 0.7}, {0.2, 0.1, 30.0},
                                 {0.0, 0.0, 900.0}};
     for (int t = 0; t < 4; t++) {
@@ -730,14 +737,7 @@ REL_TEST(lights, shape_samplers_chi_square)
                rspots[t][1], rspots[t][2], chi2, cells);
         CHECK(chi2 < 115.0);
     }
-    rel_emitter tri;
-    memset(&tri, 0, sizeof tri);
-    tri.kind = REL_EMITTER_TRIANGLE;
-    tri.p0 = rel_v3(0.0, 0.0, 0.0);
-    tri.e1 = rel_v3(2.0, 0.0, 0.0);
-    tri.e2 = rel_v3(0.5, 1.5, 0.0);
-    tri.normal = rel_v3(0.0, 0.0, 1.0);
-    tri.area = 1.5;
+    const rel_emitter tri = test_triangle();
     const double tspots[][3] = {{0.8, 0.5, 0.02}, {3.0, -1.0, 0.7}, {0.5, 0.5, 30.0}};
     for (int t = 0; t < 3; t++) {
         int cells;
