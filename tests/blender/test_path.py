@@ -194,11 +194,20 @@ def test_denoising_data_match_cycles():
 
 def test_denoise_node_reads_the_denoising_data():
     """Blender's Denoise node (in builds with Open Image Denoise: PyPI's, not Debian's) fed our
-    Denoising Normal and Albedo: a 16-sample box comes much closer to the converged image, and
-    closer than the node makes it from the image alone."""
+    Denoising Normal and Albedo: a 16-sample box with a checkered back wall comes much closer to
+    the converged image, and closer than the node makes it from the image alone (which blurs
+    the checks)."""
     scene = clear_scene(64, 48)
     scene.render.film_transparent = False
     cornell_box()
+    checks = diffuse("Checks", (1.0, 1.0, 1.0))
+    tex = checks.node_tree.nodes.new("ShaderNodeTexChecker")
+    tex.inputs["Color1"].default_value = (0.9, 0.8, 0.2, 1.0)
+    tex.inputs["Color2"].default_value = (0.1, 0.2, 0.7, 1.0)
+    tex.inputs["Scale"].default_value = 12.0
+    checks.node_tree.links.new(tex.outputs["Color"],
+                               checks.node_tree.nodes["Diffuse BSDF"].inputs["Color"])
+    bpy.data.objects["Back"].data.materials[0] = checks
     layer = scene.view_layers[0]
     layer.relativistic.denoising_store_passes = True
     layer.update_render_passes()
@@ -235,8 +244,8 @@ def test_denoise_node_reads_the_denoising_data():
     e = {name: error(name) for name in ("noisy", "alone", "guided")}
     print("relative MSE at 16 samples against 1024: " +
           ", ".join(f"{name} {v:.3g}" for name, v in e.items()))
-    assert e["guided"] < e["noisy"] / 8, e
-    assert e["guided"] < 0.85 * e["alone"], e
+    assert e["guided"] < e["noisy"] / 3, e
+    assert e["guided"] < 0.7 * e["alone"], e
 
 
 def lamp_box(light_type, height=4.5):
