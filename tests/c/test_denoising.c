@@ -17,6 +17,13 @@ typedef struct wall_case {
     int searchlight;
 } wall_case;
 
+static void set_rgb(float out[3], float r, float g, float b)
+{
+    out[0] = r;
+    out[1] = g;
+    out[2] = b;
+}
+
 static rel_result render_walls(const wall_case *wc, test_film *f)
 {
     rel_context_t ctx;
@@ -29,9 +36,7 @@ static rel_result render_walls(const wall_case *wc, test_film *f)
     rel_material_desc bd;
     rel_material_desc_default(&bd);
     bd.name = "back wall";
-    bd.base_color[0] = 0.5f;
-    bd.base_color[1] = 0.25f;
-    bd.base_color[2] = 1.0f;
+    set_rgb(bd.base_color, 0.5f, 0.25f, 1.0f);
     r = rel_scene_add_material(scene, &wc->front, &front);
     if (r == REL_OK)
         r = rel_scene_add_material(scene, &bd, &back);
@@ -83,10 +88,7 @@ REL_TEST(denoising, a_diffuse_wall_shows_its_colour_and_normal)
         wall_case wc;
         memset(&wc, 0, sizeof wc);
         front_material(&wc.front, "diffuse");
-        wc.front.base_color[0] = 0.6f;
-        wc.front.base_color[1] = 0.3f;
-        wc.front.base_color[2] = 0.2f;
-        wc.front.emission[0] = wc.front.emission[1] = wc.front.emission[2] = 0.0f;
+        set_rgb(wc.front.base_color, 0.6f, 0.3f, 0.2f);
         wc.front_velocity = moving ? 0.6 : 0.0;
         wc.doppler = moving ? REL_DOPPLER_SPECTRAL : REL_DOPPLER_OFF;
         wc.searchlight = moving;
@@ -116,9 +118,7 @@ REL_TEST(denoising, a_mirror_shows_what_it_reflects)
         wall_case wc;
         memset(&wc, 0, sizeof wc);
         front_material(&wc.front, "mirror");
-        wc.front.mirror[0] = 0.8f;
-        wc.front.mirror[1] = 0.9f;
-        wc.front.mirror[2] = 0.5f;
+        set_rgb(wc.front.mirror, 0.8f, 0.9f, 0.5f);
         wc.front.roughness = roughness[k];
         test_film f;
         CHECK(test_film_alloc(&f, W, H) == 0);
@@ -162,13 +162,9 @@ REL_TEST(denoising, an_emitter_shows_its_light_as_seen)
         wall_case wc;
         memset(&wc, 0, sizeof wc);
         front_material(&wc.front, "glow");
-        wc.front.emission[0] = 2.0f;
-        wc.front.emission[1] = 1.0f;
-        wc.front.emission[2] = 0.5f;
+        set_rgb(wc.front.emission, 2.0f, 1.0f, 0.5f);
         if (tinted) {
-            wc.front.transparent[0] = 0.5f;
-            wc.front.transparent[1] = 0.5f;
-            wc.front.transparent[2] = 0.5f;
+            set_rgb(wc.front.transparent, 0.5f, 0.5f, 0.5f);
         }
         wc.front_velocity = -0.5;
         wc.doppler = REL_DOPPLER_SPECTRAL;
