@@ -139,8 +139,9 @@ REL_TEST(camera, moving_panorama_aberration)
  * R^2 / 2. In focus it stays as sharp as the pinhole's. */
 REL_TEST(camera, depth_of_field_circle_of_confusion)
 {
-    enum { W = 160, H = 160 };
-    const double tan_half = 0.25, aperture = 0.1, focus = 2.0;
+    /* (a 48-pixel view of the middle: the blur circle spans 19 of them) */
+    enum { W = 48, H = 48 };
+    const double tan_half = 0.075, aperture = 0.1, focus = 2.0;
     rel_camera_desc cam;
     test_camera_desc(&cam, tan_half);
     cam.clip_start = 1e-3;
