@@ -235,6 +235,45 @@ def test_f12_shows_partial_images():
     assert corr > 0.8, corr
 
 
+def test_f12_writes_the_denoising_data():
+    """F12 in the window with View Layer > Passes > Denoising Data: the live render's rounds
+    fold the Denoising Albedo and Normal into means, and the compositor receives them (written
+    here by a File Output node): on the cube its grey and unit-length normals, all of it
+    finite."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "blender"))
+    import harness
+    scene = setup(samples=24, integrator='PATH')
+    layer = scene.view_layers[0]
+    layer.relativistic.denoising_store_passes = True
+    layer.update_render_passes()
+    tree = harness.compositor_tree(scene)
+    rl = tree.nodes.new("CompositorNodeRLayers")
+    folder = os.path.join(gui.shots_dir(), "denoising-data")
+    out = harness.FileOutput(tree, folder)
+    for name in ("Denoising Albedo", "Denoising Normal"):
+        out.add(rl.outputs[name], name.replace(" ", "_"))
+    out.finish(rl.outputs["Image"])
+    area = gui.find_area('VIEW_3D')
+    gui.press('F12', area=area)
+    yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
+    yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=120)
+    yield 1.0
+    albedo = harness.read_image(out.path(folder, "Denoising_Albedo", scene.frame_current))
+    normal = harness.read_image(out.path(folder, "Denoising_Normal", scene.frame_current))
+    length = np.linalg.norm(normal[..., :3], axis=2)
+    on_cube = length > 0.5
+    grey = albedo[on_cube][:, :3]
+    print(f"denoising data from F12: {int(on_cube.sum())} pixels on the cube, their albedo "
+          f"{grey.mean(axis=0)}, normal length {length[on_cube].mean():.4f}; elsewhere "
+          f"{albedo[~on_cube][:, :3].mean(axis=0)}")
+    # The default cube's Principled grey (0.8) seen head-on: 0.8 plus its dielectric coat's
+    # few percent; its flat faces' normals have unit length (edges average two of them).
+    assert on_cube.sum() > 500, on_cube.sum()
+    assert np.all(np.abs(grey.mean(axis=0) - 0.8) < 0.1), grey.mean(axis=0)
+    assert abs(float(np.median(length[on_cube])) - 1.0) < 1e-3
+    assert np.all(np.isfinite(albedo)) and np.all(np.isfinite(normal))
+
+
 def test_escape_stops_f12():
     setup(samples=100000, integrator='PATH')
     area = gui.find_area('VIEW_3D')
