@@ -51,6 +51,12 @@ def render_settings(scene, export, width, height, samples):
     }
 
 
+# The denoiser's passes, as Cycles names them: (Blender's name, the bridge's buffer, channel
+# letters, kind).
+DENOISING_PASSES = (("Denoising Normal", "denoising_normal", "XYZ", 'VECTOR'),
+                    ("Denoising Albedo", "denoising_albedo", "RGB", 'COLOR'))
+
+
 def wants_denoising_data(view_layer):
     """Whether the view layer asks for the denoiser's passes (View Layer > Passes > Denoising
     Data)."""
@@ -160,8 +166,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self.register_pass(scene, renderlayer, "Doppler", 1, "X", 'VALUE')
         self.register_pass(scene, renderlayer, "Emission Time", 1, "X", 'VALUE')
         if wants_denoising_data(renderlayer):
-            self.register_pass(scene, renderlayer, "Denoising Normal", 3, "XYZ", 'VECTOR')
-            self.register_pass(scene, renderlayer, "Denoising Albedo", 3, "RGB", 'COLOR')
+            for name, _key, channels, kind in DENOISING_PASSES:
+                self.register_pass(scene, renderlayer, name, 3, channels, kind)
 
     def render(self, depsgraph):
         scene = depsgraph.scene
@@ -216,8 +222,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         emission = np.empty(n, np.float32)
         # The denoiser's data are means over the samples, as the colour is (not a preview's).
         denoise = wants_denoising_data(view_layer) and not self.is_preview
-        means = {"denoising_albedo": np.empty(n * 3, np.float32),
-                 "denoising_normal": np.empty(n * 3, np.float32)} if denoise else {}
+        means = {key: np.empty(n * 3, np.float32) for _name, key, _channels, _kind in
+                 DENOISING_PASSES} if denoise else {}
 
         if self.kept:
             what = "(nothing but the frame changed)" if self.moved is None else \
@@ -315,8 +321,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                               ("Emission Time", "emission_time")):
                 if passes[key] is not None:
                     compat.write_pass(layer.passes[name], passes[key])
-            for name, key in (("Denoising Albedo", "denoising_albedo"),
-                              ("Denoising Normal", "denoising_normal")):
+            for name, key, _channels, _kind in DENOISING_PASSES:
                 if key in means:
                     compat.write_pass(layer.passes[name], means[key])
         self._end_result(result)

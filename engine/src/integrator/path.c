@@ -39,11 +39,23 @@ static int samples_world(const rel_integrator_ctx *ic, uint32_t group)
     return !ic->tracer.classical && !ic->scene->accel->groups[group].at_rest;
 }
 
+/* Light the path found by bouncing (an emitter, the World, a distant light), into the
+ * camera-frame radiance L, and also into what the denoiser is shown while its features are
+ * still gathered. */
+static void add_found(const rel_colour_mode *mode, const rel_colour_frame *cf,
+                      const rel_weights *beta, double doppler, const rel_emitter_colour *e,
+                      double w, double L[REL_MAX_CHANNELS], rel_feature_path *fp)
+{
+    rel_colour_add_seen(mode, cf, beta, doppler, e, w, L);
+    if (fp->active)
+        rel_colour_add_seen(mode, cf, beta, doppler, e, w, fp->seen);
+}
+
 /* Radiance from the distant lights seen along an escaping ray, with its MIS weight. */
 static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_source,
                         rel_vec3 dir, double prev_bsdf_pdf, double chain_stretch,
                         const rel_colour_frame *cf, const rel_weights *wt,
-                        double L[REL_MAX_CHANNELS])
+                        double L[REL_MAX_CHANNELS], rel_feature_path *fp)
 {
     const struct rel_scene_s *scene = ic->scene;
     for (uint32_t i = 0; i < scene->distant_count; i++) {
@@ -57,7 +69,7 @@ static void add_distant(const rel_integrator_ctx *ic, const rel_boost *lab_from_
             w = power_heuristic(prev_bsdf_pdf,
                                 rel_distant_pdf(l, scene->distant_count, chain_stretch * st));
         rel_emitter_colour e = rel_emitter_rgb(l->radiance);
-        rel_colour_add_seen(&ic->colour, cf, wt, 1.0 / st, &e, w, L);
+        add_found(&ic->colour, cf, wt, 1.0 / st, &e, w, L, fp);
     }
 }
 
@@ -300,16 +312,17 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     at.u = at_u;
     at.v = at_v;
     at.dir_group = d_e;
-    at.kind = emission_kind(sp, rel_v3_length(rel_v3_sub(y, x_e.x)) * stretch_es);
+    /* The shadow ray's length to y: the distance in the emitter's frame, stretched into this
+     * one. */
+    double reach = rel_v3_length(rel_v3_sub(y, x_e.x)) * stretch_es;
+    at.kind = emission_kind(sp, reach);
     int emits;
     float store[6];
     rel_emitter_colour e = rel_material_emission(scene, lm, &at, store, &emits);
     double trans[REL_MAX_CHANNELS];
-    /* Where the shadow ray meets y: its distance in the emitter's frame, stretched into this
-     * one; the whole way for a one-sided emissive triangle, whose side the hit tells. */
-    double s_end = lt->kind == REL_EMITTER_TRIANGLE && lm->one_sided_emission
-                       ? INFINITY
-                       : rel_v3_length(rel_v3_sub(y, x_e.x)) * stretch_es;
+    /* It ends at y, but goes the whole way for a one-sided emissive triangle, whose side the
+     * hit tells. */
+    double s_end = lt->kind == REL_EMITTER_TRIANGLE && lm->one_sided_emission ? INFINITY : reach;
     if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, lt, &y, s_end, cf,
                                   trans, traversals))
         return;
@@ -517,17 +530,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 double s = chain_stretch * lab_stretch;
                 w = power_heuristic(prev_bsdf_pdf, rel_environment_pdf(&ic->env, d_lab) / (s * s));
             }
-            rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, w, L);
-            if (fp.active)
-                rel_colour_add_seen(mode, &cf, &beta, 1.0 / lab_stretch, &e, w, fp.seen);
+            add_found(mode, &cf, &beta, 1.0 / lab_stretch, &e, w, L, &fp);
             /* Distant lights light the scene but, as in Cycles, are not seen by the camera. */
-            if (!straight) {
-                const rel_boost *from = classical ? NULL : &tracer->lab_from_source;
-                add_distant(ic, from, ray.dir, prev_bsdf_pdf, chain_stretch, &cf, &beta, L);
-                if (fp.active)
-                    add_distant(ic, from, ray.dir, prev_bsdf_pdf, chain_stretch, &cf, &beta,
-                                fp.seen);
-            }
+            if (!straight)
+                add_distant(ic, classical ? NULL : &tracer->lab_from_source, ray.dir,
+                            prev_bsdf_pdf, chain_stretch, &cf, &beta, L, &fp);
             break;
         }
         /* Into the rest frame of the surface hit (kept as it was for a ray that goes on through
@@ -556,9 +563,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
                 w = power_heuristic(prev_bsdf_pdf, p_light);
             }
             w *= rel_emission_factor(m, rel_v3_scale(hit.dir_group, -1.0));
-            rel_colour_add_seen(mode, &cf, &beta, 1.0, &emission, w, L);
-            if (fp.active)
-                rel_colour_add_seen(mode, &cf, &beta, 1.0, &emission, w, fp.seen);
+            add_found(mode, &cf, &beta, 1.0, &emission, w, L, &fp);
         }
         if (m->camera_invisible && lights_left > 0) {
             /* A light casts no shadow and takes no bounce: the ray goes on beyond it, in the

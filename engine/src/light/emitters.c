@@ -2,6 +2,7 @@
 #include "emitters.h"
 #include "../scene/context.h"
 #include "../shade/material.h"
+#include "../shade/surface.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -270,22 +271,16 @@ static int build_trees(rel_lights *lights, uint32_t group_count)
 }
 
 /* Which side of a flat emitter shines: a rectangle light's lit side is its normal's; a
- * triangle of a one-sided emitter (a disk light's) shines on its front, the side its mesh's
- * normal faces, which the edges' cross product in group coordinates gives only up to the sign
- * of a mirroring transform. */
+ * triangle of a one-sided emitter (a disk light's) shines on its front, the side hits call the
+ * front, which the edges' cross product in group coordinates gives only up to the sign of a
+ * mirroring transform. */
 static int emitter_facing(const rel_mesh *m, const rel_emitter *em)
 {
     if (em->kind == REL_EMITTER_RECTANGLE)
         return 1;
     if (em->kind != REL_EMITTER_TRIANGLE || !m->one_sided_emission)
         return 0;
-    const uint32_t *ix = &m->indices[3 * em->prim];
-    const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
-                *p2 = &m->positions[3 * ix[2]];
-    rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
-    rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
-    rel_vec3 front = rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2));
-    return rel_v3_dot(front, em->normal) >= 0.0 ? 1 : -1;
+    return rel_v3_dot(rel_mesh_winding_normal(m, em->prim), em->normal) >= 0.0 ? 1 : -1;
 }
 
 rel_result rel_lights_build(rel_lights *lights, const struct rel_scene_s *scene, int classical)
@@ -379,10 +374,12 @@ uint32_t rel_lights_pick_group(const rel_lights *lights, double *xi, double *pro
 static double importance(const rel_light_node *node, rel_vec3 x)
 {
     double d2 = 0.0, h2 = 0.0;
-    double p[3] = {x.x, x.y, x.z};
+    double to[3]; /* from the box's centre to x */
+    const double p[3] = {x.x, x.y, x.z};
     for (int k = 0; k < 3; k++) {
-        double c = 0.5 * (node->lo[k] + node->hi[k]), e = node->hi[k] - node->lo[k];
-        d2 += (p[k] - c) * (p[k] - c);
+        double e = node->hi[k] - node->lo[k];
+        to[k] = p[k] - 0.5 * (node->lo[k] + node->hi[k]);
+        d2 += to[k] * to[k];
         h2 += 0.25 * e * e;
     }
     double bound = 1.0;
@@ -392,11 +389,9 @@ static double importance(const rel_light_node *node, rel_vec3 x)
          * x: no emitter in the node faces x more closely than that. */
         double d = sqrt(d2), h = sqrt(h2);
         if (d > h) {
-            double c[3], cos_t = 0.0;
-            for (int k = 0; k < 3; k++) {
-                c[k] = 0.5 * (node->lo[k] + node->hi[k]);
-                cos_t += node->axis[k] * (p[k] - c[k]) / d;
-            }
+            double cos_t = 0.0;
+            for (int k = 0; k < 3; k++)
+                cos_t += node->axis[k] * to[k] / d;
             double off = acos(fmax(-1.0, fmin(1.0, cos_t))) - node->theta - asin(h / d);
             bound = off <= 0.0 ? 1.0 : off < 0.5 * REL_PI ? cos(off) : 0.0;
         }

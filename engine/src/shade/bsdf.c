@@ -675,12 +675,24 @@ void rel_closure_albedo(const rel_closure *c, float out[3])
         out[k] = (float)fmax(0.0, c->rgb[k] - coat);
 }
 
+/* A glossy closure's RGB colour towards a viewer at cosine mu to its normal (the half vector
+ * on the normal): blended by Fresnel when it has an index; returns 1 for such a closure. */
+static int viewer_colour(const rel_closure *c, double mu, double out[3])
+{
+    int blended = c->eta > 0.0 && (c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_MIRROR ||
+                                   c->kind == REL_BSDF_BECKMANN || c->kind == REL_BSDF_GTR1);
+    double blend = blended ? fresnel_blend(fmax(mu, 0.0), c->eta) : 0.0;
+    for (int k = 0; k < 3; k++)
+        out[k] = c->rgb[k] + (c->grazing - c->rgb[k]) * blend;
+    return blended;
+}
+
 int rel_closure_denoising_albedo(const rel_closure *c, double mu, float out[3])
 {
     /* Cycles' rule: a closure whose roughness squared (alpha_x alpha_y, alpha here) is at most
      * 0.075^2 is specular-like; diffuse kinds count as rough. */
     int specular = 0;
-    double blend = 0.0, scale = 1.0;
+    double scale = 1.0;
     switch (c->kind) {
     case REL_BSDF_MIRROR:
     case REL_BSDF_DIELECTRIC:
@@ -701,12 +713,10 @@ int rel_closure_denoising_albedo(const rel_closure *c, double mu, float out[3])
     default:
         break;
     }
-    /* A Fresnel-blended colour, at the viewer's cosine (the half vector on the normal). */
-    if ((c->kind == REL_BSDF_GGX || c->kind == REL_BSDF_MIRROR || c->kind == REL_BSDF_GTR1 ||
-         c->kind == REL_BSDF_BECKMANN) && c->eta > 0.0)
-        blend = fresnel_blend(fmax(mu, 0.0), c->eta);
+    double colour[3];
+    viewer_colour(c, mu, colour);
     for (int k = 0; k < 3; k++)
-        out[k] = (float)(scale * (c->rgb[k] + (c->grazing - c->rgb[k]) * blend));
+        out[k] = (float)(scale * colour[k]);
     return specular;
 }
 
@@ -964,13 +974,10 @@ void rel_closures_layer(rel_closure_list *list, rel_vec3 n, rel_vec3 wi)
      * from the diffuse beneath (1.37 times Cycles' variance of once-bounced light). */
     for (uint32_t i = 0; i < list->count; i++) {
         rel_closure *c = &list->c[i];
-        if (!(c->eta > 0.0) || (c->kind != REL_BSDF_GGX && c->kind != REL_BSDF_MIRROR &&
-                                c->kind != REL_BSDF_BECKMANN && c->kind != REL_BSDF_GTR1))
+        double colour[3];
+        if (!viewer_colour(c, rel_v3_dot(closure_normal(c, n), wi), colour))
             continue;
-        double blend = fresnel_blend(fmax(0.0, rel_v3_dot(closure_normal(c, n), wi)), c->eta);
-        double pick = 0.0;
-        for (int k = 0; k < 3; k++)
-            pick = fmax(pick, c->rgb[k] + (c->grazing - c->rgb[k]) * blend);
+        double pick = fmax(colour[0], fmax(colour[1], colour[2]));
         if (pick > 0.0) {
             list->pick_total += pick - c->pick;
             c->pick = pick;

@@ -56,16 +56,21 @@ void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
     *shading = ns;
 }
 
-int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
+rel_vec3 rel_mesh_winding_normal(const rel_mesh *m, uint32_t prim)
 {
-    if (m->sphere_radius > 0.0)
-        return rel_v3_dot(sphere_normal(hit), hit->dir_group) < 0.0;
-    const uint32_t *ix = &m->indices[3 * hit->prim];
+    const uint32_t *ix = &m->indices[3 * prim];
     const float *p0 = &m->positions[3 * ix[0]], *p1 = &m->positions[3 * ix[1]],
                 *p2 = &m->positions[3 * ix[2]];
     rel_vec3 e1 = rel_v3((double)p1[0] - p0[0], (double)p1[1] - p0[1], (double)p1[2] - p0[2]);
     rel_vec3 e2 = rel_v3((double)p2[0] - p0[0], (double)p2[1] - p0[1], (double)p2[2] - p0[2]);
-    return rel_v3_dot(rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2)), hit->dir_group) < 0.0;
+    return rel_mesh_normal_to_world(m, rel_v3_cross(e1, e2));
+}
+
+int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
+{
+    if (m->sphere_radius > 0.0)
+        return rel_v3_dot(sphere_normal(hit), hit->dir_group) < 0.0;
+    return rel_v3_dot(rel_mesh_winding_normal(m, hit->prim), hit->dir_group) < 0.0;
 }
 
 /* Bilinear lookup with repeat, texel centres at (i + 0.5) / size, as Cycles' linear

@@ -10,6 +10,11 @@
 void rel_hit_normals(const rel_mesh *m, const rel_hit *hit, rel_vec3 *geometric,
                      rel_vec3 *shading);
 
+/* Triangle prim's normal by its winding (its front's side), world axes, not normalised: the
+ * object-space edges' cross product, carried as a normal (so a mirroring transform keeps the
+ * front where it was). */
+rel_vec3 rel_mesh_winding_normal(const rel_mesh *m, uint32_t prim);
+
 /* 1 when the ray hit the triangle's front (the side its winding's normal points to). */
 int rel_hit_front(const rel_mesh *m, const rel_hit *hit);
 
