@@ -18,6 +18,7 @@ set(REL_TEST_SOURCES
   c/test_nodes.c
   c/test_instances.c
   c/test_denoising.c
+  c/test_worldlines.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)

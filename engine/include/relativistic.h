@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 9
+#define REL_VERSION_MINOR 10
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -587,6 +587,16 @@ REL_API rel_result rel_scene_set_mesh_placement(rel_scene_t scene, uint32_t mesh
                                                 const double matrix_world[16],
                                                 const double velocity[3],
                                                 double reference_time);
+
+/* (since 0.10) The lab times during which a mesh (an instance, a subdivision surface, a light's
+ * emitter) exists: it is met only by light that leaves it at a lab time t with from <= t <
+ * until. One piece of an accelerated world-line: the pieces of one object, each an inertial
+ * placement (its own pose, velocity and reference time) alive over its own span, follow the
+ * whole world-line when their spans tile the lab times. from may be -INFINITY, until INFINITY
+ * (the default: always). A change regroups the scene's meshes (the lifetime is part of a motion
+ * group's key, as the velocity is). */
+REL_API rel_result rel_scene_set_mesh_lifetime(rel_scene_t scene, uint32_t mesh_index,
+                                               double from, double until);
 
 /* (since 0.8) What the scene holds, for memory reports: the meshes (instances included), the
  * instances among them, the triangles stored once (shared geometry counted once), the

@@ -233,14 +233,52 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
 }
 
 /* What the moving lamp is: an emissive square mesh, or one of Blender's lights (a sphere, a
- * rectangle), each sampled by its own strategy. */
-typedef enum lamp_kind { LAMP_MESH, LAMP_SPHERE, LAMP_RECTANGLE, LAMP_MANY } lamp_kind;
+ * rectangle), each sampled by its own strategy; or the square on a bent world-line. */
+typedef enum lamp_kind { LAMP_MESH, LAMP_SPHERE, LAMP_RECTANGLE, LAMP_MANY, LAMP_BENT } lamp_kind;
+
+/* The emissive square following three inertial pieces of a world-line through (c, 0): velocity
+ * v until lab time -6.6, then turning twice (at -6.6 and -5.9), its place continuous. */
+static rel_result add_bent_lamp(rel_scene_t scene, const double c[3], const double v[3],
+                                uint32_t lamp_mat)
+{
+    const double cuts[2] = {-6.6, -5.9};
+    const double vel[3][3] = {{v[0], v[1], v[2]}, {-0.3, 0.5, 0.1}, {0.1, -0.6, -0.2}};
+    double at[3] = {c[0] + v[0] * cuts[0], c[1] + v[1] * cuts[0], c[2] + v[2] * cuts[0]};
+    rel_result r = add_square(scene, "Lamp", c, 1.5, 1, lamp_mat, v);
+    rel_scene_stats st;
+    if (r == REL_OK)
+        r = rel_scene_get_stats(scene, &st);
+    uint32_t first = r == REL_OK ? (uint32_t)st.meshes - 1 : 0;
+    if (r == REL_OK)
+        r = rel_scene_set_mesh_lifetime(scene, first, -INFINITY, cuts[0]);
+    for (int p = 1; p < 3 && r == REL_OK; p++) {
+        rel_instance_desc d;
+        rel_instance_desc_default(&d);
+        d.name = "Lamp turned";
+        d.mesh = first;
+        for (int k = 0; k < 3; k++) {
+            d.matrix_world[4 * k + 3] = at[k];
+            d.velocity[k] = vel[p][k];
+        }
+        d.reference_time = cuts[p - 1];
+        uint32_t placed;
+        r = rel_scene_add_instance(scene, &d, &placed);
+        if (r == REL_OK)
+            r = rel_scene_set_mesh_lifetime(scene, placed, cuts[p - 1],
+                                            p == 1 ? cuts[1] : INFINITY);
+        for (int k = 0; k < 3; k++)
+            at[k] += vel[p][k] * (cuts[1] - cuts[0]);
+    }
+    return r;
+}
 
 static rel_result add_lamp(rel_scene_t scene, lamp_kind kind, const double c[3],
                            const double v[3], uint32_t lamp_mat)
 {
     if (kind == LAMP_MESH)
         return add_square(scene, "Lamp", c, 1.5, 1, lamp_mat, v);
+    if (kind == LAMP_BENT)
+        return add_bent_lamp(scene, c, v, lamp_mat);
     if (kind == LAMP_MANY) {
         /* Twelve sphere lights in a ring, every other one moving with the lamp's velocity and
          * the rest at rest: two motion groups, each with its light tree. */
@@ -477,6 +515,14 @@ REL_TEST(path, light_sampling_converges_with_spectral_doppler)
 REL_TEST(path, light_sampling_converges_through_a_moving_pane)
 {
     check_lamp_convergence(ts, 1, REL_DOPPLER_SPECTRAL, 1);
+}
+
+/* A lamp on a bent world-line (three inertial pieces, each alive over its span of lab times):
+ * light sampling draws points on every piece and keeps those whose light left within the
+ * piece's span, which converges to what bouncing finds on the pieces alive then. */
+REL_TEST(path, light_sampling_converges_on_a_bent_world_line)
+{
+    check_kind_convergence(ts, LAMP_BENT, 1, REL_DOPPLER_SPECTRAL, 0);
 }
 
 /* The same in the classical snapshot (light delay off): connections to the moving lamp are then

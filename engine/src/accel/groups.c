@@ -297,6 +297,13 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     return REL_OK;
 }
 
+/* Whether mesh m belongs in group g: the same velocity and the same lifetime, exactly. */
+static int same_key(const rel_group *g, const rel_mesh *m)
+{
+    return rel_v3_equal(g->frame.boost.u, m->velocity) && g->alive_from == m->alive_from &&
+           g->alive_until == m->alive_until;
+}
+
 /* After meshes were placed anew (their geometry unchanged): rebuilds the structures of the
  * groups they are in and keeps every other. Returns 1 when a moved mesh's velocity is no
  * longer its group's (the meshes must be grouped again), else 0, or -1 with an error
@@ -306,7 +313,7 @@ static int rebuild_moved(rel_scene_t scene, rel_result *error)
     rel_accel *a = scene->accel;
     for (uint32_t i = 0; i < scene->mesh_count; i++) {
         const rel_mesh *m = &scene->meshes[i];
-        if (m->moved && !rel_v3_equal(a->groups[a->mesh_group[i]].frame.boost.u, m->velocity))
+        if (m->moved && !same_key(&a->groups[a->mesh_group[i]], m))
             return 1;
     }
     for (uint32_t gi = 0; gi < a->group_count; gi++) {
@@ -378,13 +385,13 @@ rel_result rel_accel_prepare(rel_scene_t scene)
         groups_release(a);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory grouping meshes");
     }
-    /* Group by exact velocity. Quadratic in the number of groups, which is small next to the
-     * geometry build it precedes. */
+    /* Group by exact velocity and lifetime. Quadratic in the number of groups, which is small
+     * next to the geometry build it precedes. */
     for (uint32_t i = 0; i < scene->mesh_count; i++) {
         rel_mesh *m = &scene->meshes[i];
         rel_mesh_find_closed(scene, m);
         uint32_t gi = 0;
-        while (gi < a->group_count && !rel_v3_equal(a->groups[gi].frame.boost.u, m->velocity))
+        while (gi < a->group_count && !same_key(&a->groups[gi], m))
             gi++;
         rel_group *g = &a->groups[gi];
         if (gi == a->group_count) {
@@ -393,6 +400,9 @@ rel_result rel_accel_prepare(rel_scene_t scene)
             g->frame.origin.x = m->anchor;
             g->frame.origin.t = m->reference_time;
             g->at_rest = m->velocity.x == 0.0 && m->velocity.y == 0.0 && m->velocity.z == 0.0;
+            g->alive_from = m->alive_from;
+            g->alive_until = m->alive_until;
+            g->mortal = m->alive_from > -INFINITY || m->alive_until < INFINITY;
             g->meshes = malloc(scene->mesh_count * sizeof(uint32_t));
             if (!g->meshes) {
                 groups_release(a);

@@ -21,6 +21,8 @@ typedef struct rel_group {
     uint32_t *meshes;         /* scene mesh indices */
     uint32_t mesh_count;
     int at_rest;              /* velocity exactly zero: the rest frame is the lab, translated */
+    double alive_from, alive_until; /* its meshes' lifetime (lab times; they share it) */
+    int mortal;               /* the lifetime is not all of time: hits outside it are dropped */
     rel_group_geometry rest;  /* coordinates of the rest frame */
     rel_group_geometry classical; /* Galilean coordinates (proper shape moved rigidly); built on
                                      first use; equal to `rest` for a group at rest */
@@ -40,13 +42,19 @@ typedef struct rel_accel {
     int built;
 } rel_accel;
 
-/* Groups the meshes by velocity and builds every group's rest-frame geometry, unless already
+/* Groups the meshes by velocity and lifetime and builds every group's rest-frame geometry, unless already
  * built for the scene's current revision; after meshes were only placed anew, rebuilds just
  * their groups (all, when one changed group). */
 rel_result rel_accel_prepare(rel_scene_t scene);
 
 /* Builds the classical geometry of every group, if not yet built. Requires a prepared scene. */
 rel_result rel_accel_prepare_classical(rel_scene_t scene);
+
+/* Whether a group exists at lab time t. */
+static inline int rel_group_alive(const rel_group *g, double t)
+{
+    return !g->mortal || (t >= g->alive_from && t < g->alive_until);
+}
 
 /* Frees a scene's render-time structures (NULL is a no-op). */
 void rel_accel_destroy(struct rel_accel *accel);

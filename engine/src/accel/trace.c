@@ -128,6 +128,27 @@ static rel_vec3 slow_dir_in_group(const rel_group *grp, const trace_state *ts, d
     return rel_v3_scale(w.x, 1.0 / *scale);
 }
 
+/* The source parameters [*lo, *hi] at which the ray's lab time lies in the group's lifetime
+ * [from, until) (the lab time falls along a backward ray). Returns 0 when there are none. */
+static int alive_range(const rel_tracer *tr, const trace_state *ts, const rel_group *grp,
+                       double *lo, double *hi)
+{
+    /* Lab time t0 + rate * s at source parameter s. */
+    double t0, rate;
+    if (tr->classical) {
+        t0 = ts->ray->origin.t + tr->source.origin.t;
+        rate = tr->delay_times ? -ts->k : 0.0;
+    } else {
+        t0 = ts->lab.t + tr->source.origin.t;
+        rate = ts->k > 1.0 ? ts->world_lab.t : -ts->stretch_lab;
+    }
+    if (!(rate < 0.0))
+        return t0 >= grp->alive_from && t0 < grp->alive_until;
+    *lo = (t0 - grp->alive_until) / -rate;
+    *hi = (t0 - grp->alive_from) / -rate;
+    return *lo <= *hi;
+}
+
 /* Intersects the ray with group gi for source parameters in [s_lo, s_hi]. */
 static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, double s_lo_src,
                         double s_hi_src)
@@ -165,6 +186,13 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
             stretch = freq = ts->stretch_lab * st;
         }
     }
+    /* A piece of a world-line: only the source parameters at which the ray's lab time lies
+     * in the group's lifetime. */
+    double alive_lo = -INFINITY, alive_hi = INFINITY;
+    if (grp->mortal && !alive_range(tr, ts, grp, &alive_lo, &alive_hi))
+        return;
+    s_lo_src = s_lo_src > alive_lo ? s_lo_src : alive_lo;
+    s_hi_src = s_hi_src < alive_hi ? s_hi_src : alive_hi;
     /* Re-centre on the group's bounding sphere in double precision: the closest-approach
      * offset q is formed without the cancellation of |o - c|^2 - r^2. */
     const rel_group_geometry *geom = tr->classical ? &grp->classical : &grp->rest;
@@ -196,7 +224,7 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
         return;
     double s_grp = s_lo + (double)bh.t;
     double s_src = s_grp / stretch;
-    if (!(s_src < ts->best) || s_src < ray->s_min)
+    if (!(s_src < ts->best) || s_src < ray->s_min || s_src < alive_lo || s_src > alive_hi)
         return;
     /* The hit event in the group's coordinates; in the classical snapshot light is
      * instantaneous and the event keeps the ray's time. */

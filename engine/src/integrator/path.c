@@ -268,6 +268,19 @@ static rel_path_kind emission_kind(const shading_point *sp, double length)
     return k;
 }
 
+/* The lab time at which light reaching event x (group coordinates) left point y of the same
+ * group: in the group's rest frame it travelled |y - x| (in the classical snapshot it took no
+ * time, unless it stands in for a scene where nothing moves). */
+static double emitted_at(const rel_integrator_ctx *ic, const rel_group *g, rel_event x,
+                         rel_vec3 y)
+{
+    double dist = rel_v3_length(rel_v3_sub(y, x.x));
+    if (ic->tracer.classical)
+        return x.t + g->frame.origin.t - (ic->tracer.delay_times ? dist : 0.0);
+    rel_event e = {y, x.t - dist};
+    return rel_frame_to_lab(&g->frame, e).t;
+}
+
 /* Next-event estimation of the emitters: a point y on an emitter, drawn in the emitter's rest
  * frame as seen from the shading event there, and the backward ray from the shading event to
  * where y was when its light left, weighted against the closures' sampling by MIS. */
@@ -291,6 +304,9 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     float at_u, at_v;
     if (!rel_emitter_sample(lt, x_e.x, u1, u2, &y, &pdf_e, &at_u, &at_v))
         return;
+    const rel_group *lg = &scene->accel->groups[lt->group];
+    if (lg->mortal && !rel_group_alive(lg, emitted_at(ic, lg, x_e, y)))
+        return; /* the light left y before or after that piece of its world-line */
     rel_vec3 d_e = rel_v3_normalize(rel_v3_sub(y, x_e.x));
     double stretch_es;
     rel_vec3 d_s = rel_tracer_dir_in_group(&ic->group_tracers[lt->group], sp->group, d_e,

@@ -638,6 +638,8 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
     m->velocity = rel_v3(velocity[0] + 0.0, velocity[1] + 0.0, velocity[2] + 0.0);
     m->anchor = rel_v3(w[3], w[7], w[11]);
     m->reference_time = reference_time;
+    m->alive_from = -INFINITY;
+    m->alive_until = INFINITY;
     scene->meshes[scene->mesh_count] = *m;
     if (out_index)
         *out_index = scene->mesh_count;
@@ -847,6 +849,32 @@ rel_result rel_scene_set_mesh_placement(rel_scene_t scene, uint32_t mesh_index,
     m->reference_time = reference_time;
     m->moved = 1;
     scene->placements++;
+    return REL_OK;
+}
+
+rel_result rel_scene_set_mesh_lifetime(rel_scene_t scene, uint32_t mesh_index, double from,
+                                       double until)
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (mesh_index >= scene->mesh_count)
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "rel_scene_set_mesh_lifetime: mesh %u does not exist (the scene has "
+                          "%u)", mesh_index, scene->mesh_count);
+    rel_mesh *m = &scene->meshes[mesh_index];
+    if (isnan(from) || isnan(until) || from == INFINITY || until == -INFINITY)
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': its lifetime [%g, %g) is not a range of lab times", m->name,
+                          from, until);
+    if (!(from < until))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "mesh '%s': its lifetime [%g, %g) is empty (it must begin before it "
+                          "ends)", m->name, from, until);
+    m->alive_from = from;
+    m->alive_until = until;
+    /* The lifetime is part of the motion group's key: the meshes are grouped anew. */
+    scene->revision++;
     return REL_OK;
 }
 

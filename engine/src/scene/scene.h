@@ -76,6 +76,8 @@ typedef struct rel_mesh {
     rel_vec3 velocity;
     rel_vec3 anchor;           /* the object's origin in the world at reference_time */
     double reference_time;
+    double alive_from, alive_until; /* the lab times during which this placement exists (a
+                                  piece of a world-line): -inf and +inf unless set */
     int one_sided_emission;    /* emits only from the front */
     int camera_invisible;      /* a light: camera rays pass through it, and every other ray
                                   goes on beyond it, taking no bounce */
