@@ -756,6 +756,22 @@ static PyObject *scene_set_placement(scene_object *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+static PyObject *scene_set_lifetime(scene_object *self, PyObject *args)
+{
+    unsigned int mesh;
+    double from, until;
+    if (!PyArg_ParseTuple(args, "Idd:set_lifetime", &mesh, &from, &until))
+        return NULL;
+    if (claim(self) != 0)
+        return NULL;
+    self->message[0] = '\0';
+    rel_result r = rel_scene_set_mesh_lifetime(self->scene, mesh, from, until);
+    self->busy = 0;
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    Py_RETURN_NONE;
+}
+
 static PyObject *scene_stats(scene_object *self, PyObject *unused)
 {
     (void)unused;
@@ -1399,6 +1415,10 @@ static PyMethodDef scene_methods[] = {
      "set_placement(mesh, matrix_world, velocity, reference_time)\n"
      "Moves a mesh or instance already added (rel_scene_set_mesh_placement): the next render "
      "rebuilds only its motion group's structures."},
+    {"set_lifetime", (PyCFunction)scene_set_lifetime, METH_VARARGS,
+     "set_lifetime(mesh, from, until)\n"
+     "The lab times (engine units) during which a mesh, instance or light exists, a piece of "
+     "a world-line (rel_scene_set_mesh_lifetime): -inf and inf for always."},
     {"stats", (PyCFunction)scene_stats, METH_NOARGS,
      "stats() -> dict\nmeshes, instances, stored_triangles, placed_triangles, description_bytes, "
      "geometry_bytes, accel_bytes (rel_scene_get_stats)."},

@@ -129,6 +129,129 @@ REL_TEST(culling, classical_identical)
     check_identical(ts, REL_INTEGRATOR_PATH, 0.5, 3, 0);
 }
 
+/* A field of `count` cubes, each on a world-line of `pieces` inertial pieces (a mesh and
+ * instances of it) whose lifetimes tile time at cuts spread over the emission times the camera
+ * sees: bending (each piece its own velocity, the place continuous at the cuts) or turning on
+ * the spot (every piece at rest, each turned a little further, as a spinning wheel's are). */
+static rel_scene_t swarm_of_world_lines(rel_context_t ctx, int count, int pieces, int turning)
+{
+    rel_scene_t scene;
+    rel_scene_create(ctx, &scene);
+    uint32_t rock, lamp;
+    rel_material_desc a = {.name = "rock", .base_color = {0.7f, 0.6f, 0.5f}};
+    rel_material_desc l = {.name = "lamp", .emission = {20.0f, 18.0f, 15.0f}};
+    rel_scene_add_material(scene, &a, &rock);
+    rel_scene_add_material(scene, &l, &lamp);
+    uint64_t s = 17;
+    for (int i = 0; i < count; i++) {
+        double c[3] = {30.0 * (unit(&s) - 0.5), 20.0 * (unit(&s) - 0.5), -8.0 - 30.0 * unit(&s)};
+        const double origin[3] = {0.0, 0.0, 0.0};
+        rel_mesh_desc m;
+        scene_kit_checkered_cube(&m, origin, 0.4 + 0.6 * unit(&s), 1, i == 0 ? lamp : rock,
+                                 i == 0 ? lamp : rock);
+        m.name = "Rock";
+        double t = -45.0 + 10.0 * unit(&s), step = 45.0 / pieces;
+        uint32_t first = 0;
+        for (int p = 0; p < pieces; p++) {
+            double v[3] = {0.0, 0.0, 0.0}, w[16];
+            double angle = turning ? 0.2 * p : 0.0, co = cos(angle), si = sin(angle);
+            double rot[16] = {co, -si, 0, c[0], si, co, 0, c[1], 0, 0, 1, c[2], 0, 0, 0, 1};
+            memcpy(w, rot, sizeof w);
+            if (!turning) {
+                double n2;
+                do {
+                    for (int k = 0; k < 3; k++)
+                        v[k] = 2.0 * unit(&s) - 1.0;
+                    n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                } while (n2 > 1.0 || n2 < 1e-6);
+                for (int k = 0; k < 3; k++)
+                    v[k] *= 0.8 * unit(&s) / sqrt(n2);
+            }
+            uint32_t index;
+            if (p == 0) {
+                memcpy(m.matrix_world, w, sizeof w);
+                memcpy(m.velocity, v, sizeof v);
+                m.reference_time = t;
+                rel_scene_add_mesh(scene, &m, &first);
+                index = first;
+            } else {
+                rel_instance_desc d;
+                rel_instance_desc_default(&d);
+                d.name = "Rock piece";
+                d.mesh = first;
+                memcpy(d.matrix_world, w, sizeof w);
+                memcpy(d.velocity, v, sizeof v);
+                d.reference_time = t;
+                rel_scene_add_instance(scene, &d, &index);
+            }
+            rel_scene_set_mesh_lifetime(scene, index, p == 0 ? -INFINITY : t,
+                                        p + 1 == pieces ? INFINITY : t + step);
+            for (int k = 0; k < 3; k++)
+                c[k] += v[k] * step;
+            t += step;
+        }
+        scene_kit_mesh_free(&m);
+    }
+    return scene;
+}
+
+static void check_world_lines_identical(rel_test_state *ts, int turning, double camera_speed)
+{
+    rel_context_t ctx;
+    rel_context_create(NULL, NULL, &ctx);
+    rel_scene_t scene = swarm_of_world_lines(ctx, 60, 24, turning);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.8);
+    cam.velocity[0] = camera_speed;
+    cam.observation_time = 3.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, 64, 48);
+    rd.integrator = REL_INTEGRATOR_PATH;
+    rd.samples = 4;
+    rd.max_bounces = 3;
+    rd.film_transparent = 0;
+    rd.background[0] = rd.background[1] = rd.background[2] = 0.3f;
+    test_film a, b;
+    test_film_alloc(&a, 64, 48);
+    test_film_alloc(&b, 64, 48);
+    rel_render_stats sa, sb;
+    rd.spacetime_culling = 1;
+    CHECK(rel_render(scene, &cam, &rd, &a.film, &sa) == REL_OK);
+    rd.spacetime_culling = 0;
+    CHECK(rel_render(scene, &cam, &rd, &b.film, &sb) == REL_OK);
+    size_t differ = 0, hits = 0;
+    for (size_t i = 0; i < 64 * 48; i++) {
+        differ += memcmp(&a.film.rgba[4 * i], &b.film.rgba[4 * i], 4 * sizeof(float)) != 0;
+        hits += a.film.depth[i] < 1e9f;
+    }
+    fprintf(stderr, "culling world-lines (turning %d): %s; %zu of %d pixels differ; %zu see a "
+            "rock; traversals per ray %.2f with culling, %.2f without\n", turning,
+            sa.effects_summary, differ, 64 * 48, hits,
+            (double)sa.group_traversals / sa.camera_rays,
+            (double)sb.group_traversals / sb.camera_rays);
+    CHECK(hits > 100);
+    CHECK(differ == 0);
+    CHECK(strstr(sa.effects_summary, "spacetime culling over 1440 meshes") != NULL);
+    test_film_free(&a);
+    test_film_free(&b);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}
+
+/* Pieces of bent world-lines (1440 pieces of 60 cubes, each its own group): the hierarchy's
+ * lifetimes change no pixel. */
+REL_TEST(culling, path_identical_bent_world_lines)
+{
+    check_world_lines_identical(ts, 0, 0.4);
+}
+
+/* Pieces that all stand where their cube stands, turned further each time: the hierarchy
+ * splits them by lifetime, and changes no pixel. */
+REL_TEST(culling, path_identical_turning_world_lines)
+{
+    check_world_lines_identical(ts, 1, 0.0);
+}
+
 /* The node test against brute force: for random boxes and rays, every parameter s at which
  * some velocity and centre in the box put a sphere centre on the ray lies in the range found. */
 REL_TEST(culling, node_range_is_conservative)

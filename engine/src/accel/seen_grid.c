@@ -145,6 +145,18 @@ void rel_seen_grid_release(rel_seen_grid *g)
     memset(g, 0, sizeof *g);
 }
 
+/* Whether light from a piece of a world-line can reach the origin event at all: rays from
+ * there meet its apparent sphere only at distances s in [near, |p| + r], which left it at lab
+ * times -s (relative to the origin's). */
+static int unseen(const rel_seen_item *sg, double tol)
+{
+    if (!sg->mortal)
+        return 0;
+    double far = sqrt(sg->p[0] * sg->p[0] + sg->p[1] * sg->p[1] + sg->p[2] * sg->p[2]) + sg->r;
+    double pad = tol + 1e-9 * (far + fabs(sg->live_lo) + fabs(sg->live_hi));
+    return sg->live_hi < -far - pad || sg->live_lo > -sg->near + pad;
+}
+
 rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_item *items, uint32_t count)
 {
     memset(g, 0, sizeof *g);
@@ -186,6 +198,8 @@ rel_result rel_seen_grid_build(rel_seen_grid *g, rel_seen_item *items, uint32_t 
     pair_list pl = {0};
     rel_result result = REL_OK;
     for (uint32_t i = 0; i < count; i++) {
+        if (unseen(&items[i], g->origin_tol))
+            continue;
         if (theta[i] >= WIDE_CONE) {
             if (g->everywhere_count == EVERYWHERE_MAX) {
                 g->n = 0; /* too many items close to the observer: the hierarchy serves */
@@ -275,6 +289,12 @@ static inline double try_list(const rel_seen_grid *g, const uint32_t *list, uint
             continue;
         double h = sqrt(disc / len2);
         double lo = b - h > ray->s_min ? b - h : ray->s_min, hi = b + h < best ? b + h : best;
+        if (sg->mortal) {
+            /* A piece of a world-line: met only while it exists (the ray is at t_r - s). */
+            double a = ray->t_r - sg->live_hi, z = ray->t_r - sg->live_lo;
+            lo = a > lo ? a : lo;
+            hi = z < hi ? z : hi;
+        }
         double s_in, s_out;
         if (!(lo <= hi) ||
             !rel_st_box_range(&sg->box, sg->t_anchor, x, ray->t_r, d, lo, hi, &s_in, &s_out))

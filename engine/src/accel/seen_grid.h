@@ -21,6 +21,9 @@ typedef struct rel_seen_item {
     rel_st_box box;  /* its moving box (u_lo == u_hi), centres at lab time t_anchor */
     double t_anchor;
     uint32_t group;  /* its motion group */
+    int mortal;      /* it exists only for lab times in [live_lo, live_hi] (relative to the
+                        origin's) */
+    double live_lo, live_hi;
 } rel_seen_item;
 
 typedef struct rel_seen_grid {

@@ -26,7 +26,9 @@ typedef struct item {
     double u[3];
     double r;         /* the padded radius */
     double t_seen;    /* the retarded time: light from the centre then reaches the observer */
-    double key[6];    /* where the observer sees it, and the velocity scaled to a length */
+    double live[2];   /* its lifetime, lab times relative to the origin's (-inf, inf: always) */
+    double key[7];    /* where the observer sees it, the velocity scaled to a length, and for
+                         a piece of a world-line the time in its lifetime nearest t_seen */
     uint32_t group;   /* its motion group */
     uint32_t id;      /* the item's index: a group's mesh */
 } item;
@@ -104,6 +106,12 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
         t += items[i].t_seen / (hi - lo);
     node->t_anchor = t;
     node->count = hi - lo;
+    node->live_lo = INFINITY;
+    node->live_hi = -INFINITY;
+    for (uint32_t i = lo; i < hi; i++) {
+        node->live_lo = items[i].live[0] < node->live_lo ? items[i].live[0] : node->live_lo;
+        node->live_hi = items[i].live[1] > node->live_hi ? items[i].live[1] : node->live_hi;
+    }
     node_box(items, lo, hi, t, &node->box);
     if (hi - lo == 1) {
         node->first = items[lo].group;
@@ -111,17 +119,17 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
         node->leaf = 1;
         return next;
     }
-    double klo[6], khi[6];
+    double klo[7], khi[7];
     memcpy(klo, items[lo].key, sizeof klo);
     memcpy(khi, items[lo].key, sizeof khi);
     for (uint32_t i = lo + 1; i < hi; i++) {
-        for (int k = 0; k < 6; k++) {
+        for (int k = 0; k < 7; k++) {
             klo[k] = items[i].key[k] < klo[k] ? items[i].key[k] : klo[k];
             khi[k] = items[i].key[k] > khi[k] ? items[i].key[k] : khi[k];
         }
     }
     int axis = 0;
-    for (int k = 1; k < 6; k++)
+    for (int k = 1; k < 7; k++)
         if (khi[k] - klo[k] > khi[axis] - klo[axis])
             axis = k;
     uint32_t mid = lo + (hi - lo) / 2;
@@ -173,6 +181,9 @@ static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, 
             w->u_hi[k][i] = c->box.u_hi[k];
         }
         w->t_anchor[i] = c->t_anchor;
+        w->live_lo[i] = c->live_lo;
+        w->live_hi[i] = c->live_hi;
+        w->mortal |= c->live_lo > -INFINITY || c->live_hi < INFINITY;
     }
     for (uint32_t i = 0; i < n; i++) {
         const rel_st_node *c = &bin[child[i]];
@@ -201,6 +212,16 @@ void rel_st_ray_prepare(rel_st_ray *ray)
         ray->inv_d[k] = fabs(ray->d[k]) > 1e-300 ? 1.0 / ray->d[k] : copysign(1e300, ray->d[k]);
 }
 
+/* A lifetime [live_lo, live_hi] as ray parameters: a backward ray at lab time t_r is at
+ * t_r - s. */
+static inline void lifetime_clip(double t_r, double live_lo, double live_hi, double *lo,
+                                 double *hi)
+{
+    double a = t_r - live_hi, b = t_r - live_lo;
+    *lo = a > *lo ? a : *lo;
+    *hi = b < *hi ? b : *hi;
+}
+
 /* One lane at a time with the exact scalar range of the stored boxes (for either kind of
  * node: four double lanes, or eight single-precision ones). */
 #define REL_ST_SCALAR_TEST(name, node_t)                                                      \
@@ -216,8 +237,11 @@ void rel_st_ray_prepare(rel_st_ray *ray)
                 b.u_lo[k] = w->u_lo[k][i];                                                   \
                 b.u_hi[k] = w->u_hi[k][i];                                                   \
             }                                                                                \
-            if (rel_st_box_range(&b, w->t_anchor[i], ray->x, ray->t_r, ray->d, ray->s_min,   \
-                                 s_max, &s_in[i], &s_out[i]))                                \
+            double lo = ray->s_min, hi = s_max;                                              \
+            if (w->mortal)                                                                   \
+                lifetime_clip(ray->t_r, w->live_lo[i], w->live_hi[i], &lo, &hi);             \
+            if (rel_st_box_range(&b, w->t_anchor[i], ray->x, ray->t_r, ray->d, lo, hi,       \
+                                 &s_in[i], &s_out[i]))                                       \
                 mask |= 1u << i;                                                             \
         }                                                                                    \
         return mask;                                                                         \
@@ -255,6 +279,11 @@ leaf_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, doub
     __m256d r[3] = {_mm256_mul_pd(inv2, p[1]), _mm256_mul_pd(inv2, p[0]),
                     _mm256_mul_pd(inv, p01)};
     __m256d lo = _mm256_set1_pd(ray->s_min), hi = _mm256_set1_pd(s_max), fail = zero;
+    if (w->mortal) {
+        __m256d t_r = _mm256_set1_pd(ray->t_r);
+        lo = _mm256_max_pd(lo, _mm256_sub_pd(t_r, _mm256_loadu_pd(w->live_hi)));
+        hi = _mm256_min_pd(hi, _mm256_sub_pd(t_r, _mm256_loadu_pd(w->live_lo)));
+    }
     for (int k = 0; k < 3; k++) {
         __m256d t1 = _mm256_mul_pd(lo_gap[k], r[k]), t2 = _mm256_mul_pd(hi_gap[k], r[k]);
         lo = _mm256_max_pd(lo, _mm256_blendv_pd(_mm256_min_pd(t1, t2), ninf, flat[k]));
@@ -281,6 +310,8 @@ static unsigned static_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, 
     unsigned mask = 0;
     for (uint32_t i = 0; i < w->lanes; i++) {
         double lo = ray->s_min, hi = s_max;
+        if (w->mortal)
+            lifetime_clip(ray->t_r, w->live_lo[i], w->live_hi[i], &lo, &hi);
         for (int k = 0; k < 3; k++) {
             double t1 = (w->a_lo[k][i] - ray->x[k]) * ray->inv_d[k];
             double t2 = (w->a_hi[k][i] - ray->x[k]) * ray->inv_d[k];
@@ -307,6 +338,11 @@ __attribute__((target("avx2"))) static unsigned static_test_avx2(const rel_st_wi
         return leaf_lanes_avx2(w, ray, t_rel, s_max, s_in, s_out);
     }
     __m256d lo = _mm256_set1_pd(ray->s_min), hi = _mm256_set1_pd(s_max);
+    if (w->mortal) {
+        __m256d t_r = _mm256_set1_pd(ray->t_r);
+        lo = _mm256_max_pd(lo, _mm256_sub_pd(t_r, _mm256_loadu_pd(w->live_hi)));
+        hi = _mm256_min_pd(hi, _mm256_sub_pd(t_r, _mm256_loadu_pd(w->live_lo)));
+    }
     for (int k = 0; k < 3; k++) {
         __m256d x = _mm256_set1_pd(ray->x[k]), inv = _mm256_set1_pd(ray->inv_d[k]);
         __m256d t1 = _mm256_mul_pd(_mm256_sub_pd(_mm256_load_pd(w->a_lo[k]), x), inv);
@@ -389,6 +425,16 @@ static uint32_t collapse8(const rel_st_node *bin, uint32_t bi, rel_st_wide8 *out
         double dt = (double)t - c->t_anchor;
         w->t_anchor[i] = t;
         magnitude[1] = fmax(magnitude[1], fabs((double)t));
+        w->live_lo[i] = float_down(c->live_lo);
+        w->live_hi[i] = float_up(c->live_hi);
+        if (c->live_lo > -INFINITY || c->live_hi < INFINITY) {
+            w->mortal = 1;
+            for (int e = 0; e < 2; e++) {
+                double v = e ? c->live_hi : c->live_lo;
+                if (isfinite(v))
+                    magnitude[1] = fmax(magnitude[1], fabs(v));
+            }
+        }
         for (int k = 0; k < 3; k++) {
             double s1 = c->box.u_lo[k] * dt, s2 = c->box.u_hi[k] * dt;
             w->a_lo[k][i] = float_down(c->box.a_lo[k] + fmin(s1, s2));
@@ -566,6 +612,12 @@ __attribute__((target("avx2"))) static unsigned wide8_test_avx2(const rel_st_wid
 {
     __m256 t_rel = _mm256_sub_ps(_mm256_set1_ps(r->t_r), _mm256_load_ps(w->t_anchor));
     __m256 s_lo = _mm256_set1_ps(float_down(r->s_min)), s_hi = _mm256_set1_ps(float_up(s_max));
+    if (w->mortal) {
+        /* (Rounded like every other bound; the widening holds it.) */
+        __m256 t_r = _mm256_set1_ps(r->t_r);
+        s_lo = _mm256_max_ps(s_lo, _mm256_sub_ps(t_r, _mm256_load_ps(w->live_hi)));
+        s_hi = _mm256_min_ps(s_hi, _mm256_sub_ps(t_r, _mm256_load_ps(w->live_lo)));
+    }
     if (w->leaves)
         return leaf_lanes8(w, r, t_rel, s_lo, s_hi, s_in, s_out);
     /* Rays from the observer's past mostly meet a node after its anchor (the mean time its
@@ -724,6 +776,13 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
                 it->r = sphere[3];
                 it->t_seen = retarded_time(a, b->u, b->one_minus_beta * (1.0 + b->beta));
             }
+            /* (The snapshot's light takes no time: its groups' lifetimes are left to the
+             * tracer.) */
+            it->live[0] = classical ? -INFINITY : g->alive_from - origin.t;
+            it->live[1] = classical ? INFINITY : g->alive_until - origin.t;
+            it->key[6] = it->live[0] > -INFINITY || it->live[1] < INFINITY
+                             ? fmin(fmax(it->t_seen, it->live[0]), it->live[1])
+                             : 0.0;
             rel_vec3 seen = rel_v3_madd(a, u, it->t_seen);
             double pa[3] = {a.x, a.y, a.z}, pu[3] = {u.x, u.y, u.z};
             double ps[3] = {seen.x, seen.y, seen.z};
@@ -782,6 +841,9 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
             sg->box = leaf->box;
             sg->t_anchor = leaf->t_anchor;
             sg->group = it->group;
+            sg->live_lo = it->live[0];
+            sg->live_hi = it->live[1];
+            sg->mortal = it->live[0] > -INFINITY || it->live[1] < INFINITY;
         }
         grid_result = rel_seen_grid_build(st->grid, seen_items, n);
         seen_items = NULL;

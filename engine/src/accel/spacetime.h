@@ -34,6 +34,8 @@ typedef struct rel_st_node {
     uint32_t leaf;  /* 1 for a leaf */
     uint32_t count; /* the items below it */
     uint32_t item;  /* leaf: its item (one mesh of the group) */
+    double live_lo, live_hi; /* the lab times (relative to the origin's) its meshes exist in:
+                                the union of their lifetimes (-inf, inf: always) */
 } rel_st_node;
 
 /* The hierarchies as traversed: binary nodes collapsed into nodes of several children, each
@@ -48,8 +50,14 @@ typedef struct rel_st_wide {
     double u_lo[3][REL_ST_LANES];
     double u_hi[3][REL_ST_LANES];
     double t_anchor[REL_ST_LANES];
+    double live_lo[REL_ST_LANES], live_hi[REL_ST_LANES]; /* with `mortal`: each child's
+                                   lifetime (lab times relative to the origin's; -inf, inf for
+                                   always); a ray at lab time t_r meets it only for s in
+                                   [t_r - live_hi, t_r - live_lo] */
     uint32_t ref[REL_ST_LANES]; /* a wide node's index, or a mesh's group | REL_ST_LEAF */
     uint32_t lanes;             /* children 0 .. lanes - 1 are used */
+    uint32_t mortal;            /* 1: some child lives only part of the time (else live_* are
+                                   unused) */
     uint32_t leaves;            /* 1: every child is one mesh (u_lo == u_hi in every lane) */
 } rel_st_wide;
 
@@ -66,9 +74,11 @@ typedef struct rel_st_wide8 {
     float u_lo[3][REL_ST_LANES8];
     float u_hi[3][REL_ST_LANES8];
     float t_anchor[REL_ST_LANES8];
+    float live_lo[REL_ST_LANES8], live_hi[REL_ST_LANES8]; /* as in rel_st_wide, rounded out */
     uint32_t ref[REL_ST_LANES8];
     uint32_t lanes;
     uint32_t leaves;
+    uint32_t mortal;
 } rel_st_wide8;
 
 

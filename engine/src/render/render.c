@@ -263,7 +263,10 @@ static uint32_t analyse(const struct rel_scene_s *scene, const rel_camera *cam,
     int at_rest = rel_v3_equal(u0, zero), relative = 0;
     for (uint32_t g = 0; g < scene->accel->group_count; g++) {
         rel_vec3 u = scene->accel->groups[g].frame.boost.u;
-        at_rest &= rel_v3_equal(u, zero);
+        /* A piece of a world-line changes what is seen with the light's travel time even when
+         * it stands still: the relativistic tracer (whose culling knows lifetimes) renders
+         * it. */
+        at_rest &= rel_v3_equal(u, zero) && !scene->accel->groups[g].mortal;
         relative |= !rel_v3_equal(u, u0);
     }
     for (uint32_t i = 0; i < scene->distant_count; i++) {
