@@ -347,6 +347,13 @@ REL_TEST(culling, wide_lanes_match_scalar)
             }
             w.t_anchor[i] = is_static ? 0.0 : -30.0 * unit(&s);
         }
+        /* Some nodes hold pieces of world-lines: lifetimes, some open at one end. */
+        w.mortal = trial % 7 == 4;
+        for (uint32_t i = 0; w.mortal && i < w.lanes; i++) {
+            double from = ray.t_r - 60.0 * unit(&s), until = from + 40.0 * unit(&s);
+            w.live_lo[i] = i % 3 == 1 ? -INFINITY : from;
+            w.live_hi[i] = i % 3 == 2 ? INFINITY : until;
+        }
         double s_max = unit(&s) < 0.3 ? INFINITY : 100.0 * unit(&s);
         double in_a[4], out_a[4], in_b[4], out_b[4];
         unsigned a = rel_st_wide_test(&w, &ray, s_max, 0, in_a, out_a);
@@ -386,7 +393,7 @@ REL_TEST(culling, wide8_lanes_hold_exact)
     uint64_t s = 29;
     int met = 0, missed = 0, extra = 0, lost = 0, narrow = 0, loose = 0;
     double widest = 0.0;
-    for (int trial = 0; trial < 30000; trial++) {
+    for (int trial = 0; trial < 35000; trial++) {
         double scale = trial % 10 == 3 ? 1000.0 : 1.0;
         int generic = trial % 5 != 1 && trial % 5 != 2;
         rel_st_wide8 w;
@@ -421,6 +428,13 @@ REL_TEST(culling, wide8_lanes_hold_exact)
                                                          : (float)(u + du);
             }
             w.t_anchor[i] = (float)(-scale * 30.0 * unit(&s) + (far ? ray.t_r : 0.0));
+        }
+        /* Some nodes hold pieces of world-lines: lifetimes, some open at one end. */
+        w.mortal = trial % 7 == 4;
+        for (uint32_t i = 0; w.mortal && i < w.lanes; i++) {
+            double from = ray.t_r - scale * 60.0 * unit(&s), until = from + scale * 40.0 * unit(&s);
+            w.live_lo[i] = i % 3 == 1 ? -INFINITY : (float)from;
+            w.live_hi[i] = i % 3 == 2 ? INFINITY : (float)until;
         }
         double magnitude = 0.0, t_max = 0.0;
         for (uint32_t i = 0; i < w.lanes; i++) {
@@ -516,6 +530,18 @@ REL_TEST(culling, seen_grid_is_conservative)
             g->box.u_lo[k] = g->box.u_hi[k] = u;
         }
         g->group = i;
+        /* Every fifth a piece of a world-line: alive around the time it is seen (open at one
+         * end for some), or (one in ten) long after, never seen from the origin. */
+        g->mortal = i % 5 == 2;
+        g->live_lo = -INFINITY;
+        g->live_hi = INFINITY;
+        if (g->mortal) {
+            double when = i % 10 == 2 ? -dist + 2.0 * g->r * (unit(&s) - 0.5) : 50.0;
+            if (i % 15 != 7)
+                g->live_lo = when - g->r * unit(&s);
+            if (i % 15 != 12)
+                g->live_hi = when + g->r * unit(&s);
+        }
     }
     memcpy(truth, groups, GROUPS * sizeof *truth);
     rel_seen_grid grid;
@@ -581,6 +607,10 @@ REL_TEST(culling, seen_grid_is_conservative)
                 continue;
             double lo = (double)(b - sqrtl(disc)), hi = (double)(b + sqrtl(disc));
             lo = lo > 0.0 ? lo : 0.0;
+            if (g->mortal) {
+                lo = fmax(lo, ray.t_r - g->live_hi);
+                hi = fmin(hi, ray.t_r - g->live_lo);
+            }
             double in, out;
             if (!(lo <= hi) ||
                 !rel_st_box_range(&g->box, g->t_anchor, ray.x, ray.t_r, ray.d, lo, hi, &in, &out))
