@@ -122,9 +122,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             session.close()
 
     def _export_scene(self, depsgraph):
-        """(Export, None) or (None, the error's message)."""
+        """(Export, None) or (None, the error's message). A final render samples animated
+        objects' world-lines through this engine's frame_set."""
         try:
-            return Export(depsgraph), None
+            return Export(depsgraph, self if depsgraph.mode == 'RENDER' else None), None
         except ExportError as e:
             return None, str(e)
         except _bridge.Error as e:
@@ -141,7 +142,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self.kept, self.moved = False, None
         if (scene.render.use_persistent_data and not self.is_preview and
                 self._export is not None and self._error is None and
-                state == self._render_state):
+                state == self._render_state and self._export.world_lines is None):
             if self._only_frame_changed(depsgraph):
                 self.kept = True
                 return
@@ -235,6 +236,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                    f"{export.meshes} objects"
                    f"{f' ({export.instances} instanced)' if export.instances else ''}, "
                    f"{export.triangles} triangles")
+        lines = export.world_lines
+        if lines is not None and lines.pieces:
+            summary += (f" | {len(lines.pieces)} animated as {lines.count} pieces "
+                        f"({lines.samples} evaluations, {lines.seconds:.2f} s)")
         if not self.is_preview:
             for note in export.warnings:
                 # Where users look (the Info editor and the status bar), and the terminal.
@@ -331,6 +336,13 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                    (")" if self.moved is None else f", {self.moved} moved)")) if self.kept else \
             f"export {export.seconds:.2f} s"
         if not self.is_preview:
+            lines = export.world_lines
+            if lines is not None:
+                print(f"Relativistic: frame {scene.frame_current}: world-lines: "
+                      f"{len(lines.pieces)} animated objects as {lines.count} inertial pieces, "
+                      f"{lines.samples} evaluations over {lines.history:.3g} s of lab time, "
+                      f"{lines.seconds:.3f} s"
+                      f"{', the camera animated' if lines.camera is not None else ''}")
             print(f"Relativistic: frame {scene.frame_current}: "
                   f"{'scene kept' if self.kept else f'export {export.seconds:.3f} s'}, "
                   f"before sampling {stats['prepare_seconds']:.3f} s, sampling "

@@ -20,6 +20,14 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
                     "Blender transform puts it. At other times a moving object is displaced by "
                     "velocity x light speed x (time - reference time)",
         default=0.0, precision=3, unit='TIME_ABSOLUTE')
+    worldline_tolerance: FloatProperty(
+        name="World-line Tolerance",
+        description="How closely the inertial pieces an animated object is rendered as follow "
+                    "its animation, in pixels: the largest distance between them and the "
+                    "animation (its place, pose and contracted shape) as the camera sees it "
+                    "directly, looser for the past seen only through bounces. Smaller is more "
+                    "exact and takes more pieces",
+        default=0.05, min=1e-4, max=10.0, soft_min=1e-3, soft_max=1.0, precision=4, step=0.1)
     integrator: EnumProperty(
         name="Integrator",
         description="How light is gathered",

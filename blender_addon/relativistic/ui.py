@@ -113,6 +113,7 @@ class RELATIVISTIC_PT_relativity(RelativisticRenderPanel, bpy.types.Panel):
         layout.use_property_split = True
         layout.prop(s, "light_speed")
         layout.prop(s, "reference_time")
+        layout.prop(s, "worldline_tolerance")
         layout.prop(s, "light_delay")
         layout.prop(s, "doppler")
         row = layout.row()

@@ -306,3 +306,28 @@ def pixel_direction(x, y, width, height, lens, sensor=36.0):
     py = (0.5 * height - (y + 0.5)) * pix
     n = math.sqrt(px * px + py * py + 1.0)
     return np.array([px / n, py / n, -1.0 / n])
+
+
+def predicted_outline(centre, velocity, radius, t0):
+    """Penrose-Terrell: the lab circle (unit centre direction, angular radius) of a sphere whose
+    centre passes `centre` at time 0 with `velocity`, seen from the origin at time t0 (c = 1)."""
+    u = np.asarray(velocity, float)
+    b2 = u @ u
+    beta = math.sqrt(b2)
+    gamma = 1.0 / math.sqrt(1.0 - b2)
+    x = -np.asarray(centre, float)
+    xp = x + ((gamma - 1.0) / b2 * (u @ x) * u if b2 > 0 else 0.0) - gamma * u * t0
+    dist = np.linalg.norm(xp)
+    alpha = math.asin(radius / dist)
+    axis = -xp / dist
+    uhat = u / beta
+    n = uhat - (uhat @ axis) * axis
+    n /= np.linalg.norm(n)
+    rims = []
+    for sgn in (1.0, -1.0):
+        d = math.cos(alpha) * axis + sgn * math.sin(alpha) * n
+        mu = uhat @ d
+        lab = (mu - beta) / (1 - beta * mu) * uhat + (d - mu * uhat) / (gamma * (1 - beta * mu))
+        rims.append(lab / np.linalg.norm(lab))
+    c = rims[0] + rims[1]
+    return c / np.linalg.norm(c), 0.5 * math.acos(np.clip(rims[0] @ rims[1], -1, 1))

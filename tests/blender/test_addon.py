@@ -10,7 +10,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import harness  # noqa: E402
 from harness import (add_camera, add_mesh_object, add_uv_sphere, clear_scene, material,  # noqa: E402
-                     pixel_direction, read_image, render_to, run_launcher, tmpdir)
+                     pixel_direction, predicted_outline, read_image, render_to, run_launcher,
+                     tmpdir)
 
 import relativistic  # noqa: E402  (enabled by the launcher)
 from relativistic import _bridge, engine, export, properties  # noqa: E402
@@ -286,31 +287,6 @@ def test_instances_and_instancer_velocity():
     groups = np.split(cols, np.where(np.diff(cols) > 1)[0] + 1)
     centres = [g.mean() + 0.5 for g in groups]
     assert len(centres) == 3 and np.allclose(centres, [16, 48, 80], atol=0.6), centres
-
-
-def predicted_outline(centre, velocity, radius, t0):
-    """Penrose-Terrell: the lab circle (unit centre direction, angular radius) of a sphere whose
-    centre passes `centre` at time 0 with `velocity`, seen from the origin at time t0 (c = 1)."""
-    u = np.asarray(velocity, float)
-    b2 = u @ u
-    beta = math.sqrt(b2)
-    gamma = 1.0 / math.sqrt(1.0 - b2)
-    x = -np.asarray(centre, float)
-    xp = x + ((gamma - 1.0) / b2 * (u @ x) * u if b2 > 0 else 0.0) - gamma * u * t0
-    dist = np.linalg.norm(xp)
-    alpha = math.asin(radius / dist)
-    axis = -xp / dist
-    uhat = u / beta
-    n = uhat - (uhat @ axis) * axis
-    n /= np.linalg.norm(n)
-    rims = []
-    for sgn in (1.0, -1.0):
-        d = math.cos(alpha) * axis + sgn * math.sin(alpha) * n
-        mu = uhat @ d
-        lab = (mu - beta) / (1 - beta * mu) * uhat + (d - mu * uhat) / (gamma * (1 - beta * mu))
-        rims.append(lab / np.linalg.norm(lab))
-    c = rims[0] + rims[1]
-    return c / np.linalg.norm(c), 0.5 * math.acos(np.clip(rims[0] @ rims[1], -1, 1))
 
 
 def test_moving_sphere_outline_through_blender():

@@ -265,3 +265,67 @@ REL_TEST(worldlines, bad_lifetimes_are_refused_by_name)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+/* TEMP */
+REL_TEST(worldlines, temp_many_pieces)
+{
+    const uint32_t w = 120, h = 90;
+    rel_context_t ctx;
+    rel_context_create(test_print_error, NULL, &ctx);
+    rel_scene_t scene;
+    rel_scene_create(ctx, &scene);
+    uint32_t mat, first;
+    rel_material_desc md = {.name = "white", .base_color = {0.8f, 0.7f, 0.6f}};
+    rel_scene_add_material(scene, &md, &mat);
+    const double origin[3] = {0, 0, 0};
+    rel_mesh_desc m;
+    scene_kit_uv_sphere(&m, origin, 1.5, 128, mat);
+    m.name = "Sled";
+    int n = 600;
+    double t = -40.0, dt = 40.0 / n, x = -6.0, acc = 0.04;
+    for (int p = 0; p < n; p++) {
+        double v = fmin(0.7, fmax(0.0, acc * (t + 30.0)));
+        double v2 = fmin(0.7, fmax(0.0, acc * (t + dt + 30.0)));
+        double vc = 0.5 * (v + v2);
+        uint32_t idx;
+        if (p == 0) {
+            m.matrix_world[3] = x; m.matrix_world[7] = 0.5; m.matrix_world[11] = -11.0;
+            m.velocity[0] = vc; m.reference_time = t;
+            rel_scene_add_mesh(scene, &m, &first);
+            idx = first;
+        } else {
+            rel_instance_desc d;
+            rel_instance_desc_default(&d);
+            d.mesh = first; d.name = "piece";
+            d.matrix_world[3] = x; d.matrix_world[7] = 0.5; d.matrix_world[11] = -11.0;
+            d.velocity[0] = vc; d.reference_time = t;
+            rel_scene_add_instance(scene, &d, &idx);
+        }
+        rel_scene_set_mesh_lifetime(scene, idx, p == 0 ? -INFINITY : t, p == n - 1 ? INFINITY : t + dt);
+        x += vc * dt;
+        t += dt;
+    }
+    scene_kit_mesh_free(&m);
+    rel_camera_desc cam;
+    test_camera_desc(&cam, 0.5);
+    cam.observation_time = 0.0;
+    rel_render_desc rd;
+    test_render_desc(&rd, w, h);
+    test_film a, b;
+    test_film_alloc(&a, w, h);
+    test_film_alloc(&b, w, h);
+    rd.spacetime_culling = 1;
+    CHECK(rel_render(scene, &cam, &rd, &a.film, NULL) == REL_OK);
+    rd.spacetime_culling = 0;
+    CHECK(rel_render(scene, &cam, &rd, &b.film, NULL) == REL_OK);
+    int cov = 0, diff = 0; double worst = 0;
+    for (size_t i = 0; i < (size_t)w * h; i++) {
+        cov += a.film.rgba[4 * i + 3] > 0;
+        diff += a.film.rgba[4 * i + 3] != b.film.rgba[4 * i + 3];
+        if (a.film.rgba[4*i+3] > 0 && b.film.rgba[4*i+3] > 0) worst = fmax(worst, fabs(a.film.emission_time[i] - b.film.emission_time[i]));
+    }
+    fprintf(stderr, "cov %d diff %d worst etime %g\n", cov, diff, worst);
+    CHECK(diff == 0 && worst < 1e-6);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

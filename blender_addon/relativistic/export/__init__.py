@@ -5,6 +5,7 @@ subdivision cages (meshes.py), materials (materials.py), lights (lights.py), the
 All mesh data moves through foreach_get into typed numpy arrays, handed to the bridge through the
 buffer protocol: no per-vertex Python loops. Every problem is raised as ExportError with a message
 that names the object."""
+import math
 import time
 
 import numpy as np
@@ -19,6 +20,7 @@ from .meshes import (GEOMETRY_TYPES, CageData, MeshData, _suspended,  # noqa: F4
                      restore_subdivision, subdivision_modifier, suspend_subdivision)  # noqa: F401
 from .motion import matrix_rows, observation_time, read_velocity  # noqa: F401
 from .world import world_background
+from . import worldlines
 
 
 def collapsed(matrix):
@@ -32,7 +34,10 @@ from ..properties import VELOCITY_KEY
 class Export:
     """The engine scene built from one depsgraph, plus what the render needs to know."""
 
-    def __init__(self, depsgraph):
+    def __init__(self, depsgraph, engine=None):
+        """`engine`: the RenderEngine of a final render, whose frame_set samples animated
+        objects' world-lines (worldlines.py); without it every object is taken at its pose of
+        this frame."""
         t_start = time.perf_counter()
         scene = depsgraph.scene
         settings = scene.relativistic
@@ -63,12 +68,25 @@ class Export:
         # velocity, Object Info key], which moves() compares with a later evaluation
         self._walk = []
         self._light_velocities = set()
+        self.world_lines = None
+        self.pieces = 0  # inertial pieces added beyond each animated object's first
+        if engine is not None and self._render:
+            bounces = settings.max_bounces if settings.integrator == 'PATH' else 0
+            self.world_lines = worldlines.sample(engine, depsgraph,
+                                                 self._exported_instances(depsgraph), bounces)
+            if self.world_lines is not None:
+                self.warnings.extend(self.world_lines.notes)
         self._export_objects(depsgraph)
         # The engine holds its own copy: the arrays are not kept.
         self._mesh_cache = self._placed = self._shapes = None
         try:
             self.camera = camera_description(depsgraph, scene, self.reference_time,
                                              self.light_speed)
+            moving = self.world_lines.camera if self.world_lines is not None else None
+            if moving is not None:
+                # An animated camera observes at t0 with its pose and velocity there.
+                self.camera["matrix_world"], self.camera["velocity"] = moving
+                self.camera["reference_time"] = observation_time(scene) * self.light_speed
         except ExportError as e:
             if self._render:
                 raise
@@ -89,6 +107,8 @@ class Export:
         camera is read again. Returns how many moved, or None when the scene changed in any
         other way (then it must be exported anew)."""
         scene = depsgraph.scene
+        if self.world_lines is not None:
+            return None  # (world-lines are sampled for one observation time)
         pending = []
         seen = 0
         # (One pass: an object instance is valid only while the depsgraph iterates it.)
@@ -233,7 +253,7 @@ class Export:
             self._walk.append(entry)
             if obj.type == 'LIGHT':
                 entry[1], entry[3] = -1, read_velocity(obj.original)
-                self._export_light(inst)
+                self._export_light(inst, self._pieces(ident, inst, entry[3]))
                 continue
             original = obj.original
             # A geometry-nodes instance comes as its instancer's object holding the instanced
@@ -241,6 +261,7 @@ class Export:
             generated = inst.is_instance and inst.parent is not None and \
                 original == inst.parent.original
             velocity = entry[3] = read_velocity(self._mover(inst))
+            pieces = self._pieces(ident, inst, velocity)
             if not inst.is_instance:
                 name = original.name
             else:
@@ -252,8 +273,7 @@ class Export:
                 continue
             mod = None if generated else subdivision_modifier(original, self._render)
             if mod is not None:
-                entry[1] = self._export_cage(original, mod, name, inst.matrix_world, velocity,
-                                             inst)
+                entry[1] = self._export_cage(original, mod, name, pieces, inst)
                 continue
             if generated:
                 mats = [m for m in obj.data.materials] if obj.data is not None else []
@@ -270,16 +290,17 @@ class Export:
             placed = self._shipped(data, slots)
             if placed is not None:
                 # The same geometry with the same materials: placed again, not copied.
-                entry[1] = self._add_instance(placed, name, inst, original, velocity)
+                entry[1] = self._add_instance(placed, name, inst, original, pieces)
                 continue
             if data.attribute_note:
                 self.warnings.append(f"Object '{name}': {data.attribute_note}")
             lut = np.asarray(slots, np.int32)
             material_indices = lut[np.clip(data.material_indices, 0, len(slots) - 1)]
+            rows, velocity, reference_time = pieces[0][:3]
             try:
                 index = self.bridge.add_mesh(
-                    name, data.positions, data.indices, matrix_rows(inst.matrix_world), velocity,
-                    self.reference_time, corner_normals=data.normals,
+                    name, data.positions, data.indices, rows, velocity,
+                    reference_time, corner_normals=data.normals,
                     vertex_normals=data.vertex_normals, corner_uvs=data.uvs,
                     material_indices=material_indices, corner_tangents=data.tangents,
                     corner_attribute=data.attribute)
@@ -293,6 +314,32 @@ class Export:
             self.meshes += 1
             self.triangles += data.triangles
             self.velocities.add(velocity)
+            self._chain(index, name, pieces, inst, original)
+
+    def _pieces(self, ident, inst, velocity):
+        """The inertial pieces an instance is rendered as: (matrix rows, velocity, reference
+        time, alive from, alive until) each; one, alive always, unless it is animated."""
+        lines = self.world_lines
+        if lines is not None and ident in lines.pieces:
+            return lines.pieces[ident]
+        return [(matrix_rows(inst.matrix_world), velocity, self.reference_time, -math.inf,
+                 math.inf)]
+
+    def _chain(self, index, name, pieces, inst, original):
+        """The rest of an animated object's world-line after its first piece (engine mesh
+        `index`): each an instance of it, alive over its own span."""
+        if len(pieces) == 1:
+            return
+        try:
+            self.bridge.set_lifetime(index, pieces[0][3], pieces[0][4])
+            for rows, velocity, reference_time, alive_from, alive_until in pieces[1:]:
+                j = self.bridge.add_instance(name, index, rows, velocity, reference_time)
+                self.bridge.set_lifetime(j, alive_from, alive_until)
+                self._object_info(j, inst, original)
+                self.velocities.add(velocity)
+                self.pieces += 1
+        except _bridge.Error as e:
+            raise ExportError(f"Object '{name}': {e}") from None
 
     def _shipped(self, data, slots):
         """The engine mesh (and its triangle count) already holding this geometry with these
@@ -311,12 +358,12 @@ class Export:
                 return placed
         return None
 
-    def _add_instance(self, placed, name, inst, original, velocity):
+    def _add_instance(self, placed, name, inst, original, pieces):
         """Places a mesh already shipped (its engine index and triangle count) once more."""
         index, triangles = placed
+        rows, velocity, reference_time = pieces[0][:3]
         try:
-            index = self.bridge.add_instance(name, index, matrix_rows(inst.matrix_world),
-                                             velocity, self.reference_time)
+            index = self.bridge.add_instance(name, index, rows, velocity, reference_time)
         except _bridge.Error as e:
             raise ExportError(f"Object '{name}': {e}") from None
         self.mesh_indices[name] = index
@@ -325,9 +372,10 @@ class Export:
         self.instances += 1
         self.triangles += triangles
         self.velocities.add(velocity)
+        self._chain(index, name, pieces, inst, original)
         return index
 
-    def _export_light(self, inst):
+    def _export_light(self, inst, pieces):
         original = inst.object.original
         light = inst.object.data
         if light.type != 'SUN' and collapsed(inst.matrix_world):
@@ -348,20 +396,25 @@ class Export:
                 raise ExportError(f"Light '{original.name}': {e}") from None
             self.lights += 1
             return
-        velocity = read_velocity(original)
-        desc = light_description(light, inst.matrix_world, velocity, self.reference_time, notes)
-        self._light_notes(original, notes)
-        if desc is None:
-            self.warnings.append(f"Light '{original.name}': {light.type.lower()} lights are not "
-                                 "supported yet; it is left out")
-            return
-        try:
-            index = self.bridge.add_light(original.name, desc)
-        except _bridge.Error as e:
-            raise ExportError(f"Light '{original.name}': {e}") from None
+        for n, (rows, velocity, reference_time, alive_from, alive_until) in enumerate(pieces):
+            desc = light_description(light, rows, velocity, reference_time, notes)
+            if n == 0:
+                self._light_notes(original, notes)
+            if desc is None:
+                self.warnings.append(f"Light '{original.name}': {light.type.lower()} lights are "
+                                     "not supported yet; it is left out")
+                return
+            try:
+                index = self.bridge.add_light(original.name, desc)
+                if len(pieces) > 1:
+                    # A piece of an animated light's world-line.
+                    self.bridge.set_lifetime(index, alive_from, alive_until)
+            except _bridge.Error as e:
+                raise ExportError(f"Light '{original.name}': {e}") from None
+            self.velocities.add(velocity)
+            self._light_velocities.add(velocity)
+            self.pieces += n > 0
         self.lights += 1
-        self.velocities.add(velocity)
-        self._light_velocities.add(velocity)
 
     def _light_notes(self, original, notes):
         if notes:
@@ -384,7 +437,7 @@ class Export:
         self.bridge.set_object_info(index, color, rid / float(0xFFFFFFFF),
                                     float(original.pass_index))
 
-    def _export_cage(self, original, mod, name, matrix_world, velocity, inst=None):
+    def _export_cage(self, original, mod, name, pieces, inst=None):
         # One cage per mesh and refinement (the modifier's settings are part of its arrays).
         key = ("cage", original.data.name_full, mod.render_levels if self._render else mod.levels,
                mod.boundary_smooth, mod.uv_smooth, mod.use_limit_surface, mod.quality,
@@ -398,13 +451,14 @@ class Export:
         triangles = int(cage.face_sizes.sum()) * 2 * 4 ** (cage.level - 1)
         if (key, slots) in self._placed:
             self.subdivided += 1
-            return self._add_instance(self._placed[key, slots], name, inst, original, velocity)
+            return self._add_instance(self._placed[key, slots], name, inst, original, pieces)
         lut = np.asarray(slots, np.int32)
         materials = lut[np.clip(cage.face_materials, 0, len(slots) - 1)]
+        rows, velocity, reference_time = pieces[0][:3]
         try:
             index = self.bridge.add_subdiv_mesh(
                 name, cage.positions, cage.face_sizes, cage.face_vertices,
-                matrix_rows(matrix_world), velocity, self.reference_time, cage.level,
+                rows, velocity, reference_time, cage.level,
                 cage.boundary, cage.uv_interpolation, cage.limit,
                 crease_edges=cage.crease_edges, crease_values=cage.crease_values,
                 vertex_creases=cage.vertex_creases, face_uvs=cage.face_uvs,
@@ -419,6 +473,7 @@ class Export:
         self.subdivided += 1
         self.triangles += triangles
         self.velocities.add(velocity)
+        self._chain(index, name, pieces, inst, original)
         return index
 
     @staticmethod
