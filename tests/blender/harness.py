@@ -331,3 +331,19 @@ def predicted_outline(centre, velocity, radius, t0):
         rims.append(lab / np.linalg.norm(lab))
     c = rims[0] + rims[1]
     return c / np.linalg.norm(c), 0.5 * math.acos(np.clip(rims[0] @ rims[1], -1, 1))
+
+
+def expect_render_error(build, words, name):
+    """Saves a scene made by build(), renders frame 1 through the launcher, and checks that the
+    render stopped with an error containing every one of `words` and wrote no image."""
+    d = tmpdir()
+    clear_scene(16, 16)
+    build()
+    blend = os.path.join(d, name + ".blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "out", "f_"), "-f", "1")
+    lines = [ln for ln in out.splitlines() if "Error" in ln or "error" in ln]
+    assert any(all(w in ln for w in words) for ln in lines), (words, out[-2000:])
+    written = os.listdir(os.path.join(d, "out")) if os.path.isdir(os.path.join(d, "out")) else []
+    assert written == [], f"an image was written despite the error: {written}"
+    assert "Traceback" not in out, out[-2000:]

@@ -9,9 +9,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import harness  # noqa: E402
-from harness import (add_camera, add_mesh_object, add_uv_sphere, clear_scene, material,  # noqa: E402
-                     pixel_direction, predicted_outline, read_image, render_to, run_launcher,
-                     tmpdir)
+from harness import (add_camera, add_mesh_object, add_uv_sphere, clear_scene,  # noqa: E402
+                     expect_render_error, material, pixel_direction, predicted_outline,
+                     read_image, render_to, run_launcher, tmpdir)
 
 import relativistic  # noqa: E402  (enabled by the launcher)
 from relativistic import _bridge, engine, export, properties  # noqa: E402
@@ -509,22 +509,6 @@ def test_live_rounds_fold_denoising_data_as_the_colour():
         print(f"rounds {counts}: {name} differs from one render by {worst:.3g} of "
               f"{np.abs(a).max():.3g}")
         assert np.abs(a).max() > 0.1 and worst <= 1e-6 * np.abs(a).max(), (name, worst)
-
-
-def expect_render_error(build, words, name):
-    """Saves a scene made by build(), renders frame 1 through the launcher, and checks that the
-    render stopped with an error containing every one of `words` and wrote no image."""
-    d = tmpdir()
-    clear_scene(16, 16)
-    build()
-    blend = os.path.join(d, name + ".blend")
-    bpy.ops.wm.save_as_mainfile(filepath=blend)
-    code, out = run_launcher("-b", blend, "-o", os.path.join(d, "out", "f_"), "-f", "1")
-    lines = [ln for ln in out.splitlines() if "Error" in ln or "error" in ln]
-    assert any(all(w in ln for w in words) for ln in lines), (words, out[-2000:])
-    written = os.listdir(os.path.join(d, "out")) if os.path.isdir(os.path.join(d, "out")) else []
-    assert written == [], f"an image was written despite the error: {written}"
-    assert "Traceback" not in out, out[-2000:]
 
 
 def test_warnings_reach_the_report_system():

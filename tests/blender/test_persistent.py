@@ -1,8 +1,8 @@
 """Persistent Data (Render > Performance): an animation whose frames differ only in observation
-time keeps its export and the engine's structures from frame to frame; one where objects only
-move places them anew in the kept scene (the engine rebuilds only their motion groups); every
-frame equals the frame rendered from scratch, bit for bit; a frame where anything else changed
-exports anew."""
+time keeps its export and the engine's structures from frame to frame; one with animated objects
+exports anew (their world-lines are sampled for each frame's observation time); every frame
+equals the frame rendered from scratch, bit for bit; a frame where anything else changed exports
+anew."""
 import contextlib
 import io
 import os
@@ -84,12 +84,15 @@ def test_frames_kept_equal_frames_from_scratch():
     assert np.abs(kept[0] - kept[3]).mean() > 1e-3
 
 
-def test_moving_objects_are_placed_anew():
-    """A box whose location is keyframed and a box whose rotation is: each frame moves them in
-    the scene kept from the frame before (nothing is exported again), and the frames equal
-    those rendered without Persistent Data, bit for bit."""
+def test_animated_objects_are_exported_anew():
+    """A box whose location is keyframed and a box whose rotation is follow their world-lines,
+    which are sampled for each frame's observation time: every frame exports the scene anew
+    (nothing is kept), and the frames equal those rendered without Persistent Data, bit for
+    bit."""
     scene, boxes = movers()
-    for frame, z in ((1, -8.0), (4, -6.0)):
+    for i in (0, 1):
+        del boxes[i]["velocity"]  # (an animated transform gives the motion)
+    for frame, z in ((1, -8.0), (4, -7.9)):
         boxes[1].location.z = z
         boxes[1].keyframe_insert("location", frame=frame)
     for frame, angle in ((1, 0.0), (4, 0.8)):
@@ -98,8 +101,8 @@ def test_moving_objects_are_placed_anew():
     kept, log = animation(scene, True)
     fresh, _ = animation(scene, False)
     print("moved:", kept_frames(log, moved=True), "kept:", kept_frames(log))
-    assert kept_frames(log, moved=True) == [2, 3, 4] and kept_frames(log) == [], log
-    assert "with 2 of its objects moved" in log, log
+    assert kept_frames(log, moved=True) == [] and kept_frames(log) == [], log
+    assert log.count("world-lines: 2 animated objects") == 4, log
     for f, (a, b) in enumerate(zip(kept, fresh), start=1):
         assert np.array_equal(a, b), (f, np.abs(a - b).max())
 

@@ -10,8 +10,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 import harness  # noqa: E402
-from harness import (add_camera, add_uv_sphere, clear_scene, pixel_direction,  # noqa: E402
-                     predicted_outline, render_to, tmpdir)
+from harness import (add_camera, add_uv_sphere, clear_scene, expect_render_error,  # noqa: E402
+                     pixel_direction, predicted_outline, render_to, tmpdir)
 
 C = 10.0  # light_speed, scene units per second
 FPS = 24.0
@@ -138,7 +138,10 @@ def test_hyperbolic_motion_by_a_driver():
     ball = add_uv_sphere("Rocket", radius, x0, segments=128)
     drv = ball.driver_add("location", 0).driver
     drv.type = 'SCRIPTED'
-    drv.expression = f"{x0[0]} + {C * C / a} * (sqrt(1 + ({a / C} * frame / {FPS}) ** 2) - 1)"
+    # (A simple expression, which Blender evaluates without Python: Python drivers do not run
+    # in a factory-startup Blender.)
+    k = f"({a / C} * frame / {FPS})"
+    drv.expression = f"{x0[0]} + {C * C / a} * (sqrt(1 + {k} * {k}) - 1)"
     add_camera(lens=lens)
     frame = 95
     scene.frame_set(frame)
@@ -271,7 +274,8 @@ def test_accelerating_camera_sees_what_a_comoving_camera_sees():
     cam = add_camera(lens=24.0)
     a = 6.0
     drv = cam.driver_add("location", 0).driver
-    drv.expression = f"{C * C / a} * (sqrt(1 + ({a / C} * frame / {FPS}) ** 2) - 1)"
+    k = f"({a / C} * frame / {FPS})"
+    drv.expression = f"{C * C / a} * (sqrt(1 + {k} * {k}) - 1)"
     frame = 30
     scene.frame_set(frame)
     accelerated = render_to(os.path.join(tmpdir(), "accelerated.exr"))
@@ -291,49 +295,38 @@ def test_accelerating_camera_sees_what_a_comoving_camera_sees():
           f"differ, colour {colour:.2e}")
     assert np.sum(comoving[..., 3] > 0) > 200
     assert differ <= 2 and colour < 1e-3, (differ, colour)
-
-
-def _render_error(build):
-    scene = clear_scene(32, 24)
-    build(scene)
-    try:
-        bpy.ops.render.render()
-    except RuntimeError as e:
-        return str(e)
-    raise AssertionError("the render did not fail")
+    # The motion shows: a camera at rest at the same place sees another image.
+    del cam["velocity"]
+    at_rest = render_to(os.path.join(tmpdir(), "at_rest.exr"))
+    assert np.sum(at_rest[..., 3] != comoving[..., 3]) > 50
 
 
 def test_superluminal_animation_is_refused_naming_the_frame():
     """Keyframes that move an object faster than light stop the render with an error naming the
     object and the frames where it happens."""
-    def build(scene):
+    def build():
+        scene = bpy.context.scene
         scene.relativistic.light_speed = C
         ball = add_uv_sphere("Comet", 0.5, (0, 0, -8), segments=16)
-        ball.keyframe_insert("location", frame=1)
-        ball.keyframe_insert("location", frame=20)
-        ball.location = (30, 0, -8)  # 30 units in one frame: 72c
-        ball.keyframe_insert("location", frame=21)
+        for frame, x in ((-10, 0.0), (-4, 0.0), (-3, 30.0)):  # 30 units in one frame: 72c
+            ball.location.x = x
+            ball.keyframe_insert("location", frame=frame)
         add_camera()
-        scene.frame_set(24)
-    msg = _render_error(build)
-    print(msg)
-    assert "Comet" in msg and "faster than light" in msg and "frames 20" in msg, msg
+    expect_render_error(build, ["Comet", "faster than light", "between frames -4.00 and -3.00"],
+                        "comet")
 
 
 def test_animated_transform_and_velocity_property_are_refused():
     """An object with an animated transform and a `velocity` property: an error naming it and
     saying which to remove."""
-    def build(scene):
+    def build():
         ball = add_uv_sphere("Both", 0.5, (0, 0, -8), segments=16)
         ball["velocity"] = (0.2, 0.0, 0.0)
         ball.keyframe_insert("location", frame=1)
-        ball.location = (1, 0, -8)
+        ball.location = (0.1, 0, -8)
         ball.keyframe_insert("location", frame=10)
         add_camera()
-        scene.frame_set(5)
-    msg = _render_error(build)
-    print(msg)
-    assert "Both" in msg and "animated transform" in msg and "velocity" in msg, msg
+    expect_render_error(build, ["Both", "animated transform", "'velocity' property"], "both")
 
 
 harness.run(globals())

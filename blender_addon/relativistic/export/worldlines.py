@@ -336,11 +336,21 @@ def _curving(tr, ts, tolerance, c, min_step):
     return want
 
 
+def _refuse_both(tr):
+    what = "Camera" if tr.key[0] == "camera" else "Object"
+    raise ExportError(f"{what} '{tr.name}' has both an animated transform and a 'velocity' "
+                      "property: the two would each say how it moves. Remove the 'velocity' "
+                      "property (Object > Relativistic Motion) to follow the animation, or the "
+                      "animation to move at the velocity")
+
+
 def _check_speed(tr, ts, c, fps):
     """Refuses a track whose animation moves it at or faster than light between two
     samples (an animated velocity: at one), naming the object and the frames."""
     mats = np.array([tr.mats[t] for t in ts])
-    if tr.has_velocity and not _moves(mats):
+    if tr.has_velocity and _moves(mats):
+        _refuse_both(tr)
+    if tr.has_velocity:
         v = np.array([tr.vels[t] for t in ts], float)
         speed = np.linalg.norm(v, axis=1)
         bad = np.nonzero(~(speed < 1.0))[0]
@@ -367,10 +377,7 @@ def _world_line(tr, ts, tolerance, c, fps, t_ref):
     mats = np.array([tr.mats[t] for t in ts])
     moves = _moves(mats)
     if moves and tr.has_velocity:
-        raise ExportError(f"Object '{tr.name}' has both an animated transform and a 'velocity' "
-                          "property: the two would each say how it moves. Remove the 'velocity' "
-                          "property (Object > Relativistic Motion) to follow the animation, or "
-                          "the animation to move at the velocity")
+        _refuse_both(tr)
     if not moves and not _varies(tr, ts):
         return None
     p, lin, v = _positions(tr, ts, c, t_ref)
