@@ -265,5 +265,3 @@ REL_TEST(worldlines, bad_lifetimes_are_refused_by_name)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
-
-/* TEMP */
