@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 10
+#define REL_VERSION_MINOR 11
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -597,6 +597,20 @@ REL_API rel_result rel_scene_set_mesh_placement(rel_scene_t scene, uint32_t mesh
  * group's key, as the velocity is). */
 REL_API rel_result rel_scene_set_mesh_lifetime(rel_scene_t scene, uint32_t mesh_index,
                                                double from, double until);
+
+/* (since 0.11) A mesh whose material turns about its origin (the translation of its
+ * matrix_world) at angular velocity omega: radians per unit time of its rest frame, about world
+ * axes (0 0 0: it does not turn). Its geometry stays the pose it was given: an object that turns
+ * as it moves is a chain of pieces (rel_scene_set_mesh_lifetime), each posed as it is then. What
+ * turning changes is how each point's light is seen: a point at offset r from the origin moves
+ * at omega x r in the mesh's rest frame, and the light it emits or reflects is shaded in its own
+ * rest frame, with its own Doppler shift, searchlight and aberration (a wheel's rim seen
+ * approaching is bluer and brighter than the side receding). Every point must move slower than
+ * light (REL_ERROR_SUPERLUMINAL names the mesh and the speed). A new placement
+ * (rel_scene_set_mesh_placement) does not turn. Shading only: the scene's structures are
+ * kept. */
+REL_API rel_result rel_scene_set_mesh_spin(rel_scene_t scene, uint32_t mesh_index,
+                                           const double omega[3]);
 
 /* (since 0.8) What the scene holds, for memory reports: the meshes (instances included), the
  * instances among them, the triangles stored once (shared geometry counted once), the

@@ -234,7 +234,20 @@ static rel_result add_square(rel_scene_t scene, const char *name, const double c
 
 /* What the moving lamp is: an emissive square mesh, or one of Blender's lights (a sphere, a
  * rectangle), each sampled by its own strategy; or the square on a bent world-line. */
-typedef enum lamp_kind { LAMP_MESH, LAMP_SPHERE, LAMP_RECTANGLE, LAMP_MANY, LAMP_BENT } lamp_kind;
+typedef enum lamp_kind {
+    LAMP_MESH, LAMP_SPHERE, LAMP_RECTANGLE, LAMP_MANY, LAMP_BENT,
+    LAMP_TURNING /* the square turning in its plane, over a turning floor and occluder */
+} lamp_kind;
+
+/* Sets the mesh added last turning at omega. */
+static rel_result turn_last(rel_scene_t scene, rel_result r, double wx, double wy, double wz)
+{
+    rel_scene_stats st;
+    if (r == REL_OK)
+        r = rel_scene_get_stats(scene, &st);
+    const double w[3] = {wx, wy, wz};
+    return r == REL_OK ? rel_scene_set_mesh_spin(scene, (uint32_t)st.meshes - 1, w) : r;
+}
 
 /* The emissive square following three inertial pieces of a world-line through (c, 0): velocity
  * v until lab time -6.6, then turning twice (at -6.6 and -5.9), its place continuous. */
@@ -277,6 +290,8 @@ static rel_result add_lamp(rel_scene_t scene, lamp_kind kind, const double c[3],
 {
     if (kind == LAMP_MESH)
         return add_square(scene, "Lamp", c, 1.5, 1, lamp_mat, v);
+    if (kind == LAMP_TURNING) /* (corners at 0.85c in its frame) */
+        return turn_last(scene, add_square(scene, "Lamp", c, 1.5, 1, lamp_mat, v), 0.0, 0.0, 0.4);
     if (kind == LAMP_BENT)
         return add_bent_lamp(scene, c, v, lamp_mat);
     if (kind == LAMP_MANY) {
@@ -344,6 +359,8 @@ static rel_result lamp_scene_kind(lamp_kind lamp, int light_sampling, uint32_t o
     const double rest[3] = {0, 0, 0}, lamp_v[3] = {0.6, 0.2, 0.0}, block_v[3] = {-0.5, 0.0, 0.3};
     const double floor_c[3] = {0, 0, -10}, lamp_c[3] = {-3.0, -1.0, -5.5};
     r = add_square(scene, "Floor", floor_c, 8.0, 0, floor_mat, rest);
+    if (lamp == LAMP_TURNING) /* (corners at 0.68c) */
+        r = turn_last(scene, r, 0.0, 0.0, 0.06);
     if (r == REL_OK)
         r = add_lamp(scene, lamp, lamp_c, lamp_v, lamp_mat);
     rel_mesh_desc blk;
@@ -353,6 +370,8 @@ static rel_result lamp_scene_kind(lamp_kind lamp, int light_sampling, uint32_t o
     memcpy(blk.velocity, block_v, sizeof blk.velocity);
     if (r == REL_OK)
         r = rel_scene_add_mesh(scene, &blk, NULL);
+    if (lamp == LAMP_TURNING) /* about a slanted axis: its faces move across themselves */
+        r = turn_last(scene, r, 0.3, 0.2, 0.0);
     scene_kit_mesh_free(&blk);
     if (pane && r == REL_OK) {
         /* A tinted transparent pane moving at 0.5c between the lamp and the floor: light
@@ -530,6 +549,15 @@ REL_TEST(path, light_sampling_converges_on_a_bent_world_line)
 REL_TEST(path, light_sampling_converges_in_the_classical_snapshot)
 {
     check_lamp_convergence(ts, 0, REL_DOPPLER_OFF, 0);
+}
+
+/* Turning surfaces: a lamp turning in its plane, a floor turning under it and an occluder
+ * turning about a slanted axis. Each point is shaded in its own rest frame (its velocity the
+ * turn's, added to its mesh's): light sampling carries the point's frame into the emitter's
+ * and back with their Jacobians and Doppler shifts, and converges to what bouncing finds. */
+REL_TEST(path, light_sampling_converges_on_turning_surfaces)
+{
+    check_kind_convergence(ts, LAMP_TURNING, 1, REL_DOPPLER_SPECTRAL, 0);
 }
 
 /* Blender's lights moving at 0.63c: a sphere light drawn by the cone it fills and a rectangle

@@ -265,3 +265,141 @@ REL_TEST(worldlines, bad_lifetimes_are_refused_by_name)
     rel_scene_destroy(scene);
     rel_context_destroy(ctx);
 }
+
+static const double PI = 3.14159265358979323846;
+
+/* A flat disc of radius r about `centre` in the plane y = centre[1] (a fan of n triangles),
+ * at rest, turning about +y at omega radians per unit time. */
+static rel_result add_turning_disc(rel_scene_t scene, const double centre[3], double r, int n,
+                                   double omega, uint32_t mat, uint32_t *index)
+{
+    float *pos = malloc(sizeof(float) * 3 * (size_t)(n + 1));
+    uint32_t *tri = malloc(sizeof(uint32_t) * 3 * (size_t)n);
+    if (!pos || !tri) {
+        free(pos);
+        free(tri);
+        return REL_ERROR_OUT_OF_MEMORY;
+    }
+    pos[0] = pos[1] = pos[2] = 0.0f;
+    for (int i = 0; i < n; i++) {
+        double a = 2.0 * PI * i / n;
+        pos[3 * (i + 1)] = (float)(r * cos(a));
+        pos[3 * (i + 1) + 1] = 0.0f;
+        pos[3 * (i + 1) + 2] = (float)(-r * sin(a));
+        tri[3 * i] = 0;
+        tri[3 * i + 1] = (uint32_t)(i + 1);
+        tri[3 * i + 2] = (uint32_t)((i + 1) % n + 1);
+    }
+    rel_mesh_desc m;
+    rel_mesh_desc_default(&m);
+    m.name = "Wheel";
+    m.positions = pos;
+    m.vertex_count = (size_t)n + 1;
+    m.indices = tri;
+    m.triangle_count = (size_t)n;
+    m.material_index = mat;
+    for (int k = 0; k < 3; k++)
+        m.matrix_world[4 * k + 3] = centre[k];
+    rel_result res = rel_scene_add_mesh(scene, &m, index);
+    free(pos);
+    free(tri);
+    const double w[3] = {0.0, omega, 0.0};
+    return res == REL_OK ? rel_scene_set_mesh_spin(scene, *index, w) : res;
+}
+
+/* A wheel at rest turning with its rim at 0.8c, seen from above at a slant: each point's light
+ * is shifted by that point's own velocity u = omega x r, D = 1 / (gamma(u) (1 + u.d)) along the
+ * pixel's direction d, computed here independently at the point where the pixel's ray meets
+ * the disc's plane: blue where the rim comes towards the camera, red where it recedes, and
+ * redder than 1 by the transverse shift across the middle. The albedo integrator and the path
+ * tracer report it alike; without light delay (the classical snapshot) nothing is shifted. */
+REL_TEST(worldlines, a_turning_wheel_shifts_each_points_light_by_its_own_velocity)
+{
+    const uint32_t w = 128, h = 96;
+    const double tan_half = 0.6, r = 2.0, omega = 0.4; /* rim at 0.8c */
+    const double centre[3] = {0.0, -2.0, -6.0};
+    for (int pass = 0; pass < 3; pass++) {
+        rel_context_t ctx;
+        CHECK(rel_context_create(test_print_error, NULL, &ctx) == REL_OK);
+        rel_scene_t scene;
+        CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+        uint32_t mat, disc;
+        rel_material_desc md = {.name = "white", .base_color = {0.8f, 0.8f, 0.8f}, .ior = 1.45f};
+        rel_scene_add_material(scene, &md, &mat);
+        CHECK(add_turning_disc(scene, centre, r, 96, omega, mat, &disc) == REL_OK);
+        rel_camera_desc cam;
+        test_camera_desc(&cam, tan_half);
+        cam.observation_time = 3.0;
+        rel_render_desc rd;
+        test_render_desc(&rd, w, h);
+        rd.doppler = REL_DOPPLER_SPECTRAL;
+        rd.light_delay = pass != 2;
+        if (pass == 1) {
+            rd.integrator = REL_INTEGRATOR_PATH;
+            rd.max_bounces = 1;
+        }
+        test_film f;
+        CHECK(test_film_alloc(&f, w, h) == 0);
+        CHECK(rel_render(scene, &cam, &rd, &f.film, NULL) == REL_OK);
+        int inside = 0;
+        double worst = 0.0, lo = 10.0, hi = 0.0;
+        for (uint32_t y = 0; y < h; y++)
+            for (uint32_t x = 0; x < w; x++) {
+                double d[3];
+                test_pixel_dir(x, y, w, h, tan_half, d);
+                if (d[1] >= 0.0)
+                    continue;
+                double s = centre[1] / d[1];
+                double p[3] = {s * d[0] - centre[0], 0.0, s * d[2] - centre[2]};
+                double rho = sqrt(p[0] * p[0] + p[2] * p[2]);
+                if (rho > 0.98 * r * cos(PI / 96))
+                    continue;
+                /* u = omega y^ x p */
+                double u[3] = {omega * p[2], 0.0, -omega * p[0]};
+                double u2 = u[0] * u[0] + u[2] * u[2];
+                double expected = sqrt(1.0 - u2) / (1.0 + u[0] * d[0] + u[2] * d[2]);
+                if (pass == 2)
+                    expected = 1.0;
+                size_t i = (size_t)y * w + x;
+                CHECK(f.film.rgba[4 * i + 3] == 1.0f);
+                inside++;
+                worst = fmax(worst, fabs(f.film.doppler[i] - expected) / expected);
+                lo = fmin(lo, f.film.doppler[i]);
+                hi = fmax(hi, f.film.doppler[i]);
+            }
+        fprintf(stderr, "turning wheel (%s): %d pixels, Doppler %.3f..%.3f, worst relative "
+                "error %.2e\n", pass == 0 ? "albedo" : pass == 1 ? "path" : "snapshot", inside,
+                lo, hi, worst);
+        CHECK(inside > 1000);
+        CHECK(worst < 2e-5);
+        if (pass != 2)
+            CHECK(lo < 0.6 && hi > 1.5);
+        test_film_free(&f);
+        rel_scene_destroy(scene);
+        rel_context_destroy(ctx);
+    }
+}
+
+/* A wheel whose rim would move at or faster than light is refused, by name and speed; a still
+ * one (omega 0) renders as a mesh that does not turn. */
+REL_TEST(worldlines, a_wheel_turning_faster_than_light_is_refused)
+{
+    test_errors errors;
+    memset(&errors, 0, sizeof errors);
+    rel_context_t ctx;
+    CHECK(rel_context_create(test_error_callback, &errors, &ctx) == REL_OK);
+    rel_scene_t scene;
+    CHECK(rel_scene_create(ctx, &scene) == REL_OK);
+    uint32_t mat, disc;
+    rel_material_desc md = {.name = "white", .base_color = {0.8f, 0.8f, 0.8f}};
+    rel_scene_add_material(scene, &md, &mat);
+    const double centre[3] = {0.0, -2.0, -6.0};
+    CHECK(add_turning_disc(scene, centre, 2.0, 32, 0.5, mat, &disc) == REL_ERROR_SUPERLUMINAL);
+    CHECK(strstr(errors.last, "'Wheel'") != NULL && strstr(errors.last, "1c") != NULL);
+    const double nan3[3] = {NAN, 0.0, 0.0}, still[3] = {0.0, 0.0, 0.0};
+    CHECK(rel_scene_set_mesh_spin(scene, disc, nan3) == REL_ERROR_NOT_FINITE);
+    CHECK(rel_scene_set_mesh_spin(scene, disc + 1, still) == REL_ERROR_BAD_INDEX);
+    CHECK(rel_scene_set_mesh_spin(scene, disc, still) == REL_OK);
+    rel_scene_destroy(scene);
+    rel_context_destroy(ctx);
+}

@@ -39,8 +39,15 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
     rel_hit hit;
     double lab_stretch;
     int found = rel_trace_camera(ic, &ic->tracer, &ray, &hit, &lab_stretch, traversals);
+    /* A turning surface's point is seen in its own frame. */
+    rel_surface_frame sf;
+    if (found) {
+        rel_hit_surface_frame(ic->scene, ic->tracer.classical, &hit, &sf);
+        hit.dir_group = sf.dir;
+    }
     if (passes)
-        rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
+        rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, found ? sf.stretch : 1.0,
+                         passes);
     if (!found) {
         const rel_render_desc *d = ic->desc;
         if (d->film_transparent) {
@@ -84,7 +91,7 @@ void rel_albedo_sample(const rel_integrator_ctx *ic, double px, double py, rel_r
         float v = reflects ? reflect[c] : emission.rgb[c];
         colour[c] = reflects ? v : (v < 1.0f ? v : 1.0f);
     }
-    seen_colour(ic, 1.0 / hit.stretch, colour, rng, rgba);
+    seen_colour(ic, 1.0 / (hit.stretch * sf.stretch), colour, rng, rgba);
     if (features) {
         /* The image is the albedo: the denoiser sees it, and the surface's shading normal. */
         rel_vec3 ng, ns;

@@ -53,7 +53,7 @@ rel_ray rel_camera_backward_ray(const rel_integrator_ctx *ic, double px, double 
 }
 
 void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,
-                      double lab_stretch, rel_sample_passes *passes)
+                      double lab_stretch, double surface_stretch, rel_sample_passes *passes)
 {
     if (!hit) {
         passes->depth = 1e10f;
@@ -69,7 +69,8 @@ void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, co
     passes->normal[0] = (float)n.x;
     passes->normal[1] = (float)n.y;
     passes->normal[2] = (float)n.z;
-    passes->doppler = (float)(1.0 / hit->stretch);
+    /* (the point's own: a turning surface's point moves in its group's frame) */
+    passes->doppler = (float)(1.0 / (hit->stretch * surface_stretch));
     passes->emission_time = (float)hit->t_lab;
 }
 
@@ -81,7 +82,7 @@ int rel_camera_ray_sees_nothing(const rel_integrator_ctx *ic, const rel_camera_r
     /* Outside a fisheye's circle or a mirror ball: nothing is seen there; opaque black, as
      * Cycles leaves it (even on a transparent film). */
     if (passes)
-        rel_write_passes(ic, cr, NULL, 1.0, passes);
+        rel_write_passes(ic, cr, NULL, 1.0, 1.0, passes);
     rgba[0] = rgba[1] = rgba[2] = 0.0f;
     rgba[3] = 1.0f;
     return 1;

@@ -120,11 +120,14 @@ static int shadow_through(const rel_integrator_ctx *ic, uint32_t from, rel_event
         float kt[3];
         if (!rel_material_transparency(scene, m, &sh, kt))
             return 0;
-        /* The tint at the channels' wavelengths in the transparent surface's frame. */
+        /* The tint at the channels' wavelengths in the transparent surface's frame (the
+         * point's own, where the surface turns). */
+        rel_surface_frame sf;
+        rel_hit_surface_frame(scene, ic->tracer.classical, &sh, &sf);
         rel_colour_frame there = *cf;
         if (mode->spectral)
             for (uint32_t c = 0; c < mode->channels; c++)
-                there.lambda[c] = cf->lambda[c] / sh.stretch;
+                there.lambda[c] = cf->lambda[c] / (sh.stretch * sf.stretch);
         double tint[REL_MAX_CHANNELS];
         rel_colour_reflectance(mode, &there, kt, tint);
         for (uint32_t c = 0; c < mode->channels; c++)
@@ -249,13 +252,17 @@ static void see_through_clear(const rel_integrator_ctx *ic, const rel_hit *first
     }
 }
 
-/* What a shading event needs for light sampling. */
+/* What a shading event needs for light sampling. The closures, normals and directions are the
+ * surface point's own frame's (its group's, unless its mesh turns); rays are traced in the
+ * group's. */
 typedef struct shading_point {
     const rel_closure_list *closures;
     rel_vec3 ng, ns, wi;    /* normals and the direction back along the path */
     rel_event origin;       /* where the next rays leave, in the group's coordinates */
     uint32_t group;
     rel_path_kind kind;     /* the kind of the ray that found it */
+    const rel_surface_frame *local; /* the point's frame */
+    const rel_colour_frame *traced; /* the channels' wavelengths in the group's frame */
 } shading_point;
 
 /* The kind of light sampling's look from a shading point at an emitter or the World, as
@@ -311,14 +318,25 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     double stretch_es;
     rel_vec3 d_s = rel_tracer_dir_in_group(&ic->group_tracers[lt->group], sp->group, d_e,
                                            &stretch_es);
-    double p_light = prob * pdf_e * stretch_es * stretch_es;
-    if (!(rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
+    /* Into the shading point's own frame (where it turns), and from y's (where the emitter
+     * does). */
+    double st_l, st_y;
+    rel_vec3 d_l = rel_surface_dir_in(sp->local, d_s, &st_l);
+    const rel_mesh *lm = &scene->meshes[lt->mesh];
+    rel_boost at_y;
+    rel_vec3 d_y = d_e;
+    st_y = 1.0;
+    if (rel_mesh_spins(lm) && !ic->tracer.classical &&
+        rel_boost_init(&at_y, rel_mesh_point_velocity(scene, lm, lt->group, y)) == 0)
+        d_y = rel_boost_backward_dir(&at_y, d_e, &st_y);
+    double doppler = stretch_es * st_l / st_y;
+    double p_light = prob * pdf_e * (stretch_es * st_l) * (stretch_es * st_l);
+    if (!(rel_v3_dot(sp->ng, d_l) > 0.0 && p_light > 0.0))
         return;
     double f[REL_MAX_CHANNELS];
-    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f);
+    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_l, f);
     if (!(p_bsdf > 0.0))
         return; /* below every closure's normal */
-    const rel_mesh *lm = &scene->meshes[lt->mesh];
     /* The emitter's point as a hit of the shadow ray, for its material's node program. */
     rel_hit at;
     memset(&at, 0, sizeof at);
@@ -327,7 +345,7 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     at.prim = lt->prim;
     at.u = at_u;
     at.v = at_v;
-    at.dir_group = d_e;
+    at.dir_group = d_y;
     /* The shadow ray's length to y: the distance in the emitter's frame, stretched into this
      * one. */
     double reach = rel_v3_length(rel_v3_sub(y, x_e.x)) * stretch_es;
@@ -339,16 +357,16 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     /* It ends at y, but goes the whole way for a one-sided emissive triangle, whose side the
      * hit tells. */
     double s_end = lt->kind == REL_EMITTER_TRIANGLE && lm->one_sided_emission ? INFINITY : reach;
-    if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, lt, &y, s_end, cf,
-                                  trans, traversals))
+    if (!emits || !shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, lt, &y, s_end,
+                                  sp->traced, trans, traversals))
         return;
     double w = power_heuristic(p_light, p_bsdf);
-    w *= rel_emission_factor(lm, rel_v3_scale(d_e, -1.0));
+    w *= rel_emission_factor(lm, rel_v3_scale(d_y, -1.0));
     /* The emitter's light crosses from its frame into this one. */
     rel_weights wf = *beta;
     rel_weights_scale(mode, &wf, f, w / p_light);
     rel_weights_scale(mode, &wf, trans, 1.0);
-    rel_colour_add_seen(mode, cf, &wf, stretch_es, &e, 1.0, L);
+    rel_colour_add_seen(mode, cf, &wf, doppler, &e, 1.0, L);
 }
 
 /* Next-event estimation of one distant light, chosen uniformly: a direction in its disk,
@@ -368,17 +386,20 @@ static void sample_distant(const rel_integrator_ctx *ic, const shading_point *sp
     const rel_boost *target =
         ic->tracer.classical ? NULL : &scene->accel->groups[sp->group].frame.boost;
     rel_vec3 d_s = rel_distant_sample(l, target, u1, u2, &st);
-    if (!(rel_v3_dot(sp->ng, d_s) > 0.0))
+    double st_l;
+    rel_vec3 d_l = rel_surface_dir_in(sp->local, d_s, &st_l);
+    st *= st_l;
+    if (!(rel_v3_dot(sp->ng, d_l) > 0.0))
         return;
     double f[REL_MAX_CHANNELS];
-    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f);
+    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_l, f);
     if (!(p_bsdf > 0.0))
         return;
     /* The map light -> surface has stretch st, so surface -> light 1 / st. */
     double p_light = rel_distant_pdf(l, scene->distant_count, 1.0 / st);
     double trans[REL_MAX_CHANNELS];
-    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, INFINITY, cf,
-                        trans, traversals))
+    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, INFINITY,
+                        sp->traced, trans, traversals))
         return;
     double w = power_heuristic(p_light, p_bsdf);
     rel_weights wf = *beta;
@@ -404,16 +425,19 @@ static void sample_environment(const rel_integrator_ctx *ic, const shading_point
     rel_vec3 d_s = d_lab;
     if (!ic->tracer.classical)
         d_s = rel_boost_backward_dir(&scene->accel->groups[sp->group].frame.boost, d_lab, &st);
+    double st_l;
+    rel_vec3 d_l = rel_surface_dir_in(sp->local, d_s, &st_l);
+    st *= st_l;
     double p_light = p_lab * st * st;
-    if (!(rel_v3_dot(sp->ng, d_s) > 0.0 && p_light > 0.0))
+    if (!(rel_v3_dot(sp->ng, d_l) > 0.0 && p_light > 0.0))
         return;
     double f[REL_MAX_CHANNELS];
-    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_s, f);
+    double p_bsdf = rel_closures_eval(sp->closures, sp->ns, sp->wi, d_l, f);
     if (!(p_bsdf > 0.0))
         return;
     double trans[REL_MAX_CHANNELS];
-    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, INFINITY, cf,
-                        trans, traversals))
+    if (!shadow_through(ic, sp->group, sp->origin, d_s, &sp->kind, NULL, NULL, INFINITY,
+                        sp->traced, trans, traversals))
         return;
     float bg[3];
     rel_path_kind look = emission_kind(sp, 0.0);
@@ -486,6 +510,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
     /* The previous shading event, for the light-sampling density of emitters hit by bouncing. */
     rel_event prev_event = {{0.0, 0.0, 0.0}, 0.0};
     uint32_t prev_group = 0;
+    int prev_sampled_world = 0; /* whether light sampling drew the World there */
     /* Camera rays cannot be found by light sampling: full weight, like a specular bounce. Passes
      * straight through transparent surfaces keep the previous shading event and density, and
      * chain_stretch carries the ray-parameter scale from that event's frame to the current
@@ -514,11 +539,18 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
          * lights stay invisible to it, as in Cycles. */
         int found = straight ? rel_trace_camera(ic, tracer, &ray, &hit, &lab_stretch, traversals)
                              : rel_trace(tracer, &ray, &hit, &lab_stretch, traversals);
+        /* The frame of the point hit: its group's, or its own where its mesh turns. */
+        rel_surface_frame sf;
+        if (found)
+            rel_hit_surface_frame(scene, classical, &hit, &sf);
         if (step == 0 && passes) {
-            rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, passes);
+            rel_write_passes(ic, &cr, found ? &hit : NULL, lab_stretch, found ? sf.stretch : 1.0,
+                             passes);
             if (found)
                 see_through_clear(ic, &hit, passes, traversals);
         }
+        if (found)
+            hit.dir_group = sf.dir;
         if (found && last_pass)
             break;
         if (found) {
@@ -542,7 +574,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             /* Found by bouncing, where sampling the World could have found it too: MIS, with
              * the World's density carried from the lab into the last shading event's frame. */
             double w = 1.0;
-            if (!straight && !isinf(prev_bsdf_pdf) && samples_world(ic, prev_group)) {
+            if (!straight && !isinf(prev_bsdf_pdf) && prev_sampled_world) {
                 double s = chain_stretch * lab_stretch;
                 w = power_heuristic(prev_bsdf_pdf, rel_environment_pdf(&ic->env, d_lab) / (s * s));
             }
@@ -558,6 +590,9 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         const rel_colour_frame cf_ray = cf;
         const rel_weights beta_ray = beta;
         rel_colour_cross(mode, &cf, &beta, 1.0 / hit.stretch, &cf, &beta);
+        const rel_colour_frame cf_group = cf;
+        if (sf.moving)
+            rel_colour_cross(mode, &cf, &beta, 1.0 / sf.stretch, &cf, &beta);
         const rel_mesh *m = &scene->meshes[hit.mesh];
         int emits;
         float store[6];
@@ -613,12 +648,16 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         sp.wi = rel_v3_scale(hit.dir_group, -1.0);
         sp.group = hit.group;
         sp.kind = hit.kind;
+        sp.local = &sf;
+        sp.traced = &cf_group;
         /* The mesh's shading normal; a closure the program gives a normal of its own (a
          * normal map's, a clear coat's) shades with that, even where the viewer is below it:
          * as in Cycles, diffuse closures still reflect there and microfacet ones do not
          * (falling back to the mesh's normal there left a normal-mapped floor 1.4% brighter
          * than Cycles'). */
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
+        sp.ng = rel_surface_normal_in(&sf, sp.ng);
+        sp.ns = rel_surface_normal_in(&sf, sp.ns);
         rel_closures_keep_reflections(&closures, sp.ng, sp.ns, sp.wi);
         rel_closures_layer(&closures, sp.ns, sp.wi);
         rel_features_surface(ic, &fp, &closures, sp.ns, sp.wi);
@@ -629,7 +668,11 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             sample_emitters(ic, &sp, rng, &cf, &beta, L, traversals);
         if (d->light_sampling && has_density && scene->distant_count > 0)
             sample_distant(ic, &sp, rng, &cf, &beta, L, traversals);
-        if (has_density && samples_world(ic, sp.group))
+        /* (a turning surface's point moves even in a group at rest: a World of one colour is
+         * not uniform there) */
+        int sampled_world = has_density && (samples_world(ic, sp.group) ||
+                                            (sf.moving && ic->env.enabled));
+        if (sampled_world)
             sample_environment(ic, &sp, rng, &cf, &beta, L, traversals);
 
         /* One closure draws the next direction, chosen by its share of the first number of
@@ -672,6 +715,14 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
         next_kind(&kind, c->kind, &bs);
         cross_medium(&media, m, c, &bs, &hit);
         rel_weights_scale(mode, &beta, weight, 1.0);
+        /* Out of a turning point's frame into its group's, where the next ray is traced: its
+         * direction, its channels, and the density light sampling's are compared with. */
+        double st_out;
+        bs.wo = rel_surface_dir_out(&sf, bs.wo, &st_out);
+        if (sf.moving) {
+            rel_colour_cross(mode, &cf, &beta, 1.0 / st_out, &cf, &beta);
+            bsdf_pdf *= st_out * st_out;
+        }
         if (!bs.straight && bounce + 1 >= ROULETTE_AFTER) {
             /* Russian roulette by the square root of the path's weight (as Cycles does): paths
              * live longer than with the weight itself, which costs time per sample but leaves
@@ -693,6 +744,7 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
             prev_bsdf_pdf = bsdf_pdf;
             prev_event = origin;
             prev_group = hit.group;
+            prev_sampled_world = sampled_world;
             chain_stretch = 1.0;
         }
         ray.origin = origin;

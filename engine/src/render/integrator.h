@@ -105,8 +105,10 @@ int rel_trace_camera(const rel_integrator_ctx *ic, const rel_tracer *tracer, rel
 int rel_camera_ray_sees_nothing(const rel_integrator_ctx *ic, const rel_camera_ray *cr,
                                 float rgba[4], rel_sample_passes *passes);
 
-/* Writes the passes of a camera ray's first hit, or of a miss when hit is NULL. */
+/* Writes the passes of a camera ray's first hit, or of a miss when hit is NULL.
+ * surface_stretch: the hit ray's stretch from its group's frame into the point's own (1 unless
+ * its mesh turns: rel_hit_surface_frame). */
 void rel_write_passes(const rel_integrator_ctx *ic, const rel_camera_ray *cr, const rel_hit *hit,
-                      double lab_stretch, rel_sample_passes *passes);
+                      double lab_stretch, double surface_stretch, rel_sample_passes *passes);
 
 #endif

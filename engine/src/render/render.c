@@ -269,6 +269,13 @@ static uint32_t analyse(const struct rel_scene_s *scene, const rel_camera *cam,
         at_rest &= rel_v3_equal(u, zero) && !scene->accel->groups[g].mortal;
         relative |= !rel_v3_equal(u, u0);
     }
+    /* A turning mesh's points move in its rest frame: their light is shifted. */
+    for (uint32_t i = 0; i < scene->mesh_count; i++)
+        if (rel_mesh_spins(&scene->meshes[i])) {
+            at_rest = 0;
+            relative = 1;
+            break;
+        }
     for (uint32_t i = 0; i < scene->distant_count; i++) {
         rel_vec3 u = scene->distant[i].frame.u;
         at_rest &= rel_v3_equal(u, zero);

@@ -640,6 +640,7 @@ static rel_result adopt_mesh(rel_scene_t scene, rel_mesh *m, const double w[16],
     m->reference_time = reference_time;
     m->alive_from = -INFINITY;
     m->alive_until = INFINITY;
+    m->spin = rel_v3(0.0, 0.0, 0.0);
     scene->meshes[scene->mesh_count] = *m;
     if (out_index)
         *out_index = scene->mesh_count;
@@ -846,6 +847,8 @@ rel_result rel_scene_set_mesh_placement(rel_scene_t scene, uint32_t mesh_index,
     split_transform(matrix_world, m->linear, m->normal_matrix);
     m->velocity = rel_v3(velocity[0] + 0.0, velocity[1] + 0.0, velocity[2] + 0.0);
     m->anchor = rel_v3(matrix_world[3], matrix_world[7], matrix_world[11]);
+    /* (a new placement does not turn unless told again) */
+    m->spin = rel_v3(0.0, 0.0, 0.0);
     m->reference_time = reference_time;
     m->moved = 1;
     scene->placements++;
@@ -875,6 +878,41 @@ rel_result rel_scene_set_mesh_lifetime(rel_scene_t scene, uint32_t mesh_index, d
     m->alive_until = until;
     /* The lifetime is part of the motion group's key: the meshes are grouped anew. */
     scene->revision++;
+    return REL_OK;
+}
+
+rel_result rel_scene_set_mesh_spin(rel_scene_t scene, uint32_t mesh_index,
+                                   const double omega[3])
+{
+    if (!scene)
+        return REL_ERROR_INVALID_ARGUMENT;
+    rel_context_t ctx = scene->ctx;
+    if (mesh_index >= scene->mesh_count)
+        return rel_report(ctx, REL_ERROR_BAD_INDEX,
+                          "rel_scene_set_mesh_spin: mesh %u does not exist (the scene has %u)",
+                          mesh_index, scene->mesh_count);
+    if (!omega)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "rel_scene_set_mesh_spin: omega is NULL");
+    rel_mesh *m = &scene->meshes[mesh_index];
+    rel_vec3 w = rel_v3(omega[0], omega[1], omega[2]);
+    if (!isfinite(w.x) || !isfinite(w.y) || !isfinite(w.z))
+        return rel_report(ctx, REL_ERROR_NOT_FINITE,
+                          "mesh '%s': its angular velocity (%g, %g, %g) is not finite", m->name,
+                          w.x, w.y, w.z);
+    /* Its points' speeds are linear in their offsets: the fastest is a vertex (a sphere
+     * light's, a corner of its box). */
+    const rel_mesh *src = m->borrowed ? &scene->meshes[m->source] : m;
+    double fastest = 0.0;
+    for (size_t i = 0; i < src->vertex_count; i++) {
+        rel_vec3 u = rel_v3_cross(w, rel_mesh_offset(m, &src->positions[3 * i]));
+        fastest = fmax(fastest, rel_v3_length(u));
+    }
+    if (!(fastest < 1.0))
+        return rel_report(ctx, REL_ERROR_SUPERLUMINAL,
+                          "mesh '%s': turning at %g radians per unit time, its farthest point "
+                          "would move at %.3gc (it must move slower than light)", m->name,
+                          rel_v3_length(w), fastest);
+    m->spin = w;
     return REL_OK;
 }
 

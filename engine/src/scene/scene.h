@@ -78,6 +78,9 @@ typedef struct rel_mesh {
     double reference_time;
     double alive_from, alive_until; /* the lab times during which this placement exists (a
                                   piece of a world-line): -inf and +inf unless set */
+    rel_vec3 spin;             /* its material turns about its origin at this angular velocity
+                                  (radians per unit time of its rest frame, world axes; zero:
+                                  it does not turn) */
     int one_sided_emission;    /* emits only from the front */
     int camera_invisible;      /* a light: camera rays pass through it, and every other ray
                                   goes on beyond it, taking no bounce */
@@ -169,6 +172,12 @@ static inline rel_vec3 rel_mesh_offset(const rel_mesh *m, const float *p)
     return rel_v3(m->linear[0][0] * p[0] + m->linear[0][1] * p[1] + m->linear[0][2] * p[2],
                   m->linear[1][0] * p[0] + m->linear[1][1] * p[1] + m->linear[1][2] * p[2],
                   m->linear[2][0] * p[0] + m->linear[2][1] * p[1] + m->linear[2][2] * p[2]);
+}
+
+/* Whether the mesh's material turns (rel_scene_set_mesh_spin). */
+static inline int rel_mesh_spins(const rel_mesh *m)
+{
+    return m->spin.x != 0.0 || m->spin.y != 0.0 || m->spin.z != 0.0;
 }
 
 /* An object-space normal in world axes (not normalised). */

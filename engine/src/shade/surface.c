@@ -73,6 +73,64 @@ int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
     return rel_v3_dot(rel_mesh_winding_normal(m, hit->prim), hit->dir_group) < 0.0;
 }
 
+rel_vec3 rel_mesh_point_velocity(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t g,
+                                 rel_vec3 x)
+{
+    if (!rel_mesh_spins(m))
+        return rel_v3(0.0, 0.0, 0.0);
+    /* Its origin is at rest in the group's frame, where it is the event of its pose. */
+    rel_event o = {m->anchor, m->reference_time};
+    rel_vec3 centre = rel_frame_from_lab(&scene->accel->groups[g].frame, o).x;
+    return rel_v3_cross(m->spin, rel_v3_sub(x, centre));
+}
+
+void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const rel_hit *hit,
+                           rel_surface_frame *f)
+{
+    const rel_mesh *m = &scene->meshes[hit->mesh];
+    f->moving = 0;
+    f->stretch = 1.0;
+    f->dir = hit->dir_group;
+    if (classical || !rel_mesh_spins(m))
+        return;
+    rel_vec3 u = rel_mesh_point_velocity(scene, m, hit->group, hit->event_group.x);
+    /* (the mesh's every point was checked to be slower than light when it was set turning) */
+    if (rel_boost_init(&f->to_local, u) != 0 ||
+        rel_boost_init(&f->to_group, rel_v3_scale(u, -1.0)) != 0 || f->to_local.beta == 0.0)
+        return;
+    f->moving = 1;
+    f->dir = rel_boost_backward_dir(&f->to_local, hit->dir_group, &f->stretch);
+}
+
+rel_vec3 rel_surface_dir_in(const rel_surface_frame *f, rel_vec3 d, double *stretch)
+{
+    if (!f->moving) {
+        *stretch = 1.0;
+        return d;
+    }
+    return rel_boost_backward_dir(&f->to_local, d, stretch);
+}
+
+rel_vec3 rel_surface_dir_out(const rel_surface_frame *f, rel_vec3 d, double *stretch)
+{
+    if (!f->moving) {
+        *stretch = 1.0;
+        return d;
+    }
+    return rel_boost_backward_dir(&f->to_group, d, stretch);
+}
+
+rel_vec3 rel_surface_normal_in(const rel_surface_frame *f, rel_vec3 n)
+{
+    if (!f->moving)
+        return n;
+    /* The plane n.x = (n.u) t of the group frame is n'.x' = 0 in the frame moving at u, with
+     * n' = n - gamma / (gamma + 1) (u.n) u. */
+    const rel_boost *b = &f->to_local;
+    double a = b->gamma / (b->gamma + 1.0) * rel_v3_dot(b->u, n);
+    return rel_v3_normalize(rel_v3_sub(n, rel_v3_scale(b->u, a)));
+}
+
 /* Bilinear lookup with repeat, texel centres at (i + 0.5) / size, as Cycles' linear
  * interpolation. */
 /* Channel c of texel i: stored as floats, or as bytes (b / 255, in Blender's single-precision

@@ -18,6 +18,37 @@ rel_vec3 rel_mesh_winding_normal(const rel_mesh *m, uint32_t prim);
 /* 1 when the ray hit the triangle's front (the side its winding's normal points to). */
 int rel_hit_front(const rel_mesh *m, const rel_hit *hit);
 
+/* The rest frame of the surface point hit. A point of a mesh that turns
+ * (rel_scene_set_mesh_spin) moves in its group's frame; its light is shaded in its own frame. */
+typedef struct rel_surface_frame {
+    int moving;          /* 0: the point is at rest in its group's frame (the maps are the
+                            identity) */
+    rel_boost to_local;  /* the boost by the point's velocity: group frame to the point's */
+    rel_boost to_group;  /* the boost by minus it: the point's frame to the group's */
+    double stretch;      /* the hit ray's stretch from the group frame to the point's */
+    rel_vec3 dir;        /* the hit ray's direction in the point's frame */
+} rel_surface_frame;
+
+/* The frame of the point hit (moving only where its mesh turns and light has a speed:
+ * `classical` 0), and the hit ray's direction in it. */
+void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const rel_hit *hit,
+                           rel_surface_frame *f);
+
+/* The velocity in its group's frame of the point at x (group coordinates) of mesh m in group g
+ * (zero unless the mesh turns). */
+rel_vec3 rel_mesh_point_velocity(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t g,
+                                 rel_vec3 x);
+
+/* A backward-ray direction of the group frame in the point's frame (*stretch: its stretch). */
+rel_vec3 rel_surface_dir_in(const rel_surface_frame *f, rel_vec3 d, double *stretch);
+
+/* A backward-ray direction of the point's frame in the group frame (*stretch: its stretch). */
+rel_vec3 rel_surface_dir_out(const rel_surface_frame *f, rel_vec3 d, double *stretch);
+
+/* A unit normal of the surface at the point, in the point's frame: the plane that moves with
+ * the point, as it is where the point is at rest. */
+rel_vec3 rel_surface_normal_in(const rel_surface_frame *f, rel_vec3 n);
+
 /* Texel (x, y)'s colour channel c (rows from the bottom), scene-linear (sRGB decoded). */
 double rel_image_texel(const rel_image *im, uint32_t x, uint32_t y, int c);
 
