@@ -772,6 +772,22 @@ static PyObject *scene_set_lifetime(scene_object *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+static PyObject *scene_set_spin(scene_object *self, PyObject *args)
+{
+    unsigned int mesh;
+    double w[3];
+    if (!PyArg_ParseTuple(args, "I(ddd):set_spin", &mesh, &w[0], &w[1], &w[2]))
+        return NULL;
+    if (claim(self) != 0)
+        return NULL;
+    self->message[0] = '\0';
+    rel_result r = rel_scene_set_mesh_spin(self->scene, mesh, w);
+    self->busy = 0;
+    if (r != REL_OK)
+        return raise_engine(self, r);
+    Py_RETURN_NONE;
+}
+
 static PyObject *scene_stats(scene_object *self, PyObject *unused)
 {
     (void)unused;
@@ -1419,6 +1435,11 @@ static PyMethodDef scene_methods[] = {
      "set_lifetime(mesh, from, until)\n"
      "The lab times (engine units) during which a mesh, instance or light exists, a piece of "
      "a world-line (rel_scene_set_mesh_lifetime): -inf and inf for always."},
+    {"set_spin", (PyCFunction)scene_set_spin, METH_VARARGS,
+     "set_spin(mesh, omega)\n"
+     "Turns a mesh's material about its origin at angular velocity omega (radians per engine "
+     "time unit of its rest frame, world axes; rel_scene_set_mesh_spin): each point's light is "
+     "shaded in its own rest frame."},
     {"stats", (PyCFunction)scene_stats, METH_NOARGS,
      "stats() -> dict\nmeshes, instances, stored_triangles, placed_triangles, description_bytes, "
      "geometry_bytes, accel_bytes (rel_scene_get_stats)."},

@@ -95,7 +95,7 @@ def test_animated_objects_are_exported_anew():
     for frame, z in ((1, -8.0), (4, -7.9)):
         boxes[1].location.z = z
         boxes[1].keyframe_insert("location", frame=frame)
-    for frame, angle in ((1, 0.0), (4, 0.8)):
+    for frame, angle in ((1, 0.0), (4, 0.1)):  # (its corners at up to 0.35c)
         boxes[0].rotation_euler.z = angle
         boxes[0].keyframe_insert("rotation_euler", frame=frame)
     kept, log = animation(scene, True)

@@ -17,15 +17,20 @@ C = 10.0  # light_speed, scene units per second
 FPS = 24.0
 
 
-def emission_time_pass(scene):
-    """Routes the Emission Time pass to an EXR of its own; returns a function reading it."""
+def pass_reader(scene, name):
+    """Routes a render pass to an EXR of its own; returns a function reading it."""
     directory = tmpdir()
     tree = harness.compositor_tree(scene)
     rl = tree.nodes.new("CompositorNodeRLayers")
     out = harness.FileOutput(tree, directory)
-    out.add(rl.outputs["Emission Time"], "Emission_Time")
+    file = name.replace(" ", "_")
+    out.add(rl.outputs[name], file)
     out.finish(rl.outputs["Image"])
-    return lambda frame: harness.read_image(out.path(directory, "Emission_Time", frame))[..., 0]
+    return lambda frame: harness.read_image(out.path(directory, file, frame))[..., 0]
+
+
+def emission_time_pass(scene):
+    return pass_reader(scene, "Emission Time")
 
 
 def ray_hits(path, radius, t0, width, height, lens, s_range):
@@ -299,6 +304,68 @@ def test_accelerating_camera_sees_what_a_comoving_camera_sees():
     del cam["velocity"]
     at_rest = render_to(os.path.join(tmpdir(), "at_rest.exr"))
     assert np.sum(at_rest[..., 3] != comoving[..., 3]) > 50
+
+
+def add_wheel(name, radius, centre, turns_per_frame, segments=64):
+    """A flat disc (a fan of triangles) in the horizontal plane through `centre`, turned about
+    the world's +Y by a driver: turns_per_frame radians each frame."""
+    verts = [(0.0, 0.0, 0.0)] + [(radius * math.cos(a), 0.0, -radius * math.sin(a))
+                                 for a in np.linspace(0, 2 * math.pi, segments, endpoint=False)]
+    faces = [(0, i + 1, (i + 1) % segments + 1) for i in range(segments)]
+    wheel = harness.add_mesh_object(name, verts, faces,
+                                    mats=(harness.material("Tyre", (0.8, 0.8, 0.8)),),
+                                    location=centre)
+    drv = wheel.driver_add("rotation_euler", 1).driver
+    drv.type = 'SCRIPTED'
+    drv.expression = f"frame * {turns_per_frame}"
+    return wheel
+
+
+def test_spinning_wheel_doppler_pass():
+    """A wheel at rest turning (by a driver) with its rim at 0.8c, seen from above at a slant:
+    the Doppler pass gives each point the shift of its own velocity u = omega x r, 1 / (gamma
+    (1 + u.d)) along the pixel's direction d, computed here where the pixel's ray meets the
+    wheel's plane: blue where the rim comes towards the camera, red where it recedes."""
+    width, height, lens = 96, 72, 20.0
+    scene = clear_scene(width, height)
+    scene.render.filter_size = 0.0
+    s = scene.relativistic
+    s.light_speed, s.samples, s.doppler = C, 1, 'SPECTRAL'
+    r, centre, omega = 2.0, np.array([0.0, -2.0, -6.0]), 0.8 * C / 2.0  # rad/s
+    add_wheel("Wheel", r, tuple(centre), omega / FPS)
+    add_camera(lens=lens)
+    scene.frame_set(12)
+    doppler = pass_reader(scene, "Doppler")
+    render_to(os.path.join(tmpdir(), "wheel.exr"))
+    seen = doppler(12)
+    worst, lo, hi, inside = 0.0, 10.0, 0.0, 0
+    for y in range(height):
+        for x in range(width):
+            d = pixel_direction(x, y, width, height, lens)
+            if d[1] >= 0.0:
+                continue
+            p = d * (centre[1] / d[1]) - centre
+            if math.hypot(p[0], p[2]) > 0.95 * r * math.cos(math.pi / 64):
+                continue
+            u = np.cross((0.0, omega / C, 0.0), p)
+            expected = math.sqrt(1.0 - u @ u) / (1.0 + u @ d)
+            worst = max(worst, abs(seen[y, x] - expected) / expected)
+            lo, hi, inside = min(lo, seen[y, x]), max(hi, seen[y, x]), inside + 1
+    print(f"wheel: {inside} pixels, Doppler {lo:.3f}..{hi:.3f}, worst relative error "
+          f"{worst:.2e}")
+    assert inside > 300 and lo < 0.6 and hi > 1.5, (inside, lo, hi)
+    assert worst < 1e-4, worst
+
+
+def test_wheel_turning_faster_than_light_is_refused():
+    """A wheel whose rim the animation turns faster than light: an error naming it and the
+    frames."""
+    def build():
+        bpy.context.scene.relativistic.light_speed = C
+        add_wheel("Flywheel", 2.0, (0.0, -2.0, -6.0), 1.2 * C / 2.0 / FPS)
+        add_camera()
+    expect_render_error(build, ["Flywheel", "turns it too fast between frames",
+                                "slower than light"], "flywheel")
 
 
 def test_superluminal_animation_is_refused_naming_the_frame():

@@ -317,29 +317,42 @@ class Export:
             self._chain(index, name, pieces, inst, original)
 
     def _pieces(self, ident, inst, velocity):
-        """The inertial pieces an instance is rendered as: (matrix rows, velocity, reference
-        time, alive from, alive until) each; one, alive always, unless it is animated."""
+        """The inertial pieces (worldlines.Piece) an instance is rendered as: one, alive always,
+        unless it is animated."""
         lines = self.world_lines
         if lines is not None and ident in lines.pieces:
             return lines.pieces[ident]
-        return [(matrix_rows(inst.matrix_world), velocity, self.reference_time, -math.inf,
-                 math.inf)]
+        return [worldlines.Piece(matrix_rows(inst.matrix_world), velocity, self.reference_time)]
+
+    def _turn(self, index, piece, what):
+        """Sets engine mesh `index` turning as its piece does."""
+        if piece.spin == (0.0, 0.0, 0.0):
+            return
+        try:
+            self.bridge.set_spin(index, piece.spin)
+        except _bridge.Error as e:
+            raise ExportError(f"{what}: its animation turns it too fast between frames "
+                              f"{piece.frames[0]:.2f} and {piece.frames[1]:.2f}: {e}") from None
 
     def _chain(self, index, name, pieces, inst, original):
         """The rest of an animated object's world-line after its first piece (engine mesh
         `index`): each an instance of it, alive over its own span."""
+        what = f"Object '{name}'"
+        self._turn(index, pieces[0], what)
         if len(pieces) == 1:
             return
         try:
-            self.bridge.set_lifetime(index, pieces[0][3], pieces[0][4])
-            for rows, velocity, reference_time, alive_from, alive_until in pieces[1:]:
-                j = self.bridge.add_instance(name, index, rows, velocity, reference_time)
-                self.bridge.set_lifetime(j, alive_from, alive_until)
+            self.bridge.set_lifetime(index, pieces[0].alive_from, pieces[0].alive_until)
+            for piece in pieces[1:]:
+                j = self.bridge.add_instance(name, index, piece.rows, piece.velocity,
+                                             piece.reference_time)
+                self.bridge.set_lifetime(j, piece.alive_from, piece.alive_until)
                 self._object_info(j, inst, original)
-                self.velocities.add(velocity)
+                self.velocities.add(piece.velocity)
                 self.pieces += 1
+                self._turn(j, piece, what)
         except _bridge.Error as e:
-            raise ExportError(f"Object '{name}': {e}") from None
+            raise ExportError(f"{what}: {e}") from None
 
     def _shipped(self, data, slots):
         """The engine mesh (and its triangle count) already holding this geometry with these
@@ -396,8 +409,9 @@ class Export:
                 raise ExportError(f"Light '{original.name}': {e}") from None
             self.lights += 1
             return
-        for n, (rows, velocity, reference_time, alive_from, alive_until) in enumerate(pieces):
-            desc = light_description(light, rows, velocity, reference_time, notes)
+        for n, piece in enumerate(pieces):
+            velocity = piece.velocity
+            desc = light_description(light, piece.rows, velocity, piece.reference_time, notes)
             if n == 0:
                 self._light_notes(original, notes)
             if desc is None:
@@ -408,9 +422,10 @@ class Export:
                 index = self.bridge.add_light(original.name, desc)
                 if len(pieces) > 1:
                     # A piece of an animated light's world-line.
-                    self.bridge.set_lifetime(index, alive_from, alive_until)
+                    self.bridge.set_lifetime(index, piece.alive_from, piece.alive_until)
             except _bridge.Error as e:
                 raise ExportError(f"Light '{original.name}': {e}") from None
+            self._turn(index, piece, f"Light '{original.name}'")
             self.velocities.add(velocity)
             self._light_velocities.add(velocity)
             self.pieces += n > 0

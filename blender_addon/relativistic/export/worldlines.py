@@ -10,7 +10,10 @@ each say how it moves.
 
 The engine renders a world-line as a chain of inertial pieces, each alive over its own span of
 lab times (rel_scene_set_mesh_lifetime): posed where the world-line is at the span's start, moving
-along the chord to where it is at the span's end, so the chain is continuous. The first piece
+along the chord to where it is at the span's end, so the chain is continuous. A piece of an
+object that turns also turns at the rate of its span (rel_scene_set_mesh_spin): each point of
+it is shaded with its own velocity, so a wheel's rim is bluer where it comes towards the camera
+(its pose steps from piece to piece within the tolerance). The first piece
 has been alive since always and the last lives on for ever (the object keeps the motion of the
 ends of what was sampled).
 
@@ -23,6 +26,7 @@ distance from the camera, growing with how far back a piece lies beyond what the
 directly)."""
 import math
 import time
+from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -54,6 +58,20 @@ def may_move(obj):
     return False
 
 
+class Piece(NamedTuple):
+    """One inertial piece of a world-line: its pose (matrix rows) at lab time reference_time
+    (engine units), its velocity (fractions of c), the span of lab times it exists over, the
+    angular velocity it turns at about its origin (radians per engine time unit of its rest
+    frame, world axes) and the Blender frames its span covers."""
+    rows: tuple
+    velocity: Tuple[float, float, float]
+    reference_time: float
+    alive_from: float = -math.inf
+    alive_until: float = math.inf
+    spin: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frames: Optional[Tuple[float, float]] = None
+
+
 class Track:
     """One object (or instance) sampled over time: its world matrices and `velocity` values."""
 
@@ -71,7 +89,7 @@ class WorldLines:
     instances; the camera's velocity at the observation event; what it cost."""
 
     def __init__(self):
-        self.pieces = {}    # key -> [(rows, velocity, reference_time, alive_from, alive_until)]
+        self.pieces = {}    # key -> [Piece]
         self.camera = None  # (matrix rows, velocity) of an animated camera at t0
         self.samples = 0    # depsgraph evaluations
         self.seconds = 0.0
@@ -409,10 +427,32 @@ def _world_line(tr, ts, tolerance, c, fps, t_ref):
         # both exist the nearer hit is taken, and either is within the tolerance). A surface
         # moving at speed beta away from the light takes 1 / (1 - beta) longer to cross that.
         overlap = 2.0 * float(max(tol[i], tol[j])) / (1.0 - min(speed, 1.0 - 1e-6))
-        pieces.append(([tuple(row) for row in m], tuple(float(x) for x in vel), ts[i] * c,
-                       -math.inf if n == 0 else ts[i] * c - overlap,
-                       math.inf if n == len(spans) - 1 else ts[j] * c + overlap))
+        pieces.append(Piece([tuple(row) for row in m], tuple(float(x) for x in vel), ts[i] * c,
+                            -math.inf if n == 0 else ts[i] * c - overlap,
+                            math.inf if n == len(spans) - 1 else ts[j] * c + overlap,
+                            _spin(lin[i], lin[j], dt * c, speed),
+                            (ts[i] * fps, ts[j] * fps)))
     return pieces
+
+
+def _rotation(lin):
+    """The rotation of a linear map (its polar factor; for a mirroring map, a reflection)."""
+    u, _, vt = np.linalg.svd(lin)
+    return u @ vt
+
+
+def _spin(lin_a, lin_b, dt, speed):
+    """The angular velocity that turns pose lin_a into lin_b in dt (engine time units) of lab
+    time, in the rest frame of a piece moving at `speed` (whose clocks run 1 / gamma as fast):
+    radians per engine time unit, world axes."""
+    turn = _rotation(lin_b) @ _rotation(lin_a).T
+    w = 0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
+    s = float(np.linalg.norm(w))
+    if s < 1e-12:
+        return (0.0, 0.0, 0.0)
+    angle = math.atan2(s, 0.5 * (float(np.trace(turn)) - 1.0))
+    gamma = 1.0 / math.sqrt((1.0 - speed) * (1.0 + speed))
+    return tuple(float(x) for x in w / s * angle * gamma / dt)
 
 
 def _spans(ts, p, lin, radius, tol, c):
