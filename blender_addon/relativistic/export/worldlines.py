@@ -446,6 +446,8 @@ def _spin(lin_a, lin_b, dt, speed):
     time, in the rest frame of a piece moving at `speed` (whose clocks run 1 / gamma as fast):
     radians per engine time unit, world axes."""
     turn = _rotation(lin_b) @ _rotation(lin_a).T
+    if np.linalg.det(turn) < 0.0:
+        return (0.0, 0.0, 0.0)  # (mirrored between its ends: not a turn)
     w = 0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
     s = float(np.linalg.norm(w))
     if s < 1e-12:

@@ -230,12 +230,17 @@ static void see_through_clear(const rel_integrator_ctx *ic, const rel_hit *first
         }
         rel_vec3 ng, ns;
         rel_hit_normals(m, &hit, &ng, &ns);
-        rel_vec3 wi = rel_v3_scale(hit.dir_group, -1.0);
+        /* (in the point's own frame where the surface turns, as the paths do) */
+        rel_surface_frame sf;
+        rel_hit_surface_frame(scene, ic->tracer.classical, &hit, &sf);
+        rel_vec3 wi = rel_v3_scale(sf.dir, -1.0);
         /* Refraction unless it cannot be (the choice's number above every Fresnel share). */
         const double u[3] = {1.0 - 1e-12, 0.5, 1.0 - 1e-12};
         rel_scatter bs;
-        if (!rel_bsdf_sample(c, 3, ns, wi, u, &bs))
+        if (!rel_bsdf_sample(c, 3, rel_surface_normal_in(&sf, ns), wi, u, &bs))
             return;
+        double st_out;
+        bs.wo = rel_surface_dir_out(&sf, bs.wo, &st_out);
         cross_medium(&media, m, c, &bs, &hit);
         rel_ray ray;
         ray.origin = leaving_event(scene, &hit, ng, bs.transmits);
@@ -327,7 +332,8 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     rel_vec3 d_y = d_e;
     st_y = 1.0;
     if (rel_mesh_spins(lm) && !ic->tracer.classical &&
-        rel_boost_init(&at_y, rel_mesh_point_velocity(scene, lm, lt->group, y)) == 0)
+        rel_boost_init(&at_y, rel_surface_speed_limit(
+                                  rel_mesh_point_velocity(scene, lm, lt->group, y))) == 0)
         d_y = rel_boost_backward_dir(&at_y, d_e, &st_y);
     double doppler = stretch_es * st_l / st_y;
     double p_light = prob * pdf_e * (stretch_es * st_l) * (stretch_es * st_l);
@@ -656,8 +662,16 @@ void rel_path_sample(const rel_integrator_ctx *ic, double px, double py, rel_rng
          * (falling back to the mesh's normal there left a normal-mapped floor 1.4% brighter
          * than Cycles'). */
         rel_hit_normals(m, &hit, &sp.ng, &sp.ns);
-        sp.ng = rel_surface_normal_in(&sf, sp.ng);
-        sp.ns = rel_surface_normal_in(&sf, sp.ns);
+        if (sf.moving) {
+            /* The plane moving with the point, as it is in the point's frame, facing the ray
+             * there. (A program's own normals, a normal map's, stay the group frame's.) */
+            sp.ng = rel_surface_normal_in(&sf, sp.ng);
+            sp.ns = rel_surface_normal_in(&sf, sp.ns);
+            if (rel_v3_dot(sp.ng, hit.dir_group) > 0.0) {
+                sp.ng = rel_v3_scale(sp.ng, -1.0);
+                sp.ns = rel_v3_scale(sp.ns, -1.0);
+            }
+        }
         rel_closures_keep_reflections(&closures, sp.ng, sp.ns, sp.wi);
         rel_closures_layer(&closures, sp.ns, sp.wi);
         rel_features_surface(ic, &fp, &closures, sp.ns, sp.wi);

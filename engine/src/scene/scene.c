@@ -900,12 +900,16 @@ rel_result rel_scene_set_mesh_spin(rel_scene_t scene, uint32_t mesh_index,
                           "mesh '%s': its angular velocity (%g, %g, %g) is not finite", m->name,
                           w.x, w.y, w.z);
     /* Its points' speeds are linear in their offsets: the fastest is a vertex (a sphere
-     * light's, a corner of its box). */
+     * light's is on its equator). */
     const rel_mesh *src = m->borrowed ? &scene->meshes[m->source] : m;
     double fastest = 0.0;
-    for (size_t i = 0; i < src->vertex_count; i++) {
-        rel_vec3 u = rel_v3_cross(w, rel_mesh_offset(m, &src->positions[3 * i]));
-        fastest = fmax(fastest, rel_v3_length(u));
+    if (m->sphere_radius > 0.0) {
+        fastest = rel_v3_length(w) * m->sphere_radius; /* (its equator's, about any axis) */
+    } else {
+        for (size_t i = 0; i < src->vertex_count; i++) {
+            rel_vec3 u = rel_v3_cross(w, rel_mesh_offset(m, &src->positions[3 * i]));
+            fastest = fmax(fastest, rel_v3_length(u));
+        }
     }
     if (!(fastest < 1.0))
         return rel_report(ctx, REL_ERROR_SUPERLUMINAL,

@@ -84,6 +84,15 @@ rel_vec3 rel_mesh_point_velocity(const struct rel_scene_s *scene, const rel_mesh
     return rel_v3_cross(m->spin, rel_v3_sub(x, centre));
 }
 
+rel_vec3 rel_surface_speed_limit(rel_vec3 u)
+{
+    /* Every vertex was checked to move slower than light when the mesh was set turning; a hit
+     * a rounding outside the vertices' hull may still come out at c or beyond. */
+    const double top = 1.0 - 1e-9;
+    double speed = rel_v3_length(u);
+    return speed < top ? u : rel_v3_scale(u, top / speed);
+}
+
 void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const rel_hit *hit,
                            rel_surface_frame *f)
 {
@@ -93,8 +102,8 @@ void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const
     f->dir = hit->dir_group;
     if (classical || !rel_mesh_spins(m))
         return;
-    rel_vec3 u = rel_mesh_point_velocity(scene, m, hit->group, hit->event_group.x);
-    /* (the mesh's every point was checked to be slower than light when it was set turning) */
+    rel_vec3 u = rel_surface_speed_limit(
+        rel_mesh_point_velocity(scene, m, hit->group, hit->event_group.x));
     if (rel_boost_init(&f->to_local, u) != 0 ||
         rel_boost_init(&f->to_group, rel_v3_scale(u, -1.0)) != 0 || f->to_local.beta == 0.0)
         return;

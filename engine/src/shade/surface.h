@@ -39,6 +39,9 @@ void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const
 rel_vec3 rel_mesh_point_velocity(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t g,
                                  rel_vec3 x);
 
+/* u, or u scaled to just below c where rounding took it to c or beyond. */
+rel_vec3 rel_surface_speed_limit(rel_vec3 u);
+
 /* A backward-ray direction of the group frame in the point's frame (*stretch: its stretch). */
 rel_vec3 rel_surface_dir_in(const rel_surface_frame *f, rel_vec3 d, double *stretch);
 
