@@ -205,6 +205,101 @@ def ship_scene(outdir, name, speed, doppler='SPECTRAL', searchlight=True):
     save(scene, outdir, name, (1, 48))
 
 
+def hull(name, length=16.0, radius=1.0):
+    """A long ship-like hull along +X (a cone tapering to its nose)."""
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_cone(bm, cap_ends=True, segments=24, radius1=radius, radius2=0.2 * radius,
+                          depth=length)
+    bm.to_mesh(mesh)
+    bm.free()
+    ship = bpy.data.objects.new(name, mesh)
+    ship.rotation_euler = (0, math.pi / 2, 0)
+    mesh.materials.append(material("Hull", (0.7, 0.7, 0.72)))
+    bpy.context.scene.collection.objects.link(ship)
+    return ship
+
+
+def accelerating_ship_scene(outdir, name, top=0.9, start=-2.0, end=0.0):
+    """A ship at rest that fires its engines at lab time `start` (seconds) and accelerates at
+    a constant proper acceleration until it reaches `top` (fraction of c) at `end`, then coasts:
+    its path is the hyperbola x = (c^2 / a) (sqrt(1 + (a tau / c)^2) - 1), given by a driver
+    (every object Blender's animation moves follows its world-line). The camera sees it from the
+    side; a mirror ahead of it, turned towards the camera, shows it as seen from in front, older
+    by the light's detour and Doppler-shifted blue as it comes on."""
+    scene = reset()
+    c = LIGHT_SPEED
+    rapidity_time = top / math.sqrt(1.0 - top * top)  # a (end - start) / c = gamma beta
+    a = rapidity_time * c / (end - start)
+    ship = hull("Ship")
+    ship.location = (-8.0, 0.0, 0.0)
+    drv = ship.driver_add("location", 0).driver
+    drv.type = 'SCRIPTED'
+    # (A simple expression: Blender evaluates it without Python, in every Blender.)
+    q = f"min(max(({a / c:.9g}) * (frame / {FPS} - ({start})), 0), {rapidity_time:.9g})"
+    coast = f"{top * c:.9g} * max(frame / {FPS} - ({end}), 0)"
+    drv.expression = f"-8 + {c * c / a:.9g} * (sqrt(1 + {q} * {q}) - 1) + {coast}"
+    mirror = plane("Mirror", 1.0, (14.0, 5.0, 2.0), (math.pi / 2, 0, math.radians(-45.0)),
+                   material("Mirror", (0.95, 0.95, 0.95), metallic=1.0, roughness=0.0))
+    mirror.scale = (12.0, 6.0, 1.0)
+    plane("Floor", 40.0, (4, 0, -1.0), (0, 0, 0), material("Floor", (0.25, 0.25, 0.25)))
+    lamp = bpy.data.lights.new("Sun", 'SUN')
+    lamp.energy = 3.0
+    sun = bpy.data.objects.new("Sun", lamp)
+    sun.rotation_euler = (0.6, 0.2, 0.3)
+    scene.collection.objects.link(sun)
+    camera((6.0, -20.0, 8.0), (9.0, 2.0, 0.0), lens=22.0)
+    scene.relativistic.integrator = 'PATH'
+    scene.relativistic.samples = 32
+    scene.relativistic.max_bounces = 2
+    scene.relativistic.doppler = 'SPECTRAL'
+    scene.relativistic.searchlight = True
+    save(scene, outdir, name, (1, 72))
+
+
+def wheel_scene(outdir, name, rim=0.7):
+    """A wheel of 24 spokes turning with its rim at `rim` times c (a driver turns it), seen at
+    a slant with spectral Doppler and the searchlight effect: each point of it is shaded with
+    its own velocity, bluer and brighter where the rim comes towards the camera, redder and
+    dimmer where it recedes, and only time-dilated across the middle."""
+    scene = reset()
+    radius, spokes = 3.0, 24
+    mesh = bpy.data.meshes.new("Wheel")
+    bm = bmesh.new()
+    bmesh.ops.create_circle(bm, cap_ends=True, segments=4 * spokes, radius=radius)
+    bmesh.ops.triangulate(bm, faces=bm.faces[:])
+    for f in bm.faces:
+        angle = math.atan2(f.calc_center_median().y, f.calc_center_median().x)
+        f.material_index = int(math.floor(angle / (2 * math.pi) * spokes * 2)) % 2
+    bm.to_mesh(mesh)
+    bm.free()
+    wheel = bpy.data.objects.new("Wheel", mesh)
+    mesh.materials.append(material("Rim Light", (0.85, 0.85, 0.85)))
+    mesh.materials.append(material("Rim Dark", (0.15, 0.15, 0.18)))
+    scene.collection.objects.link(wheel)
+    wheel.location = (0.0, 0.0, 0.2)
+    omega = rim * LIGHT_SPEED / radius  # radians per second
+    drv = wheel.driver_add("rotation_euler", 2).driver
+    drv.type = 'SCRIPTED'
+    drv.expression = f"frame * {omega / FPS:.9g}"
+    # (A small floor: the light the camera can get from it left within the last second or two,
+    # which is the part of the wheel's world-line sampled.)
+    plane("Floor", 14.0, (0, 0, 0), (0, 0, 0), material("Floor", (0.25, 0.25, 0.25)))
+    lamp = bpy.data.lights.new("Lamp", 'AREA')
+    lamp.energy = 2000.0
+    lamp.size = 4.0
+    light = bpy.data.objects.new("Lamp", lamp)
+    light.location = (0.0, 0.0, 9.0)
+    scene.collection.objects.link(light)
+    camera((0.0, -9.0, 6.0), (0.0, 0.0, 0.0), lens=35.0)
+    scene.relativistic.integrator = 'PATH'
+    scene.relativistic.samples = 32
+    scene.relativistic.max_bounces = 2
+    scene.relativistic.doppler = 'SPECTRAL'
+    scene.relativistic.searchlight = True
+    save(scene, outdir, name, (1, 24))
+
+
 def star_material(kelvin):
     """An emitter whose colour is a blackbody: its spectrum shifts as a whole with Doppler."""
     mat = bpy.data.materials.new(f"Star {kelvin:.0f} K")
@@ -345,6 +440,8 @@ def main():
     panorama_scene(outdir, "panorama_rest", 0.0)
     panorama_scene(outdir, "panorama_0.9c", 0.9)
     dielectric_delays_scene(outdir, "dielectric_delays")
+    accelerating_ship_scene(outdir, "ship_accelerating_0.9c")
+    wheel_scene(outdir, "wheel_0.7c")
 
 
 if __name__ == "__main__":

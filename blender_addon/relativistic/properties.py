@@ -26,8 +26,9 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
                     "its animation, in pixels: the largest distance between them and the "
                     "animation (its place, pose and contracted shape) as the camera sees it "
                     "directly, looser for the past seen only through bounces. Smaller is more "
-                    "exact and takes more pieces",
-        default=0.05, min=1e-4, max=10.0, soft_min=1e-3, soft_max=1.0, precision=4, step=0.1)
+                    "exact and takes more pieces, and every piece costs render time (a quarter "
+                    "pixel is below what the pixel filter resolves)",
+        default=0.25, min=1e-4, max=10.0, soft_min=1e-3, soft_max=1.0, precision=4, step=0.1)
     integrator: EnumProperty(
         name="Integrator",
         description="How light is gathered",
