@@ -205,6 +205,13 @@ def ship_scene(outdir, name, speed, doppler='SPECTRAL', searchlight=True):
     save(scene, outdir, name, (1, 48))
 
 
+def path_traced_doppler(scene, samples=32, bounces=2):
+    """Path tracing with spectral Doppler and the searchlight effect (the add-on's defaults)."""
+    r = scene.relativistic
+    r.integrator, r.samples, r.max_bounces = 'PATH', samples, bounces
+    r.doppler, r.searchlight = 'SPECTRAL', True
+
+
 def hull(name, length=16.0, radius=1.0):
     """A long ship-like hull along +X (a cone tapering to its nose)."""
     mesh = bpy.data.meshes.new(name)
@@ -249,11 +256,7 @@ def accelerating_ship_scene(outdir, name, top=0.9, start=-2.0, end=0.0):
     sun.rotation_euler = (0.6, 0.2, 0.3)
     scene.collection.objects.link(sun)
     camera((6.0, -20.0, 8.0), (9.0, 2.0, 0.0), lens=22.0)
-    scene.relativistic.integrator = 'PATH'
-    scene.relativistic.samples = 32
-    scene.relativistic.max_bounces = 2
-    scene.relativistic.doppler = 'SPECTRAL'
-    scene.relativistic.searchlight = True
+    path_traced_doppler(scene)
     save(scene, outdir, name, (1, 72))
 
 
@@ -264,15 +267,13 @@ def wheel_scene(outdir, name, rim=0.7):
     dimmer where it recedes, and only time-dilated across the middle."""
     scene = reset()
     radius, spokes = 3.0, 24
+    # A fan of 4 triangles per spoke and gap, alternating light and dark sectors.
+    n = 8 * spokes
+    verts = [(0.0, 0.0, 0.0)] + [(radius * math.cos(2 * math.pi * i / n),
+                                  radius * math.sin(2 * math.pi * i / n), 0.0) for i in range(n)]
     mesh = bpy.data.meshes.new("Wheel")
-    bm = bmesh.new()
-    bmesh.ops.create_circle(bm, cap_ends=True, segments=4 * spokes, radius=radius)
-    bmesh.ops.triangulate(bm, faces=bm.faces[:])
-    for f in bm.faces:
-        angle = math.atan2(f.calc_center_median().y, f.calc_center_median().x)
-        f.material_index = int(math.floor(angle / (2 * math.pi) * spokes * 2)) % 2
-    bm.to_mesh(mesh)
-    bm.free()
+    mesh.from_pydata(verts, [], [(0, i + 1, (i + 1) % n + 1) for i in range(n)])
+    mesh.polygons.foreach_set("material_index", [(i // 4) % 2 for i in range(n)])
     wheel = bpy.data.objects.new("Wheel", mesh)
     mesh.materials.append(material("Rim Light", (0.85, 0.85, 0.85)))
     mesh.materials.append(material("Rim Dark", (0.15, 0.15, 0.18)))
@@ -286,17 +287,15 @@ def wheel_scene(outdir, name, rim=0.7):
     # which is the part of the wheel's world-line sampled.)
     plane("Floor", 14.0, (0, 0, 0), (0, 0, 0), material("Floor", (0.25, 0.25, 0.25)))
     lamp = bpy.data.lights.new("Lamp", 'AREA')
-    lamp.energy = 2000.0
+    # (Dim: the approaching side comes out some 20 times brighter than the wheel at rest.)
+    lamp.energy = 300.0
     lamp.size = 4.0
     light = bpy.data.objects.new("Lamp", lamp)
     light.location = (0.0, 0.0, 9.0)
     scene.collection.objects.link(light)
     camera((0.0, -9.0, 6.0), (0.0, 0.0, 0.0), lens=35.0)
-    scene.relativistic.integrator = 'PATH'
-    scene.relativistic.samples = 32
-    scene.relativistic.max_bounces = 2
-    scene.relativistic.doppler = 'SPECTRAL'
-    scene.relativistic.searchlight = True
+    scene.view_settings.view_transform = 'Filmic'
+    path_traced_doppler(scene)
     save(scene, outdir, name, (1, 24))
 
 

@@ -362,6 +362,17 @@ def _refuse_both(tr):
                       "animation to move at the velocity")
 
 
+def _refuse_fast_velocity(tr, ts, v, fps):
+    """Refuses an animated velocity v (one per sample time ts) that reaches c."""
+    speed = np.linalg.norm(v, axis=1)
+    bad = np.nonzero(~(speed < 1.0))[0]
+    if len(bad):
+        k = bad[0]
+        raise ExportError(f"Object '{tr.name}': its animated velocity reaches "
+                          f"{speed[k]:.6g}c at frame {ts[k] * fps:.2f}; every object must "
+                          "move slower than light")
+
+
 def _check_speed(tr, ts, c, fps):
     """Refuses a track whose animation moves it at or faster than light between two
     samples (an animated velocity: at one), naming the object and the frames."""
@@ -369,14 +380,7 @@ def _check_speed(tr, ts, c, fps):
     if tr.has_velocity and _moves(mats):
         _refuse_both(tr)
     if tr.has_velocity:
-        v = np.array([tr.vels[t] for t in ts], float)
-        speed = np.linalg.norm(v, axis=1)
-        bad = np.nonzero(~(speed < 1.0))[0]
-        if len(bad):
-            k = bad[0]
-            raise ExportError(f"Object '{tr.name}': its animated velocity reaches "
-                              f"{speed[k]:.6g}c at frame {ts[k] * fps:.2f}; every object must "
-                              "move slower than light")
+        _refuse_fast_velocity(tr, ts, np.array([tr.vels[t] for t in ts], float), fps)
         return
     p = mats[:, :3, 3]
     speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / (np.diff(ts) * c)
@@ -400,13 +404,7 @@ def _world_line(tr, ts, tolerance, c, fps, t_ref):
         return None
     p, lin, v = _positions(tr, ts, c, t_ref)
     if v is not None:
-        speed = np.linalg.norm(v, axis=1)
-        bad = np.nonzero(~(speed < 1.0))[0]
-        if len(bad):
-            k = bad[0]
-            raise ExportError(f"Object '{tr.name}': its animated velocity reaches "
-                              f"{speed[k]:.6g}c at frame {ts[k] * fps:.2f}; every object must "
-                              "move slower than light")
+        _refuse_fast_velocity(tr, ts, v, fps)
     tol = tolerance.at(ts, p, tr.radius)
     spans = _spans(ts, p, lin, tr.radius, tol, c)
     pieces = []
