@@ -421,8 +421,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         # The viewport shows animated objects at their pose of the frame, at rest: it says so.
         from .export.worldlines import may_move
         animated = sum(1 for obj in depsgraph.objects if may_move(obj.original))
-        self._view_note = (f" | {animated} animated object{'s' if animated != 1 else ''} at "
-                           "rest here (F12 follows world-lines)") if animated else ""
+        session.note = (f" | {animated} animated object{'s' if animated != 1 else ''} at "
+                        "rest here (F12 follows world-lines)") if animated else ""
         self.tag_redraw()
 
     def view_draw(self, context, depsgraph):
@@ -481,8 +481,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         if session.error:
             self.update_stats("", f"Relativistic: {session.error}")
         else:
-            self.update_stats("", f"Relativistic | observer: {observer}"
-                                  f"{getattr(self, '_view_note', '')} | {session.status}")
+            self.update_stats("", f"Relativistic | observer: {observer}{session.note} | "
+                                  f"{session.status}")
 
 
 @bpy.app.handlers.persistent

@@ -122,6 +122,7 @@ class Session:
         self.key = None        # what the running render shows
         self.status = ""
         self.error = None
+        self.note = ""         # what the view shows differently from F12, for the stats line
         self.started = 0.0
         _sessions.add(self)
         _ensure_timer()

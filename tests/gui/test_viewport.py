@@ -101,6 +101,26 @@ def test_viewport_follows_edits_and_the_timeline():
     assert c > b + 0.05, (b, c)
 
 
+def test_viewport_says_it_shows_animated_objects_at_rest():
+    """The viewport shows an animated object at its pose of the frame, at rest (F12 follows
+    its world-line): its stats line says so, and says nothing of the kind without one."""
+    scene = setup(samples=2)
+    cube = bpy.data.objects["Cube"]
+    del cube["velocity"]
+    rendered_view(camera_view=True)
+    yield from gui.wait_until(lambda: refined(2), timeout=60)
+    session = next(iter(viewport._sessions))
+    assert session.note == "", session.note
+    for frame, x in ((1, 0.0), (24, 3.0)):
+        cube.location.x = x
+        cube.keyframe_insert("location", frame=frame)
+    scene.frame_set(12)
+    yield from gui.wait_until(lambda: session.note != "", timeout=20,
+                              what=lambda: session.note)
+    print(f"viewport note: {session.note!r}")
+    assert "1 animated object at rest here" in session.note, session.note
+
+
 def test_viewport_renders_without_a_camera():
     """A scene without a camera renders in the viewport from the view (F12 needs a camera)."""
     setup(samples=2)
