@@ -715,7 +715,9 @@ REL_TEST(culling, scalar_traversal_agrees)
     fprintf(stderr, "culling: %d rays through %u groups: scalar traversal %.2f groups per ray, "
             "vector %.2f; %d missing from the vector one, %d over a narrower range\n", rays, n,
             (double)visits_a / rays, (double)visits_b / rays, missing, narrower);
-    CHECK(visits_a > rays / 2);
+    /* Enough visits to compare (0.24 groups per ray, since the boxes hold the cubes' own
+     * extents rather than their spheres). */
+    CHECK(visits_a > rays / 8);
     /* And they cull: nodes of single meshes in the apparent-sphere hierarchy test the meshes'
      * moving boxes (with the spheres there instead, 1.37 groups per ray). */
     CHECK(visits_a < rays);

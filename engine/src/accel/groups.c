@@ -199,6 +199,9 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
         sphere[1] = c.y;
         sphere[2] = c.z;
         sphere[3] = 0.5 * rel_v3_length(rel_v3_sub(m_hi, m_lo));
+        sphere[4] = 0.5 * (m_hi.x - m_lo.x);
+        sphere[5] = 0.5 * (m_hi.y - m_lo.y);
+        sphere[6] = 0.5 * (m_hi.z - m_lo.z);
         lo = rel_v3(fmin(lo.x, m_lo.x), fmin(lo.y, m_lo.y), fmin(lo.z, m_lo.z));
         hi = rel_v3(fmax(hi.x, m_hi.x), fmax(hi.y, m_hi.y), fmax(hi.z, m_hi.z));
     }
@@ -288,7 +291,9 @@ static rel_result build_geometry(rel_scene_t scene, rel_group *g, int classical,
     out->radius += 2.0 * max_dev * sqrt(3.0) + out->radius * 1e-9 + 1e-30;
     for (uint32_t k = 0; k < g->mesh_count; k++) {
         double *sphere = out->mesh_spheres[k];
-        sphere[3] += 2.0 * max_dev * sqrt(3.0) + sphere[3] * 1e-9 + 1e-30;
+        double pad = 2.0 * max_dev * sqrt(3.0) + sphere[3] * 1e-9 + 1e-30;
+        for (int j = 3; j < 7; j++)
+            sphere[j] += pad;
     }
     if (rel_bvh_commit(out->bvh, err, sizeof err)) {
         geometry_release(out);

@@ -13,7 +13,9 @@ typedef struct rel_group_geometry {
     rel_bvh *bvh;        /* set i of the bvh is the group's i-th mesh */
     rel_vec3 centre;     /* centre of the bounding sphere, in the group's coordinates */
     double radius;       /* bounding-sphere radius, padded to cover single-precision rounding */
-    double (*mesh_spheres)[4]; /* per mesh of the group: centre and radius padded alike */
+    double (*mesh_spheres)[7]; /* per mesh of the group: the centre of its box, the radius of
+                                  the sphere about it that holds the box, and the box's half
+                                  extents on the three axes, all padded alike */
 } rel_group_geometry;
 
 typedef struct rel_group {

@@ -4,6 +4,7 @@
 #include "seen_grid.h"
 #include "../scene/context.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,7 +25,11 @@
 typedef struct item {
     double a[3];      /* the centre at lab time 0 (the observation event's) */
     double u[3];
-    double r;         /* the padded radius */
+    double h[3];      /* the half extents about the centre that hold the mesh at every lab
+                         time, on the three axes, padded */
+    double r;         /* a padded radius about the centre that holds it (at most |h|) */
+    double p[3];      /* in the apparent hierarchy: the centre of the direction grid's sphere
+                         of radius r */
     double t_seen;    /* the retarded time: light from the centre then reaches the observer */
     double live[2];   /* its lifetime, lab times relative to the origin's (-inf, inf: always) */
     double key[7];    /* where the observer sees it, the velocity scaled to a length, and for
@@ -42,6 +47,35 @@ static double retarded_time(rel_vec3 w, rel_vec3 u, double one_minus_beta2)
     double root = sqrt(uw * uw + one_minus_beta2 * w2);
     double q = uw + root;
     return q > 0.0 ? -w2 / q : -(root - uw) / one_minus_beta2;
+}
+
+/* What a box's half extents are widened by: a mesh is intersected from where the ray enters
+ * its range, a point stored in single precision about the mesh's centre, so a face lying on the
+ * box must not be missed by the rounding of that point (the sphere holding the box leaves room
+ * for it everywhere but at its corners). */
+static double extent_pad(const double bounds[7])
+{
+    return 64.0 * FLT_EPSILON * bounds[3];
+}
+
+/* The half extents in the lab of a mesh at rest in a frame moving with b (bounds: its box's
+ * centre, sphere radius and half extents there): the box contracts along the velocity, a
+ * linear map M = I - (1 - 1/gamma) u_hat u_hat^T about the centre, so on axis j the mesh lies
+ * within sum_k |M_jk| h_k of it (and within the sphere's radius, which contraction only
+ * shrinks). */
+static void lab_extents(const rel_boost *b, const double bounds[7], item *it)
+{
+    double f = 1.0 - 1.0 / b->gamma;
+    double n[3] = {b->u_hat.x, b->u_hat.y, b->u_hat.z};
+    double r2 = 0.0;
+    for (int j = 0; j < 3; j++) {
+        double e = 0.0;
+        for (int k = 0; k < 3; k++)
+            e += fabs((j == k ? 1.0 : 0.0) - f * n[j] * n[k]) * bounds[4 + k];
+        it->h[j] = fmin(e + extent_pad(bounds), bounds[3]);
+        r2 += it->h[j] * it->h[j];
+    }
+    it->r = fmin(bounds[3], sqrt(r2));
 }
 
 static void swap_items(item *items, uint32_t i, uint32_t j)
@@ -87,7 +121,7 @@ static void node_box(const item *items, uint32_t lo, uint32_t hi, double t, rel_
         for (int k = 0; k < 3; k++) {
             const item *it = &items[i];
             double c = it->a[k] + it->u[k] * t;
-            double pad = it->r + 1e-9 * (1.0 + fabs(c));
+            double pad = it->h[k] + 1e-9 * (1.0 + fabs(c));
             box->a_lo[k] = c - pad < box->a_lo[k] ? c - pad : box->a_lo[k];
             box->a_hi[k] = c + pad > box->a_hi[k] ? c + pad : box->a_hi[k];
             box->u_lo[k] = it->u[k] < box->u_lo[k] ? it->u[k] : box->u_lo[k];
@@ -144,7 +178,7 @@ static uint32_t build_node(rel_st_node *nodes, item *items, uint32_t index, uint
 /* Collapses binary node `bi` and the next level below it into wide node `*count` (children
  * that are leaves stay leaves); returns its index. `out` holds room for every inner node. With
  * `exact` (each mesh's leaf in the six-dimensional hierarchy), a node whose children are all
- * meshes takes their moving boxes instead of the apparent spheres: a bound for every ray, and
+ * meshes takes their moving boxes instead of the apparent boxes: a bound for every ray, and
  * tighter. */
 static uint32_t collapse(const rel_st_node *bin, uint32_t bi, rel_st_wide *out, uint32_t *count,
                          const rel_st_node *const *exact)
@@ -766,6 +800,8 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
                                origin.x);
                 u = rel_v3(0.0, 0.0, 0.0);
                 it->r = sphere[3];
+                for (int k = 0; k < 3; k++)
+                    it->h[k] = fmin(sphere[4 + k] + extent_pad(sphere), sphere[3]);
                 it->t_seen = 0.0;
             } else {
                 const double *sphere = g->rest.mesh_spheres[mi];
@@ -773,7 +809,7 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
                 rel_event e = rel_frame_to_lab(&g->frame, centre);
                 /* The centre at the origin's lab time, relative to the origin. */
                 a = rel_v3_madd(rel_v3_sub(e.x, origin.x), b->u, origin.t - e.t);
-                it->r = sphere[3];
+                lab_extents(b, sphere, it);
                 it->t_seen = retarded_time(a, b->u, b->one_minus_beta * (1.0 + b->beta));
             }
             /* (The snapshot's light takes no time: its groups' lifetimes are left to the
@@ -801,20 +837,47 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
         for (int k = 0; k < 3; k++)
             items[i].key[3 + k] = items[i].u[k] * scale;
     uint32_t node_count = build_node(nodes, items, 0, 1, 0, n);
-    /* The hierarchy of apparent spheres: each mesh at the position the observer sees its
-     * centre, standing still, widened to r / (1 - beta) and padded for rounding of the ray's
-     * origin. */
+    /* The hierarchy of apparent boxes: each mesh about the position the observer sees its
+     * centre, standing still. Light reaching the observer left a point x of the mesh at a lab
+     * time t within |x - p| <= r / (1 - beta) of the time t_c the centre is seen at (see
+     * rel_spacetime), so on axis k, x lies within h_k + |u_k| r / (1 - beta) of p (and within
+     * r / (1 - beta)). A piece of a world-line is also within the box it sweeps over its
+     * lifetime: the apparent box is their intersection. Padded for rounding of the ray's
+     * origin. The grid takes the smaller of two spheres: r / (1 - beta) about p, or the one
+     * about the box. */
     for (uint32_t i = 0; i < n; i++) {
         item *it = &items[i];
         const rel_boost *b = &scene->accel->groups[it->group].frame.boost;
-        double seen[3];
-        for (int k = 0; k < 3; k++)
-            seen[k] = it->a[k] + it->u[k] * it->t_seen;
         double one_minus_beta = classical ? 1.0 : b->one_minus_beta;
-        it->r = it->r / one_minus_beta + 1e-6 * (1.0 + fabs(it->t_seen));
+        double pad = 1e-6 * (1.0 + fabs(it->t_seen));
+        double reach = it->r / one_minus_beta;
+        double lo[3], hi[3], r2 = 0.0;
+        int swept = isfinite(it->live[0]) && isfinite(it->live[1]);
         for (int k = 0; k < 3; k++) {
-            it->a[k] = it->key[k] = seen[k];
+            double seen = it->a[k] + it->u[k] * it->t_seen;
+            double e = fmin(it->h[k] + fabs(it->u[k]) * reach, reach);
+            lo[k] = seen - e;
+            hi[k] = seen + e;
+            if (swept) {
+                double c0 = it->a[k] + it->u[k] * it->live[0];
+                double c1 = it->a[k] + it->u[k] * it->live[1];
+                lo[k] = fmax(lo[k], fmin(c0, c1) - it->h[k]);
+                hi[k] = fmin(hi[k], fmax(c0, c1) + it->h[k]);
+                /* (Empty: no ray from the observer meets it; the leaf's exact test says so.) */
+                hi[k] = fmax(hi[k], lo[k]);
+            }
+            it->p[k] = seen;
+            it->a[k] = it->key[k] = 0.5 * (lo[k] + hi[k]);
+            it->h[k] = 0.5 * (hi[k] - lo[k]) + pad;
             it->u[k] = it->key[3 + k] = 0.0;
+            r2 += it->h[k] * it->h[k];
+        }
+        double r_box = sqrt(r2);
+        if (r_box < reach + pad) {
+            memcpy(it->p, it->a, sizeof it->p);
+            it->r = r_box;
+        } else {
+            it->r = reach + pad;
         }
         it->t_seen = 0.0;
     }
@@ -833,8 +896,8 @@ rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scen
             const rel_st_node *leaf = exact[it->id];
             double dist2 = 0.0;
             for (int k = 0; k < 3; k++) {
-                sg->p[k] = it->a[k];
-                dist2 += it->a[k] * it->a[k];
+                sg->p[k] = it->p[k];
+                dist2 += it->p[k] * it->p[k];
             }
             sg->r = it->r;
             sg->near = sqrt(dist2) - it->r;

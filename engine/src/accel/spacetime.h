@@ -1,20 +1,22 @@
 /* Spacetime culling: a bounding volume hierarchy over the meshes of the motion groups by where
  * they are and how they move.
  *
- * A mesh lies, in its group's rest frame, inside a sphere of radius r about a centre whose lab
- * worldline is a + u t (a: the centre at the lab time t = 0 of the hierarchy's origin event).
- * At every lab time all of the mesh lies within r of its centre, since Lorentz contraction only
- * shrinks the sphere. A backward ray of the lab, events (x + s d, t_r - s), meets the mesh only
- * where
- *     a = x + s d + u (s - t_r) + e,   |e| <= r,
- * so a mesh is a point (a, u) of a six-dimensional space (a widened by r), and a node of the
+ * A mesh lies, in its group's rest frame, inside a box of half extents h about a centre whose
+ * lab worldline is a + u t (a: the centre at the lab time t = 0 of the hierarchy's origin event).
+ * At every lab time the mesh is that box contracted along u about the centre, which lies within
+ * half extents h' (h'_j = sum_k |M_jk| h_k, M the contraction) on the lab axes, and within the
+ * box's sphere. A backward ray of the lab, events (x + s d, t_r - s), meets the mesh only where
+ *     a = x + s d + u (s - t_r) + e,   |e_j| <= h'_j,
+ * so a mesh is a point (a, u) of a six-dimensional space (a widened by h'), and a node of the
  * hierarchy is a box [a_lo, a_hi] x [u_lo, u_hi]. On each axis the condition is that the
  * interval of x + s d + u (s - t_r) over the node's velocities meets [a_lo, a_hi]: two linear
  * inequalities in s on each side of s = t_r. Their intersection over three axes is the range of
- * ray parameters at which the ray can meet anything in the node, exact for a single mesh and
- * conservative for a node; no time window or horizon is needed, and every mesh is one leaf.
+ * ray parameters at which the ray can meet anything in the node, exact for a single mesh's box
+ * and conservative for a node; no time window or horizon is needed, and every mesh is one leaf.
  * Meshes rather than groups are the items, so that a group of scattered objects (a fleet) costs
- * a ray only when it passes near one of them.
+ * a ray only when it passes near one of them. A long thin mesh (a ship's hull) is met only near
+ * its own extents, not its sphere's: for the pieces of a world-line, each alive only briefly, a
+ * ray passing by meets a few instead of all those alive while it crosses the sphere.
  *
  * A node is anchored at its own lab time: its box holds its meshes' centres at the time light
  * from them left for the observer (their retarded time), so that for rays from near the observer
@@ -88,11 +90,13 @@ typedef struct rel_spacetime {
     /* For rays from the observation event itself (camera rays of a pinhole camera): every mesh
      * as the observer sees it. Light reaching the observer left mesh points x with
      * |x - c(t)| <= r at t = t0 - |x - x0|; the centre is seen at p = c(t_c), and since
-     * |c(t) - p| = beta |t - t_c| <= beta |x - p|, every such x lies within r / (1 - beta) of p.
-     * Nodes of the same kind with zero velocities: a plain 3D hierarchy of those spheres. */
+     * |c(t) - p| = beta |t - t_c| <= beta |x - p|, every such x lies within r / (1 - beta) of p,
+     * and on axis j within h'_j + |u_j| r / (1 - beta) of it (a piece of a world-line also
+     * within the box it sweeps while alive). Nodes of the same kind with zero velocities: a
+     * plain 3D hierarchy of those apparent boxes. */
     rel_st_wide *wide_seen;
-    /* The same apparent spheres binned by direction (seen_grid.h): most camera rays look up a
-     * short list there instead of descending the hierarchy. */
+    /* Spheres holding the same apparent boxes binned by direction (seen_grid.h): most camera
+     * rays look up a short list there instead of descending the hierarchy. */
     struct rel_seen_grid *grid;
     uint32_t wide_count, wide_seen_count;
     int simd;               /* the processor has AVX2: lanes at once */
@@ -103,7 +107,7 @@ typedef struct rel_spacetime {
 
 
 /* Visits the meshes the ray can meet within [ray->s_min, s_max], nearest first; `seen` selects
- * the hierarchy of apparent spheres (rays from the origin event only). Returns 0, or -1 when
+ * the hierarchy of apparent boxes (rays from the origin event only). Returns 0, or -1 when
  * the hierarchy is deeper than the traversal stack holds (the traversal stopped, perhaps after
  * some meshes: the caller then tries every group). */
 int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray, double s_max,

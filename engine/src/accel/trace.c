@@ -203,26 +203,32 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     if (!(disc >= 0.0))
         return;
     double h = sqrt(disc);
-    /* Plain comparisons: every operand is finite here, and fmin/fmax are library calls. */
+    /* Plain comparisons: every operand is finite here, and fmin/fmax are library calls. The
+     * ray is stored from where it enters the sphere (or from its own start): the same point
+     * whatever range a leaf of the culling hierarchy or a lifetime allows, so that the hit found
+     * does not depend on it; the ranges only clip the segment traversed. */
     double s_lo = -b - h, s_hi = -b + h;
     double lo_src = s_lo_src > ray->s_min ? s_lo_src : ray->s_min;
     double hi_src = s_hi_src < ts->best ? s_hi_src : ts->best;
     double clip_lo = lo_src * stretch, clip_hi = hi_src * stretch;
+    double s_min_grp = ray->s_min * stretch;
+    double s_start = s_lo > s_min_grp ? s_lo : s_min_grp;
     s_lo = s_lo > clip_lo ? s_lo : clip_lo;
     s_hi = s_hi < clip_hi ? s_hi : clip_hi;
     if (!(s_lo <= s_hi))
         return;
-    rel_vec3 start = rel_v3_madd(rel, d, s_lo);
+    rel_vec3 start = rel_v3_madd(rel, d, s_start);
     float org[3] = {(float)start.x, (float)start.y, (float)start.z};
     float dir[3] = {(float)d.x, (float)d.y, (float)d.z};
-    /* Widen the far limit by a few single-precision ulps so rounding never culls the hit;
-     * the exact comparison with the best hit so far is made in double below. */
-    float tfar = (float)(s_hi - s_lo) * (1.0f + 4.0f * FLT_EPSILON) + FLT_MIN;
+    /* Widen the limits by a few single-precision ulps so rounding never culls the hit; the
+     * exact comparisons with the best hit so far and the ranges are made in double below. */
+    float tnear = (float)(s_lo - s_start) * (1.0f - 4.0f * FLT_EPSILON);
+    float tfar = (float)(s_hi - s_start) * (1.0f + 4.0f * FLT_EPSILON) + FLT_MIN;
     rel_bvh_hit bh;
     (*ts->traversals)++;
-    if (!rel_bvh_intersect(geom->bvh, org, dir, 0.0f, tfar, &bh))
+    if (!rel_bvh_intersect(geom->bvh, org, dir, tnear, tfar, &bh))
         return;
-    double s_grp = s_lo + (double)bh.t;
+    double s_grp = s_start + (double)bh.t;
     double s_src = s_grp / stretch;
     if (!(s_src < ts->best) || s_src < ray->s_min || s_src < alive_lo || s_src > alive_hi)
         return;
