@@ -133,7 +133,8 @@ REL_TEST(culling, classical_identical)
  * instances of it) whose lifetimes tile time at cuts spread over the emission times the camera
  * sees: bending (each piece its own velocity, the place continuous at the cuts) or turning on
  * the spot (every piece at rest, each turned a little further, as a spinning wheel's are). */
-static rel_scene_t swarm_of_world_lines(rel_context_t ctx, int count, int pieces, int turning)
+static rel_scene_t swarm_of_world_lines(rel_context_t ctx, int count, int pieces, int turning,
+                                        int long_thin)
 {
     rel_scene_t scene;
     rel_scene_create(ctx, &scene);
@@ -152,10 +153,14 @@ static rel_scene_t swarm_of_world_lines(rel_context_t ctx, int count, int pieces
         m.name = "Rock";
         double t = -45.0 + 10.0 * unit(&s), step = 45.0 / pieces;
         uint32_t first = 0;
+        /* Long thin rods lie each at an angle of its own, in the lab's plane z = const. */
+        double yaw = long_thin ? 6.283185307179586 * unit(&s) : 0.0;
+        double sx = long_thin ? 5.0 : 1.0, sy = long_thin ? 0.25 : 1.0;
         for (int p = 0; p < pieces; p++) {
             double v[3] = {0.0, 0.0, 0.0}, w[16];
-            double angle = turning ? 0.2 * p : 0.0, co = cos(angle), si = sin(angle);
-            double rot[16] = {co, -si, 0, c[0], si, co, 0, c[1], 0, 0, 1, c[2], 0, 0, 0, 1};
+            double angle = yaw + (turning ? 0.2 * p : 0.0), co = cos(angle), si = sin(angle);
+            double rot[16] = {co * sx, -si * sy, 0,  c[0], si * sx, co * sy, 0, c[1],
+                              0,       0,        sy, c[2], 0,       0,       0, 1};
             memcpy(w, rot, sizeof w);
             if (!turning) {
                 double n2;
@@ -195,11 +200,12 @@ static rel_scene_t swarm_of_world_lines(rel_context_t ctx, int count, int pieces
     return scene;
 }
 
-static void check_world_lines_identical(rel_test_state *ts, int turning, double camera_speed)
+static void check_world_lines_identical(rel_test_state *ts, int turning, int long_thin,
+                                        double camera_speed)
 {
     rel_context_t ctx;
     rel_context_create(NULL, NULL, &ctx);
-    rel_scene_t scene = swarm_of_world_lines(ctx, 60, 24, turning);
+    rel_scene_t scene = swarm_of_world_lines(ctx, 60, 24, turning, long_thin);
     rel_camera_desc cam;
     test_camera_desc(&cam, 0.8);
     cam.velocity[0] = camera_speed;
@@ -224,14 +230,19 @@ static void check_world_lines_identical(rel_test_state *ts, int turning, double 
         differ += memcmp(&a.film.rgba[4 * i], &b.film.rgba[4 * i], 4 * sizeof(float)) != 0;
         hits += a.film.depth[i] < 1e9f;
     }
-    fprintf(stderr, "culling world-lines (turning %d): %s; %zu of %d pixels differ; %zu see a "
-            "rock; traversals per ray %.2f with culling, %.2f without\n", turning,
+    fprintf(stderr, "culling world-lines (turning %d, long and thin %d): %s; %zu of %d pixels "
+            "differ; %zu see a rock; traversals per ray %.2f with culling, %.2f without\n",
+            turning, long_thin,
             sa.effects_summary, differ, 64 * 48, hits,
             (double)sa.group_traversals / sa.camera_rays,
             (double)sb.group_traversals / sb.camera_rays);
     CHECK(hits > 100);
     CHECK(differ == 0);
     CHECK(strstr(sa.effects_summary, "spacetime culling over 1440 meshes") != NULL);
+    /* Rods bounded by their spheres were tried 10.5 times per camera ray, by their boxes 2.0
+     * times (11.0 without culling). */
+    if (long_thin)
+        CHECK(3 * sa.group_traversals < sb.group_traversals);
     test_film_free(&a);
     test_film_free(&b);
     rel_scene_destroy(scene);
@@ -242,14 +253,22 @@ static void check_world_lines_identical(rel_test_state *ts, int turning, double 
  * lifetimes change no pixel. */
 REL_TEST(culling, path_identical_bent_world_lines)
 {
-    check_world_lines_identical(ts, 0, 0.4);
+    check_world_lines_identical(ts, 0, 0, 0.4);
+}
+
+/* Long thin rods (5 x 0.25 x 0.25 times a cube) on bent world-lines, each piece bounded by its
+ * box contracted along its velocity, faces lying on the bounds: the pieces a ray passing by
+ * tries are few, and no pixel changes. */
+REL_TEST(culling, path_identical_long_thin_world_lines)
+{
+    check_world_lines_identical(ts, 0, 1, 0.5);
 }
 
 /* Pieces that all stand where their cube stands, turned further each time: the hierarchy
  * splits them by lifetime, and changes no pixel. */
 REL_TEST(culling, path_identical_turning_world_lines)
 {
-    check_world_lines_identical(ts, 1, 0.0);
+    check_world_lines_identical(ts, 1, 0, 0.0);
 }
 
 /* The node test against brute force: for random boxes and rays, every parameter s at which
