@@ -4,11 +4,11 @@ the launcher:
 
     relativistic-blender -b --factory-startup --python bench/worldlines_bench.py -- OUT.md
 
-Scenes from `make demo` (scenes/build_scenes.py), at 240 x 135, path tracing, 8 samples:
+Scenes from `make demo` (scenes/build_scenes.py), at 240 x 135, path tracing, 32 samples:
 - the accelerating ship (constant proper acceleration from rest to 0.9c, a driver), against
   the same ship moving at 0.45c by its `velocity` property and against the ship at rest;
 - the wheel turning with its rim at 0.7c (a driver), against the same wheel standing still.
-Each frame is rendered twice and the faster render counts. The engine's log gives the split
+Each frame is rendered three times and the fastest render counts. The engine's log gives the split
 (export, before sampling, sampling) and the world-lines line the pieces and the evaluations.
 Writes a Markdown section."""
 import contextlib
@@ -30,12 +30,12 @@ FRAME = re.compile(r"Relativistic: frame (\d+): (?:scene kept|export ([0-9.]+) s
                    r"before sampling ([0-9.]+) s, sampling ([0-9.]+) s")
 LINES = re.compile(r"world-lines: (\d+) animated objects as (\d+) inertial pieces, (\d+) "
                    r"evaluations over ([0-9.]+) s of lab time, ([0-9.]+) s")
-WIDTH, HEIGHT, SAMPLES = 240, 135, 8
+WIDTH, HEIGHT, SAMPLES = 240, 135, 32
 
 
 def render(frame):
     """(export, before sampling, sampling, pieces, evaluations, history, world-line seconds)
-    of the faster of two renders of `frame`."""
+    of the fastest of three renders of `frame`."""
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = WIDTH, HEIGHT
     scene.render.resolution_percentage = 100
@@ -44,7 +44,7 @@ def render(frame):
     scene.render.filepath = os.path.join(tempfile.mkdtemp(prefix="relativistic-bench-"), "f")
     scene.frame_set(frame)
     best = None
-    for _ in range(2):
+    for _ in range(3):
         log = io.StringIO()
         with contextlib.redirect_stdout(log):
             bpy.ops.render.render(write_still=False)
@@ -88,14 +88,19 @@ def main():
     rows.append(("the same ship at rest", render(36)))
     build_scenes.wheel_scene(outdir, "wheel")
     rows.append(("wheel turning, rim at 0.7c (frame 12)", render(12)))
-    remove_drivers(bpy.data.objects["Wheel"])
+    wheel = bpy.data.objects["Wheel"]
+    remove_drivers(wheel)
     rows.append(("the same wheel standing still", render(12)))
+    # The same wheel, not turning, gliding slowly: one piece, but the shading a moving surface
+    # needs (light delay, aberration and spectral Doppler on), which the turning one needs too.
+    wheel["velocity"] = (0.05, 0.0, 0.0)
+    rows.append(("the same wheel gliding at 0.05c, not turning", render(12)))
     lines = [
         "## Animated world-lines",
         "",
         f"The demo's accelerating ship and turning wheel (`scenes/build_scenes.py`) at {WIDTH} x "
         f"{HEIGHT}, path tracing, {SAMPLES} samples, 2 bounces, against the same objects moving "
-        "inertially or standing still (`bench/worldlines_bench.py`; the faster of two renders). "
+        "inertially or standing still (`bench/worldlines_bench.py`; the fastest of three renders). "
         "Per sample: the sampling time over the samples. World-lines: the inertial pieces the "
         "animation became, the depsgraph evaluations, the lab time sampled back from the "
         "frame, and the time the sampling of the world-lines took (part of the export).",
@@ -122,12 +127,15 @@ def main():
                      f"{r[2] / base['ship']:.2f} |")
     accel = max(rows[0][1][2], rows[1][1][2]) / base["ship"]
     spin = rows[4][1][2] / base["wheel"]
+    spin_moving = rows[4][1][2] / rows[6][1][2]
     lines += [
         "",
         f"Target: a smoothly accelerated object costs at most 1.5x the same object at constant "
         f"velocity per sample: the ship, {accel:.2f}x "
         f"({'met' if accel <= 1.5 else 'MISSED'}). The turning wheel (whose pieces all stand in "
-        f"the same place, one after another in time) costs {spin:.2f}x the still wheel. The "
+        f"the same place, one after another in time) costs {spin:.2f}x the still wheel, and "
+        f"{spin_moving:.2f}x the same wheel gliding (whose shading needs what a moving surface "
+        f"needs, as the turning wheel's does). The "
         f"export time an animated object adds to a frame is its world-lines time: "
         f"{rows[0][1][6]:.2f} s for the ship, {rows[4][1][6]:.2f} s for the wheel.",
         "",
