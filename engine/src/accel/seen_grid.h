@@ -15,8 +15,11 @@
 
 /* One item as the observer sees it. */
 typedef struct rel_seen_item {
-    double p[3];     /* where its centre is seen, relative to the origin */
-    double r;        /* the apparent radius r / (1 - beta), padded */
+    double p[3];     /* the centre of a sphere holding every point of it the observer can
+                        see, relative to the origin: where its centre is seen, or the centre
+                        of its apparent box (rel_spacetime) */
+    double r;        /* that sphere's radius (r / (1 - beta) about the seen centre, or the
+                        apparent box's half diagonal), padded */
     double near;     /* |p| - r: no ray from the origin meets it at a smaller distance */
     rel_st_box box;  /* its moving box (u_lo == u_hi), centres at lab time t_anchor */
     double t_anchor;

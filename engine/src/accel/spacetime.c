@@ -49,10 +49,10 @@ static double retarded_time(rel_vec3 w, rel_vec3 u, double one_minus_beta2)
     return q > 0.0 ? -w2 / q : -(root - uw) / one_minus_beta2;
 }
 
-/* What a box's half extents are widened by: a mesh is intersected from where the ray enters
- * its range, a point stored in single precision about the mesh's centre, so a face lying on the
- * box must not be missed by the rounding of that point (the sphere holding the box leaves room
- * for it everywhere but at its corners). */
+/* What a box's half extents are widened by: a mesh is intersected over the range its box
+ * allows, the near limit a single-precision distance from a start stored about the mesh's
+ * centre, so a face lying on the box must not fall outside that range by rounding (the sphere
+ * holding the box leaves room for it everywhere but at its corners). */
 static double extent_pad(const double bounds[7])
 {
     return 64.0 * FLT_EPSILON * bounds[3];
@@ -334,7 +334,7 @@ leaf_lanes_avx2(const rel_st_wide *w, const rel_st_ray *ray, __m256d t_rel, doub
 
 #endif
 
-/* The apparent-sphere hierarchy's nodes stand still at anchor 0: plain slab tests, except in
+/* The apparent-box hierarchy's nodes stand still at anchor 0: plain slab tests, except in
  * nodes of meshes' moving boxes. */
 static unsigned static_test_scalar(const rel_st_wide *w, const rel_st_ray *ray, double s_max,
                                    double *s_in, double *s_out)

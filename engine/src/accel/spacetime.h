@@ -42,7 +42,7 @@ typedef struct rel_st_node {
 
 /* The hierarchies as traversed: binary nodes collapsed into nodes of several children, each
  * child's box and anchor stored lane by lane so that one node's tests run side by side. The
- * apparent-sphere hierarchy has nodes of four children in double precision (four per vector). */
+ * apparent-box hierarchy has nodes of four children in double precision (four per vector). */
 enum { REL_ST_LANES = 4 };
 #define REL_ST_LEAF 0x80000000u /* in a child reference: a mesh (its group), not a node */
 
@@ -116,7 +116,7 @@ int rel_spacetime_trace(const rel_spacetime *st, int seen, const rel_st_ray *ray
 /* Fills ray->inv_d from ray->d. */
 void rel_st_ray_prepare(rel_st_ray *ray);
 
-/* The four child tests of a node of the apparent-sphere hierarchy (for tests): bit i of the
+/* The four child tests of a node of the apparent-box hierarchy (for tests): bit i of the
  * result is set when child i can be met, with its range in s_in[i], s_out[i]. `simd` 0 forces
  * the scalar code. Slabs of zero velocity at anchor 0, except in nodes of single meshes, which
  * hold the meshes' moving boxes. */
@@ -134,7 +134,7 @@ unsigned rel_st_wide8_test(const rel_st_wide8 *node, const rel_st_ray *ray, doub
  * observation event (anchors are the retarded times as seen from it). Requires the rest-frame
  * geometry; with `classical`, the classical geometry instead, for the classical snapshot
  * (light delay off): every ray then lives at the origin's lab time, each mesh stands where the
- * snapshot has it at that time, and the apparent spheres are the meshes' spheres, which serve
+ * snapshot has it at that time, and the apparent boxes are the meshes' boxes, which serve
  * every ray. */
 rel_result rel_spacetime_build(rel_spacetime *st, const struct rel_scene_s *scene,
                                rel_event origin, int classical);

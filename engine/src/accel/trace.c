@@ -225,12 +225,22 @@ static void trace_group(const rel_tracer *tr, uint32_t gi, trace_state *ts, doub
     float tnear = (float)(s_lo - s_start) * (1.0f - 4.0f * FLT_EPSILON);
     float tfar = (float)(s_hi - s_start) * (1.0f + 4.0f * FLT_EPSILON) + FLT_MIN;
     rel_bvh_hit bh;
-    (*ts->traversals)++;
-    if (!rel_bvh_intersect(geom->bvh, org, dir, tnear, tfar, &bh))
-        return;
-    double s_grp = s_start + (double)bh.t;
-    double s_src = s_grp / stretch;
-    if (!(s_src < ts->best) || s_src < ray->s_min || s_src < alive_lo || s_src > alive_hi)
+    double s_grp, s_src;
+    /* A hit the widened near limit let in, just before the ray's start or the lifetime, would
+     * hide the one behind it: the traversal goes on past it (a few times at most). */
+    for (int tries = 0;; tries++) {
+        (*ts->traversals)++;
+        if (!rel_bvh_intersect(geom->bvh, org, dir, tnear, tfar, &bh))
+            return;
+        s_grp = s_start + (double)bh.t;
+        s_src = s_grp / stretch;
+        if (!(s_src < ray->s_min || s_src < alive_lo))
+            break;
+        if (tries == 3 || !(bh.t < tfar))
+            return;
+        tnear = nextafterf(bh.t, INFINITY);
+    }
+    if (!(s_src < ts->best) || s_src > alive_hi)
         return;
     /* The hit event in the group's coordinates; in the classical snapshot light is
      * instantaneous and the event keeps the ray's time. */
