@@ -42,10 +42,11 @@ def ray_hits(path, radius, t0, width, height, lens, s_range):
     dirs = np.array([[pixel_direction(x, y, width, height, lens) for x in range(width)]
                      for y in range(height)]).reshape(-1, 3)
 
-    def inside(s):
+    def inside(s, idx):
+        """For the pixels idx at ray parameters s: < 0 inside the sphere."""
         t = t0 - s / C
         p, v = path(t)
-        rel = s[:, None] * dirs - p
+        rel = s[:, None] * dirs[idx] - p
         b2 = np.sum(v * v, axis=1)
         gamma = 1.0 / np.sqrt(1.0 - b2)
         along = np.where(b2 > 0, np.sum(rel * v, axis=1) / np.maximum(b2, 1e-300), 0.0)
@@ -57,30 +58,26 @@ def ray_hits(path, radius, t0, width, height, lens, s_range):
     n = len(dirs)
     covered = np.zeros(n, bool)
     s_hit = np.full(n, np.nan)
-    prev = s_range[0] * np.ones(n)
-    f_prev = inside(prev)
+    # The pixels not yet covered, scanned along their rays; each entry found is bisected.
+    active = np.arange(n)
+    f_prev = inside(np.full(n, float(s_range[0])), active)
+    prev_s = s_range[0]
     for s in np.arange(s_range[0] + 0.005, s_range[1], 0.005):
-        cur = np.full(n, s)
-        f = inside(cur)
-        new = ~covered & (f <= 0.0) & (f_prev > 0.0)
+        f = inside(np.full(len(active), s), active)
+        new = (f <= 0.0) & (f_prev > 0.0)
         if np.any(new):
-            lo, hi = prev[new].copy(), cur[new].copy()
-            idx = np.nonzero(new)[0]
+            idx = active[new]
+            lo, hi = np.full(len(idx), prev_s), np.full(len(idx), s)
             for _ in range(50):
                 mid = 0.5 * (lo + hi)
-                fm = inside_at(inside, mid, idx, n)
+                fm = inside(mid, idx)
                 lo = np.where(fm > 0.0, mid, lo)
                 hi = np.where(fm > 0.0, hi, mid)
             covered[idx] = True
             s_hit[idx] = 0.5 * (lo + hi)
-        prev, f_prev = cur, f
+            active, f = active[~new], f[~new]
+        prev_s, f_prev = s, f
     return covered.reshape(height, width), (t0 - s_hit / C).reshape(height, width)
-
-
-def inside_at(inside, s, idx, n):
-    full = np.full(n, 1.0)
-    full[idx] = s
-    return inside(full)[idx]
 
 
 def interior(mask):
