@@ -328,13 +328,10 @@ static void sample_emitters(const rel_integrator_ctx *ic, const shading_point *s
     double st_l, st_y;
     rel_vec3 d_l = rel_surface_dir_in(sp->local, d_s, &st_l);
     const rel_mesh *lm = &scene->meshes[lt->mesh];
-    rel_boost at_y;
-    rel_vec3 d_y = d_e;
-    st_y = 1.0;
-    if (rel_mesh_spins(lm) && !ic->tracer.classical &&
-        rel_boost_init(&at_y, rel_surface_speed_limit(
-                                  rel_mesh_point_velocity(scene, lm, lt->group, y))) == 0)
-        d_y = rel_boost_backward_dir(&at_y, d_e, &st_y);
+    rel_surface_frame yf;
+    rel_point_surface_frame(scene, ic->tracer.classical, lm, lt->group, y, d_e, &yf);
+    rel_vec3 d_y = yf.dir;
+    st_y = yf.stretch;
     double doppler = stretch_es * st_l / st_y;
     double p_light = prob * pdf_e * (stretch_es * st_l) * (stretch_es * st_l);
     if (!(rel_v3_dot(sp->ng, d_l) > 0.0 && p_light > 0.0))

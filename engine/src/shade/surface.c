@@ -73,8 +73,10 @@ int rel_hit_front(const rel_mesh *m, const rel_hit *hit)
     return rel_v3_dot(rel_mesh_winding_normal(m, hit->prim), hit->dir_group) < 0.0;
 }
 
-rel_vec3 rel_mesh_point_velocity(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t g,
-                                 rel_vec3 x)
+/* The velocity in its group's frame of the point at x (group coordinates) of mesh m in group g
+ * (zero unless the mesh turns). */
+static rel_vec3 point_velocity(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t g,
+                               rel_vec3 x)
 {
     if (!rel_mesh_spins(m))
         return rel_v3(0.0, 0.0, 0.0);
@@ -84,7 +86,8 @@ rel_vec3 rel_mesh_point_velocity(const struct rel_scene_s *scene, const rel_mesh
     return rel_v3_cross(m->spin, rel_v3_sub(x, centre));
 }
 
-rel_vec3 rel_surface_speed_limit(rel_vec3 u)
+/* u, or u scaled to just below c where rounding took it to c or beyond. */
+static rel_vec3 speed_limit(rel_vec3 u)
 {
     /* Every vertex was checked to move slower than light when the mesh was set turning; a hit
      * a rounding outside the vertices' hull may still come out at c or beyond. */
@@ -93,22 +96,27 @@ rel_vec3 rel_surface_speed_limit(rel_vec3 u)
     return speed < top ? u : rel_v3_scale(u, top / speed);
 }
 
-void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const rel_hit *hit,
-                           rel_surface_frame *f)
+void rel_point_surface_frame(const struct rel_scene_s *scene, int classical, const rel_mesh *m,
+                             uint32_t g, rel_vec3 x, rel_vec3 dir, rel_surface_frame *f)
 {
-    const rel_mesh *m = &scene->meshes[hit->mesh];
     f->moving = 0;
     f->stretch = 1.0;
-    f->dir = hit->dir_group;
+    f->dir = dir;
     if (classical || !rel_mesh_spins(m))
         return;
-    rel_vec3 u = rel_surface_speed_limit(
-        rel_mesh_point_velocity(scene, m, hit->group, hit->event_group.x));
+    rel_vec3 u = speed_limit(point_velocity(scene, m, g, x));
     if (rel_boost_init(&f->to_local, u) != 0 ||
         rel_boost_init(&f->to_group, rel_v3_scale(u, -1.0)) != 0 || f->to_local.beta == 0.0)
         return;
     f->moving = 1;
-    f->dir = rel_boost_backward_dir(&f->to_local, hit->dir_group, &f->stretch);
+    f->dir = rel_boost_backward_dir(&f->to_local, dir, &f->stretch);
+}
+
+void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const rel_hit *hit,
+                           rel_surface_frame *f)
+{
+    rel_point_surface_frame(scene, classical, &scene->meshes[hit->mesh], hit->group,
+                            hit->event_group.x, hit->dir_group, f);
 }
 
 rel_vec3 rel_surface_dir_in(const rel_surface_frame *f, rel_vec3 d, double *stretch)

@@ -25,22 +25,19 @@ typedef struct rel_surface_frame {
                             identity) */
     rel_boost to_local;  /* the boost by the point's velocity: group frame to the point's */
     rel_boost to_group;  /* the boost by minus it: the point's frame to the group's */
-    double stretch;      /* the hit ray's stretch from the group frame to the point's */
-    rel_vec3 dir;        /* the hit ray's direction in the point's frame */
+    double stretch;      /* the ray's stretch from the group frame to the point's */
+    rel_vec3 dir;        /* the ray's direction in the point's frame */
 } rel_surface_frame;
 
-/* The frame of the point hit (moving only where its mesh turns and light has a speed:
- * `classical` 0), and the hit ray's direction in it. */
+/* The frame of point x (group coordinates) of mesh m in group g (moving only where the mesh
+ * turns and light has a speed: `classical` 0), and the backward-ray direction dir of the group
+ * frame in it. */
+void rel_point_surface_frame(const struct rel_scene_s *scene, int classical, const rel_mesh *m,
+                             uint32_t g, rel_vec3 x, rel_vec3 dir, rel_surface_frame *f);
+
+/* The same for the point hit and the hit ray's direction. */
 void rel_hit_surface_frame(const struct rel_scene_s *scene, int classical, const rel_hit *hit,
                            rel_surface_frame *f);
-
-/* The velocity in its group's frame of the point at x (group coordinates) of mesh m in group g
- * (zero unless the mesh turns). */
-rel_vec3 rel_mesh_point_velocity(const struct rel_scene_s *scene, const rel_mesh *m, uint32_t g,
-                                 rel_vec3 x);
-
-/* u, or u scaled to just below c where rounding took it to c or beyond. */
-rel_vec3 rel_surface_speed_limit(rel_vec3 u);
 
 /* A backward-ray direction of the group frame in the point's frame (*stretch: its stretch). */
 rel_vec3 rel_surface_dir_in(const rel_surface_frame *f, rel_vec3 d, double *stretch);
