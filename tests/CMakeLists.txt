@@ -19,6 +19,7 @@ set(REL_TEST_SOURCES
   c/test_instances.c
   c/test_denoising.c
   c/test_worldlines.c
+  c/test_adaptive.c
   c/render_util.c
 )
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/test_camera_framing.c)

@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 #define REL_VERSION_MAJOR 0
-#define REL_VERSION_MINOR 11
+#define REL_VERSION_MINOR 12
 /* The version this header describes, (major << 16) | minor. */
 #define REL_VERSION ((REL_VERSION_MAJOR << 16) | REL_VERSION_MINOR)
 
@@ -937,6 +937,26 @@ typedef struct rel_render_desc {
      * render, and what every render builds: the culling hierarchy, the light and environment
      * tables) and the part that samples */
     struct rel_render_timing *timing;
+    /* Since 0.12: adaptive sampling, as Cycles' Noise Threshold; 0 turns it off (every pixel
+     * takes every sample). Above 0, from adaptive_min_samples on and every 16 samples, each
+     * pixel still sampling estimates its noise as Cycles does (after Dammertz et al. 2010):
+     * the difference between the mean of its samples and the mean of its odd-numbered ones,
+     * summed over R, G and B, over 1e-4 plus the square root of the mean's R + G + B. Where
+     * that is under 5 times the threshold (the scale Cycles gives its threshold), the pixel
+     * stops, unless one of the 3 x 3 pixels around it goes on. In [0, 1] */
+    double adaptive_threshold;
+    /* Since 0.12: the samples each pixel takes before it may stop, counted from the sequence's
+     * first; 0: automatic, as Cycles: ceil(16 / threshold^0.3) (32 at 0.1, 64 at 0.01); at
+     * least 4 */
+    uint32_t adaptive_min_samples;
+    /* Since 0.12: with adaptive sampling, NULL or 4 floats per film pixel that the render keeps
+     * between calls: the samples the pixel has taken (negated once it has stopped), then the
+     * mean of its odd-numbered ones (R, G, B). A render with sample_offset 0 fills it. One with sample_offset N > 0 needs
+     * it, and continues the film as the earlier calls left it (the colour and the mean passes
+     * the means so far): the pixels that took all N samples go on from there, the others keep
+     * what they have. Consecutive calls so make the render of their union, each pixel's
+     * stopping decided at the same samples (within float rounding) */
+    float *adaptive_state;
 } rel_render_desc;
 
 typedef struct rel_render_timing {

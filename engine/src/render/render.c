@@ -44,6 +44,14 @@ typedef struct render_job {
     pthread_cond_t finished;
     uint32_t running;
     int lower_priority;          /* workers on threads of their own lower their priority */
+    /* The phase rendered: samples lo .. hi - 1 of every pixel still sampling. */
+    uint32_t lo, hi;
+    /* Adaptive sampling (NULL: off): per region pixel, 1 while it samples, and the state of
+     * rel_render_desc.adaptive_state (the caller's or the job's own). */
+    uint8_t *active;
+    float *state;
+    /* Progress in pixel-samples: those of the phases before, and the whole render's. */
+    double units_done, units_total;
 } render_job;
 
 static double now_seconds(void)
@@ -53,19 +61,37 @@ static double now_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* The film index of frame pixel (x, y). */
+static size_t film_index(const render_job *job, uint32_t x, uint32_t y)
+{
+    uint32_t lx = x - job->x0, ly = y - job->y0;
+    uint32_t row = job->desc->rows_bottom_up ? job->h - 1 - ly : ly;
+    return (size_t)row * job->w + lx;
+}
+
+/* Stores a running mean: `sum` of `n` new samples folded into the film's mean of `prior`. */
+static float fold_mean(float mean, uint32_t prior, double sum, uint32_t n)
+{
+    if (prior == 0)
+        return (float)(sum / n);
+    return (float)(((double)mean * prior + sum) / ((double)prior + n));
+}
+
+/* Renders samples job->lo .. job->hi - 1 of pixel (x, y) into the film: the means over them
+ * or, with adaptive sampling, over every sample the pixel has taken (it has taken job->lo). */
 static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays,
                          uint64_t *traversals)
 {
     const rel_render_desc *desc = job->desc;
     uint32_t h = rel_hash_pixel(x, y, desc->seed);
     int centre_only = desc->samples == 1 && desc->filter_width == 0.0;
-    double sum[4] = {0.0, 0.0, 0.0, 0.0};
+    double sum[4] = {0.0, 0.0, 0.0, 0.0}, odd[3] = {0.0, 0.0, 0.0};
     rel_sample_passes passes;
     const rel_film *film = job->film;
     const int gather = film->denoising_albedo || film->denoising_normal;
     double feature_sum[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    const uint32_t first = desc->sample_offset;
-    for (uint32_t s = first; s < first + desc->samples; s++) {
+    const uint32_t first = desc->sample_offset, lo = job->lo, hi = job->hi, n = hi - lo;
+    for (uint32_t s = lo; s < hi; s++) {
         /* Each sample's random numbers depend on the pixel, the seed and the sample index
          * only: frames are the same whatever the tiles and threads. */
         rel_rng rng;
@@ -85,31 +111,47 @@ static void render_pixel(render_job *job, uint32_t x, uint32_t y, uint64_t *rays
                     s == first ? &passes : NULL, gather ? &features : NULL, traversals);
         for (int c = 0; c < 4; c++)
             sum[c] += rgba[c];
+        if (s & 1u)
+            for (int c = 0; c < 3; c++)
+                odd[c] += rgba[c];
         if (gather)
             for (int c = 0; c < 3; c++) {
                 feature_sum[c] += features.albedo[c];
                 feature_sum[3 + c] += features.normal[c];
             }
     }
-    *rays += desc->samples;
-    uint32_t lx = x - job->x0, ly = y - job->y0;
-    uint32_t row = desc->rows_bottom_up ? job->h - 1 - ly : ly;
-    size_t idx = (size_t)row * job->w + lx;
+    *rays += n;
+    size_t idx = film_index(job, x, y);
+    /* Samples before this call's phase are in the film only with adaptive sampling. */
+    const uint32_t prior = job->state ? lo : 0;
     for (int c = 0; c < 4; c++)
-        film->rgba[4 * idx + c] = (float)(sum[c] / desc->samples);
-    if (film->depth)
-        film->depth[idx] = passes.depth;
-    if (film->normal)
-        memcpy(&film->normal[3 * idx], passes.normal, sizeof passes.normal);
-    if (film->doppler)
-        film->doppler[idx] = passes.doppler;
-    if (film->emission_time)
-        film->emission_time[idx] = passes.emission_time;
+        film->rgba[4 * idx + c] = fold_mean(film->rgba[4 * idx + c], prior, sum[c], n);
+    if (lo == first) {
+        if (film->depth)
+            film->depth[idx] = passes.depth;
+        if (film->normal)
+            memcpy(&film->normal[3 * idx], passes.normal, sizeof passes.normal);
+        if (film->doppler)
+            film->doppler[idx] = passes.doppler;
+        if (film->emission_time)
+            film->emission_time[idx] = passes.emission_time;
+    }
     for (int c = 0; c < 3; c++) {
         if (film->denoising_albedo)
-            film->denoising_albedo[3 * idx + c] = (float)(feature_sum[c] / desc->samples);
+            film->denoising_albedo[3 * idx + c] =
+                fold_mean(film->denoising_albedo[3 * idx + c], prior, feature_sum[c], n);
         if (film->denoising_normal)
-            film->denoising_normal[3 * idx + c] = (float)(feature_sum[3 + c] / desc->samples);
+            film->denoising_normal[3 * idx + c] =
+                fold_mean(film->denoising_normal[3 * idx + c], prior, feature_sum[3 + c], n);
+    }
+    if (job->state) {
+        /* The odd-numbered samples among 0 .. lo - 1 and among 0 .. hi - 1. */
+        float *st = &job->state[4 * idx];
+        uint32_t odd_before = lo / 2, odd_after = hi / 2;
+        st[0] = (float)hi;
+        if (odd_after > odd_before)
+            for (int c = 0; c < 3; c++)
+                st[1 + c] = fold_mean(st[1 + c], odd_before, odd[c], odd_after - odd_before);
     }
 }
 
@@ -147,12 +189,16 @@ static void *worker(void *arg)
         for (uint32_t y = y0; y < y1; y++) {
             /* Checked per pixel: a pixel takes at most samples x groups traversals, so a
              * cancel is seen within one pixel's work. */
+            uint32_t rendered = 0;
             for (uint32_t x = x0; x < x1; x++) {
                 if (atomic_load_explicit(&job->stop, memory_order_relaxed))
                     goto out;
+                if (job->active && !job->active[film_index(job, x, y)])
+                    continue;
                 render_pixel(job, x, y, &rays, &traversals);
+                rendered++;
             }
-            atomic_fetch_add_explicit(&job->pixels_done, x1 - x0, memory_order_relaxed);
+            atomic_fetch_add_explicit(&job->pixels_done, rendered, memory_order_relaxed);
         }
     }
 out:
@@ -249,6 +295,10 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
                           "render: region %ux%u at (%u, %u) is not inside the %ux%u frame",
                           d->region_width, d->region_height, d->region_x, d->region_y, d->width,
                           d->height);
+    if (!(d->adaptive_threshold >= 0.0 && d->adaptive_threshold <= 1.0))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: adaptive threshold must be in [0, 1] (got %g)",
+                          d->adaptive_threshold);
     if (!film || !film->rgba)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: film.rgba must not be NULL");
     return REL_OK;
@@ -342,7 +392,7 @@ static uint32_t thread_count(const rel_render_desc *d)
 }
 
 /* Waits for the workers, reporting progress about every 20 ms and honouring cancellation. */
-static int monitor(render_job *job, const rel_render_desc *desc, double total)
+static int monitor(render_job *job, const rel_render_desc *desc)
 {
     int cancelled = 0;
     pthread_mutex_lock(&job->lock);
@@ -358,7 +408,8 @@ static int monitor(render_job *job, const rel_render_desc *desc, double total)
         if (rc != ETIMEDOUT || job->running == 0)
             continue;
         pthread_mutex_unlock(&job->lock);
-        double done = (double)atomic_load(&job->pixels_done) / total;
+        double done = (job->units_done + (double)atomic_load(&job->pixels_done) *
+                                             (job->hi - job->lo)) / job->units_total;
         int stop = desc->progress && desc->progress(desc->progress_user, done);
         if (desc->cancel && *desc->cancel)
             stop = 1;
@@ -369,6 +420,167 @@ static int monitor(render_job *job, const rel_render_desc *desc, double total)
         pthread_mutex_lock(&job->lock);
     }
     pthread_mutex_unlock(&job->lock);
+    return cancelled;
+}
+
+/* Releases what rel_render set up for a job. */
+static void release_render(render_job *job, rel_scene_t scene)
+{
+    rel_tracer_release(&job->ic.tracer);
+    release_group_tracers(&job->ic, scene->accel->group_count);
+    rel_lights_release(&job->ic.lights);
+    rel_environment_release(&job->ic.env);
+    rel_colour_mode_release(&job->ic.colour);
+    rel_spacetime_release(&job->ic.culling);
+}
+
+/* Adaptive sampling checks pixels every ADAPTIVE_STEP samples (from the minimum on), as
+ * Cycles does. */
+enum { ADAPTIVE_STEP = 16 };
+
+static uint32_t adaptive_min_samples(const rel_render_desc *d)
+{
+    if (d->adaptive_min_samples > 0)
+        return d->adaptive_min_samples > 4 ? d->adaptive_min_samples : 4;
+    double m = ceil(16.0 / pow(d->adaptive_threshold, 0.3));
+    return m > 4.0 ? (m < (double)(1u << 24) ? (uint32_t)m : 1u << 24) : 4;
+}
+
+/* Whether pixels are checked when they have taken `count` samples. */
+static int adaptive_checks_at(uint64_t count, uint32_t min_samples)
+{
+    return count >= min_samples && count % ADAPTIVE_STEP == 0;
+}
+
+/* The end of the phase that starts at sample `lo`: the next check, or the range's end. */
+static uint32_t adaptive_phase_end(uint32_t lo, uint32_t end, uint32_t min_samples)
+{
+    uint64_t k = (uint64_t)lo + 1 > min_samples ? (uint64_t)lo + 1 : min_samples;
+    k = (k + ADAPTIVE_STEP - 1) / ADAPTIVE_STEP * ADAPTIVE_STEP;
+    return k < end ? (uint32_t)k : end;
+}
+
+/* Sets up adaptive sampling: the pixels that sample (all, or with sample_offset > 0 those of
+ * the state that took every sample before it) and the state. */
+static rel_result adaptive_setup(rel_context_t ctx, render_job *job, float **owned)
+{
+    const rel_render_desc *d = job->desc;
+    size_t n = (size_t)job->w * job->h;
+    *owned = NULL;
+    if (d->sample_offset > 0 && !d->adaptive_state)
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: adaptive sampling from sample_offset %u on needs the "
+                          "adaptive_state the earlier samples left",
+                          d->sample_offset);
+    job->active = malloc(n);
+    job->state = d->adaptive_state;
+    if (!job->state)
+        job->state = *owned = calloc(4 * n, sizeof(float));
+    if (!job->active || !job->state) {
+        free(job->active);
+        free(*owned);
+        job->active = NULL;
+        *owned = NULL;
+        return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory for adaptive sampling");
+    }
+    for (size_t i = 0; i < n; i++) {
+        float *st = &job->state[4 * i];
+        if (d->sample_offset == 0) {
+            st[0] = st[1] = st[2] = st[3] = 0.0f;
+            job->active[i] = 1;
+            continue;
+        }
+        float taken = fabsf(st[0]);
+        if (!(taken <= (float)d->sample_offset && taken == floorf(taken))) {
+            free(job->active);
+            job->active = NULL;
+            return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                              "render: adaptive_state does not continue at sample_offset %u: "
+                              "film pixel %zu holds %g samples",
+                              d->sample_offset, i, (double)taken);
+        }
+        job->active[i] = st[0] == (float)d->sample_offset;
+    }
+    return REL_OK;
+}
+
+/* The check after a phase: pixels whose noise estimate is under the threshold stop unless a
+ * pixel of the 3 x 3 around them goes on. Returns how many stopped. */
+static uint64_t adaptive_check(render_job *job)
+{
+    enum { SAMPLING = 1, CONVERGED = 2, STOPS = 3, GOES_ON = 4 };
+    const float *rgba = job->film->rgba;
+    const double limit = 5.0 * job->desc->adaptive_threshold;
+    uint8_t *a = job->active;
+    uint32_t w = job->w, h = job->h;
+    for (size_t i = 0; i < (size_t)w * h; i++) {
+        if (a[i] != SAMPLING)
+            continue;
+        const float *m = &rgba[4 * i], *odd = &job->state[4 * i + 1];
+        double diff = fabs((double)m[0] - odd[0]) + fabs((double)m[1] - odd[1]) +
+                      fabs((double)m[2] - odd[2]);
+        double level = (double)m[0] + m[1] + m[2];
+        if (diff / (1e-4 + sqrt(level > 0.0 ? level : 0.0)) < limit)
+            a[i] = CONVERGED;
+    }
+    for (uint32_t y = 0; y < h; y++)
+        for (uint32_t x = 0; x < w; x++) {
+            size_t i = (size_t)y * w + x;
+            if (a[i] != CONVERGED)
+                continue;
+            int goes_on = 0;
+            for (uint32_t yy = y > 0 ? y - 1 : 0; yy <= y + 1 && yy < h && !goes_on; yy++)
+                for (uint32_t xx = x > 0 ? x - 1 : 0; xx <= x + 1 && xx < w; xx++)
+                    if (a[(size_t)yy * w + xx] == SAMPLING) {
+                        goes_on = 1;
+                        break;
+                    }
+            a[i] = goes_on ? GOES_ON : STOPS;
+        }
+    uint64_t stopped = 0;
+    for (size_t i = 0; i < (size_t)w * h; i++) {
+        if (a[i] == STOPS) {
+            a[i] = 0;
+            job->state[4 * i] = -job->state[4 * i]; /* (stopped: the count negated) */
+            stopped++;
+        } else if (a[i] == GOES_ON) {
+            a[i] = SAMPLING;
+        }
+    }
+    return stopped;
+}
+
+/* Renders one phase (samples job->lo .. job->hi - 1) on the worker threads; returns whether
+ * it was cancelled, and the threads it ran on in *threads (0: on this one). */
+static int run_phase(render_job *job, const rel_render_desc *desc, uint32_t *threads_used)
+{
+    atomic_store(&job->next_tile, 0);
+    atomic_store(&job->pixels_done, 0);
+    uint32_t wanted = thread_count(desc), started = 0;
+    pthread_t threads[MAX_THREADS];
+    job->lower_priority = desc->worker_nice > 0;
+    pthread_mutex_lock(&job->lock);
+    for (uint32_t i = 0; i < wanted; i++) {
+        job->running++;
+        if (pthread_create(&threads[started], NULL, worker, job) != 0) {
+            job->running--;
+            break;
+        }
+        started++;
+    }
+    pthread_mutex_unlock(&job->lock);
+    *threads_used = started;
+    if (started == 0) {
+        /* No thread could be started: render on this thread, without progress reports (and
+         * at the caller's own priority). */
+        job->lower_priority = 0;
+        job->running = 1;
+        worker(job);
+        return 0;
+    }
+    int cancelled = monitor(job, desc);
+    for (uint32_t i = 0; i < started; i++)
+        pthread_join(threads[i], NULL);
     return cancelled;
 }
 
@@ -483,11 +695,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
         if (r == REL_OK && desc->light_sampling)
             r = rel_environment_build(&job.ic.env, scene, desc);
         if (r != REL_OK) {
-            rel_lights_release(&job.ic.lights);
-            rel_environment_release(&job.ic.env);
-            release_group_tracers(&job.ic, scene->accel->group_count);
-            rel_tracer_release(&job.ic.tracer);
-            rel_spacetime_release(&job.ic.culling);
+            release_render(&job, scene);
             return r;
         }
         for (uint32_t g = 0; g < scene->accel->group_count; g++)
@@ -496,11 +704,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     job.ic.scene = scene;
     job.ic.desc = desc;
     if (rel_colour_mode_init(&job.ic.colour, desc) != 0) {
-        release_group_tracers(&job.ic, scene->accel->group_count);
-        rel_tracer_release(&job.ic.tracer);
-        rel_lights_release(&job.ic.lights);
-        rel_environment_release(&job.ic.env);
-        rel_spacetime_release(&job.ic.culling);
+        release_render(&job, scene);
         return rel_report(ctx, REL_ERROR_OUT_OF_MEMORY, "out of memory setting up a render");
     }
     job.desc = desc;
@@ -521,31 +725,32 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     pthread_mutex_init(&job.lock, NULL);
     pthread_cond_init(&job.finished, NULL);
 
-    double t_prepared = now_seconds();
-    uint32_t wanted = thread_count(desc), started = 0;
-    pthread_t threads[MAX_THREADS];
-    job.lower_priority = desc->worker_nice > 0;
-    pthread_mutex_lock(&job.lock);
-    for (uint32_t i = 0; i < wanted; i++) {
-        job.running++;
-        if (pthread_create(&threads[started], NULL, worker, &job) != 0) {
-            job.running--;
-            break;
+    float *owned_state = NULL;
+    if (desc->adaptive_threshold > 0.0) {
+        r = adaptive_setup(ctx, &job, &owned_state);
+        if (r != REL_OK) {
+            pthread_cond_destroy(&job.finished);
+            pthread_mutex_destroy(&job.lock);
+            release_render(&job, scene);
+            return r;
         }
-        started++;
     }
-    pthread_mutex_unlock(&job.lock);
+    double t_prepared = now_seconds();
+    const uint32_t end = desc->sample_offset + desc->samples;
+    const uint32_t min_samples = job.active ? adaptive_min_samples(desc) : 0;
+    job.units_total = (double)job.w * job.h * desc->samples;
+    uint32_t started = 0;
     int cancelled = 0;
-    if (started == 0) {
-        /* No thread could be started: render on this thread, without progress reports (and
-         * at the caller's own priority). */
-        job.lower_priority = 0;
-        job.running = 1;
-        worker(&job);
-    } else {
-        cancelled = monitor(&job, desc, (double)job.w * job.h);
-        for (uint32_t i = 0; i < started; i++)
-            pthread_join(threads[i], NULL);
+    for (job.lo = desc->sample_offset; job.lo < end && !cancelled; job.lo = job.hi) {
+        job.hi = job.active ? adaptive_phase_end(job.lo, end, min_samples) : end;
+        uint32_t used;
+        cancelled = run_phase(&job, desc, &used);
+        started = used > started ? used : started;
+        job.units_done += (double)atomic_load(&job.pixels_done) * (job.hi - job.lo);
+        if (!cancelled && job.active && adaptive_checks_at(job.hi, min_samples)) {
+            /* A pixel that stops is done with the samples it leaves out. */
+            job.units_done += (double)adaptive_check(&job) * (end - job.hi);
+        }
     }
     /* The final report always says 1.0 for a finished render; a cancel request arriving now
      * has nothing left to stop. */
@@ -557,12 +762,9 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     }
     pthread_cond_destroy(&job.finished);
     pthread_mutex_destroy(&job.lock);
-    rel_tracer_release(&job.ic.tracer);
-    release_group_tracers(&job.ic, scene->accel->group_count);
-    rel_lights_release(&job.ic.lights);
-    rel_environment_release(&job.ic.env);
-    rel_colour_mode_release(&job.ic.colour);
-    rel_spacetime_release(&job.ic.culling);
+    release_render(&job, scene);
+    free(job.active);
+    free(owned_state);
     if (stats) {
         stats->motion_groups = scene->accel->group_count;
         stats->threads = started ? started : 1;
