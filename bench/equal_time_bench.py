@@ -11,7 +11,9 @@ effect. There the reference is ours, converged (another seed), and the compariso
 own bounce-only sampling (light sampling off): what the light, sky and light-tree samplers buy
 once every frame moves. Run through the launcher (set-ups by name, all when none are given):
 
-    relativistic-blender -b --factory-startup --python bench/equal_time_bench.py -- OUT.md [area point sun hdri lights500 moving_lights moving_hdri]
+    relativistic-blender -b --factory-startup --python bench/equal_time_bench.py -- OUT.md [area point sun hdri lights500 moving_lights moving_hdri adaptive_area ...]
+
+A third table, for the set-ups named adaptive_NAME, has both engines with adaptive sampling.
 """
 import os
 import sys
@@ -29,6 +31,8 @@ import harness  # noqa: E402
 
 WIDTH, HEIGHT, BOUNCES, REFERENCE_SAMPLES = 160, 120, 8, 4096
 SAMPLES = (16, 64, 256)
+# Adaptive sampling: both engines' Noise Threshold at Cycles' default, up to these samples.
+ADAPTIVE_THRESHOLD, ADAPTIVE_SAMPLES = 0.01, (256, 1024)
 
 
 def sky_image():
@@ -52,6 +56,7 @@ def settings(scene):
     scene.render.film_transparent = False
     c = scene.cycles
     c.use_denoising = c.use_adaptive_sampling = False
+    scene.relativistic.use_adaptive_sampling = False
     c.max_bounces = c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = BOUNCES
     c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
     # Unbiased, as ours: Filter Glossy (on by default) widens glossy lobes after the first
@@ -216,8 +221,11 @@ MOVING = {
 }
 
 
-def render(scene, engine, samples, light_sampling=True):
+def render(scene, engine, samples, light_sampling=True, adaptive=False):
     scene.render.engine = engine
+    scene.cycles.use_adaptive_sampling = scene.relativistic.use_adaptive_sampling = adaptive
+    scene.cycles.adaptive_threshold = scene.relativistic.adaptive_threshold = ADAPTIVE_THRESHOLD
+    scene.cycles.adaptive_min_samples = scene.relativistic.adaptive_min_samples = 0
     scene.cycles.samples = samples
     scene.relativistic.samples = samples
     scene.relativistic.light_sampling = light_sampling
@@ -244,15 +252,15 @@ def reference(scene, engine, file_name):
     return ref, seconds
 
 
-def compare(scene, ref, variants):
-    """Per sample count, for each (key, engine, light sampling) of variants: (seconds, error,
-    error-time) against ref."""
+def compare(scene, ref, variants, samples=SAMPLES):
+    """Per sample count, for each (key, engine, light sampling, adaptive) of variants:
+    (seconds, error, error-time) against ref."""
     norm = float((ref ** 2).mean())
     rows = []
-    for spp in SAMPLES:
+    for spp in samples:
         row = {"samples": spp}
-        for key, engine, sampling in variants:
-            img, seconds = render(scene, engine, spp, light_sampling=sampling)
+        for key, engine, sampling, adaptive in variants:
+            img, seconds = render(scene, engine, spp, light_sampling=sampling, adaptive=adaptive)
             rel_mse = float(((img - ref) ** 2).mean()) / norm
             row[key] = (seconds, rel_mse, rel_mse * seconds)
         rows.append(row)
@@ -270,11 +278,53 @@ def measure(name):
     ref, ref_seconds = reference(scene, 'CYCLES',
                                  f"equal-time-{name}-{bpy.app.version_string}-unbiased.npy")
     scene.cycles.seed = 0
-    rows = compare(scene, ref, (("cycles", 'CYCLES', True), ("ours", 'RELATIVISTIC', True)))
+    rows = compare(scene, ref, (("cycles", 'CYCLES', True, False),
+                                ("ours", 'RELATIVISTIC', True, False)))
     mean_ours = float(render(scene, 'RELATIVISTIC', 1024)[0].mean())
     print(f"{name}: reference {ref_seconds:.1f} s, means ours {mean_ours:.4f}, "
           f"Cycles {float(ref.mean()):.4f}", flush=True)
     return title, ref_seconds, rows, mean_ours, float(ref.mean())
+
+
+def measure_adaptive(name):
+    """A set-up's rows with adaptive sampling: per most samples, (seconds, error, error-time)
+    for both engines with their Noise Threshold, and for ours without it."""
+    title, build = SETUPS[name]
+    scene = settings(harness.clear_scene(WIDTH, HEIGHT))
+    build(scene)
+    scene.cycles.seed = 7919
+    ref, _seconds = reference(scene, 'CYCLES',
+                              f"equal-time-{name}-{bpy.app.version_string}-unbiased.npy")
+    scene.cycles.seed = 0
+    rows = compare(scene, ref, (("cycles", 'CYCLES', True, True),
+                                ("ours", 'RELATIVISTIC', True, True),
+                                ("fixed", 'RELATIVISTIC', True, False)), ADAPTIVE_SAMPLES)
+    return title, rows
+
+
+def adaptive_table(names):
+    lines = [
+        "## Equal-time quality with adaptive sampling",
+        "",
+        f"The set-ups above, both engines with their Noise Threshold at {ADAPTIVE_THRESHOLD} "
+        "(Cycles' default for renders, automatic Min Samples: 64) up to the samples given, "
+        "against the same references. The ratio columns: Cycles' error-time over ours (both "
+        "adaptive), and ours without adaptive sampling (every pixel all the samples) over ours "
+        "with it: above 1, adaptive sampling pays. (`bench/equal_time_bench.py -- OUT.md "
+        "adaptive_NAME ...`)",
+        "",
+        "| set-up | max samples | Cycles time | Cycles error | ours time | ours error | "
+        "ratio Cycles/ours | ours fixed time | ours fixed error | ratio fixed/adaptive |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name in names:
+        title, rows = measure_adaptive(name)
+        for r in rows:
+            c, o, f = r["cycles"], r["ours"], r["fixed"]
+            lines.append(f"| {title} | {r['samples']} | {c[0]:.2f} s | {c[1]:.6f} | "
+                         f"{o[0]:.2f} s | {o[1]:.6f} | {c[2] / o[2]:.2f} | {f[0]:.2f} s | "
+                         f"{f[1]:.6f} | {f[2] / o[2]:.2f} |")
+    return lines + [""]
 
 
 def measure_moving(name):
@@ -286,8 +336,8 @@ def measure_moving(name):
     scene.relativistic.seed = 7919
     ref, ref_seconds = reference(scene, 'RELATIVISTIC', f"equal-time-{name}-ours.npy")
     scene.relativistic.seed = 0
-    rows = compare(scene, ref, (("bounce", 'RELATIVISTIC', False),
-                                ("ours", 'RELATIVISTIC', True)))
+    rows = compare(scene, ref, (("bounce", 'RELATIVISTIC', False, False),
+                                ("ours", 'RELATIVISTIC', True, False)))
     print(f"{name}: reference {ref_seconds:.1f} s, mean {float(ref.mean()):.4f}", flush=True)
     return title, ref_seconds, rows
 
@@ -322,9 +372,11 @@ def main():
     out = args[0] if args else None
     names = args[1:] or list(SETUPS) + list(MOVING)
     moving_names = [n for n in names if n in MOVING]
-    names = [n for n in names if n not in MOVING]
+    adaptive_names = [n[len("adaptive_"):] for n in names if n.startswith("adaptive_")]
+    names = [n for n in names if n in SETUPS]
     if not names:
-        emit(moving_table(moving_names), out)
+        emit((moving_table(moving_names) if moving_names else []) +
+             (adaptive_table(adaptive_names) if adaptive_names else []), out)
         return
     lines = [
         "## Equal-time quality against Cycles",
@@ -352,6 +404,8 @@ def main():
     lines += [""] + notes + [""]
     if moving_names:
         lines += moving_table(moving_names)
+    if adaptive_names:
+        lines += adaptive_table(adaptive_names)
     emit(lines, out)
 
 

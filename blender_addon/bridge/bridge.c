@@ -1172,7 +1172,9 @@ static int settings_fields(PyObject *dict, rel_render_desc *d)
         dict_uint(dict, "region_width", &d->region_width) ||
         dict_uint(dict, "region_height", &d->region_height) ||
         dict_uint(dict, "sample_offset", &d->sample_offset) ||
-        dict_uint(dict, "worker_nice", &d->worker_nice))
+        dict_uint(dict, "worker_nice", &d->worker_nice) ||
+        dict_double(dict, "adaptive_threshold", &d->adaptive_threshold) ||
+        dict_uint(dict, "adaptive_min_samples", &d->adaptive_min_samples))
         return -1;
     d->integrator = (rel_integrator)integrator;
     d->doppler = (rel_doppler_mode)doppler;
@@ -1208,7 +1210,8 @@ static int parse_settings(PyObject *given, rel_render_desc *d)
         "max_bounces", "light_sampling", "seed", "threads", "filter", "filter_width",
         "light_delay", "film_transparent", "background", "background_image", "doppler",
         "doppler_strength", "searchlight", "wavelengths", "region_x", "region_y", "region_width",
-        "region_height", "sample_offset", "worker_nice", "max_transparent_bounces", NULL};
+        "region_height", "sample_offset", "worker_nice", "max_transparent_bounces",
+        "adaptive_threshold", "adaptive_min_samples", NULL};
     PyObject *dict = dict_snapshot(given, "settings", known);
     if (!dict)
         return -1;
@@ -1310,14 +1313,14 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
 {
     static char *kwlist[] = {"camera", "settings", "rgba", "depth", "normal", "doppler",
                              "emission_time", "progress", "denoising_albedo",
-                             "denoising_normal", NULL};
-    enum { PASSES = 6 };
+                             "denoising_normal", "adaptive_state", NULL};
+    enum { PASSES = 7 };
     PyObject *camera, *settings, *rgba;
-    PyObject *bufs[PASSES] = {Py_None, Py_None, Py_None, Py_None, Py_None, Py_None};
+    PyObject *bufs[PASSES] = {Py_None, Py_None, Py_None, Py_None, Py_None, Py_None, Py_None};
     PyObject *progress = Py_None;
-    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOO|OOOOOOO:render", kwlist, &camera,
+    if (!PyArg_ParseTupleAndKeywords(args, kwargs, "OOO|OOOOOOOO:render", kwlist, &camera,
                                      &settings, &rgba, &bufs[0], &bufs[1], &bufs[2], &bufs[3],
-                                     &progress, &bufs[4], &bufs[5]))
+                                     &progress, &bufs[4], &bufs[5], &bufs[6]))
         return NULL;
     rel_camera_desc cam;
     rel_render_desc rd;
@@ -1328,9 +1331,11 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
         PyErr_SetString(PyExc_TypeError, "progress must be callable or None");
         return NULL;
     }
-    static const char *const names[PASSES] = {"depth", "normal", "doppler", "emission_time",
-                                              "denoising_albedo", "denoising_normal"};
-    static const uint32_t channels[PASSES] = {1, 3, 1, 1, 3, 3};
+    static const char *const names[PASSES] = {"depth",           "normal",
+                                              "doppler",         "emission_time",
+                                              "denoising_albedo", "denoising_normal",
+                                              "adaptive_state"};
+    static const uint32_t channels[PASSES] = {1, 3, 1, 1, 3, 3, 4};
     held_views held = {.count = 0};
     PyObject *result = NULL;
     /* The film holds the region's pixels (the whole frame without one). */
@@ -1346,7 +1351,8 @@ static PyObject *scene_render(scene_object *self, PyObject *args, PyObject *kwar
     }
     rel_film film = {.rgba = rv->buf};
     float **slots[PASSES] = {&film.depth,         &film.normal,           &film.doppler,
-                             &film.emission_time, &film.denoising_albedo, &film.denoising_normal};
+                             &film.emission_time, &film.denoising_albedo, &film.denoising_normal,
+                             &rd.adaptive_state};
     for (int i = 0; i < PASSES; i++) {
         if (bufs[i] == Py_None)
             continue;
@@ -1461,9 +1467,11 @@ static PyMethodDef scene_methods[] = {
      "coordinates; refined ones for a subdivision surface)."},
     {"render", (PyCFunction)(void (*)(void))scene_render, METH_VARARGS | METH_KEYWORDS,
      "render(camera, settings, rgba, depth=None, normal=None, doppler=None, emission_time=None, "
-     "progress=None, denoising_albedo=None, denoising_normal=None) -> stats\nRenders into "
-     "float32 buffers (rows bottom to top, as Blender's passes). progress(fraction) is called "
-     "about every 20 ms; returning True cancels."},
+     "progress=None, denoising_albedo=None, denoising_normal=None, adaptive_state=None) -> "
+     "stats\nRenders into float32 buffers (rows bottom to top, as Blender's passes). "
+     "progress(fraction) is called about every 20 ms; returning True cancels. adaptive_state "
+     "(4 floats per pixel) is rel_render_desc.adaptive_state: what adaptive sampling keeps "
+     "between calls that continue each other."},
     {NULL, NULL, 0, NULL}};
 
 static PyTypeObject scene_type = {

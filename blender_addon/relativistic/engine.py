@@ -1,5 +1,6 @@
 """The render engine: scene export in update(), rendering with the GIL released in render()
 (live in the render window, in rounds of samples), and the viewport's Rendered shading."""
+import math
 import time
 import traceback
 
@@ -26,11 +27,51 @@ def pixel_filter(scene):
     return FILTERS.get(kind, _bridge.FILTER_BLACKMAN_HARRIS)
 
 
-def render_settings(scene, export, width, height, samples):
-    """The bridge's render settings of a scene at a resolution and sample count."""
+def adaptive_min_samples(threshold, given):
+    """The samples every pixel takes before adaptive sampling may stop it: `given`, or
+    Cycles' automatic choice (the engine's rule, rel_render_desc.adaptive_min_samples)."""
+    if given > 0:
+        return max(4, given)
+    return max(4, math.ceil(16.0 / threshold ** 0.3))
+
+
+def adaptive_settings(scene, viewport=False):
+    """The bridge's adaptive sampling settings (Render or Viewport Noise Threshold)."""
+    s = scene.relativistic
+    on, threshold, given = (
+        (s.use_preview_adaptive_sampling, s.preview_adaptive_threshold,
+         s.preview_adaptive_min_samples) if viewport else
+        (s.use_adaptive_sampling, s.adaptive_threshold, s.adaptive_min_samples))
+    if not on or threshold <= 0.0:
+        return {"adaptive_threshold": 0.0, "adaptive_min_samples": 0}
+    return {"adaptive_threshold": threshold, "adaptive_min_samples": given}
+
+
+def adaptive_reaches(settings, offset, samples):
+    """Whether adaptive sampling can stop a pixel within samples offset .. offset + samples - 1:
+    the range reaches its first check (the first multiple of 16 past the minimum)."""
+    threshold = settings.get("adaptive_threshold", 0.0)
+    if threshold <= 0.0:
+        return False
+    minimum = adaptive_min_samples(threshold, settings.get("adaptive_min_samples", 0))
+    return offset + samples >= (minimum // 16 + 1) * 16
+
+
+def adaptive_note(rounds, samples):
+    """What adaptive sampling spent, for the stats: '' without it."""
+    mean = rounds.mean_samples()
+    if mean is None:
+        return ""
+    return f" | noise threshold: {mean:.1f} samples per pixel of {samples}"
+
+
+def render_settings(scene, export, width, height, samples, viewport=False):
+    """The bridge's render settings of a scene at a resolution and sample count (with the
+    viewport's adaptive sampling settings, or the render's)."""
     settings = scene.relativistic
     r = scene.render
     return {
+        **adaptive_settings(scene, viewport),
         "width": width, "height": height,
         "pixel_aspect_x": r.pixel_aspect_x, "pixel_aspect_y": r.pixel_aspect_y,
         "integrator": _bridge.INTEGRATOR_PATH if settings.integrator == 'PATH'
@@ -64,13 +105,21 @@ def wants_denoising_data(view_layer):
     return bool(settings is not None and settings.denoising_store_passes)
 
 
-def stamp_samples(result, layer, offset, samples, seed):
+def wants_sample_count(view_layer):
+    """Whether the view layer asks for the Sample Count pass."""
+    settings = getattr(view_layer, "relativistic", None)
+    return bool(settings is not None and settings.pass_sample_count)
+
+
+def stamp_samples(result, layer, offset, samples, seed, adaptive=False):
     """Records in the render's metadata (`result`: the engine's whole result, as get_result()
-    gives it, not a result begun for a layer) which of the pixels' samples the layer holds.
+    gives it, not a result begun for a layer) which of the pixels' samples the layer holds,
+    and whether adaptive sampling could stop pixels (then they hold different counts).
     Blender writes it into the header of an OpenEXR (and PNG) output, whatever the Metadata
     panel's switches, where `relativistic-merge` reads it to combine renders of one frame split
     by samples (docs/farm.md)."""
-    for key, value in (("samples", samples), ("sample_offset", offset), ("seed", seed)):
+    for key, value in (("samples", samples), ("sample_offset", offset), ("seed", seed),
+                       ("adaptive", int(adaptive))):
         result.stamp_data_add_field(f"relativistic.{layer}.{key}", str(value))
 
 
@@ -169,6 +218,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         if wants_denoising_data(renderlayer):
             for name, _key, channels, kind in DENOISING_PASSES:
                 self.register_pass(scene, renderlayer, name, 3, channels, kind)
+        if wants_sample_count(renderlayer):
+            self.register_pass(scene, renderlayer, "Sample Count", 1, "X", 'VALUE')
 
     def render(self, depsgraph):
         scene = depsgraph.scene
@@ -212,6 +263,14 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         render_settings_ = {**render_settings(scene, export, width, height, samples), **region}
         if self.is_preview:
             render_settings_["max_bounces"] = min(settings.max_bounces, 4)
+        offset = 0 if self.is_preview else settings.sample_offset
+        if offset:
+            if adaptive_reaches(render_settings_, offset, samples):
+                self.report({'ERROR'}, f"Scene '{scene.name}': Noise Threshold (adaptive "
+                            f"sampling) cannot go on with a frame split by Sample Offset "
+                            f"({offset}): turn it off (Render > Sampling) for split renders")
+                return
+            render_settings_["adaptive_threshold"] = 0.0  # (it would stop no pixel here)
         if not bpy.app.background:
             # Blender's window stays responsive (Esc, redraws) while the workers render.
             render_settings_["worker_nice"] = WORKER_NICE
@@ -255,7 +314,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                   "emission_time": emission}
         try:
             self._render_result(result, scene, export, camera, render_settings_, samples,
-                                summary + warned, rgba, passes, means)
+                                summary + warned, rgba, passes, means,
+                                wants_sample_count(view_layer) and not self.is_preview)
         except Exception as e:
             # Whatever went wrong, Blender gets its result back (a result left open crashes
             # Blender 5.0) and the user an error naming the scene.
@@ -269,9 +329,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         self.end_result(result, cancel=cancel)
 
     def _render_result(self, result, scene, export, camera, render_settings_, samples, summary,
-                       rgba, passes, means):
+                       rgba, passes, means, sample_count=False):
         """Renders into the result begun for it, showing rounds in the render window, then
-        writes every pass; ends the result."""
+        writes every pass (the Sample Count pass if asked); ends the result."""
         layer = result.layers[0]
         live = not bpy.app.background and not self.is_preview
         # With a window: rounds of samples, each shown; headless: every sample in one call.
@@ -311,7 +371,8 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             self.report({'ERROR'}, f"Scene '{scene.name}': {e}")
             return
         stamp_samples(self.get_result(), layer.name, offset, rounds.done,
-                      scene.relativistic.seed)
+                      scene.relativistic.seed,
+                      adaptive_reaches(render_settings_, offset, rounds.done))
         if rounds.cancelled:
             # Esc: what was rendered stays in the render window, as Cycles leaves it.
             self._end_result(result, cancel=not rounds.done)
@@ -329,6 +390,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             for name, key, _channels, _kind in DENOISING_PASSES:
                 if key in means:
                     compat.write_pass(layer.passes[name], means[key])
+            if sample_count:
+                compat.write_pass(layer.passes["Sample Count"],
+                                  rounds.sample_counts(rgba.size // 4))
         self._end_result(result)
         # The summary, in the log of a headless render; the render window shows it until
         # Blender writes its own line for the finished render.
@@ -346,9 +410,10 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             print(f"Relativistic: frame {scene.frame_current}: "
                   f"{'scene kept' if self.kept else f'export {export.seconds:.3f} s'}, "
                   f"before sampling {stats['prepare_seconds']:.3f} s, sampling "
-                  f"{stats['sample_seconds']:.3f} s")
-        self.update_stats(f"Relativistic | {summary} | {stats['effects_summary']} | "
-                          f"{shipped}, render {rounds.seconds:.2f} s", "")
+                  f"{stats['sample_seconds']:.3f} s{adaptive_note(rounds, samples)}")
+        self.update_stats(f"Relativistic | {summary} | {stats['effects_summary']}"
+                          f"{adaptive_note(rounds, samples)} | {shipped}, render "
+                          f"{rounds.seconds:.2f} s", "")
 
     # The viewport's Rendered shading.
 
@@ -457,7 +522,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
                                        export.camera,
                                        observation_time(scene) * export.light_speed)
         samples = scene.relativistic.preview_samples
-        settings = render_settings(scene, export, width, height, samples)
+        settings = render_settings(scene, export, width, height, samples, viewport=True)
         settings["worker_nice"] = WORKER_NICE
         key = (self._view_serial, width, height, repr(sorted(camera.items())),
                repr(sorted(settings.items())))

@@ -30,6 +30,7 @@ class Rounds:
         self.stats = None
         self.cancelled = False
         self.seconds = 0.0  # wall time of the rounds so far
+        self.state = None  # adaptive sampling's state, kept between the rounds
 
     def run(self, rgba, on_round=None, progress=None, passes=None, means=None):
         """Renders into rgba (the mean of every sample done); passes (a dict of the bridge's
@@ -38,9 +39,14 @@ class Rounds:
         done, as rgba does. Returns the last round's stats."""
         means = means or {}
         one_call = self.round_seconds is None or self.total == 1
+        # Adaptive sampling: every round continues the buffers themselves, with the state the
+        # engine keeps in them (which pixels still sample, and their noise estimate's data).
+        adaptive = self.settings.get("adaptive_threshold", 0.0) > 0.0
+        self.state = np.zeros(rgba.size, np.float32) if adaptive else None
+        extra = {"adaptive_state": self.state} if adaptive else {}
         # The colour and each mean pass: the buffer to fill, the round's piece, its sum.
-        folds = [(rgba, *self._fold(rgba, one_call))] + \
-            [(buf, *self._fold(buf, one_call)) for buf in means.values()]
+        folds = [(rgba, *self._fold(rgba, one_call or adaptive))] + \
+            [(buf, *self._fold(buf, one_call or adaptive)) for buf in means.values()]
         pieces = {key: fold[1] for key, fold in zip(means, folds[1:])}
         piece = folds[0][1]
         self.started = time.perf_counter()
@@ -63,7 +69,8 @@ class Rounds:
 
             t0 = time.perf_counter()
             stats = self.bridge.render(self.camera, settings, piece, progress=report,
-                                       **(passes if passes and base == 0 else {}), **pieces)
+                                       **(passes if passes and base == 0 else {}), **pieces,
+                                       **extra)
             self.seconds = time.perf_counter() - self.started
             if stats["cancelled"]:
                 self.cancelled = True
@@ -72,7 +79,7 @@ class Rounds:
             seconds_per_sample = (time.perf_counter() - t0) / count
             self.done += count
             self.stats = stats
-            if not one_call:
+            if not one_call and not adaptive:
                 for target, part, total_sum in folds:
                     total_sum += part.astype(np.float64) * count
                     np.divide(total_sum, self.done, out=target, casting='same_kind')
@@ -87,6 +94,19 @@ class Rounds:
         if one_call:
             return buf, None
         return np.empty(buf.size, np.float32), np.zeros(buf.size, np.float64)
+
+    def sample_counts(self, pixels):
+        """The samples each pixel took (float32, one per pixel)."""
+        if self.state is None:
+            return np.full(pixels, float(self.done), np.float32)
+        return np.abs(self.state[0::4])
+
+    def mean_samples(self):
+        """With adaptive sampling, the samples per pixel the rounds so far took on average
+        (None without it)."""
+        if self.state is None or not self.done:
+            return None
+        return float(np.abs(self.state[0::4]).mean())
 
     def remaining_seconds(self):
         """A forecast of the time left, from the time per sample so far."""

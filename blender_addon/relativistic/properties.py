@@ -42,7 +42,8 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         default="PATH")
     samples: IntProperty(
         name="Samples",
-        description="Camera samples per pixel; more samples give smoother edges and less noise",
+        description="Camera samples per pixel (with Noise Threshold, the most a pixel takes); "
+                    "more samples give smoother edges and less noise",
         default=16, min=1, soft_max=4096)
     sample_offset: IntProperty(
         name="Sample Offset",
@@ -56,6 +57,35 @@ class RelativisticSceneSettings(bpy.types.PropertyGroup):
         description="Samples per pixel the viewport's Rendered shading refines to; a first "
                     "image at reduced resolution comes within a fraction of a second",
         default=32, min=1, soft_max=4096)
+    use_adaptive_sampling: BoolProperty(
+        name="Noise Threshold",
+        description="Adaptive sampling, as Cycles': past Min Samples, every 16 samples, a "
+                    "pixel whose noise is below the threshold stops (unless a pixel beside it "
+                    "goes on), so the samples go where the noise is",
+        default=True)
+    adaptive_threshold: FloatProperty(
+        name="Noise Threshold",
+        description="The noise at which a pixel stops sampling, as Cycles measures it: lower "
+                    "is less noise and longer renders (0.01 is Cycles' default for renders)",
+        default=0.01, min=0.0, max=1.0, soft_min=0.001, precision=4, step=0.1)
+    adaptive_min_samples: IntProperty(
+        name="Min Samples",
+        description="Samples every pixel takes before it may stop (the first check comes "
+                    "at the next multiple of 16); 0: automatic, as Cycles (64 at a threshold "
+                    "of 0.01, 32 at 0.1)",
+        default=0, min=0, max=4096)
+    use_preview_adaptive_sampling: BoolProperty(
+        name="Noise Threshold",
+        description="Adaptive sampling in the viewport, as for renders",
+        default=True)
+    preview_adaptive_threshold: FloatProperty(
+        name="Noise Threshold",
+        description="The viewport's noise threshold (0.1 is Cycles' default for the viewport)",
+        default=0.1, min=0.0, max=1.0, soft_min=0.001, precision=4, step=0.1)
+    preview_adaptive_min_samples: IntProperty(
+        name="Min Samples",
+        description="Samples every viewport pixel takes before it may stop; 0: automatic",
+        default=0, min=0, max=4096)
     preview_pixel_size: EnumProperty(
         name="Viewport Pixel Size",
         description="The viewport renders one pixel for this many screen pixels each way: "
@@ -198,6 +228,11 @@ class RelativisticViewLayerSettings(bpy.types.PropertyGroup):
         description="Store the passes a denoiser reads beside the image, as Cycles writes "
                     "them: Denoising Albedo and Denoising Normal (for the compositor's Denoise "
                     "node)",
+        default=False, update=_update_render_passes)
+    pass_sample_count: BoolProperty(
+        name="Sample Count",
+        description="Store the samples each pixel took (as Cycles' Debug Sample Count, but the "
+                    "count itself): where Noise Threshold spent them",
         default=False, update=_update_render_passes)
 
 

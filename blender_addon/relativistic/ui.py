@@ -90,9 +90,21 @@ class RELATIVISTIC_PT_sampling(RelativisticRenderPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.prop(s, "integrator")
-        col = layout.column(align=True)
-        col.prop(s, "samples", text="Render Samples")
-        col.prop(s, "preview_samples", text="Viewport Samples")
+        for label, samples, use, threshold, minimum in (
+                ("Render", "samples", "use_adaptive_sampling", "adaptive_threshold",
+                 "adaptive_min_samples"),
+                ("Viewport", "preview_samples", "use_preview_adaptive_sampling",
+                 "preview_adaptive_threshold", "preview_adaptive_min_samples")):
+            col = layout.column(align=True)
+            heading = col.row(heading=label)
+            heading.prop(s, use, text="Noise Threshold")
+            sub = heading.row()
+            sub.active = getattr(s, use)
+            sub.prop(s, threshold, text="")
+            col.prop(s, samples, text=f"{label} Samples")
+            sub = col.row()
+            sub.active = getattr(s, use)
+            sub.prop(s, minimum)
         layout.prop(s, "preview_pixel_size", text="Viewport Pixel Size")
         col = layout.column()
         col.active = s.integrator == 'PATH'
@@ -209,6 +221,7 @@ class RELATIVISTIC_PT_passes(RelativisticPanel, bpy.types.Panel):
         layout.prop(vl, "use_pass_z")
         layout.prop(vl, "use_pass_normal")
         layout.prop(vl.relativistic, "denoising_store_passes")
+        layout.prop(vl.relativistic, "pass_sample_count")
         layout.label(text="Doppler and Emission Time are always written")
 
 

@@ -191,7 +191,9 @@ class Session:
             if not rounds.cancelled:
                 elapsed = time.perf_counter() - self.started
                 with self._lock:
-                    self.status = (f"Sample {samples}/{samples} in {elapsed:.2f} s | "
+                    mean = rounds.mean_samples()
+                    spent = f" ({mean:.1f} per pixel)" if mean is not None else ""
+                    self.status = (f"Sample {samples}/{samples}{spent} in {elapsed:.2f} s | "
                                    f"{rounds.stats['effects_summary']}")
                     self.version += 1
         except (_bridge.Error, ValueError, TypeError) as e:

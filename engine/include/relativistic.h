@@ -938,8 +938,9 @@ typedef struct rel_render_desc {
      * tables) and the part that samples */
     struct rel_render_timing *timing;
     /* Since 0.12: adaptive sampling, as Cycles' Noise Threshold; 0 turns it off (every pixel
-     * takes every sample). Above 0, from adaptive_min_samples on and every 16 samples, each
-     * pixel still sampling estimates its noise as Cycles does (after Dammertz et al. 2010):
+     * takes every sample). Above 0, at every multiple of 16 samples past adaptive_min_samples
+     * (80, 96, ... for 64), each pixel still sampling estimates its noise as Cycles does
+     * (after Dammertz et al. 2010):
      * the difference between the mean of its samples and the mean of its odd-numbered ones,
      * summed over R, G and B, over 1e-4 plus the square root of the mean's R + G + B. Where
      * that is under 5 times the threshold (the scale Cycles gives its threshold), the pixel

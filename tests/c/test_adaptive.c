@@ -96,8 +96,8 @@ static int converged(const test_film *f, const float *state, size_t i, double th
  * the check, and the engine's decision in the state's sign. A pixel stops there exactly when
  * its noise estimate is under 5 times the threshold and none of its 3 x 3 neighbours that
  * sampled up to the check is over it. The full render's pixels stop where these renders say.
- * Flat pixels (the black sky, away from the floor's edge) stop at the first check: 64 samples,
- * Cycles' automatic minimum for 0.01. Noisy ones go on. */
+ * Flat pixels (the black sky, away from the floor's edge) stop at the first check: 80 samples,
+ * the first multiple of 16 past 64, Cycles' automatic minimum for 0.01. Noisy ones go on. */
 REL_TEST(adaptive, pixels_stop_by_the_rule_and_only_by_it)
 {
     enum { N = 256 };
@@ -110,7 +110,7 @@ REL_TEST(adaptive, pixels_stop_by_the_rule_and_only_by_it)
     adaptive_case c = {.samples = N, .threshold = threshold, .state = state};
     CHECK(render_case(&c, &f, NULL) == REL_OK);
     size_t decided = 0, stops = 0, mismatches = 0;
-    for (uint32_t check = 64; check < N; check += 16) {
+    for (uint32_t check = 80; check < N; check += 16) {
         adaptive_case r = {.samples = check, .threshold = threshold, .state = st};
         CHECK(render_case(&r, &at, NULL) == REL_OK);
         for (uint32_t y = 0; y < H; y++)
@@ -147,15 +147,15 @@ REL_TEST(adaptive, pixels_stop_by_the_rule_and_only_by_it)
                 for (uint32_t xx = x > 0 ? x - 1 : 0; xx <= x + 1 && xx < W; xx++)
                     open_sky &= f.film.rgba[4 * ((size_t)yy * W + xx) + 3] == 0.0f;
             sky += open_sky;
-            sky_at_min += open_sky && taken == 64;
+            sky_at_min += open_sky && taken == 80;
         }
-    fprintf(stderr, "adaptive: %zu decisions at checks 64..240, %zu stops, %zu against the "
-            "rule; %u pixels took all %d samples; open sky %u, %u of them stopped at 64; "
+    fprintf(stderr, "adaptive: %zu decisions at checks 80..240, %zu stops, %zu against the "
+            "rule; %u pixels took all %d samples; open sky %u, %u of them stopped at 80; "
             "fewest %u; %.1f samples per pixel\n",
             decided, stops, mismatches, full, N, sky, sky_at_min, fewest, spent / (double)n);
     CHECK(mismatches == 0);
     CHECK(stops > n / 2 && full > 0);
-    CHECK(fewest == 64);
+    CHECK(fewest == 80);
     CHECK(sky > 100 && sky_at_min == sky);
     CHECK(spent < 0.6 * N * (double)n);
     free(state);

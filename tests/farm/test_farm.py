@@ -176,22 +176,27 @@ def test_merge_refuses_what_is_not_one_render(tmp):
     seed, a file without ranges; and writes nothing then."""
     scene = make_scene(tmp)
 
-    def piece(name, offset, samples, seed=0):
+    def piece(name, offset, samples, seed=0, min_samples=0):
         expr = ("import bpy\ns = bpy.context.scene\n"
                 "s.render.image_settings.file_format = 'OPEN_EXR_MULTILAYER'\n"
                 "s.render.image_settings.color_depth = '32'\n"
                 f"s.relativistic.sample_offset = {offset}\ns.relativistic.samples = {samples}\n"
-                f"s.relativistic.seed = {seed}")
+                f"s.relativistic.seed = {seed}\n"
+                f"s.relativistic.adaptive_min_samples = {min_samples}")
         run([LAUNCHER, "-b", scene, "--python-exit-code", "1", "--python-expr", expr, "-o",
              os.path.join(tmp, name + "_####"), "-f", "1"])
         return os.path.join(tmp, name + "_0001.exr")
 
     a, b = piece("a", 0, 4), piece("b", 4, 4)
     overlap, gap, other = piece("overlap", 2, 4), piece("gap", 6, 2), piece("other", 4, 4, 7)
+    # Adaptive sampling (on by default) that could stop pixels: 16 samples reach its first
+    # check with Min Samples 4; pixels then hold different sample counts.
+    adaptive = piece("adaptive", 0, 16, min_samples=4)
     out = os.path.join(tmp, "merged.exr")
     cases = ((overlap, "overlap: their common samples would count twice"),
              (gap, "samples 4..5 are missing"),
-             (other, "seed 7"))
+             (other, "seed 7"),
+             (adaptive, "rendered with Noise Threshold"))
     for second, message in cases:
         done = run([MERGE, out, a, second], expect=2)
         check(message in done.stderr and os.path.basename(second) in done.stderr, done.stderr)

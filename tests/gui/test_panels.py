@@ -41,8 +41,11 @@ def test_render_tab():
     out = yield from show('RENDER', None, sampling, ui.RELATIVISTIC_PT_relativity,
                           ui.RELATIVISTIC_PT_film)
     rec = out["rec"]
-    assert {"integrator", "samples", "preview_samples", "max_bounces", "seed"} <= \
-        rec.drawn_props(sampling), rec.drawn_props(sampling)
+    assert {"integrator", "samples", "preview_samples", "max_bounces", "seed",
+            "use_adaptive_sampling", "adaptive_threshold", "adaptive_min_samples",
+            "use_preview_adaptive_sampling", "preview_adaptive_threshold",
+            "preview_adaptive_min_samples"} <= rec.drawn_props(sampling), \
+        rec.drawn_props(sampling)
     assert {"Render Samples", "Viewport Samples"} <= rec.drawn_texts(sampling)
     assert {"light_speed", "doppler", "searchlight"} <= \
         rec.drawn_props(ui.RELATIVISTIC_PT_relativity)

@@ -44,6 +44,7 @@ typedef struct layer_range {
     char name[NAME_MAX_LEN];
     unsigned long long offset, samples;
     char seed[64];
+    int adaptive; /* rendered with adaptive sampling that could stop pixels */
 } layer_range;
 
 typedef struct image {
@@ -147,6 +148,8 @@ static int read_ranges(image *im)
         const char *value = attr->string->str ? attr->string->str : "";
         if (!strcmp(key, "seed")) {
             snprintf(r->seed, sizeof r->seed, "%s", value);
+        } else if (!strcmp(key, "adaptive")) {
+            r->adaptive = strcmp(value, "0") != 0;
         } else if (!strcmp(key, "samples") || !strcmp(key, "sample_offset")) {
             unsigned long long v;
             if (parse_count(value, &v) != 0) {
@@ -364,6 +367,13 @@ static int check_pieces(image *pieces, int count)
             const layer_range *rb = find_layer((image *)b, ra->name, strlen(ra->name));
             if (!rb) {
                 fail("%s has no view layer '%s'", b->path, ra->name);
+                return -1;
+            }
+            if (ra->adaptive || rb->adaptive) {
+                fail("%s was rendered with Noise Threshold (adaptive sampling): its pixels "
+                     "took different numbers of samples, so pieces cannot be weighted by their "
+                     "sample counts; render split pieces with it off",
+                     ra->adaptive ? a->path : b->path);
                 return -1;
             }
             if (strcmp(ra->seed, rb->seed)) {

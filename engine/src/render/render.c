@@ -434,8 +434,8 @@ static void release_render(render_job *job, rel_scene_t scene)
     rel_spacetime_release(&job->ic.culling);
 }
 
-/* Adaptive sampling checks pixels every ADAPTIVE_STEP samples (from the minimum on), as
- * Cycles does. */
+/* Adaptive sampling checks pixels at every multiple of ADAPTIVE_STEP samples past the minimum,
+ * as Cycles does. */
 enum { ADAPTIVE_STEP = 16 };
 
 static uint32_t adaptive_min_samples(const rel_render_desc *d)
@@ -449,13 +449,13 @@ static uint32_t adaptive_min_samples(const rel_render_desc *d)
 /* Whether pixels are checked when they have taken `count` samples. */
 static int adaptive_checks_at(uint64_t count, uint32_t min_samples)
 {
-    return count >= min_samples && count % ADAPTIVE_STEP == 0;
+    return count > min_samples && count % ADAPTIVE_STEP == 0;
 }
 
 /* The end of the phase that starts at sample `lo`: the next check, or the range's end. */
 static uint32_t adaptive_phase_end(uint32_t lo, uint32_t end, uint32_t min_samples)
 {
-    uint64_t k = (uint64_t)lo + 1 > min_samples ? (uint64_t)lo + 1 : min_samples;
+    uint64_t k = lo > min_samples ? (uint64_t)lo + 1 : (uint64_t)min_samples + 1;
     k = (k + ADAPTIVE_STEP - 1) / ADAPTIVE_STEP * ADAPTIVE_STEP;
     return k < end ? (uint32_t)k : end;
 }
