@@ -511,6 +511,51 @@ def test_live_rounds_fold_denoising_data_as_the_colour():
         assert np.abs(a).max() > 0.1 and worst <= 1e-6 * np.abs(a).max(), (name, worst)
 
 
+def test_live_rounds_with_noise_threshold_stop_pixels_as_one_render():
+    """With Noise Threshold on, the live window's rounds continue the engine's adaptive state:
+    each pixel stops at the same check as in one render of every sample, with the same colour
+    (within float rounding), and pixels do stop early."""
+    from relativistic.progressive import Rounds
+    scene = clear_scene(40, 30)
+    s = scene.relativistic
+    s.integrator = 'PATH'
+    s.use_adaptive_sampling, s.adaptive_threshold, s.adaptive_min_samples = True, 0.02, 4
+    add_camera((0, -6, 2), (math.radians(75), 0, 0), lens=35.0)
+    add_mesh_object("Floor", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)], [(0, 1, 2, 3)],
+                    mats=[material("Grey", (0.5, 0.5, 0.5))])
+    add_uv_sphere("Ball", 1.0, (0, 0, 1), segments=24)["velocity"] = (0.5, 0.0, 0.0)
+    sky = bpy.data.worlds.new("Sky")
+    sky.use_nodes = True
+    sky.node_tree.nodes["Background"].inputs["Color"].default_value = (0.8, 0.9, 1.0, 1.0)
+    scene.world = sky
+    ex = export.Export(bpy.context.evaluated_depsgraph_get())
+    camera = dict(ex.camera, observation_time=export.observation_time(scene) * ex.light_speed)
+    total, n = 160, 40 * 30
+    settings = engine.render_settings(scene, ex, 40, 30, total)
+    assert abs(settings["adaptive_threshold"] - 0.02) < 1e-7 and settings["adaptive_min_samples"] == 4
+
+    def render(round_seconds):
+        rgba = np.empty(n * 4, np.float32)
+        rounds = Rounds(ex.bridge, camera, settings, total, round_seconds)
+        counts = []
+        rounds.run(rgba, on_round=lambda mean, done: counts.append(done))
+        return rgba, rounds.sample_counts(n).copy(), rounds.mean_samples(), counts
+
+    whole, whole_n, whole_mean, _ = render(None)
+    # Long rounds: one sample, then growing at most fourfold (ending at 1, 5, 25, 125, 160),
+    # each ending between two checks but the last.
+    parts, parts_n, parts_mean, counts = render(10.0)
+    same = whole_n == parts_n
+    pixels = np.repeat(same, 4)
+    worst = np.abs(whole[pixels] - parts[pixels]).max()
+    print(f"rounds {counts}: {same.mean():.4f} of the pixels stop at the same sample; mean "
+          f"samples {whole_mean:.1f} and {parts_mean:.1f} of {total}; colour difference "
+          f"{worst:.3g} of {np.abs(whole).max():.3g}")
+    assert counts == [1, 5, 25, 125, 160], counts
+    assert same.mean() >= 0.995 and worst <= 2e-6 * np.abs(whole).max()
+    assert whole_mean < 0.8 * total and whole_n.min() >= 16
+
+
 def test_warnings_reach_the_report_system():
     """A node the engine cannot evaluate leaves its consumer the socket's default value, with
     a warning that goes through Blender's reports (the Info editor and status bar; `Warning:`
