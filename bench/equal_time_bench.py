@@ -267,8 +267,8 @@ def compare(scene, ref, variants, samples=SAMPLES):
     return rows
 
 
-def measure(name):
-    """The set-up's rows: per sample count, (seconds, error, error-time) for Cycles and ours."""
+def setup_with_reference(name):
+    """A set-up's title, its scene and Cycles' converged reference (with its render time)."""
     title, build = SETUPS[name]
     scene = settings(harness.clear_scene(WIDTH, HEIGHT))
     build(scene)
@@ -278,6 +278,12 @@ def measure(name):
     ref, ref_seconds = reference(scene, 'CYCLES',
                                  f"equal-time-{name}-{bpy.app.version_string}-unbiased.npy")
     scene.cycles.seed = 0
+    return title, scene, ref, ref_seconds
+
+
+def measure(name):
+    """The set-up's rows: per sample count, (seconds, error, error-time) for Cycles and ours."""
+    title, scene, ref, ref_seconds = setup_with_reference(name)
     rows = compare(scene, ref, (("cycles", 'CYCLES', True, False),
                                 ("ours", 'RELATIVISTIC', True, False)))
     mean_ours = float(render(scene, 'RELATIVISTIC', 1024)[0].mean())
@@ -289,13 +295,7 @@ def measure(name):
 def measure_adaptive(name):
     """A set-up's rows with adaptive sampling: per most samples, (seconds, error, error-time)
     for both engines with their Noise Threshold, and for ours without it."""
-    title, build = SETUPS[name]
-    scene = settings(harness.clear_scene(WIDTH, HEIGHT))
-    build(scene)
-    scene.cycles.seed = 7919
-    ref, _seconds = reference(scene, 'CYCLES',
-                              f"equal-time-{name}-{bpy.app.version_string}-unbiased.npy")
-    scene.cycles.seed = 0
+    title, scene, ref, _seconds = setup_with_reference(name)
     rows = compare(scene, ref, (("cycles", 'CYCLES', True, True),
                                 ("ours", 'RELATIVISTIC', True, True),
                                 ("fixed", 'RELATIVISTIC', True, False)), ADAPTIVE_SAMPLES)
@@ -370,7 +370,8 @@ def moving_table(names):
 def main():
     args = script_args()
     out = args[0] if args else None
-    names = args[1:] or list(SETUPS) + list(MOVING)
+    names = args[1:] or list(SETUPS) + list(MOVING) + [
+        f"adaptive_{n}" for n in ("sun", "hdri", "area", "point")]
     moving_names = [n for n in names if n in MOVING]
     adaptive_names = [n[len("adaptive_"):] for n in names if n.startswith("adaptive_")]
     names = [n for n in names if n in SETUPS]

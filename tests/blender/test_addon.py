@@ -471,13 +471,16 @@ def test_sample_offset_ranges_average_to_the_whole():
         assert np.abs(img - whole)[..., :3].max() > 0.01, f"a {n}-sample range equals the whole"
 
 
-def test_live_rounds_fold_denoising_data_as_the_colour():
-    """The live render window's rounds (progressive.Rounds: consecutive sample ranges, each
-    folded into running means) give the colour and the Denoising Albedo and Normal the one
-    render of every sample gives, within float rounding."""
-    from relativistic.progressive import Rounds
+def _rounds_scene(adaptive=None):
+    """A 40 x 30 path-traced floor with a ball at 0.5c under a sky of one colour (the Noise
+    Threshold off, or `adaptive`: its threshold and Min Samples), exported: the scene, the
+    export and its camera."""
     scene = clear_scene(40, 30)
-    scene.relativistic.integrator = 'PATH'
+    s = scene.relativistic
+    s.integrator = 'PATH'
+    s.use_adaptive_sampling = adaptive is not None
+    if adaptive is not None:
+        s.adaptive_threshold, s.adaptive_min_samples = adaptive
     add_camera((0, -6, 2), (math.radians(75), 0, 0), lens=35.0)
     add_mesh_object("Floor", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)], [(0, 1, 2, 3)],
                     mats=[material("Grey", (0.5, 0.5, 0.5))])
@@ -488,6 +491,15 @@ def test_live_rounds_fold_denoising_data_as_the_colour():
     scene.world = sky
     ex = export.Export(bpy.context.evaluated_depsgraph_get())
     camera = dict(ex.camera, observation_time=export.observation_time(scene) * ex.light_speed)
+    return scene, ex, camera
+
+
+def test_live_rounds_fold_denoising_data_as_the_colour():
+    """The live render window's rounds (progressive.Rounds: consecutive sample ranges, each
+    folded into running means) give the colour and the Denoising Albedo and Normal the one
+    render of every sample gives, within float rounding."""
+    from relativistic.progressive import Rounds
+    scene, ex, camera = _rounds_scene()
     settings = engine.render_settings(scene, ex, 40, 30, 13)
     n = 40 * 30
 
@@ -516,20 +528,7 @@ def test_live_rounds_with_noise_threshold_stop_pixels_as_one_render():
     each pixel stops at the same check as in one render of every sample, with the same colour
     (within float rounding), and pixels do stop early."""
     from relativistic.progressive import Rounds
-    scene = clear_scene(40, 30)
-    s = scene.relativistic
-    s.integrator = 'PATH'
-    s.use_adaptive_sampling, s.adaptive_threshold, s.adaptive_min_samples = True, 0.02, 4
-    add_camera((0, -6, 2), (math.radians(75), 0, 0), lens=35.0)
-    add_mesh_object("Floor", [(-8, -8, 0), (8, -8, 0), (8, 8, 0), (-8, 8, 0)], [(0, 1, 2, 3)],
-                    mats=[material("Grey", (0.5, 0.5, 0.5))])
-    add_uv_sphere("Ball", 1.0, (0, 0, 1), segments=24)["velocity"] = (0.5, 0.0, 0.0)
-    sky = bpy.data.worlds.new("Sky")
-    sky.use_nodes = True
-    sky.node_tree.nodes["Background"].inputs["Color"].default_value = (0.8, 0.9, 1.0, 1.0)
-    scene.world = sky
-    ex = export.Export(bpy.context.evaluated_depsgraph_get())
-    camera = dict(ex.camera, observation_time=export.observation_time(scene) * ex.light_speed)
+    scene, ex, camera = _rounds_scene(adaptive=(0.02, 4))
     total, n = 160, 40 * 30
     settings = engine.render_settings(scene, ex, 40, 30, total)
     assert abs(settings["adaptive_threshold"] - 0.02) < 1e-7 and settings["adaptive_min_samples"] == 4

@@ -218,7 +218,8 @@ REL_TEST(adaptive, converges_to_the_image_of_full_sampling)
 }
 
 /* Calls that continue each other (a live render window's rounds) make the single render:
- * every pixel stops at the same check and keeps the same colour within float rounding. */
+ * every pixel stops at the same check and keeps the same colour within float rounding. The
+ * calls end between checks and at one (48: a pixel that stopped there must not go on). */
 REL_TEST(adaptive, continued_calls_make_the_single_render)
 {
     test_film whole, part;
@@ -250,7 +251,7 @@ REL_TEST(adaptive, continued_calls_make_the_single_render)
     fprintf(stderr, "adaptive rounds: %zu of %zu pixels stop early, %zu stop elsewhere in "
             "rounds; colour difference %.3g of a peak %.3g\n", early, n, differ, worst, peak);
     CHECK(early > n / 4);
-    CHECK(differ <= n / 200);
+    CHECK(differ <= 2); /* (a decision on the threshold's edge may flip with rounding) */
     CHECK(worst <= 2e-6 * peak);
     free(s1);
     free(s2);
