@@ -61,7 +61,7 @@ ASAN_ENV = ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:detect_stack_use_after_re
 TSAN_ENV = TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tools/tsan.supp"
 # Explicit 1 and 2 threads, progress and cancellation across threads, and renders on every core
 # (the default) with each integrator, the culling and the spectral path.
-TSAN_TESTS ?= ^(render[.](deterministic_and_grouped|progress_and_cancel|static_relativity_on_off|penrose_terrell_sphere)|path[.](furnace_closed_form|principle_of_relativity_spectral)|culling[.]albedo_identical|doppler[.]blackbody_temperature)$$
+TSAN_TESTS ?= ^(render[.](deterministic_and_grouped|progress_and_cancel|static_relativity_on_off|penrose_terrell_sphere)|path[.](furnace_closed_form|principle_of_relativity_spectral)|culling[.]albedo_identical|doppler[.]blackbody_temperature|adaptive[.](same_image_on_any_threads|continued_calls_make_the_single_render))$$
 
 sanitize: deps
 	@sh tools/install-sanitizer-deps

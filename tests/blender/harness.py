@@ -205,6 +205,9 @@ def clear_scene(width=64, height=48):
     scene.relativistic.integrator = 'ALBEDO'
     scene.relativistic.doppler = 'OFF'
     scene.relativistic.searchlight = False
+    # ... and every pixel takes every sample (Noise Threshold, on by default, is tested in
+    # test_adaptive.py): a sample count means what it meant when they were written.
+    scene.relativistic.use_adaptive_sampling = False
     scene.frame_set(1)
     return scene
 

@@ -19,13 +19,15 @@ from viewport_helpers import (against_f12, camera_frame, refined, rendered_view,
 from relativistic import viewport  # noqa: E402  (enabled by the launcher)
 
 
-def setup(samples=8, integrator='ALBEDO'):
-    """Blender's default scene with the engine, its cube moving at 0.6c along x."""
+def setup(samples=8, integrator='ALBEDO', adaptive=False):
+    """Blender's default scene with the engine, its cube moving at 0.6c along x; every pixel
+    takes every sample unless `adaptive` (Noise Threshold) is asked for."""
     scene = bpy.context.scene
     scene.render.engine = 'RELATIVISTIC'
     s = scene.relativistic
     s.integrator = integrator
     s.samples = s.preview_samples = samples
+    s.use_adaptive_sampling = s.use_preview_adaptive_sampling = adaptive
     scene.render.resolution_x, scene.render.resolution_y = 320, 240
     scene.render.resolution_percentage = 100
     scene.view_settings.view_transform = 'Standard'
@@ -292,6 +294,37 @@ def test_f12_writes_the_denoising_data():
     assert np.all(np.abs(grey.mean(axis=0) - 0.8) < 0.1), grey.mean(axis=0)
     assert abs(float(np.median(length[on_cube])) - 1.0) < 1e-3
     assert np.all(np.isfinite(albedo)) and np.all(np.isfinite(normal))
+
+
+def test_f12_with_noise_threshold():
+    """F12 in the window with Noise Threshold on: the live render's rounds continue the
+    engine's adaptive state, and the Sample Count pass (written here by a File Output node)
+    says where the samples went: the World's flat grey stops at the first check (16 samples,
+    with Min Samples 4), the lit cube takes more, and no pixel more than the samples set."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "blender"))
+    import harness
+    scene = setup(samples=160, integrator='PATH', adaptive=True)
+    scene.relativistic.adaptive_min_samples = 4
+    layer = scene.view_layers[0]
+    layer.relativistic.pass_sample_count = True
+    layer.update_render_passes()
+    tree = harness.compositor_tree(scene)
+    rl = tree.nodes.new("CompositorNodeRLayers")
+    folder = os.path.join(gui.shots_dir(), "sample-count")
+    out = harness.FileOutput(tree, folder)
+    out.add(rl.outputs["Sample Count"], "count")
+    out.finish(rl.outputs["Image"])
+    area = gui.find_area('VIEW_3D')
+    gui.press('F12', area=area)
+    yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
+    yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=120)
+    yield 1.0
+    counts = harness.read_image(out.path(folder, "count", scene.frame_current))[..., 0]
+    values, number = np.unique(counts, return_counts=True)
+    print(f"sample counts from F12: {dict(zip(values.tolist(), number.tolist()))}")
+    assert counts.min() == 16 and counts.max() <= 160, (counts.min(), counts.max())
+    assert np.all(np.mod(counts[counts < 160], 16) == 0)
+    assert (counts == 16).mean() > 0.3 and (counts > 16).mean() > 0.02
 
 
 def test_escape_stops_f12():
