@@ -585,7 +585,7 @@ static PyObject *scene_set_world(scene_object *self, PyObject *args, PyObject *k
 
 /* The buffer views one call holds, all released together on its single exit path. */
 typedef struct held_views {
-    Py_buffer view[8];
+    Py_buffer view[12];
     int count;
 } held_views;
 
@@ -1486,9 +1486,26 @@ static PyTypeObject scene_type = {
     .tp_new = PyType_GenericNew,
 };
 
+static PyObject *module_adaptive_first_check(PyObject *self, PyObject *args)
+{
+    (void)self;
+    double threshold;
+    unsigned int min_samples;
+    if (!PyArg_ParseTuple(args, "dI:adaptive_first_check", &threshold, &min_samples))
+        return NULL;
+    return PyLong_FromUnsignedLong(rel_adaptive_first_check(threshold, min_samples));
+}
+
+static PyMethodDef module_methods[] = {
+    {"adaptive_first_check", module_adaptive_first_check, METH_VARARGS,
+     "adaptive_first_check(threshold, min_samples) -> samples\nThe sample count at which "
+     "adaptive sampling first checks pixels (rel_adaptive_first_check); 0 when it is off."},
+    {NULL, NULL, 0, NULL}};
+
 static struct PyModuleDef bridge_module = {
     PyModuleDef_HEAD_INIT, "_bridge",
-    "The bridge between Blender's Python and librelativistic.", -1, NULL, NULL, NULL, NULL, NULL};
+    "The bridge between Blender's Python and librelativistic.", -1, module_methods, NULL, NULL,
+    NULL, NULL};
 
 /* The node program's enumerations by name, in the engine's order (Blender's identifiers where
  * Blender has the same list): NODE_ENUMS[kind] is a tuple of names, each name's index its

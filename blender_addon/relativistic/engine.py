@@ -1,6 +1,5 @@
 """The render engine: scene export in update(), rendering with the GIL released in render()
 (live in the render window, in rounds of samples), and the viewport's Rendered shading."""
-import math
 import time
 import traceback
 
@@ -27,14 +26,6 @@ def pixel_filter(scene):
     return FILTERS.get(kind, _bridge.FILTER_BLACKMAN_HARRIS)
 
 
-def adaptive_min_samples(threshold, given):
-    """The samples every pixel takes before adaptive sampling may stop it: `given`, or
-    Cycles' automatic choice (the engine's rule, rel_render_desc.adaptive_min_samples)."""
-    if given > 0:
-        return max(4, given)
-    return max(4, math.ceil(16.0 / threshold ** 0.3))
-
-
 def adaptive_settings(scene, viewport=False):
     """The bridge's adaptive sampling settings (Render or Viewport Noise Threshold)."""
     s = scene.relativistic
@@ -48,13 +39,11 @@ def adaptive_settings(scene, viewport=False):
 
 
 def adaptive_reaches(settings, offset, samples):
-    """Whether adaptive sampling can stop a pixel within samples offset .. offset + samples - 1:
-    the range reaches its first check (the first multiple of 16 past the minimum)."""
-    threshold = settings.get("adaptive_threshold", 0.0)
-    if threshold <= 0.0:
-        return False
-    minimum = adaptive_min_samples(threshold, settings.get("adaptive_min_samples", 0))
-    return offset + samples >= (minimum // 16 + 1) * 16
+    """Whether adaptive sampling can stop a pixel within samples offset .. offset + samples - 1
+    and leave out samples of the range: its first check comes before the range's end."""
+    first = _bridge.adaptive_first_check(settings.get("adaptive_threshold", 0.0),
+                                         settings.get("adaptive_min_samples", 0))
+    return first > 0 and offset + samples > first
 
 
 def adaptive_note(rounds, samples):

@@ -944,7 +944,8 @@ typedef struct rel_render_desc {
      * the difference between the mean of its samples and the mean of its odd-numbered ones,
      * summed over R, G and B, over 1e-4 plus the square root of the mean's R + G + B. Where
      * that is under 5 times the threshold (the scale Cycles gives its threshold), the pixel
-     * stops, unless one of the 3 x 3 pixels around it goes on. In [0, 1] */
+     * stops, unless one of the 3 x 3 pixels around it is over it. With a render region, the
+     * pixels outside it are not neighbours. In [0, 1]; sample_offset + samples at most 2^24 */
     double adaptive_threshold;
     /* Since 0.12: the samples each pixel takes before it may stop, counted from the sequence's
      * first; 0: automatic, as Cycles: ceil(16 / threshold^0.3) (32 at 0.1, 64 at 0.01); at
@@ -952,13 +953,20 @@ typedef struct rel_render_desc {
     uint32_t adaptive_min_samples;
     /* Since 0.12: with adaptive sampling, NULL or 4 floats per film pixel that the render keeps
      * between calls: the samples the pixel has taken (negated once it has stopped), then the
-     * mean of its odd-numbered ones (R, G, B). A render with sample_offset 0 fills it. One with sample_offset N > 0 needs
-     * it, and continues the film as the earlier calls left it (the colour and the mean passes
-     * the means so far): the pixels that took all N samples go on from there, the others keep
-     * what they have. Consecutive calls so make the render of their union, each pixel's
-     * stopping decided at the same samples (within float rounding) */
+     * mean of its odd-numbered ones (R, G, B). A render with sample_offset 0 fills it. One with
+     * sample_offset N > 0 needs it, and continues the film as the earlier calls left it (the
+     * colour and the mean passes the means so far): the pixels that took all N samples go on
+     * from there, the stopped ones keep what they have (a state with other counts is
+     * refused). Consecutive calls so make the render of their union, each pixel's stopping
+     * decided at the same samples (within float rounding). The first-sample passes (depth ..
+     * emission_time) of such a call are written for the pixels that go on only: pass them to
+     * the first call */
     float *adaptive_state;
 } rel_render_desc;
+
+/* Since 0.12: the sample count at which adaptive sampling first checks pixels (the first
+ * multiple of 16 past the minimum, automatic or given); 0 for a threshold outside (0, 1]. */
+REL_API uint32_t rel_adaptive_first_check(double threshold, uint32_t min_samples);
 
 typedef struct rel_render_timing {
     double prepare_seconds, sample_seconds;

@@ -16,10 +16,18 @@ typedef struct adaptive_case {
     uint32_t offset, samples, threads, min_samples;
     double threshold;
     float *state;
+    int *cancel_calls; /* non-NULL: the progress callback cancels, counting its calls */
 } adaptive_case;
 
 /* A floor under a sphere light, a block moving at 0.5c between them, the sky black and
  * transparent at the edges of the view: flat pixels, noisy ones and edges. */
+static int always_cancel(void *user, double fraction)
+{
+    (void)fraction;
+    ++*(int *)user;
+    return 1;
+}
+
 static rel_result render_case(const adaptive_case *c, test_film *f, test_errors *errors)
 {
     rel_context_t ctx;
@@ -69,6 +77,10 @@ static rel_result render_case(const adaptive_case *c, test_film *f, test_errors 
     rd.adaptive_threshold = c->threshold;
     rd.adaptive_min_samples = c->min_samples;
     rd.adaptive_state = c->state;
+    if (c->cancel_calls) {
+        rd.progress = always_cancel;
+        rd.progress_user = c->cancel_calls;
+    }
     if (r == REL_OK)
         r = rel_render(scene, &cam, &rd, &f->film, NULL);
     rel_scene_destroy(scene);
@@ -296,10 +308,49 @@ REL_TEST(adaptive, bad_settings_refused)
     CHECK(strstr(e.last, "adaptive_state") != NULL);
     float *state = calloc((size_t)W * H * 4, sizeof *state);
     CHECK(state != NULL);
+    /* A state that never sampled is not one that continues at 32. */
+    adaptive_case fresh = {.offset = 32, .samples = 4, .threshold = 0.01, .state = state};
+    CHECK(render_case(&fresh, &f, &e) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "film pixel 0 holds 0 samples") != NULL);
+    for (size_t i = 0; i < (size_t)W * H; i++)
+        state[4 * i] = 32.0f;
     state[4 * 7] = 40.0f; /* a pixel with more samples than the offset says were taken */
-    adaptive_case ahead = {.offset = 32, .samples = 4, .threshold = 0.01, .state = state};
-    CHECK(render_case(&ahead, &f, &e) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(render_case(&fresh, &f, &e) == REL_ERROR_INVALID_ARGUMENT);
     CHECK(strstr(e.last, "film pixel 7 holds 40 samples") != NULL);
+    state[4 * 7] = -48.0f; /* stopped after more samples than were taken */
+    CHECK(render_case(&fresh, &f, &e) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "film pixel 7 holds 48 samples (stopped)") != NULL);
+    state[4 * 7] = -16.0f; /* stopped at the first check: it keeps what it has */
+    CHECK(render_case(&fresh, &f, &e) == REL_OK);
+    CHECK(state[4 * 7] == -16.0f && state[4 * 8] == 36.0f);
+    adaptive_case past = {.offset = 1u << 24, .samples = 4, .threshold = 0.01, .state = state};
+    CHECK(render_case(&past, &f, &e) == REL_ERROR_INVALID_ARGUMENT);
+    CHECK(strstr(e.last, "2^24") != NULL);
+    free(state);
+    CHECK(rel_adaptive_first_check(0.01, 0) == 80 && rel_adaptive_first_check(0.1, 0) == 48);
+    CHECK(rel_adaptive_first_check(0.01, 4) == 16 && rel_adaptive_first_check(0.01, 16) == 32);
+    CHECK(rel_adaptive_first_check(0.0, 16) == 0);
+    test_film_free(&f);
+}
+
+/* Phases shorter than the progress interval (a few pixels still sampling) still report and
+ * see a cancel: a render that asks to stop at its first report stops long before its end. */
+REL_TEST(adaptive, short_phases_report_progress_and_stop)
+{
+    test_film f;
+    CHECK(test_film_alloc(&f, 8, 6) == 0);
+    float *state = malloc(8 * 6 * 4 * sizeof *state);
+    CHECK(state != NULL);
+    int calls = 0;
+    adaptive_case c = {.samples = 1u << 20, .threshold = 1e-9, .min_samples = 4, .state = state,
+                       .cancel_calls = &calls};
+    CHECK(render_case(&c, &f, NULL) == REL_ERROR_CANCELLED);
+    float most = 0.0f;
+    for (size_t i = 0; i < 8 * 6; i++)
+        most = fmaxf(most, fabsf(state[4 * i]));
+    fprintf(stderr, "adaptive: cancelled after %d progress calls, %g samples of %u at most\n",
+            calls, (double)most, 1u << 20);
+    CHECK(calls >= 1 && most < (float)(1u << 16));
     free(state);
     test_film_free(&f);
 }

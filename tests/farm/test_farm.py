@@ -189,9 +189,9 @@ def test_merge_refuses_what_is_not_one_render(tmp):
 
     a, b = piece("a", 0, 4), piece("b", 4, 4)
     overlap, gap, other = piece("overlap", 2, 4), piece("gap", 6, 2), piece("other", 4, 4, 7)
-    # Adaptive sampling (on by default) that could stop pixels: 16 samples reach its first
-    # check with Min Samples 4; pixels then hold different sample counts.
-    adaptive = piece("adaptive", 0, 16, min_samples=4)
+    # Adaptive sampling (on by default) that could stop pixels: with Min Samples 4 the first
+    # check is at 16, and 24 samples go past it; pixels then hold different sample counts.
+    adaptive = piece("adaptive", 0, 24, min_samples=4)
     out = os.path.join(tmp, "merged.exr")
     cases = ((overlap, "overlap: their common samples would count twice"),
              (gap, "samples 4..5 are missing"),

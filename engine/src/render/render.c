@@ -299,6 +299,11 @@ static rel_result check_desc(rel_context_t ctx, const rel_render_desc *d, const 
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                           "render: adaptive threshold must be in [0, 1] (got %g)",
                           d->adaptive_threshold);
+    if (d->adaptive_threshold > 0.0 && (uint64_t)d->sample_offset + d->samples > (1u << 24))
+        return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
+                          "render: adaptive sampling counts samples up to 2^24 (16777216); "
+                          "sample_offset %u + samples %u is more",
+                          d->sample_offset, d->samples);
     if (!film || !film->rgba)
         return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT, "render: film.rgba must not be NULL");
     return REL_OK;
@@ -446,6 +451,17 @@ static uint32_t adaptive_min_samples(const rel_render_desc *d)
     return m > 4.0 ? (m < (double)(1u << 24) ? (uint32_t)m : 1u << 24) : 4;
 }
 
+uint32_t rel_adaptive_first_check(double threshold, uint32_t min_samples)
+{
+    rel_render_desc d;
+    rel_render_desc_default(&d);
+    d.adaptive_threshold = threshold;
+    d.adaptive_min_samples = min_samples;
+    if (!(threshold > 0.0 && threshold <= 1.0))
+        return 0;
+    return (adaptive_min_samples(&d) / ADAPTIVE_STEP + 1) * ADAPTIVE_STEP;
+}
+
 /* Whether pixels are checked when they have taken `count` samples. */
 static int adaptive_checks_at(uint64_t count, uint32_t min_samples)
 {
@@ -490,16 +506,22 @@ static rel_result adaptive_setup(rel_context_t ctx, render_job *job, float **own
             job->active[i] = 1;
             continue;
         }
+        /* A pixel that samples on took every sample before; one that stopped, at most that
+         * many (its count negated). */
         float taken = fabsf(st[0]);
-        if (!(taken <= (float)d->sample_offset && taken == floorf(taken))) {
+        if (!(st[0] == (float)d->sample_offset ||
+              (st[0] < 0.0f && taken <= (float)d->sample_offset && taken == floorf(taken)))) {
             free(job->active);
             job->active = NULL;
             return rel_report(ctx, REL_ERROR_INVALID_ARGUMENT,
                               "render: adaptive_state does not continue at sample_offset %u: "
-                              "film pixel %zu holds %g samples",
-                              d->sample_offset, i, (double)taken);
+                              "film pixel %zu holds %g samples%s",
+                              d->sample_offset, i, (double)taken,
+                              st[0] < 0.0f ? " (stopped)" : "");
         }
-        job->active[i] = st[0] == (float)d->sample_offset;
+        job->active[i] = st[0] > 0.0f;
+        if (!job->active[i])
+            job->units_done += d->samples; /* (samples it leaves out: done) */
     }
     return REL_OK;
 }
@@ -548,6 +570,19 @@ static uint64_t adaptive_check(render_job *job)
         }
     }
     return stopped;
+}
+
+/* Between two phases: the progress report and the cancel request that a phase shorter than
+ * the monitor's 20 ms would never see. Returns whether to stop. */
+static int between_phases(render_job *job, const rel_render_desc *desc, double *reported)
+{
+    double now = now_seconds();
+    int stop = desc->cancel && *desc->cancel;
+    if (desc->progress && now - *reported >= 0.02) {
+        *reported = now;
+        stop |= desc->progress(desc->progress_user, job->units_done / job->units_total) != 0;
+    }
+    return stop;
 }
 
 /* Renders one phase (samples job->lo .. job->hi - 1) on the worker threads; returns whether
@@ -741,6 +776,7 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     job.units_total = (double)job.w * job.h * desc->samples;
     uint32_t started = 0;
     int cancelled = 0;
+    double reported = t_prepared;
     for (job.lo = desc->sample_offset; job.lo < end && !cancelled; job.lo = job.hi) {
         job.hi = job.active ? adaptive_phase_end(job.lo, end, min_samples) : end;
         uint32_t used;
@@ -751,6 +787,8 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
             /* A pixel that stops is done with the samples it leaves out. */
             job.units_done += (double)adaptive_check(&job) * (end - job.hi);
         }
+        if (!cancelled && job.hi < end)
+            cancelled = between_phases(&job, desc, &reported);
     }
     /* The final report always says 1.0 for a finished render; a cancel request arriving now
      * has nothing left to stop. */
