@@ -257,31 +257,37 @@ def test_f12_shows_partial_images():
     assert corr > 0.8, corr
 
 
+def f12_passes(scene, folder_name, names):
+    """F12 in the window, the passes `names` written by a compositor File Output node into
+    the shots folder's `folder_name`: {name: image} once the render has ended."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "blender"))
+    import harness
+    scene.view_layers[0].update_render_passes()
+    tree = harness.compositor_tree(scene)
+    rl = tree.nodes.new("CompositorNodeRLayers")
+    folder = os.path.join(gui.shots_dir(), folder_name)
+    out = harness.FileOutput(tree, folder)
+    for name in names:
+        out.add(rl.outputs[name], name.replace(" ", "_"))
+    out.finish(rl.outputs["Image"])
+    gui.press('F12', area=gui.find_area('VIEW_3D'))
+    yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
+    yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=120)
+    yield 1.0
+    return {name: harness.read_image(out.path(folder, name.replace(" ", "_"),
+                                              scene.frame_current)) for name in names}
+
+
 def test_f12_writes_the_denoising_data():
     """F12 in the window with View Layer > Passes > Denoising Data: the live render's rounds
     fold the Denoising Albedo and Normal into means, and the compositor receives them (written
     here by a File Output node): on the cube its grey and unit-length normals, all of it
     finite."""
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "blender"))
-    import harness
     scene = setup(samples=24, integrator='PATH')
-    layer = scene.view_layers[0]
-    layer.relativistic.denoising_store_passes = True
-    layer.update_render_passes()
-    tree = harness.compositor_tree(scene)
-    rl = tree.nodes.new("CompositorNodeRLayers")
-    folder = os.path.join(gui.shots_dir(), "denoising-data")
-    out = harness.FileOutput(tree, folder)
-    for name in ("Denoising Albedo", "Denoising Normal"):
-        out.add(rl.outputs[name], name.replace(" ", "_"))
-    out.finish(rl.outputs["Image"])
-    area = gui.find_area('VIEW_3D')
-    gui.press('F12', area=area)
-    yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
-    yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=120)
-    yield 1.0
-    albedo = harness.read_image(out.path(folder, "Denoising_Albedo", scene.frame_current))
-    normal = harness.read_image(out.path(folder, "Denoising_Normal", scene.frame_current))
+    scene.view_layers[0].relativistic.denoising_store_passes = True
+    images = yield from f12_passes(scene, "denoising-data",
+                                   ("Denoising Albedo", "Denoising Normal"))
+    albedo, normal = images["Denoising Albedo"], images["Denoising Normal"]
     length = np.linalg.norm(normal[..., :3], axis=2)
     on_cube = length > 0.5
     grey = albedo[on_cube][:, :3]
@@ -301,25 +307,11 @@ def test_f12_with_noise_threshold():
     engine's adaptive state, and the Sample Count pass (written here by a File Output node)
     says where the samples went: the World's flat grey stops at the first check (16 samples,
     with Min Samples 4), the lit cube takes more, and no pixel more than the samples set."""
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "blender"))
-    import harness
     scene = setup(samples=160, integrator='PATH', adaptive=True)
     scene.relativistic.adaptive_min_samples = 4
-    layer = scene.view_layers[0]
-    layer.relativistic.pass_sample_count = True
-    layer.update_render_passes()
-    tree = harness.compositor_tree(scene)
-    rl = tree.nodes.new("CompositorNodeRLayers")
-    folder = os.path.join(gui.shots_dir(), "sample-count")
-    out = harness.FileOutput(tree, folder)
-    out.add(rl.outputs["Sample Count"], "count")
-    out.finish(rl.outputs["Image"])
-    area = gui.find_area('VIEW_3D')
-    gui.press('F12', area=area)
-    yield from gui.wait_until(lambda: bpy.app.is_job_running('RENDER'), timeout=10)
-    yield from gui.wait_until(lambda: not bpy.app.is_job_running('RENDER'), timeout=120)
-    yield 1.0
-    counts = harness.read_image(out.path(folder, "count", scene.frame_current))[..., 0]
+    scene.view_layers[0].relativistic.pass_sample_count = True
+    images = yield from f12_passes(scene, "sample-count", ("Sample Count",))
+    counts = images["Sample Count"][..., 0]
     values, number = np.unique(counts, return_counts=True)
     print(f"sample counts from F12: {dict(zip(values.tolist(), number.tolist()))}")
     assert counts.min() == 16 and counts.max() <= 160, (counts.min(), counts.max())
