@@ -445,8 +445,10 @@ enum { ADAPTIVE_STEP = 16 };
 
 static uint32_t adaptive_min_samples(const rel_render_desc *d)
 {
-    if (d->adaptive_min_samples > 0)
-        return d->adaptive_min_samples > 4 ? d->adaptive_min_samples : 4;
+    if (d->adaptive_min_samples > 0) {
+        uint32_t m = d->adaptive_min_samples < (1u << 24) ? d->adaptive_min_samples : 1u << 24;
+        return m > 4 ? m : 4;
+    }
     double m = ceil(16.0 / pow(d->adaptive_threshold, 0.3));
     return m > 4.0 ? (m < (double)(1u << 24) ? (uint32_t)m : 1u << 24) : 4;
 }
@@ -527,7 +529,8 @@ static rel_result adaptive_setup(rel_context_t ctx, render_job *job, float **own
 }
 
 /* The check after a phase: pixels whose noise estimate is under the threshold stop unless a
- * pixel of the 3 x 3 around them goes on. Returns how many stopped. */
+ * pixel of the 3 x 3 around them samples on with its estimate over it. Returns how many
+ * stopped. */
 static uint64_t adaptive_check(render_job *job)
 {
     enum { SAMPLING = 1, CONVERGED = 2, STOPS = 3, GOES_ON = 4 };
