@@ -109,11 +109,17 @@ class Rounds:
         return float(np.abs(self.state[0::4]).mean())
 
     def remaining_seconds(self):
-        """A forecast of the time left, from the time per sample so far."""
+        """A forecast of the time left, from the time per sample so far; with adaptive
+        sampling, per sample of a pixel, for the pixels still sampling."""
         if not self.done or self.started is None:
             return None
         elapsed = time.perf_counter() - self.started
-        return elapsed / self.done * (self.total - self.done)
+        if self.state is None:
+            return elapsed / self.done * (self.total - self.done)
+        counts = self.state[0::4]
+        taken = float(np.abs(counts).sum())
+        going = int(np.count_nonzero(counts > 0))
+        return elapsed / max(taken, 1.0) * going * (self.total - self.done)
 
 
 def clock(seconds):

@@ -533,11 +533,20 @@ def test_live_rounds_with_noise_threshold_stop_pixels_as_one_render():
     settings = engine.render_settings(scene, ex, 40, 30, total)
     assert abs(settings["adaptive_threshold"] - 0.02) < 1e-7 and settings["adaptive_min_samples"] == 4
 
+    forecasts = []
+
     def render(round_seconds):
         rgba = np.empty(n * 4, np.float32)
         rounds = Rounds(ex.bridge, camera, settings, total, round_seconds)
         counts = []
-        rounds.run(rgba, on_round=lambda mean, done: counts.append(done))
+
+        def on_round(mean, done):
+            counts.append(done)
+            # The time left, forecast for the pixels still sampling, against a forecast for
+            # every pixel (the time per sample so far times the samples left).
+            elapsed = time.perf_counter() - rounds.started
+            forecasts.append((rounds.remaining_seconds(), elapsed / done * (total - done)))
+        rounds.run(rgba, on_round=on_round)
         return rgba, rounds.sample_counts(n).copy(), rounds.mean_samples(), counts
 
     whole, whole_n, whole_mean, _ = render(None)
@@ -551,6 +560,9 @@ def test_live_rounds_with_noise_threshold_stop_pixels_as_one_render():
           f"samples {whole_mean:.1f} and {parts_mean:.1f} of {total}; colour difference "
           f"{worst:.3g} of {np.abs(whole).max():.3g}")
     assert counts == [1, 5, 25, 125, 160], counts
+    # Once pixels have stopped (from the check at 16 on), less time is left than for all.
+    assert all(ours < every for ours, every in forecasts[-3:-1]), forecasts
+    assert forecasts[-1][0] == 0.0, forecasts
     assert same.mean() >= 0.995 and worst <= 2e-6 * np.abs(whole).max()
     assert whole_mean < 0.8 * total and whole_n.min() >= 16
 
