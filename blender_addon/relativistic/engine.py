@@ -87,17 +87,22 @@ DENOISING_PASSES = (("Denoising Normal", "denoising_normal", "XYZ", 'VECTOR'),
                     ("Denoising Albedo", "denoising_albedo", "RGB", 'COLOR'))
 
 
+def _layer_asks(view_layer, switch):
+    """Whether the view layer's Relativistic settings have `switch` on (False where a layer
+    has none)."""
+    settings = getattr(view_layer, "relativistic", None)
+    return bool(settings is not None and getattr(settings, switch))
+
+
 def wants_denoising_data(view_layer):
     """Whether the view layer asks for the denoiser's passes (View Layer > Passes > Denoising
     Data)."""
-    settings = getattr(view_layer, "relativistic", None)
-    return bool(settings is not None and settings.denoising_store_passes)
+    return _layer_asks(view_layer, "denoising_store_passes")
 
 
 def wants_sample_count(view_layer):
     """Whether the view layer asks for the Sample Count pass."""
-    settings = getattr(view_layer, "relativistic", None)
-    return bool(settings is not None and settings.pass_sample_count)
+    return _layer_asks(view_layer, "pass_sample_count")
 
 
 def stamp_samples(result, layer, offset, samples, seed, adaptive=False):
@@ -388,6 +393,7 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
         shipped = ("scene kept (persistent data" +
                    (")" if self.moved is None else f", {self.moved} moved)")) if self.kept else \
             f"export {export.seconds:.2f} s"
+        spent = adaptive_note(rounds, samples)
         if not self.is_preview:
             lines = export.world_lines
             if lines is not None:
@@ -399,9 +405,9 @@ class RelativisticRenderEngine(bpy.types.RenderEngine):
             print(f"Relativistic: frame {scene.frame_current}: "
                   f"{'scene kept' if self.kept else f'export {export.seconds:.3f} s'}, "
                   f"before sampling {stats['prepare_seconds']:.3f} s, sampling "
-                  f"{stats['sample_seconds']:.3f} s{adaptive_note(rounds, samples)}")
+                  f"{stats['sample_seconds']:.3f} s{spent}")
         self.update_stats(f"Relativistic | {summary} | {stats['effects_summary']}"
-                          f"{adaptive_note(rounds, samples)} | {shipped}, render "
+                          f"{spent} | {shipped}, render "
                           f"{rounds.seconds:.2f} s", "")
 
     # The viewport's Rendered shading.

@@ -44,9 +44,12 @@ class Rounds:
         adaptive = self.settings.get("adaptive_threshold", 0.0) > 0.0
         self.state = np.zeros(rgba.size, np.float32) if adaptive else None
         extra = {"adaptive_state": self.state} if adaptive else {}
+        # Rendered into the buffers themselves (one call, or continued by the engine), or by
+        # pieces folded into running sums here.
+        in_place = one_call or adaptive
         # The colour and each mean pass: the buffer to fill, the round's piece, its sum.
-        folds = [(rgba, *self._fold(rgba, one_call or adaptive))] + \
-            [(buf, *self._fold(buf, one_call or adaptive)) for buf in means.values()]
+        folds = [(rgba, *self._fold(rgba, in_place))] + \
+            [(buf, *self._fold(buf, in_place)) for buf in means.values()]
         pieces = {key: fold[1] for key, fold in zip(means, folds[1:])}
         piece = folds[0][1]
         self.started = time.perf_counter()
@@ -79,7 +82,7 @@ class Rounds:
             seconds_per_sample = (time.perf_counter() - t0) / count
             self.done += count
             self.stats = stats
-            if not one_call and not adaptive:
+            if not in_place:
                 for target, part, total_sum in folds:
                     total_sum += part.astype(np.float64) * count
                     np.divide(total_sum, self.done, out=target, casting='same_kind')
@@ -88,10 +91,10 @@ class Rounds:
         return self.stats
 
     @staticmethod
-    def _fold(buf, one_call):
-        """A round's piece of a buffer and the running sum it folds into (in one call the
-        buffer itself, and no sum)."""
-        if one_call:
+    def _fold(buf, in_place):
+        """A round's piece of a buffer and the running sum it folds into (rendered in place:
+        the buffer itself, and no sum)."""
+        if in_place:
             return buf, None
         return np.empty(buf.size, np.float32), np.zeros(buf.size, np.float64)
 
@@ -106,7 +109,7 @@ class Rounds:
         (None without it)."""
         if self.state is None or not self.done:
             return None
-        return float(np.abs(self.state[0::4]).mean())
+        return float(self.sample_counts(self.state.size // 4).mean())
 
     def remaining_seconds(self):
         """A forecast of the time left, from the time per sample so far; with adaptive
@@ -116,9 +119,8 @@ class Rounds:
         elapsed = time.perf_counter() - self.started
         if self.state is None:
             return elapsed / self.done * (self.total - self.done)
-        counts = self.state[0::4]
-        taken = float(np.abs(counts).sum())
-        going = int(np.count_nonzero(counts > 0))
+        taken = float(self.sample_counts(self.state.size // 4).sum())
+        going = int(np.count_nonzero(self.state[0::4] > 0))
         return elapsed / max(taken, 1.0) * going * (self.total - self.done)
 
 

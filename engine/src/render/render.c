@@ -443,25 +443,23 @@ static void release_render(render_job *job, rel_scene_t scene)
  * as Cycles does. */
 enum { ADAPTIVE_STEP = 16 };
 
-static uint32_t adaptive_min_samples(const rel_render_desc *d)
+/* The samples every pixel takes before it may stop: `given`, or Cycles' automatic choice for
+ * the threshold; at least 4, at most 2^24. */
+static uint32_t adaptive_min_samples(double threshold, uint32_t given)
 {
-    if (d->adaptive_min_samples > 0) {
-        uint32_t m = d->adaptive_min_samples < (1u << 24) ? d->adaptive_min_samples : 1u << 24;
+    if (given > 0) {
+        uint32_t m = given < (1u << 24) ? given : 1u << 24;
         return m > 4 ? m : 4;
     }
-    double m = ceil(16.0 / pow(d->adaptive_threshold, 0.3));
+    double m = ceil(16.0 / pow(threshold, 0.3));
     return m > 4.0 ? (m < (double)(1u << 24) ? (uint32_t)m : 1u << 24) : 4;
 }
 
 uint32_t rel_adaptive_first_check(double threshold, uint32_t min_samples)
 {
-    rel_render_desc d;
-    rel_render_desc_default(&d);
-    d.adaptive_threshold = threshold;
-    d.adaptive_min_samples = min_samples;
     if (!(threshold > 0.0 && threshold <= 1.0))
         return 0;
-    return (adaptive_min_samples(&d) / ADAPTIVE_STEP + 1) * ADAPTIVE_STEP;
+    return (adaptive_min_samples(threshold, min_samples) / ADAPTIVE_STEP + 1) * ADAPTIVE_STEP;
 }
 
 /* Whether pixels are checked when they have taken `count` samples. */
@@ -775,7 +773,9 @@ rel_result rel_render(rel_scene_t scene, const rel_camera_desc *camera_given,
     }
     double t_prepared = now_seconds();
     const uint32_t end = desc->sample_offset + desc->samples;
-    const uint32_t min_samples = job.active ? adaptive_min_samples(desc) : 0;
+    const uint32_t min_samples =
+        job.active ? adaptive_min_samples(desc->adaptive_threshold, desc->adaptive_min_samples)
+                   : 0;
     job.units_total = (double)job.w * job.h * desc->samples;
     uint32_t started = 0;
     int cancelled = 0;
