@@ -11,6 +11,7 @@ import subprocess
 import sys
 import tempfile
 import traceback
+import time
 
 import bpy
 import numpy as np
@@ -284,7 +285,9 @@ def render_to(path):
     """Renders the current frame in this process and writes it to path (EXR, linear)."""
     scene = bpy.context.scene
     scene.render.filepath = path
+    start = time.perf_counter()
     bpy.ops.render.render(write_still=True)
+    print(f"render: {scene.render.engine} {time.perf_counter() - start:.2f} s")
     return read_image(path)
 
 

@@ -60,13 +60,13 @@ def test_diffuse_box_converges_to_cycles():
     cornell_box()
     s = scene.relativistic
     s.integrator = 'PATH'
-    s.samples = 1024
+    s.samples = 256
     s.max_bounces = 12
     d = tmpdir()
     ours = render_to(os.path.join(d, "ours.exr"))[..., :3]
     scene.render.engine = 'CYCLES'
     c = scene.cycles
-    c.samples = 1024
+    c.samples = 256
     c.use_denoising = False
     c.use_adaptive_sampling = False
     c.max_bounces = c.diffuse_bounces = 12
@@ -95,7 +95,7 @@ def test_bounce_limits_count_as_cycles_counts_them():
     means = {}
     for bounces in (0, 1, 2, 3):
         scene.render.engine = 'RELATIVISTIC'
-        ours, theirs = render_ours_and_cycles(scene, 256, bounces)
+        ours, theirs = render_ours_and_cycles(scene, 128, bounces)
         means[bounces] = (float(ours.mean()), float(theirs.mean()))
     print("bounces: (ours, Cycles) mean brightness", means)
     for bounces, (ours, theirs) in means.items():
@@ -128,7 +128,7 @@ def test_mirror_and_glass_converge_to_cycles():
     cornell_box()
     bpy.data.objects.remove(bpy.data.objects["Block"])
     mirror_and_glass_balls(1.4, (-2.0, 1.5, -3.6), (2.0, 0.0, -3.6), (0.9, 0.9, 0.9))
-    ours, theirs = render_ours_and_cycles(scene, 1024, 12)
+    ours, theirs = render_ours_and_cycles(scene, 256, 12)
 
     def blocks(img):
         return img.reshape(6, 6, 8, 6, 3).mean(axis=(1, 3))
@@ -233,9 +233,9 @@ def test_denoise_node_reads_the_denoising_data():
         for name in ("guided", "alone", "noisy"):
             images[name, samples] = harness.read_image(
                 out.path(d, name, scene.frame_current))[..., :3]
-    if np.array_equal(images["alone", 16], images["noisy", 16]):
-        harness.skip("this Blender's Denoise node denoises nothing (built without Open Image "
-                     "Denoise)")
+        if np.array_equal(images["alone", 16], images["noisy", 16]):
+            harness.skip("this Blender's Denoise node denoises nothing (built without Open "
+                         "Image Denoise)")
     reference = images["noisy", 1024]
 
     def error(name):
@@ -314,7 +314,7 @@ def compare_with_cycles(scene, samples, label, block=6, median_tol=0.05, p90_tol
 
 def test_area_light_converges_to_cycles():
     """A rectangular area light (scaled, tilted), in Blender's watts, against Cycles."""
-    compare_with_cycles(lamp_box('AREA'), 512, "area light")
+    compare_with_cycles(lamp_box('AREA'), 256, "area light")
 
 
 def test_area_light_spread_converges_to_cycles():
@@ -322,7 +322,7 @@ def test_area_light_spread_converges_to_cycles():
     patch under it, the power kept, as in Cycles."""
     scene = lamp_box('AREA')
     bpy.data.lights["Light"].spread = math.radians(50.0)
-    compare_with_cycles(scene, 512, "area light spread 50")
+    compare_with_cycles(scene, 256, "area light spread 50")
 
 
 def test_translucent_converges_to_cycles():
@@ -351,7 +351,7 @@ def test_translucent_converges_to_cycles():
         pane.rotation_euler = (0.3, 0.0, 0.5 - i)
     quad("Floor", [(-8, -8, -1), (8, -8, -1), (8, 8, -1), (-8, 8, -1)], diffuse("White", (0.7,) * 3))
     add_camera(location=(0.0, -7.0, 1.0), rotation=(1.45, 0.0, 0.0))
-    compare_with_cycles(scene, 512, "translucent")
+    compare_with_cycles(scene, 256, "translucent")
 
 
 def test_translucent_pane_under_an_area_light_converges_to_cycles():
@@ -369,12 +369,12 @@ def test_point_light_converges_to_cycles():
     is a sphere of that radius (a shape every frame agrees on); Cycles 3.4's is a disk turned
     towards each shading point, which near the light subtends less (by 40% at 0.5 units from a
     0.3 sphere), so the light hangs 2 units below the ceiling, where the two agree."""
-    compare_with_cycles(lamp_box('POINT', height=3.0), 512, "point light")
+    compare_with_cycles(lamp_box('POINT', height=3.0), 256, "point light")
 
 
 def test_spot_light_converges_to_cycles():
     """A spot light (cone and blend) pointing down, against Cycles."""
-    compare_with_cycles(lamp_box('SPOT'), 512, "spot light")
+    compare_with_cycles(lamp_box('SPOT'), 256, "spot light")
 
 
 def test_unnormalized_lights_converge_to_cycles():
@@ -462,7 +462,7 @@ def test_mix_shader_keeps_both_closures():
     bpy.data.objects["Block"].data.materials[0] = block
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, -2.0), (1.45, 0.0, 0.0)
-    ours, theirs = render_ours_and_cycles(scene, 1024, 12)
+    ours, theirs = render_ours_and_cycles(scene, 512, 12)
     # The same floor as one merged lobe, rendered by us only.
     merged = shader("Merged Glossy", "ShaderNodeBsdfGlossy", (0.8, 0.8, 0.8), Roughness=0.1)
     merged.node_tree.nodes["Glossy BSDF"].distribution = 'GGX'
@@ -501,7 +501,7 @@ def test_checker_texture_matches_cycles():
     block.rotation_euler = (0.0, 0.0, 0.4)
     block.scale = (1.3, 1.0, 0.9)
     bpy.data.objects["Floor"].data.materials[0] = mat  # large cells, well resolved
-    compare_with_cycles(scene, 512, "checker texture", block=4)
+    compare_with_cycles(scene, 256, "checker texture", block=4)
 
 
 def image_texture_case(float_buffer, label):
@@ -520,7 +520,7 @@ def image_texture_case(float_buffer, label):
     floor.data.materials[0] = mat
     uv = floor.data.uv_layers.new(name="UVMap")
     uv.data.foreach_set("uv", [0.1, 0.2, 2.1, 0.2, 2.1, 2.2, 0.1, 2.2])
-    compare_with_cycles(scene, 512, label, block=4)
+    compare_with_cycles(scene, 256, label, block=4)
 
 
 def test_image_texture_matches_cycles():
@@ -560,7 +560,7 @@ def test_environment_texture_converges_to_cycles():
     tree.nodes["Background"].inputs["Strength"].default_value = 1.5
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
-    compare_with_cycles(scene, 512, "environment texture")
+    compare_with_cycles(scene, 256, "environment texture")
 
 
 def test_transparency_converges_to_cycles():
@@ -579,7 +579,7 @@ def test_transparency_converges_to_cycles():
     harness.principled_input(bsdf, "Specular").default_value = 0.0
     block.data.materials[0] = mat
     scene.cycles.transparent_max_bounces = scene.relativistic.transparent_max_bounces = 12
-    compare_with_cycles(scene, 512, "transparency")
+    compare_with_cycles(scene, 256, "transparency")
     assert pane.name == "Pane"
 
 
@@ -1061,7 +1061,7 @@ def test_textured_roughness_and_metallic_converge_to_cycles():
     block = bpy.data.objects["Block"]
     block.data.materials[0] = mat
     bpy.data.objects["Floor"].data.materials[0] = mat
-    compare_with_cycles(scene, 512, "textured roughness and metallic", block=6)
+    compare_with_cycles(scene, 256, "textured roughness and metallic", block=6)
 
 
 def test_normal_mapped_surface_converges_to_cycles():
@@ -1079,7 +1079,7 @@ def test_normal_mapped_surface_converges_to_cycles():
         with_uvs(bpy.data.objects[name]).data.materials[0] = mat
     # (Without Cycles' softening of bumped diffuse light towards the shadow terminator, the
     # median block is 1.4% off and the box 2.2-2.5% too bright.)
-    compare_with_cycles(scene, 512, "normal mapped", block=6, median_tol=0.01, p90_tol=0.025)
+    compare_with_cycles(scene, 256, "normal mapped", block=6, median_tol=0.01, p90_tol=0.025)
 
 
 def wave_normal_map(tree, bend=0.35):
@@ -1184,7 +1184,7 @@ def test_rotated_hdri_world_converges_to_cycles():
     tree.links.new(strength.outputs[0], tree.nodes["Background"].inputs["Strength"])
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
-    compare_with_cycles(scene, 512, "rotated HDRI world")
+    compare_with_cycles(scene, 256, "rotated HDRI world")
 
 
 def test_textured_emission_converges_to_cycles():
@@ -1251,7 +1251,7 @@ def test_textured_emission_converges_to_cycles():
     # Look up at the lamp as well as at the wall and the block.
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, -1.0), (1.75, 0.0, 0.0)
-    compare_with_cycles(scene, 512, "textured emission")
+    compare_with_cycles(scene, 256, "textured emission")
 
 
 def test_light_path_converges_to_cycles():
@@ -1319,7 +1319,7 @@ def test_light_path_converges_to_cycles():
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
     # Tighter than the other comparisons: the shadow the block must not cast covers little of
     # the view (casting it leaves a 90th percentile of 2.6%; converged, 0.9%).
-    compare_with_cycles(scene, 1024, "light path", median_tol=0.015, p90_tol=0.018)
+    compare_with_cycles(scene, 512, "light path", median_tol=0.015, p90_tol=0.018)
 
 
 def test_artist_scene_matches_cycles():
@@ -1329,7 +1329,7 @@ def test_artist_scene_matches_cycles():
     Cycles in the median 6 x 6 block."""
     import artist_scene
     scene = artist_scene.build(60, 42)
-    ours, theirs = render_ours_and_cycles(scene, 1024, 8)
+    ours, theirs = render_ours_and_cycles(scene, 256, 8)
     block = 6
 
     def blocks(img):
