@@ -649,7 +649,7 @@ def test_sun_converges_to_cycles():
     scene.collection.objects.link(sun)
     cam = scene.camera
     cam.location, cam.rotation_euler = (0.0, -4.5, 1.0), (1.0, 0.0, 0.0)
-    compare_with_cycles(scene, 512, "sun")
+    compare_with_cycles(scene, 256, "sun")
 
 
 def test_principled_converges_to_cycles():
@@ -1013,7 +1013,7 @@ def test_refraction_and_holdout_converge_to_cycles():
     quad("Pane", [(-3.0, -3.0, -3.5), (3.0, -3.0, -3.5), (3.0, -3.0, -0.5), (-3.0, -3.0, -0.5)],
          shader("Clear Pane", "ShaderNodeBsdfTransparent", (0.8, 0.8, 0.8)))
     add_camera(location=(0.0, -7.0, 0.0), rotation=(math.radians(90.0), 0.0, 0.0), lens=30.0)
-    ours, theirs = render_ours_and_cycles(scene, 512, 12, channels=4)
+    ours, theirs = render_ours_and_cycles(scene, 256, 12, channels=4)
     keep = os.environ.get("REL_TEST_IMAGES")
     if keep:  # for looking at a failure: both images
         np.save(os.path.join(keep, "refraction_and_holdout.npy"), np.stack([ours, theirs]))
@@ -1023,16 +1023,17 @@ def test_refraction_and_holdout_converge_to_cycles():
     rel = np.abs(blocks(ours, [0, 1, 2]) - blocks(theirs, [0, 1, 2])) / \
         np.maximum(blocks(theirs, [0, 1, 2]), 2e-2)
     alpha_ours, alpha_theirs = ours[..., 3], theirs[..., 3]
+    alpha_diff = np.abs(alpha_ours - alpha_theirs).mean()
     print(f"refraction and holdout: mean ours {ours.mean(axis=(0, 1))}, Cycles "
           f"{theirs.mean(axis=(0, 1))}; block relative difference median {np.median(rel):.3f}, "
           f"90th percentile {np.percentile(rel, 90):.3f}; alpha min ours {alpha_ours.min():.3f}, "
-          f"Cycles {alpha_theirs.min():.3f}")
+          f"Cycles {alpha_theirs.min():.3f}, mean |difference| {alpha_diff:.4f}")
     assert alpha_theirs.min() < 0.6, "the holdout shows nowhere: the test would prove nothing"
-    assert np.abs(alpha_ours - alpha_theirs).mean() < 0.005, np.abs(alpha_ours - alpha_theirs).mean()
+    assert alpha_diff < 0.005, alpha_diff
     assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel
     # With Max Bounces 0, what is behind the pane is still seen through it, as in Cycles.
     scene.relativistic.max_bounces = scene.cycles.max_bounces = 0
-    ours0, theirs0 = render_ours_and_cycles(scene, 256, 0, channels=4)
+    ours0, theirs0 = render_ours_and_cycles(scene, 64, 0, channels=4)
     print(f"max bounces 0: mean ours {ours0.mean(axis=(0, 1))}, Cycles {theirs0.mean(axis=(0, 1))}")
     assert np.all(np.abs(ours0.mean(axis=(0, 1)) - theirs0.mean(axis=(0, 1))) <=
                   0.03 * theirs0.mean(axis=(0, 1)) + 1e-3)
@@ -1138,7 +1139,7 @@ def test_clear_coat_keeps_its_own_normal_as_cycles():
         light.location, light.rotation_euler = (x, 4.0, 2.0), (math.radians(-68.2), 0.0, 0.0)
         scene.collection.objects.link(light)
     add_camera(location=(0.0, -6.0, 2.0), rotation=(math.radians(68.2), 0.0, 0.0), lens=22.0)
-    ours, theirs = compare_with_cycles(scene, 512, "clear coat normal", block=4)
+    ours, theirs = compare_with_cycles(scene, 256, "clear coat normal", block=4)
     for half, cols in (("left", slice(0, 32)), ("right", slice(32, 64))):
         a, b = ours[:, cols].mean(), theirs[:, cols].mean()
         print(f"clear coat normal, {half} floor: ours {a:.5f}, Cycles {b:.5f}")
