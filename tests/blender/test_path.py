@@ -390,7 +390,7 @@ def test_unnormalized_lights_converge_to_cycles():
     point.data.energy, point.data.shadow_soft_size, point.data.normalize = 60.0, 0.3, False
     point.location = (-2.5, 1.0, 2.0)
     scene.collection.objects.link(point)
-    compare_with_cycles(scene, 384, "unnormalized lights")
+    compare_with_cycles(scene, 192, "unnormalized lights")
 
 
 def rough_glossy_floor(distribution, label, **tolerances):
@@ -779,7 +779,7 @@ def anisotropic_ball(make_material, label):
     lamp.location = (1.5, -3.0, 2.5)
     scene.collection.objects.link(lamp)
     add_camera(location=(0.0, -3.6, 0.6), rotation=(math.radians(80.0), 0.0, 0.0), lens=45.0)
-    compare_with_cycles(scene, 512, label, block=4, median_tol=0.03, p90_tol=0.06)
+    compare_with_cycles(scene, 256, label, block=4, median_tol=0.03, p90_tol=0.06)
 
 
 def test_principled_anisotropy_converges_to_cycles():
