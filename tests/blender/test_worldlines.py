@@ -42,8 +42,9 @@ def ray_hits(path, radius, t0, width, height, lens, s_range):
     dirs = np.array([[pixel_direction(x, y, width, height, lens) for x in range(width)]
                      for y in range(height)]).reshape(-1, 3)
 
-    def inside(s, idx):
-        """For the pixels idx at ray parameters s: < 0 inside the sphere."""
+    def distance2(s, idx):
+        """For the pixels idx at ray parameters s: the squared distance from the centre with
+        the part along v stretched by gamma (< radius^2 inside the sphere), and beta^2."""
         t = t0 - s / C
         p, v = path(t)
         rel = s[:, None] * dirs[idx] - p
@@ -52,15 +53,30 @@ def ray_hits(path, radius, t0, width, height, lens, s_range):
         along = np.where(b2 > 0, np.sum(rel * v, axis=1) / np.maximum(b2, 1e-300), 0.0)
         # The lab shape: the proper sphere contracted by 1/gamma along v.
         perp = rel - along[:, None] * v
-        q = np.sum(perp * perp, axis=1) + (gamma * along) ** 2 * b2
-        return q - radius * radius
+        return np.sum(perp * perp, axis=1) + (gamma * along) ** 2 * b2, b2
+
+    def inside(s, idx):
+        """For the pixels idx at ray parameters s: < 0 inside the sphere."""
+        return distance2(s, idx)[0] - radius * radius
 
     n = len(dirs)
     covered = np.zeros(n, bool)
     s_hit = np.full(n, np.nan)
+    # Only rays that come near the sphere are scanned finely. Along a ray the stretched
+    # distance changes by at most gamma (1 + beta) per unit of s (the ray point moves by 1, the
+    # centre by beta), so a ray farther from the sphere than that times the coarse step at every
+    # coarse step never enters it.
+    every = np.arange(n)
+    nearest, fastest = np.full(n, np.inf), 0.0
+    coarse = 0.05
+    for s in np.arange(s_range[0], s_range[1] + coarse, coarse):
+        q, b2 = distance2(np.full(n, s), every)
+        nearest = np.minimum(nearest, q)
+        fastest = max(fastest, float(b2.max()))
+    reach = (1.0 + math.sqrt(fastest)) / math.sqrt(1.0 - fastest) * coarse
     # The pixels not yet covered, scanned along their rays; each entry found is bisected.
-    active = np.arange(n)
-    f_prev = inside(np.full(n, float(s_range[0])), active)
+    active = np.flatnonzero(np.sqrt(nearest) <= radius + 2.0 * reach)
+    f_prev = inside(np.full(len(active), float(s_range[0])), active)
     prev_s = s_range[0]
     for s in np.arange(s_range[0] + 0.005, s_range[1], 0.005):
         f = inside(np.full(len(active), s), active)
