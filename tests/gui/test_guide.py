@@ -26,7 +26,10 @@ def test_guide_effects_one_by_one():
     scene.view_settings.view_transform = 'Standard'
     s = scene.relativistic
     s.integrator = 'PATH'
-    s.preview_samples = 24
+    # Eight samples are plenty for the checks below; the guide's pictures take more
+    # (REL_GUIDE_SAMPLES=24, tools/guide_images.sh).
+    samples = int(os.environ.get("REL_GUIDE_SAMPLES", "8"))
+    s.preview_samples = samples
     s.light_speed = 10.0
     cube = bpy.data.objects["Cube"]
     camera = scene.camera
@@ -51,7 +54,7 @@ def test_guide_effects_one_by_one():
         for key, value in values.items():
             setattr(s, key, value)
         yield 0.3
-        yield from gui.wait_until(lambda: refined(24), timeout=90)
+        yield from gui.wait_until(lambda: refined(samples), timeout=90)
         yield 0.3
         box = camera_frame(area, scene)
         path = gui.screenshot(f"guide-{name}", area)
