@@ -13,7 +13,7 @@ for name in render_tab object_tab_motion material_tab world_tab light_tab camera
             f12_shows_partial_images-final guide-classical guide-light_delay guide-doppler \
             guide-searchlight; do
   if [ ! -f "$shots/$name.png" ]; then
-    echo "missing $shots/$name.png: run the GUI tests first (see above)" >&2
+    echo "missing $shots/$name.png: run REL_GUIDE_SAMPLES=24 ctest -L gui in the build first" >&2
     exit 1
   fi
   ffmpeg -y -loglevel error -i "$shots/$name.png" -vf "scale='min(640,iw)':-2" "$out/$name.png"
