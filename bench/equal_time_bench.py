@@ -31,9 +31,9 @@ import harness  # noqa: E402
 
 WIDTH, HEIGHT, BOUNCES, REFERENCE_SAMPLES = 160, 120, 8, 4096
 SAMPLES = (16, 64, 256)
-# Each image is rendered this many times and its median time kept: the errors are the same from
-# run to run (fixed seeds), the times on a shared machine are not.
-TIMING_RUNS = 3
+# Each image is rendered this many times, the engines in turn, and its median time kept: the
+# errors are the same from run to run (fixed seeds), the times on a shared machine are not.
+TIMING_RUNS = 5
 # Adaptive sampling: both engines' Noise Threshold at Cycles' default, up to these samples.
 ADAPTIVE_THRESHOLD, ADAPTIVE_SAMPLES = 0.01, (256, 1024)
 
@@ -262,10 +262,14 @@ def compare(scene, ref, variants, samples=SAMPLES):
     rows = []
     for spp in samples:
         row = {"samples": spp}
-        for key, engine, sampling, adaptive in variants:
-            runs = [render(scene, engine, spp, light_sampling=sampling, adaptive=adaptive)
-                    for _ in range(TIMING_RUNS)]
-            img, seconds = runs[-1][0], float(np.median([t for _, t in runs]))
+        # The variants take turns, so that the machine's drift falls on each alike.
+        runs = {key: [] for key, *_ in variants}
+        for _ in range(TIMING_RUNS):
+            for key, engine, sampling, adaptive in variants:
+                runs[key].append(render(scene, engine, spp, light_sampling=sampling,
+                                        adaptive=adaptive))
+        for key, *_ in variants:
+            img, seconds = runs[key][-1][0], float(np.median([t for _, t in runs[key]]))
             rel_mse = float(((img - ref) ** 2).mean()) / norm
             row[key] = (seconds, rel_mse, rel_mse * seconds)
         rows.append(row)
