@@ -10,8 +10,8 @@ import os
 import subprocess
 import sys
 import tempfile
-import traceback
 import time
+import traceback
 
 import bpy
 import numpy as np

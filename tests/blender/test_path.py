@@ -233,7 +233,7 @@ def test_denoise_node_reads_the_denoising_data():
         for name in ("guided", "alone", "noisy"):
             images[name, samples] = harness.read_image(
                 out.path(d, name, scene.frame_current))[..., :3]
-        if np.array_equal(images["alone", 16], images["noisy", 16]):
+        if samples == 16 and np.array_equal(images["alone", 16], images["noisy", 16]):
             harness.skip("this Blender's Denoise node denoises nothing (built without Open "
                          "Image Denoise)")
     reference = images["noisy", 1024]
@@ -1027,7 +1027,7 @@ def test_refraction_and_holdout_converge_to_cycles():
     print(f"refraction and holdout: mean ours {ours.mean(axis=(0, 1))}, Cycles "
           f"{theirs.mean(axis=(0, 1))}; block relative difference median {np.median(rel):.3f}, "
           f"90th percentile {np.percentile(rel, 90):.3f}; alpha min ours {alpha_ours.min():.3f}, "
-          f"Cycles {alpha_theirs.min():.3f}, mean |difference| {alpha_diff:.4f}")
+          f"Cycles {alpha_theirs.min():.3f}, mean |difference| {alpha_diff:.2e}")
     assert alpha_theirs.min() < 0.6, "the holdout shows nowhere: the test would prove nothing"
     assert alpha_diff < 0.005, alpha_diff
     assert np.median(rel) < 0.05 and np.percentile(rel, 90) < 0.12, rel

@@ -64,8 +64,10 @@ def ray_hits(path, radius, t0, width, height, lens, s_range):
     s_hit = np.full(n, np.nan)
     # Only rays that come near the sphere are scanned finely. Along a ray the stretched
     # distance changes by at most gamma (1 + beta) per unit of s (the ray point moves by 1, the
-    # centre by beta), so a ray farther from the sphere than that times the coarse step at every
-    # coarse step never enters it.
+    # centre by beta; the stretch, gamma, along a velocity of fixed direction, as both paths
+    # here have), plus what gamma's own change adds, a few percent of that here. A ray that
+    # enters the sphere comes within half a coarse step of a coarse point, so the margin of two
+    # whole steps' reach is four times what it needs.
     every = np.arange(n)
     nearest, fastest = np.full(n, np.inf), 0.0
     coarse = 0.05

@@ -16,11 +16,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Russian roulette starts once a path has bounced this many times. Cycles' noise is ours with
- * roulette from the second bounce; starting later, the closed boxes of the equal-time bench
- * leave 24-39% less error in 29-45% more time (the area-lit box's error-time 19-30% lower, the
- * point-lit one's 0-7%), and scenes where paths escape (a sun, an HDRI sky, 500 lights over a
- * floor) are not changed: their paths rarely last that long (docs/performance.md). */
+/* Russian roulette starts once a path has bounced this many times. With it from the second
+ * bounce our noise equals Cycles'; from the fifth, the closed boxes of the equal-time bench
+ * leave 23-39% less error for about a third more time per sample, and scenes where paths escape (a
+ * sun, an HDRI sky, 500 lights over a floor) are not changed: few of their paths last that
+ * long (docs/performance.md). */
 enum { ROULETTE_AFTER = 5 };
 
 static double power_heuristic(double a, double b)
