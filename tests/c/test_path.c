@@ -480,7 +480,7 @@ static void check_kind_convergence(rel_test_state *ts, lamp_kind lamp, int light
     CHECK(lamp_scene_kind(lamp, 1, 0, 256, light_delay, doppler, pane, &a) == REL_OK);
     /* Bouncing finds Blender's lights (the sphere shines up as well as down) seldom in the
      * blocks the occluder shadows: their references need more samples there. The ring of
-     * twelve spheres lights every block from many sides: 4096 leave its worst block 2.8%. */
+     * twelve spheres lights every block from many sides: 4096 leave its worst block 2.5%. */
     uint32_t reference = lamp == LAMP_SPHERE ? 12288 : lamp == LAMP_RECTANGLE ? 8192 : 4096;
     CHECK(lamp_scene_kind(lamp, 0, 0, reference, light_delay, doppler, pane, &b) == REL_OK);
     /* Compare 6 x 6 pixel blocks of the red channel: noise averages out, structure stays. */
