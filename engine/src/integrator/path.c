@@ -18,9 +18,9 @@
 
 /* Russian roulette starts once a path has bounced this many times. With it from the second
  * bounce our noise equals Cycles'; from the fifth, the closed boxes of the equal-time bench
- * leave 23-39% less error for about a third more time per sample, and scenes where paths escape (a
- * sun, an HDRI sky, 500 lights over a floor) are not changed: few of their paths last that
- * long (docs/performance.md). */
+ * leave 23-39% less error for about a third more time per sample, and scenes where paths
+ * escape (a sun, an HDRI sky, 500 lights over a floor) are not changed: few of their paths
+ * last that long (docs/performance.md). */
 enum { ROULETTE_AFTER = 5 };
 
 static double power_heuristic(double a, double b)
